@@ -1,0 +1,1 @@
+"""Episode runners: wire world, sensors, perception, estimation and control."""

@@ -1,0 +1,13 @@
+"""User-facing errors: each carries one line that names what is wrong and what is allowed."""
+
+
+class VisionHoverError(Exception):
+    """Base of all errors the CLI reports as one line (no traceback)."""
+
+
+class ScenarioError(VisionHoverError):
+    """An unknown scenario, key or value."""
+
+
+class DataError(VisionHoverError):
+    """A bad input file: image, dataset, profile."""

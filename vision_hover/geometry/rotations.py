@@ -1,0 +1,72 @@
+"""Rotation helpers on SO(3).
+
+Convention (docs/conventions.md): ``R_AB`` rotates coordinates from frame B to
+frame A, so ``R_WB`` is the thesis's :math:`{}^I_B R`. Quaternions only appear
+where the thesis uses them (Section 6.4); they are scalar-first ``(q0, q1, q2, q3)``
+as in the thesis, and converted from/to scipy's scalar-last form here only.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+Array = np.ndarray
+
+
+def skew(a: Array) -> Array:
+    """S(a): the skew-symmetric matrix with S(a) b = a x b."""
+    x, y, z = np.asarray(a, dtype=float)
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+def vee(M: Array) -> Array:
+    """S^{-1}: the vector of a skew-symmetric matrix (uses the antisymmetric part)."""
+    M = np.asarray(M, dtype=float)
+    return 0.5 * np.array([M[2, 1] - M[1, 2], M[0, 2] - M[2, 0], M[1, 0] - M[0, 1]])
+
+
+def Rx(angle: float) -> Array:
+    """Rotation about the x axis by ``angle`` rad."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def Ry(angle: float) -> Array:
+    """Rotation about the y axis by ``angle`` rad."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def Rz(angle: float) -> Array:
+    """Rotation about the z axis by ``angle`` rad."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def project_to_so3(M: Array) -> Array:
+    """Closest rotation to ``M`` in the Frobenius norm (SVD, det fixed to +1)."""
+    U, _, Vt = np.linalg.svd(np.asarray(M, dtype=float))
+    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(U @ Vt))])
+    return U @ D @ Vt
+
+
+def angle_between(R_a: Array, R_b: Array) -> float | Array:
+    """Geodesic angle (rad) of ``R_a R_b^T``; accepts stacks of shape (..., 3, 3)."""
+    R_a, R_b = np.asarray(R_a), np.asarray(R_b)
+    R_err = R_a @ np.swapaxes(R_b, -1, -2)
+    cos = (np.trace(R_err, axis1=-2, axis2=-1) - 1.0) / 2.0
+    return np.arccos(np.clip(cos, -1.0, 1.0))
+
+
+def quat_from_rotation(R: Array) -> Array:
+    """Unit quaternion ``(q0, q1, q2, q3)``, scalar first, with q0 >= 0."""
+    x, y, z, w = Rotation.from_matrix(R).as_quat()  # scipy: scalar last
+    q = np.array([w, x, y, z])
+    return q if w >= 0 else -q
+
+
+def rotation_from_quat(q: Array) -> Array:
+    """Rotation matrix of the scalar-first unit quaternion ``q``."""
+    w, x, y, z = q
+    return Rotation.from_quat([x, y, z, w]).as_matrix()  # scipy: scalar last

@@ -1,0 +1,28 @@
+"""Registry of episode kinds: the ``kind`` key of a scenario picks one.
+
+Each entry is ``"module:attribute"`` of an object with
+
+- ``Config``: the pydantic scenario model (a :class:`vision_hover.episode.base.ScenarioBase`);
+- ``run(config, out_dir, progress) -> EpisodeResult``.
+
+Imports are lazy so that a kind's dependencies load only when it runs.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+from vision_hover.errors import ScenarioError
+
+KINDS: dict[str, str] = {
+    "vision": "vision_hover.episode.vision:VisionEpisode",
+}
+
+
+def get_kind(name: Any) -> Any:
+    """The episode kind registered under ``name``."""
+    if not isinstance(name, str) or name not in KINDS:
+        raise ScenarioError(f"scenario key 'kind' = {name!r} is not allowed; kinds: {', '.join(sorted(KINDS))}")
+    module_name, _, attr = KINDS[name].partition(":")
+    return getattr(importlib.import_module(module_name), attr)
