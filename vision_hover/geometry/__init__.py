@@ -1,6 +1,10 @@
 """SO(3) helpers, saturation/bump functions and frame conversions."""
 
-from vision_hover.geometry.frames import F_THESIS_FROM_WORLD, world_to_thesis_rotation, world_to_thesis_vector
+from vision_hover.geometry.frames import (
+    F_THESIS_FROM_WORLD,
+    world_to_thesis_rotation,
+    world_to_thesis_vector,
+)
 from vision_hover.geometry.rotations import (
     Rx,
     Ry,

@@ -1,0 +1,1 @@
+"""Controllers: Chapter 6 image-based laws and the truth-fed laws of Chapters 2-4."""

@@ -1,0 +1,1 @@
+"""The simulated world: PyBullet plant, scene, rendering, sensors, and a numpy model."""
