@@ -24,10 +24,10 @@ _DISK_HEIGHT = 0.002
 
 @dataclass(frozen=True)
 class LandmarkBoard:
-    """Landmark centres x_i in W (shape (N, 3), z = 0) and the disk radius [m]."""
+    """Landmark centres x_i in W (shape (N, 3), z = 0) and each disk's radius [m]."""
 
     points_W: Array
-    radius: float
+    radii: tuple[float, ...]
 
 
 def add_ground(client: int) -> int:
@@ -40,12 +40,10 @@ def add_ground(client: int) -> int:
 
 def add_landmarks(client: int, board: LandmarkBoard) -> list[int]:
     """White disks with top faces in z = 0 centred on the board's points; returns body ids."""
-    vis = pb.createVisualShape(
-        pb.GEOM_CYLINDER, radius=board.radius, length=_DISK_HEIGHT, rgbaColor=LANDMARK_RGBA, physicsClientId=client
-    )
     ids = []
-    for x, y, _ in np.asarray(board.points_W, dtype=float):
-        ids.append(
-            pb.createMultiBody(0.0, -1, vis, basePosition=[x, y, -_DISK_HEIGHT / 2], physicsClientId=client)
+    for (x, y, _), radius in zip(np.asarray(board.points_W, dtype=float), board.radii, strict=True):
+        vis = pb.createVisualShape(
+            pb.GEOM_CYLINDER, radius=radius, length=_DISK_HEIGHT, rgbaColor=LANDMARK_RGBA, physicsClientId=client
         )
+        ids.append(pb.createMultiBody(0.0, -1, vis, basePosition=[x, y, -_DISK_HEIGHT / 2], physicsClientId=client))
     return ids

@@ -1,0 +1,1 @@
+"""Camera model: profiles (K, distortion, resolution), projection, pan-tilt kinematics."""

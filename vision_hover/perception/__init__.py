@@ -1,0 +1,1 @@
+"""Perception: image -> blobs -> sub-pixel centroids -> undistortion -> landmark ids."""

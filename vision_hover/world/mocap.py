@@ -1,0 +1,83 @@
+"""Motion-capture-like sensor for the truth-fed controllers (Section 3.5).
+
+At its own rate (50-250 Hz, the thesis's OMCS runs up to 250 Hz and the
+experiments use 50 Hz) the sensor reports, in simulator frames:
+
+- position p_W [m] = truth + N(0, position_sigma_m^2 I3);
+- attitude R_WB = R_true exp(S(eta)), eta ~ N(0, attitude_sigma_rad^2 I3), a small
+  random rotation applied on the body side;
+- linear velocity v_W [m/s] by the backward Euler difference of the *measured*
+  positions, (p_k - p_{k-1}) / (t_k - t_{k-1}), as in Section 3.5 (zero at the first sample,
+  which has no predecessor);
+- angular velocity omega_B [rad/s] from truth, or from a rate-gyro model
+  omega_true + bias + N(0, sigma^2 I3) (configurable).
+
+Every draw comes from the numpy Generator handed in (derive it from the scenario seed).
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from pydantic import Field
+from scipy.spatial.transform import Rotation
+
+from vision_hover.config import ConfigModel
+from vision_hover.world.mocap_types import MocapSample
+from vision_hover.world.rigid_body import RigidBodyState
+
+Array = np.ndarray
+Vec3 = tuple[float, float, float]
+
+
+class GyroConfig(ConfigModel):
+    """Rate-gyro model used when ``angular_velocity: gyro``."""
+
+    bias_rad_s: Vec3 = Field((0.0, 0.0, 0.0), description="constant gyro bias in B, rad/s")
+    noise_sigma_rad_s: float = Field(0.0, ge=0, description="white-noise standard deviation per axis, rad/s")
+
+
+class MocapConfig(ConfigModel):
+    """Mocap sensor settings (scenario section ``mocap``)."""
+
+    rate_hz: float = Field(100.0, ge=50.0, le=250.0, description="sample rate, Hz (the thesis's OMCS: up to 250)")
+    position_sigma_m: float = Field(0.0, ge=0, description="position noise standard deviation per axis, m")
+    attitude_sigma_rad: float = Field(0.0, ge=0, description="attitude noise: std of the small rotation vector, rad")
+    angular_velocity: Literal["truth", "gyro"] = Field("truth", description="source of omega_B")
+    gyro: GyroConfig = GyroConfig()
+
+
+class MocapSensor:
+    """Samples a :class:`RigidBodyState` into a :class:`MocapSample` (see module docstring).
+
+    ``sample`` is called by the episode loop at the sensor's rate; it keeps the previous
+    measured position for the backward difference.
+    """
+
+    def __init__(self, config: MocapConfig, rng: np.random.Generator) -> None:
+        self.config = config
+        self.rng = rng
+        self.period_s = 1.0 / config.rate_hz
+        self._prev: tuple[float, Array] | None = None
+
+    def sample(self, t: float, truth: RigidBodyState) -> MocapSample:
+        """Measure ``truth`` at time ``t`` [s]."""
+        c, rng = self.config, self.rng
+        p = np.asarray(truth.p_W, dtype=float)
+        if c.position_sigma_m > 0:
+            p = p + rng.normal(0.0, c.position_sigma_m, 3)
+        R = np.asarray(truth.R_WB, dtype=float)
+        if c.attitude_sigma_rad > 0:
+            R = R @ Rotation.from_rotvec(rng.normal(0.0, c.attitude_sigma_rad, 3)).as_matrix()
+        if self._prev is None or t <= self._prev[0]:
+            v = np.zeros(3)
+        else:
+            v = (p - self._prev[1]) / (t - self._prev[0])
+        self._prev = (float(t), p)
+        w = np.asarray(truth.omega_B, dtype=float)
+        if c.angular_velocity == "gyro":
+            w = w + np.asarray(c.gyro.bias_rad_s, dtype=float)
+            if c.gyro.noise_sigma_rad_s > 0:
+                w = w + rng.normal(0.0, c.gyro.noise_sigma_rad_s, 3)
+        return MocapSample(t=float(t), p_W=p, R_WB=R, v_W=v, omega_B=w.copy())
