@@ -29,7 +29,9 @@ def R_BC(alpha: float, beta: float) -> Array:
     return F_THESIS_FROM_WORLD @ R_BC_thesis(alpha, beta)
 
 
-def camera_angular_velocity(omega_B_thesis: Array, alpha: float, beta: float, alpha_dot: float, beta_dot: float) -> Array:
+def camera_angular_velocity(
+    omega_B_thesis: Array, alpha: float, beta: float, alpha_dot: float, beta_dot: float
+) -> Array:
     """omega_C of (6.11): {}^C_B R omega_B + R_tilt^T [alpha_dot, beta_dot, 0]^T, with
     omega_B in the thesis body frame (simulator body rate times F)."""
     return R_BC_thesis(alpha, beta).T @ np.asarray(omega_B_thesis, dtype=float) + Ry(beta).T @ np.array(
