@@ -70,10 +70,7 @@ class MocapSensor:
         R = np.asarray(truth.R_WB, dtype=float)
         if c.attitude_sigma_rad > 0:
             R = R @ Rotation.from_rotvec(rng.normal(0.0, c.attitude_sigma_rad, 3)).as_matrix()
-        if self._prev is None or t <= self._prev[0]:
-            v = np.zeros(3)
-        else:
-            v = (p - self._prev[1]) / (t - self._prev[0])
+        v = np.zeros(3) if self._prev is None or t <= self._prev[0] else (p - self._prev[1]) / (t - self._prev[0])
         self._prev = (float(t), p)
         w = np.asarray(truth.omega_B, dtype=float)
         if c.angular_velocity == "gyro":
