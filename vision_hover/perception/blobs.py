@@ -59,8 +59,10 @@ def check_image(image: object, shape: tuple[int, int] | None = None) -> Array:
             "(convert colour images with cv2.cvtColor(..., cv2.COLOR_RGB2GRAY))"
         )
     if shape is not None and image.shape != shape:
-        raise DataError(f"camera image must be {shape[1]}x{shape[0]} (W x H) for this profile, got "
-                        f"{image.shape[1]}x{image.shape[0]}")
+        raise DataError(
+            f"camera image must be {shape[1]}x{shape[0]} (W x H) for this profile, got "
+            f"{image.shape[1]}x{image.shape[0]}"
+        )
     return image
 
 

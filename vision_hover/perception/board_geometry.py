@@ -111,4 +111,4 @@ def disk_images(H: Array, profile: CameraProfile, centres_xy: Array, radii: Arra
     d = profile.distort_pixels(pts)
     poly = d[: n * len(_UNIT)].reshape(n, len(_UNIT), 2)
     area, centroid, cov = polygon_moments(poly)
-    return DiskImages(area / _INSCRIBED, centroid, cov / _INSCRIBED, d[n * len(_UNIT):])
+    return DiskImages(area / _INSCRIBED, centroid, cov / _INSCRIBED, d[n * len(_UNIT) :])

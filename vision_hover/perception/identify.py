@@ -106,14 +106,14 @@ class Identifier:
         t = self.tol
         uv = uv_raw[assign]
         H = homography(self.xy, uv)
-        if not self._in_front(H):
+        if not self.in_front(H):
             return Verdict(False)
         meas = np.array([blobs[j].uv for j in assign])
         for _ in range(self.bias_iterations):
             pred = disk_images(H, self.profile, self.xy, self.radii)
             uv = self.profile.undistort_pixels(meas - (pred.centroid - pred.centre))
             H = homography(self.xy, uv)
-            if not self._in_front(H):
+            if not self.in_front(H):
                 return Verdict(False)
         pose = plane_pose(H, self.profile.K)
         extent = float(np.sqrt(np.prod(np.ptp(uv, axis=0)))) + 1e-9
@@ -132,7 +132,7 @@ class Identifier:
             return Verdict(False, score=worst)
         return Verdict(True, H, uv, pred.centroid - pred.centre, worst)
 
-    def _in_front(self, H: Array) -> bool:
+    def in_front(self, H: Array) -> bool:
         """All board points map with a positive homogeneous scale of the same sign as K^-1 H's
         (they lie in front of the camera) and H is not degenerate."""
         if not np.all(np.isfinite(H)) or abs(np.linalg.det(H)) < 1e-12:

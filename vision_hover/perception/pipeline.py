@@ -18,6 +18,7 @@ import numpy as np
 
 from vision_hover.camera.profile import CameraProfile
 from vision_hover.perception.blobs import Blob, background_level, check_image, extract_blobs
+from vision_hover.perception.board_geometry import disk_images, homography
 from vision_hover.perception.identify import Identifier, IdTolerances, Verdict
 from vision_hover.perception.types import CameraFrame, LandmarkObservation
 from vision_hover.world.scene import LandmarkBoard
@@ -68,8 +69,9 @@ class LandmarkPerception:
 
     ``update(frame, predicted_uv)`` returns the undistorted pixels of each landmark (row i =
     landmark i of the board), NaN where not trusted. ``predicted_uv`` (N, 2) are undistorted
-    pixels predicted for this frame (e.g. :func:`predict_uv` of the last observation with the
-    gyro-propagated camera rotation); None: previous pixels or a cold start.
+    pixels predicted for this frame: best :meth:`predict` (the camera rotation since the last
+    processed frame applied to the pipeline's estimate of every landmark, seen or not), or
+    :func:`predict_uv` of the last observation; None: the previous pixels, or a cold start.
     """
 
     def __init__(self, profile: CameraProfile, board: LandmarkBoard, config: PerceptionConfig | None = None):
@@ -78,11 +80,19 @@ class LandmarkPerception:
         self.config = config or PerceptionConfig()
         self.identifier = Identifier(profile, board, self.config.tolerances)
         n = self.identifier.n
-        self._uv = np.full((n, 2), np.nan)
+        self._uv = np.full((n, 2), np.nan)  # best estimate of every landmark's pixel at the last frame
         self._delta = np.zeros((n, 2))
         self._area = np.full(n, np.nan)
         self.last_blobs: list[Blob] = []
         self.last_verdict: Verdict | None = None
+
+    def predict(self, R_C1_C0: Array) -> Array:
+        """Predicted undistorted pixels (N, 2) of every landmark in the next frame, given the
+        camera rotation since the last processed frame (b_C1 = R_C1_C0 b_C0, e.g. from the
+        bias-corrected gyros and gimbal encoders): :func:`predict_uv` of the pipeline's own
+        estimate, which also holds landmarks not seen in the last frame (NaN before the first
+        lock). Pass the result to :meth:`update`."""
+        return predict_uv(self.profile, self._uv, R_C1_C0)
 
     @property
     def n_landmarks(self) -> int:
@@ -106,13 +116,14 @@ class LandmarkPerception:
             blobs = extract_blobs(image, thr, bg, min_area=cfg.min_area_px, max_area=max_area)
         self.last_blobs = blobs
         lo, hi = cfg.ellipse_ratio
-        cands = [
-            b for b in blobs
-            if not b.touches_border and lo - 1.5 / b.area <= b.ellipse_ratio <= hi + 2.0 / b.area
-        ]
+        cands = [b for b in blobs if not b.touches_border and lo - 1.5 / b.area <= b.ellipse_ratio <= hi + 2.0 / b.area]
         uv_raw = prof.undistort_pixels(np.array([b.uv for b in cands]).reshape(-1, 2))
 
-        pred = None if predicted_uv is None else np.asarray(predicted_uv, dtype=float).reshape(n, 2)
+        pred = None
+        if predicted_uv is not None:
+            pred = np.asarray(predicted_uv, dtype=float)
+            if pred.shape != (n, 2):
+                raise ValueError(f"predicted_uv must have shape ({n}, 2) (one row per landmark), got {pred.shape}")
         if pred is None and cfg.track_without_prediction:
             pred = self._uv
         assign = np.full(n, -1)
@@ -142,12 +153,26 @@ class LandmarkPerception:
             valid = self._plausible_partial(cands, assign)
             if valid.any():
                 meas = np.array([cands[j].uv for j in assign[valid]])
-                corr = self._delta[valid] if cfg.correct_bias else 0.0
+                corr = self._partial_delta(pred)[valid] if cfg.correct_bias else 0.0
                 uv[valid] = prof.undistort_pixels(meas - corr)
         if valid.any():
             self._area[valid] = [cands[j].area for j in assign[valid]]
-        self._uv = uv.copy()
+        if verdict.ok:
+            self._uv = verdict.uv.copy()
+        elif pred is not None:
+            self._uv = np.where(valid[:, None], uv, pred)
         return LandmarkObservation(frame.t, uv, valid, n_blobs=len(blobs), n_rejected=len(blobs) - int(valid.sum()))
+
+    def _partial_delta(self, pred: Array) -> Array:
+        """Bias offsets (N, 2) [distorted px] for a partial set: from the disk images under the
+        homography of the predicted pixels when every landmark has one, else the last full set's."""
+        idf = self.identifier
+        if np.isfinite(pred).all():
+            H = homography(idf.xy, pred)
+            if idf.in_front(H):
+                d = disk_images(H, self.profile, idf.xy, idf.radii)
+                return d.centroid - d.centre
+        return self._delta
 
     def _plausible_partial(self, cands: list[Blob], assign: Array) -> Array:
         """Accept tracked landmarks of a partial set whose blob area is consistent with the area

@@ -106,8 +106,9 @@ def render_board(
         fill_polygon(img, poly, disk, supersample)
     for e in extras:
         th = np.linspace(0.0, 2.0 * np.pi, 64, endpoint=False)
-        fill_polygon(img, np.column_stack([e.u + e.radius * np.cos(th), e.v + e.radius * np.sin(th)]), e.level,
-                     supersample)
+        fill_polygon(
+            img, np.column_stack([e.u + e.radius * np.cos(th), e.v + e.radius * np.sin(th)]), e.level, supersample
+        )
     return np.clip(np.round(img), 0, 255).astype(np.uint8)
 
 
