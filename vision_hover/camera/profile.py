@@ -83,12 +83,31 @@ class CameraProfile:
         return self.project(np.column_stack([xn, np.ones(len(xn))]), distort=True)
 
     def undistort_pixels(self, uv: Array) -> Array:
-        """Ideal pinhole pixels of distorted pixels uv (N, 2): cv2.undistortPointsIter with P = K
-        and :data:`UNDISTORT_CRITERIA` (same call on OpenCV 4.x and 5.x)."""
+        """Ideal pinhole pixels of distorted pixels uv (N, 2): OpenCV's iterative undistortion with
+        P = K and :data:`UNDISTORT_CRITERIA` (OpenCV 4.x and 5.x), polished by Gauss-Newton."""
         uv = np.atleast_2d(np.asarray(uv, dtype=float))
         if len(uv) == 0:
             return uv.reshape(0, 2)
-        return _undistort_points(uv.reshape(-1, 1, 2), self.K, self.dist).reshape(-1, 2)
+        ideal = _undistort_points(uv.reshape(-1, 1, 2), self.K, self.dist).reshape(-1, 2)
+        return self._newton_polish(ideal, uv)
+
+    def _newton_polish(self, ideal_px: Array, distorted_px: Array, steps: int = 3) -> Array:
+        """Gauss-Newton steps on distort(x) = target in normalized coordinates: the fixed-point
+        iteration of OpenCV converges slowly where the lens compresses most (image corners)."""
+        f = np.array([self.fx, self.fy])
+        c = np.array([self.cx, self.cy])
+        x = (ideal_px - c) / f
+        target = (distorted_px - c) / f
+        hx, hy = np.array([1e-7, 0.0]), np.array([0.0, 1e-7])
+        for _ in range(steps):
+            r = self.distort_normalized(x) - target
+            jx = (self.distort_normalized(x + hx) - self.distort_normalized(x - hx)) / 2e-7
+            jy = (self.distort_normalized(x + hy) - self.distort_normalized(x - hy)) / 2e-7
+            det = jx[:, 0] * jy[:, 1] - jy[:, 0] * jx[:, 1]
+            dx = (jy[:, 1] * r[:, 0] - jy[:, 0] * r[:, 1]) / det
+            dy = (-jx[:, 1] * r[:, 0] + jx[:, 0] * r[:, 1]) / det
+            x = x - np.column_stack([dx, dy])
+        return x * f + c
 
     def scaled(self, factor: float, name: str | None = None) -> CameraProfile:
         """The same lens on a sensor scaled by ``factor`` (pixel centres scale about -0.5)."""

@@ -1,0 +1,258 @@
+"""The vision-in-the-loop hover episode (kind ``vision``), thesis Sections 6.1-6.5.
+
+Data flow per physics step (docs/architecture.md): the PyBullet plant steps at
+``physics_hz``; each sensor samples at its own rate (gyro, altimeter, encoders, camera);
+the onboard estimator fuses them; the controller runs on each gyro sample and its
+command is held until the next. Ground truth goes to the log and to the evaluator only.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+from tqdm import tqdm
+
+from vision_hover.camera.gimbal import R_BC
+from vision_hover.camera.profile import CameraProfile, load_profile
+from vision_hover.control.nested_saturation import NestedSaturationGains
+from vision_hover.control.vertical import VerticalGains
+from vision_hover.control.vision_controller import VisionController
+from vision_hover.episode.base import EpisodeResult
+from vision_hover.episode.schedule import RateSchedule
+from vision_hover.episode.signal_log import SignalLog
+from vision_hover.episode.vision_config import VisionScenario
+from vision_hover.estimation.attitude_observer import AttitudeObserver
+from vision_hover.estimation.onboard import OnboardEstimator
+from vision_hover.estimation.rate_filters import ConstantVelocityKF
+from vision_hover.world.pybullet_plant import GimbalSpec, PyBulletPlant
+from vision_hover.world.randomness import rng_for
+from vision_hover.world.renderer import PyBulletCamera, load_egl
+from vision_hover.world.rigid_body import RigidBodyParams, RigidBodyState
+from vision_hover.world.scene import LandmarkBoard, add_ground, add_landmarks
+from vision_hover.world.sensors import (
+    Altimeter,
+    CameraSensor,
+    GimbalEncoders,
+    ImageNoise,
+    RateGyro,
+)
+
+Array = np.ndarray
+
+
+def landmark_board(config: VisionScenario) -> LandmarkBoard:
+    """The scenario's landmarks in W (z = 0) and radii."""
+    X = np.column_stack([np.asarray(config.world.landmarks, dtype=float), np.zeros(4)])
+    return LandmarkBoard(X, tuple(config.world.landmark_radii))
+
+
+def aim_gimbal(p_W: Array, R_WB: Array) -> tuple[float, float]:
+    """Pan/tilt angles pointing the optical axis at the inertial origin (the landmarks'
+    centroid) from pose (p_W, R_WB): solves R_x(alpha) R_y(beta) e3 = d for the thesis-body
+    direction d. Scenario set-up only (the camera is aimed before the run starts)."""
+    from vision_hover.camera.gimbal import CAMERA_OFFSET_B
+    from vision_hover.geometry.frames import world_to_thesis_vector
+
+    p_C = p_W + R_WB @ CAMERA_OFFSET_B
+    d = world_to_thesis_vector(R_WB.T @ (-p_C))
+    d = d / np.linalg.norm(d)
+    beta = float(np.arcsin(np.clip(d[0], -1.0, 1.0)))
+    alpha = float(np.arctan2(-d[1], d[2]))
+    return alpha, beta
+
+
+def make_perception(profile: CameraProfile, board: LandmarkBoard) -> Any:
+    """The landmark perception pipeline (image -> identified, undistorted centroids)."""
+    from vision_hover.perception.pipeline import LandmarkPerception
+
+    return LandmarkPerception(profile, board)
+
+
+def predicted_uv(profile: CameraProfile, uv_prev: Array, R_C1_C0: Array) -> Array:
+    """Undistorted pixels of the previous frame's landmarks rotated into the current camera
+    (pure rotation, depth-free): the gyro-propagated prediction for identification."""
+    rays = np.column_stack([uv_prev, np.ones(len(uv_prev))]) @ np.linalg.inv(profile.K).T
+    rays = rays @ R_C1_C0.T
+    pix = rays @ profile.K.T
+    return pix[:, :2] / pix[:, 2:3]
+
+
+class _System:
+    """Everything one episode wires together."""
+
+    def __init__(self, config: VisionScenario) -> None:
+        c = config
+        self.config = c
+        self.profile = load_profile(c.camera.profile)
+        self.board = landmark_board(c)
+        R0 = Rotation.from_euler("xyz", c.initial.attitude_rpy_deg, degrees=True).as_matrix()
+        p0 = np.asarray(c.initial.position, dtype=float)
+        alpha0, beta0 = aim_gimbal(p0, R0) if c.initial.aim_camera else c.initial.gimbal
+        params = RigidBodyParams(c.vehicle.mass, np.diag(c.vehicle.inertia), c.vehicle.gravity)
+        initial = RigidBodyState(p0, np.asarray(c.initial.velocity, dtype=float), R0, np.zeros(3))
+        self.plant = PyBulletPlant(params, initial, c.physics_hz, GimbalSpec(c.gimbal.max_rate, alpha0, beta0))
+        add_ground(self.plant.client)
+        add_landmarks(self.plant.client, self.board)
+        if c.camera.renderer == "egl":
+            load_egl(self.plant.client)
+        camera = PyBulletCamera(self.plant.client, self.profile, c.camera.renderer)
+        n = c.camera.noise
+        seed = c.seed
+        self.camera = CameraSensor(
+            camera, ImageNoise(n.read_sigma, n.shot_gain, n.blur_sigma, n.exposure), rng_for(seed, "camera")
+        )
+        g = c.sensors.gyro
+        self.gyro = RateGyro(g.bias, g.noise_sigma, rng_for(seed, "gyro"))
+        self.altimeter = Altimeter(c.sensors.altimeter.noise_sigma, rng_for(seed, "altimeter"))
+        self.encoders = GimbalEncoders(c.gimbal.encoder_resolution)
+        R_hat0 = R0 @ Rotation.from_rotvec(np.deg2rad(c.initial.observer_attitude_error_deg)).as_matrix()
+        observer = AttitudeObserver(c.observer.k_omega, c.observer.k_b, R_hat0, np.zeros(3),
+                                    c.observer.max_measurement_age_s)
+        rf = c.rate_filters
+        self.estimator = OnboardEstimator(
+            self.profile,
+            self.board.points_W,
+            observer,
+            ConstantVelocityKF(8, rf.image_accel_var, rf.image_meas_sigma),
+            ConstantVelocityKF(1, rf.altitude_accel_var, max(c.sensors.altimeter.noise_sigma, 1e-3)),
+        )
+        k = c.control
+        self.controller = VisionController(
+            self.profile.K, c.vehicle.mass, c.vehicle.gravity,
+            VerticalGains(k.k1, k.k2, c.hover.height),
+            NestedSaturationGains(k.lambda1, k.lambda2, k.K1, k.K2), k.K_P, k.K_D, k.k_c,
+        )
+        self.perception = make_perception(self.profile, self.board)
+        self.camera_rate = c.camera.rate_hz or self.profile.rate_hz
+
+    def true_landmark_pixels(self) -> Array:
+        """Undistorted pixels of the true landmark centres (evaluation only)."""
+        p_WC, R_WC = self.plant.camera_pose()
+        r_C = (self.board.points_W - p_WC) @ R_WC
+        return self.profile.project(r_C, distort=False)
+
+
+def run_vision_episode(config: VisionScenario, progress: bool = True, frame_sink: Any = None) -> tuple[SignalLog, dict]:
+    """Run the closed loop; returns the signal log and timing figures. ``frame_sink`` (optional)
+    gets ``(frame, observation, predicted_uv)`` for every camera frame (video, datasets)."""
+    sys_ = _System(config)
+    c, log, plant, est = config, SignalLog(), sys_.plant, sys_.estimator
+    dt = plant.dt
+    n_steps = round(c.duration / dt)
+    gyro_s = RateSchedule(c.sensors.gyro.rate_hz)
+    alt_s = RateSchedule(c.sensors.altimeter.rate_hz)
+    cam_s = RateSchedule(sys_.camera_rate)
+    command = None
+    last_obs_uv: Array | None = None
+    last_R_WC_hat: Array | None = None
+    render_s = perception_s = 0.0
+    n_frames = 0
+    b_true = np.asarray(c.sensors.gyro.bias, dtype=float)
+    bar = tqdm(total=round(c.duration, 2), unit="sim s", disable=not progress, desc="vision episode",
+               bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}]")
+    wall0 = time.perf_counter()
+    try:
+        for k in range(n_steps + 1):
+            t = k * dt
+            truth = plant.state()
+            alpha, beta = plant.gimbal_angles()
+            if alt_s.due(t):
+                a = sys_.altimeter.sample(t, truth.p_W[2])
+                est.update_altimeter(a)
+                log.record("meas.altitude", t, a.altitude)
+            if cam_s.due(t):
+                enc = sys_.encoders.sample(t, alpha, beta)
+                p_WC, R_WC = plant.camera_pose()
+                r0 = time.perf_counter()
+                frame = sys_.camera.capture(t, p_WC, R_WC)
+                r1 = time.perf_counter()
+                prediction = None
+                if last_obs_uv is not None and est.attitude is not None and last_R_WC_hat is not None:
+                    R_WC_hat = est.attitude.R_WB @ R_BC(enc.alpha, enc.beta)
+                    prediction = predicted_uv(sys_.profile, last_obs_uv, R_WC_hat.T @ last_R_WC_hat)
+                obs = sys_.perception.update(frame, prediction)
+                r2 = time.perf_counter()
+                result = est.update_frame(obs, enc)
+                render_s += r1 - r0
+                perception_s += r2 - r1
+                n_frames += 1
+                if est.attitude is not None:
+                    last_R_WC_hat = est.attitude.R_WB @ R_BC(enc.alpha, enc.beta)
+                if obs.full_set:
+                    last_obs_uv = obs.uv
+                true_uv = sys_.true_landmark_pixels()
+                log.record("meas.uv", t, obs.uv.reshape(-1))
+                log.record("meas.valid", t, obs.valid.astype(float))
+                log.record("meas.n_blobs", t, [obs.n_blobs, obs.n_rejected])
+                log.record("truth.uv", t, true_uv.reshape(-1))
+                log.record("meas.encoders", t, [enc.alpha, enc.beta])
+                if result.R_meas_WB is not None:
+                    log.record("meas.R_WB_image", t, result.R_meas_WB.reshape(-1))
+                if result.image is not None:
+                    log.record("est.y_bar_px", t, result.image.y_bar_px)
+                    log.record("est.pos_over_height", t, result.image.pos_over_height)
+                    log.record("est.vel_over_height", t, result.image.vel_over_height)
+                if frame_sink is not None:
+                    frame_sink(frame, obs, prediction)
+            if gyro_s.due(t):
+                g = sys_.gyro.sample(t, truth.omega_B)
+                att = est.update_gyro(g)
+                height = est.height if est.height is not None else (float(truth.p_W[2]), 0.0)
+                command = sys_.controller.update(att, est.image, height, (alpha, beta))
+                plant.set_gimbal_rates(*command.gimbal_rates)
+                log.record("meas.gyro_B", t, g.omega_B)
+                log.record("est.R_WB", t, att.R_WB.reshape(-1))
+                log.record("est.bias_B", t, att.bias_B)
+                log.record("est.corrected", t, float(att.corrected))
+                log.record("est.height", t, list(height))
+                log.record("truth.p_W", t, truth.p_W)
+                log.record("truth.v_W", t, truth.v_W)
+                log.record("truth.R_WB", t, truth.R_WB.reshape(-1))
+                log.record("truth.omega_B", t, truth.omega_B)
+                log.record("truth.gimbal", t, [alpha, beta])
+                log.record("truth.bias_B", t, b_true)
+                log.record("cmd.thrust", t, command.actuation.f_B[2])
+                log.record("cmd.torque_B", t, command.actuation.n_B)
+                log.record("cmd.gimbal_rates", t, list(command.gimbal_rates))
+                log.record("cmd.q_star", t, command.q_star)
+                log.record("est.zeta", t, np.concatenate([command.zeta1, command.zeta2]))
+            if k == n_steps:
+                break
+            plant.step(command.actuation.f_B, command.actuation.n_B)
+            if progress and k % round(0.1 / dt) == 0:
+                bar.n = round(min(t, c.duration), 2)
+                bar.refresh()
+    finally:
+        bar.n = round(c.duration, 2)
+        bar.close()
+        plant.close()
+    wall = time.perf_counter() - wall0
+    timing = {
+        "wall_s": wall,
+        "real_time_factor": c.duration / wall,
+        "render_ms_per_frame": 1e3 * render_s / max(n_frames, 1),
+        "perception_ms_per_frame": 1e3 * perception_s / max(n_frames, 1),
+        "render_share_of_wall": render_s / wall,
+        "frames": n_frames,
+    }
+    return log, timing
+
+
+class VisionEpisode:
+    """Episode kind ``vision``."""
+
+    Config = VisionScenario
+
+    @staticmethod
+    def run(config: VisionScenario, out_dir: Path, progress: bool = True, **options: Any) -> EpisodeResult:
+        from vision_hover.episode.vision_metrics import summarize, vision_metrics
+        from vision_hover.episode.vision_plots import plot_vision_run
+
+        log, timing = run_vision_episode(config, progress)
+        metrics = vision_metrics(log, config, timing)
+        figures = plot_vision_run(log, config, out_dir)
+        return EpisodeResult(metrics, log, summarize(metrics), figures)

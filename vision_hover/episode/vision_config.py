@@ -1,0 +1,150 @@
+"""The scenario schema of the vision-in-the-loop hover (kind ``vision``), Chapter 6.
+
+Every key is validated; an unknown key or a bad value is refused with one line.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field, field_validator, model_validator
+
+from vision_hover.config import ConfigModel
+from vision_hover.episode.base import ScenarioBase
+
+Vec3 = tuple[float, float, float]
+
+
+class VehicleConfig(ConfigModel):
+    mass: float = Field(1.0, gt=0, description="kg")
+    inertia: Vec3 = Field((0.5, 0.5, 0.5), description="principal moments of inertia, kg m^2")
+    gravity: float = Field(9.81, gt=0, description="m/s^2")
+
+    @field_validator("inertia")
+    @classmethod
+    def _positive(cls, v: Vec3) -> Vec3:
+        if min(v) <= 0:
+            raise ValueError("inertia must be three positive numbers")
+        return v
+
+
+class InitialConfig(ConfigModel):
+    position: Vec3 = Field((8.0, 6.0, 8.0), description="p_W at t = 0, m (world z up)")
+    velocity: Vec3 = (0.0, 0.0, 0.0)
+    attitude_rpy_deg: Vec3 = Field((0.0, 0.0, 0.0), description="roll, pitch, yaw of R_WB, deg")
+    aim_camera: bool = Field(True, description="point the camera at the landmarks' centroid at t = 0")
+    gimbal: tuple[float, float] = Field((0.0, 0.0), description="(alpha, beta) rad, when aim_camera is false")
+    observer_attitude_error_deg: Vec3 = Field((0.0, 0.0, 0.0), description="R_hat(0) = R(0) exp(this), rotvec deg")
+
+
+class HoverConfig(ConfigModel):
+    height: float = Field(5.0, gt=0, description="z*, height of the hover point over the landmarks, m")
+
+
+class WorldConfig(ConfigModel):
+    landmarks: list[tuple[float, float]] = Field(
+        [(2.0, 1.2), (-1.6, 1.6), (-2.0, -1.4), (1.6, -1.4)],
+        description="landmark centres (x, y) in the z = 0 plane, m; centroid must be the origin",
+    )
+    landmark_radii: list[float] = Field([0.45, 0.30, 0.30, 0.30], description="disk radius per landmark, m")
+
+    @model_validator(mode="after")
+    def _check_pattern(self) -> WorldConfig:
+        import numpy as np
+
+        X = np.asarray(self.landmarks, dtype=float)
+        if X.shape != (4, 2):
+            raise ValueError("world.landmarks must list exactly four (x, y) points (Assumption 23)")
+        if len(self.landmark_radii) != 4 or min(self.landmark_radii) <= 0:
+            raise ValueError("world.landmark_radii must be four positive radii")
+        if np.linalg.norm(X.mean(axis=0)) > 1e-6:
+            raise ValueError("world.landmarks must have their centroid at the origin (Section 6.1)")
+        for i in range(4):
+            for j in range(i + 1, 4):
+                for k in range(j + 1, 4):
+                    a, b = X[j] - X[i], X[k] - X[i]
+                    if abs(a[0] * b[1] - a[1] * b[0]) < 1e-3 * (np.linalg.norm(a) * np.linalg.norm(b) + 1e-12):
+                        raise ValueError("world.landmarks: no three landmarks may be collinear (Assumption 23)")
+        return self
+
+
+class ImageNoiseConfig(ConfigModel):
+    read_sigma: float = Field(2.0, ge=0, description="Gaussian read noise, grey levels")
+    shot_gain: float = Field(0.0, ge=0, description="shot noise, grey levels per sqrt(grey level)")
+    blur_sigma: float = Field(0.0, ge=0, description="Gaussian blur, px")
+    exposure: float = Field(1.0, gt=0, description="exposure gain")
+
+
+class CameraConfig(ConfigModel):
+    profile: str = Field("pelican", description="built-in profile name (camera/) or a profile YAML file")
+    rate_hz: float | None = Field(None, gt=0, description="frame rate; default: the profile's")
+    renderer: Literal["tiny", "egl"] = "tiny"
+    noise: ImageNoiseConfig = ImageNoiseConfig()
+
+
+class GimbalConfig(ConfigModel):
+    max_rate: float = Field(0.3, gt=0, description="servo rate limit, rad/s (thesis Section 6.6)")
+    encoder_resolution: float = Field(0.0, ge=0, description="rad")
+
+
+class GyroConfig(ConfigModel):
+    rate_hz: float = Field(100.0, gt=0)
+    bias: Vec3 = Field((0.02, -0.015, 0.01), description="constant unknown bias b, rad/s (body frame)")
+    noise_sigma: float = Field(0.002, ge=0, description="white noise per sample, rad/s")
+
+
+class AltimeterConfig(ConfigModel):
+    rate_hz: float = Field(50.0, gt=0)
+    noise_sigma: float = Field(0.02, ge=0, description="m")
+
+
+class SensorsConfig(ConfigModel):
+    gyro: GyroConfig = GyroConfig()
+    altimeter: AltimeterConfig = AltimeterConfig()
+
+
+class ObserverConfig(ConfigModel):
+    k_omega: float = Field(1.0, gt=0, description="(6.7); the thesis prints 0.01, see docs/deviations.md")
+    k_b: float = Field(0.3, gt=0, description="(6.8); the thesis prints 0.001, see docs/deviations.md")
+    max_measurement_age_s: float = Field(0.5, gt=0, description="coast on gyros beyond this image age")
+
+
+class RateFilterConfig(ConfigModel):
+    image_accel_var: float = Field(0.05, gt=0, description="process noise of s_i rates, 1/s^4")
+    image_meas_sigma: float = Field(0.002, gt=0, description="noise of s_i")
+    altitude_accel_var: float = Field(1.0, gt=0, description="process noise of the height rate, m^2/s^4")
+
+
+class ControlConfig(ConfigModel):
+    lambda1: float = Field(10.0, gt=0)
+    lambda2: float = Field(0.3, gt=0, lt=1)
+    K1: float = Field(0.3, gt=0)
+    K2: float = Field(0.3, gt=0)
+    K_P: float = Field(10.0, gt=0)
+    K_D: float = Field(0.5, gt=0)
+    k1: float = Field(0.1, gt=0)
+    k2: float = Field(6.0, gt=0)
+    k_c: float = Field(1.0, gt=0, description="pan-tilt gain of (6.14); the thesis gives none")
+
+
+class MetricsConfig(ConfigModel):
+    convergence_radius_m: float = Field(0.2, gt=0)
+
+
+class VisionScenario(ScenarioBase):
+    """Scenario of kind ``vision``: the Chapter 6 system, end to end."""
+
+    kind: Literal["vision"]
+    duration: float = Field(40.0, gt=0)
+    physics_hz: float = Field(240.0, ge=240.0)
+    vehicle: VehicleConfig = VehicleConfig()
+    initial: InitialConfig = InitialConfig()
+    hover: HoverConfig = HoverConfig()
+    world: WorldConfig = WorldConfig()
+    camera: CameraConfig = CameraConfig()
+    gimbal: GimbalConfig = GimbalConfig()
+    sensors: SensorsConfig = SensorsConfig()
+    observer: ObserverConfig = ObserverConfig()
+    rate_filters: RateFilterConfig = RateFilterConfig()
+    control: ControlConfig = ControlConfig()
+    metrics: MetricsConfig = MetricsConfig()

@@ -1,0 +1,113 @@
+"""Scoring a vision episode against ground truth (the evaluator may read truth)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from vision_hover.episode.signal_log import SignalLog
+from vision_hover.episode.vision_config import VisionScenario
+from vision_hover.geometry.rotations import angle_between
+
+Array = np.ndarray
+
+
+def attitude_errors_deg(R_est: Array, R_true: Array) -> Array:
+    """Geodesic angle between estimated and true attitude, per sample [deg]; inputs (N, 9)."""
+    return np.rad2deg(angle_between(R_est.reshape(-1, 3, 3), R_true.reshape(-1, 3, 3)))
+
+
+def settling_time(t: Array, error: Array, radius: float) -> float | None:
+    """First time after which ``error`` stays below ``radius`` (None if it never does)."""
+    outside = np.nonzero(error >= radius)[0]
+    if len(outside) == 0:
+        return float(t[0])
+    if outside[-1] == len(t) - 1:
+        return None
+    return float(t[outside[-1] + 1])
+
+
+def landmark_id_metrics(log: SignalLog, swap_px: float = 3.0) -> dict[str, Any]:
+    """Centroid error against the true projection of each landmark centre, and swapped ids
+    (frames where an assigned id lies nearer another landmark's true image than its own)."""
+    _, uv = log.get("meas.uv")
+    _, true_uv = log.get("truth.uv")
+    _, valid = log.get("meas.valid")
+    uv, true_uv, valid = uv.reshape(len(uv), -1, 2), true_uv.reshape(len(uv), -1, 2), valid.astype(bool)
+    err = np.linalg.norm(uv - true_uv, axis=2)
+    swapped = 0
+    for f in range(len(uv)):
+        for i in np.nonzero(valid[f])[0]:
+            d = np.linalg.norm(true_uv[f] - uv[f, i], axis=1)
+            if np.argmin(d) != i and d[i] > swap_px:
+                swapped += 1
+                break
+    full = valid.all(axis=1)
+    return {
+        "centroid_error_rms_px": float(np.sqrt(np.mean(err[valid] ** 2))) if valid.any() else None,
+        "swapped_ids": swapped,
+        "frames": len(uv),
+        "frames_without_full_set": int((~full).sum()),
+        "landmarks_visible_fraction": float(full.mean()),
+    }
+
+
+def vision_metrics(log: SignalLog, config: VisionScenario, timing: dict[str, Any]) -> dict[str, Any]:
+    """The metrics.json figures of a vision episode (docs/outputs.md)."""
+    t, p = log.get("truth.p_W")
+    p_star = np.array([0.0, 0.0, config.hover.height])
+    pos_err = np.linalg.norm(p - p_star, axis=1)
+    _, R_est = log.get("est.R_WB")
+    _, R_true = log.get("truth.R_WB")
+    att_err = attitude_errors_deg(R_est, R_true)
+    second_half = t >= t[-1] / 2
+    _, b_est = log.get("est.bias_B")
+    _, b_true = log.get("truth.bias_B")
+    radius = config.metrics.convergence_radius_m
+    metrics: dict[str, Any] = {
+        "position_error_final_m": float(pos_err[-1]),
+        "position_error_initial_m": float(pos_err[0]),
+        "position_settling_time_s": settling_time(t, pos_err, radius),
+        "height_min_m": float(p[:, 2].min()),
+        "attitude_error_rms_deg": float(np.sqrt(np.mean(att_err[second_half] ** 2))),
+        "attitude_error_max_deg": float(att_err[second_half].max()),
+        "attitude_error_final_deg": float(att_err[-1]),
+        "bias_error_final_rad_s": float(np.linalg.norm(b_est[-1] - b_true[-1])),
+        "centroid_image_error_final_px": None,
+    }
+    if "est.y_bar_px" in log:
+        _, y_bar = log.get("est.y_bar_px")
+        profile_c = np.array([_principal_point(config)])
+        metrics["centroid_image_error_final_px"] = float(np.linalg.norm(y_bar[-1] - profile_c))
+    metrics.update(landmark_id_metrics(log))
+    metrics.update({k: timing[k] for k in ("real_time_factor", "render_ms_per_frame", "perception_ms_per_frame",
+                                            "render_share_of_wall")})
+    metrics["converged"] = bool(pos_err[-1] < radius and metrics["attitude_error_rms_deg"] < 1.0)
+    metrics["convergence_criterion"] = f"position error < {radius} m at the end and attitude RMS < 1 deg"
+    return metrics
+
+
+def _principal_point(config: VisionScenario) -> tuple[float, float]:
+    from vision_hover.camera.profile import load_profile
+
+    p = load_profile(config.camera.profile)
+    return p.cx, p.cy
+
+
+def summarize(m: dict[str, Any]) -> list[str]:
+    """A few lines for the terminal."""
+    def f(key: str, fmt: str) -> str:
+        v = m.get(key)
+        return "n/a" if v is None else format(v, fmt)
+
+    return [
+        f"position error: {f('position_error_initial_m', '.2f')} m -> {f('position_error_final_m', '.3f')} m "
+        f"(settled at {f('position_settling_time_s', '.1f')} s)",
+        f"observer attitude error (2nd half): RMS {f('attitude_error_rms_deg', '.3f')} deg, "
+        f"max {f('attitude_error_max_deg', '.3f')} deg; final bias error {f('bias_error_final_rad_s', '.4f')} rad/s",
+        f"centroid image error (final): {f('centroid_image_error_final_px', '.2f')} px; landmarks visible in "
+        f"{100 * m.get('landmarks_visible_fraction', 0):.1f} % of frames; swapped ids: {m.get('swapped_ids')}",
+        f"real-time factor {f('real_time_factor', '.2f')} (render {f('render_ms_per_frame', '.1f')} ms/frame, "
+        f"perception {f('perception_ms_per_frame', '.2f')} ms/frame); converged: {m.get('converged')}",
+    ]

@@ -1,0 +1,100 @@
+"""Nonlinear attitude observer with gyro-bias estimation, (6.3)-(6.9) (after [BCV+11]).
+
+    R_hat' = R_hat S(omega_hat)                          (6.3)
+    omega_hat = omega_r - b_hat - k_omega s_omega        (6.7)
+    b_hat' = k_b s_omega                                 (6.8)
+    s_omega = S^-1(R_m^T R_hat - R_hat^T R_m),  R_m = {}^I_C R {}^B_C R^T   (Section 6.2.1)
+
+where {}^I_C R comes from the image only (:mod:`landmark_attitude`), and {}^B_C R from
+the gimbal encoders (6.1). Frames: R_WB (body -> world) and body rates in the simulator
+body frame; the observer is frame-agnostic, so no conversion is needed.
+
+Multi-rate implementation (docs/observer.md): the observer integrates (6.3) and (6.8)
+at the gyro rate with the exponential map. An image measurement R_m(t_k) arrives at
+the camera rate; between frames it is carried forward with the bias-corrected gyro
+increments, so s_omega compares like with like. When no full landmark set has been
+seen for ``max_measurement_age_s`` the correction is off and the observer coasts on gyros.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import expm
+
+from vision_hover.geometry.rotations import project_to_so3, skew, vee
+
+Array = np.ndarray
+
+
+@dataclass(frozen=True)
+class AttitudeEstimate:
+    """Observer output at time t [s]: R_WB, gyro bias b_hat [rad/s] and the bias-corrected
+    body rate omega_r - b_hat [rad/s] (both in B); ``corrected``: a fresh image measurement
+    is steering the estimate (False while coasting on gyros)."""
+
+    t: float
+    R_WB: Array
+    bias_B: Array
+    omega_B: Array
+    corrected: bool
+
+
+def s_omega(R_meas: Array, R_hat: Array) -> Array:
+    """The feedback term s_omega = S^-1(R_m^T R_hat - R_hat^T R_m), with R_m measuring R."""
+    return vee(R_meas.T @ R_hat - R_hat.T @ R_meas)
+
+
+def lyapunov_V_R(R_true: Array, R_hat: Array, b_true: Array, b_hat: Array, k_b: float) -> float:
+    """V_R = tr(I - R_tilde) + |b_tilde|^2 / (2 k_b), R_tilde = R_hat R^T (Section 6.2.1)."""
+    R_tilde = R_hat @ R_true.T
+    b_tilde = np.asarray(b_hat) - np.asarray(b_true)
+    return float(np.trace(np.eye(3) - R_tilde) + b_tilde @ b_tilde / (2.0 * k_b))
+
+
+class AttitudeObserver:
+    """The observer (6.3)-(6.8); ``update_gyro`` at the gyro rate, ``update_image`` per frame."""
+
+    def __init__(
+        self,
+        k_omega: float,
+        k_b: float,
+        R0_WB: Array | None = None,
+        b0_B: Array | None = None,
+        max_measurement_age_s: float = 0.5,
+    ) -> None:
+        self.k_omega, self.k_b = float(k_omega), float(k_b)
+        self.R_hat = np.eye(3) if R0_WB is None else np.asarray(R0_WB, dtype=float)
+        self.b_hat = np.zeros(3) if b0_B is None else np.asarray(b0_B, dtype=float)
+        self.max_age = float(max_measurement_age_s)
+        self._R_meas: Array | None = None
+        self._t_meas = -np.inf
+        self._t: float | None = None
+        self._omega_corrected = np.zeros(3)
+
+    def update_image(self, t: float, R_meas_WB: Array) -> None:
+        """A new attitude measurement R_m from a frame with a full landmark set, taken at t."""
+        self._R_meas = np.asarray(R_meas_WB, dtype=float)
+        self._t_meas = float(t)
+
+    def drop_image(self) -> None:
+        """Forget the last image measurement (e.g. after a frame with ids in doubt)."""
+        self._R_meas = None
+
+    def update_gyro(self, t: float, omega_r_B: Array) -> AttitudeEstimate:
+        """Integrate the observer from the previous gyro sample to ``t`` with rate omega_r."""
+        omega_r = np.asarray(omega_r_B, dtype=float)
+        corrected = self._R_meas is not None and (t - self._t_meas) <= self.max_age
+        if self._t is not None:
+            dt = float(t - self._t)
+            s = s_omega(self._R_meas, self.R_hat) if corrected else np.zeros(3)
+            omega_hat = omega_r - self.b_hat - self.k_omega * s
+            self.R_hat = project_to_so3(self.R_hat @ expm(skew(omega_hat * dt)))
+            self.b_hat = self.b_hat + self.k_b * s * dt
+            if self._R_meas is not None:  # carry the measurement forward to t with the corrected gyro
+                dt_meas = min(dt, float(t - self._t_meas))
+                self._R_meas = self._R_meas @ expm(skew((omega_r - self.b_hat) * max(dt_meas, 0.0)))
+        self._t = float(t)
+        self._omega_corrected = omega_r - self.b_hat
+        return AttitudeEstimate(float(t), self.R_hat.copy(), self.b_hat.copy(), self._omega_corrected, corrected)

@@ -1,0 +1,56 @@
+"""Image quantities the controllers use: the image of the landmarks' centroid, the
+virtual camera (6.18) and the velocity over height from (6.19) by least squares.
+
+All from undistorted pixels, known landmark coordinates and the attitude estimate;
+frames are the thesis's (L: the vehicle's position with the inertial orientation,
+z down, so the virtual camera looks along +z).
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+Array = np.ndarray
+
+
+def centroid_image(uv: Array, X_I: Array) -> Array:
+    """Pixel image y_bar of the landmarks' centroid (the inertial origin), exact under
+    perspective: the plane-to-image homography H of the four landmarks applied to (0, 0).
+    (The mean of the landmark images is not the image of their centroid.)"""
+    X = np.asarray(X_I, dtype=float)
+    H = cv2.getPerspectiveTransform(X[:, :2].astype(np.float32), np.asarray(uv, dtype=np.float32))
+    h = H @ np.array([0.0, 0.0, 1.0])
+    return h[:2] / h[2]
+
+
+def normalized(uv: Array, K: Array) -> Array:
+    """Normalized image coordinates A^-1 [y; 1] (rows (N, 3), last column 1)."""
+    uv = np.atleast_2d(np.asarray(uv, dtype=float))
+    return np.linalg.solve(K, np.vstack([uv.T, np.ones(len(uv))])).T
+
+
+def virtual_camera(y_n: Array, R_LC: Array) -> Array:
+    """s_i of (6.18): R_LC [y_i; 1] / (u3^T R_LC [y_i; 1]) for normalized rows y_n (N, 3);
+    returns (N, 3) with last column 1, i.e. (x_i/z, y_i/z, 1) of the landmark seen from the camera."""
+    rays = np.atleast_2d(y_n) @ np.asarray(R_LC, dtype=float).T
+    return rays / rays[:, 2:3]
+
+
+def velocity_over_height(s: Array, s_dot: Array) -> Array:
+    """(v_x, v_y, v_z)/z of the vehicle (thesis axes, z the height) from (6.19) by least squares.
+
+    With l_i = x_i - p the landmark seen from the vehicle and s_i = l_i / z, z = l_i,z > 0,
+    the derivative is  s_dot_i,xy = -v_xy / z + s_i,xy v_z / z  (v the vehicle velocity,
+    z-down axes), one pair of equations per landmark.
+    """
+    s = np.atleast_2d(s)[:, :2]
+    s_dot = np.atleast_2d(s_dot)[:, :2]
+    n = len(s)
+    A = np.zeros((2 * n, 3))
+    A[0::2, 0] = -1.0
+    A[1::2, 1] = -1.0
+    A[0::2, 2] = s[:, 0]
+    A[1::2, 2] = s[:, 1]
+    w, *_ = np.linalg.lstsq(A, s_dot.reshape(-1), rcond=None)
+    return w

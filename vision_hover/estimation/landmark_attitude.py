@@ -1,0 +1,51 @@
+"""Camera attitude from the image of four coplanar landmarks: Lemma 24, (6.5), and the
+relation {}^I_C R = {}^I X_bar {}^C X_bar^dagger of Section 6.2.1.
+
+Inputs: undistorted pixel coordinates y_i (N=4, 2), the calibration A = K, and the
+landmark coordinates x_i in the inertial frame (centroid at the origin, in the z = 0
+plane, Assumption 23). Only image coordinates and known quantities are used.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+Array = np.ndarray
+
+
+def _null_vector(M: Array) -> Array:
+    """Unit vector spanning the (numerical) null space of M (the last right singular vector)."""
+    return np.linalg.svd(M)[2][-1]
+
+
+def camera_landmark_directions(uv: Array, K: Array, X_I: Array) -> Array:
+    """The normalized readings {}^C x_bar_i = {}^I_C R^T {}^I x_bar_i of (6.5), as columns (3, N).
+
+    Lemma 24: sigma spans ker Y, rho spans ker [X; 1^T]; then
+    mu {}^I_C R^T X = A^-1 Y D_rho^-1 D_sigma (I - 11^T / N), and sign(mu) = sign(rho_i / sigma_i).
+    """
+    uv = np.asarray(uv, dtype=float)
+    X = np.asarray(X_I, dtype=float).T  # (3, N)
+    n = X.shape[1]
+    Y = np.vstack([uv.T, np.ones(n)])
+    sigma = _null_vector(Y)
+    rho = _null_vector(np.vstack([X, np.ones(n)]))
+    Yn = np.linalg.solve(K, Y)
+    centre = np.eye(n) - np.ones((n, n)) / n
+    M = Yn @ np.diag(sigma / rho) @ centre  # columns: mu {}^I_C R^T x_i
+    sign_mu = np.sign(np.median(rho / sigma))
+    return sign_mu * M / np.linalg.norm(M, axis=0)
+
+
+def _with_cross(V: Array) -> Array:
+    """[v_1 ... v_N, v_1 x v_2]: the extended matrix X_bar of Section 6.2.1."""
+    return np.column_stack([V, np.cross(V[:, 0], V[:, 1])])
+
+
+def camera_attitude(uv: Array, K: Array, X_I: Array) -> Array:
+    """{}^I_C R = {}^I X_bar {}^C X_bar^dagger (Moore-Penrose inverse); exactly a rotation for
+    noise-free measurements, close to one otherwise (not re-projected, as in the thesis)."""
+    X = np.asarray(X_I, dtype=float)
+    I_bar = _with_cross((X / np.linalg.norm(X, axis=1, keepdims=True)).T)
+    C_bar = _with_cross(camera_landmark_directions(uv, K, X))
+    return I_bar @ np.linalg.pinv(C_bar)

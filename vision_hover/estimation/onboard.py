@@ -1,0 +1,102 @@
+"""The onboard estimator of the vision loop: what the Chapter 6 controllers are fed.
+
+It owns the attitude observer (6.3)-(6.9), the image quantities of (6.18)-(6.19) and the
+rate filters, and reads only sensor data: gyro samples, altimeter samples, gimbal encoder
+samples and landmark observations -- never ground truth. The same object serves online
+(inside an episode) and offline (over a recorded dataset).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from vision_hover.camera.gimbal import R_BC, R_BC_thesis
+from vision_hover.camera.profile import CameraProfile
+from vision_hover.estimation.attitude_observer import AttitudeEstimate, AttitudeObserver
+from vision_hover.estimation.image_geometry import centroid_image, normalized, velocity_over_height, virtual_camera
+from vision_hover.estimation.landmark_attitude import camera_attitude
+from vision_hover.estimation.rate_filters import ConstantVelocityKF
+from vision_hover.geometry.frames import world_to_thesis_rotation
+from vision_hover.perception.types import LandmarkObservation
+from vision_hover.world.sensors import AltimeterSample, EncoderSample, GyroSample
+
+Array = np.ndarray
+
+
+@dataclass(frozen=True)
+class ImageState:
+    """Image-derived quantities at time t of the last full-set frame (thesis axes):
+    y_bar_px: centroid image (undistorted px); pos_over_height: (x, y)/z of the vehicle over
+    the centroid; vel_over_height: (v_x, v_y, v_z)/z from (6.19)."""
+
+    t: float
+    y_bar_px: Array
+    pos_over_height: Array
+    vel_over_height: Array
+
+
+@dataclass(frozen=True)
+class FrameResult:
+    """What one frame gave the estimator: the image-only attitude R_m (None without a full set)."""
+
+    R_meas_WB: Array | None
+    image: ImageState | None
+
+
+class OnboardEstimator:
+    """Fuses gyros, altimeter, encoders and landmark observations (sensor data only)."""
+
+    def __init__(
+        self,
+        profile: CameraProfile,
+        landmarks_W: Array,
+        observer: AttitudeObserver,
+        image_filter: ConstantVelocityKF,
+        height_filter: ConstantVelocityKF,
+        plane_altitude: float = 0.0,
+    ) -> None:
+        self.profile = profile
+        self.landmarks_W = np.asarray(landmarks_W, dtype=float)
+        self.observer = observer
+        self.image_filter = image_filter
+        self.height_filter = height_filter
+        self.plane_altitude = plane_altitude
+        self.attitude: AttitudeEstimate | None = None
+        self.image: ImageState | None = None
+        self.height: tuple[float, float] | None = None
+        self.encoders: EncoderSample | None = None
+
+    def update_gyro(self, sample: GyroSample) -> AttitudeEstimate:
+        self.attitude = self.observer.update_gyro(sample.t, sample.omega_B)
+        return self.attitude
+
+    def update_altimeter(self, sample: AltimeterSample) -> tuple[float, float]:
+        """Height z above the landmark plane [m] and its rate [m/s]."""
+        value, rate = self.height_filter.update(sample.t, [sample.altitude - self.plane_altitude])
+        self.height = (float(value[0]), float(rate[0]))
+        return self.height
+
+    def update_encoders(self, sample: EncoderSample) -> None:
+        self.encoders = sample
+
+    def update_frame(self, obs: LandmarkObservation, encoders: EncoderSample) -> FrameResult:
+        """Fuse a frame's landmarks (taken with gimbal angles ``encoders``)."""
+        self.encoders = encoders
+        if not obs.full_set:
+            return FrameResult(None, None)
+        R_WC = camera_attitude(obs.uv, self.profile.K, self.landmarks_W)
+        R_meas = R_WC @ R_BC(encoders.alpha, encoders.beta).T
+        self.observer.update_image(obs.t, R_meas)
+        if self.attitude is None:
+            return FrameResult(R_meas, None)
+        # virtual camera (6.18) with the estimated attitude, thesis axes
+        R_LC = world_to_thesis_rotation(self.attitude.R_WB) @ R_BC_thesis(encoders.alpha, encoders.beta)
+        s = virtual_camera(normalized(obs.uv, self.profile.K), R_LC)
+        y_bar = centroid_image(obs.uv, self.landmarks_W)
+        s_bar = virtual_camera(normalized(y_bar, self.profile.K), R_LC)[0]
+        _, s_dot = self.image_filter.update(obs.t, s[:, :2].reshape(-1))
+        w = velocity_over_height(s, s_dot.reshape(-1, 2))
+        self.image = ImageState(obs.t, y_bar, -s_bar[:2], w)
+        return FrameResult(R_meas, self.image)

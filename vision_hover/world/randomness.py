@@ -1,0 +1,14 @@
+"""Seeded random streams: every source of noise draws from its own generator, derived
+from the scenario seed and a stable stream name, so adding a sensor never changes
+another sensor's draws."""
+
+from __future__ import annotations
+
+import zlib
+
+import numpy as np
+
+
+def rng_for(seed: int, stream: str) -> np.random.Generator:
+    """The generator of stream ``stream`` (e.g. 'gyro', 'camera') under scenario ``seed``."""
+    return np.random.default_rng([int(seed), zlib.crc32(stream.encode("utf-8"))])

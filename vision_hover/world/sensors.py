@@ -1,0 +1,116 @@
+"""Onboard sensors, each sampled at its own rate by the episode, with seeded noise.
+
+Every sample carries the simulation time at which it was taken. Frames: gyro in the
+simulator body frame B (x forward, y left, z up); altitude above the landmark plane
+(z = 0 of W) [m]; gimbal angles (alpha, beta) [rad] of (6.1).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from vision_hover.perception.types import CameraFrame
+
+Array = np.ndarray
+
+
+@dataclass(frozen=True)
+class GyroSample:
+    """omega_r = omega_B + b + noise [rad/s] at time t [s], in B."""
+
+    t: float
+    omega_B: Array
+
+
+@dataclass(frozen=True)
+class AltimeterSample:
+    """Absolute altitude h [m] at time t [s] (pressure-sensor-like: independent of the ground)."""
+
+    t: float
+    altitude: float
+
+
+@dataclass(frozen=True)
+class EncoderSample:
+    """Measured pan and tilt angles [rad] at time t [s]."""
+
+    t: float
+    alpha: float
+    beta: float
+
+
+class RateGyro:
+    """Rate gyros aligned with B: constant unknown bias b plus white noise (sigma per sample)."""
+
+    def __init__(self, bias_B: Array, noise_sigma: float, rng: np.random.Generator) -> None:
+        self.bias_B = np.asarray(bias_B, dtype=float)
+        self.noise_sigma = float(noise_sigma)
+        self._rng = rng
+
+    def sample(self, t: float, omega_B: Array) -> GyroSample:
+        noise = self._rng.normal(0.0, self.noise_sigma, 3) if self.noise_sigma > 0 else np.zeros(3)
+        return GyroSample(t, np.asarray(omega_B, dtype=float) + self.bias_B + noise)
+
+
+class Altimeter:
+    """Absolute altitude with white noise; ``plane_altitude`` is h_0 of Section 6.4.1."""
+
+    def __init__(self, noise_sigma: float, rng: np.random.Generator, plane_altitude: float = 0.0) -> None:
+        self.noise_sigma, self.plane_altitude, self._rng = float(noise_sigma), float(plane_altitude), rng
+
+    def sample(self, t: float, z_W: float) -> AltimeterSample:
+        noise = self._rng.normal(0.0, self.noise_sigma) if self.noise_sigma > 0 else 0.0
+        return AltimeterSample(t, self.plane_altitude + float(z_W) + noise)
+
+
+class GimbalEncoders:
+    """Pan/tilt encoders quantised to ``resolution`` [rad] (0: exact)."""
+
+    def __init__(self, resolution: float) -> None:
+        self.resolution = float(resolution)
+
+    def sample(self, t: float, alpha: float, beta: float) -> EncoderSample:
+        if self.resolution > 0:
+            alpha = round(alpha / self.resolution) * self.resolution
+            beta = round(beta / self.resolution) * self.resolution
+        return EncoderSample(t, float(alpha), float(beta))
+
+
+@dataclass(frozen=True)
+class ImageNoise:
+    """Sensor noise model: Gaussian read noise [grey levels], shot noise gain [grey levels per
+    sqrt(grey level)], optional Gaussian blur sigma [px], and exposure gain (1 = nominal)."""
+
+    read_sigma: float = 0.0
+    shot_gain: float = 0.0
+    blur_sigma: float = 0.0
+    exposure: float = 1.0
+
+
+def apply_image_noise(image: Array, noise: ImageNoise, rng: np.random.Generator) -> Array:
+    """The 8-bit image a real sensor would deliver for the noise-free irradiance ``image``."""
+    img = image.astype(np.float32) * noise.exposure
+    if noise.blur_sigma > 0:
+        img = cv2.GaussianBlur(img, (0, 0), noise.blur_sigma)
+    if noise.shot_gain > 0 or noise.read_sigma > 0:
+        sigma = np.sqrt(noise.read_sigma**2 + noise.shot_gain**2 * np.maximum(img, 0.0))
+        img = img + rng.standard_normal(img.shape, dtype=np.float32) * sigma
+    return np.clip(np.rint(img), 0, 255).astype(np.uint8)
+
+
+class CameraSensor:
+    """Renders a frame from the camera's true pose (any object with ``render(p_WC, R_WC)``),
+    then adds sensor noise."""
+
+    def __init__(self, renderer, noise: ImageNoise, rng: np.random.Generator) -> None:
+        self.renderer, self.noise, self._rng = renderer, noise, rng
+        self._index = 0
+
+    def capture(self, t: float, p_WC: Array, R_WC: Array) -> CameraFrame:
+        image = apply_image_noise(self.renderer.render(p_WC, R_WC), self.noise, self._rng)
+        frame = CameraFrame(t, self._index, image)
+        self._index += 1
+        return frame
