@@ -72,15 +72,6 @@ def make_perception(profile: CameraProfile, board: LandmarkBoard) -> Any:
     return LandmarkPerception(profile, board)
 
 
-def predicted_uv(profile: CameraProfile, uv_prev: Array, R_C1_C0: Array) -> Array:
-    """Undistorted pixels of the previous frame's landmarks rotated into the current camera
-    (pure rotation, depth-free): the gyro-propagated prediction for identification."""
-    rays = np.column_stack([uv_prev, np.ones(len(uv_prev))]) @ np.linalg.inv(profile.K).T
-    rays = rays @ R_C1_C0.T
-    pix = rays @ profile.K.T
-    return pix[:, :2] / pix[:, 2:3]
-
-
 class _System:
     """Everything one episode wires together."""
 
@@ -147,7 +138,6 @@ def run_vision_episode(config: VisionScenario, progress: bool = True, frame_sink
     alt_s = RateSchedule(c.sensors.altimeter.rate_hz)
     cam_s = RateSchedule(sys_.camera_rate)
     command = None
-    last_obs_uv: Array | None = None
     last_R_WC_hat: Array | None = None
     render_s = perception_s = 0.0
     n_frames = 0
@@ -171,9 +161,9 @@ def run_vision_episode(config: VisionScenario, progress: bool = True, frame_sink
                 frame = sys_.camera.capture(t, p_WC, R_WC)
                 r1 = time.perf_counter()
                 prediction = None
-                if last_obs_uv is not None and est.attitude is not None and last_R_WC_hat is not None:
+                if est.attitude is not None and last_R_WC_hat is not None:
                     R_WC_hat = est.attitude.R_WB @ R_BC(enc.alpha, enc.beta)
-                    prediction = predicted_uv(sys_.profile, last_obs_uv, R_WC_hat.T @ last_R_WC_hat)
+                    prediction = sys_.perception.predict(R_WC_hat.T @ last_R_WC_hat)
                 obs = sys_.perception.update(frame, prediction)
                 r2 = time.perf_counter()
                 result = est.update_frame(obs, enc)
@@ -182,8 +172,6 @@ def run_vision_episode(config: VisionScenario, progress: bool = True, frame_sink
                 n_frames += 1
                 if est.attitude is not None:
                     last_R_WC_hat = est.attitude.R_WB @ R_BC(enc.alpha, enc.beta)
-                if obs.full_set:
-                    last_obs_uv = obs.uv
                 true_uv = sys_.true_landmark_pixels()
                 log.record("meas.uv", t, obs.uv.reshape(-1))
                 log.record("meas.valid", t, obs.valid.astype(float))

@@ -46,7 +46,9 @@ class WorldConfig(ConfigModel):
         [(2.0, 1.2), (-1.6, 1.6), (-2.0, -1.4), (1.6, -1.4)],
         description="landmark centres (x, y) in the z = 0 plane, m; centroid must be the origin",
     )
-    landmark_radii: list[float] = Field([0.45, 0.30, 0.30, 0.30], description="disk radius per landmark, m")
+    landmark_radii: list[float] = Field(
+        [0.70, 0.45, 0.45, 0.45], description="disk radius per landmark, m (0 is the anchor)"
+    )
 
     @model_validator(mode="after")
     def _check_pattern(self) -> WorldConfig:
