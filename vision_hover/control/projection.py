@@ -1,0 +1,77 @@
+"""The sufficiently smooth projection operator (3.17), after [CdQD06], corrected.
+
+    Proj(xi, b) = xi - eta1 eta2 / (2 (eps^2 + 2 eps B)^(n+1) B^2) * b,
+    eta1 = (b^T b - B^2)^(n+1) if b^T b > B^2 else 0,
+    eta2 = b^T xi + sqrt((b^T xi)^2 + delta^2).
+
+The thesis prints ``(eps^2 - 2 eps B)`` in the denominator and ``- sqrt`` in eta2.
+With those signs the correction either vanishes when the estimate moves outwards
+(b^T xi > 0) or pushes it outwards for even n, so P1 fails; with the signs above,
+eta1 / (eps^2 + 2 eps B)^(n+1) = 1 exactly on the sphere |b| = B + eps and the
+radial rate there is
+
+    b^T Proj = a - (a + sqrt(a^2 + delta^2)) (B + eps)^2 / (2 B^2) < 0,  a = b^T xi,
+
+for every a, which is P1 (|b(t)| <= B + eps); P2 holds because b~^T b < 0 outside
+|b| > B >= |b_true|, and P3's delta term (B + eps) delta / (2 B^2) is recovered.
+(docs/chapter3.md, deviation D2.)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from vision_hover.control import tracking_autodiff as ad
+from vision_hover.control.tracking_autodiff import Num
+
+Array = np.ndarray
+
+
+@dataclass(frozen=True)
+class SmoothProjection:
+    """Proj(xi, b) of (3.17) for the ball |b| <= B, boundary layer eps, smoothing delta,
+    class C^n. Units: those of the estimated parameter (m/s^2 for b)."""
+
+    B: float
+    eps: float
+    delta: float
+    n: int = 2
+
+    def __post_init__(self) -> None:
+        if self.B <= 0 or self.eps <= 0 or self.delta <= 0 or self.n < 1:
+            raise ValueError("projection needs B > 0, eps > 0, delta > 0 and n >= 1")
+
+    @property
+    def bound(self) -> float:
+        """B + eps: the bound P1 guarantees on |b_hat|."""
+        return self.B + self.eps
+
+    def __call__(self, xi: Num, b: Num) -> Num:
+        bb = ad.dot(b, b)
+        excess = bb - self.B**2
+        if float(ad.real(excess)) <= 0.0:
+            return xi
+        eta1 = excess ** (self.n + 1)
+        a = ad.dot(b, xi)
+        eta2 = a + ad.sqrt(a * a + self.delta**2)
+        denom = 2.0 * (self.eps**2 + 2.0 * self.eps * self.B) ** (self.n + 1) * self.B**2
+        return xi - eta1 * eta2 / denom * b
+
+    def step(self, b: Array, xi: Array, gain: float, dt: float) -> Array:
+        """Integrate b' = gain Proj(xi, b) over ``dt`` with ``xi`` held (explicit Euler
+        sub-steps small enough that one sub-step moves b by at most eps / 50, so the
+        discrete estimate keeps P1 up to rounding)."""
+        b = np.asarray(b, dtype=float)
+        xi = np.asarray(xi, dtype=float)
+        rate_bound = gain * (
+            float(np.linalg.norm(xi)) * (1.0 + (self.bound / self.B) ** 2)
+            + self.bound * self.delta / (2.0 * self.B**2)
+        )  # P3 (corrected form)
+        n_sub = min(10_000, max(1, math.ceil(rate_bound * dt / (self.eps / 50.0))))
+        h = dt / n_sub
+        for _ in range(n_sub):
+            b = b + h * gain * self(xi, b)
+        return b
