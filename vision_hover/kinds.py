@@ -17,6 +17,7 @@ from vision_hover.errors import ScenarioError
 
 KINDS: dict[str, str] = {
     "vision": "vision_hover.episode.vision:VisionEpisode",
+    "se3-landmark": "vision_hover.episode.se3_landmark:SE3LandmarkEpisode",
 }
 
 

@@ -72,6 +72,12 @@ class Controller(Protocol):
 # --------------------------------------------------------------------------- configuration
 
 
+def rotation_from_rpy_deg(rpy_deg: Vec3) -> Array:
+    """R = Rz(yaw) Ry(pitch) Rx(roll) from (roll, pitch, yaw) in degrees (ZYX)."""
+    r, p, y = np.radians(rpy_deg)
+    return Rz(y) @ Ry(p) @ Rx(r)
+
+
 class InitialStateConfig(ConfigModel):
     """Initial state in simulator frames; attitude R_WB = Rz(yaw) Ry(pitch) Rx(roll)."""
 
@@ -82,8 +88,7 @@ class InitialStateConfig(ConfigModel):
 
     def state(self) -> RigidBodyState:
         """The :class:`RigidBodyState` this section describes."""
-        r, p, y = np.radians(self.rpy_deg)
-        R = Rz(y) @ Ry(p) @ Rx(r)
+        R = rotation_from_rpy_deg(self.rpy_deg)
         return RigidBodyState(np.array(self.p_W, float), np.array(self.v_W, float), R, np.array(self.omega_B, float))
 
 

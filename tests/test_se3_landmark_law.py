@@ -1,0 +1,162 @@
+"""Chapter 2 law, pure math: Proposition 3, (2.6)/(2.7), (2.16)-(2.18), Propositions 4 and 6."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from vision_hover.control.se3_landmark import (
+    SE3LandmarkLaw,
+    critical_attitudes,
+    differential,
+    error_from_landmarks,
+    error_function,
+    landmark_outputs,
+    landmark_vectors,
+)
+from vision_hover.geometry.rotations import skew, vee
+
+X = np.array([[5, 0, 0, -5, 0, 0], [0, 2, 0, 0, -2, 0], [0, 0, 3, 0, 0, -3]], dtype=float)  # Section 2.7
+E3 = np.array([0.0, 0.0, 1.0])
+RNG = np.random.default_rng(7)
+
+
+def _target(seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    R_star = Rotation.random(random_state=rng).as_matrix()
+    p_star = rng.normal(0, 1, 3)
+    return R_star, p_star, R_star.T @ (X - p_star[:, None])
+
+
+def _law(Q_star: np.ndarray, R_star: np.ndarray, guard: bool = False) -> SE3LandmarkLaw:
+    return SE3LandmarkLaw(Q_star, R_star.T @ E3, 2.0, 9.81, 5.0, 25.0, 0.5, 0.5, guard_noisy_outputs=guard)
+
+
+def _random_config(rng: np.random.Generator, scale: float = 3.0) -> tuple[np.ndarray, np.ndarray]:
+    return Rotation.random(random_state=rng).as_matrix(), rng.normal(0, scale, 3)
+
+
+def test_proposition_3_vectors() -> None:
+    R_star, p_star, Q_star = _target()
+    a, b = landmark_vectors(Q_star, R_star.T @ E3)
+    assert a.sum() == pytest.approx(1.0) and np.allclose(Q_star @ a, 0.0, atol=1e-12)
+    assert b.sum() == pytest.approx(1.0) and np.allclose(Q_star @ b, R_star.T @ E3, atol=1e-12)
+    # in inertial terms: X a = p*, X b = p* + e3
+    assert np.allclose(X @ a, p_star) and np.allclose(X @ b, p_star + E3)
+
+
+def test_coplanar_landmarks_are_refused() -> None:
+    flat = np.array([[1, 0, -1, 0], [0, 1, 0, -1], [0, 0, 0, 0]], dtype=float)
+    with pytest.raises(ValueError, match="coplanar"):
+        landmark_vectors(flat, E3)
+
+
+def test_landmark_outputs_equal_the_configuration_error() -> None:
+    R_star, _, Q_star = _target(1)
+    a, b = landmark_vectors(Q_star, R_star.T @ E3)
+    M = Q_star @ Q_star.T
+    for _ in range(20):
+        R, p = _random_config(RNG)
+        R_star_, p_star_ = R_star, X @ a  # p* from Proposition 3
+        Q = R.T @ (X - p[:, None])
+        R_e, p_e = R.T @ R_star_, R.T @ (p - p_star_)
+        assert np.allclose(Q, R_e @ Q_star - np.outer(p_e, np.ones(6)))
+        pe, s_rot, down = landmark_outputs(Q, Q_star, a, b)
+        assert np.allclose(pe, p_e)  # (2.16)
+        assert np.allclose(s_rot, vee(R_e @ M - M @ R_e.T))  # (2.17)
+        assert np.allclose(down, R_e @ R_star.T @ E3) and np.allclose(down, R.T @ E3)  # (2.18)
+        assert error_from_landmarks(Q, Q_star, a) == pytest.approx(error_function(R_e, p_e, M, 6))
+
+
+def test_differential_2_7_matches_finite_differences() -> None:
+    """d/dt e(q_e) = <de, (omega, v)> along the error kinematics R_e' = -S(w) R_e, p_e' = v - S(w) p_e."""
+    _, _, Q_star = _target(2)
+    M = Q_star @ Q_star.T
+    h = 1e-6
+    for _ in range(10):
+        R_e, p_e = _random_config(RNG, 2.0)
+        w, v = RNG.normal(size=3), RNG.normal(size=3)
+        R_e2 = Rotation.from_rotvec(-w * h).as_matrix() @ R_e
+        p_e2 = p_e + h * (v - skew(w) @ p_e)
+        fd = (error_function(R_e2, p_e2, M, 6) - error_function(R_e, p_e, M, 6)) / h
+        d_tau, d_f = differential(R_e, p_e, M, 6)
+        assert fd == pytest.approx(d_tau @ w + d_f @ v, rel=1e-4, abs=1e-5)
+
+
+def test_proposition_4_bounds_and_their_tightness() -> None:
+    _, _, Q_star = _target(3)
+    M = Q_star @ Q_star.T
+    lam = np.sort(np.linalg.eigvalsh(M))[::-1]
+    taus, forces = [], []
+    for _ in range(3000):
+        R_e, _ = _random_config(RNG)
+        p_e = RNG.normal(size=3) * 10.0 ** RNG.uniform(-2, 4)
+        d_tau, d_f = differential(R_e, p_e, M, 6)
+        taus.append(np.linalg.norm(d_tau))
+        forces.append(np.linalg.norm(d_f))
+    assert max(taus) <= lam[0] + lam[1] + 1e-9
+    assert max(forces) < 6 / 2  # the exact supremum n/2 (Proposition 4 prints n)
+    assert max(forces) > 0.99 * 6 / 2 and max(taus) > 0.9 * (lam[0] + lam[1])  # both bounds are tight
+
+
+def test_target_at_rest_is_pure_gravity_compensation() -> None:
+    R_star, _p_star, Q_star = _target(4)
+    law = _law(Q_star, R_star)
+    u_tau, u_f = law.control(Q_star, np.zeros(3), np.zeros(3))
+    assert np.allclose(u_tau, 0.0, atol=1e-12)
+    assert np.allclose(u_f, -2.0 * 9.81 * R_star.T @ E3)  # cancels the weight m g R^T e3 (z down)
+
+
+def test_law_is_minus_the_scaled_gradient_plus_damping() -> None:
+    R_star, p_star, Q_star = _target(5)
+    law = _law(Q_star, R_star)
+    M = law.M_star
+    R, p = _random_config(RNG)
+    R_e, p_e = R.T @ R_star, R.T @ (p - p_star)
+    Q = R.T @ (X - p[:, None])
+    u_tau, u_f = law.control(Q, np.zeros(3), np.zeros(3))
+    d_tau, d_f = differential(R_e, p_e, M, 6)
+    assert np.allclose(u_tau, -law.k_tau * law.delta_tau / law.m_tau * d_tau)
+    assert np.allclose(u_f, -law.k_f * law.delta_f / law.m_f * d_f - 2.0 * 9.81 * R.T @ E3)
+
+
+@pytest.mark.parametrize("speed", [0.0, 1.0, 100.0, 1e6])
+def test_proposition_6_bounds_hold_without_the_guard(speed: float) -> None:
+    R_star, _, Q_star = _target(6)
+    law = _law(Q_star, R_star, guard=False)
+    for _ in range(300):
+        R, p = _random_config(RNG, 50.0)
+        Q = R.T @ (X - p[:, None])
+        u_tau, u_f = law.control(Q, RNG.normal(size=3) * speed, RNG.normal(size=3) * speed)
+        assert np.linalg.norm(u_tau) < law.M_tau and np.linalg.norm(u_f) < law.M_f
+
+
+def test_noise_guard_keeps_the_bounds_and_is_idle_for_exact_landmarks() -> None:
+    R_star, _, Q_star = _target(7)
+    law = _law(Q_star, R_star, guard=True)
+    raw = _law(Q_star, R_star, guard=False)
+    unguarded_over = 0
+    for _ in range(500):
+        R, p = _random_config(RNG, 5.0)
+        w, v = RNG.normal(size=3) * 5, RNG.normal(size=3) * 5
+        Q = R.T @ (X - p[:, None])
+        assert not law.control_with_guard(Q, w, v)[2]
+        assert np.allclose(law.control(Q, w, v), raw.control(Q, w, v))
+        Qn = Q + RNG.normal(0, 1.0, Q.shape)
+        u_tau, u_f = law.control(Qn, w, v)
+        assert np.linalg.norm(u_tau) < law.M_tau and np.linalg.norm(u_f) < law.M_f
+        unguarded_over += np.linalg.norm(raw.control(Qn, w, v)[1]) >= raw.M_f
+    assert unguarded_over > 0  # noisy landmarks do break the printed law's bound: the guard is needed
+
+
+def test_remark_10_critical_points() -> None:
+    _, _, Q_star = _target(8)
+    M = Q_star @ Q_star.T
+    Rc = critical_attitudes(M)
+    for R in Rc:
+        assert np.allclose(R @ R.T, np.eye(3)) and np.linalg.det(R) == pytest.approx(1.0)
+        d_tau, d_f = differential(R, np.zeros(3), M, 6)
+        assert np.allclose(d_tau, 0.0, atol=1e-9) and np.allclose(d_f, 0.0)
+    values = sorted(error_function(R, np.zeros(3), M, 6) for R in Rc)
+    assert values[0] == pytest.approx(0.0, abs=1e-9) and len(set(np.round(values, 6))) == 4

@@ -1,0 +1,218 @@
+"""Landmark-based almost-global stabilization on SE(3) with bounded actuation (Chapter 2).
+
+All quantities are in the **thesis frames** of Chapter 2 (inertial z down, gravity +g e3):
+R = {}^I_B R, body velocities (omega, v) in B. Landmarks: X (3, n) in I; body
+coordinates Q = R^T (X - p 1^T), desired Q* = R*^T (X - p* 1^T). Error configuration
+R_e = R^T R*, p_e = R^T (p - p*), so that Q = R_e Q* - p_e 1^T.
+
+Implemented:
+
+- Proposition 3: vectors a, b with 1^T a = 1, Q* a = 0 and 1^T b = 1, Q* b = R*^T e3;
+- the error function (2.6) / its scaled form (2.13) and its differential (2.7);
+- the landmark outputs (2.16)-(2.18): p_e = -Q a,
+  S^{-1}(R_e Q*Q*^T - Q*Q*^T R_e^T) = S^{-1}(Q Q*^T - Q* Q^T) - S(Q* 1) Q a,
+  R_e R*^T e3 = Q (I_n - a 1^T) b;
+- the bounded law (2.15) with the dissipative map (2.14), Psi_f taking **v** (the printed
+  (2.14) has Psi_f(omega), a typo) and the gravity term -m g R_e R*^T e3 of (2.9);
+- a guard for noisy landmarks: Proposition 6 uses ||R_e R*^T e3|| = 1 and the bound of
+  (2.17), which hold for exact Q only; with noisy Q the computed (2.18) direction is not unit
+  and ||u_f|| can exceed M_f. The guard clips the total just inside the bounds; it is inactive
+  for exact landmarks (tested) and rarely active with sigma = 0.3 m (counted in the metrics).
+  Normalizing (2.18) instead would bias the hover force by about m g sigma'^2 (docs/chapter2.md).
+
+Bounds (Proposition 6): ||u_tau|| < M_tau and ||u_f|| < M_f, with delta_tau = M_tau,
+delta_f = M_f - m g, m_tau = lambda_1 + lambda_2 of Q*Q*^T (Proposition 4) and m_f = n/2:
+the force part of (2.7) is n (2 + r) r / (2 (1 + r)^2) = (n/2)(1 - 1/(1+r)^2) < n/2 for
+r = ||p_e||, so n/2 is its exact supremum (Proposition 4's n is a factor 2 loose, see
+docs/chapter2.md).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from vision_hover.geometry.rotations import skew, vee
+
+Array = np.ndarray
+E3 = np.array([0.0, 0.0, 1.0])
+
+
+def landmark_vectors(Q_star: Array, down_D: Array) -> tuple[Array, Array]:
+    """Proposition 3: minimum-norm a, b (n,) with 1^T a = 1, Q* a = 0, 1^T b = 1, Q* b = down_D.
+
+    ``Q_star`` (3, n): desired body coordinates of the landmarks; ``down_D`` = R*^T e3, the
+    gravity direction in the desired body frame. Needs non-coplanar landmarks (Assumption 1).
+    """
+    Q_star = np.asarray(Q_star, dtype=float)
+    n = Q_star.shape[1]
+    A = np.vstack([Q_star, np.ones((1, n))])
+    if np.linalg.matrix_rank(A) < 4:
+        raise ValueError("the landmarks are coplanar (Assumption 1 of Chapter 2 fails)")
+    pinv = np.linalg.pinv(A)
+    a = pinv @ np.array([0.0, 0.0, 0.0, 1.0])
+    b = pinv @ np.concatenate([np.asarray(down_D, dtype=float), [1.0]])
+    return a, b
+
+
+def phi(x: Array | float) -> Array:
+    """Phi(x) = x / (1 + sqrt(x)) of (2.6), x >= 0."""
+    return x / (1.0 + np.sqrt(x))
+
+
+def position_gradient_gain(r: float) -> float:
+    """(2 + r) / (2 (1 + r)^2) = Phi'(r^2): the factor of p_e in the force part of (2.7) (without n)."""
+    return (2.0 + r) / (2.0 * (1.0 + r) ** 2)
+
+
+def error_function(R_e: Array, p_e: Array, M_star: Array, n: int) -> float:
+    """Unscaled error e(q_e) of (2.6): n/2 Phi(||p_e||^2) + tr((I - R_e) Q*Q*^T)."""
+    return float(n / 2.0 * phi(float(p_e @ p_e)) + np.trace((np.eye(3) - R_e) @ M_star))
+
+
+def error_from_landmarks(Q: Array, Q_star: Array, a: Array) -> float:
+    """e(Q), the landmark form of (2.6) (Section 2.4; the printed I_3 in it is I_n)."""
+    n = Q.shape[1]
+    P = np.eye(n) - np.outer(a, np.ones(n))
+    D = (Q - Q_star) @ P
+    pa = Q @ a
+    return float(n / 2.0 * phi(float(pa @ pa)) + np.trace(D.T @ D) / 2.0)
+
+
+def differential(R_e: Array, p_e: Array, M_star: Array, n: int) -> tuple[Array, Array]:
+    """(T_e L_q)^* de(q_e) of (2.7): (torque part, force part), body frame."""
+    r = float(np.linalg.norm(p_e))
+    d_tau = -vee(R_e @ M_star - M_star @ R_e.T)
+    return d_tau, n * position_gradient_gain(r) * np.asarray(p_e, dtype=float)
+
+
+def landmark_outputs(Q: Array, Q_star: Array, a: Array, b: Array) -> tuple[Array, Array, Array]:
+    """(2.16)-(2.18) from measured Q (3, n): p_e, S^{-1}(R_e M* - M* R_e^T) and R_e R*^T e3."""
+    p_e = -Q @ a  # (2.16)
+    s_rot = vee(Q @ Q_star.T - Q_star @ Q.T) - skew(Q_star.sum(axis=1)) @ (Q @ a)  # (2.17)
+    n = Q.shape[1]
+    down_B = Q @ (np.eye(n) - np.outer(a, np.ones(n))) @ b  # (2.18) without -m g
+    return p_e, s_rot, down_B
+
+
+def clip_inside(u: Array, bound: float, margin: float = 1e-6) -> tuple[Array, bool]:
+    """``u`` scaled to norm bound (1 - margin) if ||u|| >= bound; returns (u, whether it was clipped)."""
+    nu = float(np.linalg.norm(u))
+    if nu < bound:
+        return u, False
+    return u * (bound * (1.0 - margin) / nu), True
+
+
+def psi(K: Array, x: Array) -> Array:
+    """Bounded dissipative map K x / (1 + ||K x||) of Section 2.5.2; norm < 1."""
+    y = K @ x
+    return y / (1.0 + np.linalg.norm(y))
+
+
+@dataclass(frozen=True)
+class SE3LandmarkLaw:
+    """The bounded landmark-based law (2.15) for one target and one landmark set.
+
+    Q_star (3, n): desired body landmark coordinates; down_D = R*^T e3; mass [kg], gravity [m/s^2];
+    M_tau [N m], M_f [N]: actuation bounds (need M_f > m g, (2.12)); k_tau, k_f in (0, 1);
+    Kd_tau, Kd_f (3, 3) positive definite damping matrices of Psi_tau, Psi_f;
+    guard_noisy_outputs: clip (u_tau, u_f) just inside the bounds (:func:`clip_inside`); never active
+    for exact landmarks, where Proposition 6 already holds.
+    """
+
+    Q_star: Array
+    down_D: Array
+    mass: float
+    gravity: float
+    M_tau: float
+    M_f: float
+    k_tau: float = 0.5
+    k_f: float = 0.5
+    Kd_tau: Array = field(default_factory=lambda: np.eye(3))
+    Kd_f: Array = field(default_factory=lambda: np.eye(3))
+    guard_noisy_outputs: bool = True
+    a: Array = field(init=False, repr=False)
+    b: Array = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if not (0 < self.k_tau < 1 and 0 < self.k_f < 1):
+            raise ValueError("k_tau and k_f must lie in (0, 1) (Section 2.5.3)")
+        if self.M_f <= self.mass * self.gravity:
+            raise ValueError(f"M_f = {self.M_f} N must exceed m g = {self.mass * self.gravity:.3f} N, (2.12)")
+        if self.M_tau <= 0:
+            raise ValueError("M_tau must be positive, (2.11)")
+        a, b = landmark_vectors(self.Q_star, self.down_D)
+        object.__setattr__(self, "a", a)
+        object.__setattr__(self, "b", b)
+
+    @property
+    def n(self) -> int:
+        """Number of landmarks."""
+        return int(self.Q_star.shape[1])
+
+    @property
+    def M_star(self) -> Array:
+        """Q* Q*^T."""
+        return self.Q_star @ self.Q_star.T
+
+    @property
+    def delta_tau(self) -> float:
+        """delta_tau = M_tau (no potential torque)."""
+        return float(self.M_tau)
+
+    @property
+    def delta_f(self) -> float:
+        """delta_f = M_f - m g."""
+        return float(self.M_f - self.mass * self.gravity)
+
+    @property
+    def m_tau(self) -> float:
+        """Bound on the torque norm of (2.7): lambda_1 + lambda_2 of Q*Q*^T (Proposition 4)."""
+        lam = np.sort(np.linalg.eigvalsh(self.M_star))[::-1]
+        return float(lam[0] + lam[1])
+
+    @property
+    def m_f(self) -> float:
+        """Bound on the force norm of (2.7): its supremum n/2 (module docstring)."""
+        return self.n / 2.0
+
+    def scaled_error(self, R_e: Array, p_e: Array) -> float:
+        """e_m(q_e) of (2.13)."""
+        pos = self.n * self.k_f * self.delta_f / (2.0 * self.m_f) * phi(float(p_e @ p_e))
+        rot = self.k_tau * self.delta_tau / self.m_tau * np.trace((np.eye(3) - R_e) @ self.M_star)
+        return float(pos + rot)
+
+    def energy(self, R_e: Array, p_e: Array, omega: Array, v: Array, J: Array) -> float:
+        """Total energy W of (2.19): e_m + (omega^T J omega + m v^T v) / 2."""
+        kin = 0.5 * (omega @ J @ omega + self.mass * v @ v)
+        return self.scaled_error(R_e, p_e) + float(kin)
+
+    def control(self, Q: Array, omega: Array, v: Array) -> tuple[Array, Array]:
+        """(u_tau [N m], u_f [N]) of (2.15) from landmarks Q (3, n) and body velocities (omega, v)."""
+        u_tau, u_f, _ = self.control_with_guard(Q, omega, v)
+        return u_tau, u_f
+
+    def control_with_guard(self, Q: Array, omega: Array, v: Array) -> tuple[Array, Array, bool]:
+        """As :meth:`control`, also telling whether the noise guard clipped this command."""
+        p_e, s_rot, down_B = landmark_outputs(np.asarray(Q, dtype=float), self.Q_star, self.a, self.b)
+        r = float(np.linalg.norm(p_e))
+        u_tau = self.k_tau * self.delta_tau / self.m_tau * s_rot - (1.0 - self.k_tau) * self.delta_tau * psi(
+            self.Kd_tau, omega
+        )
+        u_f = (
+            -self.n * self.k_f * self.delta_f / self.m_f * position_gradient_gain(r) * p_e
+            - self.mass * self.gravity * down_B
+            - (1.0 - self.k_f) * self.delta_f * psi(self.Kd_f, v)
+        )
+        if not self.guard_noisy_outputs:
+            return u_tau, u_f, False
+        u_tau, clipped_tau = clip_inside(u_tau, self.M_tau)
+        u_f, clipped_f = clip_inside(u_f, self.M_f)
+        return u_tau, u_f, clipped_tau or clipped_f
+
+
+def critical_attitudes(M_star: Array) -> list[Array]:
+    """The attitude errors R_c of the critical points of (2.6) (Remark 10): I and I + 2 S(v_i)^2."""
+    _, V = np.linalg.eigh(M_star)
+    return [np.eye(3)] + [np.eye(3) + 2.0 * skew(V[:, i]) @ skew(V[:, i]) for i in range(3)]

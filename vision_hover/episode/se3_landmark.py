@@ -1,0 +1,248 @@
+"""Episode kind ``se3-landmark``: Chapter 2's bounded landmark-based SE(3) stabilization (Section 2.7).
+
+A fully actuated rigid body (PyBullet or the numpy model) with arbitrary body force and
+torque and the quadratic drag of Section 2.7 is driven by the law (2.15), written in the
+landmark outputs (2.16)-(2.18). The controller reads the mocap sample (pose and velocities)
+and a landmark sensor derived from it: Q = R^T (X - p 1^T) + N(0, sigma^2) per coordinate
+(sigma = 0.3 m in the noisy variant of Section 2.7).
+
+Frames: scenario values are in the simulator world W (z up); the law runs in Chapter 2's
+frames (z down) and :class:`SE3LandmarkAgent` converts at its boundary with
+:mod:`vision_hover.geometry.frames`. The printed landmark set X of Section 2.7 is symmetric
+under F = diag(1, -1, -1), so it reads the same in W and in the thesis frame.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pydantic import Field, field_validator, model_validator
+
+from vision_hover.config import ConfigModel
+from vision_hover.control.actuation import Actuation
+from vision_hover.control.se3_landmark import SE3LandmarkLaw, landmark_outputs
+from vision_hover.episode import truth_fed_metrics as tm
+from vision_hover.episode import truth_fed_plots as tp
+from vision_hover.episode.base import EpisodeResult
+from vision_hover.episode.truth_fed import TruthFedScenario, rotation_from_rpy_deg, run_truth_fed, seeded_rng
+from vision_hover.geometry.frames import F_THESIS_FROM_WORLD as F
+from vision_hover.geometry.frames import world_to_thesis_rotation
+from vision_hover.geometry.rotations import angle_between
+from vision_hover.world.mocap_types import MocapSample
+from vision_hover.world.rigid_body import RigidBodyState
+
+Array = np.ndarray
+Vec3 = tuple[float, float, float]
+
+SECTION_2_7_LANDMARKS: list[Vec3] = [(5, 0, 0), (0, 2, 0), (0, 0, 3), (-5, 0, 0), (0, -2, 0), (0, 0, -3)]
+
+
+class TargetConfig(ConfigModel):
+    """Desired configuration q* in W: position [m] and attitude (roll, pitch, yaw ZYX) [deg]."""
+
+    p_W: Vec3 = (0.0, 0.0, 0.0)
+    rpy_deg: Vec3 = (0.0, 0.0, 0.0)
+
+
+class SE3ControllerConfig(ConfigModel):
+    """Gains and bounds of (2.15)."""
+
+    rate_hz: float = Field(240.0, gt=0, description="controller update rate, Hz")
+    max_force_n: float = Field(25.0, gt=0, description="M_f, N (Section 2.7: 25)")
+    max_torque_nm: float = Field(5.0, gt=0, description="M_tau, N m (Section 2.7: 5)")
+    k_tau: float = Field(0.5, gt=0, lt=1, description="share of delta_tau for potential shaping, (2.13)")
+    k_f: float = Field(0.5, gt=0, lt=1, description="share of delta_f for potential shaping, (2.13)")
+    kd_tau: Vec3 = Field((1.0, 1.0, 1.0), description="diag(K_d_tau) of Psi_tau, s")
+    kd_f: Vec3 = Field((1.0, 1.0, 1.0), description="diag(K_d_f) of Psi_f, s/m")
+
+
+class SE3MetricsConfig(ConfigModel):
+    """How the figures in metrics.json are computed."""
+
+    steady_state_start_s: float = Field(30.0, ge=0, description="start of the steady-state window, s")
+    converged_position_m: float = Field(0.05, gt=0, description="position error that counts as converged, m")
+    converged_attitude_deg: float = Field(2.0, gt=0, description="attitude error that counts as converged, deg")
+
+
+class Config(TruthFedScenario):
+    """Scenario of kind ``se3-landmark``."""
+
+    landmarks_W: list[Vec3] = Field(SECTION_2_7_LANDMARKS, min_length=4, description="landmarks X in W, m")
+    landmark_noise_sigma_m: float = Field(0.0, ge=0, description="noise std on each landmark coordinate, m")
+    target: TargetConfig = TargetConfig()
+    controller: SE3ControllerConfig = SE3ControllerConfig()
+    metrics: SE3MetricsConfig = SE3MetricsConfig()
+
+    @field_validator("landmarks_W")
+    @classmethod
+    def _not_coplanar(cls, v: list[Vec3]) -> list[Vec3]:
+        X = np.array(v, dtype=float)
+        if np.linalg.matrix_rank(X[1:] - X[0]) < 3:
+            raise ValueError("landmarks must not be coplanar (Assumption 1)")
+        return v
+
+    @model_validator(mode="after")
+    def _window_inside_run(self) -> Config:
+        if self.metrics.steady_state_start_s >= self.duration:
+            raise ValueError(
+                f"metrics.steady_state_start_s = {self.metrics.steady_state_start_s} s must be below "
+                f"duration = {self.duration} s"
+            )
+        return self
+
+
+def build_law(config: Config) -> tuple[SE3LandmarkLaw, Array]:
+    """The law (2.15) for the scenario's target, in thesis frames, and the landmarks X_T (3, n)."""
+    X_T = F @ np.array(config.landmarks_W, dtype=float).T
+    R_star_T = world_to_thesis_rotation(rotation_from_rpy_deg(config.target.rpy_deg))
+    p_star_T = F @ np.array(config.target.p_W, dtype=float)
+    Q_star = R_star_T.T @ (X_T - p_star_T[:, None])
+    c, pl = config.controller, config.plant
+    law = SE3LandmarkLaw(
+        Q_star=Q_star,
+        down_D=R_star_T.T @ np.array([0.0, 0.0, 1.0]),
+        mass=pl.mass_kg,
+        gravity=pl.gravity,
+        M_tau=c.max_torque_nm,
+        M_f=c.max_force_n,
+        k_tau=c.k_tau,
+        k_f=c.k_f,
+        Kd_tau=np.diag(c.kd_tau),
+        Kd_f=np.diag(c.kd_f),
+    )
+    return law, X_T
+
+
+class SE3LandmarkAgent:
+    """Controller protocol object: mocap sample -> landmark sensor -> (2.15) -> simulator command.
+
+    Inputs (simulator frames): the :class:`MocapSample`. Output: :class:`Actuation` with body
+    force f_B = F u_f [N] and torque n_B = F u_tau [N m]. The landmark noise draws from ``rng``.
+    """
+
+    def __init__(self, law: SE3LandmarkLaw, X_T: Array, rate_hz: float, noise_sigma_m: float, rng: np.random.Generator):
+        self.law, self.X_T, self.rate_hz = law, X_T, rate_hz
+        self.noise_sigma_m, self.rng = noise_sigma_m, rng
+        self._signals: dict[str, Array] = {}
+
+    def measure_landmarks(self, sample: MocapSample) -> Array:
+        """Q (3, n): landmark coordinates in the thesis body frame, with the sensor noise."""
+        R_T = world_to_thesis_rotation(sample.R_WB)
+        Q = R_T.T @ (self.X_T - (F @ sample.p_W)[:, None])
+        if self.noise_sigma_m > 0:
+            Q = Q + self.rng.normal(0.0, self.noise_sigma_m, Q.shape)
+        return Q
+
+    def update(self, sample: MocapSample) -> Actuation:
+        """One update of (2.15)."""
+        Q = self.measure_landmarks(sample)
+        omega = F @ sample.omega_B
+        v = F @ (sample.R_WB.T @ sample.v_W)  # body velocity, thesis body frame
+        u_tau, u_f, guarded = self.law.control_with_guard(Q, omega, v)
+        p_e, _, _ = landmark_outputs(Q, self.law.Q_star, self.law.a, self.law.b)
+        self._signals = {
+            "u_tau": u_tau,
+            "u_f": u_f,
+            "u_tau_norm": np.array(np.linalg.norm(u_tau)),
+            "u_f_norm": np.array(np.linalg.norm(u_f)),
+            "p_e_landmarks": p_e,
+            "guard_active": np.array(float(guarded)),
+        }
+        return Actuation(F @ u_f, F @ u_tau)
+
+    def log_signals(self) -> dict[str, Array]:
+        """Per update: u_tau, u_f (thesis body frame) and their norms, p_e from (2.16), guard_active (0/1)."""
+        return self._signals
+
+
+def truth_errors(config: Config, t: Array, p_W: Array, R_WB: Array) -> tuple[Array, Array]:
+    """Position error ||p - p*|| [m] and attitude error angle of R_e [deg] along a logged run."""
+    p_star = np.array(config.target.p_W, dtype=float)
+    R_star = rotation_from_rpy_deg(config.target.rpy_deg)
+    return np.linalg.norm(p_W - p_star, axis=1), np.degrees(angle_between(R_WB, R_star[None]))
+
+
+def run(
+    config: Config, out_dir: Path | None, progress: bool = True, initial: RigidBodyState | None = None, **_: Any
+) -> EpisodeResult:
+    """Run the scenario; write plots into ``out_dir`` (None: no plots)."""
+    law, X_T = build_law(config)
+    agent = SE3LandmarkAgent(
+        law, X_T, config.controller.rate_hz, config.landmark_noise_sigma_m, seeded_rng(config.seed, "landmarks")
+    )
+    res = run_truth_fed(config, agent, progress=progress, initial=initial)
+    log = res.log
+    t, p = log.get("truth.p_W")
+    _, R = log.get("truth.R_WB")
+    e_p, e_R = truth_errors(config, t, p, R)
+    for i, ti in enumerate(t):
+        log.record("eval.position_error_m", ti, e_p[i])
+        log.record("eval.attitude_error_deg", ti, e_R[i])
+    tc, u_tau_n = log.get("ctrl.u_tau_norm")
+    _, u_f_n = log.get("ctrl.u_f_norm")
+    c, m = config.controller, config.metrics
+    window = tm.steady_state_window(config.duration, m.steady_state_start_s)
+    conv = max(
+        tm.convergence_time_s(t, e_p, m.converged_position_m), tm.convergence_time_s(t, e_R, m.converged_attitude_deg)
+    )
+    violations = tm.bound_violations(u_tau_n, c.max_torque_nm) + tm.bound_violations(u_f_n, c.max_force_n)
+    metrics: dict[str, Any] = {
+        "position_error_final_m": float(e_p[-1]),
+        "attitude_error_final_deg": float(e_R[-1]),
+        "position_error_rms_m": tm.position_error_rms_m(t, e_p, window),
+        "position_error_max_m": tm.position_error_max_m(t, e_p, window),
+        "attitude_error_rms_deg": tm.position_error_rms_m(t, e_R, window),
+        "steady_state_window_s": list(window),
+        "convergence_time_s": conv,
+        "convergence_thresholds": {"position_m": m.converged_position_m, "attitude_deg": m.converged_attitude_deg},
+        "bound_violations": violations,
+        "noise_guard_active_updates": int(np.sum(log.get("ctrl.guard_active")[1])),
+        "max_torque_norm_nm": float(np.max(u_tau_n)),
+        "max_force_norm_n": float(np.max(u_f_n)),
+        "torque_bound_nm": c.max_torque_nm,
+        "force_bound_n": c.max_force_n,
+        "real_time_factor": res.real_time_factor,
+        "plant_engine": config.plant.engine,
+    }
+    figures: list[Path] = []
+    if out_dir is not None:
+        _, u_tau = log.get("ctrl.u_tau")
+        _, u_f = log.get("ctrl.u_f")
+        figures = [
+            tp.plot_errors(out_dir / "attitude_error.png", t, {"angle(R_e)": e_R}, "deg", "Attitude error (Fig. 2.2)"),
+            tp.plot_errors(out_dir / "position_error.png", t, {"||p - p*||": e_p}, "m", "Position error (Fig. 2.3)"),
+            tp.plot_actuations(
+                out_dir / "torque.png",
+                tc,
+                {"u_tau": u_tau, "||u_tau||": u_tau_n},
+                {"M_tau": c.max_torque_nm},
+                "N m",
+                "Torque actuation (Fig. 2.4)",
+            ),
+            tp.plot_actuations(
+                out_dir / "force.png",
+                tc,
+                {"u_f": u_f, "||u_f||": u_f_n},
+                {"M_f": c.max_force_n},
+                "N",
+                "Force actuation (Fig. 2.5)",
+            ),
+            tp.plot_trajectory_3d(
+                out_dir / "trajectory.png", p, np.array(config.target.p_W), "Trajectory", ("body", "target")
+            ),
+        ]
+    summary = [
+        f"final position error {e_p[-1]:.4f} m, attitude error {e_R[-1]:.3f} deg; converged at {conv:.2f} s",
+        f"max ||u_tau|| {np.max(u_tau_n):.3f} < {c.max_torque_nm} N m, max ||u_f|| {np.max(u_f_n):.3f} < "
+        f"{c.max_force_n} N; bound violations {violations}; real-time factor {res.real_time_factor:.1f}",
+    ]
+    return EpisodeResult(metrics, log, summary, figures)
+
+
+class SE3LandmarkEpisode:
+    """Registry entry (:mod:`vision_hover.kinds`)."""
+
+    Config = Config
+    run = staticmethod(run)
