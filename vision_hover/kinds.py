@@ -18,6 +18,7 @@ from vision_hover.errors import ScenarioError
 KINDS: dict[str, str] = {
     "vision": "vision_hover.episode.vision:VisionEpisode",
     "se3-landmark": "vision_hover.episode.se3_landmark:SE3LandmarkEpisode",
+    "double-integrator": "vision_hover.episode.double_integrator:DoubleIntegratorEpisode",
 }
 
 

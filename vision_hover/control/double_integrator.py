@@ -1,0 +1,194 @@
+"""Bounded control laws for the double integrator x1' = x2, x2' = u, with their Lyapunov functions.
+
+Two reusable pieces, both elementwise on numpy arrays (one double integrator per component):
+
+- :class:`SaturatedPD` -- Appendix A.1: u = -sigma(k1 x1 + k2 x2), |u| <= sigma_max, with the
+  strict Lyapunov function V = 1/2 y^T P y + int_0^s sigma, y = (sigma(s), x2), s = k1 x1 + k2 x2,
+  and V' = y^T Q y.  Two printed typos are corrected (docs/chapter2.md, App. A): (A.1) needs the
+  minus sign (with k1, k2 > 0, u = +sigma(s) is positive feedback; the printed P and Q are those
+  of u = -sigma(s)), and the weight must satisfy 0 < a < k2^2 / k1, not a > k2^2 / k1 (det P =
+  a k1 (1 - a k1 / k2^2) > 0 and Q11 < 0 where sigma' -> 0 both need a < k2^2 / k1).
+- :class:`NestedDI` -- Proposition 13, (3.8): with z = x2 + sigma(x1),
+  u = -[z / (Omega(x2) + Omega(sigma(x1)))] (rho(z) + sigma(x1)) / Omega'(x2) - sigma'(x1) x2 / Omega'(x2),
+  V = phi(x1) + 1/2 (Omega(x2) + Omega(sigma(x1)))^2, V' = -sigma(x1)^2 - z rho(z) exactly.
+  The printed second term of (3.8) has ``+``; differentiating V gives ``-`` (it must cancel
+  Omega'(sigma) sigma'(x1) x2 (Omega(x2) + Omega(sigma)), and Omega'(sigma) = 1 since |sigma| < 2 sigma_max).
+  The quotient z / (Omega(x2) + Omega(sigma)) is in (0, 1] for an odd Omega with Omega' >= 1, so
+  |u| <= (rho_max + sigma_max + sigma'_max |x2|) / Omega'(x2), the bound of Proposition 13.
+
+Saturations are objects with ``__call__``, ``d1`` (derivative), ``integral`` (int_0^s) and bound
+``M``, e.g. :class:`vision_hover.control.tracking_sigmoid.AlgebraicSigmoid`
+(M r s / sqrt(1 + r^2 s^2): sigma_max = M, sigma'_max = M r).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from vision_hover.control.tracking_sigmoid import AlgebraicSigmoid
+
+Array = np.ndarray
+
+
+class Saturation(Protocol):
+    """A C^2 odd saturation with |s(x)| < M, derivative ``d1`` and integral from 0."""
+
+    M: float
+
+    def __call__(self, s: Array) -> Array: ...
+
+    def d1(self, s: Array) -> Array: ...
+
+    def integral(self, s: Array) -> Array: ...
+
+
+def max_slope(sat: Saturation) -> float:
+    """sup |sat'|: for the algebraic sigmoid, M r at 0; otherwise sat'(0) (odd, bell-shaped slope)."""
+    return float(sat.d1(np.array(0.0)))
+
+
+# --------------------------------------------------------------------------- Appendix A.1
+
+
+@dataclass(frozen=True)
+class SaturatedPD:
+    """u = -sigma(k1 x1 + k2 x2) (A.1, sign corrected); |u| < sigma.M.
+
+    k1 [1/s^2], k2 [1/s] > 0; ``a`` in (0, k2^2 / k1) weights the Lyapunov function (default: half
+    the upper limit).
+    """
+
+    k1: float
+    k2: float
+    sigma: Saturation = field(default_factory=lambda: AlgebraicSigmoid(1.0, 1.0))
+    a: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.k1 <= 0 or self.k2 <= 0:
+            raise ValueError("k1 and k2 must be positive (Appendix A.1)")
+        a_max = self.k2**2 / self.k1
+        if self.a is None:
+            object.__setattr__(self, "a", 0.5 * a_max)
+        elif not 0 < self.a < a_max:
+            raise ValueError(f"a = {self.a} must lie in (0, k2^2/k1 = {a_max}) for P > 0 and Q < 0")
+
+    @property
+    def bound(self) -> float:
+        """sup |u| = sigma_max."""
+        return float(self.sigma.M)
+
+    def s(self, x1: Array, x2: Array) -> Array:
+        """s = k1 x1 + k2 x2."""
+        return self.k1 * np.asarray(x1) + self.k2 * np.asarray(x2)
+
+    def u(self, x1: Array, x2: Array) -> Array:
+        """The control (A.1)."""
+        return -self.sigma(self.s(x1, x2))
+
+    def P(self) -> Array:
+        """P = [[a, -a k1/k2], [-a k1/k2, k1]] (positive definite for a < k2^2/k1)."""
+        a, k1, k2 = self.a, self.k1, self.k2
+        return np.array([[a, -a * k1 / k2], [-a * k1 / k2, k1]])
+
+    def Q(self, x1: float, x2: float) -> Array:
+        """Q(x) of Appendix A.1, with V' = y^T Q y, y = (sigma(s), x2)."""
+        a, k1, k2 = self.a, self.k1, self.k2
+        ds = float(self.sigma.d1(self.s(x1, x2)))
+        return np.array([[a * k1 / k2 - k2 - a * k2 * ds, a * k1 * ds], [a * k1 * ds, -a * k1**2 / k2 * ds]])
+
+    def V(self, x1: Array, x2: Array) -> Array:
+        """Lyapunov function 1/2 y^T P y + int_0^s sigma (elementwise)."""
+        a, k1, k2 = self.a, self.k1, self.k2
+        s = self.s(x1, x2)
+        y1, y2 = self.sigma(s), np.asarray(x2)
+        quad = 0.5 * (a * y1**2 - 2 * a * k1 / k2 * y1 * y2 + k1 * y2**2)
+        return quad + self.sigma.integral(s)
+
+    def V_dot(self, x1: Array, x2: Array) -> Array:
+        """V' along the closed loop: -(k2 - a k1/k2) sigma^2 - a k2 sigma' (sigma - k1 x2 / k2)^2 = y^T Q y."""
+        a, k1, k2 = self.a, self.k1, self.k2
+        s = self.s(x1, x2)
+        y1, ds = self.sigma(s), self.sigma.d1(s)
+        return -(k2 - a * k1 / k2) * y1**2 - a * k2 * ds * (y1 - k1 / k2 * np.asarray(x2)) ** 2
+
+
+# --------------------------------------------------------------------------- Proposition 13
+
+
+@dataclass(frozen=True)
+class QuadraticTail:
+    """Omega(s) = s + sign(s) h(|s| - c), h(r) = k r^4 / (1 + r^2) for r > 0 (else 0): odd, C^3,
+    Omega(s) = s for |s| <= c, Omega' >= 1, asymptotically quadratic (k |s|^2) -- as Proposition 13 asks
+    with c >= 2 sigma_max."""
+
+    c: float
+    k: float = 1.0
+
+    def __call__(self, s: Array) -> Array:
+        s = np.asarray(s, dtype=float)
+        r = np.maximum(np.abs(s) - self.c, 0.0)
+        return s + np.sign(s) * self.k * r**4 / (1.0 + r**2)
+
+    def d1(self, s: Array) -> Array:
+        """Omega'(s) = 1 + k (4 r^3 + 2 r^5) / (1 + r^2)^2 >= 1."""
+        r = np.maximum(np.abs(np.asarray(s, dtype=float)) - self.c, 0.0)
+        return 1.0 + self.k * (4 * r**3 + 2 * r**5) / (1.0 + r**2) ** 2
+
+
+@dataclass(frozen=True)
+class NestedDI:
+    """Proposition 13's bounded law (3.8) (sign of its second term corrected), elementwise.
+
+    sigma, rho: C^2 saturations; omega: Omega of Proposition 13 (default :class:`QuadraticTail`
+    with c = 2 sigma_max, which makes sup |u| finite a priori).
+    """
+
+    sigma: Saturation = field(default_factory=lambda: AlgebraicSigmoid(1.0, 1.0))
+    rho: Saturation = field(default_factory=lambda: AlgebraicSigmoid(1.0, 2.0))
+    omega: QuadraticTail | None = None
+
+    def __post_init__(self) -> None:
+        if self.omega is None:
+            object.__setattr__(self, "omega", QuadraticTail(2.0 * self.sigma.M))
+        elif self.omega.c < 2.0 * self.sigma.M:
+            raise ValueError("Omega must be the identity on |s| < 2 sigma_max (Proposition 13)")
+
+    def _quotient(self, x2: Array, sx1: Array) -> Array:
+        """(x2 + sigma) / (Omega(x2) + Omega(sigma)) in (0, 1]; its limit 1/Omega'(x2) at x2 = -sigma."""
+        num = x2 + sx1
+        den = self.omega(x2) + self.omega(sx1)
+        small = np.abs(num) < 1e-12
+        return np.where(small, 1.0 / self.omega.d1(x2), num / np.where(small, 1.0, den))
+
+    def u(self, x1: Array, x2: Array) -> Array:
+        """The control (3.8) with the corrected sign."""
+        x1, x2 = np.asarray(x1, dtype=float), np.asarray(x2, dtype=float)
+        sx1 = self.sigma(x1)
+        z = x2 + sx1
+        dO = self.omega.d1(x2)
+        return -self._quotient(x2, sx1) * (self.rho(z) + sx1) / dO - self.sigma.d1(x1) * x2 / dO
+
+    def bound(self, x2: Array) -> Array:
+        """|u| <= (rho_max + sigma_max + sigma'_max |x2|) / Omega'(x2) (Proposition 13)."""
+        x2 = np.asarray(x2, dtype=float)
+        return (self.rho.M + self.sigma.M + max_slope(self.sigma) * np.abs(x2)) / self.omega.d1(x2)
+
+    def global_bound(self) -> float:
+        """sup over x2 of :meth:`bound` (finite because Omega is asymptotically quadratic), numerically."""
+        x2 = np.concatenate([np.linspace(0.0, 50.0 * (self.omega.c + 1.0), 20001), [1e6]])
+        return float(np.max(self.bound(x2)))
+
+    def V(self, x1: Array, x2: Array) -> Array:
+        """V = phi(x1) + 1/2 (Omega(x2) + Omega(sigma(x1)))^2."""
+        x1, x2 = np.asarray(x1, dtype=float), np.asarray(x2, dtype=float)
+        return self.sigma.integral(x1) + 0.5 * (self.omega(x2) + self.omega(self.sigma(x1))) ** 2
+
+    def V_dot(self, x1: Array, x2: Array) -> Array:
+        """V' = -sigma(x1)^2 - z rho(z), z = x2 + sigma(x1) (Proposition 13, equality for the corrected law)."""
+        x1, x2 = np.asarray(x1, dtype=float), np.asarray(x2, dtype=float)
+        sx1 = self.sigma(x1)
+        z = x2 + sx1
+        return -(sx1**2) - z * self.rho(z)

@@ -1,0 +1,202 @@
+"""Episode kind ``double-integrator``: the bounded laws of Appendix A.1 / Proposition 13 fly the vehicle.
+
+The fully actuated rigid body of the truth-fed loop becomes three double integrators: per
+world axis i, x1 = p_i - p*_i, x2 = v_i (mocap: measured position, backward-difference
+velocity) and u_i = the chosen bounded law (:mod:`vision_hover.control.double_integrator`).
+The commanded world force is m (u + g e3) (simulator world W, z up), sent as the body force
+R^T m (u + g e3); a bounded attitude PD holds R_WB at the identity. The laws are frame-free, so
+no thesis-frame conversion is needed.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from vision_hover.config import ConfigModel
+from vision_hover.control.actuation import Actuation
+from vision_hover.control.double_integrator import NestedDI, QuadraticTail, SaturatedPD
+from vision_hover.control.tracking_sigmoid import AlgebraicSigmoid
+from vision_hover.episode import truth_fed_metrics as tm
+from vision_hover.episode import truth_fed_plots as tp
+from vision_hover.episode.base import EpisodeResult
+from vision_hover.episode.truth_fed import TruthFedScenario, run_truth_fed
+from vision_hover.geometry.rotations import vee
+from vision_hover.world.mocap_types import MocapSample
+from vision_hover.world.rigid_body import RigidBodyState
+
+Array = np.ndarray
+Vec3 = tuple[float, float, float]
+
+
+class SaturatedPDConfig(ConfigModel):
+    """(A.1): u = -sigma(k1 x1 + k2 x2), sigma(s) = M r s / sqrt(1 + r^2 s^2)."""
+
+    k1: float = Field(1.0, gt=0, description="position gain, 1/s^2")
+    k2: float = Field(2.0, gt=0, description="velocity gain, 1/s")
+    sigma_max: float = Field(2.0, gt=0, description="bound of u, m/s^2")
+    sigma_slope: float = Field(1.0, gt=0, description="sigma'(0)/sigma_max")
+
+
+class NestedDIConfig(ConfigModel):
+    """(3.8): saturations sigma, rho (M r s / sqrt(1 + r^2 s^2)) and Omega's quadratic tail."""
+
+    sigma_max: float = Field(1.5, gt=0, description="Section 3.6: 1.5")
+    sigma_slope: float = Field(3.0, gt=0, description="Section 3.6: 3")
+    rho_max: float = Field(1.0, gt=0)
+    rho_slope: float = Field(2.0, gt=0)
+    omega_k: float = Field(1.0, gt=0, description="Omega's tail coefficient (QuadraticTail.k)")
+
+
+class DIControllerConfig(ConfigModel):
+    """Which law, its parameters, the target and the attitude hold."""
+
+    rate_hz: float = Field(100.0, gt=0, description="controller update rate, Hz")
+    law: Literal["appendix-a", "prop13"] = Field("prop13", description="Appendix A.1 or Proposition 13 (3.8)")
+    target_p_W: Vec3 = Field((0.0, 0.0, 1.0), description="target position in W, m")
+    appendix_a: SaturatedPDConfig = SaturatedPDConfig()
+    prop13: NestedDIConfig = NestedDIConfig()
+    attitude_kp: float = Field(2.0, gt=0, description="attitude hold: torque per unit vee(R - R^T)/2, N m")
+    attitude_kd: float = Field(1.0, gt=0, description="attitude hold: torque per rad/s, N m s")
+
+
+class DIMetricsConfig(ConfigModel):
+    """How the figures in metrics.json are computed."""
+
+    steady_state_start_s: float = Field(20.0, ge=0, description="start of the steady-state window, s")
+    converged_position_m: float = Field(0.02, gt=0, description="position error that counts as converged, m")
+
+
+class Config(TruthFedScenario):
+    """Scenario of kind ``double-integrator``."""
+
+    controller: DIControllerConfig = DIControllerConfig()
+    metrics: DIMetricsConfig = DIMetricsConfig()
+
+    @model_validator(mode="after")
+    def _window_inside_run(self) -> Config:
+        if self.metrics.steady_state_start_s >= self.duration:
+            raise ValueError(
+                f"metrics.steady_state_start_s = {self.metrics.steady_state_start_s} s must be below "
+                f"duration = {self.duration} s"
+            )
+        return self
+
+
+def build_law(c: DIControllerConfig) -> SaturatedPD | NestedDI:
+    """The bounded law the scenario names."""
+    if c.law == "appendix-a":
+        a = c.appendix_a
+        return SaturatedPD(a.k1, a.k2, AlgebraicSigmoid(a.sigma_max, a.sigma_slope))
+    n = c.prop13
+    return NestedDI(
+        AlgebraicSigmoid(n.sigma_max, n.sigma_slope),
+        AlgebraicSigmoid(n.rho_max, n.rho_slope),
+        QuadraticTail(2.0 * n.sigma_max, n.omega_k),
+    )
+
+
+def input_bound(law: SaturatedPD | NestedDI, x2: Array) -> Array:
+    """The proven bound on |u| at velocity x2: sigma_max (A.1) or Proposition 13's bound."""
+    if isinstance(law, SaturatedPD):
+        return np.full(np.shape(x2), law.bound)
+    return law.bound(x2)
+
+
+class DoubleIntegratorAgent:
+    """Controller protocol object: mocap sample -> per-axis bounded law -> body force and torque.
+
+    Output: f_B = R^T m (u + g e3) [N], n_B = attitude hold [N m] (simulator frames).
+    """
+
+    def __init__(self, law: SaturatedPD | NestedDI, c: DIControllerConfig, mass: float, gravity: float) -> None:
+        self.law, self.c, self.rate_hz = law, c, c.rate_hz
+        self.mass, self.gravity = mass, gravity
+        self.target = np.array(c.target_p_W, dtype=float)
+        self._signals: dict[str, Array] = {}
+
+    def update(self, sample: MocapSample) -> Actuation:
+        """One update: u per axis, gravity compensation, attitude hold."""
+        x1, x2 = sample.p_W - self.target, sample.v_W
+        u = self.law.u(x1, x2)
+        f_W = self.mass * (u + np.array([0.0, 0.0, self.gravity]))
+        R = sample.R_WB
+        n_B = -self.c.attitude_kp * vee(R - R.T) / 2.0 - self.c.attitude_kd * sample.omega_B
+        self._signals = {
+            "u": u,
+            "u_bound": input_bound(self.law, x2),
+            "V": np.array(float(np.sum(self.law.V(x1, x2)))),
+        }
+        return Actuation(R.T @ f_W, n_B)
+
+    def log_signals(self) -> dict[str, Array]:
+        """u [m/s^2], its proven bound per axis, V summed over the axes (from the measured state)."""
+        return self._signals
+
+
+def run(
+    config: Config, out_dir: Path | None, progress: bool = True, initial: RigidBodyState | None = None, **_: Any
+) -> EpisodeResult:
+    """Run the scenario; write plots into ``out_dir`` (None: no plots)."""
+    c, m = config.controller, config.metrics
+    law = build_law(c)
+    agent = DoubleIntegratorAgent(law, c, config.plant.mass_kg, config.plant.gravity)
+    res = run_truth_fed(config, agent, progress=progress, initial=initial)
+    log = res.log
+    t, p = log.get("truth.p_W")
+    _, v = log.get("truth.v_W")
+    target = np.array(c.target_p_W)
+    err = p - target
+    V_truth = np.sum(law.V(err, v), axis=1)
+    for i, ti in enumerate(t):
+        log.record("eval.V", ti, V_truth[i])
+    tc, u = log.get("ctrl.u")
+    _, u_bound = log.get("ctrl.u_bound")
+    window = tm.steady_state_window(config.duration, m.steady_state_start_s)
+    increases = int(np.count_nonzero(np.diff(V_truth) > 1e-9 * V_truth[0]))
+    violations = int(np.count_nonzero(np.any(np.abs(u) >= u_bound, axis=1)))
+    metrics: dict[str, Any] = {
+        "law": c.law,
+        "position_error_final_m": float(np.linalg.norm(err[-1])),
+        "position_error_rms_m": tm.position_error_rms_m(t, err, window),
+        "position_error_max_m": tm.position_error_max_m(t, err, window),
+        "steady_state_window_s": list(window),
+        "convergence_time_s": tm.convergence_time_s(t, err, m.converged_position_m),
+        "convergence_threshold_m": m.converged_position_m,
+        "bound_violations": violations,
+        "max_abs_u": float(np.max(np.abs(u))),
+        "u_bound_global": float(law.bound if isinstance(law, SaturatedPD) else law.global_bound()),
+        "lyapunov_increase_steps": increases,
+        "lyapunov_final_over_initial": float(V_truth[-1] / V_truth[0]) if V_truth[0] > 0 else 0.0,
+        "real_time_factor": res.real_time_factor,
+        "plant_engine": config.plant.engine,
+    }
+    figures: list[Path] = []
+    if out_dir is not None:
+        figures = [
+            tp.plot_errors(out_dir / "position_error.png", t, {"p - p*": err}, "m", f"Position error ({c.law})"),
+            tp.plot_actuations(
+                out_dir / "u.png", tc, {"u": u, "bound": u_bound[:, 0]}, None, "m/s^2", "Bounded input u per axis"
+            ),
+            tp.plot_series(
+                out_dir / "lyapunov.png", t, {"V": np.maximum(V_truth, 1e-16)}, "V", "Lyapunov function", logy=True
+            ),
+            tp.plot_trajectory_3d(out_dir / "trajectory.png", p, target, "Trajectory", ("vehicle", "target")),
+        ]
+    summary = [
+        f"{c.law}: final position error {metrics['position_error_final_m']:.4f} m, converged at "
+        f"{metrics['convergence_time_s']:.2f} s; max |u| {metrics['max_abs_u']:.3f} (bound violations {violations})",
+        f"V decreased {V_truth[0]:.3g} -> {V_truth[-1]:.3g} ({increases} increasing steps); "
+        f"real-time factor {res.real_time_factor:.1f}",
+    ]
+    return EpisodeResult(metrics, log, summary, figures)
+
+
+class DoubleIntegratorEpisode:
+    """Registry entry (:mod:`vision_hover.kinds`)."""
+
+    Config = Config
+    run = staticmethod(run)
