@@ -14,10 +14,11 @@ from vision_hover.errors import DataError
 from vision_hover.geometry.rotations import Rx, Ry, Rz
 from vision_hover.perception import synthetic as syn
 from vision_hover.perception.blobs import extract_blobs
-from vision_hover.perception.board_geometry import disk_images, homography, plane_pose, polygon_moments
+from vision_hover.perception.board_geometry import DiskImager, homography, plane_pose, polygon_moments
 from vision_hover.perception.identify import board_cycle
 from vision_hover.perception.pipeline import LandmarkPerception, PerceptionConfig, predict_uv
 from vision_hover.perception.types import CameraFrame
+from vision_hover.perception.undistort import lens_for
 from vision_hover.world.scene import LandmarkBoard
 
 BOARD = syn.example_board()
@@ -70,14 +71,14 @@ def test_plane_pose_recovers_the_camera_from_the_board_homography(profile):
 
 
 def test_predicted_disk_images_match_blobs_drawn_from_the_exact_boundary(profile):
-    """disk_images (48-gon through H and distortion) against moments measured on a frame
+    """DiskImager (48-gon through H and distortion) against moments measured on a frame
     drawn from the exact 256-point boundary: centroid within 0.03 px, area within 2 %."""
     rng = np.random.default_rng(4)
     for _ in range(5):
         R, p = syn.random_view(rng, profile, BOARD, range_m=(4.0, 8.0))
         img = syn.render_board(profile, BOARD, R, p, supersample=8)
         H = homography(BOARD.points_W[:, :2], syn.true_centres_px(profile, BOARD, R, p))
-        pred = disk_images(H, profile, BOARD.points_W[:, :2], np.array(BOARD.radii))
+        pred = DiskImager(lens_for(profile), BOARD.points_W[:, :2], np.array(BOARD.radii))(H)
         blobs = extract_blobs(img, 100, syn.GROUND_LEVEL)
         for i in range(4):
             b = min(blobs, key=lambda b, i=i: np.linalg.norm(b.uv - pred.centroid[i]))

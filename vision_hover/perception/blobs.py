@@ -9,6 +9,7 @@ of the top-left pixel is (0, 0).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import cv2
@@ -31,7 +32,9 @@ class Blob:
     u: float
     v: float
     area: float
-    cov: Array
+    mu20: float
+    mu11: float
+    mu02: float
     bbox: tuple[int, int, int, int]
     level: float
     touches_border: bool
@@ -41,10 +44,21 @@ class Blob:
         return np.array([self.u, self.v])
 
     @property
+    def cov(self) -> Array:
+        """(2, 2) covariance [px^2]: second central moments / area."""
+        return np.array([[self.mu20, self.mu11], [self.mu11, self.mu02]])
+
+    @property
     def ellipse_ratio(self) -> float:
         """area / (4 pi sqrt(det cov)): 1 for a uniform ellipse, < 1 for other shapes."""
-        det = float(np.linalg.det(self.cov))
-        return self.area / (4.0 * np.pi * np.sqrt(det)) if det > 0 else 0.0
+        det = self.mu20 * self.mu02 - self.mu11 * self.mu11
+        return self.area / (4.0 * math.pi * math.sqrt(det)) if det > 0 else 0.0
+
+
+def blob_arrays(blobs: list[Blob]) -> tuple[Array, Array, Array]:
+    """Centroids (M, 2) [px], areas (M,) [px^2] and covariances (M, 2, 2) [px^2] of blobs."""
+    a = np.array([(b.u, b.v, b.area, b.mu20, b.mu11, b.mu02) for b in blobs], dtype=float).reshape(-1, 6)
+    return a[:, :2], a[:, 2], a[:, [3, 4, 4, 5]].reshape(-1, 2, 2)
 
 
 def check_image(image: object, shape: tuple[int, int] | None = None) -> Array:
@@ -66,10 +80,39 @@ def check_image(image: object, shape: tuple[int, int] | None = None) -> Array:
     return image
 
 
-def background_level(image: Array, stride: int = 8) -> float:
-    """Ground grey level: median of a strided subsample (the ground covers most of the image)."""
-    sub = image[::stride, ::stride]
-    return float(np.median(sub))
+def background_level(image: Array, samples: int = 600) -> float:
+    """Ground grey level: median of a strided subsample of about ``samples`` pixels (the
+    ground covers most of the image)."""
+    h, w = image.shape
+    stride = max(1, round(math.sqrt(h * w / samples)))
+    return float(np.median(image[::stride, ::stride]))
+
+
+def _measure(sub: Array, bbox: tuple[int, int, int, int], background: float, contour: Array | None) -> tuple:
+    """Weighted moments of the blob with contour bbox (x, y, w, h) in ``sub`` (grown by 1 px):
+    weights (I - background)^+ / (plateau - background); only the pixels of ``contour``
+    (dilated by 1 px) when given. Returns (u, v, area, (mu20, mu11, mu02), level) in ``sub``
+    coordinates."""
+    sh, sw = sub.shape
+    bx, by, bw, bh = bbox
+    gx0, gy0 = max(bx - 1, 0), max(by - 1, 0)
+    roi = sub[gy0 : min(by + bh + 1, sh), gx0 : min(bx + bw + 1, sw)]
+    wts = cv2.subtract(roi, round(background))
+    if contour is not None:
+        mask = np.zeros(roi.shape, np.uint8)
+        cv2.drawContours(mask, [contour], -1, 1, -1, offset=(-gx0, -gy0))
+        wts = wts * cv2.dilate(mask, _KERNEL3)
+    level = float(roi.max())
+    m = cv2.moments(wts)
+    m00 = m["m00"]
+    if m00 <= 0:
+        return 0.0, 0.0, 0.0, (1.0, 0.0, 1.0), level
+    span = max(level - round(background), 1.0)
+    mom = (m["mu20"] / m00, m["mu11"] / m00, m["mu02"] / m00)
+    return m["m10"] / m00 + gx0, m["m01"] / m00 + gy0, m00 / span, mom, level
+
+
+_KERNEL3 = np.ones((3, 3), np.uint8)
 
 
 def extract_blobs(
@@ -83,7 +126,8 @@ def extract_blobs(
 ) -> list[Blob]:
     """Blobs brighter than ``threshold`` in ``image`` (uint8, H x W), optionally only inside
     ``window`` = (x0, y0, x1, y1) [px, exclusive end]; returned coordinates are in the full
-    image. Contours with fewer than ``min_area`` / more than ``max_area`` pixels are dropped."""
+    image. Blobs with an area below ``min_area`` / above ``max_area`` [px^2] are dropped;
+    ``touches_border``: the contour reaches the edge of the image or of the window."""
     h, w = image.shape
     x0, y0, x1, y1 = (0, 0, w, h) if window is None else window
     sub = image[y0:y1, x0:x1]
@@ -92,28 +136,50 @@ def extract_blobs(
     sh, sw = sub.shape
     boxes = [cv2.boundingRect(c) for c in contours]
     blobs = []
-    for i, (c, (bx, by, bw, bh)) in enumerate(zip(contours, boxes, strict=True)):
+    for i, (c, box) in enumerate(zip(contours, boxes, strict=True)):
+        bx, by, bw, bh = box
         if bw * bh < min_area or (max_area is not None and bw * bh > 4 * max_area):
             continue
-        gx0, gy0 = max(bx - 1, 0), max(by - 1, 0)
-        gx1, gy1 = min(bx + bw + 1, sw), min(by + bh + 1, sh)
-        roi = sub[gy0:gy1, gx0:gx1]
-        level = float(roi.max())
-        span = max(level - background, 1.0)
-        wts = np.clip((roi.astype(np.float32) - np.float32(background)) * np.float32(1.0 / span), 0.0, 1.0)
-        if _crowded(i, boxes):
-            mask = np.zeros(roi.shape, np.uint8)
-            cv2.drawContours(mask, [c], -1, 1, -1, offset=(-gx0, -gy0))
-            wts *= cv2.dilate(mask, np.ones((3, 3), np.uint8))
-        m = cv2.moments(wts)
-        area = m["m00"]
+        u, v, area, cov, level = _measure(sub, box, background, c if _crowded(i, boxes) else None)
         if area < min_area or (max_area is not None and area > max_area):
             continue
-        cu, cv_ = m["m10"] / area, m["m01"] / area
-        cov = np.array([[m["mu20"], m["mu11"]], [m["mu11"], m["mu02"]]]) / area
         border = bx == 0 or by == 0 or bx + bw == sw or by + bh == sh
-        blobs.append(Blob(cu + gx0 + x0, cv_ + gy0 + y0, area, cov, (bx + x0, by + y0, bw, bh), level, border))
+        blobs.append(Blob(u + x0, v + y0, area, *cov, (bx + x0, by + y0, bw, bh), level, border))
     return blobs
+
+
+def nearest_blob(
+    image: Array,
+    threshold: float,
+    background: float,
+    window: tuple[int, int, int, int],
+    target: tuple[float, float],
+    gate: float,
+) -> tuple[Blob | None, int]:
+    """The blob of ``window`` (x0, y0, x1, y1) nearest ``target`` (u, v) [px], measured only
+    if it is unambiguous: within ``gate`` px of it, every other blob beyond 2 d + 3 px (by
+    bounding-box centre), not touching the window edge. Returns (blob or None, number of blobs)."""
+    x0, y0, x1, y1 = window
+    sub = image[y0:y1, x0:x1]
+    _, binary = cv2.threshold(sub, threshold, 255, cv2.THRESH_BINARY)
+    contours, _ = cv2.findContours(binary, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    if not contours:
+        return None, 0
+    tu, tv = target[0] - x0, target[1] - y0
+    boxes = [cv2.boundingRect(c) for c in contours]
+    d = sorted(
+        (math.hypot(bx + 0.5 * (bw - 1) - tu, by + 0.5 * (bh - 1) - tv), k) for k, (bx, by, bw, bh) in enumerate(boxes)
+    )
+    k = d[0][1]
+    bx, by, bw, bh = boxes[k]
+    sh, sw = sub.shape
+    if bx == 0 or by == 0 or bx + bw == sw or by + bh == sh:
+        return None, len(boxes)
+    u, v, area, cov, level = _measure(sub, boxes[k], background, contours[k] if _crowded(k, boxes) else None)
+    dist = math.hypot(u - tu, v - tv)
+    if dist > gate or area <= 0 or (len(d) > 1 and d[1][0] <= 2 * dist + 3.0):
+        return None, len(boxes)
+    return Blob(u + x0, v + y0, area, *cov, (bx + x0, by + y0, bw, bh), level, False), len(boxes)
 
 
 def _crowded(i: int, boxes: list[tuple[int, int, int, int]]) -> bool:

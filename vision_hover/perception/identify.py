@@ -1,29 +1,31 @@
 """Landmark identification: which blob is which landmark, or none (a wrong id is worse).
 
 Cold start (no prior). Four coplanar points fix a homography, so point positions alone
-cannot name them; the board's design does:
+cannot name them; the board's design does (docs/perception.md):
 1. the board's points are in convex position, and a camera above the board sees their
-   convex-hull cycle in the same rotational order (a mirror would need a camera below),
-   so the ids of four hull-ordered blobs are fixed up to a cyclic shift (4 hypotheses);
+   convex-hull cycle in the same rotational order (a mirrored order would need a camera
+   below the board), so the ids of four hull-ordered blobs are fixed up to a cyclic shift;
 2. with K known, a true view has H = K [r1 r2 t]: each hypothesis' H must be metric
    (|r1| = |r2|, r1 . r2 = 0) with the camera above the board and every point in front;
 3. landmark 0 is a larger disk: each hypothesis predicts every blob's area and second
-   moments through H (board_geometry.disk_images); all must match what was measured.
+   moments through H (:class:`~vision_hover.perception.board_geometry.DiskImager`); all
+   must match what was measured.
 Every 4-subset of candidate blobs and every shift is scored; the frame is locked only when
 exactly one assignment passes every check. Tracking: blobs are gated to the predicted
-landmark pixels (nearest neighbour, unique both ways), then the same checks verify a full set.
+landmark pixels (nearest neighbour, unambiguous), then the same checks verify a full set.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from itertools import combinations
 
 import numpy as np
 
-from vision_hover.camera.profile import CameraProfile
-from vision_hover.perception.blobs import Blob
-from vision_hover.perception.board_geometry import disk_images, homography, plane_pose
+from vision_hover.perception.blobs import Blob, blob_arrays
+from vision_hover.perception.board_geometry import DiskImager, homography
+from vision_hover.perception.undistort import Lens
 from vision_hover.world.scene import LandmarkBoard
 
 Array = np.ndarray
@@ -33,10 +35,9 @@ Array = np.ndarray
 class IdTolerances:
     """Acceptance limits for a landmark assignment.
 
-    metric: base tolerance of the metric residual of H (plus ``metric_px`` px of centroid
-    noise relative to the pattern's image extent); area_log: |log(measured / predicted area)|
-    base tolerance plus ``area_px`` / sqrt(predicted area); cov: relative Frobenius error of
-    the blob covariance, plus ``cov_px`` / sqrt(predicted area).
+    metric (+ metric_px / pattern extent [px]): the metric residual of H; area_log
+    (+ area_px / sqrt(predicted area)): |log(measured / predicted blob area)|; cov
+    (+ cov_px / sqrt(predicted area)): relative Frobenius error of the blob covariance.
     """
 
     metric: float = 0.03
@@ -49,142 +50,172 @@ class IdTolerances:
 
 @dataclass(frozen=True)
 class Verdict:
-    """Outcome of checking one assignment: ok, the homography H (board -> undistorted px) from
-    the bias-corrected centroids, corrected undistorted pixels uv (N, 2), the bias offsets
-    delta (N, 2) [distorted px] (measured centroid minus disk-centre image), and a score."""
+    """Outcome of checking one assignment: ok; the homography H (board -> undistorted px) of
+    the bias-corrected centroids; the corrected undistorted pixels uv (N, 2); the bias
+    offsets delta (N, 2) [distorted px] (blob centroid minus disk-centre image); the worst
+    normalized residual (<= 1 passes)."""
 
     ok: bool
-    H: Array | None = None
+    H: Array | None = None  # of the centroids before the last refinement
     uv: Array | None = None
     delta: Array | None = None
-    score: float = np.inf
+    score: float = math.inf
+
+
+REJECT = Verdict(False)
+
+
+def _convex_order(p: Array) -> Array | None:
+    """Angular order of points about their mean, or None unless strictly convex in that order."""
+    d = p - p.mean(axis=0)
+    order = np.argsort(np.arctan2(d[:, 1], d[:, 0]))
+    q = p[order]
+    e1 = np.roll(q, -1, axis=0) - q
+    e2 = np.roll(e1, -1, axis=0)
+    return order if np.all(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0] > 0) else None
 
 
 def board_cycle(board_xy: Array) -> Array:
-    """Indices of the board points in counter-clockwise order about their centroid; raises
+    """Indices of the board points counter-clockwise about their centroid (x, y of W, z up);
     ValueError unless every point is a vertex of the convex hull (the cold start needs it)."""
-    xy = np.asarray(board_xy, dtype=float)
-    d = xy - xy.mean(axis=0)
-    order = np.argsort(np.arctan2(d[:, 1], d[:, 0]))
-    p = xy[order]
-    e1, e2 = np.roll(p, -1, axis=0) - p, np.roll(p, -2, axis=0) - np.roll(p, -1, axis=0)
-    if np.any(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0] <= 1e-9):
+    order = _convex_order(np.asarray(board_xy, dtype=float))
+    if order is None:
         raise ValueError("landmark board: the points must be in convex position (every one a hull vertex)")
     return order
 
 
 def image_cycle(uv: Array) -> Array | None:
-    """Indices of image points in angular order about their mean (image y down: clockwise on
-    screen), or None unless they are in strictly convex position."""
-    d = uv - uv.mean(axis=0)
-    order = np.argsort(np.arctan2(d[:, 1], d[:, 0]))
-    p = uv[order]
-    e1, e2 = np.roll(p, -1, axis=0) - p, np.roll(p, -2, axis=0) - np.roll(p, -1, axis=0)
-    cross = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
-    return order if np.all(cross > 0) else None
+    """Indices of image points by increasing atan2(v, u) about their mean (clockwise on screen,
+    image y down), or None unless they are in strictly convex position."""
+    return _convex_order(np.asarray(uv, dtype=float))
 
 
 class Identifier:
-    """Checks and searches landmark assignments for one board seen through one profile."""
+    """Checks and searches landmark assignments for one board seen through one lens."""
 
-    def __init__(self, profile: CameraProfile, board: LandmarkBoard, tol: IdTolerances | None = None):
-        self.profile = profile
+    def __init__(self, lens: Lens, board: LandmarkBoard, tol: IdTolerances | None = None) -> None:
+        self.lens = lens
         self.xy = np.asarray(board.points_W, dtype=float)[:, :2]
         self.radii = np.asarray(board.radii, dtype=float)
         self.n = len(self.xy)
         self.cycle = board_cycle(self.xy)
         self.tol = tol or IdTolerances()
-        self.bias_iterations = 2
+        self.imager = DiskImager(lens, self.xy, self.radii)
+        self._Kinv = np.linalg.inv(lens.profile.K)
+        self._xy1 = np.column_stack([self.xy, np.ones(self.n)])
 
     # -- checking one assignment ------------------------------------------------------
-    def verify(self, blobs: list[Blob], uv_raw: Array, assign: Array) -> Verdict:
-        """Check the assignment landmark i -> blob assign[i] (all N assigned).
+    def verify(self, meas: Array, area: Array, cov: Array, delta0: Array | None = None, iterations: int = 2) -> Verdict:
+        """Check that blob k (distorted centroid meas[k] (N, 2) [px], area[k] [px^2], cov[k]
+        (2, 2) [px^2]) is landmark k, for all N landmarks.
 
-        uv_raw: (M, 2) undistorted raw centroids of all blobs. Steps: H from the raw
-        centroids; perspective/lens bias delta from the predicted disk images and H again from
-        the corrected centroids (``bias_iterations`` times); then the metric, side and shape checks."""
-        t = self.tol
-        uv = uv_raw[assign]
-        H = homography(self.xy, uv)
-        if not self.in_front(H):
-            return Verdict(False)
-        meas = np.array([blobs[j].uv for j in assign])
-        for _ in range(self.bias_iterations):
-            pred = disk_images(H, self.profile, self.xy, self.radii)
-            uv = self.profile.undistort_pixels(meas - (pred.centroid - pred.centre))
-            H = homography(self.xy, uv)
+        The centroids are corrected for the perspective/lens bias: undistort(meas - delta),
+        starting from ``delta0`` (a previous frame's offsets; None: zero), H from them, the
+        offsets again from the disk images under H, ``iterations`` times; then the side,
+        metric and shape checks on the H of the corrected centroids, and a last correction
+        with that H's offsets. Tracking passes the last frame's offsets and 0 iterations."""
+        lens, t = self.lens, self.tol
+        delta = np.zeros_like(meas) if delta0 is None else delta0
+        for _ in range(iterations):
+            H = homography(self.xy, lens.undistort(meas - delta))
             if not self.in_front(H):
-                return Verdict(False)
-        pose = plane_pose(H, self.profile.K)
-        extent = float(np.sqrt(np.prod(np.ptp(uv, axis=0)))) + 1e-9
-        metric_tol = t.metric + t.metric_px / extent
-        if pose.c_B[2] <= 0 or pose.metric_residual > metric_tol:
-            return Verdict(False)
-        pred = disk_images(H, self.profile, self.xy, self.radii)
-        area = np.array([blobs[j].area for j in assign])
-        cov = np.array([blobs[j].cov for j in assign])
-        sq = np.sqrt(np.maximum(pred.area, 1e-9))
+                return REJECT
+            pred = self.imager(H)
+            delta = pred.centroid - pred.centre
+        uv = lens.undistort(meas - delta)
+        H = homography(self.xy, uv)
+        residual, above = self.metric_residual(H)
+        if not above or not self.in_front(H):
+            return REJECT
+        ext = uv.max(axis=0) - uv.min(axis=0)
+        metric_tol = t.metric + t.metric_px / (math.sqrt(max(float(ext[0] * ext[1]), 1e-9)))
+        if residual > metric_tol:
+            return Verdict(False, score=residual / metric_tol)
+        pred = self.imager(H)
+        sq = np.sqrt(pred.area)
         e_area = np.abs(np.log(area / pred.area)) / (t.area_log + t.area_px / sq)
-        e_cov = np.linalg.norm(cov - pred.cov, axis=(1, 2)) / np.trace(pred.cov, axis1=1, axis2=2)
+        dc = cov - pred.cov
+        e_cov = np.sqrt((dc * dc).sum(axis=(1, 2))) / (pred.cov[:, 0, 0] + pred.cov[:, 1, 1])
         e_cov /= t.cov + t.cov_px / sq
-        worst = max(float(e_area.max()), float(e_cov.max()), pose.metric_residual / metric_tol)
+        worst = max(float(e_area.max()), float(e_cov.max()), residual / metric_tol)
         if worst > 1.0:
             return Verdict(False, score=worst)
-        return Verdict(True, H, uv, pred.centroid - pred.centre, worst)
+        delta = pred.centroid - pred.centre
+        uv = lens.undistort(meas - delta)  # refined with the offsets of this H
+        return Verdict(True, H, uv, delta, worst)
+
+    def metric_residual(self, H: Array) -> tuple[float, bool]:
+        """(hypot(|r1|/|r2| - 1, cos(r1, r2)), camera above the board) of H = lambda K [r1 r2 t]."""
+        M = (self._Kinv @ H).T.tolist()
+        (a1, a2, a3), (b1, b2, b3), (t1, t2, t3) = M
+        n1, n2 = math.sqrt(a1 * a1 + a2 * a2 + a3 * a3), math.sqrt(b1 * b1 + b2 * b2 + b3 * b3)
+        if n1 <= 0 or n2 <= 0:
+            return math.inf, False
+        cos12 = (a1 * b1 + a2 * b2 + a3 * b3) / (n1 * n2)
+        s = 1.0 if t3 > 0 else -1.0  # board origin in front: t_z > 0
+        # camera height above the board: -r3 . t with r3 = r1 x r2 (scale-free sign)
+        r3 = (a2 * b3 - a3 * b2, a3 * b1 - a1 * b3, a1 * b2 - a2 * b1)
+        height = -(r3[0] * t1 + r3[1] * t2 + r3[2] * t3) * s
+        return math.hypot(n1 / n2 - 1.0, cos12), height > 0
 
     def in_front(self, H: Array) -> bool:
-        """All board points map with a positive homogeneous scale of the same sign as K^-1 H's
-        (they lie in front of the camera) and H is not degenerate."""
-        if not np.all(np.isfinite(H)) or abs(np.linalg.det(H)) < 1e-12:
+        """Every board point maps with one sign of homogeneous scale (all in front of the
+        camera) and H is finite and non-degenerate."""
+        w = (self._xy1 @ (self._Kinv @ H)[2]).tolist()
+        if not all(math.isfinite(x) for x in w):
             return False
-        M = np.linalg.solve(self.profile.K, H)
-        w = np.column_stack([self.xy, np.ones(self.n)]) @ M[2]
-        return bool(np.all(w > 0) or np.all(w < 0))
+        return all(x > 1e-12 for x in w) or all(x < -1e-12 for x in w)
 
     # -- cold start -----------------------------------------------------------------
-    def cold_start(self, blobs: list[Blob], uv_raw: Array, max_candidates: int = 10) -> tuple[Array | None, Verdict]:
+    def cold_start(self, blobs: list[Blob], max_candidates: int = 10) -> tuple[Array | None, Verdict]:
         """Search every N-subset of (at most ``max_candidates`` largest) blobs and every cyclic
-        shift; return (assign, verdict) when exactly one assignment passes, else (None, ...)."""
-        m = len(blobs)
-        if m < self.n:
-            return None, Verdict(False)
-        idx = np.argsort([-b.area for b in blobs])[:max_candidates]
+        shift of their hull order; return (assign, verdict) with assign[i] = index of landmark
+        i's blob when exactly one assignment passes, else (None, REJECT)."""
+        if len(blobs) < self.n:
+            return None, REJECT
+        idx = sorted(np.argsort([-b.area for b in blobs])[:max_candidates].tolist())
+        meas_all, area_all, cov_all = blob_arrays(blobs)
+        raw = self.lens.undistort(meas_all)
         passing: list[tuple[Array, Verdict]] = []
-        for subset in combinations(sorted(idx.tolist()), self.n):
+        for subset in combinations(idx, self.n):
             sub = np.array(subset)
-            order = image_cycle(uv_raw[sub])
+            order = image_cycle(raw[sub])
             if order is None:
                 continue
-            ring = sub[order]
-            for direction in (1, -1):
-                for shift in range(self.n):
-                    assign = np.empty(self.n, dtype=int)
-                    assign[self.cycle] = np.roll(ring[::direction], shift)
-                    v = self.verify(blobs, uv_raw, assign)
-                    if v.ok:
-                        passing.append((assign, v))
-        if len(passing) != 1:
-            return None, Verdict(False)
-        return passing[0]
+            ring = sub[order][::-1]  # counter-clockwise on screen = counter-clockwise seen from above
+            for shift in range(self.n):
+                assign = np.empty(self.n, dtype=int)
+                assign[self.cycle] = np.roll(ring, shift)
+                H = homography(self.xy, raw[assign])
+                _, above = self.metric_residual(H)
+                if not above or not self.in_front(H):
+                    continue
+                v = self.verify(meas_all[assign], area_all[assign], cov_all[assign])
+                if v.ok:
+                    passing.append((assign, v))
+                    if len(passing) > 1:
+                        return None, REJECT
+        return passing[0] if len(passing) == 1 else (None, REJECT)
 
     # -- tracking -------------------------------------------------------------------
     @staticmethod
-    def associate(uv_raw: Array, predicted: Array, gate_px: float, strict: bool = False) -> Array:
-        """Landmark i -> blob index (or -1): the nearest blob within ``gate_px`` of the
-        prediction (NaN rows: none), kept only when that blob's nearest prediction is also i
-        and the second-nearest blob is clearly farther (beyond 2 d1 + 1 px; with ``strict``,
-        beyond the gate as well). Ambiguous landmarks are left unassigned."""
+    def associate(points: Array, predicted: Array, gate_px: float, strict: bool = False) -> Array:
+        """Landmark i -> index of the point (M, 2) nearest its prediction (N, 2; NaN rows get
+        none) within ``gate_px``, kept only when that point's nearest prediction is also i and
+        the second-nearest point is clearly farther (beyond 2 d1 + 1 px; with ``strict``,
+        beyond the gate as well). Ambiguous landmarks get -1."""
         n = len(predicted)
         assign = -np.ones(n, dtype=int)
-        if len(uv_raw) == 0:
+        if len(points) == 0:
             return assign
-        d = np.linalg.norm(predicted[:, None, :] - uv_raw[None, :, :], axis=2)
+        d = np.linalg.norm(predicted[:, None, :] - points[None, :, :], axis=2)
         d[~np.isfinite(d)] = np.inf
+        nearest_pred = np.argmin(d, axis=0)
         for i in range(n):
             order = np.argsort(d[i])
             j = int(order[0])
             d1 = d[i, j]
-            if not np.isfinite(d1) or d1 > gate_px or int(np.argmin(d[:, j])) != i:
+            if not np.isfinite(d1) or d1 > gate_px or nearest_pred[j] != i:
                 continue
             d2 = d[i, order[1]] if len(order) > 1 else np.inf
             if d2 <= 2 * d1 + 1.0 or (strict and d2 <= gate_px):

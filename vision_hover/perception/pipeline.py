@@ -2,25 +2,29 @@
 -> landmark ids (-> :class:`~vision_hover.perception.types.LandmarkObservation`).
 
 Per frame: background = median of a strided subsample, threshold = background +
-max(min_contrast, threshold_fraction * (peak - background)) (follows exposure changes);
-blobs touching the image border, too small, too large or far from elliptic are rejected;
-raw centroids are undistorted; landmarks are identified by tracking (gated to the predicted
-pixels, then verified) or by the cold-start search (identify.py); the centroids of a full set
-are corrected for the perspective and lens bias of the disk images (board_geometry.py):
-the blob centroid is not the image of the disk centre (up to several px at 4 m range).
+max(min_contrast, threshold_fraction * (peak - background)) (follows exposure changes).
+Fast path (a prediction for every landmark): blobs are extracted only in a window around
+each predicted pixel, the nearest unambiguous blob is taken and the full set verified
+(identify.py). Otherwise, or when that fails: the whole frame; blobs touching the image
+border, too small, too large or far from elliptic are rejected; tracking by gating, then
+the cold-start search. The centroids of a full set are corrected for the perspective and
+lens bias of the disk images (board_geometry.py): a blob's centroid is not the image of
+the disk centre (up to several px at 4 m range).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from vision_hover.camera.profile import CameraProfile
-from vision_hover.perception.blobs import Blob, background_level, check_image, extract_blobs
-from vision_hover.perception.board_geometry import disk_images, homography
-from vision_hover.perception.identify import Identifier, IdTolerances, Verdict
+from vision_hover.perception.blobs import Blob, background_level, blob_arrays, check_image, extract_blobs, nearest_blob
+from vision_hover.perception.board_geometry import homography
+from vision_hover.perception.identify import REJECT, Identifier, IdTolerances, Verdict
 from vision_hover.perception.types import CameraFrame, LandmarkObservation
+from vision_hover.perception.undistort import lens_for
 from vision_hover.world.scene import LandmarkBoard
 
 Array = np.ndarray
@@ -34,7 +38,9 @@ class PerceptionConfig:
     min_area_px / max_area_fraction: blob area limits [px^2] / [fraction of the image];
     ellipse_ratio: accepted range of area / (4 pi sqrt(det cov)) (1 for an ellipse), widened
     by (1.5, 2) / area for small, pixel-quantized blobs;
-    gate_fraction: tracking gate as a fraction of the image width; track_without_prediction:
+    gate_fraction: tracking gate as a fraction of the image width; window_fraction: margin of
+    the fast path's window around each predicted blob (fraction of the width; a blob not found
+    inside falls back to the whole frame); track_without_prediction:
     use the previous frame's pixels when no prediction is given; correct_bias: apply the
     perspective/lens bias correction; max_candidates: blobs searched at cold start.
     """
@@ -45,6 +51,7 @@ class PerceptionConfig:
     max_area_fraction: float = 0.05
     ellipse_ratio: tuple[float, float] = (0.85, 1.12)
     gate_fraction: float = 0.04
+    window_fraction: float = 0.015
     track_without_prediction: bool = True
     correct_bias: bool = True
     max_candidates: int = 10
@@ -78,13 +85,19 @@ class LandmarkPerception:
         self.profile = profile
         self.board = board
         self.config = config or PerceptionConfig()
-        self.identifier = Identifier(profile, board, self.config.tolerances)
+        self.lens = lens_for(profile)
+        self.identifier = Identifier(self.lens, board, self.config.tolerances)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the track (the next frame starts cold)."""
         n = self.identifier.n
         self._uv = np.full((n, 2), np.nan)  # best estimate of every landmark's pixel at the last frame
-        self._delta = np.zeros((n, 2))
-        self._area = np.full(n, np.nan)
+        self._delta = np.zeros((n, 2))  # bias offsets of the last full set [distorted px]
+        self._area = np.full(n, np.nan)  # blob area when last seen [px^2]
         self.last_blobs: list[Blob] = []
-        self.last_verdict: Verdict | None = None
+        self.last_verdict: Verdict = REJECT
+        self.last_path = ""
 
     def predict(self, R_C1_C0: Array) -> Array:
         """Predicted undistorted pixels (N, 2) of every landmark in the next frame, given the
@@ -98,79 +111,138 @@ class LandmarkPerception:
     def n_landmarks(self) -> int:
         return self.identifier.n
 
-    def reset(self) -> None:
-        """Forget the track (the next frame starts cold)."""
-        self.__init__(self.profile, self.board, self.config)
-
     def update(self, frame: CameraFrame, predicted_uv: Array | None = None) -> LandmarkObservation:
         """Process one frame; see the class docstring."""
         cfg, prof = self.config, self.profile
         image = check_image(frame.image, (prof.height, prof.width))
         n = self.n_landmarks
-        bg = background_level(image)
-        peak = float(image.max())
-        blobs: list[Blob] = []
-        if peak - bg >= cfg.min_contrast:
-            thr = bg + max(cfg.min_contrast, cfg.threshold_fraction * (peak - bg))
-            max_area = cfg.max_area_fraction * prof.width * prof.height
-            blobs = extract_blobs(image, thr, bg, min_area=cfg.min_area_px, max_area=max_area)
-        self.last_blobs = blobs
-        lo, hi = cfg.ellipse_ratio
-        cands = [b for b in blobs if not b.touches_border and lo - 1.5 / b.area <= b.ellipse_ratio <= hi + 2.0 / b.area]
-        uv_raw = prof.undistort_pixels(np.array([b.uv for b in cands]).reshape(-1, 2))
-
         pred = None
         if predicted_uv is not None:
             pred = np.asarray(predicted_uv, dtype=float)
             if pred.shape != (n, 2):
                 raise ValueError(f"predicted_uv must have shape ({n}, 2) (one row per landmark), got {pred.shape}")
-        if pred is None and cfg.track_without_prediction:
+        elif cfg.track_without_prediction and np.isfinite(self._uv).any():
             pred = self._uv
-        assign = np.full(n, -1)
-        verdict = Verdict(False)
-        if pred is not None and np.isfinite(pred).any():
-            gate = cfg.gate_fraction * prof.width
+        bg = background_level(image)
+        peak = float(image.max())
+        if peak - bg < cfg.min_contrast:
+            self.last_blobs, self.last_path = [], "no contrast"
+            return self._finish(frame, pred, REJECT, [], np.zeros(n, bool), 0)
+        thr = bg + max(cfg.min_contrast, cfg.threshold_fraction * (peak - bg))
+        if pred is not None and np.isfinite(pred).all() and np.isfinite(self._area).all():
+            fast = self._windowed(frame, image, thr, bg, pred)
+            if fast is not None:
+                return fast
+        return self._full_frame(frame, image, thr, bg, pred)
+
+    # -- the fast path ------------------------------------------------------------
+    def _windowed(
+        self, frame: CameraFrame, image: Array, thr: float, bg: float, pred: Array
+    ) -> LandmarkObservation | None:
+        """Blobs in one window per landmark around its predicted (distorted) pixel; the full set
+        verified with the last frame's bias offsets. None: fall back to the whole frame."""
+        cfg, prof, lens = self.config, self.profile, self.lens
+        h, w = image.shape
+        gate = cfg.gate_fraction * prof.width
+        margin = max(cfg.window_fraction * prof.width, 4.0)
+        lo, hi = cfg.ellipse_ratio
+        chosen: list[Blob] = []
+        n_found = 0
+        for (pu, pv), area in zip(pred.tolist(), self._area.tolist(), strict=True):
+            du, dv = lens.distort_point(pu, pv)
+            half = margin + 1.2 * math.sqrt(area / math.pi)
+            x0, y0 = max(int(du - half), 0), max(int(dv - half), 0)
+            x1, y1 = min(int(du + half) + 2, w), min(int(dv + half) + 2, h)
+            if x1 - x0 < 3 or y1 - y0 < 3:
+                return None
+            b, count = nearest_blob(image, thr, bg, (x0, y0, x1, y1), (du, dv), gate)
+            n_found += count
+            if b is None or b.area < cfg.min_area_px or not lo - 1.5 / b.area <= b.ellipse_ratio <= hi + 2.0 / b.area:
+                return None  # missing, ambiguous, cut by the window or image edge, not elliptic
+            chosen.append(b)
+        if len({(b.u, b.v) for b in chosen}) < len(chosen):
+            return None
+        verdict = self.identifier.verify(*blob_arrays(chosen), self._delta, iterations=0)
+        if not verdict.ok:
+            return None
+        self.last_blobs, self.last_path = chosen, "windows"
+        return self._finish(frame, pred, verdict, chosen, np.ones(len(chosen), bool), n_found)
+
+    # -- the whole frame ------------------------------------------------------------
+    def _full_frame(
+        self, frame: CameraFrame, image: Array, thr: float, bg: float, pred: Array | None
+    ) -> LandmarkObservation:
+        cfg, prof = self.config, self.profile
+        n = self.n_landmarks
+        max_area = cfg.max_area_fraction * prof.width * prof.height
+        blobs = extract_blobs(image, thr, bg, min_area=cfg.min_area_px, max_area=max_area)
+        self.last_blobs = blobs
+        lo, hi = cfg.ellipse_ratio
+        cands = [b for b in blobs if not b.touches_border and lo - 1.5 / b.area <= b.ellipse_ratio <= hi + 2.0 / b.area]
+        meas = np.array([b.uv for b in cands]).reshape(-1, 2)
+        uv_raw = self.lens.undistort(meas)
+        verdict, assign = REJECT, np.full(n, -1)
+        tracking = pred is not None and np.isfinite(pred).any()
+        gate = cfg.gate_fraction * prof.width
+        self.last_path = "full frame"
+        if tracking:
             assign = self.identifier.associate(uv_raw, pred, gate)
             if np.all(assign >= 0):
-                verdict = self.identifier.verify(cands, uv_raw, assign)
+                verdict = self._verify(cands, assign)
         if not verdict.ok and len(cands) >= n:
-            found, v = self.identifier.cold_start(cands, uv_raw, cfg.max_candidates)
+            found, v = self.identifier.cold_start(cands, cfg.max_candidates)
             if found is not None:
                 assign, verdict = found, v
-        self.last_verdict = verdict
-
-        uv = np.full((n, 2), np.nan)
-        valid = np.zeros(n, dtype=bool)
+                self.last_path = "cold start"
         if verdict.ok:
-            valid[:] = True
+            chosen = [cands[j] for j in assign]
+            return self._finish(frame, pred, verdict, chosen, np.ones(n, bool), len(blobs))
+        valid = np.zeros(n, bool)
+        chosen = [None] * n
+        if tracking:
+            assign = self.identifier.associate(uv_raw, pred, gate, strict=True)
+            valid = self._plausible_partial(cands, assign)
+            chosen = [cands[j] if ok else None for j, ok in zip(assign, valid, strict=True)]
+            self.last_path = "partial"
+        return self._finish(frame, pred, REJECT, chosen, valid, len(blobs))
+
+    def _verify(self, cands: list[Blob], assign: Array) -> Verdict:
+        return self.identifier.verify(*blob_arrays([cands[j] for j in assign]))
+
+    def _finish(
+        self, frame: CameraFrame, pred: Array | None, verdict: Verdict, chosen: list, valid: Array, n_blobs: int
+    ) -> LandmarkObservation:
+        """Build the observation and update the track state."""
+        cfg = self.config
+        n = self.n_landmarks
+        self.last_verdict = verdict
+        uv = np.full((n, 2), np.nan)
+        if verdict.ok:
             if cfg.correct_bias:
                 uv = verdict.uv
                 self._delta = verdict.delta
             else:
-                uv = uv_raw[assign]
-        elif pred is not None and np.isfinite(pred).any():
-            assign = self.identifier.associate(uv_raw, pred, cfg.gate_fraction * prof.width, strict=True)
-            valid = self._plausible_partial(cands, assign)
-            if valid.any():
-                meas = np.array([cands[j].uv for j in assign[valid]])
-                corr = self._partial_delta(pred)[valid] if cfg.correct_bias else 0.0
-                uv[valid] = prof.undistort_pixels(meas - corr)
-        if valid.any():
-            self._area[valid] = [cands[j].area for j in assign[valid]]
-        if verdict.ok:
+                uv = self.lens.undistort(np.array([b.uv for b in chosen]))
             self._uv = verdict.uv.copy()
-        elif pred is not None:
+        elif valid.any():
+            meas = np.array([b.uv for b, ok in zip(chosen, valid, strict=True) if ok])
+            corr = self._partial_delta(pred)[valid] if cfg.correct_bias else 0.0
+            uv[valid] = self.lens.undistort(meas - corr)
             self._uv = np.where(valid[:, None], uv, pred)
-        return LandmarkObservation(frame.t, uv, valid, n_blobs=len(blobs), n_rejected=len(blobs) - int(valid.sum()))
+        elif pred is not None:
+            self._uv = pred.copy()
+        if valid.any():
+            self._area[valid] = [b.area for b, ok in zip(chosen, valid, strict=True) if ok]
+        return LandmarkObservation(frame.t, uv, valid.copy(), n_blobs=n_blobs, n_rejected=n_blobs - int(valid.sum()))
 
-    def _partial_delta(self, pred: Array) -> Array:
+    def _partial_delta(self, pred: Array | None) -> Array:
         """Bias offsets (N, 2) [distorted px] for a partial set: from the disk images under the
         homography of the predicted pixels when every landmark has one, else the last full set's."""
         idf = self.identifier
-        if np.isfinite(pred).all():
+        if pred is not None and np.isfinite(pred).all():
             H = homography(idf.xy, pred)
             if idf.in_front(H):
-                d = disk_images(H, self.profile, idf.xy, idf.radii)
+                d = idf.imager(H)
                 return d.centroid - d.centre
         return self._delta
 
