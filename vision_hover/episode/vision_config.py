@@ -83,6 +83,17 @@ class CameraConfig(ConfigModel):
     renderer: Literal["tiny", "egl"] = "tiny"
     noise: ImageNoiseConfig = ImageNoiseConfig()
 
+    @field_validator("profile")
+    @classmethod
+    def _known_profile(cls, v: str) -> str:
+        from pathlib import Path
+
+        from vision_hover.camera.profile import builtin_profile_names
+
+        if v not in builtin_profile_names() and not Path(v).is_file():
+            raise ValueError(f"built-in profiles: {', '.join(builtin_profile_names())} (or a profile .yaml file)")
+        return v
+
 
 class GimbalConfig(ConfigModel):
     max_rate: float = Field(0.3, gt=0, description="servo rate limit, rad/s (thesis Section 6.6)")

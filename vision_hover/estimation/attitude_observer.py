@@ -21,9 +21,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import expm
 
-from vision_hover.geometry.rotations import project_to_so3, skew, vee
+from vision_hover.geometry.rotations import exp_so3, vee
 
 Array = np.ndarray
 
@@ -90,11 +89,11 @@ class AttitudeObserver:
             dt = float(t - self._t)
             s = s_omega(self._R_meas, self.R_hat) if corrected else np.zeros(3)
             omega_hat = omega_r - self.b_hat - self.k_omega * s
-            self.R_hat = project_to_so3(self.R_hat @ expm(skew(omega_hat * dt)))
+            self.R_hat = self.R_hat @ exp_so3(omega_hat * dt)
             self.b_hat = self.b_hat + self.k_b * s * dt
             if self._R_meas is not None:  # carry the measurement forward to t with the corrected gyro
                 dt_meas = min(dt, float(t - self._t_meas))
-                self._R_meas = self._R_meas @ expm(skew((omega_r - self.b_hat) * max(dt_meas, 0.0)))
+                self._R_meas = self._R_meas @ exp_so3((omega_r - self.b_hat) * max(dt_meas, 0.0))
         self._t = float(t)
         self._omega_corrected = omega_r - self.b_hat
         return AttitudeEstimate(float(t), self.R_hat.copy(), self.b_hat.copy(), self._omega_corrected, corrected)

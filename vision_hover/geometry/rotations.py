@@ -70,3 +70,13 @@ def rotation_from_quat(q: Array) -> Array:
     """Rotation matrix of the scalar-first unit quaternion ``q``."""
     w, x, y, z = q
     return Rotation.from_quat([x, y, z, w]).as_matrix()  # scipy: scalar last
+
+
+def exp_so3(w: Array) -> Array:
+    """exp(S(w)) by the Rodrigues formula: the rotation by |w| rad about w."""
+    w = np.asarray(w, dtype=float)
+    theta = float(np.sqrt(w @ w))
+    K = skew(w)
+    if theta < 1e-8:
+        return np.eye(3) + K + 0.5 * K @ K
+    return np.eye(3) + (np.sin(theta) / theta) * K + ((1.0 - np.cos(theta)) / theta**2) * (K @ K)

@@ -15,9 +15,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.linalg import expm
 
-from vision_hover.geometry.rotations import project_to_so3, skew
+from vision_hover.geometry.rotations import exp_so3, project_to_so3
 
 Array = np.ndarray
 GRAVITY = 9.81  # m/s^2, the thesis's g
@@ -87,8 +86,8 @@ class NumpyRigidBody:
         # attitude: exponential map with the Simpson-averaged rate
         w_mid = w + 0.5 * dt * k2
         w_avg = (w + 4 * w_mid + w_next) / 6.0
-        R_mid = s.R_WB @ expm(skew(w_mid * 0.5 * dt))
-        R_next = project_to_so3(s.R_WB @ expm(skew(w_avg * dt)))
+        R_mid = s.R_WB @ exp_so3(w_mid * 0.5 * dt)
+        R_next = project_to_so3(s.R_WB @ exp_so3(w_avg * dt))
         # translation: thrust direction sampled at start, middle and end of the step
         a0 = (s.R_WB @ f_B + f_ext) / prm.mass + g_W
         am = (R_mid @ f_B + f_ext) / prm.mass + g_W

@@ -1,0 +1,63 @@
+"""End to end: the hover scenario at the ci profile, with noise and gyro bias, through the CLI."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from vision_hover.cli import main
+from vision_hover.episode.signal_log import SignalLog
+
+REQUIRED_METRICS = {
+    "position_error_final_m", "attitude_error_rms_deg", "bias_error_final_rad_s", "centroid_image_error_final_px",
+    "landmarks_visible_fraction", "real_time_factor", "converged", "centroid_error_rms_px", "swapped_ids",
+    "frames_without_full_set", "render_ms_per_frame", "perception_ms_per_frame",
+}
+
+
+@pytest.fixture(scope="module")
+def hover_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("hover") / "run"
+    assert main(["run", "hover", "--set", "camera.profile=ci", "--out", str(out), "--no-progress"]) == 0
+    return out
+
+
+def test_hover_ends_at_the_hover_point_with_an_accurate_observer(hover_run):
+    m = json.loads((hover_run / "metrics.json").read_text())
+    assert set(m) >= REQUIRED_METRICS
+    assert m["position_error_final_m"] < 0.2
+    assert m["attitude_error_rms_deg"] < 1.0
+    assert m["bias_error_final_rad_s"] < 0.005  # the true bias is 0.027 rad/s in norm
+    assert m["swapped_ids"] == 0 and m["landmarks_visible_fraction"] > 0.95
+    assert m["centroid_image_error_final_px"] < 2.0  # centroid image at the image centre (Fig. 6.4)
+    assert m["converged"] is True
+
+
+def test_run_folder_holds_log_plots_and_resolved_scenario(hover_run):
+    log = SignalLog.load(hover_run / "log.npz")
+    for name in ("truth.p_W", "truth.R_WB", "meas.gyro_B", "meas.uv", "meas.altitude", "est.R_WB", "est.bias_B",
+                 "cmd.thrust", "cmd.torque_B", "cmd.gimbal_rates"):
+        t, v = log.get(name)
+        assert len(t) == len(v) > 10 and np.all(np.diff(t) > 0)
+    t, p = log.get("truth.p_W")
+    assert p[:, 2].min() > 0  # Lemma 29 on the full system
+    for png in ("position_error.png", "centroid_image.png", "actuation.png", "observer_error.png"):
+        assert (hover_run / png).stat().st_size > 10_000
+    assert "profile: ci" in (hover_run / "scenario.yaml").read_text()
+
+
+def _short_run(tmp_path, seed: int, name: str) -> SignalLog:
+    out = tmp_path / name
+    args = ["run", "hover", "--set", "camera.profile=ci", "--set", "duration=1.0", "--seed", str(seed)]
+    assert main([*args, "--out", str(out), "--no-progress"]) == 0
+    return SignalLog.load(out / "log.npz")
+
+
+def test_same_seed_gives_the_same_log_bit_for_bit(tmp_path):
+    a, b, c = _short_run(tmp_path, 3, "a"), _short_run(tmp_path, 3, "b"), _short_run(tmp_path, 4, "c")
+    assert a.names() == b.names()
+    for name in a.names():
+        assert np.array_equal(a.get(name)[1], b.get(name)[1], equal_nan=True), name
+    assert not np.array_equal(a.get("meas.gyro_B")[1], c.get("meas.gyro_B")[1])

@@ -1,0 +1,74 @@
+"""Scenario loading, --set overrides and one-line refusals of bad keys and values."""
+
+from __future__ import annotations
+
+import pytest
+
+from vision_hover.cli import main
+from vision_hover.errors import ScenarioError
+from vision_hover.runner import prepare_scenario
+
+
+def test_overrides_reach_the_validated_scenario():
+    prep = prepare_scenario(
+        "hover",
+        ["camera.profile=ci", "initial.position=[1, 2, 3]", "sensors.gyro.bias=[0.1, 0, 0]", "duration=2.5",
+         "world.landmarks=[[1, 1], [-1, 1], [-1.5, -1], [1.5, -1]]"],
+        seed=7,
+    )
+    c = prep.config
+    assert c.camera.profile == "ci" and c.initial.position == (1.0, 2.0, 3.0)
+    assert c.sensors.gyro.bias == (0.1, 0.0, 0.0) and c.duration == 2.5 and c.seed == 7
+    assert c.world.landmarks[2] == (-1.5, -1.0)
+
+
+@pytest.mark.parametrize(
+    "override,fragments",
+    [
+        ("camera.profil=ci", ["camera.profil", "allowed under camera", "profile"]),
+        ("duration=-1", ["duration", "greater than 0"]),
+        ("sensors.gyro.bias=[1, 2]", ["sensors.gyro.bias"]),
+        ("world.landmarks=[[1, 1], [-1, 1], [-1, -1], [2, -1]]", ["centroid"]),
+        ("world.landmarks=[[0, 0], [1, 0], [2, 0], [-3, 0]]", ["collinear"]),
+        ("camera.renderer=vulkan", ["camera.renderer", "tiny", "egl"]),
+        ("observer.k_omega", ["dotted.key=value"]),
+    ],
+)
+def test_bad_keys_and_values_are_refused_with_one_line(override, fragments):
+    with pytest.raises(ScenarioError) as info:
+        prepare_scenario("hover", [override])
+    message = str(info.value)
+    assert "\n" not in message
+    for fragment in fragments:
+        assert fragment in message
+
+
+def test_unknown_scenario_names_the_built_ins():
+    with pytest.raises(ScenarioError, match=r"built-in scenarios: .*hover"):
+        prepare_scenario("hoover")
+
+
+def test_unknown_camera_profile_is_refused_before_running(tmp_path, capsys):
+    code = main(["run", "hover", "--set", "camera.profile=gopro", "--out", str(tmp_path / "r"), "--no-progress"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1
+    assert "camera.profile" in err[0] and "gopro" in err[0] and "ci" in err[0] and "pelican" in err[0]
+    assert not (tmp_path / "r").exists()
+
+
+def test_cli_refuses_bad_key_with_one_line_and_no_traceback(capsys):
+    code = main(["run", "hover", "--set", "gimbal.max_rat=1"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "gimbal.max_rat" in err[0] and "max_rate" in err[0]
+
+
+def test_non_empty_output_folder_is_not_overwritten(tmp_path, capsys):
+    (tmp_path / "keep.txt").write_text("precious")
+    code = main(["run", "hover", "--set", "duration=0.1", "--out", str(tmp_path), "--no-progress"])
+    assert code == 2 and "not empty" in capsys.readouterr().err
+    assert (tmp_path / "keep.txt").read_text() == "precious"
+
+
+def test_scenarios_command_lists_built_ins(capsys):
+    assert main(["scenarios"]) == 0
+    assert any(line.startswith("hover ") for line in capsys.readouterr().out.splitlines())
