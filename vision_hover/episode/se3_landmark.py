@@ -230,7 +230,12 @@ def run(
                 "Force actuation (Fig. 2.5)",
             ),
             tp.plot_trajectory_3d(
-                out_dir / "trajectory.png", p, np.array(config.target.p_W), "Trajectory", ("body", "target")
+                out_dir / "trajectory.png",
+                p,
+                np.array(config.target.p_W),
+                "Trajectory",
+                ("body", "target"),
+                points=np.array(config.landmarks_W, dtype=float),
             ),
         ]
     summary = [

@@ -30,19 +30,34 @@ def plot_trajectory_3d(
     p_ref: Array | None = None,
     title: str = "trajectory",
     labels: tuple[str, str] = ("vehicle", "reference"),
+    points: Array | None = None,
+    points_label: str = "landmarks",
 ) -> Path:
-    """3-D trajectory ``p`` (N, 3) [m], optionally against a reference ``p_ref`` (M, 3) or a point (3,)."""
+    """3-D trajectory ``p`` (N, 3) [m], optionally against a reference ``p_ref`` (M, 3) or a point (3,),
+    and fixed ``points`` (K, 3) such as landmarks; equal axis scales."""
     fig = plt.figure(figsize=(6, 5))
     ax = fig.add_subplot(projection="3d")
     p = np.asarray(p)
     ax.plot(p[:, 0], p[:, 1], p[:, 2], lw=1.2, label=labels[0])
     ax.scatter(*p[0], marker="o", color="k", s=15, label="start")
+    shown = [p]
     if p_ref is not None:
         r = np.atleast_2d(np.asarray(p_ref))
+        shown.append(r)
         if len(r) == 1:
             ax.scatter(*r[0], marker="*", color="r", s=60, label=labels[1])
         else:
             ax.plot(r[:, 0], r[:, 1], r[:, 2], "r--", lw=1.0, label=labels[1])
+    if points is not None:
+        q = np.atleast_2d(np.asarray(points))
+        shown.append(q)
+        ax.scatter(q[:, 0], q[:, 1], q[:, 2], marker="^", color="g", s=20, label=points_label)
+    allp = np.vstack(shown)
+    centre = 0.5 * (allp.min(axis=0) + allp.max(axis=0))
+    half = max(0.5 * float(np.max(allp.max(axis=0) - allp.min(axis=0))), 1e-3)
+    for setter, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre, strict=True):
+        setter(c - half, c + half)
+    ax.set_box_aspect((1, 1, 1))
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")
