@@ -1,0 +1,111 @@
+"""Chapter 4 path following on the numpy model: the claims of Lemmas 17-19 and Section 4.4.
+
+Closed loops are driven here directly (controller object + NumpyRigidBody), short runs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vision_hover.control.path_following import PathGains, RatePathFollower, TorquePathFollower
+from vision_hover.control.path_following_timing import Bump, TimingLaw
+from vision_hover.control.references import StraightLine, horizontal_lemniscate
+from vision_hover.geometry.rotations import Rx
+from vision_hover.world.mocap_types import MocapSample
+from vision_hover.world.rigid_body import NumpyRigidBody, RigidBodyParams, RigidBodyState
+
+M, J = 0.080, np.eye(3) / 100  # Section 4.4.1: J = I3 / 100
+B_TRUE_T = np.array([0.3, -0.2, 0.1])  # Section 4.4.1, thesis frame, m/s^2
+MIRROR = np.diag([1.0, -1.0, -1.0])
+RATE_HZ = 250.0
+
+
+def fly(ctl, duration: float, start: RigidBodyState, b_T=B_TRUE_T, b_on_s: float = 0.0):
+    """Closed loop at the controller's rate, physics twice as fast; disturbance m F b_T in W from b_on_s."""
+    body = NumpyRigidBody(RigidBodyParams(M, J), start)
+    physics_hz = 2 * ctl.rate_hz
+    dt = 1.0 / physics_hz
+    out: dict[str, list] = {k: [] for k in ("t", "z1", "gamma_dot", "thrust", "T_d", "z3", "sigma_z0")}
+    for i in range(round(duration * physics_hz)):
+        s = body.state
+        if i % 2 == 0:
+            cmd = ctl.update(MocapSample(i * dt, s.p_W, s.R_WB, s.v_W, s.omega_B))
+            sig = ctl.log_signals()
+            out["t"].append(i * dt)
+            for k in list(out)[1:]:
+                out[k].append(sig[k])
+        f_W = M * MIRROR @ b_T if i * dt >= b_on_s else np.zeros(3)
+        body.step(dt, cmd.f_B, cmd.n_B, f_W, cmd.omega_cmd_B)
+    return {k: np.array(v) for k, v in out.items()}
+
+
+def test_bump_function_properties() -> None:
+    bump = Bump(0.5, 1.0)
+    s = np.linspace(-2, 2, 801)
+    psi = np.array([bump(x) for x in s])
+    assert np.all(psi[np.abs(s) <= 0.5] == 1.0) and np.all(psi[np.abs(s) >= 1.0] == 0.0)
+    inner = (s > 0.5) & (s < 1.0)
+    assert np.all(np.diff(psi[inner]) <= 0) and np.all((psi[inner] >= 0) & (psi[inner] <= 1))
+    assert 0.0 < bump(0.75) < 1.0
+    # derivative: analytic vs central differences, and flat at both ends (C^inf joins)
+    for a in (0.55, 0.7, 0.9):
+        fd = (bump(a + 1e-6) - bump(a - 1e-6)) / 2e-6
+        assert bump.dpsi_of_abs(a) == pytest.approx(fd, rel=1e-5)
+    assert abs(bump.dpsi_of_abs(0.5 + 1e-3)) < 1e-6 and abs(bump.dpsi_of_abs(1.0 - 1e-3)) < 1e-6
+
+
+@pytest.fixture(scope="module")
+def upside_down_run() -> dict[str, np.ndarray]:
+    """Section 4.4.3: at rest at p(0) = (10, -5, -3) m, r3(0) = (0, 0, -1), torque actuated."""
+    ctl = TorquePathFollower(horizontal_lemniscate(1.0), PathGains(), TimingLaw(), M, J, RATE_HZ)
+    start = RigidBodyState.at_rest(MIRROR @ np.array([10.0, -5.0, -3.0]), Rx(np.pi))
+    return fly(ctl, 11.0, start)
+
+
+def test_upside_down_start_converges(upside_down_run: dict[str, np.ndarray]) -> None:
+    err = np.linalg.norm(upside_down_run["z1"], axis=1)
+    assert err[0] > 10.0
+    assert err[upside_down_run["t"] >= 10.0].max() < 0.1
+
+
+def test_upside_down_thrust_starts_negative_and_r3_inverts(upside_down_run: dict[str, np.ndarray]) -> None:
+    """Figure 4.10: thrust initially negative, positive at the end; Figure 4.9: r3 inverts
+    (z3_3 = r3_3 - r3d_3 starts below -1, r3 opposing r3d, and ends at 0)."""
+    run = upside_down_run
+    assert run["thrust"][0] < 0.0 < run["thrust"][-1]
+    assert run["z3"][0][2] < -1.0
+    assert np.linalg.norm(run["z3"][-1]) < 0.01
+    assert run["T_d"].min() > 0.0  # the timing law keeps F_d != 0: the law is defined all along
+
+
+def test_gamma_dot_converges_to_V() -> None:
+    """Lemma 19: gamma' -> V on the lemniscate; with the printed trigger (v2 alone) it does not (D5)."""
+    start = RigidBodyState.at_rest(np.zeros(3))
+    fixed = fly(RatePathFollower(horizontal_lemniscate(1.0), PathGains(), TimingLaw(), M, J, RATE_HZ), 7.0, start)
+    late = fixed["t"] >= 6.0
+    assert np.abs(fixed["gamma_dot"][late] - 1.0).max() < 1e-2
+    assert np.linalg.norm(fixed["z1"][late], axis=1).max() < 0.03
+    printed = RatePathFollower(horizontal_lemniscate(1.0), PathGains(), TimingLaw(trigger="v2"), M, J, RATE_HZ)
+    run = fly(printed, 6.0, start)
+    assert np.abs(run["gamma_dot"][run["t"] >= 5.0] - 1.0).max() > 0.5
+
+
+def test_constant_disturbance_is_rejected() -> None:
+    """Section 4.4.2: hovering (V = 0 on a line), a constant lateral force switched on at 1 s.
+    The error peaks, then decays towards zero while the integral term sigma(z0) converges to b.
+    With the printed gains the attitude error absorbs most of the gust at first (the tilt
+    (T_d/m) / k3 per unit of dV/dz2), so the integral is slow: 60 s, hover needs only 100 Hz."""
+    line = StraightLine(np.array([0.0, 0.0, -1.0]), np.array([1.0, 0.0, 0.0]))
+    ctl = RatePathFollower(line, PathGains(), TimingLaw(V=0.0), M, J, 100.0, gamma_dot0=0.0)
+    b_gust = np.array([0.0, 1.2, 0.0])
+    run = fly(ctl, 60.0, RigidBodyState.at_rest(MIRROR @ np.array([0.0, 0.0, -1.0])), b_T=b_gust, b_on_s=1.0)
+    err = np.linalg.norm(run["z1"], axis=1)
+    t = run["t"]
+    assert err[t < 1.0].max() < 1e-6
+    peak = err.max()
+    assert peak > 0.01  # the gust does push the vehicle away
+    late = err[t >= 20.0]
+    assert np.all(np.diff(late) <= 1e-6)  # monotone decay
+    assert late[-1] < 0.25 * peak
+    dist = np.linalg.norm(run["sigma_z0"] - b_gust, axis=1)
+    assert dist[-1] < 0.3 and np.all(np.diff(dist[t >= 20.0]) <= 1e-6)
