@@ -10,13 +10,12 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 from tqdm import tqdm
 
-from vision_hover.camera.gimbal import R_BC
 from vision_hover.camera.profile import CameraProfile, load_profile
 from vision_hover.control.nested_saturation import NestedSaturationGains
 from vision_hover.control.vertical import VerticalGains
@@ -25,9 +24,11 @@ from vision_hover.episode.base import EpisodeResult
 from vision_hover.episode.schedule import RateSchedule
 from vision_hover.episode.signal_log import SignalLog
 from vision_hover.episode.vision_config import VisionScenario
-from vision_hover.estimation.attitude_observer import AttitudeObserver
+from vision_hover.estimation.attitude_observer import AttitudeEstimate, AttitudeObserver
 from vision_hover.estimation.onboard import OnboardEstimator
+from vision_hover.estimation.onboard_pipeline import FrameOutput, OnboardPipeline
 from vision_hover.estimation.rate_filters import ConstantVelocityKF
+from vision_hover.perception.types import CameraFrame
 from vision_hover.world.pybullet_plant import GimbalSpec, PyBulletPlant
 from vision_hover.world.randomness import rng_for
 from vision_hover.world.renderer import PyBulletCamera, load_egl
@@ -35,8 +36,11 @@ from vision_hover.world.rigid_body import RigidBodyParams, RigidBodyState
 from vision_hover.world.scene import LandmarkBoard, add_ground, add_landmarks
 from vision_hover.world.sensors import (
     Altimeter,
+    AltimeterSample,
     CameraSensor,
+    EncoderSample,
     GimbalEncoders,
+    GyroSample,
     ImageNoise,
     RateGyro,
 )
@@ -127,18 +131,39 @@ class _System:
         return self.profile.project(r_C, distort=False)
 
 
-def run_vision_episode(config: VisionScenario, progress: bool = True, frame_sink: Any = None) -> tuple[SignalLog, dict]:
-    """Run the closed loop; returns the signal log and timing figures. ``frame_sink`` (optional)
-    gets ``(frame, observation, predicted_uv)`` for every camera frame (video, datasets)."""
+class EpisodeSink(Protocol):
+    """Receives every sensor event of an episode with what the onboard pipeline made of it
+    (a dataset recorder, a video writer). Methods are optional; missing ones are skipped."""
+
+    def on_altimeter(self, sample: AltimeterSample, height: tuple[float, float]) -> None: ...
+    def on_frame(self, frame: CameraFrame, encoders: EncoderSample, output: FrameOutput) -> None: ...
+    def on_gyro(self, sample: GyroSample, encoders: EncoderSample, estimate: AttitudeEstimate) -> None: ...
+    def on_truth(self, t: float, state: RigidBodyState, gimbal: tuple[float, float]) -> None: ...
+
+
+def _notify(sinks: list[Any], method: str, *args: Any) -> None:
+    for sink in sinks:
+        handler = getattr(sink, method, None)
+        if handler is not None:
+            handler(*args)
+
+
+def run_vision_episode(
+    config: VisionScenario, progress: bool = True, sinks: list[Any] | None = None
+) -> tuple[SignalLog, dict]:
+    """Run the closed loop; returns the signal log and timing figures. ``sinks`` (optional,
+    see :class:`EpisodeSink`) receive every sensor event (datasets, video)."""
     sys_ = _System(config)
-    c, log, plant, est = config, SignalLog(), sys_.plant, sys_.estimator
+    sinks = sinks or []
+    c, log, plant = config, SignalLog(), sys_.plant
+    onboard = OnboardPipeline(sys_.perception, sys_.estimator)
     dt = plant.dt
     n_steps = round(c.duration / dt)
     gyro_s = RateSchedule(c.sensors.gyro.rate_hz)
     alt_s = RateSchedule(c.sensors.altimeter.rate_hz)
     cam_s = RateSchedule(sys_.camera_rate)
     command = None
-    last_R_WC_hat: Array | None = None
+    height = None
     render_s = perception_s = 0.0
     n_frames = 0
     b_true = np.asarray(c.sensors.gyro.bias, dtype=float)
@@ -152,31 +177,24 @@ def run_vision_episode(config: VisionScenario, progress: bool = True, frame_sink
             alpha, beta = plant.gimbal_angles()
             if alt_s.due(t):
                 a = sys_.altimeter.sample(t, truth.p_W[2])
-                est.update_altimeter(a)
+                height = onboard.on_altimeter(a)
                 log.record("meas.altitude", t, a.altitude)
+                _notify(sinks, "on_altimeter", a, height)
             if cam_s.due(t):
                 enc = sys_.encoders.sample(t, alpha, beta)
                 p_WC, R_WC = plant.camera_pose()
                 r0 = time.perf_counter()
                 frame = sys_.camera.capture(t, p_WC, R_WC)
                 r1 = time.perf_counter()
-                prediction = None
-                if est.attitude is not None and last_R_WC_hat is not None:
-                    R_WC_hat = est.attitude.R_WB @ R_BC(enc.alpha, enc.beta)
-                    prediction = sys_.perception.predict(R_WC_hat.T @ last_R_WC_hat)
-                obs = sys_.perception.update(frame, prediction)
-                r2 = time.perf_counter()
-                result = est.update_frame(obs, enc)
+                out = onboard.on_frame(frame, enc)
                 render_s += r1 - r0
-                perception_s += r2 - r1
+                perception_s += time.perf_counter() - r1
                 n_frames += 1
-                if est.attitude is not None:
-                    last_R_WC_hat = est.attitude.R_WB @ R_BC(enc.alpha, enc.beta)
-                true_uv = sys_.true_landmark_pixels()
+                obs, result = out.observation, out.result
                 log.record("meas.uv", t, obs.uv.reshape(-1))
                 log.record("meas.valid", t, obs.valid.astype(float))
                 log.record("meas.n_blobs", t, [obs.n_blobs, obs.n_rejected])
-                log.record("truth.uv", t, true_uv.reshape(-1))
+                log.record("truth.uv", t, sys_.true_landmark_pixels().reshape(-1))
                 log.record("meas.encoders", t, [enc.alpha, enc.beta])
                 if result.R_meas_WB is not None:
                     log.record("meas.R_WB_image", t, result.R_meas_WB.reshape(-1))
@@ -184,14 +202,15 @@ def run_vision_episode(config: VisionScenario, progress: bool = True, frame_sink
                     log.record("est.y_bar_px", t, result.image.y_bar_px)
                     log.record("est.pos_over_height", t, result.image.pos_over_height)
                     log.record("est.vel_over_height", t, result.image.vel_over_height)
-                if frame_sink is not None:
-                    frame_sink(frame, obs, prediction)
+                _notify(sinks, "on_frame", frame, enc, out)
             if gyro_s.due(t):
                 g = sys_.gyro.sample(t, truth.omega_B)
-                att = est.update_gyro(g)
-                height = est.height if est.height is not None else (float(truth.p_W[2]), 0.0)
-                command = sys_.controller.update(att, est.image, height, (alpha, beta))
+                enc = sys_.encoders.sample(t, alpha, beta)
+                att = onboard.on_gyro(g, enc)
+                command = sys_.controller.update(att, sys_.estimator.image, height, (enc.alpha, enc.beta))
                 plant.set_gimbal_rates(*command.gimbal_rates)
+                _notify(sinks, "on_gyro", g, enc, att)
+                _notify(sinks, "on_truth", t, truth, (alpha, beta))
                 log.record("meas.gyro_B", t, g.omega_B)
                 log.record("est.R_WB", t, att.R_WB.reshape(-1))
                 log.record("est.bias_B", t, att.bias_B)

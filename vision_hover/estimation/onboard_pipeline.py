@@ -1,0 +1,67 @@
+"""Perception + estimation driven by sensor events: the one code path that runs online
+(inside an episode) and offline (over a recorded dataset), so both give the same numbers.
+
+Events must be fed in time order; within one time stamp the episode's order is altimeter,
+camera frame, gyro (:data:`EVENT_ORDER`) and a replay must keep it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from vision_hover.camera.gimbal import R_BC
+from vision_hover.estimation.attitude_observer import AttitudeEstimate
+from vision_hover.estimation.onboard import FrameResult, OnboardEstimator
+from vision_hover.perception.types import CameraFrame, LandmarkObservation
+from vision_hover.world.sensors import AltimeterSample, EncoderSample, GyroSample
+
+Array = np.ndarray
+
+EVENT_ORDER = ("altimeter", "frame", "gyro")
+"""Processing order of events that share a time stamp."""
+
+
+@dataclass(frozen=True)
+class FrameOutput:
+    """What one frame produced: the observation, the estimator's use of it, and the
+    gyro-propagated prediction handed to perception (None at a cold start)."""
+
+    observation: LandmarkObservation
+    result: FrameResult
+    prediction: Array | None
+
+
+class OnboardPipeline:
+    """Sensor events in, landmark observations and estimates out (no ground truth)."""
+
+    def __init__(self, perception: Any, estimator: OnboardEstimator) -> None:
+        self.perception = perception
+        self.estimator = estimator
+        self._last_R_WC_hat: Array | None = None
+
+    def on_altimeter(self, sample: AltimeterSample) -> tuple[float, float]:
+        """Height above the landmark plane and its rate [m, m/s]."""
+        return self.estimator.update_altimeter(sample)
+
+    def on_frame(self, frame: CameraFrame, encoders: EncoderSample) -> FrameOutput:
+        """Perceive one frame (with the prediction from the gyro-propagated camera rotation
+        since the previous frame) and fuse it."""
+        est = self.estimator
+        prediction = None
+        R_WC_hat = None
+        if est.attitude is not None:
+            R_WC_hat = est.attitude.R_WB @ R_BC(encoders.alpha, encoders.beta)
+            if self._last_R_WC_hat is not None:
+                prediction = self.perception.predict(R_WC_hat.T @ self._last_R_WC_hat)
+        obs = self.perception.update(frame, prediction)
+        result = est.update_frame(obs, encoders)
+        self._last_R_WC_hat = R_WC_hat
+        return FrameOutput(obs, result, prediction)
+
+    def on_gyro(self, sample: GyroSample, encoders: EncoderSample) -> AttitudeEstimate:
+        """Propagate the observer with one gyro sample."""
+        self.estimator.update_encoders(encoders)
+        return self.estimator.update_gyro(sample)
