@@ -69,11 +69,25 @@ def aim_gimbal(p_W: Array, R_WB: Array) -> tuple[float, float]:
     return alpha, beta
 
 
-def make_perception(profile: CameraProfile, board: LandmarkBoard) -> Any:
-    """The landmark perception pipeline (image -> identified, undistorted centroids)."""
+def build_onboard_pipeline(
+    config: VisionScenario, profile: CameraProfile, board: LandmarkBoard, R0_WB: Array | None = None
+) -> OnboardPipeline:
+    """Perception + estimator as the scenario configures them; the observer starts at R0_WB
+    (identity when None) with zero bias. Used online by the episode and offline by replays."""
     from vision_hover.perception.pipeline import LandmarkPerception
 
-    return LandmarkPerception(profile, board)
+    c = config
+    o = c.observer
+    observer = AttitudeObserver(o.k_omega, o.k_b, R0_WB, np.zeros(3), o.max_measurement_age_s)
+    rf = c.rate_filters
+    estimator = OnboardEstimator(
+        profile,
+        board.points_W,
+        observer,
+        ConstantVelocityKF(8, rf.image_accel_var, rf.image_meas_sigma),
+        ConstantVelocityKF(1, rf.altitude_accel_var, max(c.sensors.altimeter.noise_sigma, 1e-3)),
+    )
+    return OnboardPipeline(LandmarkPerception(profile, board), estimator)
 
 
 class _System:
@@ -105,23 +119,14 @@ class _System:
         self.altimeter = Altimeter(c.sensors.altimeter.noise_sigma, rng_for(seed, "altimeter"))
         self.encoders = GimbalEncoders(c.gimbal.encoder_resolution)
         R_hat0 = R0 @ Rotation.from_rotvec(np.deg2rad(c.initial.observer_attitude_error_deg)).as_matrix()
-        observer = AttitudeObserver(c.observer.k_omega, c.observer.k_b, R_hat0, np.zeros(3),
-                                    c.observer.max_measurement_age_s)
-        rf = c.rate_filters
-        self.estimator = OnboardEstimator(
-            self.profile,
-            self.board.points_W,
-            observer,
-            ConstantVelocityKF(8, rf.image_accel_var, rf.image_meas_sigma),
-            ConstantVelocityKF(1, rf.altitude_accel_var, max(c.sensors.altimeter.noise_sigma, 1e-3)),
-        )
+        self.onboard = build_onboard_pipeline(c, self.profile, self.board, R_hat0)
+        self.estimator, self.perception = self.onboard.estimator, self.onboard.perception
         k = c.control
         self.controller = VisionController(
             self.profile.K, c.vehicle.mass, c.vehicle.gravity,
             VerticalGains(k.k1, k.k2, c.hover.height),
             NestedSaturationGains(k.lambda1, k.lambda2, k.K1, k.K2), k.K_P, k.K_D, k.k_c,
         )
-        self.perception = make_perception(self.profile, self.board)
         self.camera_rate = c.camera.rate_hz or self.profile.rate_hz
 
     def true_landmark_pixels(self) -> Array:
@@ -156,7 +161,7 @@ def run_vision_episode(
     sys_ = _System(config)
     sinks = sinks or []
     c, log, plant = config, SignalLog(), sys_.plant
-    onboard = OnboardPipeline(sys_.perception, sys_.estimator)
+    onboard = sys_.onboard
     dt = plant.dt
     n_steps = round(c.duration / dt)
     gyro_s = RateSchedule(c.sensors.gyro.rate_hz)
