@@ -17,6 +17,8 @@ from vision_hover.errors import ScenarioError
 
 KINDS: dict[str, str] = {
     "vision": "vision_hover.episode.vision:VisionEpisode",
+    "tracking": "vision_hover.episode.tracking:TrackingEpisode",
+    "path-following": "vision_hover.episode.path_following:PathFollowingEpisode",
     "se3-landmark": "vision_hover.episode.se3_landmark:SE3LandmarkEpisode",
     "double-integrator": "vision_hover.episode.double_integrator:DoubleIntegratorEpisode",
 }

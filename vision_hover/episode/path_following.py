@@ -1,0 +1,227 @@
+"""Episode kind ``path-following``: Chapter 4's global path-following controllers (Section 4.4).
+
+The controller (:mod:`vision_hover.control.path_following`: torque law (4.12) or rate law
+(4.13), thrust (4.5), timing law (4.23), yaw (4.27)/(4.28)) flies a path on the truth-fed
+loop (:mod:`vision_hover.episode.truth_fed`), PyBullet or the numpy model, reading only the
+mocap sample. Paths (thesis frame T, z down): the unit-speed lemniscate of Section 4.4.1,
+or a straight line (with V = 0: hover at a point of it, the fan experiment of Section 4.4.2).
+
+The thrust may be zero or negative (Section 4.4.3): that is not a violation. The one
+property whose failure would make the law undefined, F_d != 0 (kept by the timing law,
+Lemma 19), is counted in ``bound_violations``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import Field
+
+from vision_hover.config import ConfigModel
+from vision_hover.control.path_following import PathGains, RatePathFollower, TorquePathFollower
+from vision_hover.control.path_following_timing import Bump, TimingLaw
+from vision_hover.control.references import Curve, StraightLine, horizontal_lemniscate
+from vision_hover.episode import truth_fed_metrics as tm
+from vision_hover.episode import truth_fed_plots as tp
+from vision_hover.episode.base import EpisodeResult
+from vision_hover.episode.tracking import (
+    MotorLagConfig,
+    SigmoidConfig,
+    ThesisDisturbanceConfig,
+    signal,
+    with_motor_lag,
+    with_thesis_disturbance,
+)
+from vision_hover.episode.truth_fed import TruthFedScenario, run_truth_fed
+from vision_hover.geometry.frames import F_THESIS_FROM_WORLD as F
+
+Array = np.ndarray
+Vec3 = tuple[float, float, float]
+
+
+class PathConfig(ConfigModel):
+    """The path p_d(gamma) in the thesis frame T (z down), unit speed in gamma."""
+
+    shape: Literal["lemniscate", "line"] = "lemniscate"
+    lemniscate_offset_down_m: float = Field(1.0, description="third coordinate of the lemniscate (printed: 1)")
+    line_start_T: Vec3 = Field((0.0, 0.0, -1.0), description="line point at gamma = 0, T frame, m")
+    line_direction_T: Vec3 = Field((1.0, 0.0, 0.0), description="line direction, T frame")
+
+    def build(self) -> Curve:
+        if self.shape == "lemniscate":
+            return horizontal_lemniscate(self.lemniscate_offset_down_m)
+        return StraightLine(np.array(self.line_start_T), np.array(self.line_direction_T))
+
+
+class TimingConfig(ConfigModel):
+    """Timing law (4.23) and reference speed gamma_r' = V Psi_{wait}(|z1|) (Section 4.4.1)."""
+
+    k1: float = Field(1.0, gt=0, description="k_gamma, 1/s")
+    k3: float = Field(1.0, ge=0, description="cubic gain of (4.23)")
+    V: float = Field(1.0, ge=0, description="path speed, m/s (0: hover)")
+    A: float = Field(0.5, gt=0, description="bump A on the trigger, m/s^2 (not printed)")
+    B: float = Field(1.0, gt=0, description="bump B on the trigger, m/s^2 (not printed)")
+    M: float = Field(1.0, description="offset M != 0 of (4.23), m/s^2 (not printed)")
+    wait_A: float = Field(0.5, gt=0, description="Psi_{0.5,1}(|z1|): A, m")
+    wait_B: float = Field(1.0, gt=0, description="Psi_{0.5,1}(|z1|): B, m")
+    trigger: Literal["v2w", "v2"] = Field("v2w", description="v2w: |(v2, w)| (corrected, D5); v2: as printed")
+    gamma0: float = 0.0
+    gamma_dot0: float = 1.0
+
+    def build(self) -> TimingLaw:
+        return TimingLaw(self.k1, self.k3, self.V, Bump(self.A, self.B), self.M, Bump(self.wait_A, self.wait_B),
+                         self.trigger)
+
+
+class PathControllerConfig(ConfigModel):
+    """Gains of Section 4.4.1 (k_b2 = k_b1 / k_a) and the yaw gains l1 = l2 = 1."""
+
+    actuation: Literal["rate", "torque"] = "torque"
+    rate_hz: float = Field(250.0, gt=0, description="controller update rate, Hz (the law is stiff: >= 250)")
+    k2: float = 3.0
+    k3: float = 1.0
+    k4: float = 3.0
+    ka: float = 20.0
+    kb1: float = 1.0
+    kb2: float = 0.05
+    l1: float = 1.0
+    l2: float = 1.0
+    sigma: SigmoidConfig = SigmoidConfig(M=2.0, r=1.0)
+    timing: TimingConfig = TimingConfig()
+
+
+class PathMetricsConfig(ConfigModel):
+    steady_state_start_s: float = Field(15.0, ge=0, description="start of the steady-state window, s")
+    converged_position_m: float = Field(0.05, gt=0, description="error that counts as converged, m")
+
+
+class Config(TruthFedScenario):
+    """Scenario of kind ``path-following``."""
+
+    path: PathConfig = PathConfig()
+    thesis_disturbance: ThesisDisturbanceConfig = ThesisDisturbanceConfig()
+    motor_lag: MotorLagConfig = MotorLagConfig()
+    controller: PathControllerConfig = PathControllerConfig()
+    metrics: PathMetricsConfig = PathMetricsConfig()
+    thesis_figures: dict[str, float] = Field(default_factory=dict, description="the thesis's quoted numbers")
+
+
+def build_controller(config: Config) -> TorquePathFollower | RatePathFollower:
+    c, pl = config.controller, config.plant
+    gains = PathGains(c.k2, c.k3, c.k4, c.ka, c.kb1, c.kb2, c.l1, c.l2, c.sigma.build())
+    J_T = F @ np.diag(pl.inertia_diag) @ F
+    cls = TorquePathFollower if c.actuation == "torque" else RatePathFollower
+    return cls(config.path.build(), gains, c.timing.build(), pl.mass_kg, J_T, c.rate_hz, pl.gravity,
+               c.timing.gamma0, c.timing.gamma_dot0)
+
+
+def _metrics(config: Config, log: Any, ctl: Any, rtf: float) -> tuple[dict[str, Any], list[str]]:
+    t, z1 = signal(log, "ctrl.z1")
+    window = tm.steady_state_window(config.duration, config.metrics.steady_state_start_s)
+    _, thrust = signal(log, "ctrl.thrust")
+    _, Td = signal(log, "ctrl.T_d")
+    _, z3 = signal(log, "ctrl.z3")
+    _, gdot = signal(log, "ctrl.gamma_dot")
+    _, b1 = signal(log, "ctrl.b1_hat")
+    _, sz0 = signal(log, "ctrl.sigma_z0")
+    b_true = np.array(config.thesis_disturbance.b)
+    err = np.linalg.norm(z1, axis=1)
+    V = config.controller.timing.V
+    after = t >= config.thesis_disturbance.start_s
+    metrics: dict[str, Any] = {
+        "steady_state_window_s": list(window),
+        "position_error_rms_m": tm.position_error_rms_m(t, z1, window),
+        "position_error_max_m": tm.position_error_max_m(t, z1, window),
+        "position_error_final_m": float(err[-1]),
+        "attitude_error_final_deg": float(np.degrees(2 * np.arcsin(min(1.0, np.linalg.norm(z3[-1]) / 2)))),
+        "convergence_time_s": tm.convergence_time_s(t, z1, config.metrics.converged_position_m),
+        "convergence_threshold_m": config.metrics.converged_position_m,
+        "bound_violations": int(np.count_nonzero(Td <= 1e-9)),
+        "bound_violations_detail": {"F_d_zero (law undefined, Lemma 19)": int(np.count_nonzero(Td <= 1e-9))},
+        "min_T_d_n": float(Td.min()),
+        "disturbance_estimate_error": float(np.linalg.norm(b1[-1] - b_true)),
+        "integral_term_error": float(np.linalg.norm(sz0[-1] - b_true)),
+        "sigma_z0_final": sz0[-1].tolist(),
+        "b1_hat_final": b1[-1].tolist(),
+        "b_true": b_true.tolist(),
+        "min_thrust_n": tm.min_thrust_n(thrust),
+        "thrust_initially_negative": bool(thrust[0] < 0),
+        "gamma_dot_final": float(gdot[-1]),
+        "gamma_dot_error_final": float(abs(gdot[-1] - V)),
+        "position_error_peak_after_disturbance_m": float(err[after].max()) if np.any(b_true) else None,
+        "real_time_factor": rtf,
+        "actuation": config.controller.actuation,
+        "timing_trigger": config.controller.timing.trigger,
+    }
+    if "ctrl.yaw_error" in log:
+        metrics["yaw_error_final"] = float(signal(log, "ctrl.yaw_error")[1][-1])
+    for key, value in config.thesis_figures.items():
+        metrics[f"thesis_{key}"] = value
+    conv = metrics["convergence_time_s"]
+    summary = [
+        f"steady state ({window[0]:.0f}-{window[1]:.0f} s): RMS {100 * metrics['position_error_rms_m']:.2f} cm, "
+        f"max {100 * metrics['position_error_max_m']:.2f} cm; final {100 * err[-1]:.2f} cm",
+        f"converged below {100 * config.metrics.converged_position_m:.0f} cm at "
+        + (f"{conv:.1f} s" if np.isfinite(conv) else "never")
+        + (f" (thesis: about {config.thesis_figures['convergence_time_s']:.0f} s)"
+           if "convergence_time_s" in config.thesis_figures else ""),
+        f"gamma' final {gdot[-1]:.4f} (V = {V}); thrust min {metrics['min_thrust_n']:.3f} N"
+        + (" (initially negative)" if metrics["thrust_initially_negative"] else "")
+        + f"; min |F_d| {metrics['min_T_d_n']:.3f} N",
+        f"sigma(z0) -> {np.round(sz0[-1], 3).tolist()}, b1_hat -> {np.round(b1[-1], 3).tolist()} "
+        f"(b = {b_true.tolist()}); real-time factor {rtf:.2f}",
+    ]
+    return metrics, summary
+
+
+def _plots(out_dir: Path, log: Any, config: Config) -> list[Path]:
+    figs: list[Path] = []
+    _, p_W = signal(log, "truth.p_W")
+    t, p_d_T = signal(log, "ctrl.p_d")
+    figs.append(tp.plot_trajectory_3d(out_dir / "trajectory.png", p_W, (F @ p_d_T.T).T, "path vs vehicle (W)"))
+    comps = {"z1 [m]": signal(log, "ctrl.z1")[1], "z2 [m/s]": signal(log, "ctrl.z2")[1],
+             "z3": signal(log, "ctrl.z3")[1]}
+    if "ctrl.z4" in log:
+        comps["z4"] = signal(log, "ctrl.z4")[1]
+    figs.append(tp.plot_series(out_dir / "errors.png", t, comps, "error", "path-following errors (Fig. 4.9)"))
+    act_t, f_B = signal(log, "cmd.f_B")
+    acts: dict[str, Array] = {"thrust T [N]": f_B[:, 2]}
+    if "cmd.omega_B" in log:
+        acts["omega_cmd (T) [rad/s]"] = (F @ signal(log, "cmd.omega_B")[1].T).T
+    else:
+        acts["n (T) [N m] x10"] = 10 * (F @ signal(log, "cmd.n_B")[1].T).T
+    figs.append(tp.plot_actuations(out_dir / "actuation.png", act_t, acts, {"T = 0": 0.0},
+                                   title="actuation (Fig. 4.10)"))
+    figs.append(tp.plot_series(out_dir / "gamma_dot.png", t,
+                               {"gamma'": signal(log, "ctrl.gamma_dot")[1],
+                                "gamma_r'": signal(log, "ctrl.gamma_dot_ref")[1],
+                                "Psi(trigger)": signal(log, "ctrl.psi_timing")[1]},
+                               "", "path parameter derivative (Fig. 4.11)"))
+    est = {"sigma(z0)": signal(log, "ctrl.sigma_z0")[1], "b1_hat": signal(log, "ctrl.b1_hat")[1]}
+    bounds = {f"b[{i}]": v for i, v in enumerate(config.thesis_disturbance.b)}
+    figs.append(tp.plot_series(out_dir / "disturbance_estimate.png", t, est, "m/s^2",
+                               "integral term and disturbance estimate (Fig. 4.7)", bounds))
+    tt, R_W = signal(log, "truth.R_WB")
+    r3_T = np.einsum("ij,njk,k->ni", F, R_W, np.array([0.0, 0.0, -1.0]))  # thesis r3 = F R_WB (-e3)... in T
+    tilt = {"roll (T) [deg]": np.degrees(np.arctan2(-r3_T[:, 1], r3_T[:, 2])),
+            "pitch (T) [deg]": np.degrees(np.arctan2(r3_T[:, 0], r3_T[:, 2]))}
+    figs.append(tp.plot_series(out_dir / "tilt.png", tt, tilt, "deg", "tilt of the thrust axis (Fig. 4.8)"))
+    return figs
+
+
+class PathFollowingEpisode:
+    """Kind ``path-following``: ``Config`` and ``run``."""
+
+    Config = Config
+
+    @staticmethod
+    def run(config: Config, out_dir: Path, progress: bool = True, **options: Any) -> EpisodeResult:
+        ctl = build_controller(config)
+        loop_config = with_thesis_disturbance(config, config.thesis_disturbance)
+        loop_config, loop_ctl = with_motor_lag(loop_config, ctl, config.motor_lag)
+        result = run_truth_fed(loop_config, loop_ctl, progress=progress)
+        metrics, summary = _metrics(config, result.log, ctl, result.real_time_factor)
+        figures = _plots(out_dir, result.log, config)
+        return EpisodeResult(metrics, result.log, summary, figures)

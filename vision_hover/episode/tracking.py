@@ -1,0 +1,323 @@
+"""Episode kind ``tracking``: Chapter 3's adaptive backstepping trackers (Section 3.6, 3.6.1).
+
+The controller (:mod:`vision_hover.control.tracking`, rate law (3.19) or torque law
+(3.23)) flies the inclined lemniscate of Section 3.6 on the truth-fed loop
+(:mod:`vision_hover.episode.truth_fed`), PyBullet or the numpy model. It reads only the
+mocap sample and converts to the thesis's z-down frames at its boundary.
+
+Scenario values: the plant section is in simulator frames (W z up); the disturbance ``b``
+and the reference are the thesis's (frame T, z down, m/s^2): the world force is m F b.
+Motor lag (Section 3.6.1, pole 1.5 Hz, unknown to the controller): ``motor_lag.channels``
+= ``thrust`` lags the thrust only (our reading of Section 3.6.1, which reproduces its
+figures; docs/chapter3.md), ``all`` lags thrust and torque (the loop's ``actuators``).
+
+Assumption 14: if the thrust state falls below ``controller.thrust_floor_n`` the run goes
+on with M(T_min) and reports it (``on_thrust_floor: warn``, the default), or stops with one
+clear message (``stop``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import Field
+
+from vision_hover.config import ConfigModel
+from vision_hover.control.actuation import Actuation
+from vision_hover.control.projection import SmoothProjection
+from vision_hover.control.references import inclined_lemniscate
+from vision_hover.control.tracking import RateTracker, TorqueTracker, TrackingGains, TrackingModel
+from vision_hover.control.tracking_boundary import disturbance_force_W
+from vision_hover.control.tracking_sigmoid import AlgebraicSigmoid
+from vision_hover.episode import truth_fed_metrics as tm
+from vision_hover.episode import truth_fed_plots as tp
+from vision_hover.episode.base import EpisodeResult
+from vision_hover.episode.truth_fed import DisturbanceConfig, TruthFedScenario, run_truth_fed
+from vision_hover.errors import VisionHoverError
+from vision_hover.geometry.frames import F_THESIS_FROM_WORLD as F
+from vision_hover.world.actuators import FirstOrderLag
+from vision_hover.world.mocap_types import MocapSample
+
+Array = np.ndarray
+Vec3 = tuple[float, float, float]
+
+
+# --------------------------------------------------------------------------- shared sections
+class SigmoidConfig(ConfigModel):
+    """sigma(s) = M r s / sqrt(1 + r^2 s^2): bound M, slope r at 0."""
+
+    M: float = Field(..., gt=0)
+    r: float = Field(..., gt=0)
+
+    def build(self) -> AlgebraicSigmoid:
+        return AlgebraicSigmoid(self.M, self.r)
+
+
+class ThesisDisturbanceConfig(ConfigModel):
+    """Constant disturbance acceleration b of (3.5) in the thesis frame T (z down), m/s^2,
+    switched on at ``start_s``; applied as the world force m F b (added to ``disturbance``)."""
+
+    b: Vec3 = Field((0.0, 0.0, 0.0), description="b in T, m/s^2")
+    start_s: float = Field(0.0, ge=0, description="switch-on time, s")
+
+
+class MotorLagConfig(ConfigModel):
+    """First-order motor lag unknown to the controller (Section 3.6.1)."""
+
+    pole_hz: float | None = Field(None, gt=0, description="pole of the motor lag, Hz; null = ideal motors")
+    channels: Literal["thrust", "all"] = Field("thrust", description="lag the thrust only, or thrust and torque")
+
+
+class ThrustLag:
+    """Plant-side motor model between a controller and the loop: a first-order lag on the
+    thrust only, run at the physics rate (the controller is called at its own rate and never
+    sees the lag). Controller protocol object."""
+
+    def __init__(self, inner: Any, pole_hz: float, physics_hz: float) -> None:
+        self.inner, self.rate_hz = inner, float(physics_hz)
+        self.every = max(1, round(physics_hz / inner.rate_hz))
+        self.lag = FirstOrderLag(pole_hz, np.zeros(1))
+        self.count = 0
+        self.cmd = Actuation(np.zeros(3), np.zeros(3))
+        self.fresh: dict[str, Array] = {}
+
+    def update(self, sample: MocapSample) -> Actuation:
+        self.fresh = {}
+        if self.count % self.every == 0:
+            self.cmd = self.inner.update(sample)
+            self.fresh = dict(self.inner.log_signals())
+        self.count += 1
+        thrust = float(self.lag.step(np.array([self.cmd.f_B[2]]), 1.0 / self.rate_hz)[0])
+        return Actuation(np.array([0.0, 0.0, thrust]), self.cmd.n_B, self.cmd.omega_cmd_B)
+
+    def log_signals(self) -> dict[str, Array]:
+        return self.fresh
+
+
+def with_thesis_disturbance(config: TruthFedScenario, dist: ThesisDisturbanceConfig) -> TruthFedScenario:
+    """``config`` with the world force m F b added to its ``disturbance`` section."""
+    if not np.any(dist.b):
+        return config
+    if np.any(config.disturbance.force_W) and config.disturbance.start_s != dist.start_s:
+        raise VisionHoverError("scenario keys 'disturbance' and 'thesis_disturbance' must switch on at the same time")
+    force = np.asarray(config.disturbance.force_W) + disturbance_force_W(config.plant.mass_kg, np.array(dist.b))
+    section = DisturbanceConfig(force_W=tuple(float(x) for x in force), start_s=dist.start_s)
+    return config.model_copy(update={"disturbance": section})
+
+
+def with_motor_lag(config: TruthFedScenario, controller: Any, lag: MotorLagConfig) -> tuple[TruthFedScenario, Any]:
+    """Apply ``lag``: the loop's actuator lag for ``all``, a :class:`ThrustLag` for ``thrust``."""
+    if lag.pole_hz is None:
+        return config, controller
+    if lag.channels == "all":
+        from vision_hover.episode.truth_fed import ActuatorConfig
+
+        return config.model_copy(update={"actuators": ActuatorConfig(lag_pole_hz=lag.pole_hz)}), controller
+    return config, ThrustLag(controller, lag.pole_hz, config.plant.physics_hz)
+
+
+def signal(log: Any, name: str) -> tuple[Array, Array]:
+    """(t, values) of a logged signal."""
+    return log.get(name)
+
+
+# --------------------------------------------------------------------------- scenario
+class ReferenceConfig(ConfigModel):
+    """The inclined lemniscate of Section 3.6 at speed V."""
+
+    speed_m_s: float = Field(1.0, gt=0, description="V, m/s")
+
+
+class TrackingControllerConfig(ConfigModel):
+    """Gains of Theorems 15/16 (defaults: Section 3.6.1) and the projection (3.17)."""
+
+    actuation: Literal["rate", "torque"] = "torque"
+    rate_hz: float = Field(200.0, gt=0, description="controller update rate, Hz")
+    k3: float = Field(4.0, gt=0)
+    k4: float = Field(5.0, gt=0)
+    kb1: float = Field(1.0, gt=0)
+    kb2: float = Field(1.0, gt=0)
+    sigma: SigmoidConfig = SigmoidConfig(M=1.0, r=1.0)
+    rho: SigmoidConfig = SigmoidConfig(M=1.0, r=2.0)
+    B: float = Field(1.0, gt=0, description="bound B on |b| of Assumption 12, m/s^2 (not printed)")
+    eps: float = Field(0.2, gt=0, description="projection boundary layer, m/s^2 (not printed)")
+    delta: float = Field(0.1, gt=0, description="projection smoothing delta (not printed)")
+    n: int = Field(2, ge=1, description="projection smoothness class C^n")
+    thrust_floor_n: float = Field(0.08, gt=0, description="T_min of Assumption 14, N")
+    initial_thrust_n: float | None = Field(None, description="T(0), N; null: minimize |z3(0)|")
+    on_thrust_floor: Literal["warn", "stop"] = "warn"
+
+
+class TrackingMetricsConfig(ConfigModel):
+    steady_state_start_s: float = Field(10.0, ge=0, description="start of the steady-state window, s")
+    converged_position_m: float = Field(0.1, gt=0, description="error that counts as converged, m")
+
+
+class Config(TruthFedScenario):
+    """Scenario of kind ``tracking``."""
+
+    reference: ReferenceConfig = ReferenceConfig()
+    thesis_disturbance: ThesisDisturbanceConfig = ThesisDisturbanceConfig()
+    motor_lag: MotorLagConfig = MotorLagConfig()
+    controller: TrackingControllerConfig = TrackingControllerConfig()
+    metrics: TrackingMetricsConfig = TrackingMetricsConfig()
+    thesis_figures: dict[str, float] = Field(default_factory=dict, description="the thesis's quoted numbers")
+
+
+class StopOnThrustFloor:
+    """Controller proxy that refuses to go on below T_min (``on_thrust_floor: stop``)."""
+
+    def __init__(self, inner: Any) -> None:
+        self.inner, self.rate_hz = inner, inner.rate_hz
+
+    def update(self, sample: MocapSample) -> Actuation:
+        cmd = self.inner.update(sample)
+        st = self.inner.status
+        if st.thrust_floor_hits:
+            raise VisionHoverError(
+                f"tracking stopped at t = {st.first_floor_hit_t:.3f} s: the thrust state fell below "
+                f"T_min = {self.inner.thrust_floor:.3f} N (Assumption 14 fails; Theorems 15/16 do not apply). "
+                "Use a gentler reference or initial state, or controller.on_thrust_floor=warn to run on."
+            )
+        return cmd
+
+    def log_signals(self) -> dict[str, Array]:
+        return self.inner.log_signals()
+
+
+def build_controller(config: Config) -> TorqueTracker | RateTracker:
+    """The Chapter 3 controller the scenario describes."""
+    c, pl = config.controller, config.plant
+    gains = TrackingGains(c.k3, c.k4, c.kb1, c.kb2, c.sigma.build(), c.rho.build())
+    J_T = F @ np.diag(pl.inertia_diag) @ F
+    model = TrackingModel(pl.mass_kg, pl.gravity, J_T)
+    proj = SmoothProjection(c.B, c.eps, c.delta, c.n)
+    cls = TorqueTracker if c.actuation == "torque" else RateTracker
+    return cls(
+        inclined_lemniscate(config.reference.speed_m_s), gains, model, proj, c.rate_hz, c.thrust_floor_n,
+        c.initial_thrust_n,
+    )
+
+
+def _metrics(config: Config, log: Any, ctl: Any, rtf: float) -> tuple[dict[str, Any], list[str]]:
+    c = config.controller
+    t, z1 = signal(log, "ctrl.z1")
+    window = tm.steady_state_window(config.duration, config.metrics.steady_state_start_s)
+    _, b1 = signal(log, "ctrl.b1_hat")
+    _, thrust = signal(log, "ctrl.thrust")
+    bound = c.B + c.eps
+    n_b1 = tm.bound_violations(b1, bound, strict=False)
+    n_b2 = tm.bound_violations(signal(log, "ctrl.b2_hat")[1], bound, strict=False) if "ctrl.b2_hat" in log else 0
+    n_floor = int(np.count_nonzero(thrust < c.thrust_floor_n))
+    b_true = np.array(config.thesis_disturbance.b)
+    # attitude error: thrust axis vs the equilibrium direction of (3.7), g e3 - p_d'' + b (T frame)
+    tt, R_W = signal(log, "truth.R_WB")
+    R_T_last = F @ R_W[-1] @ F
+    a_d = inclined_lemniscate(config.reference.speed_m_s).derivatives(float(tt[-1]), 2)[2]
+    r3_eq = config.plant.gravity * np.array([0, 0, 1.0]) - a_d + b_true
+    cosang = float(R_T_last[:, 2] @ r3_eq / np.linalg.norm(r3_eq))
+    metrics: dict[str, Any] = {
+        "steady_state_window_s": list(window),
+        "position_error_rms_m": tm.position_error_rms_m(t, z1, window),
+        "position_error_max_m": tm.position_error_max_m(t, z1, window),
+        "attitude_error_final_deg": float(np.degrees(np.arccos(np.clip(cosang, -1, 1)))),
+        "convergence_time_s": tm.convergence_time_s(t, z1, config.metrics.converged_position_m),
+        "convergence_threshold_m": config.metrics.converged_position_m,
+        "bound_violations": n_b1 + n_b2 + n_floor,
+        "bound_violations_detail": {"projection_b1_hat": n_b1, "projection_b2_hat": n_b2, "thrust_floor": n_floor},
+        "projection_bound": bound,
+        "max_b1_hat_norm": float(np.max(np.linalg.norm(b1, axis=1))),
+        "disturbance_estimate_error": float(np.linalg.norm(b1[-1] - b_true)),
+        "b1_hat_final": b1[-1].tolist(),
+        "b1_hat_mean_steady": b1[tm.window_mask(t, window)].mean(axis=0).tolist(),
+        "disturbance_estimate_error_mean_steady": float(
+            np.linalg.norm(b1[tm.window_mask(t, window)].mean(axis=0) - b_true)
+        ),
+        "b_true": b_true.tolist(),
+        "min_thrust_n": tm.min_thrust_n(thrust),
+        "thrust_floor_n": c.thrust_floor_n,
+        "assumption_14_violated": bool(n_floor),
+        "real_time_factor": rtf,
+        "actuation": c.actuation,
+        "motor_lag": config.motor_lag.model_dump(),
+    }
+    for key, value in config.thesis_figures.items():
+        metrics[f"thesis_{key}"] = value
+    summary = [
+        f"steady state ({window[0]:.0f}-{window[1]:.0f} s): RMS {100 * metrics['position_error_rms_m']:.2f} cm, "
+        f"max {100 * metrics['position_error_max_m']:.2f} cm"
+        + (
+            f" (thesis: {100 * config.thesis_figures['position_error_rms_m']:.1f} / "
+            f"{100 * config.thesis_figures['position_error_max_m']:.1f} cm)"
+            if {"position_error_rms_m", "position_error_max_m"} <= set(config.thesis_figures)
+            else ""
+        ),
+        f"b1_hat = {np.round(b1[-1], 3).tolist()} (b = {b_true.tolist()}); max |b1_hat| = "
+        f"{metrics['max_b1_hat_norm']:.3f} <= B + eps = {bound:.3f}",
+        f"min thrust {metrics['min_thrust_n']:.3f} N; real-time factor {rtf:.2f}",
+    ]
+    if n_floor:
+        summary.append(
+            f"WARNING: Assumption 14 violated: thrust below T_min = {c.thrust_floor_n} N on {n_floor} updates "
+            f"from t = {ctl.status.first_floor_hit_t:.2f} s; the law ran on M(T_min) there (not covered by Thm 15/16)"
+        )
+    return metrics, summary
+
+
+def _plots(out_dir: Path, log: Any, config: Config) -> list[Path]:
+    figs: list[Path] = []
+    _, p_W = signal(log, "truth.p_W")
+    t, p_d_T = signal(log, "ctrl.p_d")
+    figs.append(tp.plot_trajectory_3d(out_dir / "trajectory.png", p_W, (F @ p_d_T.T).T, "trajectory vs reference (W)"))
+    series = {"|z1| [m]": np.linalg.norm(signal(log, "ctrl.z1")[1], axis=1),
+              "|z2|": np.linalg.norm(signal(log, "ctrl.z2")[1], axis=1),
+              "|z3|": np.linalg.norm(signal(log, "ctrl.z3")[1], axis=1)}
+    if "ctrl.z4" in log:
+        series["|z4|"] = np.linalg.norm(signal(log, "ctrl.z4")[1], axis=1)
+    figs.append(tp.plot_series(out_dir / "errors.png", t, series, "error", "backstepping errors (Fig. 3.10/3.13)",
+                               logy=True))
+    figs.append(_position_plot(out_dir, log))
+    act_t, f_B = signal(log, "cmd.f_B")
+    acts: dict[str, Array] = {"thrust T [N]": f_B[:, 2]}
+    if "cmd.omega_B" in log:
+        acts["omega_cmd (T) [rad/s]"] = (F @ signal(log, "cmd.omega_B")[1].T).T
+    else:
+        acts["n (T) [N m] x100"] = 100 * (F @ signal(log, "cmd.n_B")[1].T).T
+    figs.append(tp.plot_actuations(out_dir / "actuation.png", act_t, acts, {"T_min": config.controller.thrust_floor_n},
+                                   title="actuation (Fig. 3.9/3.15)"))
+    est = {"b1_hat": signal(log, "ctrl.b1_hat")[1]}
+    if "ctrl.b2_hat" in log:
+        est["b2_hat"] = signal(log, "ctrl.b2_hat")[1]
+    bounds = {f"b[{i}]": v for i, v in enumerate(config.thesis_disturbance.b)}
+    bounds["B+eps"] = config.controller.B + config.controller.eps
+    figs.append(tp.plot_series(out_dir / "disturbance_estimate.png", t, est, "m/s^2",
+                               "disturbance estimates (Fig. 3.8/3.14)", bounds))
+    return figs
+
+
+def _position_plot(out_dir: Path, log: Any) -> Path:
+    t, p_W = signal(log, "truth.p_W")
+    tc, p_d_T = signal(log, "ctrl.p_d")
+    series = {"p (T)": (F @ p_W.T).T}
+    ref = {k: np.interp(t, tc, p_d_T[:, k]) for k in range(3)}
+    series["p_d (T)"] = np.column_stack([ref[0], ref[1], ref[2]])
+    return tp.plot_series(out_dir / "position.png", t, series, "m", "position and reference, thesis frame (Fig. 3.7)")
+
+
+class TrackingEpisode:
+    """Kind ``tracking``: ``Config`` and ``run``."""
+
+    Config = Config
+
+    @staticmethod
+    def run(config: Config, out_dir: Path, progress: bool = True, **options: Any) -> EpisodeResult:
+        ctl = build_controller(config)
+        loop_config = with_thesis_disturbance(config, config.thesis_disturbance)
+        loop_ctl: Any = StopOnThrustFloor(ctl) if config.controller.on_thrust_floor == "stop" else ctl
+        loop_config, loop_ctl = with_motor_lag(loop_config, loop_ctl, config.motor_lag)
+        result = run_truth_fed(loop_config, loop_ctl, progress=progress)
+        metrics, summary = _metrics(config, result.log, ctl, result.real_time_factor)
+        figures = _plots(out_dir, result.log, config)
+        return EpisodeResult(metrics, result.log, summary, figures)

@@ -1,0 +1,31 @@
+kind: tracking
+description: "Section 3.6: angular-velocity-actuated adaptive backstepping (3.19) on the inclined lemniscate at V = 1 m/s from a landed start, b = (0.3, 0.2, 0.1)"
+seed: 0
+duration: 30.0
+plant:
+  engine: numpy
+  physics_hz: 1000.0
+  mass_kg: 0.080
+  inertia_diag: [4.5e-4, 4.5e-4, 9.0e-4]
+  initial:
+    p_W: [0.0, 0.0, 0.0]
+mocap:
+  rate_hz: 200.0
+reference:
+  speed_m_s: 1.0
+thesis_disturbance:
+  b: [0.3, 0.2, 0.1]
+controller:
+  actuation: rate
+  rate_hz: 200.0
+  k3: 4.0
+  kb1: 1.0
+  sigma: {M: 1.5, r: 3.0}
+  rho: {M: 1.0, r: 2.0}
+metrics:
+  steady_state_start_s: 10.0
+  converged_position_m: 0.1
+thesis_figures:
+  position_error_rms_m: 0.085
+  position_error_max_m: 0.168
+  convergence_time_s: 5.0
