@@ -80,36 +80,43 @@ def check_image(image: object, shape: tuple[int, int] | None = None) -> Array:
     return image
 
 
-def background_level(image: Array, samples: int = 600) -> float:
-    """Ground grey level: median of a strided subsample of about ``samples`` pixels (the
-    ground covers most of the image)."""
+def background_level(image: Array, samples: int = 600) -> tuple[float, float]:
+    """Ground grey level and its noise: (median, 1.4826 * median absolute deviation) of a
+    strided subsample of about ``samples`` pixels (the ground covers most of the image)."""
     h, w = image.shape
     stride = max(1, round(math.sqrt(h * w / samples)))
-    return float(np.median(image[::stride, ::stride]))
+    sub = image[::stride, ::stride]
+    med = float(np.median(sub))
+    return med, 1.4826 * float(np.median(np.abs(sub.astype(np.int16) - int(med))))
 
 
-def _measure(sub: Array, bbox: tuple[int, int, int, int], background: float, contour: Array | None) -> tuple:
-    """Weighted moments of the blob with contour bbox (x, y, w, h) in ``sub`` (grown by 1 px):
-    weights (I - background)^+ / (plateau - background); only the pixels of ``contour``
-    (dilated by 1 px) when given. Returns (u, v, area, (mu20, mu11, mu02), level) in ``sub``
-    coordinates."""
+def _measure(
+    sub: Array, bbox: tuple[int, int, int, int], background: float, floor: float, contour: Array | None
+) -> tuple:
+    """Moments of the blob with contour bbox (x, y, w, h) in ``sub`` (grown by 1 px): centroid
+    and covariance weigh (I - background - floor)^+ (the floor keeps background noise out of
+    the sums), area = sum (I - background)^+ / (plateau - background) (blur-invariant); only
+    the pixels of ``contour`` (dilated by 1 px) when given. Returns (u, v, area,
+    (mu20, mu11, mu02), level) in ``sub`` coordinates."""
     sh, sw = sub.shape
     bx, by, bw, bh = bbox
     gx0, gy0 = max(bx - 1, 0), max(by - 1, 0)
     roi = sub[gy0 : min(by + bh + 1, sh), gx0 : min(bx + bw + 1, sw)]
-    wts = cv2.subtract(roi, round(background))
+    base = round(background)
+    above = cv2.subtract(roi, base)
     if contour is not None:
         mask = np.zeros(roi.shape, np.uint8)
         cv2.drawContours(mask, [contour], -1, 1, -1, offset=(-gx0, -gy0))
-        wts = wts * cv2.dilate(mask, _KERNEL3)
+        above = above * cv2.dilate(mask, _KERNEL3)
+    wts = cv2.subtract(above, round(floor)) if floor >= 0.5 else above
     level = float(roi.max())
     m = cv2.moments(wts)
     m00 = m["m00"]
     if m00 <= 0:
         return 0.0, 0.0, 0.0, (1.0, 0.0, 1.0), level
-    span = max(level - round(background), 1.0)
+    total = m00 if wts is above else float(cv2.sumElems(above)[0])
     mom = (m["mu20"] / m00, m["mu11"] / m00, m["mu02"] / m00)
-    return m["m10"] / m00 + gx0, m["m01"] / m00 + gy0, m00 / span, mom, level
+    return m["m10"] / m00 + gx0, m["m01"] / m00 + gy0, total / max(level - base, 1.0), mom, level
 
 
 _KERNEL3 = np.ones((3, 3), np.uint8)
@@ -123,10 +130,12 @@ def extract_blobs(
     window: tuple[int, int, int, int] | None = None,
     min_area: float = 3.0,
     max_area: float | None = None,
+    floor: float = 0.0,
 ) -> list[Blob]:
     """Blobs brighter than ``threshold`` in ``image`` (uint8, H x W), optionally only inside
     ``window`` = (x0, y0, x1, y1) [px, exclusive end]; returned coordinates are in the full
-    image. Blobs with an area below ``min_area`` / above ``max_area`` [px^2] are dropped;
+    image; ``background``, ``floor``: see :func:`_measure`. Blobs with an area below
+    ``min_area`` / above ``max_area`` [px^2] are dropped;
     ``touches_border``: the contour reaches the edge of the image or of the window."""
     h, w = image.shape
     x0, y0, x1, y1 = (0, 0, w, h) if window is None else window
@@ -140,7 +149,7 @@ def extract_blobs(
         bx, by, bw, bh = box
         if bw * bh < min_area or (max_area is not None and bw * bh > 4 * max_area):
             continue
-        u, v, area, cov, level = _measure(sub, box, background, c if _crowded(i, boxes) else None)
+        u, v, area, cov, level = _measure(sub, box, background, floor, c if _crowded(i, boxes) else None)
         if area < min_area or (max_area is not None and area > max_area):
             continue
         border = bx == 0 or by == 0 or bx + bw == sw or by + bh == sh
@@ -155,6 +164,7 @@ def nearest_blob(
     window: tuple[int, int, int, int],
     target: tuple[float, float],
     gate: float,
+    floor: float = 0.0,
 ) -> tuple[Blob | None, int]:
     """The blob of ``window`` (x0, y0, x1, y1) nearest ``target`` (u, v) [px], measured only
     if it is unambiguous: within ``gate`` px of it, every other blob beyond 2 d + 3 px (by
@@ -175,7 +185,7 @@ def nearest_blob(
     sh, sw = sub.shape
     if bx == 0 or by == 0 or bx + bw == sw or by + bh == sh:
         return None, len(boxes)
-    u, v, area, cov, level = _measure(sub, boxes[k], background, contours[k] if _crowded(k, boxes) else None)
+    u, v, area, cov, level = _measure(sub, boxes[k], background, floor, contours[k] if _crowded(k, boxes) else None)
     dist = math.hypot(u - tu, v - tv)
     if dist > gate or area <= 0 or (len(d) > 1 and d[1][0] <= 2 * dist + 3.0):
         return None, len(boxes)

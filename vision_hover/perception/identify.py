@@ -24,7 +24,7 @@ from itertools import combinations
 import numpy as np
 
 from vision_hover.perception.blobs import Blob, blob_arrays
-from vision_hover.perception.board_geometry import DiskImager, homography
+from vision_hover.perception.board_geometry import DiskImager, DiskImages, homography
 from vision_hover.perception.undistort import Lens
 from vision_hover.world.scene import LandmarkBoard
 
@@ -38,14 +38,18 @@ class IdTolerances:
     metric (+ metric_px / pattern extent [px]): the metric residual of H; area_log
     (+ area_px / sqrt(predicted area)): |log(measured / predicted blob area)|; cov
     (+ cov_px / sqrt(predicted area)): relative Frobenius error of the blob covariance.
+    partial_factor widens the shape limits for partial sets, whose H comes partly from
+    predicted pixels. Set from the worst cases over random views (aliased, anti-aliased, noisy; range 4-13 m)
+    with a margin of 1.2-1.5; the 1/sqrt(area) terms cover pixel quantization of small blobs.
     """
 
     metric: float = 0.03
     metric_px: float = 4.0
-    area_log: float = 0.10
-    area_px: float = 1.2
-    cov: float = 0.12
-    cov_px: float = 1.5
+    area_log: float = 0.04
+    area_px: float = 0.8
+    cov: float = 0.05
+    cov_px: float = 1.2
+    partial_factor: float = 1.5
 
 
 @dataclass(frozen=True)
@@ -105,13 +109,14 @@ class Identifier:
         self._xy1 = np.column_stack([self.xy, np.ones(self.n)])
 
     # -- checking one assignment ------------------------------------------------------
-    def verify(self, meas: Array, area: Array, cov: Array, delta0: Array | None = None, iterations: int = 2) -> Verdict:
+    def verify(self, meas: Array, area: Array, cov: Array, delta0: Array | None = None, iterations: int = 6) -> Verdict:
         """Check that blob k (distorted centroid meas[k] (N, 2) [px], area[k] [px^2], cov[k]
         (2, 2) [px^2]) is landmark k, for all N landmarks.
 
         The centroids are corrected for the perspective/lens bias: undistort(meas - delta),
         starting from ``delta0`` (a previous frame's offsets; None: zero), H from them, the
-        offsets again from the disk images under H, ``iterations`` times; then the side,
+        offsets again from the disk images under H, up to ``iterations`` times (until they
+        change by < 0.005 px); then the side,
         metric and shape checks on the H of the corrected centroids, and a last correction
         with that H's offsets. Tracking passes the last frame's offsets and 0 iterations."""
         lens, t = self.lens, self.tol
@@ -121,7 +126,10 @@ class Identifier:
             if not self.in_front(H):
                 return REJECT
             pred = self.imager(H)
+            step = float(np.abs(pred.centroid - pred.centre - delta).max())
             delta = pred.centroid - pred.centre
+            if step < 0.005:
+                break
         uv = lens.undistort(meas - delta)
         H = homography(self.xy, uv)
         residual, above = self.metric_residual(H)
@@ -132,17 +140,33 @@ class Identifier:
         if residual > metric_tol:
             return Verdict(False, score=residual / metric_tol)
         pred = self.imager(H)
-        sq = np.sqrt(pred.area)
-        e_area = np.abs(np.log(area / pred.area)) / (t.area_log + t.area_px / sq)
-        dc = cov - pred.cov
-        e_cov = np.sqrt((dc * dc).sum(axis=(1, 2))) / (pred.cov[:, 0, 0] + pred.cov[:, 1, 1])
-        e_cov /= t.cov + t.cov_px / sq
-        worst = max(float(e_area.max()), float(e_cov.max()), residual / metric_tol)
+        worst = max(float(self.shape_residuals(pred, area, cov).max()), residual / metric_tol)
         if worst > 1.0:
             return Verdict(False, score=worst)
         delta = pred.centroid - pred.centre
         uv = lens.undistort(meas - delta)  # refined with the offsets of this H
         return Verdict(True, H, uv, delta, worst)
+
+    def shape_residuals(self, pred: DiskImages, area: Array, cov: Array) -> Array:
+        """Per landmark, the larger of the area and covariance residuals of measured blobs
+        (area (K,), cov (K, 2, 2)) against predicted disk images, in units of their tolerance."""
+        t = self.tol
+        sq = np.sqrt(pred.area)
+        e_area = np.abs(np.log(area / pred.area)) / (t.area_log + t.area_px / sq)
+        dc = cov - pred.cov
+        e_cov = np.sqrt((dc * dc).sum(axis=(1, 2))) / (pred.cov[:, 0, 0] + pred.cov[:, 1, 1])
+        return np.maximum(e_area, e_cov / (t.cov + t.cov_px / sq))
+
+    def check_each(self, meas: Array, area: Array, cov: Array, H_pred: Array, gate_px: float) -> Array:
+        """For a partial set: blob k (distorted centroid meas[k], area, cov) against landmark k's
+        disk image predicted by H_pred (e.g. of the predicted pixels): (N,) bool, True where
+        shape and position (within ``gate_px``) agree. Rows of meas that are NaN get False."""
+        pred = self.imager(H_pred)
+        ok = np.isfinite(meas).all(axis=1)
+        safe_area = np.where(ok, area, 1.0)
+        e = self.shape_residuals(pred, safe_area, np.where(ok[:, None, None], cov, pred.cov))
+        dist = np.linalg.norm(np.where(ok[:, None], meas, 0.0) - pred.centroid, axis=1)
+        return ok & (e <= self.tol.partial_factor) & (dist <= gate_px)
 
     def metric_residual(self, H: Array) -> tuple[float, bool]:
         """(hypot(|r1|/|r2| - 1, cos(r1, r2)), camera above the board) of H = lambda K [r1 r2 t]."""

@@ -35,6 +35,7 @@ class PerceptionConfig:
     """Tuning of the pipeline (pixel quantities are for the profile at hand).
 
     threshold_fraction, min_contrast: segmentation threshold above background (grey levels);
+    noise_floor_sigmas: moments weigh (I - ground - k sigma)^+ (sigma: the ground's noise);
     min_area_px / max_area_fraction: blob area limits [px^2] / [fraction of the image];
     ellipse_ratio: accepted range of area / (4 pi sqrt(det cov)) (1 for an ellipse), widened
     by (1.5, 2) / area for small, pixel-quantized blobs;
@@ -46,6 +47,7 @@ class PerceptionConfig:
     """
 
     threshold_fraction: float = 0.25
+    noise_floor_sigmas: float = 3.0
     min_contrast: float = 25.0
     min_area_px: float = 2.0
     max_area_fraction: float = 0.05
@@ -98,6 +100,7 @@ class LandmarkPerception:
         self.last_blobs: list[Blob] = []
         self.last_verdict: Verdict = REJECT
         self.last_path = ""
+        self._floor = 0.0
 
     def predict(self, R_C1_C0: Array) -> Array:
         """Predicted undistorted pixels (N, 2) of every landmark in the next frame, given the
@@ -123,17 +126,18 @@ class LandmarkPerception:
                 raise ValueError(f"predicted_uv must have shape ({n}, 2) (one row per landmark), got {pred.shape}")
         elif cfg.track_without_prediction and np.isfinite(self._uv).any():
             pred = self._uv
-        bg = background_level(image)
+        ground, sigma = background_level(image)
+        self._floor = cfg.noise_floor_sigmas * sigma
         peak = float(image.max())
-        if peak - bg < cfg.min_contrast:
+        if peak - ground < cfg.min_contrast:
             self.last_blobs, self.last_path = [], "no contrast"
             return self._finish(frame, pred, REJECT, [], np.zeros(n, bool), 0)
-        thr = bg + max(cfg.min_contrast, cfg.threshold_fraction * (peak - bg))
+        thr = ground + max(cfg.min_contrast, cfg.threshold_fraction * (peak - ground))
         if pred is not None and np.isfinite(pred).all() and np.isfinite(self._area).all():
-            fast = self._windowed(frame, image, thr, bg, pred)
+            fast = self._windowed(frame, image, thr, ground, pred)
             if fast is not None:
                 return fast
-        return self._full_frame(frame, image, thr, bg, pred)
+        return self._full_frame(frame, image, thr, ground, pred)
 
     # -- the fast path ------------------------------------------------------------
     def _windowed(
@@ -155,7 +159,7 @@ class LandmarkPerception:
             x1, y1 = min(int(du + half) + 2, w), min(int(dv + half) + 2, h)
             if x1 - x0 < 3 or y1 - y0 < 3:
                 return None
-            b, count = nearest_blob(image, thr, bg, (x0, y0, x1, y1), (du, dv), gate)
+            b, count = nearest_blob(image, thr, bg, (x0, y0, x1, y1), (du, dv), gate, self._floor)
             n_found += count
             if b is None or b.area < cfg.min_area_px or not lo - 1.5 / b.area <= b.ellipse_ratio <= hi + 2.0 / b.area:
                 return None  # missing, ambiguous, cut by the window or image edge, not elliptic
@@ -175,7 +179,7 @@ class LandmarkPerception:
         cfg, prof = self.config, self.profile
         n = self.n_landmarks
         max_area = cfg.max_area_fraction * prof.width * prof.height
-        blobs = extract_blobs(image, thr, bg, min_area=cfg.min_area_px, max_area=max_area)
+        blobs = extract_blobs(image, thr, bg, min_area=cfg.min_area_px, max_area=max_area, floor=self._floor)
         self.last_blobs = blobs
         lo, hi = cfg.ellipse_ratio
         cands = [b for b in blobs if not b.touches_border and lo - 1.5 / b.area <= b.ellipse_ratio <= hi + 2.0 / b.area]
@@ -198,10 +202,10 @@ class LandmarkPerception:
             chosen = [cands[j] for j in assign]
             return self._finish(frame, pred, verdict, chosen, np.ones(n, bool), len(blobs))
         valid = np.zeros(n, bool)
-        chosen = [None] * n
+        chosen: list[Blob | None] = [None] * n
         if tracking:
             assign = self.identifier.associate(uv_raw, pred, gate, strict=True)
-            valid = self._plausible_partial(cands, assign)
+            valid = self._plausible_partial(cands, assign, pred, gate)
             chosen = [cands[j] if ok else None for j, ok in zip(assign, valid, strict=True)]
             self.last_path = "partial"
         return self._finish(frame, pred, REJECT, chosen, valid, len(blobs))
@@ -246,15 +250,34 @@ class LandmarkPerception:
                 return d.centroid - d.centre
         return self._delta
 
-    def _plausible_partial(self, cands: list[Blob], assign: Array) -> Array:
-        """Accept tracked landmarks of a partial set whose blob area is consistent with the area
-        the landmark had when last seen (allowing one common scale change when >= 2 are seen)."""
-        ok = (assign >= 0) & np.isfinite(self._area)
+    def _plausible_partial(self, cands: list[Blob], assign: Array, pred: Array, gate: float) -> Array:
+        """Which tracked landmarks of a partial set to trust: each blob must match the disk image
+        predicted by a homography in area, shape and position: first that of the predicted
+        pixels, then that of the measured pixels of the blobs trusted so far (predicted for
+        the others); without a
+        prediction for every landmark, its area must match the area it had when last seen."""
+        n = len(assign)
+        ok = assign >= 0
         if not ok.any():
             return ok
-        ratio = np.ones(len(assign))
+        idf = self.identifier
+        if np.isfinite(pred).all():
+            meas, area, cov = blob_arrays([cands[j] for j in assign[ok]])
+            full_meas = np.full((n, 2), np.nan)
+            full_area, full_cov = np.ones(n), np.tile(np.eye(2), (n, 1, 1))
+            full_meas[ok], full_area[ok], full_cov[ok] = meas, area, cov
+            # pass 1: H of the predicted pixels; pass 2: H of the measured (bias-corrected)
+            # pixels of the blobs pass 1 trusted and the predicted ones of the others
+            trusted = np.zeros(n, bool)
+            for _ in range(2):
+                best = pred.copy()
+                best[trusted] = self.lens.undistort(full_meas[trusted] - self._delta[trusted])
+                H = homography(idf.xy, best)
+                if not idf.in_front(H):
+                    return np.zeros(n, bool)
+                trusted = idf.check_each(full_meas, full_area, full_cov, H, gate)
+            return trusted
+        ok &= np.isfinite(self._area)
+        ratio = np.ones(n)
         ratio[ok] = [cands[j].area for j in assign[ok]] / self._area[ok]
-        log_r = np.log(ratio)
-        ref = float(np.median(log_r[ok])) if ok.sum() >= 2 else 0.0
-        tol = 0.25 if ok.sum() >= 2 else 0.4
-        return ok & (np.abs(log_r - ref) <= tol)
+        return ok & (np.abs(np.log(ratio)) <= 0.15)
