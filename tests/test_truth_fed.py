@@ -84,6 +84,40 @@ def test_first_order_lag_of_a_step() -> None:
     assert np.allclose(f[:, 2], expected, atol=1e-9)
 
 
+def test_lag_on_the_force_channel_only() -> None:
+    class ForceAndTorque(ConstantForce):
+        def update(self, sample: MocapSample) -> Actuation:
+            return Actuation(np.array([0.0, 0.0, 10.0]), np.array([0.0, 0.0, 1.0]))
+
+    res = run_truth_fed(_scenario(actuators__lag_pole_hz=1.5, actuators__channels="force"), ForceAndTorque([0, 0, 0]))
+    t, f = res.log.get("truth.f_B")
+    _, n = res.log.get("truth.n_B")
+    assert np.allclose(f[:, 2], 10.0 * (1.0 - np.exp(-2 * np.pi * 1.5 * (t + 1 / 240))))
+    assert np.all(n[:, 2] == 1.0)
+
+
+def test_body_rate_command_turns_the_body_at_that_rate() -> None:
+    class Spin(ConstantForce):
+        def update(self, sample: MocapSample) -> Actuation:
+            return Actuation(np.zeros(3), np.zeros(3), omega_cmd_B=np.array([0.0, 0.0, 0.5]))
+
+    for engine in ("numpy", "pybullet"):
+        res = run_truth_fed(_scenario(plant__engine=engine), Spin([0, 0, 0]))
+        _, w = res.log.get("cmd.omega_B")
+        assert np.allclose(w, [0.0, 0.0, 0.5])
+        yaw = np.arctan2(res.final_state.R_WB[1, 0], res.final_state.R_WB[0, 0])
+        assert yaw == pytest.approx(0.5, abs=1e-3)
+
+
+def test_gyro_model_feeds_the_controller() -> None:
+    sc = _scenario(mocap__angular_velocity="gyro", mocap__gyro={"bias_rad_s": (0.1, 0.0, -0.1)})
+    ctrl = ConstantForce([0, 0, 0])
+    res = run_truth_fed(sc, ctrl)
+    _, w = res.log.get("meas.omega_B")
+    _, w_true = res.log.get("truth.omega_B")
+    assert np.allclose(w, [0.1, 0.0, -0.1]) and np.allclose(w_true, 0.0)
+
+
 def test_disturbance_switches_on_at_start_time() -> None:
     res = run_truth_fed(
         _scenario(disturbance__force_W=(4.0, 0.0, 0.0), disturbance__start_s=0.5), ConstantForce([0, 0, 0])

@@ -108,9 +108,19 @@ class PlantConfig(ConfigModel):
 
 
 class ActuatorConfig(ConfigModel):
-    """First-order lag on (f_B, n_B) between controller and plant (Section 3.6.1); None = ideal."""
+    """First-order lag between controller and plant (Section 3.6.1), run at the physics rate; None = ideal.
+
+    ``channels`` picks what lags: ``all`` (f_B and n_B), ``force`` (f_B only: a quadrotor's thrust)
+    or ``torque`` (n_B only). A body-rate command omega_cmd_B is never lagged.
+    """
 
     lag_pole_hz: float | None = Field(None, gt=0, description="pole of the first-order actuator lag, Hz")
+    channels: Literal["all", "force", "torque"] = Field("all", description="which commands the lag acts on")
+
+    def mask(self) -> Array:
+        """(6,) 1 where the lag acts on (f_B, n_B)."""
+        on = {"all": (1, 1), "force": (1, 0), "torque": (0, 1)}[self.channels]
+        return np.repeat(np.array(on, dtype=float), 3)
 
 
 class DisturbanceConfig(ConfigModel):
@@ -240,6 +250,7 @@ def run_truth_fed(
     dt = plant.dt
     n_steps = round(config.duration / dt)
     lag = FirstOrderLag(config.actuators.lag_pole_hz, np.zeros(6))
+    lag_mask = config.actuators.mask()
     dist = np.asarray(config.disturbance.force_W, dtype=float)
     log = SignalLog()
     log_signals = getattr(controller, "log_signals", None)
@@ -272,7 +283,8 @@ def run_truth_fed(
                 if log_signals is not None:
                     for name, value in log_signals().items():
                         log.record(f"ctrl.{name}", t, value)
-            applied = lag.step(np.concatenate([cmd.f_B, cmd.n_B]), dt)
+            raw = np.concatenate([cmd.f_B, cmd.n_B])
+            applied = lag_mask * lag.step(raw, dt) + (1.0 - lag_mask) * raw
             f_B, n_B = applied[:3], applied[3:]
             f_drag, n_drag = drag_wrench(config.drag, state)
             f_W = f_drag + (dist if t >= config.disturbance.start_s else 0.0)
