@@ -117,13 +117,13 @@ def test_same_seed_same_noisy_log() -> None:
 
 
 @pytest.mark.parametrize(
-    "bad",
-    ["duration=10"],
+    ("bad", "message"),
+    [("duration=10", "steady_state_start_s"), ("controller.max_force_n=19", "must exceed the weight")],
 )
-def test_window_past_the_end_is_refused_up_front(bad: str) -> None:
+def test_inconsistent_settings_are_refused_up_front(bad: str, message: str) -> None:
     from vision_hover.errors import ScenarioError
 
-    with pytest.raises(ScenarioError, match="steady_state_start_s"):
+    with pytest.raises(ScenarioError, match=message):
         prepare_scenario("se3-landmark", [bad])
 
 

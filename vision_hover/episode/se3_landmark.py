@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import Field, field_validator, model_validator
+from pydantic import Field, ValidationInfo, field_validator
 
 from vision_hover.config import ConfigModel
 from vision_hover.control.actuation import Actuation
@@ -83,14 +83,24 @@ class Config(TruthFedScenario):
             raise ValueError("landmarks must not be coplanar (Assumption 1)")
         return v
 
-    @model_validator(mode="after")
-    def _window_inside_run(self) -> Config:
-        if self.metrics.steady_state_start_s >= self.duration:
+    @field_validator("metrics")
+    @classmethod
+    def _window_inside_run(cls, v: Any, info: ValidationInfo) -> Any:
+        duration = info.data.get("duration")
+        if duration is not None and v.steady_state_start_s >= duration:
+            raise ValueError(f"steady_state_start_s = {v.steady_state_start_s} s must be below duration = {duration} s")
+        return v
+
+    @field_validator("controller")
+    @classmethod
+    def _force_exceeds_weight(cls, v: Any, info: ValidationInfo) -> Any:
+        plant = info.data.get("plant")
+        if plant is not None and v.max_force_n <= plant.mass_kg * plant.gravity:
             raise ValueError(
-                f"metrics.steady_state_start_s = {self.metrics.steady_state_start_s} s must be below "
-                f"duration = {self.duration} s"
+                f"max_force_n = {v.max_force_n} N must exceed the weight m g = "
+                f"{plant.mass_kg * plant.gravity:.3f} N, (2.12)"
             )
-        return self
+        return v
 
 
 def build_law(config: Config) -> tuple[SE3LandmarkLaw, Array]:
