@@ -20,9 +20,15 @@ def test_noise_free_sample_is_truth_and_velocity_is_backward_difference() -> Non
     R = Rz(0.3)
     s0 = sensor.sample(0.0, _state([1.0, 2.0, 3.0], R, (0.1, 0.2, 0.3)))
     assert np.allclose(s0.p_W, [1, 2, 3]) and np.allclose(s0.R_WB, R) and np.allclose(s0.omega_B, [0.1, 0.2, 0.3])
-    assert np.allclose(s0.v_W, 0.0)  # no predecessor
+    assert np.allclose(s0.v_W, 0.0)  # warm start at rest
     s1 = sensor.sample(0.02, _state([1.1, 1.9, 3.0], R))
     assert np.allclose(s1.v_W, [5.0, -5.0, 0.0])
+
+
+def test_warm_start_reports_the_initial_velocity() -> None:
+    sensor = MocapSensor(MocapConfig(rate_hz=50), np.random.default_rng(0))
+    moving = RigidBodyState(np.array([1.0, 0.0, 0.0]), np.array([0.5, -1.0, 2.0]), np.eye(3), np.zeros(3))
+    assert np.allclose(sensor.sample(0.0, moving).v_W, [0.5, -1.0, 2.0])
 
 
 def test_velocity_differences_the_measured_positions() -> None:

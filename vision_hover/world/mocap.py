@@ -7,8 +7,9 @@ experiments use 50 Hz) the sensor reports, in simulator frames:
 - attitude R_WB = R_true exp(S(eta)), eta ~ N(0, attitude_sigma_rad^2 I3), a small
   random rotation applied on the body side;
 - linear velocity v_W [m/s] by the backward Euler difference of the *measured*
-  positions, (p_k - p_{k-1}) / (t_k - t_{k-1}), as in Section 3.5 (zero at the first sample,
-  which has no predecessor);
+  positions, (p_k - p_{k-1}) / (t_k - t_{k-1}), as in Section 3.5. The sensor starts warm, as
+  a mocap system that was already tracking: the first sample's predecessor is the measurement
+  one period earlier of the body moving at its initial velocity, p(0) - v(0) / rate (+ noise);
 - angular velocity omega_B [rad/s] from truth, or from a rate-gyro model
   omega_true + bias + N(0, sigma^2 I3) (configurable).
 
@@ -70,7 +71,14 @@ class MocapSensor:
         R = np.asarray(truth.R_WB, dtype=float)
         if c.attitude_sigma_rad > 0:
             R = R @ Rotation.from_rotvec(rng.normal(0.0, c.attitude_sigma_rad, 3)).as_matrix()
-        v = np.zeros(3) if self._prev is None or t <= self._prev[0] else (p - self._prev[1]) / (t - self._prev[0])
+        if self._prev is None:  # warm start: the sample one period before, on the initial velocity
+            p_prev = np.asarray(truth.p_W, dtype=float) - np.asarray(truth.v_W, dtype=float) * self.period_s
+            if c.position_sigma_m > 0:
+                p_prev = p_prev + rng.normal(0.0, c.position_sigma_m, 3)
+            self._prev = (float(t) - self.period_s, p_prev)
+        if t <= self._prev[0]:
+            raise ValueError(f"mocap samples must advance in time: t = {t} s after {self._prev[0]} s")
+        v = (p - self._prev[1]) / (t - self._prev[0])
         self._prev = (float(t), p)
         w = np.asarray(truth.omega_B, dtype=float)
         if c.angular_velocity == "gyro":
