@@ -30,6 +30,7 @@ from vision_hover.episode.tracking import (
     MotorLagConfig,
     SigmoidConfig,
     ThesisDisturbanceConfig,
+    plot_panels,
     signal,
     with_motor_lag,
     with_thesis_disturbance,
@@ -145,6 +146,8 @@ def _metrics(config: Config, log: Any, ctl: Any, rtf: float) -> tuple[dict[str, 
         "integral_term_error": float(np.linalg.norm(sz0[-1] - b_true)),
         "sigma_z0_final": sz0[-1].tolist(),
         "b1_hat_final": b1[-1].tolist(),
+        "b2_hat_final": signal(log, "ctrl.b2_hat")[1][-1].tolist(),
+        "disturbance_estimate_error_b2": float(np.linalg.norm(signal(log, "ctrl.b2_hat")[1][-1] - b_true)),
         "b_true": b_true.tolist(),
         "min_thrust_n": tm.min_thrust_n(thrust),
         "thrust_initially_negative": bool(thrust[0] < 0),
@@ -170,7 +173,8 @@ def _metrics(config: Config, log: Any, ctl: Any, rtf: float) -> tuple[dict[str, 
         f"gamma' final {gdot[-1]:.4f} (V = {V}); thrust min {metrics['min_thrust_n']:.3f} N"
         + (" (initially negative)" if metrics["thrust_initially_negative"] else "")
         + f"; min |F_d| {metrics['min_T_d_n']:.3f} N",
-        f"sigma(z0) -> {np.round(sz0[-1], 3).tolist()}, b1_hat -> {np.round(b1[-1], 3).tolist()} "
+        f"sigma(z0) -> {np.round(sz0[-1], 3).tolist()}, b1_hat -> {np.round(b1[-1], 3).tolist()}, "
+        f"b2_hat -> {np.round(metrics['b2_hat_final'], 3).tolist()} "
         f"(b = {b_true.tolist()}); real-time factor {rtf:.2f}",
     ]
     return metrics, summary
@@ -185,7 +189,7 @@ def _plots(out_dir: Path, log: Any, config: Config) -> list[Path]:
              "z3": signal(log, "ctrl.z3")[1]}
     if "ctrl.z4" in log:
         comps["z4"] = signal(log, "ctrl.z4")[1]
-    figs.append(tp.plot_series(out_dir / "errors.png", t, comps, "error", "path-following errors (Fig. 4.9)"))
+    figs.append(plot_panels(out_dir / "errors.png", t, comps, "path-following errors, thesis frame (Fig. 4.9)"))
     act_t, f_B = signal(log, "cmd.f_B")
     acts: dict[str, Array] = {"thrust T [N]": f_B[:, 2]}
     if "cmd.omega_B" in log:
@@ -200,6 +204,8 @@ def _plots(out_dir: Path, log: Any, config: Config) -> list[Path]:
                                 "Psi(trigger)": signal(log, "ctrl.psi_timing")[1]},
                                "", "path parameter derivative (Fig. 4.11)"))
     est = {"sigma(z0)": signal(log, "ctrl.sigma_z0")[1], "b1_hat": signal(log, "ctrl.b1_hat")[1]}
+    if "ctrl.z4" in log:
+        est["b2_hat"] = signal(log, "ctrl.b2_hat")[1]
     bounds = {f"b[{i}]": v for i, v in enumerate(config.thesis_disturbance.b)}
     figs.append(tp.plot_series(out_dir / "disturbance_estimate.png", t, est, "m/s^2",
                                "integral term and disturbance estimate (Fig. 4.7)", bounds))

@@ -123,6 +123,25 @@ def signal(log: Any, name: str) -> tuple[Array, Array]:
     return log.get(name)
 
 
+def plot_panels(path: Path, t: Array, panels: dict[str, Array], title: str) -> Path:
+    """One subplot per entry (components drawn as name[i]), shared time axis; PNG."""
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(len(panels), 1, figsize=(7, 1.9 * len(panels) + 0.6), sharex=True, squeeze=False)
+    for ax, (name, y) in zip(axes[:, 0], panels.items(), strict=True):
+        y = np.asarray(y)
+        for k in range(1 if y.ndim == 1 else y.shape[1]):
+            ax.plot(t, y if y.ndim == 1 else y[:, k], lw=1.0, label=name if y.ndim == 1 else f"{name}[{k}]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="upper right", fontsize=7)
+    axes[-1, 0].set_xlabel("t [s]")
+    axes[0, 0].set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 # --------------------------------------------------------------------------- scenario
 class ReferenceConfig(ConfigModel):
     """The inclined lemniscate of Section 3.6 at speed V."""
@@ -276,8 +295,9 @@ def _plots(out_dir: Path, log: Any, config: Config) -> list[Path]:
               "|z3|": np.linalg.norm(signal(log, "ctrl.z3")[1], axis=1)}
     if "ctrl.z4" in log:
         series["|z4|"] = np.linalg.norm(signal(log, "ctrl.z4")[1], axis=1)
-    figs.append(tp.plot_series(out_dir / "errors.png", t, series, "error", "backstepping errors (Fig. 3.10/3.13)",
-                               logy=True))
+    panels = {k: signal(log, f"ctrl.{k}")[1] for k in ("z1", "z2", "z3", "z4") if f"ctrl.{k}" in log}
+    figs.append(plot_panels(out_dir / "errors.png", t, panels, "backstepping errors, thesis frame (Fig. 3.10/3.13)"))
+    figs.append(tp.plot_series(out_dir / "error_norms.png", t, series, "error", "error norms", logy=True))
     figs.append(_position_plot(out_dir, log))
     act_t, f_B = signal(log, "cmd.f_B")
     acts: dict[str, Array] = {"thrust T [N]": f_B[:, 2]}
