@@ -236,8 +236,7 @@ def run_vision_episode(
                 break
             plant.step(command.actuation.f_B, command.actuation.n_B)
             if progress and k % round(0.1 / dt) == 0:
-                bar.n = round(min(t, c.duration), 2)
-                bar.refresh()
+                bar.update(round(t, 2) - bar.n)  # tqdm throttles the redraws
     finally:
         bar.n = round(c.duration, 2)
         bar.close()
