@@ -54,3 +54,15 @@ def test_path_following_gust_kind(tmp_path: Path) -> None:
     for png in ("trajectory.png", "errors.png", "actuation.png", "gamma_dot.png", "disturbance_estimate.png",
                 "tilt.png"):
         assert (out / png).stat().st_size > 0
+
+
+def test_same_seed_same_log_with_mocap_noise(tmp_path: Path) -> None:
+    """Determinism from the scenario seed: the mocap noise (the only random source) is replayed."""
+    overrides = ["duration=1.0", "metrics.steady_state_start_s=0.5", "mocap.position_sigma_m=0.002",
+                 "controller.rate_hz=100", "mocap.rate_hz=100", "plant.physics_hz=400"]
+    a, _ = run("tracking-rate", tmp_path / "a", overrides)
+    b, _ = run("tracking-rate", tmp_path / "b", overrides)
+    c, _ = run("tracking-rate", tmp_path / "c", [*overrides, "seed=7"])
+    za, zb, zc = (r.log.get("ctrl.z1")[1] for r in (a, b, c))
+    assert (za == zb).all()
+    assert not (za == zc).all()
