@@ -309,7 +309,8 @@ def _plots(out_dir: Path, log: Any, config: Config) -> list[Path]:
     figs.append(tp.plot_series(out_dir / "error_norms.png", t, series, "error", "error norms", logy=True))
     figs.append(_position_plot(out_dir, log))
     act_t, f_B = signal(log, "cmd.f_B")
-    acts: dict[str, Array] = {"thrust T [N]": f_B[:, 2]}
+    t_ctrl, T_cmd = signal(log, "ctrl.thrust")
+    acts: dict[str, Array] = {"T applied [N]": f_B[:, 2], "T commanded [N]": np.interp(act_t, t_ctrl, T_cmd)}
     if "cmd.omega_B" in log:
         acts["omega_cmd (T) [rad/s]"] = (F @ signal(log, "cmd.omega_B")[1].T).T
     else:
