@@ -308,13 +308,14 @@ def _plots(out_dir: Path, log: Any, config: Config) -> list[Path]:
     figs.append(plot_panels(out_dir / "errors.png", t, panels, "backstepping errors, thesis frame (Fig. 3.10/3.13)"))
     figs.append(tp.plot_series(out_dir / "error_norms.png", t, series, "error", "error norms", logy=True))
     figs.append(_position_plot(out_dir, log))
-    act_t, f_B = signal(log, "cmd.f_B")
+    act_t, f_B = signal(log, "truth.f_B")  # after the motor lag
     t_ctrl, T_cmd = signal(log, "ctrl.thrust")
     acts: dict[str, Array] = {"T applied [N]": f_B[:, 2], "T commanded [N]": np.interp(act_t, t_ctrl, T_cmd)}
     if "cmd.omega_B" in log:
-        acts["omega_cmd (T) [rad/s]"] = (F @ signal(log, "cmd.omega_B")[1].T).T
+        tw, w_B = signal(log, "cmd.omega_B")
+        acts["omega_cmd (T) [rad/s]"] = np.column_stack([np.interp(act_t, tw, (F @ w_B.T).T[:, k]) for k in range(3)])
     else:
-        acts["n (T) [N m] x100"] = 100 * (F @ signal(log, "cmd.n_B")[1].T).T
+        acts["n applied (T) [N m] x100"] = 100 * (F @ signal(log, "truth.n_B")[1].T).T
     figs.append(tp.plot_actuations(out_dir / "actuation.png", act_t, acts, {"T_min": config.controller.thrust_floor_n},
                                    title="actuation (Fig. 3.9/3.15)"))
     est = {"b1_hat": signal(log, "ctrl.b1_hat")[1]}
