@@ -1,0 +1,197 @@
+"""The dataset's calibration files: ``cam0/sensor.yaml`` (EuRoC camera file: intrinsics,
+radial-tangential distortion, resolution, rate, T_BS) and ``landmarks.yaml`` (the board).
+
+``T_BS`` is the camera pose in the body frame B (EuRoC's sensor-to-body transform, row-major
+4x4). For a recording on the pan-tilt gimbal it is the extrinsic at alpha = beta = 0, and the
+angles in ``gimbal0/data.csv`` turn it by (6.1). Safe YAML only; an OpenCV-style
+``%YAML:1.0`` first line (as in the EuRoC files) is accepted.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from vision_hover.camera.profile import CameraProfile
+from vision_hover.datasets.csvio import Issues
+from vision_hover.datasets.layout import fmt
+from vision_hover.errors import DataError
+from vision_hover.world.scene import LandmarkBoard
+
+Array = np.ndarray
+
+
+@dataclass(frozen=True)
+class CameraCalibration:
+    """A camera file: the profile (intrinsics [px], distortion, resolution [px], rate [Hz]) and
+    T_BS (4x4, camera C to body B)."""
+
+    profile: CameraProfile
+    T_BS: Array
+
+    @property
+    def R_BS(self) -> Array:
+        return self.T_BS[:3, :3]
+
+
+def _floats(values) -> str:
+    return "[" + ", ".join(fmt(v) for v in values) + "]"
+
+
+def write_camera_yaml(path: Path, profile: CameraProfile, rate_hz: float, T_BS: Array, comment: str) -> None:
+    """Write an EuRoC-style camera ``sensor.yaml`` (floats in round-trip form)."""
+    dist = list(profile.distortion)
+    if len(dist) == 5 and dist[4] == 0.0:
+        dist = dist[:4]  # the standard radial-tangential model has four terms
+    text = (
+        "sensor_type: camera\n"
+        f"comment: {comment}\n"
+        "T_BS:\n  cols: 4\n  rows: 4\n"
+        f"  data: {_floats(np.asarray(T_BS, dtype=float).reshape(-1))}\n"
+        f"rate_hz: {fmt(rate_hz)}\n"
+        f"resolution: [{profile.width}, {profile.height}]\n"
+        "camera_model: pinhole\n"
+        f"intrinsics: {_floats([profile.fx, profile.fy, profile.cx, profile.cy])}  # fu, fv, cu, cv [px]\n"
+        "distortion_model: radial-tangential\n"
+        f"distortion_coefficients: {_floats(dist)}  # k1, k2, p1, p2[, k3]\n"
+        f"profile_name: {profile.name}\n"
+    )
+    path.write_text(text, encoding="utf-8")
+
+
+def write_imu_yaml(path: Path, rate_hz: float, gyro_sigma: float, accel_sigma: float) -> None:
+    """Write an EuRoC-style IMU ``sensor.yaml``: IMU frame = B, white-noise densities."""
+    root = np.sqrt(rate_hz)
+    text = (
+        "sensor_type: imu\n"
+        "comment: vision_hover rate gyros (constant bias, white noise) and accelerometer (specific force)\n"
+        f"T_BS:\n  cols: 4\n  rows: 4\n  data: {_floats(np.eye(4).reshape(-1))}\n"
+        f"rate_hz: {fmt(rate_hz)}\n"
+        f"gyroscope_noise_density: {fmt(gyro_sigma / root)}  # [rad s^-1 Hz^-1/2]\n"
+        "gyroscope_random_walk: 0.0  # constant bias\n"
+        f"accelerometer_noise_density: {fmt(accel_sigma / root)}  # [m s^-2 Hz^-1/2]\n"
+        "accelerometer_random_walk: 0.0\n"
+    )
+    path.write_text(text, encoding="utf-8")
+
+
+def _load_yaml(path: Path, label: str):
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError as exc:
+        raise DataError(f"{label}: missing") from exc
+    except (OSError, UnicodeDecodeError) as exc:
+        raise DataError(f"{label}: cannot be read ({exc})") from exc
+    if text.startswith("%YAML:"):  # OpenCV FileStorage header of the EuRoC files
+        text = "#" + text
+    try:
+        return yaml.compose(text, Loader=yaml.SafeLoader), yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"{label}:{mark.line + 1}" if mark is not None else label
+        raise DataError(f"{where}: not valid YAML ({getattr(exc, 'problem', exc)})") from exc
+
+
+def _line_of(node, key: str) -> int | None:
+    if isinstance(node, yaml.MappingNode):
+        for k, _ in node.value:
+            if k.value == key:
+                return k.start_mark.line + 1
+    return None
+
+
+def read_camera_yaml(path: Path, label: str) -> CameraCalibration:
+    """Read a camera ``sensor.yaml`` (ours or EuRoC's); one DataError naming file and line."""
+    node, data = _load_yaml(path, label)
+    if not isinstance(data, dict):
+        raise DataError(f"{label}: must hold a mapping of keys")
+
+    def fail(key: str, reason: str) -> DataError:
+        line = _line_of(node, key)
+        return DataError(f"{label}{'' if line is None else f':{line}'}: {key}: {reason}")
+
+    for key in ("intrinsics", "resolution", "T_BS"):
+        if key not in data:
+            raise DataError(f"{label}: lacks '{key}'")
+    if data.get("camera_model", "pinhole") != "pinhole":
+        raise fail("camera_model", f"'{data['camera_model']}' is not supported (pinhole only)")
+    model = data.get("distortion_model", "radial-tangential")
+    if model not in ("radial-tangential", "radtan", "plumb_bob"):
+        raise fail("distortion_model", f"'{model}' is not supported (radial-tangential only)")
+    try:
+        fu, fv, cu, cv = (float(v) for v in data["intrinsics"])
+    except (TypeError, ValueError) as exc:
+        raise fail("intrinsics", "must be four numbers fu, fv, cu, cv [px]") from exc
+    try:
+        width, height = (int(v) for v in data["resolution"])
+    except (TypeError, ValueError) as exc:
+        raise fail("resolution", "must be [width, height] in px") from exc
+    try:
+        dist = [float(v) for v in data.get("distortion_coefficients", [0.0] * 4)]
+    except (TypeError, ValueError) as exc:
+        raise fail("distortion_coefficients", "must be numbers k1, k2, p1, p2[, k3]") from exc
+    if len(dist) not in (4, 5):
+        raise fail("distortion_coefficients", f"4 or 5 terms expected, got {len(dist)}")
+    dist = dist + [0.0] * (5 - len(dist))
+    try:
+        rate = float(data.get("rate_hz", 0.0))
+        T = data["T_BS"]
+        T_BS = np.asarray([float(v) for v in (T["data"] if isinstance(T, dict) else T)]).reshape(4, 4)
+    except (TypeError, ValueError, KeyError) as exc:
+        raise fail("T_BS", "must be a 4x4 matrix: {cols: 4, rows: 4, data: [16 numbers]}") from exc
+    R = T_BS[:3, :3]
+    if not np.allclose(R @ R.T, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0:
+        raise fail("T_BS", "its rotation part is not a rotation")
+    if width <= 0 or height <= 0 or fu <= 0 or fv <= 0:
+        raise fail("intrinsics", "fu, fv and the resolution must be positive")
+    name = str(data.get("profile_name", path.parent.name))
+    profile = CameraProfile(name, width, height, fu, fv, cu, cv, tuple(dist), rate)
+    return CameraCalibration(profile, T_BS)
+
+
+def write_landmarks_yaml(path: Path, board: LandmarkBoard) -> None:
+    """Write the board: one entry per landmark, id = row of the board (0 is the anchor)."""
+    lines = ["# landmark board: centres in W [m] (z up, centroid at the origin, z = 0), disk radii [m]",
+             "frame: W", "landmarks:"]
+    for i, (p, r) in enumerate(zip(board.points_W, board.radii, strict=True)):
+        lines.append(f"  - {{id: {i}, position_W: {_floats(p)}, radius: {fmt(r)}}}")
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+def read_landmarks_yaml(path: Path, label: str, issues: Issues, n_landmarks: int = 4) -> LandmarkBoard:
+    """Read the board; ids must be 0..n-1 (each once). An unknown or repeated id is a bad item
+    (file and line); the board must end up complete, coplanar in z = 0, centroid at the origin."""
+    node, data = _load_yaml(path, label)
+    if not isinstance(data, dict) or not isinstance(data.get("landmarks"), list):
+        raise DataError(f"{label}: must hold 'landmarks:', a list of {{id, position_W, radius}}")
+    items = node.value[[k.value for k, _ in node.value].index("landmarks")][1].value
+    points: dict[int, tuple[Array, float]] = {}
+    for entry, item_node in zip(data["landmarks"], items, strict=True):
+        where = f"{label}:{item_node.start_mark.line + 1}"
+        try:
+            lid = int(entry["id"])
+            p = np.asarray([float(v) for v in entry["position_W"]], dtype=float)
+            r = float(entry.get("radius", 0.0))
+        except (TypeError, ValueError, KeyError):
+            issues.bad(where, "a landmark needs id (integer), position_W ([x, y, z] m) and radius (m)")
+            continue
+        if p.shape != (3,):
+            issues.bad(where, f"landmark {lid}: position_W must be [x, y, z] in m")
+            continue
+        if not 0 <= lid < n_landmarks:
+            issues.bad(where, f"unknown landmark id {lid} (the board's ids are 0..{n_landmarks - 1})")
+            continue
+        if lid in points:
+            issues.bad(where, f"landmark id {lid} appears twice")
+            continue
+        points[lid] = (p, r)
+    missing = [i for i in range(n_landmarks) if i not in points]
+    if missing:
+        raise DataError(f"{label}: landmark ids {missing} missing (the board needs ids 0..{n_landmarks - 1})")
+    X = np.array([points[i][0] for i in range(n_landmarks)])
+    if np.abs(X[:, 2]).max() > 1e-9 or np.linalg.norm(X.mean(axis=0)) > 1e-6:
+        raise DataError(f"{label}: the landmarks must lie in z = 0 with their centroid at the origin (Section 6.1)")
+    return LandmarkBoard(X, tuple(points[i][1] for i in range(n_landmarks)))

@@ -1,0 +1,58 @@
+"""``vision-hover record``: run a vision episode and write it as a dataset (datasets/README.md).
+
+SIGTERM is turned into an interrupt for the duration of the recording, so ``kill`` (like Ctrl-C)
+leaves a dataset whose files are closed and synced; even SIGKILL leaves one that reads back whole
+up to its last listed frame (:mod:`vision_hover.datasets.writer`).
+"""
+
+from __future__ import annotations
+
+import signal
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+
+from vision_hover.datasets import layout
+from vision_hover.datasets.writer import DatasetRecorder
+from vision_hover.errors import ScenarioError
+from vision_hover.runner import PreparedScenario, ensure_empty_out_dir
+
+
+@dataclass(frozen=True)
+class RecordResult:
+    """Where the dataset went and what it holds."""
+
+    root: Path
+    frames: int
+    duration_s: float
+    timing: dict
+
+
+def _raise_interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
+def record(prepared: PreparedScenario, out_dir: Path, progress: bool = True, png_compression: int = 3) -> RecordResult:
+    """Record ``prepared`` (a vision scenario) into ``out_dir`` (must be empty or absent)."""
+    from vision_hover.episode.vision import run_vision_episode
+
+    config = prepared.config
+    if config.kind != "vision":
+        raise ScenarioError(f"record needs a vision scenario (kind: vision), '{prepared.name}' is kind '{config.kind}'")
+    ensure_empty_out_dir(out_dir)
+    resolved = config.model_dump(mode="json")
+    (out_dir / layout.SCENARIO_YAML).write_text(yaml.safe_dump(resolved, sort_keys=False), encoding="utf-8")
+    recorder = DatasetRecorder(out_dir, config, png_compression)
+    previous = signal.getsignal(signal.SIGTERM)
+    try:
+        signal.signal(signal.SIGTERM, _raise_interrupt)
+    except ValueError:  # not the main thread: leave SIGTERM alone
+        previous = None
+    try:
+        _, timing = run_vision_episode(config, progress, sinks=[recorder])
+    finally:
+        recorder.close()
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+    return RecordResult(out_dir, recorder.frames, config.duration, timing)

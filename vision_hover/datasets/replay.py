@@ -1,0 +1,188 @@
+"""Offline processing: replay a dataset's events through the onboard pipeline
+(:class:`~vision_hover.estimation.onboard_pipeline.OnboardPipeline`, built by
+:func:`~vision_hover.episode.vision.build_onboard_pipeline` exactly as the episode builds it).
+
+Events are fed in time order, equal stamps in :data:`EVENT_ORDER` (altimeter, frame, gyro), with
+the exact float seconds of the clock file, so a recorded episode replays bit for bit. Images are
+decoded by a thread pool ahead of the (sequential) filter.
+
+Fixed camera (no gimbal file): the pipeline models the pan-tilt mounting R_BC(alpha, beta) of
+(6.1). A camera fixed at R_BS is the gimbal at zero in a body frame B' = B R_BB' rigidly attached
+to B, R_BB' = R_BS R_BC(0, 0)^T; the observer (6.3)-(6.8) is equivariant under this constant
+change of body frame, so gyros go in as R_BB'^T omega_B and estimates come out as
+R_WB = R_WB' R_BB'^T, b_B = R_BB' b_B'.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+from tqdm import tqdm
+
+from vision_hover.camera.gimbal import R_BC
+from vision_hover.datasets.estimates import EstimatesWriter
+from vision_hover.datasets.reader import Dataset, image_problem
+from vision_hover.episode.vision import build_onboard_pipeline
+from vision_hover.episode.vision_config import VisionScenario
+from vision_hover.errors import DataError, ScenarioError
+from vision_hover.estimation.attitude_observer import AttitudeEstimate
+from vision_hover.estimation.onboard_pipeline import EVENT_ORDER
+from vision_hover.perception.types import CameraFrame
+from vision_hover.world.sensors import AltimeterSample, EncoderSample, GyroSample
+
+Array = np.ndarray
+
+
+@dataclass(frozen=True)
+class ReplaySummary:
+    """Counts of processed events, and the wall time of the replay [s]."""
+
+    frames: int
+    gyro_samples: int
+    altimeter_samples: int
+    wall_s: float
+
+
+def estimator_settings(dataset: Dataset) -> VisionScenario:
+    """The scenario the estimator is configured from: the dataset's ``scenario.yaml`` (a recorded
+    episode) or the defaults (another recording)."""
+    from vision_hover.config import validate
+
+    raw = dict(dataset.scenario) if dataset.scenario is not None else {"kind": "vision"}
+    if raw.get("kind") != "vision":
+        raise DataError(f"{dataset.root / 'scenario.yaml'}: kind '{raw.get('kind')}' is not a vision scenario")
+    try:
+        return validate(VisionScenario, raw)
+    except ScenarioError as exc:
+        raise DataError(f"{dataset.root / 'scenario.yaml'}: {exc}") from exc
+
+
+def initial_attitude(config: VisionScenario) -> Array:
+    """R_hat(0) of the episode: R(0) exp(observer_attitude_error) (as :mod:`vision_hover.episode.vision`)."""
+    R0 = Rotation.from_euler("xyz", config.initial.attitude_rpy_deg, degrees=True).as_matrix()
+    return R0 @ Rotation.from_rotvec(np.deg2rad(config.initial.observer_attitude_error_deg)).as_matrix()
+
+
+def body_offset(dataset: Dataset) -> Array | None:
+    """R_BB' for a fixed camera (module docstring); None on the gimbal (B' = B)."""
+    return dataset.camera.R_BS @ R_BC(0.0, 0.0).T if dataset.fixed_camera else None
+
+
+class _Angles:
+    """Encoder angles at a stamp: the gimbal row of that stamp, else linear interpolation."""
+
+    def __init__(self, dataset: Dataset) -> None:
+        g = dataset.gimbal
+        self._ns = g.ns if g is not None else None
+        self._v = g.values if g is not None else None
+        self._index = {int(n): i for i, n in enumerate(g.ns)} if g is not None else {}
+
+    def at(self, ns: int) -> tuple[float, float]:
+        if self._ns is None:
+            return 0.0, 0.0
+        i = self._index.get(ns)
+        if i is not None:
+            return float(self._v[i, 0]), float(self._v[i, 1])
+        return (float(np.interp(ns, self._ns, self._v[:, 0])), float(np.interp(ns, self._ns, self._v[:, 1])))
+
+
+def _events(dataset: Dataset) -> list[tuple[int, int, int]]:
+    """(ns, order, index) of every event, sorted by time then :data:`EVENT_ORDER`."""
+    alt, frame, gyro = (EVENT_ORDER.index(k) for k in ("altimeter", "frame", "gyro"))
+    events = [(int(n), gyro, i) for i, n in enumerate(dataset.imu.ns)]
+    events += [(f.ns, frame, i) for i, f in enumerate(dataset.frames)]
+    if dataset.altimeter is not None:
+        events += [(int(n), alt, i) for i, n in enumerate(dataset.altimeter.ns)]
+    events.sort()
+    return events
+
+
+class _Decoder:
+    """Decodes the frames in order, ``lookahead`` frames ahead, on a thread pool."""
+
+    def __init__(self, dataset: Dataset, workers: int, lookahead: int = 16) -> None:
+        self._frames = dataset.frames
+        self._shape = (dataset.camera.profile.height, dataset.camera.profile.width)
+        self._pool = ThreadPoolExecutor(max_workers=max(workers, 1), thread_name_prefix="decode")
+        self._queue: deque[Future] = deque()
+        self._next = 0
+        self._lookahead = lookahead
+        self._fill()
+
+    def _fill(self) -> None:
+        while self._next < len(self._frames) and len(self._queue) < self._lookahead:
+            self._queue.append(self._pool.submit(image_problem, self._frames[self._next], self._shape))
+            self._next += 1
+
+    def next(self) -> tuple[Array | None, str | None]:
+        result = self._queue.popleft().result()
+        self._fill()
+        return result
+
+    def close(self) -> None:
+        for f in self._queue:
+            f.cancel()
+        self._pool.shutdown(wait=True)
+
+
+def _to_body(e: AttitudeEstimate, R_BBp: Array | None) -> AttitudeEstimate:
+    if R_BBp is None:
+        return e
+    return AttitudeEstimate(e.t, e.R_WB @ R_BBp.T, R_BBp @ e.bias_B, R_BBp @ e.omega_B, e.corrected)
+
+
+def replay(dataset: Dataset, out_dir: Path, progress: bool = True, workers: int = 2) -> ReplaySummary:
+    """Run perception + observer over ``dataset`` and write the estimates format into ``out_dir``.
+    Bad images are bad items of ``dataset.issues`` (raise, or skipped with ``--skip-bad``)."""
+    config = estimator_settings(dataset)
+    R_BBp = body_offset(dataset)
+    R0 = initial_attitude(config) if dataset.scenario is not None else np.eye(3)
+    pipeline = build_onboard_pipeline(config, dataset.camera.profile, dataset.board,
+                                      R0 if R_BBp is None else R0 @ R_BBp)
+    angles = _Angles(dataset)
+    writer = EstimatesWriter(out_dir, flush=False)
+    decoder = _Decoder(dataset, workers)
+    order_frame, order_gyro = EVENT_ORDER.index("frame"), EVENT_ORDER.index("gyro")
+    gyro_values = dataset.imu.values
+    alt_values = dataset.altimeter.values if dataset.altimeter is not None else None
+    counts = [0, 0, 0]
+    bar = tqdm(total=len(dataset.frames), unit="frame", desc="process", disable=not progress)
+    wall0 = time.perf_counter()
+    try:
+        for ns, order, i in _events(dataset):
+            t = dataset.seconds(ns)
+            if order == order_frame:
+                bar.update(1)
+                image, reason = decoder.next()
+                if image is None:
+                    dataset.issues.bad(dataset.frames[i].where, reason)
+                    continue
+                a, b = angles.at(ns)
+                out = pipeline.on_frame(CameraFrame(t, i, image), EncoderSample(t, a, b))
+                R_meas = out.result.R_meas_WB
+                if R_BBp is not None and R_meas is not None:
+                    R_meas = R_meas @ R_BBp.T
+                writer.frame(ns, t, i, None if R_BBp is not None else (a, b), out, R_meas)
+            elif order == order_gyro:
+                omega = gyro_values[i]
+                if R_BBp is not None:
+                    omega = R_BBp.T @ omega
+                a, b = angles.at(ns)
+                est = pipeline.on_gyro(GyroSample(t, omega), EncoderSample(t, a, b))
+                writer.gyro(ns, _to_body(est, R_BBp))
+            else:
+                pipeline.on_altimeter(AltimeterSample(t, float(alt_values[i, 0])))
+            counts[order] += 1
+    finally:
+        bar.close()
+        decoder.close()
+        writer.close()
+    wall = time.perf_counter() - wall0
+    alt, frame, gyro = (counts[EVENT_ORDER.index(k)] for k in ("altimeter", "frame", "gyro"))
+    return ReplaySummary(frame, gyro, alt, wall)
