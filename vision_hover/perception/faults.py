@@ -12,7 +12,7 @@ than max(2 px, half the disk's image radius) from its true centre.
 from __future__ import annotations
 
 from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -47,7 +47,7 @@ noise: read + shot noise and blur."""
 class FaultFrame:
     """One frame of a fault sequence: the image (None: dropped), its time and index, the true
     camera pose (R_WC, p_WC), true undistorted centres (N, 2) [px], eligible landmarks (N,)
-    and each disk's image radius [px]."""
+    each disk's image radius [px], and whether the fault is on in this frame."""
 
     t: float
     index: int
@@ -57,18 +57,20 @@ class FaultFrame:
     truth_uv: Array
     eligible: Array
     radius_px: Array
+    faulted: bool = True
 
 
-def _path(kind: str, k: int, phase: float, height: float) -> tuple[Array, Array]:
-    """Camera pose (R_WC, p_WC) at frame k of a smooth path (30 Hz)."""
+def _path(kind: str, k: int, phase: float, height: float, ramp: float) -> tuple[Array, Array]:
+    """Camera pose (R_WC, p_WC) at frame k (30 Hz) of a smooth path; ``ramp`` in [0, 1] scales
+    the swing of the view-direction faults (0 outside the faulted part, so the path stays smooth)."""
     t = k / 30.0
     spin = 3.0 if kind == "dropped" else 1.0
     p = np.array([1.5 * np.sin(0.3 * t + phase), 1.5 * np.cos(0.4 * t + phase), height + 0.8 * np.sin(0.2 * t)])
     target = np.array([0.5 * np.sin(0.7 * t), 0.5 * np.cos(0.5 * t), 0.0])
     if kind == "leave_fov":
-        target[0] += 9.0 * np.sin(0.9 * t + phase)
+        target[0] += 9.0 * ramp * np.sign(np.sin(phase) + 1e-9)
     elif kind == "border_cut":
-        target[0] += 4.2 + 0.8 * np.sin(0.6 * t + phase)
+        target[0] += ramp * (5.5 + 1.0 * np.sin(0.6 * t + phase))
     return syn.look_at(p, target, roll=0.4 * np.sin(0.25 * spin * t + phase) * spin), p
 
 
@@ -81,9 +83,16 @@ def _disk_polys(profile: CameraProfile, board: LandmarkBoard, R: Array, p: Array
 
 
 def fault_sequence(
-    kind: str, profile: CameraProfile, board: LandmarkBoard, rng: np.random.Generator, n_frames: int
+    kind: str,
+    profile: CameraProfile,
+    board: LandmarkBoard,
+    rng: np.random.Generator,
+    n_frames: int,
+    clean_before: int = 0,
+    clean_after: int = 0,
 ) -> Iterator[FaultFrame]:
-    """``n_frames`` faulted frames of ``kind`` (one of :data:`FAULT_KINDS`)."""
+    """``clean_before`` clean frames (the first lock), ``n_frames`` faulted frames of ``kind``
+    (one of :data:`FAULT_KINDS`), then ``clean_after`` clean frames (recovery), on one path."""
     if kind not in FAULT_KINDS:
         raise ValueError(f"fault kind '{kind}' unknown; allowed: {', '.join(FAULT_KINDS)}")
     phase = rng.uniform(0, 2 * np.pi)
@@ -91,8 +100,11 @@ def fault_sequence(
     victim = int(rng.integers(len(board.radii)))
     drop_left = 0
     w, h = profile.width, profile.height
-    for k in range(n_frames):
-        R, p = _path(kind, k, phase, height)
+    for k in range(clean_before + n_frames + clean_after):
+        on = clean_before <= k < clean_before + n_frames
+        fault = kind if on else "clean"
+        ramp = np.sin(np.pi * (k - clean_before + 0.5) / n_frames) ** 2 if on else 0.0
+        R, p = _path(kind, k, phase, height, ramp)
         polys = _disk_polys(profile, board, R, p)
         truth = syn.true_centres_px(profile, board, R, p)
         centre_d = profile.project(syn.to_camera(board.points_W, R, p), distort=True)
@@ -102,18 +114,18 @@ def fault_sequence(
         )
         extras: list[syn.ImageDisk] = []
         r_small = float(np.min(radius_px))
-        if kind == "spurious":
+        if fault == "spurious":
             for _ in range(rng.integers(1, 5)):
                 extras.append(
                     syn.ImageDisk(
                         rng.uniform(0, w), rng.uniform(0, h), r_small * rng.uniform(0.5, 2.0), rng.uniform(180, 255)
                     )
                 )
-        elif kind == "specular":
+        elif fault == "specular":
             for _ in range(rng.integers(2, 11)):
                 extras.append(syn.ImageDisk(rng.uniform(0, w), rng.uniform(0, h), rng.uniform(0.6, 2.0), 255))
-        elif kind == "occlusion":
-            s = 2.0 * (k / max(n_frames - 1, 1)) - 1.0  # sweeps across the victim disk
+        elif fault == "occlusion":
+            s = 2.0 * ((k - clean_before) / max(n_frames - 1, 1)) - 1.0  # sweeps across the victim disk
             r_v = radius_px[victim]
             ang = phase
             extras.append(
@@ -124,7 +136,7 @@ def fault_sequence(
                     rng.uniform(10, 60),
                 )
             )
-        elif kind == "merge":
+        elif fault == "merge":
             r_v = radius_px[victim]
             r_s = r_v * rng.uniform(0.4, 1.0)
             ang = rng.uniform(0, 2 * np.pi)
@@ -136,18 +148,18 @@ def fault_sequence(
             gap = np.hypot(centre_d[:, 0] - e.u, centre_d[:, 1] - e.v) - radius_px - e.radius
             eligible &= gap > 1.0
         image = syn.render_board(profile, board, R, p, supersample=2, extras=tuple(extras))
-        if kind == "exposure":
+        if fault == "exposure":
             gain, offset = rng.uniform(0.3, 2.0), rng.uniform(-20, 20)
             image = np.clip(image.astype(np.float32) * gain + offset, 0, 255).astype(np.uint8)
-        elif kind == "noise":
+        elif fault == "noise":
             image = _noisy(image, rng, read=rng.uniform(1, 6), shot=0.5, blur=rng.uniform(0, 1.0))
-        if kind == "dropped":
-            if drop_left == 0 and rng.random() < 0.15:
+        if fault == "dropped":
+            if drop_left == 0 and rng.random() < 0.25:
                 drop_left = int(rng.integers(1, 7))
             if drop_left > 0:
                 drop_left -= 1
                 image = None
-        yield FaultFrame(k / 30.0, k, image, R, p, truth, eligible, radius_px)
+        yield FaultFrame(k / 30.0, k, image, R, p, truth, eligible, radius_px, on)
 
 
 def _noisy(image: Array, rng: np.random.Generator, read: float, shot: float, blur: float) -> Array:
@@ -162,10 +174,11 @@ def _noisy(image: Array, rng: np.random.Generator, read: float, shot: float, blu
 
 @dataclass
 class FaultScore:
-    """Per fault kind: frames processed (not dropped), eligible landmark-frames, detected
-    eligible landmark-frames, wrong ids, reported landmarks that were not eligible
-    (accepted despite a fault) and their largest error [px], frames flagged (no full set),
-    and the longest run of flagged frames while all landmarks were eligible."""
+    """Per fault kind, over its faulted frames: frames processed (not dropped), eligible
+    landmark-frames, detected eligible landmark-frames, reported landmarks that were not
+    eligible (accepted despite a fault) and their largest error [px], largest error of an
+    eligible detection [px], frames flagged (no full set); over every frame: wrong ids; and
+    the most clean frames any sequence needed after the fault to report the full set again."""
 
     frames: int = 0
     eligible: int = 0
@@ -175,8 +188,7 @@ class FaultScore:
     accepted_faulted_max_err_px: float = 0.0
     max_err_eligible_px: float = 0.0
     flagged_frames: int = 0
-    longest_unrecovered: int = 0
-    _run: int = field(default=0, repr=False)
+    recovery_frames: int = 0
 
     @property
     def detection_rate(self) -> float:
@@ -184,14 +196,14 @@ class FaultScore:
 
     def as_dict(self) -> dict:
         return {
-            "frames": self.frames,
+            "faulted_frames": self.frames,
             "detection_rate": round(self.detection_rate, 4),
             "wrong_ids": self.wrong_ids,
             "flagged_frames": self.flagged_frames,
             "accepted_faulted": self.accepted_faulted,
             "accepted_faulted_max_err_px": round(self.accepted_faulted_max_err_px, 3),
             "max_err_eligible_px": round(self.max_err_eligible_px, 3),
-            "longest_unrecovered_frames": self.longest_unrecovered,
+            "recovery_frames": self.recovery_frames,
         }
 
 
@@ -213,27 +225,38 @@ def score_sequence(
     since the last processed frame times a small random error (gyro propagation), and score it."""
     s = score or FaultScore()
     R_last = None
+    seen_fault, recovering, waited = False, False, 0
     for f in frames:
         if f.image is None:
             continue
         pred = None if R_last is None else perception.predict(_gyro_error(rng, gyro_sigma_rad) @ f.R_WC.T @ R_last)
         obs = perception.update(CameraFrame(f.t, f.index, f.image), pred)
         R_last = f.R_WC
-        s.frames += 1
         err = np.linalg.norm(obs.uv - f.truth_uv, axis=1)
         wrong = obs.valid & ~(err <= np.maximum(2.0, 0.5 * f.radius_px))
         s.wrong_ids += int(wrong.sum())
-        s.eligible += int(f.eligible.sum())
-        s.detected += int((obs.valid & f.eligible).sum())
-        if (obs.valid & f.eligible).any():
-            s.max_err_eligible_px = max(s.max_err_eligible_px, float(err[obs.valid & f.eligible].max()))
-        faulted_ok = obs.valid & ~f.eligible & ~wrong
-        s.accepted_faulted += int(faulted_ok.sum())
-        if faulted_ok.any():
-            s.accepted_faulted_max_err_px = max(s.accepted_faulted_max_err_px, float(err[faulted_ok].max()))
-        s.flagged_frames += int(not obs.full_set)
-        s._run = s._run + 1 if (f.eligible.all() and not obs.full_set) else 0
-        s.longest_unrecovered = max(s.longest_unrecovered, s._run)
+        if f.faulted:
+            seen_fault = True
+            s.frames += 1
+            s.eligible += int(f.eligible.sum())
+            s.detected += int((obs.valid & f.eligible).sum())
+            good = obs.valid & f.eligible
+            if good.any():
+                s.max_err_eligible_px = max(s.max_err_eligible_px, float(err[good].max()))
+            faulted_ok = obs.valid & ~f.eligible & ~wrong
+            s.accepted_faulted += int(faulted_ok.sum())
+            if faulted_ok.any():
+                s.accepted_faulted_max_err_px = max(s.accepted_faulted_max_err_px, float(err[faulted_ok].max()))
+            s.flagged_frames += int(not obs.full_set)
+        elif seen_fault and f.eligible.all():
+            recovering = recovering or not obs.full_set
+            if recovering and not obs.full_set:
+                waited += 1
+            elif recovering:
+                recovering = False
+    if recovering:  # never recovered within the clean tail
+        waited = 10**6
+    s.recovery_frames = max(s.recovery_frames, waited)
     return s
 
 
@@ -245,15 +268,19 @@ def run_fault_matrix(
     frames_per_sequence: int = 30,
     kinds: tuple[str, ...] = FAULT_KINDS,
     config: PerceptionConfig | None = None,
+    clean_before: int = 3,
+    clean_after: int = 5,
 ) -> dict[str, FaultScore]:
-    """Score every fault kind over ``sequences`` sequences of ``frames_per_sequence`` frames;
-    each sequence starts cold (fresh pipeline)."""
+    """Score every fault kind over ``sequences`` sequences of ``frames_per_sequence`` faulted
+    frames, each between clean frames (the first lock, then recovery); each sequence starts
+    cold (fresh pipeline)."""
     rng = np.random.default_rng(seed)
     out = {}
     for kind in kinds:
         s = FaultScore()
         for _ in range(sequences):
             per = LandmarkPerception(profile, board, config)
-            score_sequence(fault_sequence(kind, profile, board, rng, frames_per_sequence), per, rng, score=s)
+            seq = fault_sequence(kind, profile, board, rng, frames_per_sequence, clean_before, clean_after)
+            score_sequence(seq, per, rng, score=s)
         out[kind] = s
     return out

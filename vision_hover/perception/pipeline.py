@@ -101,6 +101,10 @@ class LandmarkPerception:
         self.last_verdict: Verdict = REJECT
         self.last_path = ""
         self._floor = 0.0
+        self._H: Array | None = None  # board -> undistorted px homography estimate at the last frame
+        self._H_next: Array | None = None  # its rotation-only prediction, made by predict()
+        self._pred_token: Array | None = None  # the array predict() returned
+        self._H_pred: Array | None = None  # the homography predicted for the current frame
 
     def predict(self, R_C1_C0: Array) -> Array:
         """Predicted undistorted pixels (N, 2) of every landmark in the next frame, given the
@@ -108,7 +112,12 @@ class LandmarkPerception:
         bias-corrected gyros and gimbal encoders): :func:`predict_uv` of the pipeline's own
         estimate, which also holds landmarks not seen in the last frame (NaN before the first
         lock). Pass the result to :meth:`update`."""
-        return predict_uv(self.profile, self._uv, R_C1_C0)
+        pred = predict_uv(self.profile, self._uv, R_C1_C0)
+        if self._H is not None:
+            K = self.profile.K
+            self._H_next = K @ np.asarray(R_C1_C0, dtype=float) @ np.linalg.solve(K, self._H)
+        self._pred_token = pred
+        return pred
 
     @property
     def n_landmarks(self) -> int:
@@ -126,6 +135,7 @@ class LandmarkPerception:
                 raise ValueError(f"predicted_uv must have shape ({n}, 2) (one row per landmark), got {pred.shape}")
         elif cfg.track_without_prediction and np.isfinite(self._uv).any():
             pred = self._uv
+        self._H_pred = self._predicted_homography(predicted_uv, pred)
         ground, sigma = background_level(image)
         self._floor = cfg.noise_floor_sigmas * sigma
         peak = float(image.max())
@@ -228,40 +238,70 @@ class LandmarkPerception:
             else:
                 uv = self.lens.undistort(np.array([b.uv for b in chosen]))
             self._uv = verdict.uv.copy()
+            self._H = homography(self.identifier.xy, verdict.uv)
         elif valid.any():
             meas = np.array([b.uv for b, ok in zip(chosen, valid, strict=True) if ok])
-            corr = self._partial_delta(pred)[valid] if cfg.correct_bias else 0.0
+            self._H = self._H_pred
+            corr = self._partial_delta(pred, meas, valid)[valid] if cfg.correct_bias else 0.0
             uv[valid] = self.lens.undistort(meas - corr)
-            self._uv = np.where(valid[:, None], uv, pred)
+            est = pred if self._H is None else self._pixels_of(self._H)
+            self._uv = np.where(valid[:, None], uv, est)
         elif pred is not None:
-            self._uv = pred.copy()
+            self._H = self._H_pred
+            self._uv = pred.copy() if self._H is None else self._pixels_of(self._H)
         if valid.any():
             self._area[valid] = [b.area for b, ok in zip(chosen, valid, strict=True) if ok]
         return LandmarkObservation(frame.t, uv, valid.copy(), n_blobs=n_blobs, n_rejected=n_blobs - int(valid.sum()))
 
-    def _partial_delta(self, pred: Array | None) -> Array:
-        """Bias offsets (N, 2) [distorted px] for a partial set: from the disk images under the
-        homography of the predicted pixels when every landmark has one, else the last full set's."""
-        idf = self.identifier
+    def _predicted_homography(self, predicted_uv: Array | None, pred: Array | None) -> Array | None:
+        """H expected for this frame: predict()'s rotation of the last H, else that of the
+        given prediction (when every landmark has one), else the last H (zero motion)."""
+        if predicted_uv is not None and predicted_uv is self._pred_token and self._H_next is not None:
+            return self._H_next
         if pred is not None and np.isfinite(pred).all():
-            H = homography(idf.xy, pred)
-            if idf.in_front(H):
-                d = idf.imager(H)
-                return d.centroid - d.centre
+            H = homography(self.identifier.xy, pred)
+            return H if self.identifier.in_front(H) else None
+        return self._H if predicted_uv is None else None
+
+    def _pixels_of(self, H: Array) -> Array:
+        """Undistorted pixels (N, 2) of the landmarks under H (NaN behind the camera)."""
+        q = self.identifier._xy1 @ H.T
+        with np.errstate(divide="ignore", invalid="ignore"):
+            uv = q[:, :2] / q[:, 2:3]
+        w = self.identifier._xy1 @ np.linalg.solve(self.profile.K, H)[2]
+        uv[w * np.sign(w.sum()) <= 0] = np.nan
+        return uv
+
+    def _partial_delta(self, pred: Array | None, meas: Array, valid: Array) -> Array:
+        """Bias offsets (N, 2) [distorted px] for a partial set: from the disk images under the
+        predicted homography shifted by the mean offset of the measured blobs from their
+        predictions (a rotation-only prediction keeps the plane's orientation right but drifts
+        with translation); it becomes the track's H. Without a prediction: the last full set's."""
+        idf = self.identifier
+        if self._H_pred is not None:
+            at = self._pixels_of(self._H_pred)
+            shift = np.nanmean(self.lens.undistort(meas - self._delta[valid]) - at[valid], axis=0)
+            if np.isfinite(shift).all():
+                H = np.array([[1.0, 0.0, shift[0]], [0.0, 1.0, shift[1]], [0.0, 0.0, 1.0]]) @ self._H_pred
+                if idf.in_front(H):
+                    self._H = H
+                    d = idf.imager(H)
+                    return d.centroid - d.centre
         return self._delta
 
     def _plausible_partial(self, cands: list[Blob], assign: Array, pred: Array, gate: float) -> Array:
         """Which tracked landmarks of a partial set to trust: each blob must match the disk image
-        predicted by a homography in area, shape and position: first that of the predicted
-        pixels, then that of the measured pixels of the blobs trusted so far (predicted for
-        the others); without a
-        prediction for every landmark, its area must match the area it had when last seen."""
+        predicted by a homography in area, shape and position: first the one predicted for
+        this frame, then that of the measured pixels of the blobs trusted so far (predicted
+        for the others); without a predicted homography, its area must match the area it had
+        when last seen."""
         n = len(assign)
         ok = assign >= 0
         if not ok.any():
             return ok
         idf = self.identifier
-        if np.isfinite(pred).all():
+        if self._H_pred is not None:
+            at = self._pixels_of(self._H_pred)
             meas, area, cov = blob_arrays([cands[j] for j in assign[ok]])
             full_meas = np.full((n, 2), np.nan)
             full_area, full_cov = np.ones(n), np.tile(np.eye(2), (n, 1, 1))
@@ -269,12 +309,16 @@ class LandmarkPerception:
             # pass 1: H of the predicted pixels; pass 2: H of the measured (bias-corrected)
             # pixels of the blobs pass 1 trusted and the predicted ones of the others
             trusted = np.zeros(n, bool)
+            H = self._H_pred
             for _ in range(2):
-                best = pred.copy()
-                best[trusted] = self.lens.undistort(full_meas[trusted] - self._delta[trusted])
-                H = homography(idf.xy, best)
-                if not idf.in_front(H):
-                    return np.zeros(n, bool)
+                if trusted.any():
+                    best = at.copy()
+                    best[trusted] = self.lens.undistort(full_meas[trusted] - self._delta[trusted])
+                    if not np.isfinite(best).all():
+                        break
+                    H = homography(idf.xy, best)
+                    if not idf.in_front(H):
+                        return np.zeros(n, bool)
                 trusted = idf.check_each(full_meas, full_area, full_cov, H, gate)
             return trusted
         ok &= np.isfinite(self._area)
