@@ -33,7 +33,7 @@ from vision_hover.control.actuation import Actuation
 from vision_hover.control.references import Curve, inclined_lemniscate
 from vision_hover.control.tracking_boundary import to_simulator, to_thesis
 from vision_hover.episode import truth_fed_metrics as tm
-from vision_hover.episode.tracking import build_controller, with_motor_lag, with_thesis_disturbance
+from vision_hover.episode.tracking import build_controller, with_thesis_disturbance
 from vision_hover.episode.truth_fed import run_truth_fed
 from vision_hover.geometry.rotations import skew, vee
 from vision_hover.runner import prepare_scenario
@@ -100,7 +100,7 @@ class LeeGeometricTracker:
 def run_one(name: str, controller: str, lag: bool, disturbed: bool, duration: float, engine: str) -> dict:
     overrides = [f"duration={duration}", f"plant.engine={engine}"]
     if not lag:
-        overrides.append("motor_lag.pole_hz=null")
+        overrides.append("actuators.lag_pole_hz=null")
     if not disturbed:
         overrides.append("thesis_disturbance.b=[0,0,0]")
     cfg = prepare_scenario(name, overrides).config
@@ -111,9 +111,8 @@ def run_one(name: str, controller: str, lag: bool, disturbed: bool, duration: fl
         ctl = LeeGeometricTracker(inclined_lemniscate(cfg.reference.speed_m_s), cfg.plant.mass_kg, J_T,
                                   cfg.controller.rate_hz, cfg.plant.gravity)
     loop_cfg = with_thesis_disturbance(cfg, cfg.thesis_disturbance)
-    loop_cfg, loop_ctl = with_motor_lag(loop_cfg, ctl, cfg.motor_lag)
     t0 = time.perf_counter()
-    res = run_truth_fed(loop_cfg, loop_ctl)
+    res = run_truth_fed(loop_cfg, ctl)
     wall = time.perf_counter() - t0
     t, z1 = res.log.get("ctrl.z1")
     window = (cfg.metrics.steady_state_start_s, duration)

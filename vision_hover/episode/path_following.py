@@ -27,12 +27,10 @@ from vision_hover.episode import truth_fed_metrics as tm
 from vision_hover.episode import truth_fed_plots as tp
 from vision_hover.episode.base import EpisodeResult
 from vision_hover.episode.tracking import (
-    MotorLagConfig,
     SigmoidConfig,
     ThesisDisturbanceConfig,
     plot_panels,
     signal,
-    with_motor_lag,
     with_thesis_disturbance,
 )
 from vision_hover.episode.truth_fed import TruthFedScenario, run_truth_fed
@@ -104,7 +102,6 @@ class Config(TruthFedScenario):
 
     path: PathConfig = PathConfig()
     thesis_disturbance: ThesisDisturbanceConfig = ThesisDisturbanceConfig()
-    motor_lag: MotorLagConfig = MotorLagConfig()
     controller: PathControllerConfig = PathControllerConfig()
     metrics: PathMetricsConfig = PathMetricsConfig()
     thesis_figures: dict[str, float] = Field(default_factory=dict, description="the thesis's quoted numbers")
@@ -236,8 +233,7 @@ class PathFollowingEpisode:
     def run(config: Config, out_dir: Path, progress: bool = True, **options: Any) -> EpisodeResult:
         ctl = build_controller(config)
         loop_config = with_thesis_disturbance(config, config.thesis_disturbance)
-        loop_config, loop_ctl = with_motor_lag(loop_config, ctl, config.motor_lag)
-        result = run_truth_fed(loop_config, loop_ctl, progress=progress)
+        result = run_truth_fed(loop_config, ctl, progress=progress)
         metrics, summary = _metrics(config, result.log, ctl, result.real_time_factor)
         figures = _plots(out_dir, result.log, config)
         return EpisodeResult(metrics, result.log, summary, figures)

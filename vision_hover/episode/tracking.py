@@ -7,9 +7,9 @@ mocap sample and converts to the thesis's z-down frames at its boundary.
 
 Scenario values: the plant section is in simulator frames (W z up); the disturbance ``b``
 and the reference are the thesis's (frame T, z down, m/s^2): the world force is m F b.
-Motor lag (Section 3.6.1, pole 1.5 Hz, unknown to the controller): ``motor_lag.channels``
-= ``thrust`` lags the thrust only (our reading of Section 3.6.1, which reproduces its
-figures; docs/chapter3.md), ``all`` lags thrust and torque (the loop's ``actuators``).
+Motor lag (Section 3.6.1, pole 1.5 Hz, unknown to the controller) is the loop's
+``actuators`` section: ``channels: force`` lags the thrust only (our reading of Section
+3.6.1, which reproduces its figures; docs/chapter3.md), ``all`` lags thrust and torque.
 
 Assumption 14: if the thrust state falls below ``controller.thrust_floor_n`` the run goes
 on with M(T_min) and reports it (``on_thrust_floor: warn``, the default), or stops with one
@@ -37,7 +37,6 @@ from vision_hover.episode.base import EpisodeResult
 from vision_hover.episode.truth_fed import DisturbanceConfig, TruthFedScenario, run_truth_fed
 from vision_hover.errors import ScenarioError, VisionHoverError
 from vision_hover.geometry.frames import F_THESIS_FROM_WORLD as F
-from vision_hover.world.actuators import FirstOrderLag
 from vision_hover.world.mocap_types import MocapSample
 
 Array = np.ndarray
@@ -63,39 +62,6 @@ class ThesisDisturbanceConfig(ConfigModel):
     start_s: float = Field(0.0, ge=0, description="switch-on time, s")
 
 
-class MotorLagConfig(ConfigModel):
-    """First-order motor lag unknown to the controller (Section 3.6.1)."""
-
-    pole_hz: float | None = Field(None, gt=0, description="pole of the motor lag, Hz; null = ideal motors")
-    channels: Literal["thrust", "all"] = Field("thrust", description="lag the thrust only, or thrust and torque")
-
-
-class ThrustLag:
-    """Plant-side motor model between a controller and the loop: a first-order lag on the
-    thrust only, run at the physics rate (the controller is called at its own rate and never
-    sees the lag). Controller protocol object."""
-
-    def __init__(self, inner: Any, pole_hz: float, physics_hz: float) -> None:
-        self.inner, self.rate_hz = inner, float(physics_hz)
-        self.every = max(1, round(physics_hz / inner.rate_hz))
-        self.lag = FirstOrderLag(pole_hz, np.zeros(1))
-        self.count = 0
-        self.cmd = Actuation(np.zeros(3), np.zeros(3))
-        self.fresh: dict[str, Array] = {}
-
-    def update(self, sample: MocapSample) -> Actuation:
-        self.fresh = {}
-        if self.count % self.every == 0:
-            self.cmd = self.inner.update(sample)
-            self.fresh = dict(self.inner.log_signals())
-        self.count += 1
-        thrust = float(self.lag.step(np.array([self.cmd.f_B[2]]), 1.0 / self.rate_hz)[0])
-        return Actuation(np.array([0.0, 0.0, thrust]), self.cmd.n_B, self.cmd.omega_cmd_B)
-
-    def log_signals(self) -> dict[str, Array]:
-        return self.fresh
-
-
 def with_thesis_disturbance(config: TruthFedScenario, dist: ThesisDisturbanceConfig) -> TruthFedScenario:
     """``config`` with the world force m F b added to its ``disturbance`` section."""
     if not np.any(dist.b):
@@ -105,17 +71,6 @@ def with_thesis_disturbance(config: TruthFedScenario, dist: ThesisDisturbanceCon
     force = np.asarray(config.disturbance.force_W) + disturbance_force_W(config.plant.mass_kg, np.array(dist.b))
     section = DisturbanceConfig(force_W=tuple(float(x) for x in force), start_s=dist.start_s)
     return config.model_copy(update={"disturbance": section})
-
-
-def with_motor_lag(config: TruthFedScenario, controller: Any, lag: MotorLagConfig) -> tuple[TruthFedScenario, Any]:
-    """Apply ``lag``: the loop's actuator lag for ``all``, a :class:`ThrustLag` for ``thrust``."""
-    if lag.pole_hz is None:
-        return config, controller
-    if lag.channels == "all":
-        from vision_hover.episode.truth_fed import ActuatorConfig
-
-        return config.model_copy(update={"actuators": ActuatorConfig(lag_pole_hz=lag.pole_hz)}), controller
-    return config, ThrustLag(controller, lag.pole_hz, config.plant.physics_hz)
 
 
 def signal(log: Any, name: str) -> tuple[Array, Array]:
@@ -179,7 +134,6 @@ class Config(TruthFedScenario):
 
     reference: ReferenceConfig = ReferenceConfig()
     thesis_disturbance: ThesisDisturbanceConfig = ThesisDisturbanceConfig()
-    motor_lag: MotorLagConfig = MotorLagConfig()
     controller: TrackingControllerConfig = TrackingControllerConfig()
     metrics: TrackingMetricsConfig = TrackingMetricsConfig()
     thesis_figures: dict[str, float] = Field(default_factory=dict, description="the thesis's quoted numbers")
@@ -269,7 +223,7 @@ def _metrics(config: Config, log: Any, ctl: Any, rtf: float) -> tuple[dict[str, 
         "assumption_14_violated": bool(n_floor),
         "real_time_factor": rtf,
         "actuation": c.actuation,
-        "motor_lag": config.motor_lag.model_dump(),
+        "actuators": config.actuators.model_dump(),
     }
     for key, value in config.thesis_figures.items():
         metrics[f"thesis_{key}"] = value
@@ -347,7 +301,6 @@ class TrackingEpisode:
         ctl = build_controller(config)
         loop_config = with_thesis_disturbance(config, config.thesis_disturbance)
         loop_ctl: Any = StopOnThrustFloor(ctl) if config.controller.on_thrust_floor == "stop" else ctl
-        loop_config, loop_ctl = with_motor_lag(loop_config, loop_ctl, config.motor_lag)
         result = run_truth_fed(loop_config, loop_ctl, progress=progress)
         metrics, summary = _metrics(config, result.log, ctl, result.real_time_factor)
         figures = _plots(out_dir, result.log, config)

@@ -15,9 +15,9 @@ reference:
   speed_m_s: 1.0
 thesis_disturbance:
   b: [0.3, 0.2, 0.1]
-motor_lag:
-  pole_hz: 1.5
-  channels: thrust
+actuators:
+  lag_pole_hz: 1.5
+  channels: force
 controller:
   actuation: torque
   rate_hz: 200.0
