@@ -2,6 +2,9 @@
 
 ``vision-hover run SCENARIO [--set key=value ...] [--seed N] [--out DIR]``
 ``vision-hover scenarios``
+``vision-hover record SCENARIO --out DIR [--set key=value ...] [--seed N]``
+``vision-hover process DATASET --out DIR [--skip-bad]``
+``vision-hover evaluate RUN_OR_DATASET [--out DIR]``
 """
 
 from __future__ import annotations
@@ -38,6 +41,62 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_record(args: argparse.Namespace) -> int:
+    from vision_hover.datasets.record import record
+    from vision_hover.runner import prepare_scenario
+
+    prepared = prepare_scenario(args.scenario, args.set or [], args.seed)
+    result = record(prepared, Path(args.out), progress=not args.no_progress)
+    print(f"recorded {result.frames} frames ({result.duration_s:g} s simulated)")
+    print(f"dataset: {result.root.resolve()}")
+    return 0
+
+
+def _cmd_process(args: argparse.Namespace) -> int:
+    from vision_hover.datasets.process import process_dataset
+
+    result = process_dataset(Path(args.dataset), Path(args.out), skip_bad=args.skip_bad,
+                             progress=not args.no_progress)
+    for line in result.lines:
+        print(line)
+    print(f"outputs: {result.out_dir.resolve()}")
+    return 0
+
+
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from vision_hover.evaluation.evaluate import evaluate_path
+
+    result = evaluate_path(Path(args.path), Path(args.out) if args.out else None, args.converged_deg)
+    for line in result.lines:
+        print(line)
+    print(f"outputs: {result.out_dir.resolve()}")
+    return 0
+
+
+def _add_dataset_commands(sub) -> None:
+    p_rec = sub.add_parser("record", help="run a vision scenario and record it as a dataset (EuRoC layout)")
+    p_rec.add_argument("scenario", help="built-in scenario name or a YAML file (kind: vision)")
+    p_rec.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario key (YAML value)")
+    p_rec.add_argument("--seed", type=int, help="scenario seed (every random draw derives from it)")
+    p_rec.add_argument("--out", required=True, help="dataset folder (must be empty or absent)")
+    p_rec.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p_rec.set_defaults(func=_cmd_record)
+
+    p_proc = sub.add_parser("process", help="run perception + observer over a recorded dataset")
+    p_proc.add_argument("dataset", help="dataset folder (holding mav0/)")
+    p_proc.add_argument("--out", required=True, help="output folder (must be empty or absent)")
+    p_proc.add_argument("--skip-bad", action="store_true", help="skip bad items (and report each) instead of stopping")
+    p_proc.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p_proc.set_defaults(func=_cmd_process)
+
+    p_ev = sub.add_parser("evaluate", help="score observer estimates against ground truth")
+    p_ev.add_argument("path", help="a run folder (log.npz), a recorded dataset, or a process output folder")
+    p_ev.add_argument("--out", help="output folder (default: PATH/evaluation)")
+    p_ev.add_argument("--converged-deg", type=float, default=1.0,
+                      help="convergence: attitude error stays below this angle [deg] (default 1)")
+    p_ev.set_defaults(func=_cmd_evaluate)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``vision-hover``."""
     parser = argparse.ArgumentParser(prog="vision-hover", description=__doc__.splitlines()[0])
@@ -54,6 +113,7 @@ def build_parser() -> argparse.ArgumentParser:
     p_run.add_argument("--video", action="store_true", help="also write camera.mp4 (vision scenarios)")
     p_run.add_argument("--no-progress", action="store_true", help="no progress bar")
     p_run.set_defaults(func=_cmd_run)
+    _add_dataset_commands(sub)
     return parser
 
 

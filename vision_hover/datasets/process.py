@@ -1,0 +1,70 @@
+"""``vision-hover process``: the estimates of a dataset, offline, and their evaluation when the
+dataset has ground truth.
+
+Writes into the output folder: the estimates format (:mod:`vision_hover.datasets.estimates`),
+``process.json`` (counts, throughput, skipped items, notes) and, with ground truth, what
+``vision-hover evaluate`` writes (metrics.json, plots, report.md).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from vision_hover.datasets import layout
+from vision_hover.datasets.reader import read_dataset
+from vision_hover.datasets.replay import replay
+from vision_hover.runner import ensure_empty_out_dir, write_metrics
+
+NO_TRUTH_NOTE = (f"no ground truth ({layout.TRUTH_CSV}): the estimates were written but cannot be scored "
+                 "(no metrics.json, plots or report)")
+
+
+@dataclass
+class ProcessResult:
+    """What process did: its summary (``process.json``) and, with truth, the evaluation metrics."""
+
+    out_dir: Path
+    summary: dict[str, Any]
+    metrics: dict[str, Any] | None = None
+    lines: list[str] = field(default_factory=list)
+
+
+def process_dataset(dataset_dir: Path, out_dir: Path, skip_bad: bool = False, progress: bool = True,
+                    workers: int = 2, evaluate: bool = True) -> ProcessResult:
+    """Read ``dataset_dir``, replay it into ``out_dir`` (empty or absent) and evaluate with truth."""
+    dataset = read_dataset(dataset_dir, skip_bad=skip_bad)
+    ensure_empty_out_dir(out_dir)
+    s = replay(dataset, out_dir, progress=progress, workers=workers)
+    issues = dataset.issues
+    summary: dict[str, Any] = {
+        "dataset": str(Path(dataset_dir).resolve()),
+        "camera_mount": "fixed at T_BS (no gimbal0)" if dataset.fixed_camera else "pan-tilt (gimbal0 angles)",
+        "estimator_settings": "scenario.yaml" if dataset.scenario is not None else "defaults (no scenario.yaml)",
+        "frames": s.frames,
+        "gyro_samples": s.gyro_samples,
+        "altimeter_samples": s.altimeter_samples,
+        "wall_s": s.wall_s,
+        "frames_per_s": s.frames / s.wall_s if s.wall_s > 0 else None,
+        "skipped": list(issues.skipped),
+        "notes": list(issues.notes),
+        "scored": dataset.truth is not None and len(dataset.truth) > 0,
+    }
+    lines = [f"processed {s.frames} frames, {s.gyro_samples} gyro samples in {s.wall_s:.2f} s "
+             f"({summary['frames_per_s'] or 0:.0f} frames/s); camera {summary['camera_mount']}"]
+    lines += [f"skipped: {m}" for m in issues.skipped]
+    lines += [f"note: {m}" for m in issues.notes]
+    result = ProcessResult(out_dir, summary)
+    if not summary["scored"]:
+        summary["note"] = NO_TRUTH_NOTE
+        lines.append(NO_TRUTH_NOTE)
+    write_metrics(out_dir / "process.json", summary)
+    if summary["scored"] and evaluate:
+        from vision_hover.evaluation.evaluate import evaluate_folder
+
+        ev = evaluate_folder(out_dir, out_dir)
+        result.metrics = ev.metrics
+        lines += ev.lines
+    result.lines = lines
+    return result

@@ -1,0 +1,155 @@
+"""What an evaluation needs, loaded from a run folder, a recorded dataset or a process output.
+
+All rotations body B -> world W; truth is taken at the estimate and frame stamps: exactly where
+the stamps coincide (recordings: ground truth at every gyro sample), else by slerp between the
+neighbouring truth samples (frames between gyro samples, other datasets); estimates outside the
+truth's time span are left out (noted).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation, Slerp
+
+from vision_hover.camera.gimbal import R_BC
+from vision_hover.datasets import layout
+from vision_hover.datasets.estimates import ESTIMATES_CSV, Estimates, read_estimates
+from vision_hover.datasets.reader import Dataset, Series, read_dataset
+from vision_hover.errors import DataError
+from vision_hover.geometry.rotations import rotation_from_quat
+
+Array = np.ndarray
+
+
+@dataclass
+class EvaluationInput:
+    """Per estimate (N): ns, t [s], R_est/R_true (N, 3, 3), b_est/b_true [rad/s] (N, 3), raw gyro
+    omega_r [rad/s] (N, 3); per frame (M): t [s], undistorted uv (M, 4, 2), valid (M, 4), camera
+    mounting R_BC (M, 3, 3), R_true (M, 3, 3); the calibration K and landmarks X_W (4, 3)."""
+
+    source: str
+    ns: Array
+    t: Array
+    R_est: Array
+    b_est: Array
+    R_true: Array
+    b_true: Array
+    omega_r: Array
+    frame_t: Array
+    uv: Array
+    valid: Array
+    R_BC: Array
+    R_true_frames: Array
+    K: Array
+    X_W: Array
+    notes: list[str] = field(default_factory=list)
+
+
+def _truth_at(truth_ns: Array, R: Array, ns: Array) -> tuple[Array, Array]:
+    """Truth rotations at stamps ``ns``: exact where stamps match, slerp between; (R (K, 3, 3),
+    mask (len(ns),) of stamps inside the truth's span)."""
+    inside = (ns >= truth_ns[0]) & (ns <= truth_ns[-1])
+    q = ns[inside]
+    idx = np.searchsorted(truth_ns, q)
+    exact = (idx < len(truth_ns)) & (truth_ns[np.minimum(idx, len(truth_ns) - 1)] == q)
+    out = np.empty((len(q), 3, 3))
+    out[exact] = R[idx[exact]]
+    if (~exact).any():
+        t0 = truth_ns[0]
+        slerp = Slerp((truth_ns - t0).astype(float), Rotation.from_matrix(R))
+        out[~exact] = slerp((q[~exact] - t0).astype(float)).as_matrix()
+    return out, inside
+
+
+def _interp_rows(x_ns: Array, values: Array, ns: Array) -> Array:
+    return np.column_stack([np.interp(ns.astype(float), x_ns.astype(float), values[:, k])
+                            for k in range(values.shape[1])])
+
+
+def _from_series(source: str, est: Estimates, truth: Series, gyro: Series, K: Array, X_W: Array,
+                 mount: Array | None) -> EvaluationInput:
+    """``mount``: a fixed R_BC (fixed camera), or None: R_BC(alpha, beta) of each frame row."""
+    R_truth = np.array([rotation_from_quat(q) for q in truth.values[:, 3:7]])
+    notes: list[str] = []
+    R_true, inside = _truth_at(truth.ns, R_truth, est.ns)
+    if (~inside).any():
+        notes.append(f"{int((~inside).sum())} estimates outside the ground truth's time span left out")
+    if not inside.any():
+        raise DataError(f"{source}: no estimate lies within the ground truth's time span")
+    ns = est.ns[inside]
+    b_true = _interp_rows(truth.ns, truth.values[:, 10:13], ns)
+    gyro_index = {int(n): i for i, n in enumerate(gyro.ns)}
+    missing = [n for n in ns if int(n) not in gyro_index]
+    if missing:
+        raise DataError(f"{source}: {len(missing)} estimates lack a gyro sample at their stamp (first {missing[0]} ns)")
+    omega_r = gyro.values[[gyro_index[int(n)] for n in ns], :3]
+    Rf, f_inside = _truth_at(truth.ns, R_truth, est.frame_ns)
+    if mount is not None:
+        R_BCs = np.repeat(mount[None], len(Rf), axis=0)
+    else:
+        R_BCs = np.array([R_BC(a, b) for a, b in est.angles[f_inside]]).reshape(-1, 3, 3)
+    return EvaluationInput(source, ns, est.t[inside], est.R_WB[inside], est.bias_B[inside], R_true, b_true,
+                           omega_r, est.frame_t[f_inside], est.uv[f_inside], est.valid[f_inside], R_BCs, Rf,
+                           K, X_W, notes)
+
+
+def _from_dataset(dataset: Dataset, est: Estimates, source: str) -> EvaluationInput:
+    if dataset.truth is None or len(dataset.truth) == 0:
+        raise DataError(f"{source}: the dataset has no ground truth ({layout.TRUTH_CSV}); estimates cannot be scored")
+    mount = dataset.camera.R_BS if dataset.fixed_camera else None
+    return _from_series(source, est, dataset.truth, dataset.imu, dataset.camera.profile.K, dataset.board.points_W,
+                        mount)
+
+
+def _from_run(folder: Path) -> EvaluationInput:
+    from vision_hover.camera.profile import load_profile
+    from vision_hover.config import read_yaml_mapping
+    from vision_hover.episode.signal_log import SignalLog
+
+    log = SignalLog.load(folder / "log.npz")
+    if "est.R_WB" not in log or "truth.R_WB" not in log:
+        raise DataError(f"{folder / 'log.npz'}: not a vision run (no est.R_WB / truth.R_WB)")
+    scenario = read_yaml_mapping(folder / "scenario.yaml")
+    world = scenario.get("world", {})
+    X = np.column_stack([np.asarray(world.get("landmarks"), dtype=float), np.zeros(4)])
+    profile = load_profile(scenario.get("camera", {}).get("profile", "pelican"))
+    t, R_est = log.get("est.R_WB")
+    _, b_est = log.get("est.bias_B")
+    _, R_true = log.get("truth.R_WB")
+    _, b_true = log.get("truth.bias_B")
+    _, gyro = log.get("meas.gyro_B")
+    tf, uv = log.get("meas.uv")
+    _, valid = log.get("meas.valid")
+    _, enc = log.get("meas.encoders")
+    ns = np.round(t * 1e9).astype(np.int64)
+    fns = np.round(tf * 1e9).astype(np.int64)
+    Rt = R_true.reshape(-1, 3, 3)
+    Rf, inside = _truth_at(ns, Rt, fns)
+    R_BCs = np.array([R_BC(a, b) for a, b in enc[inside]]).reshape(-1, 3, 3)
+    return EvaluationInput(str(folder), ns, t, R_est.reshape(-1, 3, 3), b_est, Rt, b_true, gyro, tf[inside],
+                           uv[inside].reshape(-1, 4, 2), valid[inside].astype(bool), R_BCs, Rf, profile.K, X)
+
+
+def load_evaluation_input(path: Path) -> EvaluationInput:
+    """From a run folder (``log.npz``), a process output (``process.json`` + estimates) or a
+    recorded dataset (``mav0/`` + its online ``estimates/``)."""
+    path = Path(path)
+    if (path / "log.npz").is_file():
+        return _from_run(path)
+    if (path / "process.json").is_file() and (path / ESTIMATES_CSV).is_file():
+        info = json.loads((path / "process.json").read_text(encoding="utf-8"))
+        dataset = read_dataset(Path(info["dataset"]), skip_bad=True)
+        return _from_dataset(dataset, read_estimates(path, str(path)), str(path))
+    if (path / layout.MAV).is_dir():
+        est_dir = path / layout.ESTIMATES_DIR
+        if not (est_dir / ESTIMATES_CSV).is_file():
+            raise DataError(f"{path}: a dataset without estimates ({layout.ESTIMATES_DIR}/{ESTIMATES_CSV}); run "
+                            f"'vision-hover process {path} --out DIR' (it evaluates when there is ground truth)")
+        est = read_estimates(est_dir, layout.ESTIMATES_DIR)
+        return _from_dataset(read_dataset(path, skip_bad=True), est, str(path))
+    raise DataError(f"'{path}' is neither a run folder (log.npz), a process output (process.json) nor a dataset "
+                    "(mav0/)")
