@@ -37,7 +37,7 @@ def test_chapter6_laws_hover_the_numpy_model(p0):
     K = load_profile("pelican").K
     plant = NumpyRigidBody(RigidBodyParams(1.0, 0.5 * np.eye(3)), RigidBodyState.at_rest(p0))
     ctrl = VisionController(K, 1.0, 9.81, VerticalGains(0.1, 6.0, 5.0), GAINS, 10.0, 0.5, 1.0)
-    dt, alpha, beta = 1.0 / 400, 0.0, 0.0
+    dt, alpha, beta = 1.0 / 200, 0.0, 0.0
     # camera aimed at the centroid at t = 0 (thesis body: R_x(alpha) R_y(beta) e3 = d)
     d = world_to_thesis_vector(-np.asarray(p0) - CAMERA_OFFSET_B)
     d /= np.linalg.norm(d)
@@ -45,7 +45,7 @@ def test_chapter6_laws_hover_the_numpy_model(p0):
     cmd, heights, q_star_max = None, [], 0.0
     for k in range(int(40.0 / dt)):
         t, s = k * dt, plant.state
-        if k % 4 == 0:  # controller at 100 Hz
+        if k % 2 == 0:  # controller at 100 Hz
             att = AttitudeEstimate(t, s.R_WB, np.zeros(3), s.omega_B, True)
             img = exact_image_state(t, s, alpha, beta, K)
             cmd = ctrl.update(att, img, (s.p_W[2], s.v_W[2]), (alpha, beta))
