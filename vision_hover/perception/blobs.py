@@ -54,6 +54,23 @@ class Blob:
         det = self.mu20 * self.mu02 - self.mu11 * self.mu11
         return self.area / (4.0 * math.pi * math.sqrt(det)) if det > 0 else 0.0
 
+    def elliptic(self, lo: float, hi: float, blur_px: float = 0.0) -> bool:
+        """Whether the blob can be a uniform ellipse seen through a blur of sigma up to
+        ``blur_px``: the ellipse ratio of cov - s^2 I lies in [lo, hi] for some s in [0, blur_px]
+        (blur adds s^2 I to the covariance and keeps the area). Small, pixel-quantized blobs get
+        (lo - 1.5 / area, hi + 2 / area)."""
+        lo, hi = lo - 1.5 / self.area, hi + 2.0 / self.area
+        r_sharp = self.ellipse_ratio  # s = 0: the smallest ratio
+        if r_sharp > hi:
+            return False
+        if r_sharp >= lo:
+            return True
+        b2 = blur_px * blur_px
+        det = (self.mu20 - b2) * (self.mu02 - b2) - self.mu11 * self.mu11
+        if self.mu20 <= b2 or self.mu02 <= b2 or det <= 0:
+            return True  # a blur this large could explain any small blob: leave it to the shape check
+        return self.area / (4.0 * math.pi * math.sqrt(det)) >= lo
+
 
 def blob_arrays(blobs: list[Blob]) -> tuple[Array, Array, Array]:
     """Centroids (M, 2) [px], areas (M,) [px^2] and covariances (M, 2, 2) [px^2] of blobs."""

@@ -38,6 +38,7 @@ class IdTolerances:
     metric (+ metric_px / pattern extent [px]): the metric residual of H; area_log
     (+ area_px / sqrt(predicted area)): |log(measured / predicted blob area)|; cov
     (+ cov_px / sqrt(predicted area)): relative Frobenius error of the blob covariance.
+    blur_px: largest blur (sigma [px]) whose isotropic covariance excess is forgiven.
     partial_factor widens the shape limits for partial sets, whose H comes partly from
     predicted pixels. Set from the worst cases over random views (aliased, anti-aliased, noisy; range 4-13 m)
     with a margin of 1.2-1.5; the 1/sqrt(area) terms cover pixel quantization of small blobs.
@@ -50,6 +51,7 @@ class IdTolerances:
     cov: float = 0.05
     cov_px: float = 1.2
     partial_factor: float = 1.5
+    blur_px: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -154,6 +156,11 @@ class Identifier:
         sq = np.sqrt(pred.area)
         e_area = np.abs(np.log(area / pred.area)) / (t.area_log + t.area_px / sq)
         dc = cov - pred.cov
+        # optics and interpolation blur add an isotropic s^2 I to a blob's covariance: remove
+        # the best isotropic excess in [0, blur_px^2] before comparing shapes
+        iso = np.clip(0.5 * (dc[:, 0, 0] + dc[:, 1, 1]), 0.0, t.blur_px**2)
+        dc[:, 0, 0] -= iso
+        dc[:, 1, 1] -= iso
         e_cov = np.sqrt((dc * dc).sum(axis=(1, 2))) / (pred.cov[:, 0, 0] + pred.cov[:, 1, 1])
         return np.maximum(e_area, e_cov / (t.cov + t.cov_px / sq))
 

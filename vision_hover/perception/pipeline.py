@@ -37,8 +37,8 @@ class PerceptionConfig:
     threshold_fraction, min_contrast: segmentation threshold above background (grey levels);
     noise_floor_sigmas: moments weigh (I - ground - k sigma)^+ (sigma: the ground's noise);
     min_area_px / max_area_fraction: blob area limits [px^2] / [fraction of the image];
-    ellipse_ratio: accepted range of area / (4 pi sqrt(det cov)) (1 for an ellipse), widened
-    by (1.5, 2) / area for small, pixel-quantized blobs;
+    ellipse_ratio: accepted range of area / (4 pi sqrt(det cov)) (1 for an ellipse), see
+    :meth:`Blob.elliptic` (widened for small blobs and blur);
     gate_fraction: tracking gate as a fraction of the image width; window_fraction: margin of
     the fast path's window around each predicted blob (fraction of the width; a blob not found
     inside falls back to the whole frame); track_without_prediction:
@@ -171,7 +171,7 @@ class LandmarkPerception:
                 return None
             b, count = nearest_blob(image, thr, bg, (x0, y0, x1, y1), (du, dv), gate, self._floor)
             n_found += count
-            if b is None or b.area < cfg.min_area_px or not lo - 1.5 / b.area <= b.ellipse_ratio <= hi + 2.0 / b.area:
+            if b is None or b.area < cfg.min_area_px or not b.elliptic(lo, hi, cfg.tolerances.blur_px):
                 return None  # missing, ambiguous, cut by the window or image edge, not elliptic
             chosen.append(b)
         if len({(b.u, b.v) for b in chosen}) < len(chosen):
@@ -192,7 +192,7 @@ class LandmarkPerception:
         blobs = extract_blobs(image, thr, bg, min_area=cfg.min_area_px, max_area=max_area, floor=self._floor)
         self.last_blobs = blobs
         lo, hi = cfg.ellipse_ratio
-        cands = [b for b in blobs if not b.touches_border and lo - 1.5 / b.area <= b.ellipse_ratio <= hi + 2.0 / b.area]
+        cands = [b for b in blobs if not b.touches_border and b.elliptic(lo, hi, cfg.tolerances.blur_px)]
         meas = np.array([b.uv for b in cands]).reshape(-1, 2)
         uv_raw = self.lens.undistort(meas)
         verdict, assign = REJECT, np.full(n, -1)

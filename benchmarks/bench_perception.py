@@ -1,0 +1,253 @@
+"""Perception benchmark (issue 3): speed and error beside OpenCV baselines, accuracy over
+random views, error against sensor noise, and the fault matrix.
+
+Run: ``.venv/bin/python benchmarks/bench_perception.py [--quick] [--out runs/bench_perception.json]``
+
+Sections (per profile, `ci` and `pelican`):
+- speed: per frame, image in memory, on tracked sequences (each frame predicted from the
+  last by the true rotation) and from cold starts: this pipeline (extraction + undistortion
+  + identification + bias correction) beside threshold + findContours + moments,
+  threshold + connectedComponentsWithStats and cv2.SimpleBlobDetector (bright blobs, one
+  threshold). The baselines give raw blob centres only (no ids, no bias correction): their
+  error is taken after undistortion against the nearest true centre. Times are the median
+  over frames of the best of 5 repeats; compare ratios within one run (2 shared cores).
+- accuracy: RMS error over random views (range 4-13 m, up to 55 deg off the normal) of
+  synthetic aliased / anti-aliased frames and of PyBullet TinyRenderer frames.
+- noise: RMS error against read noise (grey levels), with shot noise and blur.
+- faults: detection rate, wrong ids, flagged frames per fault kind.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from vision_hover.camera.profile import load_profile
+from vision_hover.perception import synthetic as syn
+from vision_hover.perception.faults import _noisy, run_fault_matrix
+from vision_hover.perception.pipeline import LandmarkPerception
+from vision_hover.perception.types import CameraFrame
+
+BOARD = syn.example_board()
+
+
+def _best_time(fn, repeats: int = 5) -> float:
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def _baselines(profile):
+    thr = 38 + 0.25 * (255 - 38)
+    params = cv2.SimpleBlobDetector_Params()
+    params.blobColor = 255
+    params.minThreshold, params.maxThreshold, params.thresholdStep = thr, thr + 1, 10
+    params.minRepeatability = 1
+    params.filterByArea, params.minArea, params.maxArea = True, 2, 0.05 * profile.width * profile.height
+    params.filterByCircularity = params.filterByConvexity = params.filterByInertia = False
+    detector = cv2.SimpleBlobDetector_create(params)
+
+    def contours(img):
+        _, b = cv2.threshold(img, thr, 255, cv2.THRESH_BINARY)
+        cs, _ = cv2.findContours(b, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        out = []
+        for c in cs:
+            m = cv2.moments(c)
+            if m["m00"] > 0:
+                out.append((m["m10"] / m["m00"], m["m01"] / m["m00"]))
+        return np.array(out).reshape(-1, 2)
+
+    def components(img):
+        _, b = cv2.threshold(img, thr, 255, cv2.THRESH_BINARY)
+        _, _, _, cent = cv2.connectedComponentsWithStats(b)
+        return cent[1:]
+
+    def simple_blob(img):
+        return np.array([k.pt for k in detector.detect(img)]).reshape(-1, 2)
+
+    return {
+        "findContours+moments": contours,
+        "connectedComponentsWithStats": components,
+        "SimpleBlobDetector": simple_blob,
+    }
+
+
+def _nearest_err(profile, pts_d, truth):
+    if len(pts_d) == 0:
+        return np.full(len(truth), np.nan)
+    uv = profile.undistort_pixels(pts_d)
+    return np.array([np.min(np.linalg.norm(uv - t, axis=1)) for t in truth])
+
+
+def _time_tracked(per: LandmarkPerception, frame: CameraFrame, R_rel: np.ndarray) -> float:
+    """Best time of one tracked update, the pipeline's state restored before each repeat."""
+    state = {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in per.__dict__.items()}
+
+    def run() -> None:
+        per.__dict__.update({k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in state.items()})
+        per.update(frame, per.predict(R_rel))
+
+    t = _best_time(run)
+    per.__dict__.update(state)
+    return t
+
+
+def _time_cold(profile, frame: CameraFrame) -> float:
+    cold = LandmarkPerception(profile, BOARD)
+
+    def run() -> None:
+        cold.reset()
+        cold.update(frame)
+
+    return _best_time(run, repeats=3)
+
+
+def bench_speed(profile, n_seq: int, seq_len: int, rng) -> dict:
+    """Tracked sequences along random smooth paths; every method on the same frames."""
+    base = _baselines(profile)
+    t_track, t_cold, e_ours = [], [], []
+    t_base = {k: [] for k in base}
+    e_base = {k: [] for k in base}
+    for _ in range(n_seq):
+        R0, p0 = syn.random_view(rng, profile, BOARD, range_m=(5.0, 11.0), max_tilt_deg=35)
+        per = LandmarkPerception(profile, BOARD)
+        R_last = None
+        for k in range(seq_len):
+            R = R0 @ cv2.Rodrigues(np.array([0.01, -0.008, 0.012]) * k)[0]
+            p = p0 + np.array([0.02, -0.01, 0.01]) * k
+            img = syn.render_board(profile, BOARD, R, p, supersample=2)
+            truth = syn.true_centres_px(profile, BOARD, R, p)
+            frame = CameraFrame(k / 30, k, img)
+            if R_last is None:
+                obs = per.update(frame)
+            else:
+                R_rel = R.T @ R_last
+                t_track.append(_time_tracked(per, frame, R_rel))
+                obs = per.update(frame, per.predict(R_rel))
+                t_cold.append(_time_cold(profile, frame))
+            R_last = R
+            if obs.full_set:
+                e_ours.append(np.linalg.norm(obs.uv - truth, axis=1))
+            for name, fn in base.items():
+                t_base[name].append(_best_time(lambda fn=fn, img=img: fn(img)))
+                e_base[name].append(_nearest_err(profile, fn(img), truth))
+    rms = lambda e: float(np.sqrt(np.nanmean(np.concatenate(e) ** 2))) if e else float("nan")  # noqa: E731
+    out = {
+        "this pipeline, tracked": {"ms_per_frame": 1e3 * float(np.median(t_track)), "rms_err_px": rms(e_ours)},
+        "this pipeline, cold start": {"ms_per_frame": 1e3 * float(np.median(t_cold))},
+    }
+    for name in base:
+        out[name] = {
+            "ms_per_frame": 1e3 * float(np.median(t_base[name])),
+            "rms_err_px": rms(e_base[name]),
+            "note": "raw centres, no ids, no bias correction",
+        }
+    ref = out["findContours+moments"]["ms_per_frame"]
+    for v in out.values():
+        v["x_findContours"] = round(v["ms_per_frame"] / ref, 2)
+    return out
+
+
+def _accuracy(profile, render, n: int, seed: int) -> dict:
+    rng = np.random.default_rng(seed)
+    per = LandmarkPerception(profile, BOARD)
+    errs, misses, wrong = [], 0, 0
+    for k in range(n):
+        R, p = syn.random_view(rng, profile, BOARD)
+        per.reset()
+        obs = per.update(CameraFrame(k / 30, k, render(R, p, rng)))
+        e = np.linalg.norm(obs.uv - syn.true_centres_px(profile, BOARD, R, p), axis=1)
+        misses += int((~obs.valid).sum())
+        wrong += int((obs.valid & (e > 2.0)).sum())
+        errs.append(e[obs.valid & (e <= 2.0)])
+    e = np.concatenate(errs)
+    return {
+        "views": n,
+        "rms_err_px": float(np.sqrt(np.mean(e**2))),
+        "max_err_px": float(e.max()),
+        "missed": misses,
+        "wrong_ids": wrong,
+    }
+
+
+def bench_accuracy(profile, n: int, n_pybullet: int, seed: int) -> dict:
+    out = {
+        "synthetic aliased": _accuracy(
+            profile, lambda R, p, r: syn.render_board(profile, BOARD, R, p, supersample=1), n, seed
+        ),
+        "synthetic anti-aliased": _accuracy(profile, lambda R, p, r: syn.render_board(profile, BOARD, R, p), n, seed),
+    }
+    if n_pybullet:
+        import pybullet as pb
+
+        from vision_hover.world.renderer import PyBulletCamera
+        from vision_hover.world.scene import add_ground, add_landmarks
+
+        client = pb.connect(pb.DIRECT)
+        add_ground(client)
+        add_landmarks(client, BOARD)
+        cam = PyBulletCamera(client, profile)
+        out["pybullet tiny"] = _accuracy(profile, lambda R, p, r: cam.render(p, R), n_pybullet, seed)
+        pb.disconnect(client)
+    return out
+
+
+def bench_noise(profile, n: int, seed: int) -> dict:
+    out = {}
+    for read in (0.0, 1.0, 2.0, 4.0, 8.0):
+        for blur in (0.0, 0.7):
+            res = _accuracy(
+                profile,
+                lambda R, p, r, read=read, blur=blur: _noisy(
+                    syn.render_board(profile, BOARD, R, p, supersample=1), r, read, 0.5 if read else 0.0, blur
+                ),
+                n,
+                seed,
+            )
+            out[f"read_sigma={read:g}, shot_gain={0.5 if read else 0:g}, blur={blur:g}"] = res
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="fewer frames (a smoke run)")
+    ap.add_argument("--out", default="runs/bench_perception.json")
+    ap.add_argument("--profiles", default="ci,pelican")
+    args = ap.parse_args()
+    q = args.quick
+    results = {"cv2": cv2.__version__, "numpy": np.__version__}
+    for name in args.profiles.split(","):
+        prof = load_profile(name)
+        print(f"[{name}] speed ...", flush=True)
+        r = {"speed": bench_speed(prof, 2 if q else 6, 6 if q else 15, np.random.default_rng(1))}
+        print(json.dumps(r["speed"], indent=1), flush=True)
+        print(f"[{name}] accuracy ...", flush=True)
+        n_pb = (5 if q else 100) if name == "pelican" else (20 if q else 500)
+        r["accuracy"] = bench_accuracy(prof, 50 if q else 500, n_pb, seed=2)
+        print(json.dumps(r["accuracy"], indent=1), flush=True)
+        print(f"[{name}] noise ...", flush=True)
+        r["noise"] = bench_noise(prof, 20 if q else 100, seed=3)
+        print(json.dumps(r["noise"], indent=1), flush=True)
+        print(f"[{name}] fault matrix ...", flush=True)
+        fm = run_fault_matrix(
+            prof, BOARD, seed=4, sequences=1 if q else (5 if name == "ci" else 2), frames_per_sequence=30
+        )
+        r["faults"] = {k: v.as_dict() for k, v in fm.items()}
+        print(json.dumps(r["faults"], indent=1), flush=True)
+        results[name] = r
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(results, indent=2))
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()
