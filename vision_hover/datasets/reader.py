@@ -96,8 +96,8 @@ def _frames(root: Path, issues: Issues) -> list[FrameRef]:
         where = f"{layout.CAM_CSV}:{row.line}"
         name = row.fields[0]
         path = images / name
-        if not name or Path(name).is_absolute() or not layout.inside(root, path):
-            issues.bad(where, f"image path '{name}' points outside the dataset")
+        if not name or Path(name).is_absolute() or not layout.inside(images, path):
+            issues.bad(where, f"image path '{name}' points outside the dataset's image folder {layout.CAM_IMAGES}/")
             continue
         if not path.is_file():
             if k == len(rows) - 1:
