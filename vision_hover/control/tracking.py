@@ -210,8 +210,18 @@ class TorqueTracker(_TrackerBase):
 
     update(MocapSample) -> Actuation with thrust T [N] along +z_B and body torque n_B [N m]."""
 
-    def __init__(self, *args: object, initial_thrust_rate: float = 0.0, **kwargs: object) -> None:
-        super().__init__(*args, **kwargs)  # type: ignore[arg-type]
+    def __init__(
+        self,
+        reference: Curve,
+        gains: TrackingGains,
+        model: TrackingModel,
+        projection: SmoothProjection,
+        rate_hz: float,
+        thrust_floor: float,
+        initial_thrust: float | None = None,
+        initial_thrust_rate: float = 0.0,
+    ) -> None:
+        super().__init__(reference, gains, model, projection, rate_hz, thrust_floor, initial_thrust)
         self.Tdot = float(initial_thrust_rate)
         self.b2 = np.zeros(3)
 
