@@ -32,3 +32,6 @@ controller:
 metrics:
   steady_state_start_s: 15.0
   converged_position_m: 0.05
+thesis_figures:
+  experiment_position_error_max_m: 0.08
+  experiment_position_error_mean_m: 0.04
