@@ -129,13 +129,15 @@ class Chapter4Law:
         return a, c
 
     def g4_and_yaw(self, z1: Num, z2: Num, z0: Num, gamma: Num, gdot: Num, R: Num, b1: Num, jet: Array) -> Num:
-        """(G4_1, G4_2, w3d, r2d^T r1): the torque law's z4 - P w / k_a of (4.10) and the yaw signals."""
+        """(G4_1, G4_2, w3d, r2d^T r1, r3d): the torque law's z4 - P w / k_a of (4.10), the yaw signals
+        and r3d (so that one pass along z2 also gives dr3d/dz2)."""
         vals, r3d_dot, r1d_dot = self.with_rates(z1, z2, z0, gamma, gdot, R, b1, jet)
         a, c = self.attitude_terms(vals, r3d_dot, R)
         g4 = -(1.0 / self.g.ka) * a - ad.skew_apply_e3(c)
         w3d = ad.dot(vals["r2d"], r1d_dot)
         yaw = ad.dot(vals["r2d"], R[:, 0])
-        return ad.stack([g4[0], g4[1], w3d, yaw])
+        r3d = vals["r3d"]
+        return ad.stack([g4[0], g4[1], w3d, yaw, r3d[0], r3d[1], r3d[2]])
 
     def dr3d_dz2(self, z1: Array, z2: Array, z0: Array, gamma: float, gdot: float, jet: Array) -> Array:
         """Jacobian dr3d/dz2 (3, 3) at fixed z1, z0, gamma, gamma'."""
@@ -254,19 +256,19 @@ class TorquePathFollower(_PathFollowerBase):
         law, g, R, w = self.law, self.gains, s.R, s.omega
         vals = law.virtual(z1, z2, self.z0, self.gamma, self.gdot, jet)
         T = float(vals["Td"] * (vals["r3d"] @ R[:, 2]))
-        J_r3d = law.dr3d_dz2(z1, z2, self.z0, self.gamma, self.gdot, jet)
-        b1dot = -(g.kb1 / g.ka) * (J_r3d.T @ R[:, 2])
-        rates = law.state_rates(vals, z2, self.gdot, R, self.b2)
         args = (z1, z2, self.z0, self.gamma, self.gdot, R, self.b1)
 
         def packed(*x: Num) -> Num:
             return law.g4_and_yaw(*x, jet)
 
-        G, dG = ad.directional(packed, args, (*rates, R @ skew(w), b1dot))
-        dG_dz2 = np.zeros((3, 3))
+        dG_dz2, J_r3d = np.zeros((3, 3)), np.zeros((3, 3))
         for k in range(3):
             dirs = (np.zeros(3), np.eye(3)[k], np.zeros(3), 0.0, 0.0, np.zeros((3, 3)), np.zeros(3))
-            dG_dz2[:2, k] = ad.directional(packed, args, dirs)[1][:2]
+            col = ad.directional(packed, args, dirs)[1]
+            dG_dz2[:2, k], J_r3d[:, k] = col[:2], col[4:]
+        b1dot = -(g.kb1 / g.ka) * (J_r3d.T @ R[:, 2])
+        rates = law.state_rates(vals, z2, self.gdot, R, self.b2)
+        G, dG = ad.directional(packed, args, (*rates, R @ skew(w), b1dot))
         z4 = np.array([w[0] / g.ka + G[0], w[1] / g.ka + G[1], 0.0])
         h_hat = np.array([dG[0], dG[1], 0.0])
         rt_r3d = R.T @ np.asarray(vals["r3d"])
