@@ -125,6 +125,7 @@ class DiskImager:
         self._Kinv = np.linalg.inv(lens.profile.K)
         self._inscribed = np.sin(2 * np.pi / n_vertices) / (2 * np.pi / n_vertices)
         self._tangential = lens.p2 + 1j * lens.p1
+        self._c = lens.cx + 1j * lens.cy
 
     def __call__(self, H: Array) -> DiskImages:
         L = self.lens
@@ -132,9 +133,10 @@ class DiskImager:
         z = (q[:, 0] + 1j * q[:, 1]) / q[:, 2]  # normalized pinhole coordinates x + i y
         x, y = z.real, z.imag
         r2 = x * x + y * y
-        radial = 1.0 + r2 * (L.k1 + r2 * (L.k2 + r2 * L.k3))
-        zd = z * (radial + 2.0 * (L.p2 * x + L.p1 * y)) + self._tangential * r2
-        w = zd.real * L.fx + L.cx + 1j * (zd.imag * L.fy + L.cy)
+        radial = r2 * (L.k1 + r2 * (L.k2 + r2 * L.k3)) if L.k3 else r2 * (L.k1 + r2 * L.k2)
+        radial += 1.0 + 2.0 * L.p2 * x + 2.0 * L.p1 * y
+        zd = z * radial + self._tangential * r2
+        w = zd * L.fx + self._c if L.fx == L.fy else zd.real * L.fx + L.cx + 1j * (zd.imag * L.fy + L.cy)
         nm = self.n * self.m
         poly = w[:nm].reshape(self.n, self.m)
         area, cen, sxx, syy, sxy = _complex_polygon_moments(poly, self._next)

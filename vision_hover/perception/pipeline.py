@@ -89,6 +89,7 @@ class LandmarkPerception:
         self.config = config or PerceptionConfig()
         self.lens = lens_for(profile)
         self.identifier = Identifier(self.lens, board, self.config.tolerances)
+        self._K, self._Kinv = profile.K, np.linalg.inv(profile.K)
         self.reset()
 
     def reset(self) -> None:
@@ -112,10 +113,12 @@ class LandmarkPerception:
         bias-corrected gyros and gimbal encoders): :func:`predict_uv` of the pipeline's own
         estimate, which also holds landmarks not seen in the last frame (NaN before the first
         lock). Pass the result to :meth:`update`."""
-        pred = predict_uv(self.profile, self._uv, R_C1_C0)
+        Hr = self._K @ np.asarray(R_C1_C0, dtype=float) @ self._Kinv  # image motion of a pure rotation
+        p = self._uv @ Hr[:, :2].T + Hr[:, 2]
+        pred = p[:, :2] / p[:, 2:3]
+        pred[p[:, 2] <= 0] = np.nan  # rotated behind the camera
         if self._H is not None:
-            K = self.profile.K
-            self._H_next = K @ np.asarray(R_C1_C0, dtype=float) @ np.linalg.solve(K, self._H)
+            self._H_next = Hr @ self._H
         self._pred_token = pred
         return pred
 
@@ -238,7 +241,7 @@ class LandmarkPerception:
             else:
                 uv = self.lens.undistort(np.array([b.uv for b in chosen]))
             self._uv = verdict.uv.copy()
-            self._H = homography(self.identifier.xy, verdict.uv)
+            self._H = verdict.H
         elif valid.any():
             meas = np.array([b.uv for b, ok in zip(chosen, valid, strict=True) if ok])
             self._H = self._H_pred
