@@ -36,14 +36,14 @@ def fly(ctl, duration: float, physics_hz: float = 200.0) -> dict[str, np.ndarray
     body = NumpyRigidBody(RigidBodyParams(M, J), RigidBodyState.at_rest(np.zeros(3)))
     dt = 1.0 / physics_hz
     every = round(physics_hz / ctl.rate_hz)
-    out: dict[str, list] = {"t": [], "z1": [], "b1": [], "T": [], "p_W": []}
+    out: dict[str, list] = {"t": [], "z1": [], "z2": [], "z3": [], "b1": [], "T": [], "p_W": []}
     cmd = None
     for i in range(round(duration * physics_hz)):
         s = body.state
         if i % every == 0:
             cmd = ctl.update(MocapSample(i * dt, s.p_W, s.R_WB, s.v_W, s.omega_B))
             sig = ctl.log_signals()
-            for key, name in (("z1", "z1"), ("b1", "b1_hat"), ("T", "thrust")):
+            for key, name in (("z1", "z1"), ("z2", "z2"), ("z3", "z3"), ("b1", "b1_hat"), ("T", "thrust")):
                 out[key].append(sig[name])
             out["t"].append(i * dt)
             out["p_W"].append(s.p_W)
@@ -67,6 +67,18 @@ def test_rate_law_converges_and_estimates_b(rate_run: dict[str, np.ndarray]) -> 
 def test_rate_law_keeps_p1_and_positive_thrust(rate_run: dict[str, np.ndarray]) -> None:
     assert np.linalg.norm(rate_run["b1"], axis=1).max() <= PROJ.B + PROJ.eps
     assert rate_run["T"].min() > 0.0
+
+
+def test_rate_law_lyapunov_function_decreases(rate_run: dict[str, np.ndarray]) -> None:
+    """Theorem 15's V = phi(z1)^T 1 + |z2|^2/2 + |z3|^2/2 + |b - b1_hat|^2/(2 k_b1), phi' = sigma
+    (Omega = id), is non-increasing along the closed loop (up to the discretisation)."""
+    M_s, r_s = 1.5, 3.0  # sigma of Section 3.6, written out here
+    phi = (M_s / r_s) * (np.sqrt(1.0 + (r_s * rate_run["z1"]) ** 2) - 1.0)
+    tilde = B_TRUE_T - rate_run["b1"]
+    V = phi.sum(axis=1) + 0.5 * (rate_run["z2"] ** 2).sum(axis=1) + 0.5 * (rate_run["z3"] ** 2).sum(axis=1)
+    V += 0.5 * (tilde**2).sum(axis=1) / 1.0
+    assert np.diff(V).max() <= 1e-4 * V[0]
+    assert V[-1] < 1e-3 * V[0]
 
 
 def test_torque_law_converges_and_estimates_b() -> None:
