@@ -25,7 +25,8 @@ def fly(ctl, duration: float, start: RigidBodyState, b_T=B_TRUE_T, b_on_s: float
     body = NumpyRigidBody(RigidBodyParams(M, J), start)
     physics_hz = 2 * ctl.rate_hz
     dt = 1.0 / physics_hz
-    out: dict[str, list] = {k: [] for k in ("t", "z1", "gamma_dot", "thrust", "T_d", "z3", "sigma_z0")}
+    keys = ("t", "z1", "z2", "z0", "b1_hat", "gamma_dot", "thrust", "T_d", "z3", "sigma_z0")
+    out: dict[str, list] = {k: [] for k in keys}
     for i in range(round(duration * physics_hz)):
         s = body.state
         if i % 2 == 0:
@@ -78,16 +79,37 @@ def test_upside_down_thrust_starts_negative_and_r3_inverts(upside_down_run: dict
     assert run["T_d"].min() > 0.0  # the timing law keeps F_d != 0: the law is defined all along
 
 
-def test_gamma_dot_converges_to_V() -> None:
+@pytest.fixture(scope="module")
+def lemniscate_run() -> dict[str, np.ndarray]:
+    """Rate law (Lemma 18) on the lemniscate of Section 4.4.1 from rest at the origin."""
+    ctl = RatePathFollower(horizontal_lemniscate(1.0), PathGains(), TimingLaw(), M, J, RATE_HZ)
+    return fly(ctl, 6.0, RigidBodyState.at_rest(np.zeros(3)))
+
+
+def test_gamma_dot_converges_to_V(lemniscate_run: dict[str, np.ndarray]) -> None:
     """Lemma 19: gamma' -> V on the lemniscate; with the printed trigger (v2 alone) it does not (D5)."""
-    start = RigidBodyState.at_rest(np.zeros(3))
-    fixed = fly(RatePathFollower(horizontal_lemniscate(1.0), PathGains(), TimingLaw(), M, J, RATE_HZ), 6.0, start)
-    late = fixed["t"] >= 5.0
-    assert np.abs(fixed["gamma_dot"][late] - 1.0).max() < 1e-2
-    assert np.linalg.norm(fixed["z1"][late], axis=1).max() < 0.03
+    late = lemniscate_run["t"] >= 5.0
+    assert np.abs(lemniscate_run["gamma_dot"][late] - 1.0).max() < 1e-2
+    assert np.linalg.norm(lemniscate_run["z1"][late], axis=1).max() < 0.03
     printed = RatePathFollower(horizontal_lemniscate(1.0), PathGains(), TimingLaw(trigger="v2"), M, J, RATE_HZ)
-    run = fly(printed, 5.0, start)
+    run = fly(printed, 5.0, RigidBodyState.at_rest(np.zeros(3)))
     assert np.abs(run["gamma_dot"][run["t"] >= 4.5] - 1.0).max() > 0.5
+
+
+def test_lemma_18_lyapunov_function_decreases(lemniscate_run: dict[str, np.ndarray]) -> None:
+    """V = V_DI + int_0^|z0| sigma + int_0^|b| sigma^-1 - b^T z0 + |z3|^2 / (2 k_a) + |b - b1_hat|^2 / (2 k_b1)
+    (sigma(s) = 2 s / sqrt(1 + s^2), written out here) decreases along the closed loop: this checks the
+    rate law (4.13) and the re-derived b1_hat law (D2) together."""
+    run, b, ka = lemniscate_run, B_TRUE_T, 20.0
+    z1, z2, z0 = run["z1"], run["z2"], run["z0"]
+    sig = 2 * z1 / np.sqrt(1 + z1**2)
+    v_di = (2 * (np.sqrt(1 + z1**2) - 1)).sum(axis=1) + 0.5 * ((z2 + sig) ** 2).sum(axis=1)
+    n0 = np.linalg.norm(z0, axis=1)
+    v_int = 2 * (np.sqrt(1 + n0**2) - 1) + (2 - np.sqrt(4 - b @ b)) - z0 @ b
+    V = v_di + v_int + (run["z3"] ** 2).sum(axis=1) / (2 * ka) + 0.5 * ((b - run["b1_hat"]) ** 2).sum(axis=1)
+    assert np.all(V > 0)
+    assert np.all(np.diff(V) < 0)
+    assert V[-1] < 0.05 * V[0]
 
 
 def test_constant_disturbance_is_rejected() -> None:
