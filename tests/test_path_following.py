@@ -25,7 +25,7 @@ def fly(ctl, duration: float, start: RigidBodyState, b_T=B_TRUE_T, b_on_s: float
     body = NumpyRigidBody(RigidBodyParams(M, J), start)
     physics_hz = 2 * ctl.rate_hz
     dt = 1.0 / physics_hz
-    keys = ("t", "z1", "z2", "z0", "b1_hat", "gamma_dot", "thrust", "T_d", "z3", "sigma_z0")
+    keys = ("t", "z1", "z2", "z0", "b1_hat", "b2_hat", "z4", "gamma_dot", "thrust", "T_d", "z3", "sigma_z0")
     out: dict[str, list] = {k: [] for k in keys}
     for i in range(round(duration * physics_hz)):
         s = body.state
@@ -34,7 +34,7 @@ def fly(ctl, duration: float, start: RigidBodyState, b_T=B_TRUE_T, b_on_s: float
             sig = ctl.log_signals()
             out["t"].append(i * dt)
             for k in list(out)[1:]:
-                out[k].append(sig[k])
+                out[k].append(sig.get(k, np.zeros(3)))
         f_W = M * MIRROR @ b_T if i * dt >= b_on_s else np.zeros(3)
         body.step(dt, cmd.f_B, cmd.n_B, f_W, cmd.omega_cmd_B)
     return {k: np.array(v) for k, v in out.items()}
@@ -96,17 +96,34 @@ def test_gamma_dot_converges_to_V(lemniscate_run: dict[str, np.ndarray]) -> None
     assert np.abs(run["gamma_dot"][run["t"] >= 4.5] - 1.0).max() > 0.5
 
 
-def test_lemma_18_lyapunov_function_decreases(lemniscate_run: dict[str, np.ndarray]) -> None:
-    """V = V_DI + int_0^|z0| sigma + int_0^|b| sigma^-1 - b^T z0 + |z3|^2 / (2 k_a) + |b - b1_hat|^2 / (2 k_b1)
-    (sigma(s) = 2 s / sqrt(1 + s^2), written out here) decreases along the closed loop: this checks the
-    rate law (4.13) and the re-derived b1_hat law (D2) together."""
-    run, b, ka = lemniscate_run, B_TRUE_T, 20.0
+def lemma_17_V(run: dict[str, np.ndarray], b: np.ndarray, ka: float = 20.0, kb1: float = 1.0, kb2: float = 0.05,
+               torque: bool = True) -> np.ndarray:
+    """Lemma 17's V (Lemma 18's without the z4 and b2 terms); sigma(s) = 2 s / sqrt(1 + s^2) written out."""
     z1, z2, z0 = run["z1"], run["z2"], run["z0"]
     sig = 2 * z1 / np.sqrt(1 + z1**2)
     v_di = (2 * (np.sqrt(1 + z1**2) - 1)).sum(axis=1) + 0.5 * ((z2 + sig) ** 2).sum(axis=1)
     n0 = np.linalg.norm(z0, axis=1)
     v_int = 2 * (np.sqrt(1 + n0**2) - 1) + (2 - np.sqrt(4 - b @ b)) - z0 @ b
-    V = v_di + v_int + (run["z3"] ** 2).sum(axis=1) / (2 * ka) + 0.5 * ((b - run["b1_hat"]) ** 2).sum(axis=1)
+    V = v_di + v_int + (run["z3"] ** 2).sum(axis=1) / (2 * ka) + 0.5 * ((b - run["b1_hat"]) ** 2).sum(axis=1) / kb1
+    if torque:
+        V += 0.5 * (run["z4"] ** 2).sum(axis=1) + 0.5 * ((b - run["b2_hat"]) ** 2).sum(axis=1) / kb2
+    return V
+
+
+def test_lemma_17_lyapunov_function_decreases(upside_down_run: dict[str, np.ndarray]) -> None:
+    """Torque law (4.12) with both estimators: V decreases along the upside-down run (to the
+    discretisation: increments below 1e-4 V(0))."""
+    V = lemma_17_V(upside_down_run, B_TRUE_T)
+    assert np.all(V > 0)
+    assert np.diff(V).max() <= 1e-4 * V[0]
+    assert V[-1] < 0.2 * V[0]
+
+
+def test_lemma_18_lyapunov_function_decreases(lemniscate_run: dict[str, np.ndarray]) -> None:
+    """V = V_DI + int_0^|z0| sigma + int_0^|b| sigma^-1 - b^T z0 + |z3|^2 / (2 k_a) + |b - b1_hat|^2 / (2 k_b1)
+    (sigma(s) = 2 s / sqrt(1 + s^2), written out here) decreases along the closed loop: this checks the
+    rate law (4.13) and the re-derived b1_hat law (D2) together."""
+    V = lemma_17_V(lemniscate_run, B_TRUE_T, torque=False)
     assert np.all(V > 0)
     assert np.all(np.diff(V) < 0)
     assert V[-1] < 0.05 * V[0]
