@@ -36,15 +36,16 @@ def fly(ctl, duration: float, physics_hz: float = 200.0) -> dict[str, np.ndarray
     body = NumpyRigidBody(RigidBodyParams(M, J), RigidBodyState.at_rest(np.zeros(3)))
     dt = 1.0 / physics_hz
     every = round(physics_hz / ctl.rate_hz)
-    out: dict[str, list] = {"t": [], "z1": [], "z2": [], "z3": [], "b1": [], "T": [], "p_W": []}
+    out: dict[str, list] = {"t": [], "z1": [], "z2": [], "z3": [], "z4": [], "b1": [], "b2": [], "T": [], "p_W": []}
     cmd = None
     for i in range(round(duration * physics_hz)):
         s = body.state
         if i % every == 0:
             cmd = ctl.update(MocapSample(i * dt, s.p_W, s.R_WB, s.v_W, s.omega_B))
             sig = ctl.log_signals()
-            for key, name in (("z1", "z1"), ("z2", "z2"), ("z3", "z3"), ("b1", "b1_hat"), ("T", "thrust")):
-                out[key].append(sig[name])
+            for key, name in (("z1", "z1"), ("z2", "z2"), ("z3", "z3"), ("z4", "z4"), ("b1", "b1_hat"),
+                              ("b2", "b2_hat"), ("T", "thrust")):
+                out[key].append(sig.get(name, np.zeros(3)))
             out["t"].append(i * dt)
             out["p_W"].append(s.p_W)
         body.step(dt, cmd.f_B, cmd.n_B, M * MIRROR @ B_TRUE_T, cmd.omega_cmd_B)
@@ -81,16 +82,25 @@ def test_rate_law_lyapunov_function_decreases(rate_run: dict[str, np.ndarray]) -
     assert V[-1] < 1e-3 * V[0]
 
 
-def test_torque_law_converges_and_estimates_b() -> None:
-    """Theorem 16 without motor lag: z1 -> 0, b1_hat -> b, P1 and T > 0 along the run."""
-    ctl = torque_tracker()
-    run = fly(ctl, 12.0)
+def test_torque_law_converges_estimates_b_and_decreases_V() -> None:
+    """Theorem 16 without motor lag, at 200 Hz: z1 -> 0, b1_hat -> b (and b2_hat -> b), P1 and T > 0
+    along the run, and V = phi(z1)^T 1 + |z2|^2/2 + |z3|^2/2 + |z4|^2/2 + |b~1|^2/2 + |b~2|^2/2
+    (k_b1 = k_b2 = 1; sigma of Section 3.6.1: M = r = 1, written out here) non-increasing.
+    (At 100 Hz the z4 layer does not settle: the law needs the faster update.)"""
+    ctl = torque_tracker(rate_hz=200.0)
+    run = fly(ctl, 12.0, physics_hz=400.0)
     err = np.linalg.norm(run["z1"], axis=1)
     assert err[run["t"] > 9.0].max() < 0.01
     assert np.linalg.norm(run["b1"][-1] - B_TRUE_T) < 0.05
+    assert np.linalg.norm(ctl.b2 - B_TRUE_T) < 0.05
     assert np.linalg.norm(run["b1"], axis=1).max() <= PROJ.bound
     assert ctl.status.max_b2_norm <= PROJ.bound
     assert run["T"].min() > 0.0 and ctl.status.thrust_floor_hits == 0
+    phi = np.sqrt(1.0 + run["z1"] ** 2) - 1.0
+    V = phi.sum(axis=1) + 0.5 * sum((run[k] ** 2).sum(axis=1) for k in ("z2", "z3", "z4"))
+    V += 0.5 * ((B_TRUE_T - run["b1"]) ** 2).sum(axis=1) + 0.5 * ((B_TRUE_T - run["b2"]) ** 2).sum(axis=1)
+    assert np.diff(V).max() <= 1e-6 * V[0]
+    assert V[-1] < 1e-4 * V[0]
 
 
 def test_frames_same_law_flies_the_mirrored_trajectory() -> None:
