@@ -17,6 +17,7 @@ from vision_hover.errors import ScenarioError
 
 KINDS: dict[str, str] = {
     "vision": "vision_hover.episode.vision:VisionEpisode",
+    "hybrid-slope": "vision_hover.hybrid.episode:SlopeEpisode",
     "tracking": "vision_hover.episode.tracking:TrackingEpisode",
     "path-following": "vision_hover.episode.path_following:PathFollowingEpisode",
     "se3-landmark": "vision_hover.episode.se3_landmark:SE3LandmarkEpisode",

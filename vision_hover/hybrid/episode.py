@@ -1,0 +1,92 @@
+"""The ``hybrid-slope`` episode kind: take-off / landing on a slope (Chapter 5)."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from vision_hover.episode.base import EpisodeResult
+from vision_hover.episode.signal_log import SignalLog
+from vision_hover.hybrid import plots
+from vision_hover.hybrid.build import build
+from vision_hover.hybrid.config import SlopeConfig
+from vision_hover.hybrid.metrics import episode_metrics
+from vision_hover.hybrid.model import Mode, gear_A, gear_B
+from vision_hover.hybrid.simulator import SimResult
+
+MODE_INDEX = {m: k for k, m in enumerate(Mode)}
+THESIS_LANDING_TIMES_S = [8.0, 11.5, 12.0]  # Section 5.5.3: TLs ~8 s, TL 11.5 s, LL ~12 s
+
+
+def signal_log(res: SimResult, setup) -> SignalLog:
+    """Every sample of the run: truth, mode, forces, reference (NaN-padded to 6 slots)."""
+    log = SignalLog()
+    v, ter = setup.vehicle, setup.terrain
+    for t, mode, q, y, info in zip(res.t, res.mode, res.q, res.y, res.info, strict=True):
+        log.record("truth.q", t, q)
+        log.record("truth.y_native", t, y[:6])
+        log.record("mode", t, MODE_INDEX[mode])
+        log.record("cmd.F", t, y[6:8])
+        ref = np.full(6, np.nan)
+        if "ref" in info:
+            ref[: len(info["ref"])] = info["ref"]
+        log.record("ref.xi", t, ref)
+        log.record("truth.gear_height", t, [gear_A(v, ter, *q[:3])[1], gear_B(v, ter, *q[:3])[1]])
+    return log
+
+
+class SlopeEpisode:
+    """Kind ``hybrid-slope``: config :class:`SlopeConfig`."""
+
+    Config = SlopeConfig
+
+    @staticmethod
+    def run(config: SlopeConfig, out_dir: Path, progress: bool = True, **options: Any) -> EpisodeResult:
+        rng = np.random.default_rng(config.seed)
+        t0 = time.perf_counter()
+        setup = build(config)
+        planning_s = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        res = setup.simulator.run(setup.controller, setup.x0, config.duration, rng, progress=progress)
+        wall = time.perf_counter() - t1
+        v, ter = setup.vehicle, setup.terrain
+        m = episode_metrics(setup.simulator, res, v, ter, config.tolerance, setup.expected, wall,
+                            float(res.t[-1]))
+        m["maneuver"] = config.maneuver
+        m["planning_time_s"] = planning_s
+        m["maneuvers"] = {mode.value: {"t_f_s": mv.t_f, "solve_time_s": mv.solve_time_s,
+                                       "success": mv.success, "nodes": len(mv.t)}
+                          for mode, mv in setup.maneuvers.items()}
+        if config.maneuver == "landing":
+            m["thesis_transition_times_s"] = THESIS_LANDING_TIMES_S
+        if config.pybullet_check:
+            from vision_hover.hybrid.pybullet_check import cross_check
+            m["pybullet"] = cross_check(config, setup.maneuvers, res)
+        title = f"{config.maneuver}: {' -> '.join(m['mode_sequence'])}"
+        figures = [
+            plots.state_figure(res, v, ter, m["mode_sequence"], m["transition_times_s"],
+                               out_dir / "states.png", title),
+            plots.gear_figure(res, v, ter, m["mode_sequence"], m["transition_times_s"],
+                              out_dir / "gear_distance.png"),
+            plots.trajectory_figure(res, v, ter, setup.simulator.obstacle, out_dir / "trajectory.png",
+                                    title),
+        ]
+        if config.animation:
+            figures.append(plots.animation(res, v, ter, setup.simulator.obstacle, out_dir / "animation.gif"))
+        times = ", ".join(f"{t:.2f}" for t in m["transition_times_s"])
+        summary = [
+            f"mode sequence: {' -> '.join(m['mode_sequence'])} at t = [{times}] s"
+            + ("" if m["sequence_as_designed"] is None else
+               f" ({'as designed' if m['sequence_as_designed'] else 'NOT as designed'})"),
+            f"collided: {m['collided']}, min clearance: {m['min_clearance_m']}",
+            f"max tracking error / eps: {m['max_tracking_error_over_eps']:.2f}, "
+            f"force bound violations: {m['force_bound_violations']}",
+            f"planning {planning_s:.2f} s, real-time factor {m['real_time_factor']:.1f}",
+        ]
+        if "pybullet" in m:
+            summary.append(f"pybullet: {' -> '.join(m['pybullet']['mode_sequence'])} "
+                           f"(matches: {m['pybullet']['matches']})")
+        return EpisodeResult(metrics=m, log=signal_log(res, setup), summary=summary, figures=figures)

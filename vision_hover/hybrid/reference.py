@@ -1,0 +1,60 @@
+"""Reference maneuvers (xi*(t), u*(t)) on [0, t_f], evaluated on the maneuver's own clock.
+
+State layouts per tracked mode (Section 5.3.3):
+LL: (F1, F2) with u = (v1, v2); TL: (theta, thetadot); TLs: (alpha, theta, alphadot,
+thetadot); FF: (x, z, theta, xdot, zdot, thetadot); u = (F1, F2) except in LL.
+Past t_f the state is extrapolated to first order with the final derivative for at
+most ``hold_after`` seconds and then held; the input is held. A robust maneuver's
+transition is due before t_f, so this only matters when tracking lags.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.interpolate import CubicHermiteSpline
+
+from vision_hover.hybrid.model import Mode
+
+Array = np.ndarray
+
+
+@dataclass(frozen=True)
+class Maneuver:
+    """A reference maneuver tracked in ``mode`` towards the transition to ``target``."""
+
+    mode: Mode
+    target: Mode
+    t: Array
+    x: Array
+    u: Array
+    xdot: Array
+    solve_time_s: float = 0.0
+    success: bool = True
+    hold_after: float = 0.5
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_spline", CubicHermiteSpline(self.t, self.x, self.xdot, axis=0))
+
+    @property
+    def t_f(self) -> float:
+        return float(self.t[-1])
+
+    def __call__(self, tau: float) -> tuple[Array, Array, Array]:
+        """(xi*, u*, xidot*) at maneuver time ``tau`` (clamped to [0, t_f])."""
+        extra = float(np.clip(tau - self.t_f, 0.0, self.hold_after))
+        tau = float(np.clip(tau, 0.0, self.t_f))
+        spline = self._spline
+        u = np.array([np.interp(tau, self.t, self.u[:, j]) for j in range(self.u.shape[1])])
+        x, xd = spline(tau), spline(tau, 1)
+        if extra > 0.0:
+            x = x + extra * xd
+        return x, u, xd
+
+
+def sampled_maneuver(mode: Mode, target: Mode, t: Array, x: Array, u: Array, xdot: Array,
+                     **kw: float) -> Maneuver:
+    """A :class:`Maneuver` from node arrays (copied to float arrays)."""
+    return Maneuver(mode, target, np.asarray(t, float), np.asarray(x, float),
+                    np.asarray(u, float), np.asarray(xdot, float), **kw)
