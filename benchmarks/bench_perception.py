@@ -8,9 +8,10 @@ Sections (per profile, `ci` and `pelican`):
   last by the true rotation) and from cold starts: this pipeline (extraction + undistortion
   + identification + bias correction) beside threshold + findContours + moments,
   threshold + connectedComponentsWithStats and cv2.SimpleBlobDetector (bright blobs, one
-  threshold). The baselines give raw blob centres only (no ids, no bias correction): their
-  error is taken after undistortion against the nearest true centre. Times are the median
-  over frames of the best of 5 repeats; compare ratios within one run (2 shared cores).
+  threshold), all single-threaded. The baselines give raw blob centres only (no ids, no bias correction): their
+  error is taken after undistortion against the nearest true centre. Times are CPU time
+  (process_time), the median over frames of the best of 5 repeats; compare ratios within
+  one run (2 shared cores).
 - accuracy: RMS error over random views (range 4-13 m, up to 55 deg off the normal) of
   synthetic aliased / anti-aliased frames and of PyBullet TinyRenderer frames.
 - noise: RMS error against read noise (grey levels), with shot noise and blur.
@@ -37,11 +38,13 @@ BOARD = syn.example_board()
 
 
 def _best_time(fn, repeats: int = 5) -> float:
+    """Best CPU time [s] of ``fn`` over ``repeats`` runs (process time: less sensitive to other
+    jobs on a shared machine than wall time)."""
     best = np.inf
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         fn()
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, time.process_time() - t0)
     return best
 
 
@@ -91,11 +94,14 @@ def _time_tracked(per: LandmarkPerception, frame: CameraFrame, R_rel: np.ndarray
     """Best time of one tracked update, the pipeline's state restored before each repeat."""
     state = {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in per.__dict__.items()}
 
-    def run() -> None:
+    def restore() -> None:
         per.__dict__.update({k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in state.items()})
+
+    def run() -> None:
+        restore()
         per.update(frame, per.predict(R_rel))
 
-    t = _best_time(run)
+    t = _best_time(run) - _best_time(restore)
     per.__dict__.update(state)
     return t
 
@@ -223,7 +229,8 @@ def main() -> None:
     ap.add_argument("--profiles", default="ci,pelican")
     args = ap.parse_args()
     q = args.quick
-    results = {"cv2": cv2.__version__, "numpy": np.__version__}
+    cv2.setNumThreads(1)  # one thread for every method: CPU times comparable
+    results = {"cv2": cv2.__version__, "numpy": np.__version__, "cv2_threads": 1, "timer": "process_time"}
     for name in args.profiles.split(","):
         prof = load_profile(name)
         print(f"[{name}] speed ...", flush=True)

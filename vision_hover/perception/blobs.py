@@ -26,7 +26,11 @@ class Blob:
 
     u, v: weighted centroid [px]; area: sum of weights [px^2]; cov: (2, 2) second central
     moments / area [px^2]; bbox: (x, y, w, h) of the thresholded contour [px]; level:
-    plateau grey level; touches_border: the contour reaches the image (or window) edge.
+    plateau grey level; touches_border: the contour reaches the image (or window) edge;
+    rim_dev_px: how far [px] the thresholded outline strays from the blob's own moment
+    ellipse (:func:`rim_deviation`; 0 for blobs under 3 px radius): a disk cut by an occluder
+    or merged with a neighbour has a flat or bulging stretch of rim; crowded: another blob lies
+    within 2 px of its bounding box (its moments are taken over its own dilated outline only).
     """
 
     u: float
@@ -38,6 +42,8 @@ class Blob:
     bbox: tuple[int, int, int, int]
     level: float
     touches_border: bool
+    rim_dev_px: float = 0.0
+    crowded: bool = False
 
     @property
     def uv(self) -> Array:
@@ -144,6 +150,25 @@ def _measure(
 
 
 _KERNEL3 = np.ones((3, 3), np.uint8)
+RIM_MIN_RADIUS_PX = 3.0
+
+
+def rim_deviation(contour: Array, u: float, v: float, area: float, cov: tuple[float, float, float]) -> float:
+    """Largest deviation [px] of outline points (contour (M, 1, 2), same coordinates as the
+    centroid (u, v)) from the blob's moment ellipse, scaled about their median: for each point
+    the ellipse radius m = sqrt(d^T cov^-1 d) / 2 (1 on a uniform ellipse's rim), deviation =
+    max |m - median m| * sqrt(area / pi). 0 for blobs under RIM_MIN_RADIUS_PX radius."""
+    r_eff = math.sqrt(area / math.pi)
+    if r_eff < RIM_MIN_RADIUS_PX or len(contour) < 8:
+        return 0.0
+    a, b, c = cov
+    det = a * c - b * b
+    if det <= 0:
+        return math.inf
+    d = contour.reshape(-1, 2) - (u, v)
+    q = (c * d[:, 0] * d[:, 0] - 2 * b * d[:, 0] * d[:, 1] + a * d[:, 1] * d[:, 1]) / det
+    m = np.sqrt(q) * 0.5
+    return float(np.abs(m - np.median(m)).max()) * r_eff
 
 
 def extract_blobs(
@@ -165,7 +190,7 @@ def extract_blobs(
     x0, y0, x1, y1 = (0, 0, w, h) if window is None else window
     sub = image[y0:y1, x0:x1]
     _, binary = cv2.threshold(sub, threshold, 255, cv2.THRESH_BINARY)
-    contours, _ = cv2.findContours(binary, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    contours, _ = cv2.findContours(binary, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     sh, sw = sub.shape
     boxes = [cv2.boundingRect(c) for c in contours]
     blobs = []
@@ -173,11 +198,13 @@ def extract_blobs(
         bx, by, bw, bh = box
         if bw * bh < min_area or (max_area is not None and bw * bh > 4 * max_area):
             continue
-        u, v, area, cov, level = _measure(sub, box, background, floor, c if _crowded(i, boxes) else None)
+        crowded = _crowded(i, boxes)
+        u, v, area, cov, level = _measure(sub, box, background, floor, c if crowded else None)
         if area < min_area or (max_area is not None and area > max_area):
             continue
         border = bx == 0 or by == 0 or bx + bw == sw or by + bh == sh
-        blobs.append(Blob(u + x0, v + y0, area, *cov, (bx + x0, by + y0, bw, bh), level, border))
+        rim = rim_deviation(c, u, v, area, cov)
+        blobs.append(Blob(u + x0, v + y0, area, *cov, (bx + x0, by + y0, bw, bh), level, border, rim, crowded))
     return blobs
 
 
@@ -196,7 +223,7 @@ def nearest_blob(
     x0, y0, x1, y1 = window
     sub = image[y0:y1, x0:x1]
     _, binary = cv2.threshold(sub, threshold, 255, cv2.THRESH_BINARY)
-    contours, _ = cv2.findContours(binary, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    contours, _ = cv2.findContours(binary, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     if not contours:
         return None, 0
     tu, tv = target[0] - x0, target[1] - y0
@@ -209,11 +236,13 @@ def nearest_blob(
     sh, sw = sub.shape
     if bx == 0 or by == 0 or bx + bw == sw or by + bh == sh:
         return None, len(boxes)
-    u, v, area, cov, level = _measure(sub, boxes[k], background, floor, contours[k] if _crowded(k, boxes) else None)
+    crowded = _crowded(k, boxes)
+    u, v, area, cov, level = _measure(sub, boxes[k], background, floor, contours[k] if crowded else None)
     dist = math.hypot(u - tu, v - tv)
     if dist > gate or area <= 0 or (len(d) > 1 and d[1][0] <= 2 * dist + 3.0):
         return None, len(boxes)
-    return Blob(u + x0, v + y0, area, *cov, (bx + x0, by + y0, bw, bh), level, False), len(boxes)
+    rim = rim_deviation(contours[k], u, v, area, cov)
+    return Blob(u + x0, v + y0, area, *cov, (bx + x0, by + y0, bw, bh), level, False, rim, crowded), len(boxes)
 
 
 def _crowded(i: int, boxes: list[tuple[int, int, int, int]]) -> bool:

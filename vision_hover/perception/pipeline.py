@@ -38,7 +38,10 @@ class PerceptionConfig:
     noise_floor_sigmas: moments weigh (I - ground - k sigma)^+ (sigma: the ground's noise);
     min_area_px / max_area_fraction: blob area limits [px^2] / [fraction of the image];
     ellipse_ratio: accepted range of area / (4 pi sqrt(det cov)) (1 for an ellipse), see
-    :meth:`Blob.elliptic` (widened for small blobs and blur);
+    :meth:`Blob.elliptic` (widened for small blobs and blur); rim_tol_px, rim_tol_fraction:
+    largest rim deviation [px] (+ fraction of the radius) from the moment ellipse (Blob.rim_dev_px:
+    catches disks cut by an occluder or merged with a neighbour); reject_crowded: drop blobs with
+    a neighbour within 2 px;
     gate_fraction: tracking gate as a fraction of the image width; window_fraction: margin of
     the fast path's window around each predicted blob (fraction of the width; a blob not found
     inside falls back to the whole frame); track_without_prediction:
@@ -52,6 +55,9 @@ class PerceptionConfig:
     min_area_px: float = 2.0
     max_area_fraction: float = 0.05
     ellipse_ratio: tuple[float, float] = (0.85, 1.12)
+    rim_tol_px: float = 1.2
+    reject_crowded: bool = False
+    rim_tol_fraction: float = 0.04
     gate_fraction: float = 0.04
     window_fraction: float = 0.015
     track_without_prediction: bool = True
@@ -162,7 +168,6 @@ class LandmarkPerception:
         h, w = image.shape
         gate = cfg.gate_fraction * prof.width
         margin = max(cfg.window_fraction * prof.width, 4.0)
-        lo, hi = cfg.ellipse_ratio
         chosen: list[Blob] = []
         n_found = 0
         for (pu, pv), area in zip(pred.tolist(), self._area.tolist(), strict=True):
@@ -174,7 +179,7 @@ class LandmarkPerception:
                 return None
             b, count = nearest_blob(image, thr, bg, (x0, y0, x1, y1), (du, dv), gate, self._floor)
             n_found += count
-            if b is None or b.area < cfg.min_area_px or not b.elliptic(lo, hi, cfg.tolerances.blur_px):
+            if b is None or b.area < cfg.min_area_px or not self._shape_ok(b):
                 return None  # missing, ambiguous, cut by the window or image edge, not elliptic
             chosen.append(b)
         if len({(b.u, b.v) for b in chosen}) < len(chosen):
@@ -194,8 +199,7 @@ class LandmarkPerception:
         max_area = cfg.max_area_fraction * prof.width * prof.height
         blobs = extract_blobs(image, thr, bg, min_area=cfg.min_area_px, max_area=max_area, floor=self._floor)
         self.last_blobs = blobs
-        lo, hi = cfg.ellipse_ratio
-        cands = [b for b in blobs if not b.touches_border and b.elliptic(lo, hi, cfg.tolerances.blur_px)]
+        cands = [b for b in blobs if not b.touches_border and self._shape_ok(b)]
         meas = np.array([b.uv for b in cands]).reshape(-1, 2)
         uv_raw = self.lens.undistort(meas)
         verdict, assign = REJECT, np.full(n, -1)
@@ -222,6 +226,17 @@ class LandmarkPerception:
             chosen = [cands[j] if ok else None for j, ok in zip(assign, valid, strict=True)]
             self.last_path = "partial"
         return self._finish(frame, pred, REJECT, chosen, valid, len(blobs))
+
+    def _shape_ok(self, b: Blob) -> bool:
+        """A candidate blob must stand clear of other blobs (not crowded: a bright neighbour
+        within 2 px spills light into its moments), be elliptic (:meth:`Blob.elliptic`) and
+        have a smooth rim (outline within rim_tol_px + rim_tol_fraction * radius of its moment
+        ellipse)."""
+        cfg = self.config
+        lo, hi = cfg.ellipse_ratio
+        if (b.crowded and cfg.reject_crowded) or not b.elliptic(lo, hi, cfg.tolerances.blur_px):
+            return False
+        return b.rim_dev_px <= cfg.rim_tol_px + cfg.rim_tol_fraction * math.sqrt(b.area / math.pi)
 
     def _verify(self, cands: list[Blob], assign: Array) -> Verdict:
         return self.identifier.verify(*blob_arrays([cands[j] for j in assign]))
