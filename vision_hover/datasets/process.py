@@ -32,11 +32,11 @@ class ProcessResult:
 
 
 def process_dataset(dataset_dir: Path, out_dir: Path, skip_bad: bool = False, progress: bool = True,
-                    workers: int = 2, evaluate: bool = True) -> ProcessResult:
+                    parallel: bool = True, evaluate: bool = True) -> ProcessResult:
     """Read ``dataset_dir``, replay it into ``out_dir`` (empty or absent) and evaluate with truth."""
     dataset = read_dataset(dataset_dir, skip_bad=skip_bad)
     ensure_empty_out_dir(out_dir)
-    s = replay(dataset, out_dir, progress=progress, workers=workers)
+    s = replay(dataset, out_dir, progress=progress, parallel=parallel)
     issues = dataset.issues
     summary: dict[str, Any] = {
         "dataset": str(Path(dataset_dir).resolve()),

@@ -4,7 +4,7 @@
 
 Events are fed in time order, equal stamps in :data:`EVENT_ORDER` (altimeter, frame, gyro), with
 the exact float seconds of the clock file, so a recorded episode replays bit for bit. Images are
-decoded by a thread pool ahead of the (sequential) filter.
+decoded ahead of the (sequential) filter on the second core (:mod:`vision_hover.datasets.decode`).
 
 Fixed camera (no gimbal file): the pipeline models the pan-tilt mounting R_BC(alpha, beta) of
 (6.1). A camera fixed at R_BS is the gimbal at zero in a body frame B' = B R_BB' rigidly attached
@@ -16,8 +16,6 @@ R_WB = R_WB' R_BB'^T, b_B = R_BB' b_B'.
 from __future__ import annotations
 
 import time
-from collections import deque
-from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,8 +24,9 @@ from scipy.spatial.transform import Rotation
 from tqdm import tqdm
 
 from vision_hover.camera.gimbal import R_BC
+from vision_hover.datasets.decode import make_decoder
 from vision_hover.datasets.estimates import EstimatesWriter
-from vision_hover.datasets.reader import Dataset, image_problem
+from vision_hover.datasets.reader import Dataset
 from vision_hover.episode.vision import build_onboard_pipeline
 from vision_hover.episode.vision_config import VisionScenario
 from vision_hover.errors import DataError, ScenarioError
@@ -103,51 +102,25 @@ def _events(dataset: Dataset) -> list[tuple[int, int, int]]:
     return events
 
 
-class _Decoder:
-    """Decodes the frames in order, ``lookahead`` frames ahead, on a thread pool."""
-
-    def __init__(self, dataset: Dataset, workers: int, lookahead: int = 16) -> None:
-        self._frames = dataset.frames
-        self._shape = (dataset.camera.profile.height, dataset.camera.profile.width)
-        self._pool = ThreadPoolExecutor(max_workers=max(workers, 1), thread_name_prefix="decode")
-        self._queue: deque[Future] = deque()
-        self._next = 0
-        self._lookahead = lookahead
-        self._fill()
-
-    def _fill(self) -> None:
-        while self._next < len(self._frames) and len(self._queue) < self._lookahead:
-            self._queue.append(self._pool.submit(image_problem, self._frames[self._next], self._shape))
-            self._next += 1
-
-    def next(self) -> tuple[Array | None, str | None]:
-        result = self._queue.popleft().result()
-        self._fill()
-        return result
-
-    def close(self) -> None:
-        for f in self._queue:
-            f.cancel()
-        self._pool.shutdown(wait=True)
-
-
 def _to_body(e: AttitudeEstimate, R_BBp: Array | None) -> AttitudeEstimate:
     if R_BBp is None:
         return e
     return AttitudeEstimate(e.t, e.R_WB @ R_BBp.T, R_BBp @ e.bias_B, R_BBp @ e.omega_B, e.corrected)
 
 
-def replay(dataset: Dataset, out_dir: Path, progress: bool = True, workers: int = 2) -> ReplaySummary:
+def replay(dataset: Dataset, out_dir: Path, progress: bool = True, parallel: bool = True) -> ReplaySummary:
     """Run perception + observer over ``dataset`` and write the estimates format into ``out_dir``.
-    Bad images are bad items of ``dataset.issues`` (raise, or skipped with ``--skip-bad``)."""
+    Bad images are bad items of ``dataset.issues`` (raise, or skipped with ``--skip-bad``);
+    ``parallel``: decode images in a helper process ahead of the filter."""
     config = estimator_settings(dataset)
     R_BBp = body_offset(dataset)
     R0 = initial_attitude(config) if dataset.scenario is not None else np.eye(3)
     pipeline = build_onboard_pipeline(config, dataset.camera.profile, dataset.board,
                                       R0 if R_BBp is None else R0 @ R_BBp)
     angles = _Angles(dataset)
+    profile = dataset.camera.profile
+    decoder = make_decoder(dataset.frames, (profile.height, profile.width), parallel)
     writer = EstimatesWriter(out_dir, flush=False)
-    decoder = _Decoder(dataset, workers)
     order_frame, order_gyro = EVENT_ORDER.index("frame"), EVENT_ORDER.index("gyro")
     gyro_values = dataset.imu.values
     alt_values = dataset.altimeter.values if dataset.altimeter is not None else None

@@ -1,0 +1,116 @@
+"""Offline processing throughput against the bare image-decode rate on the same files.
+
+    python benchmarks/bench_datasets.py [--repeats 3] [--pelican-seconds 3]
+
+For each dataset (the ci sample in datasets/sample, and a pelican-resolution recording made
+here first), all in one run on the same machine, files warm in the page cache:
+
+- decode: frames/s of a bare single-threaded ``np.fromfile`` + ``cv2.imdecode`` loop;
+- pipeline: frames/s of the onboard pipeline alone on pre-decoded images (all events);
+- process: frames/s of ``replay`` (what ``vision-hover process`` runs: decode in a helper process
+  ahead of the sequential filter, estimates written), and serial (decode inline, one core);
+- ratio: process / decode (the target is >= 0.9).
+
+Medians over repeats; ratios are the figures to compare across machines.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from vision_hover.datasets.reader import read_dataset
+from vision_hover.datasets.replay import replay
+
+SAMPLE = Path(__file__).resolve().parents[1] / "datasets" / "sample"
+
+
+def decode_rate(root: Path) -> float:
+    frames = read_dataset(root).frames
+    t0 = time.perf_counter()
+    for f in frames:
+        cv2.imdecode(np.fromfile(f.path, dtype=np.uint8), cv2.IMREAD_UNCHANGED)
+    return len(frames) / (time.perf_counter() - t0)
+
+
+def process_rate(root: Path, parallel: bool) -> float:
+    with tempfile.TemporaryDirectory() as tmp:
+        s = replay(read_dataset(root), Path(tmp) / "out", progress=False, parallel=parallel)
+    return s.frames / s.wall_s
+
+
+def pipeline_rate(root: Path) -> float:
+    """The filter alone: the replay with its decoder swapped for pre-decoded images."""
+    import vision_hover.datasets.replay as rp
+
+    ds = read_dataset(root)
+    images = [cv2.imdecode(np.fromfile(f.path, dtype=np.uint8), cv2.IMREAD_UNCHANGED) for f in ds.frames]
+
+    class Predecoded:
+        def __init__(self, *_args, **_kw) -> None:
+            self._it = iter(images)
+
+        def next(self):
+            return next(self._it), None
+
+        def close(self) -> None:
+            pass
+
+    original = rp.make_decoder
+    rp.make_decoder = Predecoded
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            s = replay(ds, Path(tmp) / "out", progress=False)
+    finally:
+        rp.make_decoder = original
+    return s.frames / s.wall_s
+
+
+def measure(root: Path, repeats: int) -> dict[str, float]:
+    decode_rate(root)  # warm the page cache
+    r = {
+        "frames": len(read_dataset(root).frames),
+        "decode_fps": statistics.median(decode_rate(root) for _ in range(repeats)),
+        "pipeline_fps": statistics.median(pipeline_rate(root) for _ in range(repeats)),
+        "process_fps": statistics.median(process_rate(root, True) for _ in range(repeats)),
+        "process_serial_fps": statistics.median(process_rate(root, False) for _ in range(repeats)),
+    }
+    r["ratio_process_over_decode"] = r["process_fps"] / r["decode_fps"]
+    return r
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--pelican-seconds", type=float, default=3.0, help="0: skip the pelican recording")
+    args = parser.parse_args()
+    results = {"ci (datasets/sample)": measure(SAMPLE, args.repeats)}
+    if args.pelican_seconds > 0:
+        from vision_hover.datasets.record import record
+        from vision_hover.runner import prepare_scenario
+
+        tmp = Path(tempfile.mkdtemp())
+        try:
+            prep = prepare_scenario("hover", ["camera.profile=pelican", f"duration={args.pelican_seconds}"])
+            record(prep, tmp / "pelican", progress=False)
+            results["pelican"] = measure(tmp / "pelican", args.repeats)
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+    print(f"{'dataset':<22} {'frames':>6} {'decode/s':>9} {'filter/s':>9} {'process/s':>10} {'serial/s':>9} "
+          f"{'ratio':>6}")
+    for name, r in results.items():
+        print(f"{name:<22} {r['frames']:6d} {r['decode_fps']:9.0f} {r['pipeline_fps']:9.0f} {r['process_fps']:10.0f} "
+              f"{r['process_serial_fps']:9.0f} {r['ratio_process_over_decode']:6.2f}")
+    print(json.dumps(results))
+
+
+if __name__ == "__main__":
+    main()

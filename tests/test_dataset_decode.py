@@ -1,0 +1,39 @@
+"""The three image decoders (helper process, thread, inline) deliver the same images and the
+same problems, in order; the helper process is gone after close."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+from vision_hover.datasets import layout
+from vision_hover.datasets.decode import InlineDecoder, ProcessDecoder, ThreadDecoder
+from vision_hover.datasets.reader import read_dataset
+
+SAMPLE = Path(__file__).resolve().parents[1] / "datasets" / "sample"
+
+
+def test_decoders_agree_on_images_and_problems(tmp_path):
+    ds_dir = tmp_path / "ds"
+    shutil.copytree(SAMPLE, ds_dir, ignore=shutil.ignore_patterns("estimates"))
+    frames = read_dataset(ds_dir).frames[:30]
+    frames[7].path.write_bytes(b"\x89PNG\r\n\x1a\n garbage")
+    shape = (120, 188)
+    results = []
+    for cls in (InlineDecoder, ThreadDecoder, ProcessDecoder):
+        d = cls(frames, shape)
+        results.append([d.next() for _ in frames])
+        d.close()
+        if cls is ProcessDecoder:
+            assert not d._proc.is_alive()
+    ref = results[0]
+    assert ref[7][0] is None and "corrupt" in ref[7][1]
+    assert all(img is not None and img.shape == shape and img.dtype == np.uint8 for k, (img, _) in enumerate(ref)
+               if k != 7)
+    for other in results[1:]:
+        for (a, ra), (b, rb) in zip(ref, other, strict=True):
+            assert ra == rb
+            assert (a is None and b is None) or np.array_equal(a, b)
+    assert layout.CAM_IMAGES in str(frames[0].path)
