@@ -155,9 +155,10 @@ RIM_MIN_RADIUS_PX = 3.0
 
 def rim_deviation(contour: Array, u: float, v: float, area: float, cov: tuple[float, float, float]) -> float:
     """Largest deviation [px] of outline points (contour (M, 1, 2), same coordinates as the
-    centroid (u, v)) from the blob's moment ellipse, scaled about their median: for each point
-    the ellipse radius m = sqrt(d^T cov^-1 d) / 2 (1 on a uniform ellipse's rim), deviation =
-    max |m - median m| * sqrt(area / pi). 0 for blobs under RIM_MIN_RADIUS_PX radius."""
+    centroid (u, v); at most 64 of them, evenly spaced) from the blob's moment ellipse, about
+    their mean: for each point the ellipse radius m = sqrt(d^T cov^-1 d) / 2 (1 on a uniform
+    ellipse's rim), deviation = max |m - mean m| * sqrt(area / pi). 0 for blobs under
+    RIM_MIN_RADIUS_PX radius (pixel steps dominate there)."""
     r_eff = math.sqrt(area / math.pi)
     if r_eff < RIM_MIN_RADIUS_PX or len(contour) < 8:
         return 0.0
@@ -165,10 +166,10 @@ def rim_deviation(contour: Array, u: float, v: float, area: float, cov: tuple[fl
     det = a * c - b * b
     if det <= 0:
         return math.inf
-    d = contour.reshape(-1, 2) - (u, v)
-    q = (c * d[:, 0] * d[:, 0] - 2 * b * d[:, 0] * d[:, 1] + a * d[:, 1] * d[:, 1]) / det
-    m = np.sqrt(q) * 0.5
-    return float(np.abs(m - np.median(m)).max()) * r_eff
+    pts = contour.reshape(-1, 2)[:: max(1, len(contour) // 64)]
+    x, y = pts[:, 0] - u, pts[:, 1] - v
+    m = np.sqrt((c * x * x - 2.0 * b * x * y + a * y * y) * (0.25 / det))
+    return float(np.abs(m - m.sum() / len(m)).max()) * r_eff
 
 
 def extract_blobs(

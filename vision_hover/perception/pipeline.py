@@ -55,7 +55,7 @@ class PerceptionConfig:
     min_area_px: float = 2.0
     max_area_fraction: float = 0.05
     ellipse_ratio: tuple[float, float] = (0.85, 1.12)
-    rim_tol_px: float = 1.2
+    rim_tol_px: float = 1.5
     reject_crowded: bool = False
     rim_tol_fraction: float = 0.04
     gate_fraction: float = 0.04
