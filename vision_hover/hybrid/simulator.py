@@ -309,6 +309,19 @@ class HybridSimulator:
             info["cmd"] = np.asarray(cmd.value, float).copy()
         res.info.append(info)
 
+    def _react(self, t: float, st: HybridState, res: SimResult, controller: Controller,
+               rng: np.random.Generator) -> tuple[HybridState, Command, Array]:
+        """Ask the supervisor, apply its command, fire the guards it satisfies; repeat while
+        the mode changes (the contact sensors re-trigger the supervisor at once)."""
+        for _ in range(6):
+            cmd = controller(self.measure(t, st, rng))
+            st, rate = self._hold(st, cmd)
+            before = st.mode
+            st = self.settle(t, st, res)
+            if st.mode is before:
+                break
+        return st, cmd, rate
+
     def run(self, controller: Controller, x0: HybridState, t_end: float,
             rng: np.random.Generator, progress: bool = False) -> SimResult:
         """Simulate from ``x0`` for ``t_end`` seconds under ``controller``."""
@@ -319,14 +332,7 @@ class HybridSimulator:
         bar = tqdm(total=n_ticks, desc="hybrid sim", unit="tick", disable=not progress, leave=False)
         for k in range(n_ticks):
             t_next = min((k + 1) * self.dt, t_end)
-            cmd = controller(self.measure(t, st, rng))
-            st, rate = self._hold(st, cmd)
-            before = st.mode
-            st = self.settle(t, st, res)
-            if st.mode is not before:
-                cmd = controller(self.measure(t, st, rng))
-                st, rate = self._hold(st, cmd)
-                st = self.settle(t, st, res)
+            st, cmd, rate = self._react(t, st, res, controller, rng)
             self._record(res, t, st, cmd)
             while t < t_next - 1e-12:
                 evs = self.events(st.mode, st.s)
@@ -356,10 +362,7 @@ class HybridSimulator:
                 new = self._fire(st, name)
                 if new.mode is not st.mode:
                     res.transitions.append((t, st.mode, new.mode))
-                st = new
-                cmd = controller(self.measure(t, st, rng))
-                st, rate = self._hold(st, cmd)
-                st = self.settle(t, st, res)
+                st, cmd, rate = self._react(t, new, res, controller, rng)
                 self._record(res, t, st, cmd)
             bar.update(1)
         self._record(res, t, st, cmd)
