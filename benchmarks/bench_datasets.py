@@ -9,7 +9,11 @@ here first), all in one run on the same machine, files warm in the page cache:
 - pipeline: frames/s of the onboard pipeline alone on pre-decoded images (all events);
 - process: frames/s of ``replay`` (what ``vision-hover process`` runs: decode in a helper process
   ahead of the sequential filter, estimates written), and serial (decode inline, one core);
-- ratio: process / decode (the target is >= 0.9).
+- ratio: process / decode, wall clock (the target is >= 0.9);
+- CPU split of ``process``: CPU seconds per frame of the filter process and of the decoding
+  helpers, and the bound they set on two free cores, frames / max(filter, (filter + helpers) / 2)
+  CPU, over the bare decode rate (``cpu_bound_ratio``): what the wall-clock ratio becomes when no
+  other load competes for the two cores.
 
 Medians over repeats; ratios are the figures to compare across machines.
 """
@@ -18,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import resource
 import shutil
 import statistics
 import tempfile
@@ -33,12 +38,27 @@ from vision_hover.datasets.replay import replay
 SAMPLE = Path(__file__).resolve().parents[1] / "datasets" / "sample"
 
 
-def decode_rate(root: Path) -> float:
+def decode_rate(root: Path, cpu: bool = False) -> float:
+    """Bare decode: frames per wall second (or per CPU second with ``cpu``)."""
     frames = read_dataset(root).frames
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for f in frames:
         cv2.imdecode(np.fromfile(f.path, dtype=np.uint8), cv2.IMREAD_UNCHANGED)
-    return len(frames) / (time.perf_counter() - t0)
+    return len(frames) / ((time.process_time() - c0) if cpu else (time.perf_counter() - t0))
+
+
+def _cpu(who: int) -> float:
+    r = resource.getrusage(who)
+    return r.ru_utime + r.ru_stime
+
+
+def process_cpu_split(root: Path) -> tuple[float, float]:
+    """CPU seconds per frame of the filter process and of the decoding helper in ``process``."""
+    ds = read_dataset(root)
+    s0, h0 = _cpu(resource.RUSAGE_SELF), _cpu(resource.RUSAGE_CHILDREN)
+    with tempfile.TemporaryDirectory() as tmp:
+        s = replay(ds, Path(tmp) / "out", progress=False, parallel=True)
+    return ((_cpu(resource.RUSAGE_SELF) - s0) / s.frames, (_cpu(resource.RUSAGE_CHILDREN) - h0) / s.frames)
 
 
 def process_rate(root: Path, parallel: bool) -> float:
@@ -84,6 +104,15 @@ def measure(root: Path, repeats: int) -> dict[str, float]:
         "process_serial_fps": statistics.median(process_rate(root, False) for _ in range(repeats)),
     }
     r["ratio_process_over_decode"] = r["process_fps"] / r["decode_fps"]
+    splits = [process_cpu_split(root) for _ in range(repeats)]
+    r["filter_cpu_ms_per_frame"] = 1e3 * statistics.median(a for a, _ in splits)
+    r["helper_cpu_ms_per_frame"] = 1e3 * statistics.median(b for _, b in splits)
+    r["decode_cpu_ms_per_frame"] = 1e3 / statistics.median(decode_rate(root, cpu=True) for _ in range(repeats))
+    f, h = r["filter_cpu_ms_per_frame"], r["helper_cpu_ms_per_frame"]
+    slowest = max(f, (f + h) / 2)  # two cores: the filter is sequential, the helpers share the rest
+    r["cpu_bound_ratio"] = r["decode_cpu_ms_per_frame"] / slowest
+    loadavg = Path("/proc/loadavg")
+    r["load_average_1min"] = float(loadavg.read_text().split()[0]) if loadavg.exists() else None
     return r
 
 
@@ -105,10 +134,14 @@ def main() -> None:
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
     print(f"{'dataset':<22} {'frames':>6} {'decode/s':>9} {'filter/s':>9} {'process/s':>10} {'serial/s':>9} "
-          f"{'ratio':>6}")
+          f"{'ratio':>6} | CPU ms/frame: {'decode':>6} {'filter':>6} {'helper':>6} {'bound':>6}")
     for name, r in results.items():
         print(f"{name:<22} {r['frames']:6d} {r['decode_fps']:9.0f} {r['pipeline_fps']:9.0f} {r['process_fps']:10.0f} "
-              f"{r['process_serial_fps']:9.0f} {r['ratio_process_over_decode']:6.2f}")
+              f"{r['process_serial_fps']:9.0f} {r['ratio_process_over_decode']:6.2f} | {'':13} "
+              f"{r['decode_cpu_ms_per_frame']:6.2f} {r['filter_cpu_ms_per_frame']:6.2f} "
+              f"{r['helper_cpu_ms_per_frame']:6.2f} {r['cpu_bound_ratio']:6.2f}")
+    print(f"load average during the run: {results[next(iter(results))]['load_average_1min']} on "
+          f"{len(__import__('os').sched_getaffinity(0))} cores")
     print(json.dumps(results))
 
 

@@ -27,7 +27,7 @@ def test_decoders_agree_on_images_and_problems(tmp_path):
         results.append([d.next() for _ in frames])
         d.close()
         if cls is ProcessDecoder:
-            assert not d._proc.is_alive()
+            assert len(d._procs) == 2 and not any(p.is_alive() for p in d._procs)
     ref = results[0]
     assert ref[7][0] is None and "corrupt" in ref[7][1]
     assert all(img is not None and img.shape == shape and img.dtype == np.uint8 for k, (img, _) in enumerate(ref)

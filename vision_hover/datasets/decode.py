@@ -1,8 +1,10 @@
 """Decoding a dataset's images ahead of the sequential filter.
 
-:class:`ProcessDecoder` decodes in a helper process (forked, so it starts at once) into a ring
-of shared-memory slots: the image bytes never cross a pipe, only (slot, reason) replies do, and
-decoding runs on the second core without competing for the interpreter lock with the filter.
+:class:`ProcessDecoder` decodes in two helper processes (forked, so they start at once) into a
+ring of shared-memory slots inherited from the parent. The image bytes never cross a pipe: only
+short text messages do (slot and path out, slot and reason back), so nothing is pickled. The
+helpers decode on the second core without competing with the filter for the interpreter lock,
+and two of them also use the time the filter leaves free on its own core.
 :class:`ThreadDecoder` (one thread) is the fallback where ``fork`` is unavailable;
 :class:`InlineDecoder` decodes on demand. All three yield ``(image, None)`` or
 ``(None, reason)`` per frame, in order (:func:`vision_hover.datasets.reader.image_problem`).
@@ -85,44 +87,57 @@ def _worker(ring: Array, conn) -> None:
 
 
 class ProcessDecoder:
-    """Decode up to ``slots`` frames ahead in a forked helper process (module docstring)."""
+    """Decode up to ``slots`` frames ahead in ``helpers`` forked helper processes (module
+    docstring); frame k goes to helper k mod helpers, replies are read back in frame order."""
 
-    def __init__(self, frames: list[FrameRef], shape: tuple[int, int], slots: int = 8) -> None:
-        self._frames, self._shape, self._slots = frames, shape, slots
+    def __init__(self, frames: list[FrameRef], shape: tuple[int, int], slots: int = 8, helpers: int = 2) -> None:
+        self._frames, self._shape = frames, shape
+        helpers = max(1, min(helpers, slots))
+        slots = helpers * max(1, slots // helpers)
         self._shm = shared_memory.SharedMemory(create=True, size=max(slots * shape[0] * shape[1], 1))
         self._ring = np.ndarray((slots, *shape), dtype=np.uint8, buffer=self._shm.buf)
         ctx = mp.get_context("fork")
-        self._conn, child = ctx.Pipe()
-        self._proc = ctx.Process(target=_worker, args=(self._ring, child), daemon=True)
-        self._proc.start()
-        child.close()
-        self._next = 0
-        for slot in range(min(slots, len(frames))):
-            self._request(slot)
+        self._conns, self._procs = [], []
+        for _ in range(helpers):
+            conn, child = ctx.Pipe()
+            proc = ctx.Process(target=_worker, args=(self._ring, child), daemon=True)
+            proc.start()
+            child.close()
+            self._conns.append(conn)
+            self._procs.append(proc)
+        self._slots, self._next, self._done = slots, 0, 0
+        for _ in range(min(slots, len(frames))):
+            self._request()
 
-    def _request(self, slot: int) -> None:
+    def _request(self) -> None:
         if self._next < len(self._frames):
-            self._conn.send_bytes(f"{slot}\t{self._frames[self._next].path}".encode())
+            k = self._next
+            self._conns[k % len(self._conns)].send_bytes(f"{k % self._slots}\t{self._frames[k].path}".encode())
             self._next += 1
 
     def next(self) -> tuple[Array | None, str | None]:
-        while not self._conn.poll(1.0):
-            if not self._proc.is_alive():
-                raise RuntimeError("the image decoding process ended unexpectedly")
-        slot_text, reason = self._conn.recv_bytes().decode("utf-8").split("\t", 1)
-        slot = int(slot_text)
-        image = None if reason else self._ring[slot].copy()
-        self._request(slot)
+        helper = self._done % len(self._conns)
+        conn, proc = self._conns[helper], self._procs[helper]
+        while not conn.poll(1.0):
+            if not proc.is_alive():
+                raise RuntimeError("an image decoding process ended unexpectedly")
+        slot_text, reason = conn.recv_bytes().decode("utf-8").split("\t", 1)
+        image = None if reason else self._ring[int(slot_text)].copy()
+        self._done += 1
+        self._request()
         return image, (reason or None)
 
     def close(self) -> None:
-        with contextlib.suppress(BrokenPipeError, OSError):
-            self._conn.send_bytes(b"")
-        self._proc.join(timeout=5)
-        if self._proc.is_alive():
-            self._proc.terminate()
-            self._proc.join()
-        self._conn.close()
+        for conn in self._conns:
+            with contextlib.suppress(BrokenPipeError, OSError):
+                conn.send_bytes(b"")
+        for proc in self._procs:
+            proc.join(timeout=5)
+            if proc.is_alive():
+                proc.terminate()
+                proc.join()
+        for conn in self._conns:
+            conn.close()
         del self._ring
         self._shm.close()
         self._shm.unlink()
