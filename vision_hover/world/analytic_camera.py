@@ -8,22 +8,123 @@ Two forms, both from the true camera pose (R_WC: camera C -> world W, p_WC [m]):
   ``margin_px`` from the edges), like the image pipeline's border rule; optional random
   dropouts. Ids are always right: this is the idealized sensor.
 - :class:`AnalyticRenderer`: ``render(p_WC, R_WC)`` draws the lens-distorted frame with
-  OpenCV (:func:`vision_hover.perception.synthetic.render_board`, exact disk boundaries, area
-  coverage per pixel) -- a drop-in for the PyBullet camera inside
+  OpenCV (:func:`render_board`) -- a drop-in for the PyBullet camera inside
   :class:`~vision_hover.world.sensors.CameraSensor` when the perception pipeline should run
   but PyBullet rendering is too slow.
+
+:func:`render_board`: each landmark disk's boundary circle is projected exactly through the
+profile's pinhole and lens-distortion model (a dense polygon in the distorted image), filled
+at ``supersample`` x the resolution in a window around it and box-filtered down, so each
+pixel holds its area coverage (``supersample=1`` samples each pixel at its centre, like an
+aliased rasterizer). Pixel convention: OpenCV, centre of the top-left pixel at (0, 0).
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
+import cv2
 import numpy as np
 
 from vision_hover.camera.profile import CameraProfile
-from vision_hover.perception import synthetic as syn
 from vision_hover.perception.types import LandmarkObservation
 from vision_hover.world.scene import LandmarkBoard
 
 Array = np.ndarray
+
+GROUND_LEVEL = 38
+DISK_LEVEL = 255
+_SHIFT = 8  # fixed-point fraction bits for cv2.fillPoly
+
+
+def circle_points_W(center_W: Array, radius: float, n: int = 256) -> Array:
+    """(n, 3) points on a horizontal circle of ``radius`` [m] about ``center_W``."""
+    th = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
+    c = np.asarray(center_W, dtype=float)
+    return np.column_stack([c[0] + radius * np.cos(th), c[1] + radius * np.sin(th), np.full(n, c[2])])
+
+
+def to_camera(points_W: Array, R_WC: Array, p_WC: Array) -> Array:
+    """Camera-frame coordinates (N, 3) of world points (N, 3)."""
+    return (np.asarray(points_W, dtype=float) - np.asarray(p_WC, dtype=float)) @ np.asarray(R_WC, dtype=float)
+
+
+def fill_polygon(image: Array, poly_uv: Array, level: float, supersample: int = 8) -> None:
+    """Blend ``level`` into ``image`` (float32 HxW, in place) over the polygon (M, 2) [px],
+    weighted by each pixel's area coverage (estimated on a supersample x grid)."""
+    h, w = image.shape
+    u0 = max(int(np.floor(poly_uv[:, 0].min())) - 1, 0)
+    v0 = max(int(np.floor(poly_uv[:, 1].min())) - 1, 0)
+    u1 = min(int(np.ceil(poly_uv[:, 0].max())) + 2, w)
+    v1 = min(int(np.ceil(poly_uv[:, 1].max())) + 2, h)
+    if u1 <= u0 or v1 <= v0:
+        return
+    s = supersample
+    fine = np.zeros(((v1 - v0) * s, (u1 - u0) * s), np.uint8)
+    # coarse pixel u covers [u - 0.5, u + 0.5); fine pixel centres sit at (k + 0.5)/s - 0.5
+    f = _shrink_half_pixel(((poly_uv - [u0, v0]) + 0.5) * s - 0.5)
+    cv2.fillPoly(fine, [np.round(f * (1 << _SHIFT)).astype(np.int32)], 255, cv2.LINE_8, _SHIFT)
+    cover = fine.astype(np.float32) / 255.0
+    if s > 1:
+        cover = cv2.resize(cover, (u1 - u0, v1 - v0), interpolation=cv2.INTER_AREA)
+    win = image[v0:v1, u0:u1]
+    win += (level - win) * cover
+
+
+def _shrink_half_pixel(poly: Array) -> Array:
+    """Offset a dense counter- or clockwise polygon inwards so that cv2.fillPoly, which fills
+    every pixel whose centre lies within half a pixel (per axis) of the outline, fills about
+    the pixels whose centres lie inside the original outline."""
+    d = np.roll(poly, -1, axis=0) - np.roll(poly, 1, axis=0)
+    n = np.column_stack([d[:, 1], -d[:, 0]]) / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-12)
+    area2 = np.sum(poly[:, 0] * np.roll(poly[:, 1], -1) - np.roll(poly[:, 0], -1) * poly[:, 1])
+    n *= -np.sign(area2) if area2 != 0 else 1.0  # n points inwards
+    return poly + n * 0.5 * (np.abs(n[:, :1]) + np.abs(n[:, 1:]))
+
+
+@dataclass(frozen=True)
+class ImageDisk:
+    """An extra disk drawn in image space (a spurious bright blob, or a dark occluder):
+    centre (u, v) [distorted px], radius [px], grey level."""
+
+    u: float
+    v: float
+    radius: float
+    level: float
+
+
+def render_board(
+    profile: CameraProfile,
+    board: LandmarkBoard,
+    R_WC: Array,
+    p_WC: Array,
+    *,
+    supersample: int = 8,
+    ground: float = GROUND_LEVEL,
+    disk: float = DISK_LEVEL,
+    extras: tuple[ImageDisk, ...] = (),
+    polygon_vertices: int = 256,
+) -> Array:
+    """A lens-distorted uint8 frame (H, W) of the board's disks on a uniform ground, plus
+    ``extras`` drawn on top in order. Disks not entirely in front of the camera are skipped."""
+    img = np.full((profile.height, profile.width), float(ground), np.float32)
+    for x_W, radius in zip(np.asarray(board.points_W, dtype=float), board.radii, strict=True):
+        r_C = to_camera(circle_points_W(x_W, radius, polygon_vertices), R_WC, p_WC)
+        if np.any(r_C[:, 2] <= 1e-3):
+            continue
+        poly = profile.project(r_C, distort=True)
+        fill_polygon(img, poly, disk, supersample)
+    for e in extras:
+        th = np.linspace(0.0, 2.0 * np.pi, 64, endpoint=False)
+        fill_polygon(
+            img, np.column_stack([e.u + e.radius * np.cos(th), e.v + e.radius * np.sin(th)]), e.level, supersample
+        )
+    return np.clip(np.round(img), 0, 255).astype(np.uint8)
+
+
+def true_centres_px(profile: CameraProfile, board: LandmarkBoard, R_WC: Array, p_WC: Array) -> Array:
+    """Undistorted (pinhole) pixels (N, 2) of the landmark centres: the accuracy truth."""
+    return profile.project(to_camera(board.points_W, R_WC, p_WC), distort=False)
 
 
 class AnalyticCamera:
@@ -45,14 +146,14 @@ class AnalyticCamera:
         self.noise_px, self.margin_px, self.dropout = float(noise_px), float(margin_px), float(dropout)
         self._X = np.asarray(board.points_W, dtype=float)
         self._rings = np.stack(
-            [syn.circle_points_W(x, r, boundary_points) for x, r in zip(self._X, board.radii, strict=True)]
+            [circle_points_W(x, r, boundary_points) for x, r in zip(self._X, board.radii, strict=True)]
         )
 
     def visible(self, p_WC: Array, R_WC: Array) -> Array:
         """(N,) bool: disk i entirely in front of the camera and inside the image."""
         prof, m = self.profile, self.margin_px
         n, k = self._rings.shape[:2]
-        r_C = syn.to_camera(self._rings.reshape(-1, 3), R_WC, p_WC).reshape(n, k, 3)
+        r_C = to_camera(self._rings.reshape(-1, 3), R_WC, p_WC).reshape(n, k, 3)
         front = (r_C[..., 2] > 1e-3).all(axis=1)
         out = np.zeros(n, bool)
         for i in np.flatnonzero(front):
@@ -71,7 +172,7 @@ class AnalyticCamera:
             valid &= self.rng.random(len(valid)) >= self.dropout
         uv = np.full((len(valid), 2), np.nan)
         if valid.any():
-            truth = self.profile.project(syn.to_camera(self._X[valid], R_WC, p_WC), distort=False)
+            truth = self.profile.project(to_camera(self._X[valid], R_WC, p_WC), distort=False)
             uv[valid] = truth + (self.rng.normal(0.0, self.noise_px, truth.shape) if self.noise_px > 0 else 0.0)
         n = int(valid.sum())
         return LandmarkObservation(t, uv, valid, n_blobs=n, n_rejected=0)
@@ -85,4 +186,4 @@ class AnalyticRenderer:
         self.profile, self.board, self.supersample = profile, board, int(supersample)
 
     def render(self, p_WC: Array, R_WC: Array) -> Array:
-        return syn.render_board(self.profile, self.board, R_WC, p_WC, supersample=self.supersample)
+        return render_board(self.profile, self.board, R_WC, p_WC, supersample=self.supersample)
