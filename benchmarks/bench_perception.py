@@ -16,6 +16,8 @@ Sections (per profile, `ci` and `pelican`):
   synthetic aliased / anti-aliased frames and of PyBullet TinyRenderer frames.
 - noise: RMS error against read noise (grey levels), with shot noise and blur.
 - faults: detection rate, wrong ids, flagged frames per fault kind.
+- render modes: render ms/frame and perception ms/frame for full-frame TinyRenderer, ROI
+  rendering, the OpenCV analytic renderer and the image-free analytic camera.
 """
 
 from __future__ import annotations
@@ -222,6 +224,57 @@ def bench_noise(profile, n: int, seed: int) -> dict:
     return out
 
 
+def bench_render_modes(profile, n: int, seed: int) -> dict:
+    """Render ms/frame (wall) and perception ms/frame (CPU) for each camera mode on the same
+    random views: PyBullet TinyRenderer full frame, ROI windows, the OpenCV-drawn analytic
+    renderer, and the analytic camera (no image; its 'perception' is the projection)."""
+    import pybullet as pb
+
+    from vision_hover.world.analytic_camera import AnalyticCamera, AnalyticRenderer
+    from vision_hover.world.renderer import PyBulletCamera
+    from vision_hover.world.roi_render import RoiCamera
+    from vision_hover.world.scene import add_ground, add_landmarks
+
+    client = pb.connect(pb.DIRECT)
+    add_ground(client)
+    add_landmarks(client, BOARD)
+    roi = RoiCamera(client, profile, BOARD)
+    modes = {
+        "tiny full frame": PyBulletCamera(client, profile),
+        "tiny ROI": roi,
+        "analytic renderer (cv2)": AnalyticRenderer(profile, BOARD),
+    }
+    rng = np.random.default_rng(seed)
+    views = [syn.random_view(rng, profile, BOARD) for _ in range(n)]
+    out = {}
+    for name, cam in modes.items():
+        per = LandmarkPerception(profile, BOARD)
+        t_render, t_per, errs = [], [], []
+        for k, (R, p) in enumerate(views):
+            t0 = time.perf_counter()
+            img = cam.render(p, R)
+            t_render.append(time.perf_counter() - t0)
+            per.reset()
+            c0 = time.process_time()
+            obs = per.update(CameraFrame(k / 30, k, img))
+            t_per.append(time.process_time() - c0)
+            errs.append(np.linalg.norm(obs.uv - syn.true_centres_px(profile, BOARD, R, p), axis=1))
+        out[name] = {
+            "render_ms_per_frame": 1e3 * float(np.median(t_render)),
+            "perception_ms_per_frame (cold start)": 1e3 * float(np.median(t_per)),
+            "rms_err_px": float(np.sqrt(np.nanmean(np.concatenate(errs) ** 2))),
+        }
+    pb.disconnect(client)
+    ana = AnalyticCamera(profile, BOARD, np.random.default_rng(seed), noise_px=0.0)
+    t = [_best_time(lambda R=R, p=p: ana.observe(0.0, p, R), repeats=3) for R, p in views]
+    out["analytic camera (no image)"] = {
+        "render_ms_per_frame": 0.0,
+        "perception_ms_per_frame": 1e3 * float(np.median(t)),
+        "rms_err_px": 0.0,
+    }
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="fewer frames (a smoke run)")
@@ -236,6 +289,9 @@ def main() -> None:
         print(f"[{name}] speed ...", flush=True)
         r = {"speed": bench_speed(prof, 2 if q else 6, 6 if q else 15, np.random.default_rng(1))}
         print(json.dumps(r["speed"], indent=1), flush=True)
+        print(f"[{name}] render modes ...", flush=True)
+        r["render_modes"] = bench_render_modes(prof, 3 if q else (10 if name == "pelican" else 30), seed=5)
+        print(json.dumps(r["render_modes"], indent=1), flush=True)
         print(f"[{name}] accuracy ...", flush=True)
         n_pb = (5 if q else 100) if name == "pelican" else (20 if q else 500)
         r["accuracy"] = bench_accuracy(prof, 50 if q else 500, n_pb, seed=2)
