@@ -103,7 +103,9 @@ def build(cfg: SlopeConfig, maneuvers: dict[Mode, Maneuver] | None = None) -> Se
         _, zA, _, _ = gear_A(v, ter, c.x0, c.z0, 0.0)
         if zA <= 0:
             raise ScenarioError("landing.z0 puts gear A below the slope at landing.x0")
-        ctrl = Supervisor(low_level(cfg, v, ter0), LandingPlanner(v, ter0, landing_spec(cfg)))
+        controllers = low_level(cfg, v, ter0)
+        controllers[Mode.LLs] = controllers[Mode.LL]  # landed and slipping: motors off too
+        ctrl = Supervisor(controllers, LandingPlanner(v, ter0, landing_spec(cfg)))
         return Setup(v, ter, ter0, sim, ctrl, x0, maneuvers, ["FF", "TLs", "TL", "LL"])
     x0 = HybridState(Mode.LL, 0.0, np.array([0.0, 0.0, -ter.beta, 0.0, 0.0, 0.0, 0.0, 0.0]))
     if cfg.maneuver == "heuristic":

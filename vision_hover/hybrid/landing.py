@@ -123,6 +123,6 @@ class LandingPlanner:
                                  float(meas.y[2]))
         if mode is Mode.TL:
             return level_down(self.v, self.ter0, self.spec, self.spec.theta0, float(last_F[1]))
-        if mode is Mode.LL:
+        if mode.landed:
             return motors_off(meas.y[6:8].copy())
         return None
