@@ -160,7 +160,9 @@ def _metrics(config: Config, log: Any, ctl: Any, rtf: float) -> tuple[dict[str, 
         "thrust_initially_negative": bool(thrust[0] < 0),
         "gamma_dot_final": float(gdot[-1]),
         "gamma_dot_error_final": float(abs(gdot[-1] - V)),
-        "position_error_peak_after_disturbance_m": float(err[after].max()) if np.any(b_true) else None,
+        "position_error_peak_after_disturbance_m": (
+            float(err[after].max()) if np.any(b_true) and np.any(after) else None
+        ),
         "real_time_factor": rtf,
         "actuation": config.controller.actuation,
         "timing_trigger": config.controller.timing.trigger,
