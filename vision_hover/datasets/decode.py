@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import contextlib
 import multiprocessing as mp
+import signal
 from collections import deque
 from concurrent.futures import Future, ThreadPoolExecutor
 from multiprocessing import shared_memory
@@ -70,6 +71,7 @@ class ThreadDecoder:
 def _worker(ring: Array, conn) -> None:
     """Helper process (forked: ``ring`` is the parent's shared mapping): decode 'slot<TAB>path'
     requests into the ring, reply 'slot<TAB>reason' (empty: decoded), until an empty request."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle; it closes us
     shape = ring.shape[1:]
     while True:
         request = conn.recv_bytes().decode("utf-8")

@@ -101,8 +101,10 @@ def _from_dataset(dataset: Dataset, est: Estimates, source: str) -> EvaluationIn
     if dataset.truth is None or len(dataset.truth) == 0:
         raise DataError(f"{source}: the dataset has no ground truth ({layout.TRUTH_CSV}); estimates cannot be scored")
     mount = dataset.camera.R_BS if dataset.fixed_camera else None
-    return _from_series(source, est, dataset.truth, dataset.imu, dataset.camera.profile.K, dataset.board.points_W,
-                        mount)
+    ev = _from_series(source, est, dataset.truth, dataset.imu, dataset.camera.profile.K, dataset.board.points_W,
+                      mount)
+    ev.notes += [f"dataset item skipped: {m}" for m in dataset.issues.skipped]
+    return ev
 
 
 def _from_run(folder: Path) -> EvaluationInput:
