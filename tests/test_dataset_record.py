@@ -160,3 +160,16 @@ def test_interrupted_recording_reads_back_whole(tmp_path, sig):
     assert np.array_equal(offline.R_WB, online.R_WB[:n]) and np.array_equal(offline.bias_B, online.bias_B[:n])
     m = len(offline.frame_t)
     assert m == len(ds.frames) and np.array_equal(offline.frame_t, online.frame_t[:m])
+
+
+def _tree(root: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+def test_same_seed_same_dataset_bit_for_bit(tmp_path):
+    overrides = ["camera.profile=ci", "duration=0.4"]
+    for name, seed in (("a", 5), ("b", 5), ("c", 6)):
+        record(prepare_scenario("hover", overrides, seed=seed), tmp_path / name, progress=False)
+    a, b, c = (_tree(tmp_path / n) for n in "abc")
+    assert a.keys() == b.keys() and all(a[k] == b[k] for k in a)
+    assert a[layout.IMU_CSV] != c[layout.IMU_CSV]  # another seed, other noise (gyro and accelerometer)
