@@ -77,7 +77,8 @@ def landing_spec(cfg: SlopeConfig) -> LandingSpec:
 def takeoff_spec(cfg: SlopeConfig, obstacle: Obstacle | None) -> TakeoffSpec:
     c, t = cfg.takeoff, cfg.terrain
     margins = Margins(force=c.margin_force, torque=c.margin_torque, contact=c.margin_contact,
-                      angle=c.margin_angle, speed=c.margin_speed, distance=c.margin_distance)
+                      angle=c.margin_angle, speed=c.margin_speed, distance=c.margin_distance,
+                      actuator=c.margin_actuator)
     return TakeoffSpec(mu0=t.mu0, mu_lo=t.mu_lo, mu_hi=t.mu_hi, margins=margins,
                        hover_offset=(c.hover_dx, c.hover_dz), getaway=c.getaway,
                        tilt_at_slip=c.tilt_at_slip, rate_at_liftoff=c.rate_at_liftoff,

@@ -178,11 +178,19 @@ def solve_ocp(p: OcpProblem, n_nodes: int = 16, maxiter: int = 300) -> OcpSoluti
     constraints = [{"type": "eq", "fun": eq, "jac": eq_jac}, {"type": "ineq", "fun": ineq, "jac": ineq_jac}]
     opts = {"maxiter": maxiter, "ftol": 1e-9}
     scale = 1.0 / max(1.0, cost(z0))
-    fixed = [*bounds[:-1], (p.tf_guess, p.tf_guess)]
     with single_threaded_blas():
-        # phase 1: a feasible point at the guessed duration (the cost only regularises)
-        feas = minimize(lambda z: 1e-2 * scale * cost(z), z0, jac=lambda z: 1e-2 * scale * cost_grad(z),
-                        method="SLSQP", bounds=fixed, constraints=constraints, options=opts)
+        # phase 1: a feasible point at the guessed duration (the cost only regularises);
+        # longer durations are tried when the guess is too short to be feasible
+        for stretch in (1.0, 1.5, 2.25):
+            tf_try = min(p.tf_guess * stretch, p.tf_bounds[1])
+            z_try = z0.copy()
+            z_try[-1] = tf_try
+            feas = minimize(lambda z: 1e-2 * scale * cost(z), z_try,
+                            jac=lambda z: 1e-2 * scale * cost_grad(z), method="SLSQP",
+                            bounds=[*bounds[:-1], (tf_try, tf_try)], constraints=constraints,
+                            options=opts)
+            if feas.success:
+                break
         # phase 2: free t_f, full cost, from the feasible point; keep phase 1 if it fails
         full = minimize(lambda z: scale * cost(z), feas.x, jac=lambda z: scale * cost_grad(z),
                         method="SLSQP", bounds=bounds, constraints=constraints, options=opts)

@@ -98,6 +98,7 @@ class TakeoffConfig(ConfigModel):
     margin_angle: float = Field(0.05, gt=0, description="rad")
     margin_speed: float = Field(0.05, gt=0, description="m/s")
     margin_distance: float = Field(0.05, gt=0, description="m")
+    margin_actuator: float = Field(0.0, ge=0, description="N below F_max (TL, TLs)")
     getaway: float = Field(0.3, ge=0, description="m slid up-slope before lift-off")
     tilt_at_slip: float = Field(0.3, gt=0, lt=HALF_PI, description="rad")
     rate_at_liftoff: float = Field(0.5, gt=0, description="rad/s")

@@ -57,6 +57,7 @@ class Margins:
     angle: float = 0.05      # rad
     speed: float = 0.05      # m/s
     distance: float = 0.05   # m
+    actuator: float = 0.0    # N kept below F_max in TL and TLs (room for feedback)
 
 
 @dataclass(frozen=True)
@@ -81,6 +82,13 @@ def _ramp(t: Array, t_ramp: float = 0.5) -> Array:
     """Margin weights min(1, (t / t_ramp)^2): a maneuver starts on a guard and leaves it
     with bounded acceleration, so a margin can only be asked for after a while."""
     return np.minimum(1.0, (t / t_ramp) ** 2)[:, None]
+
+
+def _u_bounds(v: Vehicle, m: Margins) -> tuple[Array, Array]:
+    """Motor force bounds of the maneuvers: [F_min, F_max - eps]. No margin above F_min:
+    pivoting on A with the slip margin for mu_L needs motor 2 at F_min at the start of TL
+    (with the Section 5.4 parameters), so the feedback saturates there briefly."""
+    return np.full(2, v.F_min), np.full(2, v.F_max - m.actuator)
 
 
 def _to_maneuver(sol: OcpSolution, mode: Mode, target: Mode, f) -> Maneuver:
@@ -141,7 +149,7 @@ def plan_tl(v: Vehicle, ter: Terrain, spec: TakeoffSpec, u0: Array) -> tuple[Man
                          X[:, 0] + b - spec.tilt_at_slip], axis=1)
 
     x0 = np.array([-b, 0.0])
-    prob = OcpProblem(f, x0, np.full(2, v.F_min), np.full(2, v.F_max), path, terminal, (0.1, 6.0),
+    prob = OcpProblem(f, x0, *_u_bounds(v, m), path, terminal, (0.1, 6.0),
                       np.array([x0, [0.5 - b, 0.0]]), np.array([u0, [4.0, 4.0]]), 1.0,
                       w_u=spec.w_u)
     sol = solve_ocp(prob, spec.n_nodes)
@@ -169,7 +177,7 @@ def plan_tls(v: Vehicle, ter: Terrain, spec: TakeoffSpec, x0: Array, u0: Array
                          X[:, 3] * (spec.rate_at_liftoff - X[:, 3])], axis=1)
 
     guess_x = np.array([x0, np.asarray(x0) + np.array([0.2, 0.0, 0.4, 0.0])])
-    prob = OcpProblem(f, np.asarray(x0, float), np.full(2, v.F_min), np.full(2, v.F_max), path,
+    prob = OcpProblem(f, np.asarray(x0, float), *_u_bounds(v, m), path,
                       terminal, (0.1, 6.0), guess_x, np.array([u0, u0 * 1.3]), 1.0, w_u=spec.w_u,
                       fix_u0=np.asarray(u0, float))
     sol = solve_ocp(prob, spec.n_nodes)
