@@ -135,7 +135,7 @@ def _wait_for_frames(root: Path, n: int, proc: subprocess.Popen, timeout: float 
     raise AssertionError("recorder wrote no frames")
 
 
-@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT])
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT, signal.SIGTERM])
 def test_interrupted_recording_reads_back_whole(tmp_path, sig):
     root = tmp_path / "ds"
     proc = subprocess.Popen(_cli("record", "hover", "--set", "camera.profile=ci", "--set", "duration=60",
