@@ -222,3 +222,21 @@ def test_landmark_count_mismatch_in_prediction_is_a_shape_error():
     per = LandmarkPerception(prof, LandmarkBoard(BOARD.points_W, BOARD.radii))
     with pytest.raises(ValueError, match=r"shape \(4, 2\)"):
         per.update(_frame(np.zeros((prof.height, prof.width), np.uint8)), np.zeros((3, 2)))
+
+
+def test_the_windowed_fast_path_gives_the_full_frame_centroids(profile):
+    """Same frames and predictions: windows around the predictions and the whole frame agree
+    to 0.01 px (the fast path starts its bias iteration from the previous frame's offsets)."""
+    rng = np.random.default_rng(10)
+    R0, p = syn.random_view(rng, profile, BOARD, range_m=(6.0, 10.0), max_tilt_deg=30)
+    fast = LandmarkPerception(profile, BOARD)
+    slow = LandmarkPerception(profile, BOARD, PerceptionConfig(fast_path=False))
+    for k in range(6):
+        R = R0 @ Rz(0.01 * k) @ Rx(0.004 * k)
+        frame = _frame(syn.render_board(profile, BOARD, R, p, supersample=2), k)
+        pred = None if k == 0 else syn.true_centres_px(profile, BOARD, R, p) + 0.5
+        a, b = fast.update(frame, pred), slow.update(frame, pred)
+        assert a.full_set and b.full_set
+        if k > 0:
+            assert fast.last_path == "windows" and slow.last_path == "full frame"
+        np.testing.assert_allclose(a.uv, b.uv, atol=0.01)

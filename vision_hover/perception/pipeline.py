@@ -44,7 +44,8 @@ class PerceptionConfig:
     a neighbour within 2 px;
     gate_fraction: tracking gate as a fraction of the image width; window_fraction: margin of
     the fast path's window around each predicted blob (fraction of the width; a blob not found
-    inside falls back to the whole frame); track_without_prediction:
+    inside falls back to the whole frame); fast_path: use those windows at all (False: always
+    the whole frame); track_without_prediction:
     use the previous frame's pixels when no prediction is given; correct_bias: apply the
     perspective/lens bias correction; max_candidates: blobs searched at cold start.
     """
@@ -61,6 +62,7 @@ class PerceptionConfig:
     gate_fraction: float = 0.04
     window_fraction: float = 0.015
     track_without_prediction: bool = True
+    fast_path: bool = True
     correct_bias: bool = True
     max_candidates: int = 10
     tolerances: IdTolerances = field(default_factory=IdTolerances)
@@ -152,7 +154,7 @@ class LandmarkPerception:
             self.last_blobs, self.last_path = [], "no contrast"
             return self._finish(frame, pred, REJECT, [], np.zeros(n, bool), 0)
         thr = ground + max(cfg.min_contrast, cfg.threshold_fraction * (peak - ground))
-        if pred is not None and np.isfinite(pred).all() and np.isfinite(self._area).all():
+        if cfg.fast_path and pred is not None and np.isfinite(pred).all() and np.isfinite(self._area).all():
             fast = self._windowed(frame, image, thr, ground, pred)
             if fast is not None:
                 return fast
