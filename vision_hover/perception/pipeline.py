@@ -196,6 +196,8 @@ class LandmarkPerception:
     def _full_frame(
         self, frame: CameraFrame, image: Array, thr: float, bg: float, pred: Array | None
     ) -> LandmarkObservation:
+        """Every blob of the frame: gating to the prediction and verification, else the cold-start
+        search, else a partial set of individually checked tracked landmarks."""
         cfg, prof = self.config, self.profile
         n = self.n_landmarks
         max_area = cfg.max_area_fraction * prof.width * prof.height
