@@ -47,7 +47,7 @@ class IdTolerances:
     metric: float = 0.03
     metric_px: float = 4.0
     area_log: float = 0.04
-    area_px: float = 0.8
+    area_px: float = 1.0
     cov: float = 0.05
     cov_px: float = 1.2
     partial_factor: float = 1.5
