@@ -20,14 +20,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 from tqdm import tqdm
 
 from vision_hover.camera.gimbal import R_BC
 from vision_hover.datasets.decode import make_decoder
 from vision_hover.datasets.estimates import EstimatesWriter
 from vision_hover.datasets.reader import Dataset
-from vision_hover.episode.vision import build_onboard_pipeline
+from vision_hover.episode.vision import build_onboard_pipeline, initial_observer_attitude
 from vision_hover.episode.vision_config import VisionScenario
 from vision_hover.errors import DataError, ScenarioError
 from vision_hover.estimation.attitude_observer import AttitudeEstimate
@@ -60,12 +59,6 @@ def estimator_settings(dataset: Dataset) -> VisionScenario:
         return validate(VisionScenario, raw)
     except ScenarioError as exc:
         raise DataError(f"{dataset.root / 'scenario.yaml'}: {exc}") from exc
-
-
-def initial_attitude(config: VisionScenario) -> Array:
-    """R_hat(0) of the episode: R(0) exp(observer_attitude_error) (as :mod:`vision_hover.episode.vision`)."""
-    R0 = Rotation.from_euler("xyz", config.initial.attitude_rpy_deg, degrees=True).as_matrix()
-    return R0 @ Rotation.from_rotvec(np.deg2rad(config.initial.observer_attitude_error_deg)).as_matrix()
 
 
 def body_offset(dataset: Dataset) -> Array | None:
@@ -114,7 +107,7 @@ def replay(dataset: Dataset, out_dir: Path, progress: bool = True, parallel: boo
     ``parallel``: decode images in a helper process ahead of the filter."""
     config = estimator_settings(dataset)
     R_BBp = body_offset(dataset)
-    R0 = initial_attitude(config) if dataset.scenario is not None else np.eye(3)
+    R0 = initial_observer_attitude(config) if dataset.scenario is not None else np.eye(3)
     pipeline = build_onboard_pipeline(config, dataset.camera.profile, dataset.board,
                                       R0 if R_BBp is None else R0 @ R_BBp)
     angles = _Angles(dataset)

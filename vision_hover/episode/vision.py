@@ -69,6 +69,17 @@ def aim_gimbal(p_W: Array, R_WB: Array) -> tuple[float, float]:
     return alpha, beta
 
 
+def initial_attitude(config: VisionScenario) -> Array:
+    """R(0) of the vehicle, from ``initial.attitude_rpy_deg`` (extrinsic x-y-z, degrees)."""
+    return Rotation.from_euler("xyz", config.initial.attitude_rpy_deg, degrees=True).as_matrix()
+
+
+def initial_observer_attitude(config: VisionScenario) -> Array:
+    """R_hat(0) of the observer: R(0) exp(S(initial.observer_attitude_error_deg))."""
+    error = Rotation.from_rotvec(np.deg2rad(config.initial.observer_attitude_error_deg)).as_matrix()
+    return initial_attitude(config) @ error
+
+
 def build_onboard_pipeline(
     config: VisionScenario, profile: CameraProfile, board: LandmarkBoard, R0_WB: Array | None = None
 ) -> OnboardPipeline:
@@ -98,7 +109,7 @@ class _System:
         self.config = c
         self.profile = load_profile(c.camera.profile)
         self.board = landmark_board(c)
-        R0 = Rotation.from_euler("xyz", c.initial.attitude_rpy_deg, degrees=True).as_matrix()
+        R0 = initial_attitude(c)
         p0 = np.asarray(c.initial.position, dtype=float)
         alpha0, beta0 = aim_gimbal(p0, R0) if c.initial.aim_camera else c.initial.gimbal
         params = RigidBodyParams(c.vehicle.mass, np.diag(c.vehicle.inertia), c.vehicle.gravity)
@@ -118,8 +129,7 @@ class _System:
         self.gyro = RateGyro(g.bias, g.noise_sigma, rng_for(seed, "gyro"))
         self.altimeter = Altimeter(c.sensors.altimeter.noise_sigma, rng_for(seed, "altimeter"))
         self.encoders = GimbalEncoders(c.gimbal.encoder_resolution)
-        R_hat0 = R0 @ Rotation.from_rotvec(np.deg2rad(c.initial.observer_attitude_error_deg)).as_matrix()
-        self.onboard = build_onboard_pipeline(c, self.profile, self.board, R_hat0)
+        self.onboard = build_onboard_pipeline(c, self.profile, self.board, initial_observer_attitude(c))
         self.estimator, self.perception = self.onboard.estimator, self.onboard.perception
         k = c.control
         self.controller = VisionController(

@@ -10,7 +10,6 @@ from __future__ import annotations
 import numpy as np
 from filterpy.common import Q_discrete_white_noise
 from filterpy.kalman import KalmanFilter
-from scipy.linalg import block_diag
 
 Array = np.ndarray
 
@@ -28,6 +27,7 @@ class ConstantVelocityKF:
         kf.R = np.eye(n) * meas_sigma**2
         self.kf = kf
         self._t: float | None = None
+        self._cache: dict[float, tuple[Array, Array]] = {}
 
     def update(self, t: float, z: Array) -> tuple[Array, Array]:
         """Fuse measurement z (n,) taken at t; returns (value, rate) estimates, each (n,)."""
@@ -36,15 +36,23 @@ class ConstantVelocityKF:
         if self._t is None:
             kf.x = np.zeros((2 * self.n, 1))
             kf.x[0::2] = z
-            kf.P = block_diag(*[np.diag([kf.R[i, i], 1.0]) for i in range(self.n)])
+            kf.P = np.diag(np.column_stack([np.diag(kf.R), np.ones(self.n)]).ravel())
         else:
-            dt = max(float(t - self._t), 1e-9)
-            kf.F = block_diag(*[np.array([[1.0, dt], [0.0, 1.0]])] * self.n)
-            kf.Q = block_diag(*[Q_discrete_white_noise(2, dt=dt, var=self.accel_var)] * self.n)
+            kf.F, kf.Q = self._transition(max(float(t - self._t), 1e-9))
             kf.predict()
             kf.update(z)
         self._t = float(t)
         return self.value, self.rate
+
+    def _transition(self, dt: float) -> tuple[Array, Array]:
+        """F and Q for a step of dt, cached: sensors repeat the same few intervals."""
+        key = round(dt, 12)
+        if key not in self._cache:
+            eye = np.eye(self.n)
+            F = np.kron(eye, np.array([[1.0, dt], [0.0, 1.0]]))
+            Q = np.kron(eye, Q_discrete_white_noise(2, dt=dt, var=self.accel_var))
+            self._cache = {key: (F, Q)} if len(self._cache) > 64 else {**self._cache, key: (F, Q)}
+        return self._cache[key]
 
     @property
     def value(self) -> Array:
