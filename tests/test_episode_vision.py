@@ -61,3 +61,52 @@ def test_same_seed_gives_the_same_log_bit_for_bit(tmp_path):
     for name in a.names():
         assert np.array_equal(a.get(name)[1], b.get(name)[1], equal_nan=True), name
     assert not np.array_equal(a.get("meas.gyro_B")[1], c.get("meas.gyro_B")[1])
+
+
+def test_gyro_fusion_beats_the_per_frame_image_baselines(hover_run):
+    """The observer against the per-frame PnP (IPPE + LM, ambiguity resolved by the previous frame)
+    and the unfiltered Lemma 24 attitude over the same second half."""
+    m = json.loads((hover_run / "metrics.json").read_text())
+    pnp, image_only = m["baselines"]["pnp"], m["baselines"]["image_only"]
+    assert pnp["frames"] > 1000 and image_only["frames"] > 1000
+    assert pnp["attitude_error_rms_deg"] < 2.0  # a wrong branch of the planar ambiguity costs tens of degrees
+    assert m["attitude_error_rms_deg"] < image_only["attitude_error_rms_deg"]
+    assert m["attitude_error_rms_deg"] < pnp["attitude_error_rms_deg"]
+
+
+def test_roi_rendering_gives_the_full_frame_centroids(tmp_path):
+    """camera.renderer = roi renders only windows around the landmarks: the same observations,
+    frame after frame of a closed-loop run (noise-free images, so that the sensor noise drawn over
+    the ground outside the windows does not move the perception's background estimate)."""
+    logs = {}
+    for renderer in ("tiny", "roi"):
+        out = tmp_path / renderer
+        args = ["run", "hover", "--set", "camera.profile=ci", "--set", "duration=1.0",
+                "--set", f"camera.renderer={renderer}", "--set", "camera.noise.read_sigma=0",
+                "--out", str(out), "--no-progress"]
+        assert main(args) == 0
+        logs[renderer] = SignalLog.load(out / "log.npz")
+    uv_full, uv_roi = logs["tiny"].get("meas.uv")[1], logs["roi"].get("meas.uv")[1]
+    assert np.all(np.isfinite(uv_full))
+    assert np.max(np.abs(uv_full - uv_roi)) < 0.01
+
+
+def test_analytic_camera_hovers_at_the_pelican_profile_and_video_needs_images(tmp_path, capsys):
+    out = tmp_path / "analytic"
+    args = ["run", "hover", "--set", "camera.renderer=analytic", "--out", str(out), "--no-progress"]
+    assert main(args) == 0
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["position_error_final_m"] < 0.2 and m["attitude_error_rms_deg"] < 0.5
+    assert main([*args[:-3], "--video", "--out", str(tmp_path / "v"), "--no-progress"]) == 2
+    assert "--video needs images" in capsys.readouterr().err
+
+
+def test_video_option_writes_the_camera_view(tmp_path):
+    out = tmp_path / "video"
+    args = ["run", "hover", "--set", "camera.profile=ci", "--set", "duration=1.0", "--video", "--out", str(out)]
+    assert main([*args, "--no-progress"]) == 0
+    import imageio.v2 as imageio
+
+    reader = imageio.get_reader(str(out / "camera.mp4"))
+    frames = sum(1 for _ in reader)
+    assert frames == 31  # 30 Hz over [0, 1] s, both ends

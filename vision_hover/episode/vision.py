@@ -23,16 +23,20 @@ from vision_hover.control.vision_controller import VisionController
 from vision_hover.episode.base import EpisodeResult
 from vision_hover.episode.schedule import RateSchedule
 from vision_hover.episode.signal_log import SignalLog
+from vision_hover.episode.video import VideoSink
 from vision_hover.episode.vision_config import VisionScenario
+from vision_hover.errors import ScenarioError
 from vision_hover.estimation.attitude_observer import AttitudeEstimate, AttitudeObserver
 from vision_hover.estimation.onboard import OnboardEstimator
 from vision_hover.estimation.onboard_pipeline import FrameOutput, OnboardPipeline
 from vision_hover.estimation.rate_filters import ConstantVelocityKF
 from vision_hover.perception.types import CameraFrame
+from vision_hover.world.analytic_camera import AnalyticCamera, AnalyticRenderer
 from vision_hover.world.pybullet_plant import GimbalSpec, PyBulletPlant
 from vision_hover.world.randomness import rng_for
 from vision_hover.world.renderer import PyBulletCamera, load_egl
 from vision_hover.world.rigid_body import RigidBodyParams, RigidBodyState
+from vision_hover.world.roi_render import RoiCamera
 from vision_hover.world.scene import LandmarkBoard, add_ground, add_landmarks
 from vision_hover.world.sensors import (
     Altimeter,
@@ -101,6 +105,17 @@ def build_onboard_pipeline(
     return OnboardPipeline(LandmarkPerception(profile, board), estimator)
 
 
+def make_renderer(kind: str, client: int, profile: CameraProfile, board: LandmarkBoard) -> Any:
+    """The image source of ``camera.renderer`` (anything with ``render(p_WC, R_WC) -> image``)."""
+    if kind == "opencv":
+        return AnalyticRenderer(profile, board)
+    if kind == "roi":
+        return RoiCamera(client, profile, board)
+    if kind == "egl":
+        load_egl(client)
+    return PyBulletCamera(client, profile, kind)
+
+
 class _System:
     """Everything one episode wires together."""
 
@@ -117,14 +132,20 @@ class _System:
         self.plant = PyBulletPlant(params, initial, c.physics_hz, GimbalSpec(c.gimbal.max_rate, alpha0, beta0))
         add_ground(self.plant.client)
         add_landmarks(self.plant.client, self.board)
-        if c.camera.renderer == "egl":
-            load_egl(self.plant.client)
-        camera = PyBulletCamera(self.plant.client, self.profile, c.camera.renderer)
-        n = c.camera.noise
         seed = c.seed
-        self.camera = CameraSensor(
-            camera, ImageNoise(n.read_sigma, n.shot_gain, n.blur_sigma, n.exposure), rng_for(seed, "camera")
-        )
+        self.analytic_camera = None
+        self.camera = None
+        if c.camera.renderer == "analytic":
+            self.analytic_camera = AnalyticCamera(
+                self.profile, self.board, rng_for(seed, "camera"), noise_px=c.camera.analytic_noise_px
+            )
+        else:
+            n = c.camera.noise
+            self.camera = CameraSensor(
+                make_renderer(c.camera.renderer, self.plant.client, self.profile, self.board),
+                ImageNoise(n.read_sigma, n.shot_gain, n.blur_sigma, n.exposure),
+                rng_for(seed, "camera"),
+            )
         g = c.sensors.gyro
         self.gyro = RateGyro(g.bias, g.noise_sigma, rng_for(seed, "gyro"))
         self.altimeter = Altimeter(c.sensors.altimeter.noise_sigma, rng_for(seed, "altimeter"))
@@ -198,12 +219,16 @@ def run_vision_episode(
             if cam_s.due(t):
                 enc = sys_.encoders.sample(t, alpha, beta)
                 p_WC, R_WC = plant.camera_pose()
-                r0 = time.perf_counter()
-                frame = sys_.camera.capture(t, p_WC, R_WC)
-                r1 = time.perf_counter()
-                out = onboard.on_frame(frame, enc)
-                render_s += r1 - r0
-                perception_s += time.perf_counter() - r1
+                log.record("truth.R_WB_frame", t, truth.R_WB.reshape(-1))
+                if sys_.analytic_camera is not None:
+                    out = onboard.on_observation(sys_.analytic_camera.observe(t, p_WC, R_WC), enc)
+                else:
+                    r0 = time.perf_counter()
+                    frame = sys_.camera.capture(t, p_WC, R_WC)
+                    render_s += time.perf_counter() - r0
+                    out = onboard.on_frame(frame, enc)
+                    _notify(sinks, "on_frame", frame, enc, out)
+                perception_s += onboard.last_perception_s
                 n_frames += 1
                 obs, result = out.observation, out.result
                 log.record("meas.uv", t, obs.uv.reshape(-1))
@@ -217,7 +242,6 @@ def run_vision_episode(
                     log.record("est.y_bar_px", t, result.image.y_bar_px)
                     log.record("est.pos_over_height", t, result.image.pos_over_height)
                     log.record("est.vel_over_height", t, result.image.vel_over_height)
-                _notify(sinks, "on_frame", frame, enc, out)
             if gyro_s.due(t):
                 g = sys_.gyro.sample(t, truth.omega_B)
                 enc = sys_.encoders.sample(t, alpha, beta)
@@ -273,7 +297,16 @@ class VisionEpisode:
         from vision_hover.episode.vision_metrics import summarize, vision_metrics
         from vision_hover.episode.vision_plots import plot_vision_run
 
-        log, timing = run_vision_episode(config, progress)
+        sinks = []
+        if options.get("video"):
+            if config.camera.renderer == "analytic":
+                raise ScenarioError("--video needs images: camera.renderer = 'analytic' renders none")
+            sinks.append(VideoSink(out_dir / "camera.mp4", load_profile(config.camera.profile)))
+        try:
+            log, timing = run_vision_episode(config, progress, sinks)
+        finally:
+            for sink in sinks:
+                sink.close()
         metrics = vision_metrics(log, config, timing)
         figures = plot_vision_run(log, config, out_dir)
         return EpisodeResult(metrics, log, summarize(metrics), figures)

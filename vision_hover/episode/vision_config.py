@@ -80,7 +80,13 @@ class ImageNoiseConfig(ConfigModel):
 class CameraConfig(ConfigModel):
     profile: str = Field("pelican", description="built-in profile name (camera/) or a profile YAML file")
     rate_hz: float | None = Field(None, gt=0, description="frame rate; default: the profile's")
-    renderer: Literal["tiny", "egl"] = "tiny"
+    renderer: Literal["tiny", "egl", "roi", "opencv", "analytic"] = Field(
+        "tiny",
+        description="tiny: full-frame PyBullet TinyRenderer; egl: PyBullet EGL; roi: TinyRenderer windows around "
+        "the landmarks only (same centroids, much faster); opencv: exact disk images drawn by OpenCV; analytic: "
+        "no image, exact projections of the landmark centres plus analytic_noise_px",
+    )
+    analytic_noise_px: float = Field(0.1, ge=0, description="pixel noise of the analytic camera, px")
     noise: ImageNoiseConfig = ImageNoiseConfig()
 
     @field_validator("profile")

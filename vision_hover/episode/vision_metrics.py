@@ -53,6 +53,55 @@ def landmark_id_metrics(log: SignalLog, swap_px: float = 3.0) -> dict[str, Any]:
     }
 
 
+def _error_stats(t: Array, err_deg: Array) -> dict[str, Any]:
+    """RMS / median / max of an attitude error over the whole run and its second half."""
+    if len(err_deg) == 0:
+        return {"frames": 0}
+    half = t >= t[-1] / 2
+    return {
+        "frames": len(err_deg),
+        "attitude_error_rms_deg": float(np.sqrt(np.mean(err_deg[half] ** 2))),
+        "attitude_error_median_deg": float(np.median(err_deg[half])),
+        "attitude_error_max_deg": float(err_deg[half].max()),
+        "attitude_error_rms_deg_whole_run": float(np.sqrt(np.mean(err_deg**2))),
+    }
+
+
+def image_baselines(log: SignalLog, config: VisionScenario) -> dict[str, Any]:
+    """What the image alone says, frame by frame, against truth at the frame times (second half,
+    like ``attitude_error_rms_deg``): per-frame PnP (IPPE, the ambiguity resolved by the previous
+    frame's solution) and the unfiltered Lemma 24 attitude R_m. The gap to the observer is what
+    fusing the gyros buys."""
+    from vision_hover.camera.gimbal import R_BC
+    from vision_hover.camera.profile import load_profile
+    from vision_hover.episode.vision import landmark_board
+    from vision_hover.estimation.pnp_baseline import pnp_camera_attitude
+
+    K = load_profile(config.camera.profile).K
+    X = landmark_board(config).points_W
+    t, uv = log.get("meas.uv")
+    _, enc = log.get("meas.encoders")
+    _, R_true = log.get("truth.R_WB_frame")
+    R_true = R_true.reshape(-1, 3, 3)
+    prior, times, errs = None, [], []
+    for k in range(len(t)):
+        R_WC = pnp_camera_attitude(uv[k].reshape(-1, 2), K, X, prior)
+        if R_WC is None:
+            continue
+        prior = R_WC
+        times.append(t[k])
+        errs.append(np.rad2deg(angle_between(R_WC @ R_BC(*enc[k]).T, R_true[k])))
+    out = {"pnp": _error_stats(np.asarray(times), np.asarray(errs))}
+    if "meas.R_WB_image" in log:
+        from vision_hover.geometry.rotations import project_to_so3
+
+        ti, R_img = log.get("meas.R_WB_image")
+        idx = np.searchsorted(t, ti)
+        R_img = np.array([project_to_so3(R.reshape(3, 3)) for R in R_img])
+        out["image_only"] = _error_stats(ti, np.rad2deg(angle_between(R_img, R_true[idx])))
+    return out
+
+
 def vision_metrics(log: SignalLog, config: VisionScenario, timing: dict[str, Any]) -> dict[str, Any]:
     """The metrics.json figures of a vision episode (docs/outputs.md)."""
     t, p = log.get("truth.p_W")
@@ -81,6 +130,7 @@ def vision_metrics(log: SignalLog, config: VisionScenario, timing: dict[str, Any
         profile_c = np.array([_principal_point(config)])
         metrics["centroid_image_error_final_px"] = float(np.linalg.norm(y_bar[-1] - profile_c))
     metrics.update(landmark_id_metrics(log))
+    metrics["baselines"] = image_baselines(log, config)
     metrics.update({k: timing[k] for k in ("real_time_factor", "render_ms_per_frame", "perception_ms_per_frame",
                                             "render_share_of_wall")})
     metrics["converged"] = bool(pos_err[-1] < radius and metrics["attitude_error_rms_deg"] < 1.0)
@@ -93,6 +143,11 @@ def _principal_point(config: VisionScenario) -> tuple[float, float]:
 
     p = load_profile(config.camera.profile)
     return p.cx, p.cy
+
+
+def _baseline(m: dict[str, Any], name: str) -> str:
+    value = m.get("baselines", {}).get(name, {}).get("attitude_error_rms_deg")
+    return "n/a" if value is None else f"{value:.3f}"
 
 
 def summarize(m: dict[str, Any]) -> list[str]:
@@ -108,6 +163,8 @@ def summarize(m: dict[str, Any]) -> list[str]:
         f"max {f('attitude_error_max_deg', '.3f')} deg; final bias error {f('bias_error_final_rad_s', '.4f')} rad/s",
         f"centroid image error (final): {f('centroid_image_error_final_px', '.2f')} px; landmarks visible in "
         f"{100 * m.get('landmarks_visible_fraction', 0):.1f} % of frames; swapped ids: {m.get('swapped_ids')}",
+        f"per-frame PnP baseline (2nd half): RMS {_baseline(m, 'pnp')} deg; image-only (Lemma 24): RMS "
+        f"{_baseline(m, 'image_only')} deg",
         f"real-time factor {f('real_time_factor', '.2f')} (render {f('render_ms_per_frame', '.1f')} ms/frame, "
         f"perception {f('perception_ms_per_frame', '.2f')} ms/frame); converged: {m.get('converged')}",
     ]

@@ -7,6 +7,7 @@ camera frame, gyro (:data:`EVENT_ORDER`) and a replay must keep it.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from typing import Any
 
@@ -41,6 +42,7 @@ class OnboardPipeline:
         self.perception = perception
         self.estimator = estimator
         self._last_R_WC_hat: Array | None = None
+        self.last_perception_s = 0.0
 
     def on_altimeter(self, sample: AltimeterSample) -> tuple[float, float]:
         """Height above the landmark plane and its rate [m, m/s]."""
@@ -56,8 +58,22 @@ class OnboardPipeline:
             R_WC_hat = est.attitude.R_WB @ R_BC(encoders.alpha, encoders.beta)
             if self._last_R_WC_hat is not None:
                 prediction = self.perception.predict(R_WC_hat.T @ self._last_R_WC_hat)
+        t0 = time.perf_counter()
         obs = self.perception.update(frame, prediction)
-        result = est.update_frame(obs, encoders)
+        self.last_perception_s = time.perf_counter() - t0
+        return self._fuse(obs, encoders, prediction, R_WC_hat)
+
+    def on_observation(self, obs: LandmarkObservation, encoders: EncoderSample) -> FrameOutput:
+        """Fuse an observation that needs no perception (the analytic camera)."""
+        est = self.estimator
+        R_WC_hat = None if est.attitude is None else est.attitude.R_WB @ R_BC(encoders.alpha, encoders.beta)
+        self.last_perception_s = 0.0
+        return self._fuse(obs, encoders, None, R_WC_hat)
+
+    def _fuse(
+        self, obs: LandmarkObservation, encoders: EncoderSample, prediction: Array | None, R_WC_hat: Array | None
+    ) -> FrameOutput:
+        result = self.estimator.update_frame(obs, encoders)
         self._last_R_WC_hat = R_WC_hat
         return FrameOutput(obs, result, prediction)
 

@@ -2,7 +2,8 @@
 coplanar landmarks by ``cv2.solvePnP`` with IPPE (infinitesimal plane-based pose estimation).
 
 IPPE returns the two poses a planar target admits (the two-fold ambiguity; both reproject
-nearly equally well for a small or distant board). We keep the one nearest a prior attitude
+nearly equally well for a small or distant board); each is then refined by Levenberg-Marquardt
+(``cv2.solvePnPRefineLM``). We keep the one nearest a prior attitude
 when one is given (e.g. the previous frame's solution), else the one with the smaller
 reprojection error; candidates that put the camera below the landmark plane (z_W < 0) are
 dropped. No gyro, no filtering: this is what the image alone says, frame by frame.
@@ -27,16 +28,20 @@ def pnp_candidates(uv_undistorted: Array, K: Array, X_W: Array) -> list[tuple[Ar
     uv = np.ascontiguousarray(np.asarray(uv_undistorted, dtype=np.float64).reshape(-1, 1, 2))
     X = np.ascontiguousarray(np.asarray(X_W, dtype=np.float64).reshape(-1, 1, 3))
     try:
-        n, rvecs, tvecs, errs = cv2.solvePnPGeneric(X, uv, np.asarray(K, dtype=np.float64), None,
+        n, rvecs, tvecs, _ = cv2.solvePnPGeneric(X, uv, np.asarray(K, dtype=np.float64), None,
                                                      flags=cv2.SOLVEPNP_IPPE)
     except cv2.error:
         return []
     out = []
+    Kf = np.asarray(K, dtype=np.float64)
     for k in range(int(n)):
-        R_CW = cv2.Rodrigues(rvecs[k])[0]
-        R_WC = R_CW.T
-        p_WC = -R_WC @ tvecs[k].reshape(3)
-        out.append((R_WC, p_WC, float(np.ravel(errs)[k]) if errs is not None else float("nan")))
+        # IPPE's closed form is not the reprojection optimum (0.3-0.5 px left at 0.1 px noise, degrees
+        # of attitude error): polish each candidate by Levenberg-Marquardt.
+        rvec, tvec = cv2.solvePnPRefineLM(X, uv, Kf, None, rvecs[k].copy(), tvecs[k].copy())
+        proj = cv2.projectPoints(X, rvec, tvec, Kf, None)[0].reshape(-1, 2)
+        rms = float(np.sqrt(np.mean(np.sum((proj - uv.reshape(-1, 2)) ** 2, axis=1))))
+        R_WC = cv2.Rodrigues(rvec)[0].T
+        out.append((R_WC, -R_WC @ tvec.reshape(3), rms))
     out.sort(key=lambda c: c[2])
     return out
 

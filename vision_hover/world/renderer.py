@@ -20,6 +20,7 @@ import numpy as np
 import pybullet as pb
 
 from vision_hover.camera.profile import CameraProfile
+from vision_hover.errors import ScenarioError
 
 Array = np.ndarray
 
@@ -165,13 +166,18 @@ class PyBulletCamera:
 
 
 def load_egl(client: int) -> int:
-    """Load PyBullet's EGL renderer plugin into ``client``; raises RuntimeError if unavailable."""
-    import pkgutil
+    """Load PyBullet's EGL renderer plugin into ``client``; one-line ScenarioError if unavailable."""
+    import importlib.util
 
-    egl = pkgutil.get_loader("eglRenderer")
-    plugin = pb.loadPlugin(egl.get_filename(), "_eglRendererPlugin", physicsClientId=client) if egl else -1
+    spec = importlib.util.find_spec("eglRenderer")
+    plugin = -1
+    if spec is not None and spec.origin:
+        plugin = pb.loadPlugin(spec.origin, "_eglRendererPlugin", physicsClientId=client)
     if plugin < 0:
         plugin = pb.loadPlugin("eglRendererPlugin", physicsClientId=client)
     if plugin < 0:
-        raise RuntimeError("camera.renderer = 'egl' needs PyBullet's EGL plugin, which did not load on this machine")
+        raise ScenarioError(
+            "camera.renderer = 'egl' needs PyBullet's EGL plugin, which did not load on this machine; "
+            "allowed here: tiny, roi, opencv, analytic"
+        )
     return plugin
