@@ -42,6 +42,8 @@ TOL = 1e-9
 # contact events fire 1 nm (or 1 nrad) inside the slope: a gear resting exactly on it
 # (just lifted off, zero normal velocity and acceleration) must not re-trigger at once
 PENETRATION = 1e-9
+# more guard events than this inside one supervisor period ends the run as "zeno"
+MAX_EVENTS_PER_TICK = 100
 
 
 @dataclass(frozen=True)
@@ -334,7 +336,14 @@ class HybridSimulator:
             t_next = min((k + 1) * self.dt, t_end)
             st, cmd, rate = self._react(t, st, res, controller, rng)
             self._record(res, t, st, cmd)
+            events_this_tick = 0
             while t < t_next - 1e-12:
+                events_this_tick += 1
+                if events_this_tick > MAX_EVENTS_PER_TICK:
+                    res.end_reason = "zeno"  # transitions accumulate at one instant
+                    self._record(res, t, st, cmd)
+                    bar.close()
+                    return res
                 evs = self.events(st.mode, st.s)
                 funcs = []
                 for _, g, direction in evs:
