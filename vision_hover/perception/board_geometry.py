@@ -120,53 +120,66 @@ class DiskImager:
         by = c[:, 1:] + r[:, None] * np.sin(th)
         self.n, self.m = len(c), n_vertices
         self._B = np.column_stack([np.r_[bx.ravel(), c[:, 0]], np.r_[by.ravel(), c[:, 1]], np.ones(bx.size + len(c))])
-        self._next = np.roll(np.arange(n_vertices), -1)
-        self._next_half = np.roll(np.arange(n_vertices // 2), -1)
+        # edges (vertex, successor) of the M-gon followed by those of the every-other-vertex M/2-gon,
+        # and the (2M/2 + M/2, 2) selector that sums each polygon's edge terms in one matmul
+        full, half = np.arange(n_vertices), np.arange(0, n_vertices, 2)
+        self._edges = (np.r_[full, half], np.r_[np.roll(full, -1), np.roll(half, -1)])
+        self._sel = np.zeros((len(self._edges[0]), 2))
+        self._sel[:n_vertices, 0] = 1.0
+        self._sel[n_vertices:, 1] = 1.0
+        self._sel_full = np.ascontiguousarray(self._sel[:, 0])
         self._Kinv = np.linalg.inv(lens.profile.K)
         self._inscribed = np.sin(2 * np.pi / n_vertices) / (2 * np.pi / n_vertices)
         self._tangential = lens.p2 + 1j * lens.p1
+        self._tangential2 = np.array([2.0 * lens.p2, 2.0 * lens.p1])
         self._c = lens.cx + 1j * lens.cy
+        # (p, Re q, Im q) -> (sxx, sxy, sxy, syy) / inscribed-area factor
+        s = 0.5 / self._inscribed
+        self._to_cov = np.array([[s, 0.0, 0.0, s], [s, 0.0, 0.0, -s], [0.0, s, s, 0.0]])
 
     def __call__(self, H: Array) -> DiskImages:
-        L = self.lens
-        q = self._B @ (self._Kinv @ H).T
-        z = (q[:, 0] + 1j * q[:, 1]) / q[:, 2]  # normalized pinhole coordinates x + i y
-        x, y = z.real, z.imag
-        r2 = x * x + y * y
-        radial = r2 * (L.k1 + r2 * (L.k2 + r2 * L.k3)) if L.k3 else r2 * (L.k1 + r2 * L.k2)
-        radial += 1.0 + 2.0 * L.p2 * x + 2.0 * L.p1 * y
-        zd = z * radial + self._tangential * r2
-        w = zd * L.fx + self._c if L.fx == L.fy else zd.real * L.fx + L.cx + 1j * (zd.imag * L.fy + L.cy)
+        w = self._distorted(H)
         nm = self.n * self.m
         poly = w[:nm].reshape(self.n, self.m)
-        area, cen, sxx, syy, sxy = _complex_polygon_moments(poly, self._next)
-        _, cen_half = _complex_polygon_centroid(poly[:, ::2], self._next_half)
+        area, cen, cen_half, p, q = _complex_polygon_moments(poly[:, self._edges[0]], poly[:, self._edges[1]], self)
         cen_r = (4.0 * cen - cen_half) / 3.0
-        s = self._inscribed
-        cov = np.stack([sxx, sxy, sxy, syy], 1).reshape(-1, 2, 2) / s
-        return DiskImages(
-            area / s, np.column_stack([cen_r.real, cen_r.imag]), cov, np.column_stack([w[nm:].real, w[nm:].imag])
-        )
+        cov = (np.column_stack([p, q.real, q.imag]) @ self._to_cov).reshape(-1, 2, 2)
+        return DiskImages(area / self._inscribed, _as_xy(cen_r), cov, _as_xy(w[nm:]))
+
+    def _distorted(self, H: Array) -> Array:
+        """Distorted pixels (complex u + i v) of the boundary vertices, then the disk centres."""
+        L = self.lens
+        q = self._B @ (self._Kinv @ H).T
+        xy = q[:, :2] / q[:, 2:3]  # normalized pinhole coordinates (contiguous: viewed as x + i y)
+        z = xy.view(complex).ravel()
+        x, y = xy[:, 0], xy[:, 1]
+        r2 = x * x + y * y
+        radial = r2 * (L.k1 + r2 * (L.k2 + r2 * L.k3)) if L.k3 else r2 * (L.k1 + r2 * L.k2)
+        radial += 1.0 + xy @ self._tangential2
+        zd = z * radial + self._tangential * r2
+        return zd * L.fx + self._c if L.fx == L.fy else zd.real * L.fx + L.cx + 1j * (zd.imag * L.fy + L.cy)
 
 
-def _complex_polygon_centroid(z: Array, nxt: Array) -> tuple[Array, Array]:
-    """Signed area (P,) and centroid (P,) complex of polygons with complex vertices z (P, M)."""
-    z1 = z[:, nxt]
-    c = (z.conj() * z1).imag
-    a = c.sum(1)
-    return 0.5 * a, ((z + z1) * c).sum(1) / (3.0 * a)
+def _as_xy(z: Array) -> Array:
+    """(P, 2) real copy of complex points z (P,)."""
+    return np.ascontiguousarray(z).view(float).reshape(-1, 2).copy()
 
 
-def _complex_polygon_moments(z: Array, nxt: Array) -> tuple[Array, Array, Array, Array, Array]:
-    """|area|, centroid (complex) and central second moments sxx, syy, sxy of polygons z (P, M)."""
-    z1 = z[:, nxt]
-    c = (z.conj() * z1).imag
-    a = c.sum(1)
-    cen = ((z + z1) * c).sum(1) / (3.0 * a)
-    q = ((z * z + z * z1 + z1 * z1) * c).sum(1) / (6.0 * a) - cen * cen  # E[(x+iy)^2] - c^2
-    p = ((z * z.conj()).real + (z * z1.conj()).real + (z1 * z1.conj()).real) * c
-    p = p.sum(1) / (6.0 * a) - (cen * cen.conj()).real  # E[x^2 + y^2] - |c|^2
-    return 0.5 * np.abs(a), cen, 0.5 * (p + q.real), 0.5 * (p - q.real), 0.5 * q.imag
+def _complex_polygon_moments(z: Array, z1: Array, imager: DiskImager) -> tuple[Array, Array, Array, Array, Array]:
+    """Moments of the M-gons (and the centroids of the every-other-vertex M/2-gons) whose edges
+    run from z to z1 (P, M + M/2, complex; the M-gon's edges first): |area| (P,), centroid (P,)
+    complex, the M/2-gon's centroid (P,) complex, and the central second moments
+    p = E[x^2 + y^2] - |c|^2 and q = E[(x + i y)^2] - c^2 (P,) of the M-gon.
+    Edge sums are matmuls with ``imager._sel`` (a few large numpy calls, not many reductions)."""
+    g = z.conj() * z1
+    c = g.imag  # twice each edge triangle's signed area
+    a = c @ imager._sel  # (P, 2): twice the signed areas of both polygons
+    cens = ((z + z1) * c) @ imager._sel / (3.0 * a)
+    cen = cens[:, 0]
+    a_full = a[:, 0]
+    q = ((z * z + z * z1 + z1 * z1) * c) @ imager._sel_full / (6.0 * a_full) - cen * cen
+    p = (((z * z.conj()).real + g.real + (z1 * z1.conj()).real) * c) @ imager._sel_full / (6.0 * a_full)
+    return 0.5 * np.abs(a_full), cen, cens[:, 1], p - (cen * cen.conj()).real, q
 
 
 def polygon_moments_xy(x: Array, y: Array, nxt: Array) -> tuple[Array, Array, Array]:
