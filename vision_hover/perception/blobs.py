@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import cv2
 import numpy as np
@@ -133,13 +134,14 @@ def _measure(
     gx0, gy0 = max(bx - 1, 0), max(by - 1, 0)
     roi = sub[gy0 : min(by + bh + 1, sh), gx0 : min(bx + bw + 1, sw)]
     base = round(background)
-    above = cv2.subtract(roi, base)
+    lift = round(floor) if floor >= 0.5 else 0
+    above = cv2.LUT(roi, _subtract_lut(base))
     if contour is not None:
         mask = np.zeros(roi.shape, np.uint8)
         cv2.drawContours(mask, [contour], -1, 1, -1, offset=(-gx0, -gy0))
         above = above * cv2.dilate(mask, _KERNEL3)
-    wts = cv2.subtract(above, round(floor)) if floor >= 0.5 else above
-    level = float(roi.max())
+    wts = above if not lift else cv2.LUT(above, _subtract_lut(lift))
+    level = cv2.minMaxLoc(roi)[1]
     m = cv2.moments(wts)
     m00 = m["m00"]
     if m00 <= 0:
@@ -147,6 +149,12 @@ def _measure(
     total = m00 if wts is above else float(cv2.sumElems(above)[0])
     mom = (m["mu20"] / m00, m["mu11"] / m00, m["mu02"] / m00)
     return m["m10"] / m00 + gx0, m["m01"] / m00 + gy0, total / max(level - base, 1.0), mom, level
+
+
+@lru_cache(maxsize=256)
+def _subtract_lut(offset: int) -> Array:
+    """Lookup table of the saturated uint8 subtraction I - offset (cv2.LUT is cheaper than cv2.subtract)."""
+    return np.clip(_LEVELS - offset, 0, 255).astype(np.uint8)
 
 
 _KERNEL3 = np.ones((3, 3), np.uint8)
@@ -166,10 +174,15 @@ def rim_deviation(contour: Array, u: float, v: float, area: float, cov: tuple[fl
     det = a * c - b * b
     if det <= 0:
         return math.inf
-    pts = contour.reshape(-1, 2)[:: max(1, len(contour) // 64)]
-    x, y = pts[:, 0] - u, pts[:, 1] - v
-    m = np.sqrt((c * x * x - 2.0 * b * x * y + a * y * y) * (0.25 / det))
-    return float(np.abs(m - m.sum() / len(m)).max()) * r_eff
+    s = 0.25 / det
+    d = contour.reshape(-1, 2)[:: max(1, len(contour) // 64)] - (u, v)
+    m = np.sqrt(((d @ np.array([[c * s, -b * s], [-b * s, a * s]])) * d) @ _ONES2)
+    lo, hi = cv2.minMaxLoc(m)[:2]
+    mean = m.sum() / len(m)
+    return max(hi - mean, mean - lo) * r_eff
+
+
+_ONES2 = np.ones(2)
 
 
 def extract_blobs(
