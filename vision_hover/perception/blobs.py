@@ -109,16 +109,15 @@ _LEVELS = np.arange(256)
 
 def background_level(image: Array, samples: int = 600) -> tuple[float, float]:
     """Ground grey level and its noise: (median, 1.4826 * median absolute deviation) of a
-    strided subsample of about ``samples`` pixels (the ground covers most of the image), from
-    its histogram (lower medians, whole grey levels)."""
+    strided subsample of about ``samples`` pixels (the ground covers most of the image), as
+    whole grey levels (lower medians: the ceil(n/2)-th smallest value, by np.partition)."""
     h, w = image.shape
     stride = max(1, round(math.sqrt(h * w / samples)))
     sub = image[::stride, ::stride].ravel()
-    hist = np.bincount(sub, minlength=256)
-    half = 0.5 * sub.size
-    med = int(np.searchsorted(np.cumsum(hist), half))
-    dev = np.bincount(np.abs(_LEVELS - med), weights=hist, minlength=256)
-    return float(med), 1.4826 * float(np.searchsorted(np.cumsum(dev), half))
+    k = (sub.size - 1) // 2
+    med = int(np.partition(sub, k)[k])
+    dev = np.abs(sub.astype(np.int16) - med)
+    return float(med), 1.4826 * float(np.partition(dev, k)[k])
 
 
 def _measure(
