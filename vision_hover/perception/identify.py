@@ -69,6 +69,8 @@ class Verdict:
 
 
 REJECT = Verdict(False)
+_DIAG = np.array([1.0, 0.0, 0.0, 1.0])  # a flattened 2x2 identity
+_ONES4 = np.ones(4)
 
 
 def _convex_order(p: Array) -> Array | None:
@@ -155,13 +157,12 @@ class Identifier:
         t = self.tol
         sq = np.sqrt(pred.area)
         e_area = np.abs(np.log(area / pred.area)) / (t.area_log + t.area_px / sq)
-        dc = cov - pred.cov
+        dc = (cov - pred.cov).reshape(-1, 4)  # (xx, xy, yx, yy)
         # optics and interpolation blur add an isotropic s^2 I to a blob's covariance: remove
         # the best isotropic excess in [0, blur_px^2] before comparing shapes
-        iso = np.clip(0.5 * (dc[:, 0, 0] + dc[:, 1, 1]), 0.0, t.blur_px**2)
-        dc[:, 0, 0] -= iso
-        dc[:, 1, 1] -= iso
-        e_cov = np.sqrt((dc * dc).sum(axis=(1, 2))) / (pred.cov[:, 0, 0] + pred.cov[:, 1, 1])
+        iso = np.minimum(np.maximum(0.5 * (dc[:, 0] + dc[:, 3]), 0.0), t.blur_px**2)
+        dc = dc - iso[:, None] * _DIAG
+        e_cov = np.sqrt((dc * dc) @ _ONES4) / (pred.cov.reshape(-1, 4) @ _DIAG)
         return np.maximum(e_area, e_cov / (t.cov + t.cov_px / sq))
 
     def check_each(self, meas: Array, area: Array, cov: Array, H_pred: Array, gate_px: float) -> Array:
