@@ -7,8 +7,9 @@ import pytest
 
 from vision_hover.control.actuation import Actuation
 from vision_hover.episode import truth_fed_metrics as tm
-from vision_hover.episode.truth_fed import Controller, TruthFedScenario, run_truth_fed, seeded_rng
+from vision_hover.episode.truth_fed import Controller, TruthFedScenario, run_truth_fed
 from vision_hover.world.mocap_types import MocapSample
+from vision_hover.world.randomness import rng_for
 
 
 class ConstantForce:
@@ -154,7 +155,7 @@ def test_same_seed_same_log_and_other_seed_differs() -> None:
 
     assert np.array_equal(run(3), run(3))
     assert not np.array_equal(run(3), run(4))
-    a, b = seeded_rng(3, "mocap").normal(size=3), seeded_rng(3, "landmarks").normal(size=3)
+    a, b = rng_for(3, "mocap").normal(size=3), rng_for(3, "landmarks").normal(size=3)
     assert not np.array_equal(a, b)
 
 

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import Field, ValidationInfo, field_validator
+from pydantic import Field
 
 from vision_hover.config import ConfigModel
 from vision_hover.control.actuation import Actuation
@@ -75,14 +75,6 @@ class Config(TruthFedScenario):
 
     controller: DIControllerConfig = DIControllerConfig()
     metrics: DIMetricsConfig = DIMetricsConfig()
-
-    @field_validator("metrics")
-    @classmethod
-    def _window_inside_run(cls, v: Any, info: ValidationInfo) -> Any:
-        duration = info.data.get("duration")
-        if duration is not None and v.steady_state_start_s >= duration:
-            raise ValueError(f"steady_state_start_s = {v.steady_state_start_s} s must be below duration = {duration} s")
-        return v
 
 
 def build_law(c: DIControllerConfig) -> SaturatedPD | NestedDI:

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field
 
 from vision_hover.config import ConfigModel
 from vision_hover.control.path_following import PathGains, RatePathFollower, TorquePathFollower
@@ -34,7 +34,6 @@ from vision_hover.episode.tracking import (
     with_thesis_disturbance,
 )
 from vision_hover.episode.truth_fed import TruthFedScenario, run_truth_fed
-from vision_hover.errors import ScenarioError
 from vision_hover.geometry.frames import F_THESIS_FROM_WORLD as F
 
 Array = np.ndarray
@@ -105,15 +104,6 @@ class Config(TruthFedScenario):
     controller: PathControllerConfig = PathControllerConfig()
     metrics: PathMetricsConfig = PathMetricsConfig()
     thesis_figures: dict[str, float] = Field(default_factory=dict, description="the thesis's quoted numbers")
-
-    @model_validator(mode="after")
-    def _window_inside_run(self) -> Config:
-        if self.metrics.steady_state_start_s >= self.duration:
-            raise ScenarioError(
-                f"metrics.steady_state_start_s = {self.metrics.steady_state_start_s} must be below "
-                f"duration = {self.duration} (set both, e.g. --set metrics.steady_state_start_s=...)"
-            )
-        return self
 
 
 def build_controller(config: Config) -> TorquePathFollower | RatePathFollower:

@@ -26,11 +26,12 @@ from vision_hover.control.se3_landmark import SE3LandmarkLaw, landmark_outputs
 from vision_hover.episode import truth_fed_metrics as tm
 from vision_hover.episode import truth_fed_plots as tp
 from vision_hover.episode.base import EpisodeResult
-from vision_hover.episode.truth_fed import TruthFedScenario, rotation_from_rpy_deg, run_truth_fed, seeded_rng
+from vision_hover.episode.truth_fed import TruthFedScenario, rotation_from_rpy_deg, run_truth_fed
 from vision_hover.geometry.frames import F_THESIS_FROM_WORLD as F
 from vision_hover.geometry.frames import world_to_thesis_rotation
 from vision_hover.geometry.rotations import angle_between
 from vision_hover.world.mocap_types import MocapSample
+from vision_hover.world.randomness import rng_for
 from vision_hover.world.rigid_body import RigidBodyState
 
 Array = np.ndarray
@@ -81,14 +82,6 @@ class Config(TruthFedScenario):
         X = np.array(v, dtype=float)
         if np.linalg.matrix_rank(X[1:] - X[0]) < 3:
             raise ValueError("landmarks must not be coplanar (Assumption 1)")
-        return v
-
-    @field_validator("metrics")
-    @classmethod
-    def _window_inside_run(cls, v: Any, info: ValidationInfo) -> Any:
-        duration = info.data.get("duration")
-        if duration is not None and v.steady_state_start_s >= duration:
-            raise ValueError(f"steady_state_start_s = {v.steady_state_start_s} s must be below duration = {duration} s")
         return v
 
     @field_validator("controller")
@@ -180,7 +173,7 @@ def run(
     """Run the scenario; write plots into ``out_dir`` (None: no plots)."""
     law, X_T = build_law(config)
     agent = SE3LandmarkAgent(
-        law, X_T, config.controller.rate_hz, config.landmark_noise_sigma_m, seeded_rng(config.seed, "landmarks")
+        law, X_T, config.controller.rate_hz, config.landmark_noise_sigma_m, rng_for(config.seed, "landmarks")
     )
     res = run_truth_fed(config, agent, progress=progress, initial=initial)
     log = res.log

@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field
 
 from vision_hover.config import ConfigModel
 from vision_hover.control.actuation import Actuation
@@ -35,7 +35,7 @@ from vision_hover.episode import truth_fed_metrics as tm
 from vision_hover.episode import truth_fed_plots as tp
 from vision_hover.episode.base import EpisodeResult
 from vision_hover.episode.truth_fed import DisturbanceConfig, TruthFedScenario, run_truth_fed
-from vision_hover.errors import ScenarioError, VisionHoverError
+from vision_hover.errors import VisionHoverError
 from vision_hover.geometry.frames import F_THESIS_FROM_WORLD as F
 from vision_hover.world.mocap_types import MocapSample
 
@@ -137,15 +137,6 @@ class Config(TruthFedScenario):
     controller: TrackingControllerConfig = TrackingControllerConfig()
     metrics: TrackingMetricsConfig = TrackingMetricsConfig()
     thesis_figures: dict[str, float] = Field(default_factory=dict, description="the thesis's quoted numbers")
-
-    @model_validator(mode="after")
-    def _window_inside_run(self) -> Config:
-        if self.metrics.steady_state_start_s >= self.duration:
-            raise ScenarioError(
-                f"metrics.steady_state_start_s = {self.metrics.steady_state_start_s} must be below "
-                f"duration = {self.duration} (set both, e.g. --set metrics.steady_state_start_s=...)"
-            )
-        return self
 
 
 class StopOnThrustFloor:

@@ -35,23 +35,24 @@ every ``log_every`` physics steps; ``meas.p_W, meas.v_W, meas.R_WB, meas.omega_B
 from __future__ import annotations
 
 import time
-import zlib
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal, Protocol, runtime_checkable
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, model_validator
 from tqdm import tqdm
 
 from vision_hover.config import ConfigModel
 from vision_hover.control.actuation import Actuation
 from vision_hover.episode.base import ScenarioBase
 from vision_hover.episode.signal_log import SignalLog
+from vision_hover.errors import ScenarioError
 from vision_hover.geometry.rotations import Rx, Ry, Rz
 from vision_hover.world.actuators import FirstOrderLag
 from vision_hover.world.mocap import MocapConfig, MocapSensor
 from vision_hover.world.mocap_types import MocapSample
+from vision_hover.world.randomness import rng_for
 from vision_hover.world.rigid_body import GRAVITY, NumpyRigidBody, RigidBodyParams, RigidBodyState
 
 Array = np.ndarray
@@ -153,10 +154,16 @@ class TruthFedScenario(ScenarioBase):
     drag: DragConfig = DragConfig()
     log: LogConfig = LogConfig()
 
-
-def seeded_rng(seed: int, stream: str) -> np.random.Generator:
-    """An independent Generator for the named noise ``stream`` of scenario ``seed`` (stable across runs)."""
-    return np.random.default_rng(np.random.SeedSequence(entropy=seed, spawn_key=(zlib.crc32(stream.encode()),)))
+    @model_validator(mode="after")
+    def _steady_state_window_inside_run(self) -> TruthFedScenario:
+        """A kind's ``metrics.steady_state_start_s`` (where it has one) must lie inside the run."""
+        start = getattr(getattr(self, "metrics", None), "steady_state_start_s", None)
+        if start is not None and start >= self.duration:
+            raise ScenarioError(
+                f"metrics.steady_state_start_s = {start} must be below duration = {self.duration} "
+                "(set both, e.g. --set metrics.steady_state_start_s=...)"
+            )
+        return self
 
 
 # --------------------------------------------------------------------------- plants
@@ -246,7 +253,7 @@ def run_truth_fed(
     ``on_step(t, truth)`` is called each physics step before the plant advances (optional hook).
     """
     plant = make_plant(config.plant, initial)
-    mocap = MocapSensor(config.mocap, seeded_rng(config.seed, "mocap"))
+    mocap = MocapSensor(config.mocap, rng_for(config.seed, "mocap"))
     dt = plant.dt
     n_steps = round(config.duration / dt)
     lag = FirstOrderLag(config.actuators.lag_pole_hz, np.zeros(6))

@@ -10,5 +10,6 @@ import numpy as np
 
 
 def rng_for(seed: int, stream: str) -> np.random.Generator:
-    """The generator of stream ``stream`` (e.g. 'gyro', 'camera') under scenario ``seed``."""
-    return np.random.default_rng([int(seed), zlib.crc32(stream.encode("utf-8"))])
+    """The generator of stream ``stream`` (e.g. 'gyro', 'camera', 'mocap') under scenario ``seed``:
+    numpy's SeedSequence with the stream name's CRC-32 as spawn key."""
+    return np.random.default_rng(np.random.SeedSequence(entropy=int(seed), spawn_key=(zlib.crc32(stream.encode()),)))
