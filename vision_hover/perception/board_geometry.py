@@ -119,7 +119,8 @@ class DiskImager:
         bx = c[:, :1] + r[:, None] * np.cos(th)
         by = c[:, 1:] + r[:, None] * np.sin(th)
         self.n, self.m = len(c), n_vertices
-        self._B = np.column_stack([np.r_[bx.ravel(), c[:, 0]], np.r_[by.ravel(), c[:, 1]], np.ones(bx.size + len(c))])
+        # (3, P): homogeneous board points, the boundary vertices then the centres
+        self._B = np.vstack([np.r_[bx.ravel(), c[:, 0]], np.r_[by.ravel(), c[:, 1]], np.ones(bx.size + len(c))])
         # edges (vertex, successor) of the M-gon followed by those of the every-other-vertex M/2-gon,
         # and the (2M/2 + M/2, 2) selector that sums each polygon's edge terms in one matmul
         full, half = np.arange(n_vertices), np.arange(0, n_vertices, 2)
@@ -149,8 +150,8 @@ class DiskImager:
     def _distorted(self, H: Array) -> Array:
         """Distorted pixels (complex u + i v) of the boundary vertices, then the disk centres."""
         L = self.lens
-        q = self._B @ (self._Kinv @ H).T
-        xy = q[:, :2] / q[:, 2:3]  # normalized pinhole coordinates (contiguous: viewed as x + i y)
+        q = (self._Kinv @ H) @ self._B
+        xy = (q[:2] / q[2]).T.copy()  # normalized pinhole coordinates, (P, 2) contiguous: viewed as x + i y
         z = xy.view(complex).ravel()
         x, y = xy[:, 0], xy[:, 1]
         r2 = x * x + y * y
