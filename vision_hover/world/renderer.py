@@ -66,6 +66,26 @@ def column_major(M: Array) -> list[float]:
     return list(np.asarray(M, dtype=float).flatten(order="F"))
 
 
+def render_gray(client: int, width: int, height: int, view: Array, projection: list[float], renderer: int) -> Array:
+    """One flat-lit, shadowless grayscale (uint8, (height, width)) PyBullet render: ambient 1,
+    diffuse 0, specular 0 (docs/rendering.md). ``view`` row-major; ``projection`` column-major."""
+    _, _, rgba, _, _ = pb.getCameraImage(
+        width,
+        height,
+        viewMatrix=column_major(view),
+        projectionMatrix=projection,
+        shadow=0,
+        lightAmbientCoeff=1.0,
+        lightDiffuseCoeff=0.0,
+        lightSpecularCoeff=0.0,
+        renderer=renderer,
+        flags=pb.ER_NO_SEGMENTATION_MASK,
+        physicsClientId=client,
+    )
+    rgb = np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)[:, :, :3]
+    return cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
+
+
 @dataclass(frozen=True)
 class Canvas:
     """A pinhole image plane: size [px] and the intrinsics that render onto it."""
@@ -144,21 +164,7 @@ class PyBulletCamera:
     def render_pinhole(self, p_WC: Array, R_WC: Array) -> Array:
         """Grayscale (uint8) pinhole image on the canvas."""
         c = self.canvas
-        _, _, rgba, _, _ = pb.getCameraImage(
-            c.width,
-            c.height,
-            viewMatrix=column_major(opengl_view(p_WC, R_WC)),
-            projectionMatrix=self._proj,
-            shadow=0,
-            lightAmbientCoeff=1.0,
-            lightDiffuseCoeff=0.0,
-            lightSpecularCoeff=0.0,
-            renderer=self._pb_renderer,
-            flags=pb.ER_NO_SEGMENTATION_MASK,
-            physicsClientId=self.client,
-        )
-        rgb = np.asarray(rgba, dtype=np.uint8).reshape(c.height, c.width, 4)[:, :, :3]
-        return cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
+        return render_gray(self.client, c.width, c.height, opengl_view(p_WC, R_WC), self._proj, self._pb_renderer)
 
     def render(self, p_WC: Array, R_WC: Array) -> Array:
         """The noise-free sensor image (H, W) uint8: pinhole render warped by the lens."""

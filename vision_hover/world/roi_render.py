@@ -28,6 +28,7 @@ from vision_hover.world.renderer import (
     column_major,
     opengl_projection,
     opengl_view,
+    render_gray,
 )
 from vision_hover.world.scene import GROUND_RGBA, LandmarkBoard
 
@@ -112,21 +113,7 @@ class RoiCamera:
         K[1, 2] -= cy0
         w, h = cx1 - cx0, cy1 - cy0
         proj = column_major(opengl_projection(K, w, h, self.near, self.far, self._offset))
-        _, _, rgba, _, _ = pb.getCameraImage(
-            w,
-            h,
-            viewMatrix=column_major(opengl_view(p_WC, R_WC)),
-            projectionMatrix=proj,
-            shadow=0,
-            lightAmbientCoeff=1.0,
-            lightDiffuseCoeff=0.0,
-            lightSpecularCoeff=0.0,
-            renderer=self._pb_renderer,
-            flags=pb.ER_NO_SEGMENTATION_MASK,
-            physicsClientId=self.client,
-        )
-        rgb = np.asarray(rgba, dtype=np.uint8).reshape(h, w, 4)[:, :, :3]
-        return cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
+        return render_gray(self.client, w, h, opengl_view(p_WC, R_WC), proj, self._pb_renderer)
 
     def render(self, p_WC: Array, R_WC: Array) -> Array:
         """The sensor image (H, W) uint8: each window as the full-frame render would give it,
