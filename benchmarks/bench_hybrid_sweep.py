@@ -44,6 +44,17 @@ def run_one(name: str, overrides: list[str], maneuvers=None) -> tuple[dict, dict
     return m, setup.maneuvers
 
 
+def landing_geometry(beta: float) -> list[str]:
+    """Approach start and halt point so that gear A touches at ~8 s and halts 0.12 m
+    further up, whatever the slope (the landing-slope scenario's timing)."""
+    c = prepare_scenario("landing-slope").config
+    h = c.vehicle.l_g * np.tan(c.vehicle.gamma)
+    xA = (c.landing.z0 - h) / np.tan(beta)          # gear A on z = x tan(beta)
+    x0 = xA - c.vehicle.l_g - 8.0 * c.landing.speed
+    alpha_touch = xA * np.cos(beta) + (c.landing.z0 - h) * np.sin(beta)
+    return [f"landing.x0={x0}", f"landing.alpha_stop={alpha_touch + 0.12}"]
+
+
 def cell(m: dict) -> str:
     if m.get("sequence_as_designed") is None:  # heuristic
         return "collides" if m["collided"] else "clear"
@@ -78,7 +89,7 @@ def main() -> None:
             bar.update(2)
     for bdeg in lbetas:
         for mu in LANDING_MUS:
-            o = [f"terrain.beta={np.radians(bdeg)}", f"terrain.mu={mu}"]
+            o = [f"terrain.beta={np.radians(bdeg)}", f"terrain.mu={mu}", *landing_geometry(np.radians(bdeg))]
             rows["landing"][f"{bdeg},{mu}"] = run_one("landing-slope", o)[0]
             bar.update(1)
     bar.close()
