@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import lru_cache
+from itertools import accumulate
 
 import cv2
 import numpy as np
@@ -29,7 +30,7 @@ class Blob:
     moments / area [px^2]; bbox: (x, y, w, h) of the thresholded contour [px]; level:
     plateau grey level; touches_border: the contour reaches the image (or window) edge;
     rim_dev_px: how far [px] the thresholded outline strays from the blob's own moment
-    ellipse (:func:`rim_deviation`; 0 for blobs under 3 px radius): a disk cut by an occluder
+    ellipse (:func:`rim_deviations`; 0 for blobs under 3 px radius): a disk cut by an occluder
     or merged with a neighbour has a flat or bulging stretch of rim; crowded: another blob lies
     within 2 px of its bounding box (its moments are taken over its own dilated outline only).
     """
@@ -160,28 +161,43 @@ _KERNEL3 = np.ones((3, 3), np.uint8)
 RIM_MIN_RADIUS_PX = 3.0
 
 
-def rim_deviation(contour: Array, u: float, v: float, area: float, cov: tuple[float, float, float]) -> float:
-    """Largest deviation [px] of outline points (contour (M, 1, 2), same coordinates as the
-    centroid (u, v); at most 64 of them, evenly spaced) from the blob's moment ellipse, about
-    their mean: for each point the ellipse radius m = sqrt(d^T cov^-1 d) / 2 (1 on a uniform
-    ellipse's rim), deviation = max |m - mean m| * sqrt(area / pi). 0 for blobs under
-    RIM_MIN_RADIUS_PX radius (pixel steps dominate there)."""
-    r_eff = math.sqrt(area / math.pi)
-    if r_eff < RIM_MIN_RADIUS_PX or len(contour) < 8:
-        return 0.0
-    a, b, c = cov
-    det = a * c - b * b
-    if det <= 0:
-        return math.inf
-    s = 0.25 / det
-    d = contour.reshape(-1, 2)[:: max(1, len(contour) // 64)] - (u, v)
-    m = np.sqrt(((d @ np.array([[c * s, -b * s], [-b * s, a * s]])) * d) @ _ONES2)
-    lo, hi = cv2.minMaxLoc(m)[:2]
-    mean = m.sum() / len(m)
-    return max(hi - mean, mean - lo) * r_eff
-
-
-_ONES2 = np.ones(2)
+def rim_deviations(contours: list[Array], shapes: list[tuple]) -> list[float]:
+    """Per blob, the largest deviation [px] of outline points (contours[k] (M, 1, 2), same
+    coordinates as its centroid; at most 64 of them, evenly spaced) from the blob's moment
+    ellipse, about their mean: shapes[k] = (u, v, area, (mu20, mu11, mu02), ...); for each
+    point the ellipse radius m = sqrt(d^T cov^-1 d) / 2 (1 on a uniform ellipse's rim),
+    deviation = max |m - mean m| * sqrt(area / pi). 0 for blobs under RIM_MIN_RADIUS_PX
+    radius (pixel steps dominate there), inf for a degenerate covariance. All blobs in one set
+    of numpy calls."""
+    out = [0.0] * len(contours)
+    rows, pts, params = [], [], []
+    for k, (contour, (u, v, area, (a, b, c), *_)) in enumerate(zip(contours, shapes, strict=True)):
+        r_eff = math.sqrt(area / math.pi)
+        if r_eff < RIM_MIN_RADIUS_PX or len(contour) < 8:
+            continue
+        det = a * c - b * b
+        if det <= 0:
+            out[k] = math.inf
+            continue
+        s = 0.25 / det
+        rows.append(k)
+        pts.append(contour.reshape(-1, 2)[:: max(1, len(contour) // 64)])
+        params.append((u, v, c * s, -2.0 * b * s, a * s, r_eff))
+    if not rows:
+        return out
+    counts = [len(q) for q in pts]
+    xy = np.concatenate(pts)
+    per_blob = np.array(params)
+    u, v, qa, qb, qc, _ = np.repeat(per_blob, counts, axis=0).T  # per outline point
+    x, y = xy[:, 0] - u, xy[:, 1] - v
+    m = np.sqrt(x * (qa * x + qb * y) + qc * (y * y))
+    starts = list(accumulate(counts[:-1], initial=0))
+    mean = np.add.reduceat(m, starts) / counts
+    hi, lo = np.maximum.reduceat(m, starts), np.minimum.reduceat(m, starts)
+    dev = np.maximum(hi - mean, mean - lo) * per_blob[:, 5]
+    for k, dev_k in zip(rows, dev.tolist(), strict=True):
+        out[k] = dev_k
+    return out
 
 
 def extract_blobs(
@@ -206,33 +222,66 @@ def extract_blobs(
     contours, _ = cv2.findContours(binary, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     sh, sw = sub.shape
     boxes = [cv2.boundingRect(c) for c in contours]
-    blobs = []
+    kept, measured = [], []
     for i, (c, box) in enumerate(zip(contours, boxes, strict=True)):
         bx, by, bw, bh = box
         if bw * bh < min_area or (max_area is not None and bw * bh > 4 * max_area):
             continue
         crowded = _crowded(i, boxes)
-        u, v, area, cov, level = _measure(sub, box, background, floor, c if crowded else None)
-        if area < min_area or (max_area is not None and area > max_area):
+        meas = _measure(sub, box, background, floor, c if crowded else None)
+        if meas[2] < min_area or (max_area is not None and meas[2] > max_area):
             continue
+        kept.append((c, box, crowded))
+        measured.append(meas)
+    rims = rim_deviations([c for c, _, _ in kept], measured)
+    blobs = []
+    for (_, (bx, by, bw, bh), crowded), (u, v, area, cov, level), rim in zip(kept, measured, rims, strict=True):
         border = bx == 0 or by == 0 or bx + bw == sw or by + bh == sh
-        rim = rim_deviation(c, u, v, area, cov)
         blobs.append(Blob(u + x0, v + y0, area, *cov, (bx + x0, by + y0, bw, bh), level, border, rim, crowded))
     return blobs
 
 
-def nearest_blob(
+def nearest_blobs(
+    image: Array,
+    threshold: float,
+    background: float,
+    windows: list[tuple[int, int, int, int]],
+    targets: list[tuple[float, float]],
+    gate: float,
+    floor: float = 0.0,
+) -> list[tuple[Blob | None, int]]:
+    """Per window (x0, y0, x1, y1), the blob nearest its target (u, v) [px], measured only if it
+    is unambiguous: within ``gate`` px of it, every other blob beyond 2 d + 3 px (by
+    bounding-box centre), not touching the window edge. Returns (blob or None, number of
+    blobs in the window) per window; the rim deviations of all found blobs in one pass."""
+    found = [
+        _nearest_in_window(image, threshold, background, w, t, gate, floor)
+        for w, t in zip(windows, targets, strict=True)
+    ]
+    hits = [hit for hit, _ in found if hit is not None]
+    rims = iter(rim_deviations([h[0] for h in hits], [h[1] for h in hits]))
+    out = []
+    for (hit, n), (x0, y0, _, _) in zip(found, windows, strict=True):
+        if hit is None:
+            out.append((None, n))
+            continue
+        _, (u, v, area, cov, level), (bx, by, bw, bh), crowded = hit
+        blob = Blob(u + x0, v + y0, area, *cov, (bx + x0, by + y0, bw, bh), level, False, next(rims), crowded)
+        out.append((blob, n))
+    return out
+
+
+def _nearest_in_window(
     image: Array,
     threshold: float,
     background: float,
     window: tuple[int, int, int, int],
     target: tuple[float, float],
     gate: float,
-    floor: float = 0.0,
-) -> tuple[Blob | None, int]:
-    """The blob of ``window`` (x0, y0, x1, y1) nearest ``target`` (u, v) [px], measured only
-    if it is unambiguous: within ``gate`` px of it, every other blob beyond 2 d + 3 px (by
-    bounding-box centre), not touching the window edge. Returns (blob or None, number of blobs)."""
+    floor: float,
+) -> tuple[tuple | None, int]:
+    """:func:`nearest_blobs` for one window, before the rim check: ((contour, _measure's tuple,
+    bbox, crowded) in window coordinates, or None; number of blobs in the window)."""
     x0, y0, x1, y1 = window
     sub = image[y0:y1, x0:x1]
     _, binary = cv2.threshold(sub, threshold, 255, cv2.THRESH_BINARY)
@@ -250,12 +299,11 @@ def nearest_blob(
     if bx == 0 or by == 0 or bx + bw == sw or by + bh == sh:
         return None, len(boxes)
     crowded = _crowded(k, boxes)
-    u, v, area, cov, level = _measure(sub, boxes[k], background, floor, contours[k] if crowded else None)
-    dist = math.hypot(u - tu, v - tv)
-    if dist > gate or area <= 0 or (len(d) > 1 and d[1][0] <= 2 * dist + 3.0):
+    meas = _measure(sub, boxes[k], background, floor, contours[k] if crowded else None)
+    dist = math.hypot(meas[0] - tu, meas[1] - tv)
+    if dist > gate or meas[2] <= 0 or (len(d) > 1 and d[1][0] <= 2 * dist + 3.0):
         return None, len(boxes)
-    rim = rim_deviation(contours[k], u, v, area, cov)
-    return Blob(u + x0, v + y0, area, *cov, (bx + x0, by + y0, bw, bh), level, False, rim, crowded), len(boxes)
+    return (contours[k], meas, boxes[k], crowded), len(boxes)
 
 
 def _crowded(i: int, boxes: list[tuple[int, int, int, int]]) -> bool:

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from vision_hover.camera.profile import CameraProfile
-from vision_hover.perception.blobs import Blob, background_level, blob_arrays, check_image, extract_blobs, nearest_blob
+from vision_hover.perception.blobs import Blob, background_level, blob_arrays, check_image, extract_blobs, nearest_blobs
 from vision_hover.perception.board_geometry import homography
 from vision_hover.perception.identify import REJECT, Identifier, IdTolerances, Verdict
 from vision_hover.perception.types import CameraFrame, LandmarkObservation
@@ -170,8 +170,7 @@ class LandmarkPerception:
         h, w = image.shape
         gate = cfg.gate_fraction * prof.width
         margin = max(cfg.window_fraction * prof.width, 4.0)
-        chosen: list[Blob] = []
-        n_found = 0
+        windows, targets = [], []
         for (pu, pv), area in zip(pred.tolist(), self._area.tolist(), strict=True):
             du, dv = lens.distort_point(pu, pv)
             half = margin + 1.2 * math.sqrt(area / math.pi)
@@ -179,7 +178,11 @@ class LandmarkPerception:
             x1, y1 = min(int(du + half) + 2, w), min(int(dv + half) + 2, h)
             if x1 - x0 < 3 or y1 - y0 < 3:
                 return None
-            b, count = nearest_blob(image, thr, bg, (x0, y0, x1, y1), (du, dv), gate, self._floor)
+            windows.append((x0, y0, x1, y1))
+            targets.append((du, dv))
+        chosen: list[Blob] = []
+        n_found = 0
+        for b, count in nearest_blobs(image, thr, bg, windows, targets, gate, self._floor):
             n_found += count
             if b is None or b.area < cfg.min_area_px or not self._shape_ok(b):
                 return None  # missing, ambiguous, cut by the window or image edge, not elliptic
