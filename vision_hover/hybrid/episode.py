@@ -86,6 +86,10 @@ class SlopeEpisode:
             f"force bound violations: {m['force_bound_violations']}",
             f"planning {planning_s:.2f} s, real-time factor {m['real_time_factor']:.1f}",
         ]
+        failed = [k for k, mv in m["maneuvers"].items() if not mv["success"]]
+        if failed:
+            summary.append(f"WARNING: collocation found no feasible maneuver for {', '.join(failed)} "
+                           "(margins vs friction bounds); flown anyway")
         if "pybullet" in m:
             summary.append(f"pybullet: {' -> '.join(m['pybullet']['mode_sequence'])} "
                            f"(matches: {m['pybullet']['matches']})")
