@@ -83,7 +83,10 @@ class Blob:
 def blob_arrays(blobs: list[Blob]) -> tuple[Array, Array, Array]:
     """Centroids (M, 2) [px], areas (M,) [px^2] and covariances (M, 2, 2) [px^2] of blobs."""
     a = np.array([(b.u, b.v, b.area, b.mu20, b.mu11, b.mu02) for b in blobs], dtype=float).reshape(-1, 6)
-    return a[:, :2], a[:, 2], a[:, [3, 4, 4, 5]].reshape(-1, 2, 2)
+    return a[:, :2], a[:, 2], a[:, _COV_COLUMNS].reshape(-1, 2, 2)
+
+
+_COV_COLUMNS = np.array([3, 4, 4, 5])  # mu20, mu11, mu11, mu02: the flattened 2x2 covariance
 
 
 def check_image(image: object, shape: tuple[int, int] | None = None) -> Array:

@@ -139,8 +139,9 @@ class Identifier:
         residual, above = self.metric_residual(H)
         if not above or not self.in_front(H):
             return REJECT
-        ext = uv.max(axis=0) - uv.min(axis=0)
-        metric_tol = t.metric + t.metric_px / (math.sqrt(max(float(ext[0] * ext[1]), 1e-9)))
+        us, vs = uv.T.tolist()
+        extent = (max(us) - min(us)) * (max(vs) - min(vs))  # of the pattern [px^2]
+        metric_tol = t.metric + t.metric_px / (math.sqrt(max(extent, 1e-9)))
         if residual > metric_tol:
             return Verdict(False, score=residual / metric_tol)
         pred = self.imager(H)
