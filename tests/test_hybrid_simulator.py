@@ -75,3 +75,12 @@ def test_touchdown_of_gear_B_stops_the_rotation():
                   np.random.default_rng(0))
     assert [m.value for m in [res.mode[0]]] + [b.value for _, _, b in res.transitions][:1] == ["TL", "LL"]
     assert res.y[-1][5] == 0.0 and res.y[-1][2] == pytest.approx(-TER.beta)
+
+
+def test_zero_dwell_excursions_are_dropped_but_real_visits_kept():
+    from vision_hover.hybrid.metrics import dwell_filtered
+
+    tr = [(1.0, Mode.LL, Mode.TL), (2.0, Mode.TL, Mode.TLs), (2.0, Mode.TLs, Mode.TL),
+          (3.0, Mode.TL, Mode.TLs), (3.5, Mode.TLs, Mode.TL)]
+    modes, times, removed = dwell_filtered(tr, Mode.LL)
+    assert modes == ["LL", "TL", "TLs", "TL"] and times == [1.0, 3.0, 3.5] and removed == 1
