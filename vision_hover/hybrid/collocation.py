@@ -22,8 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import minimize
-
-from vision_hover.hybrid.blas import single_threaded_blas
+from threadpoolctl import threadpool_limits
 
 Array = np.ndarray
 Dyn = Callable[[Array, Array], Array]
@@ -178,7 +177,7 @@ def solve_ocp(p: OcpProblem, n_nodes: int = 16, maxiter: int = 300) -> OcpSoluti
     constraints = [{"type": "eq", "fun": eq, "jac": eq_jac}, {"type": "ineq", "fun": ineq, "jac": ineq_jac}]
     opts = {"maxiter": maxiter, "ftol": 1e-9}
     scale = 1.0 / max(1.0, cost(z0))
-    with single_threaded_blas():
+    with threadpool_limits(limits=1, user_api="blas"):  # tiny LAPACK calls: threads only cost spin-up
         # phase 1: a feasible point at the guessed duration (the cost only regularises);
         # longer durations are tried when the guess is too short to be feasible
         for stretch in (1.0, 1.5, 2.25):
