@@ -53,6 +53,7 @@ camera:
   profile: ci
   rate_hz: null
   renderer: tiny
+  analytic_noise_px: 0.1
   noise:
     read_sigma: 2.0
     shot_gain: 0.0
