@@ -151,7 +151,6 @@ class _System:
         self.altimeter = Altimeter(c.sensors.altimeter.noise_sigma, rng_for(seed, "altimeter"))
         self.encoders = GimbalEncoders(c.gimbal.encoder_resolution)
         self.onboard = build_onboard_pipeline(c, self.profile, self.board, initial_observer_attitude(c))
-        self.estimator, self.perception = self.onboard.estimator, self.onboard.perception
         k = c.control
         self.controller = VisionController(
             self.profile.K, c.vehicle.mass, c.vehicle.gravity,
@@ -246,7 +245,7 @@ def run_vision_episode(
                 g = sys_.gyro.sample(t, truth.omega_B)
                 enc = sys_.encoders.sample(t, alpha, beta)
                 att = onboard.on_gyro(g, enc)
-                command = sys_.controller.update(att, sys_.estimator.image, height, (enc.alpha, enc.beta))
+                command = sys_.controller.update(att, onboard.estimator.image, height, (enc.alpha, enc.beta))
                 plant.set_gimbal_rates(*command.gimbal_rates)
                 _notify(sinks, "on_gyro", g, enc, att)
                 _notify(sinks, "on_truth", t, truth, (alpha, beta))
