@@ -2,8 +2,8 @@
 
 :meth:`CameraProfile.undistort_pixels` (cv2, converged criterion) costs ~0.1 ms per call,
 half the per-frame budget, so perception uses this equivalent: a dense table of the
-undistorted position of every sensor pixel (Newton's method on the whole grid, once per
-profile), bilinear lookup, then one Newton step on the exact model. tests/test_perception.py
+undistorted position of every sensor pixel (Newton's method, each row built on first use),
+bilinear lookup, then one Newton step on the exact model. tests/test_perception.py
 checks it against the profile's cv2 undistortion to 1e-6 px over the image.
 """
 
@@ -26,18 +26,28 @@ class Lens:
         k = (list(profile.distortion) + [0.0] * 5)[:5]
         self.k1, self.k2, self.p1, self.p2, self.k3 = (float(c) for c in k)
         self.fx, self.fy, self.cx, self.cy = profile.fx, profile.fy, profile.cx, profile.cy
-        w, h = profile.width, profile.height
-        uu, vv = np.meshgrid(np.arange(w, dtype=float), np.arange(h, dtype=float))
-        xd, yd = (uu - self.cx) / self.fx, (vv - self.cy) / self.fy
-        x, y = xd.copy(), yd.copy()
-        for _ in range(newton_grid_iterations):
-            xn, yn = self._newton(x, y, xd, yd)
-            step = max(float(np.abs(xn - x).max()), float(np.abs(yn - y).max()))
-            x, y = xn, yn
-            if step < 1e-13:
-                break
-        self._rows = list(np.stack([x * self.fx + self.cx, y * self.fy + self.cy], axis=-1).tolist())
-        self._w, self._h = w, h
+        self._w, self._h = profile.width, profile.height
+        self._iterations = newton_grid_iterations
+        self._xd_row = (np.arange(self._w, dtype=float) - self.cx) / self.fx
+        self._rows: list[list[list[float]] | None] = [None] * self._h  # table rows, built when first read
+
+    def _row(self, j: int) -> list[list[float]]:
+        """Row j of the table: the undistorted pixel of every sensor pixel (u, j), by Newton's
+        method to a step below 1e-13 -- built on first use (a run reads only the rows its
+        landmarks cross), as Python floats for the per-point lookups."""
+        row = self._rows[j]
+        if row is None:
+            xd = self._xd_row
+            yd = np.full_like(xd, (j - self.cy) / self.fy)
+            x, y = xd.copy(), yd.copy()
+            for _ in range(self._iterations):
+                xn, yn = self._newton(x, y, xd, yd)
+                step = max(float(np.abs(xn - x).max()), float(np.abs(yn - y).max()))
+                x, y = xn, yn
+                if step < 1e-13:
+                    break
+            row = self._rows[j] = np.column_stack([x * self.fx + self.cx, y * self.fy + self.cy]).tolist()
+        return row
 
     def distort_xy(self, x: Array, y: Array) -> tuple[Array, Array]:
         """Distorted normalized coordinates of normalized (x, y)."""
@@ -97,7 +107,7 @@ class Lens:
             return None
         i0, j0 = min(int(u), w - 2), min(int(v), h - 2)
         fu, fv = u - i0, v - j0
-        r0, r1 = self._rows[j0], self._rows[j0 + 1]
+        r0, r1 = self._row(j0), self._row(j0 + 1)
         a, b, c, d = r0[i0], r0[i0 + 1], r1[i0], r1[i0 + 1]
         gu = (a[0] * (1 - fu) + b[0] * fu) * (1 - fv) + (c[0] * (1 - fu) + d[0] * fu) * fv
         gv = (a[1] * (1 - fu) + b[1] * fu) * (1 - fv) + (c[1] * (1 - fu) + d[1] * fu) * fv
