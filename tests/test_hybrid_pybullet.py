@@ -7,8 +7,6 @@ from vision_hover.hybrid.build import build
 from vision_hover.hybrid.pybullet_check import cross_check
 from vision_hover.runner import prepare_scenario
 
-pytest.importorskip("pybullet")
-
 
 @pytest.mark.parametrize("name, designed", [("takeoff-slope", ["LL", "TL", "TLs", "FF"]),
                                             ("takeoff-heuristic", None)])

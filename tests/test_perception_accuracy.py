@@ -10,12 +10,15 @@ hard case) and anti-aliased mode, and from PyBullet (TinyRenderer + the lens war
 from __future__ import annotations
 
 import numpy as np
+import pybullet as pb
 import pytest
 
 from vision_hover.camera.profile import load_profile
 from vision_hover.perception import synthetic as syn
 from vision_hover.perception.pipeline import LandmarkPerception
 from vision_hover.perception.types import CameraFrame
+from vision_hover.world.renderer import PyBulletCamera
+from vision_hover.world.scene import add_ground, add_landmarks
 
 BOARD = syn.example_board()
 LIMIT_PX = {"pelican": 0.10, "ci": 0.15}
@@ -54,37 +57,19 @@ def test_anti_aliased_views_are_accurate_to_a_fiftieth_of_a_pixel(name):
     assert rms < 0.02
 
 
-def test_500_pybullet_renders_at_ci_meet_the_limit():
-    """TinyRenderer renders through the lead's renderer (K-built projection, lens warp)."""
-    pb = pytest.importorskip("pybullet")
-    renderer = pytest.importorskip("vision_hover.world.renderer")
-    from vision_hover.world.scene import add_ground, add_landmarks
-
-    prof = load_profile("ci")
+@pytest.mark.parametrize(
+    "name,views,seed",
+    [("ci", 500, 13), ("pelican", 20, 14)],  # full-resolution renders take 0.1-0.4 s; the benchmark runs 500
+)
+def test_pybullet_renders_meet_the_limit(name, views, seed):
+    """TinyRenderer frames through the product's renderer (K-built projection, lens warp)."""
+    prof = load_profile(name)
     client = pb.connect(pb.DIRECT)
     try:
         add_ground(client)
         add_landmarks(client, BOARD)
-        cam = renderer.PyBulletCamera(client, prof)
-        rms, _ = _rms_over_views(prof, lambda R, p: cam.render(p, R), 500, seed=13)
+        cam = PyBulletCamera(client, prof)
+        rms, _ = _rms_over_views(prof, lambda R, p: cam.render(p, R), views, seed=seed)
     finally:
         pb.disconnect(client)
-    assert rms <= LIMIT_PX["ci"]
-
-
-def test_pybullet_renders_at_pelican_meet_the_limit():
-    """A few full-resolution renders (0.1-0.4 s each); the benchmark runs 500."""
-    pb = pytest.importorskip("pybullet")
-    renderer = pytest.importorskip("vision_hover.world.renderer")
-    from vision_hover.world.scene import add_ground, add_landmarks
-
-    prof = load_profile("pelican")
-    client = pb.connect(pb.DIRECT)
-    try:
-        add_ground(client)
-        add_landmarks(client, BOARD)
-        cam = renderer.PyBulletCamera(client, prof)
-        rms, _ = _rms_over_views(prof, lambda R, p: cam.render(p, R), 20, seed=14)
-    finally:
-        pb.disconnect(client)
-    assert rms <= LIMIT_PX["pelican"]
+    assert rms <= LIMIT_PX[name]

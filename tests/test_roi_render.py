@@ -4,15 +4,14 @@ centroids (issue 3: within 0.01 px; here exactly), while rendering a fraction of
 from __future__ import annotations
 
 import numpy as np
+import pybullet as pb
 import pytest
 
 from vision_hover.camera.profile import load_profile
 from vision_hover.perception import synthetic as syn
 from vision_hover.perception.pipeline import LandmarkPerception
 from vision_hover.perception.types import CameraFrame
-
-pb = pytest.importorskip("pybullet")
-roi_render = pytest.importorskip("vision_hover.world.roi_render")
+from vision_hover.world import roi_render
 
 BOARD = syn.example_board()
 

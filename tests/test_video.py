@@ -3,16 +3,14 @@ are visibly marked (red border) and detections are drawn where the landmarks are
 
 from __future__ import annotations
 
+import imageio.v2 as imageio
 import numpy as np
-import pytest
 
 from vision_hover.camera.profile import load_profile
+from vision_hover.episode import video
 from vision_hover.perception import synthetic as syn
 from vision_hover.perception.pipeline import LandmarkPerception
 from vision_hover.perception.types import CameraFrame
-
-imageio = pytest.importorskip("imageio.v2")
-video = pytest.importorskip("vision_hover.episode.video")
 
 BOARD = syn.example_board()
 

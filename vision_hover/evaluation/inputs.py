@@ -109,16 +109,16 @@ def _from_dataset(dataset: Dataset, est: Estimates, source: str) -> EvaluationIn
 
 def _from_run(folder: Path) -> EvaluationInput:
     from vision_hover.camera.profile import load_profile
-    from vision_hover.config import read_yaml_mapping
     from vision_hover.episode.signal_log import SignalLog
+    from vision_hover.episode.vision import landmark_board
+    from vision_hover.runner import prepare_scenario
 
     log = SignalLog.load(folder / "log.npz")
     if "est.R_WB" not in log or "truth.R_WB" not in log:
         raise DataError(f"{folder / 'log.npz'}: not a vision run (no est.R_WB / truth.R_WB)")
-    scenario = read_yaml_mapping(folder / "scenario.yaml")
-    world = scenario.get("world", {})
-    X = np.column_stack([np.asarray(world.get("landmarks"), dtype=float), np.zeros(4)])
-    profile = load_profile(scenario.get("camera", {}).get("profile", "pelican"))
+    config = prepare_scenario(str(folder / "scenario.yaml")).config  # the run's resolved, validated scenario
+    X = landmark_board(config).points_W
+    profile = load_profile(config.camera.profile)
     t, R_est = log.get("est.R_WB")
     _, b_est = log.get("est.bias_B")
     _, R_true = log.get("truth.R_WB")
