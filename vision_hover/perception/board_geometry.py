@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from vision_hover.perception import geometry_kernels as gk
 from vision_hover.perception.undistort import Lens
 
 Array = np.ndarray
@@ -25,8 +26,8 @@ def homography(board_xy: Array, uv: Array) -> Array:
     """H mapping board (x, y) [m] (N >= 4, no 3 collinear) to undistorted pixels uv (N, 2)."""
     src = np.asarray(board_xy, dtype=np.float64).reshape(-1, 2)
     dst = np.asarray(uv, dtype=np.float64).reshape(-1, 2)
-    if len(src) == 4:
-        return cv2.getPerspectiveTransform(src.astype(np.float32), dst.astype(np.float32)).astype(float)
+    if len(src) == 4:  # OpenCV's getPerspectiveTransform system (h33 = 1), solved in float64
+        return gk.homography4(np.ascontiguousarray(src), np.ascontiguousarray(dst))
     H, _ = cv2.findHomography(src, dst, 0)
     return H
 
@@ -105,8 +106,9 @@ class DiskImager:
     mapped through H and the lens model; the polygon's moments (Green's theorem) give the
     blob's area, centroid and covariance. The polygon's centroid error is O(1/M^2) (0.1 px at
     32 vertices for a 60 px disk at 4 m); Richardson extrapolation with the every-other-vertex
-    polygon, (4 c_M - c_{M/2}) / 3, takes it to < 0.002 px. Complex arithmetic (u + i v) keeps
-    the numpy call count low: this runs once per frame.
+    polygon, (4 c_M - c_{M/2}) / 3, takes it to < 0.002 px. Area and covariance are divided by
+    the inscribed polygon's area factor sin(2 pi / M) / (2 pi / M). One compiled call
+    (:func:`~vision_hover.perception.geometry_kernels.disk_images`): this runs every frame.
     """
 
     def __init__(self, lens: Lens, centres_xy: Array, radii: Array, n_vertices: int = _N_VERTICES) -> None:
@@ -116,76 +118,49 @@ class DiskImager:
         c = np.asarray(centres_xy, dtype=float)
         r = np.asarray(radii, dtype=float)
         th = np.linspace(0.0, 2.0 * np.pi, n_vertices, endpoint=False)
-        bx = c[:, :1] + r[:, None] * np.cos(th)
-        by = c[:, 1:] + r[:, None] * np.sin(th)
         self.n, self.m = len(c), n_vertices
-        # (3, P): homogeneous board points, the boundary vertices then the centres
-        self._B = np.vstack([np.r_[bx.ravel(), c[:, 0]], np.r_[by.ravel(), c[:, 1]], np.ones(bx.size + len(c))])
-        # edges (vertex, successor) of the M-gon followed by those of the every-other-vertex M/2-gon,
-        # and the (2M/2 + M/2, 2) selector that sums each polygon's edge terms in one matmul
-        full, half = np.arange(n_vertices), np.arange(0, n_vertices, 2)
-        self._edges = (np.r_[full, half], np.r_[np.roll(full, -1), np.roll(half, -1)])
-        self._sel = np.zeros((len(self._edges[0]), 2))
-        self._sel[:n_vertices, 0] = 1.0
-        self._sel[n_vertices:, 1] = 1.0
-        self._sel_full = np.ascontiguousarray(self._sel[:, 0])
+        # boundary vertices (N, M) [m] and centres (N, 2) on the board, float64 C-contiguous for the kernel
+        self._bx = np.ascontiguousarray(c[:, :1] + r[:, None] * np.cos(th))
+        self._by = np.ascontiguousarray(c[:, 1:] + r[:, None] * np.sin(th))
+        self._cxy = np.ascontiguousarray(c[:, :2])
         self._Kinv = np.linalg.inv(lens.profile.K)
-        self._inscribed = np.sin(2 * np.pi / n_vertices) / (2 * np.pi / n_vertices)
-        self._tangential = lens.p2 + 1j * lens.p1
-        self._tangential2 = np.array([2.0 * lens.p2, 2.0 * lens.p1])
-        self._c = lens.cx + 1j * lens.cy
-        # (p, Re q, Im q) -> (sxx, sxy, sxy, syy) / inscribed-area factor
-        s = 0.5 / self._inscribed
-        self._to_cov = np.array([[s, 0.0, 0.0, s], [s, 0.0, 0.0, -s], [0.0, s, s, 0.0]])
+        self._inscribed = float(np.sin(2 * np.pi / n_vertices) / (2 * np.pi / n_vertices))
 
     def __call__(self, H: Array) -> DiskImages:
-        w = self._distorted(H)
-        nm = self.n * self.m
-        poly = w[:nm].reshape(self.n, self.m)
-        area, cen, cen_half, p, q = _complex_polygon_moments(poly[:, self._edges[0]], poly[:, self._edges[1]], self)
-        cen_r = (4.0 * cen - cen_half) / 3.0
-        cov = (np.column_stack([p, q.real, q.imag]) @ self._to_cov).reshape(-1, 2, 2)
-        return DiskImages(area / self._inscribed, _as_xy(cen_r), cov, _as_xy(w[nm:]))
+        n = self.n
+        area, centroid, cov, centre = np.empty(n), np.empty((n, 2)), np.empty((n, 2, 2)), np.empty((n, 2))
+        gk.disk_images(
+            np.ascontiguousarray(H, dtype=np.float64),
+            self._Kinv,
+            self._bx,
+            self._by,
+            self._cxy,
+            self.lens.params,
+            self._inscribed,
+            area,
+            centroid,
+            cov,
+            centre,
+        )
+        return DiskImages(area, centroid, cov, centre)
 
-    def _distorted(self, H: Array) -> Array:
-        """Distorted pixels (complex u + i v) of the boundary vertices, then the disk centres."""
+    def distorted_polygons(self, H: Array) -> tuple[Array, Array]:
+        """Distorted pixels (N, M, 2) of the boundary vertices and (N, 2) of the centres under H
+        (numpy, for checks against :func:`polygon_moments`)."""
         L = self.lens
-        q = (self._Kinv @ H) @ self._B
-        xy = (q[:2] / q[2]).T.copy()  # normalized pinhole coordinates, (P, 2) contiguous: viewed as x + i y
-        z = xy.view(complex).ravel()
-        x, y = xy[:, 0], xy[:, 1]
-        r2 = x * x + y * y
-        radial = r2 * (L.k1 + r2 * (L.k2 + r2 * L.k3)) if L.k3 else r2 * (L.k1 + r2 * L.k2)
-        radial += 1.0 + xy @ self._tangential2
-        zd = z * radial + self._tangential * r2
-        return zd * L.fx + self._c if L.fx == L.fy else zd.real * L.fx + L.cx + 1j * (zd.imag * L.fy + L.cy)
+        G = self._Kinv @ np.asarray(H, dtype=float)
 
+        def through(x: Array, y: Array) -> Array:
+            q = np.stack([x, y, np.ones_like(x)], -1) @ G.T
+            xd, yd = L.distort_xy(q[..., 0] / q[..., 2], q[..., 1] / q[..., 2])
+            return np.stack([xd * L.fx + L.cx, yd * L.fy + L.cy], -1)
 
-def _as_xy(z: Array) -> Array:
-    """(P, 2) real copy of complex points z (P,)."""
-    return np.ascontiguousarray(z).view(float).reshape(-1, 2).copy()
-
-
-def _complex_polygon_moments(z: Array, z1: Array, imager: DiskImager) -> tuple[Array, Array, Array, Array, Array]:
-    """Moments of the M-gons (and the centroids of the every-other-vertex M/2-gons) whose edges
-    run from z to z1 (P, M + M/2, complex; the M-gon's edges first): |area| (P,), centroid (P,)
-    complex, the M/2-gon's centroid (P,) complex, and the central second moments
-    p = E[x^2 + y^2] - |c|^2 and q = E[(x + i y)^2] - c^2 (P,) of the M-gon.
-    Edge sums are matmuls with ``imager._sel`` (a few large numpy calls, not many reductions)."""
-    g = z.conj() * z1
-    c = g.imag  # twice each edge triangle's signed area
-    a = c @ imager._sel  # (P, 2): twice the signed areas of both polygons
-    cens = ((z + z1) * c) @ imager._sel / (3.0 * a)
-    cen = cens[:, 0]
-    a_full = a[:, 0]
-    q = ((z * z + z * z1 + z1 * z1) * c) @ imager._sel_full / (6.0 * a_full) - cen * cen
-    p = (((z * z.conj()).real + g.real + (z1 * z1.conj()).real) * c) @ imager._sel_full / (6.0 * a_full)
-    return 0.5 * np.abs(a_full), cen, cens[:, 1], p - (cen * cen.conj()).real, q
+        return through(self._bx, self._by), through(self._cxy[:, 0], self._cxy[:, 1])
 
 
 def polygon_moments_xy(x: Array, y: Array, nxt: Array) -> tuple[Array, Array, Array]:
     """:func:`polygon_moments` of polygons given as vertex arrays x, y (P, M) with ``nxt`` the
-    index of each vertex's successor (fewer temporaries: the per-frame path)."""
+    index of each vertex's successor (numpy; the per-frame path uses the compiled DiskImager)."""
     x1, y1 = x[:, nxt], y[:, nxt]
     c = x * y1 - x1 * y
     a = c.sum(1) * 0.5

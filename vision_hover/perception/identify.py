@@ -23,6 +23,7 @@ from itertools import combinations
 
 import numpy as np
 
+from vision_hover.perception import geometry_kernels as gk
 from vision_hover.perception.blobs import Blob, blob_arrays
 from vision_hover.perception.board_geometry import DiskImager, DiskImages, homography
 from vision_hover.perception.undistort import Lens
@@ -69,8 +70,6 @@ class Verdict:
 
 
 REJECT = Verdict(False)
-_DIAG = np.array([1.0, 0.0, 0.0, 1.0])  # a flattened 2x2 identity
-_ONES4 = np.ones(4)
 
 
 def _convex_order(p: Array) -> Array | None:
@@ -111,6 +110,9 @@ class Identifier:
         self.imager = DiskImager(lens, self.xy, self.radii)
         self._Kinv = np.linalg.inv(lens.profile.K)
         self._xy1 = np.column_stack([self.xy, np.ones(self.n)])
+        self._xy = np.ascontiguousarray(self.xy)
+        t = self.tol
+        self._tol = gk.tolerance_params(t.metric, t.metric_px, t.area_log, t.area_px, t.cov, t.cov_px, t.blur_px)
 
     # -- checking one assignment ------------------------------------------------------
     def verify(self, meas: Array, area: Array, cov: Array, delta0: Array | None = None, iterations: int = 6) -> Verdict:
@@ -122,9 +124,39 @@ class Identifier:
         offsets again from the disk images under H, up to ``iterations`` times (until they
         change by < 0.005 px); then the side,
         metric and shape checks on the H of the corrected centroids, and a last correction
-        with that H's offsets. Tracking passes the last frame's offsets and 0 iterations."""
+        with that H's offsets. Tracking passes the last frame's offsets and 0 iterations.
+
+        Four landmarks inside the image: one compiled call
+        (:func:`~vision_hover.perception.geometry_kernels.verify_track`); otherwise (a point
+        to undistort outside the image or NaN, N != 4) the same steps on numpy / cv2."""
+        meas = np.ascontiguousarray(meas, dtype=np.float64)
+        delta = np.zeros_like(meas) if delta0 is None else np.ascontiguousarray(delta0, dtype=np.float64)
+        im = self.imager
+        status, score, H, uv, d = gk.verify_track(
+            meas,
+            np.ascontiguousarray(area, dtype=np.float64),
+            np.ascontiguousarray(cov, dtype=np.float64),
+            delta,
+            iterations,
+            im._cxy,
+            im._bx,
+            im._by,
+            self._Kinv,
+            self.lens.params,
+            self._tol,
+            im._inscribed,
+        )
+        if status == gk.OK:
+            return Verdict(True, H, uv, d, score)
+        if status == gk.REJECT:
+            return REJECT
+        if status == gk.REJECT_SCORED:
+            return Verdict(False, score=score)
+        return self._verify_numpy(meas, area, cov, delta, iterations)
+
+    def _verify_numpy(self, meas: Array, area: Array, cov: Array, delta: Array, iterations: int) -> Verdict:
+        """:meth:`verify` step by step (points outside the image go to cv2's undistortion)."""
         lens, t = self.lens, self.tol
-        delta = np.zeros_like(meas) if delta0 is None else delta0
         for _ in range(iterations):
             H = homography(self.xy, lens.undistort(meas - delta))
             if not self.in_front(H):
@@ -155,16 +187,19 @@ class Identifier:
     def shape_residuals(self, pred: DiskImages, area: Array, cov: Array) -> Array:
         """Per landmark, the larger of the area and covariance residuals of measured blobs
         (area (K,), cov (K, 2, 2)) against predicted disk images, in units of their tolerance."""
-        t = self.tol
-        sq = np.sqrt(pred.area)
-        e_area = np.abs(np.log(area / pred.area)) / (t.area_log + t.area_px / sq)
-        dc = (cov - pred.cov).reshape(-1, 4)  # (xx, xy, yx, yy)
-        # optics and interpolation blur add an isotropic s^2 I to a blob's covariance: remove
-        # the best isotropic excess in [0, blur_px^2] before comparing shapes
-        iso = np.minimum(np.maximum(0.5 * (dc[:, 0] + dc[:, 3]), 0.0), t.blur_px**2)
-        dc = dc - iso[:, None] * _DIAG
-        e_cov = np.sqrt((dc * dc) @ _ONES4) / (pred.cov.reshape(-1, 4) @ _DIAG)
-        return np.maximum(e_area, e_cov / (t.cov + t.cov_px / sq))
+        # optics and interpolation blur add an isotropic s^2 I to a blob's covariance: the
+        # kernel removes the best isotropic excess in [0, blur_px^2] before comparing shapes
+        out = np.empty(len(pred.area))
+        f8 = np.float64
+        gk.shape_residuals(
+            np.ascontiguousarray(pred.area, dtype=f8),
+            np.ascontiguousarray(pred.cov, dtype=f8),
+            np.ascontiguousarray(area, dtype=f8).reshape(-1),
+            np.ascontiguousarray(cov, dtype=f8).reshape(-1, 2, 2),
+            self._tol,
+            out,
+        )
+        return out
 
     def check_each(self, meas: Array, area: Array, cov: Array, H_pred: Array, gate_px: float) -> Array:
         """For a partial set: blob k (distorted centroid meas[k], area, cov) against landmark k's
@@ -179,25 +214,13 @@ class Identifier:
 
     def metric_residual(self, H: Array) -> tuple[float, bool]:
         """(hypot(|r1|/|r2| - 1, cos(r1, r2)), camera above the board) of H = lambda K [r1 r2 t]."""
-        M = (self._Kinv @ H).T.tolist()
-        (a1, a2, a3), (b1, b2, b3), (t1, t2, t3) = M
-        n1, n2 = math.sqrt(a1 * a1 + a2 * a2 + a3 * a3), math.sqrt(b1 * b1 + b2 * b2 + b3 * b3)
-        if n1 <= 0 or n2 <= 0:
-            return math.inf, False
-        cos12 = (a1 * b1 + a2 * b2 + a3 * b3) / (n1 * n2)
-        s = 1.0 if t3 > 0 else -1.0  # board origin in front: t_z > 0
-        # camera height above the board: -r3 . t with r3 = r1 x r2 (scale-free sign)
-        r3 = (a2 * b3 - a3 * b2, a3 * b1 - a1 * b3, a1 * b2 - a2 * b1)
-        height = -(r3[0] * t1 + r3[1] * t2 + r3[2] * t3) * s
-        return math.hypot(n1 / n2 - 1.0, cos12), height > 0
+        residual, above, _ = gk.metric_check(np.ascontiguousarray(H, dtype=np.float64), self._Kinv, self._xy)
+        return residual, above
 
     def in_front(self, H: Array) -> bool:
         """Every board point maps with one sign of homogeneous scale (all in front of the
         camera) and H is finite and non-degenerate."""
-        w = (self._xy1 @ (self._Kinv @ H)[2]).tolist()
-        if not all(math.isfinite(x) for x in w):
-            return False
-        return all(x > 1e-12 for x in w) or all(x < -1e-12 for x in w)
+        return gk.metric_check(np.ascontiguousarray(H, dtype=np.float64), self._Kinv, self._xy)[2]
 
     # -- cold start -----------------------------------------------------------------
     def cold_start(self, blobs: list[Blob], max_candidates: int = 10) -> tuple[Array | None, Verdict]:
