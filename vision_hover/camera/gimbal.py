@@ -8,10 +8,11 @@ alpha = beta = 0 the camera looks straight down. In the simulator's body frame
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from vision_hover.geometry.frames import F_THESIS_FROM_WORLD
-from vision_hover.geometry.rotations import Rx, Ry
+from vision_hover.geometry.rotations import Ry
 
 Array = np.ndarray
 
@@ -20,13 +21,15 @@ CAMERA_OFFSET_B = np.array([0.0, 0.0, -0.08])
 
 
 def R_BC_thesis(alpha: float, beta: float) -> Array:
-    """Camera-to-body rotation in the thesis body frame, (6.1)."""
-    return Rx(alpha) @ Ry(beta)
+    """Camera-to-body rotation in the thesis body frame, (6.1): R_x(alpha) R_y(beta), multiplied out."""
+    ca, sa, cb, sb = math.cos(alpha), math.sin(alpha), math.cos(beta), math.sin(beta)
+    return np.array([[cb, 0.0, sb], [sa * sb, ca, -sa * cb], [-ca * sb, sa, ca * cb]])
 
 
 def R_BC(alpha: float, beta: float) -> Array:
-    """Camera-to-body rotation in the simulator body frame: F R_x(alpha) R_y(beta)."""
-    return F_THESIS_FROM_WORLD @ R_BC_thesis(alpha, beta)
+    """Camera-to-body rotation in the simulator body frame: F R_x(alpha) R_y(beta), F = diag(1, -1, -1)."""
+    ca, sa, cb, sb = math.cos(alpha), math.sin(alpha), math.cos(beta), math.sin(beta)
+    return np.array([[cb, 0.0, sb], [-sa * sb, -ca, sa * cb], [ca * sb, -sa, -ca * cb]])
 
 
 def camera_angular_velocity(

@@ -54,7 +54,12 @@ def tum_time(ns: int) -> str:
 def quat_xyzw(R: Array) -> tuple[float, float, float, float]:
     """Unit quaternion (x, y, z, w) of a rotation matrix, w >= 0 (Shepperd's method; w last as
     in TUM and scipy). Pure Python: one call per gyro row must stay cheap."""
-    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = np.asarray(R, dtype=float).tolist()
+    return _quat_xyzw(*np.asarray(R, dtype=float).ravel().tolist())
+
+
+def _quat_xyzw(
+    r00: float, r01: float, r02: float, r10: float, r11: float, r12: float, r20: float, r21: float, r22: float
+) -> tuple[float, float, float, float]:
     tr = r00 + r11 + r22
     if tr >= max(r00, r11, r22):
         s = 2.0 * math.sqrt(max(1.0 + tr, 0.0))
@@ -73,10 +78,13 @@ def quat_xyzw(R: Array) -> tuple[float, float, float, float]:
     return tuple(sign * c / n for c in q)
 
 
+_ZERO_TRANSLATION = " ".join([fmt(0.0)] * 3)
+
+
 def tum_line(ns: int, R: Array, p: Array | None = None) -> str:
     """One TUM line ``t tx ty tz qx qy qz qw`` (w last); translation 0 unless ``p`` is given."""
-    p = (0.0, 0.0, 0.0) if p is None else p
-    return " ".join([tum_time(ns), *(fmt(v) for v in p), *(fmt(v) for v in quat_xyzw(R))])
+    p_text = _ZERO_TRANSLATION if p is None else " ".join(fmt(v) for v in p)
+    return " ".join([tum_time(ns), p_text, *map(repr, quat_xyzw(R))])
 
 
 class EstimatesWriter:
@@ -91,9 +99,15 @@ class EstimatesWriter:
         self._tum = CsvAppender(folder / ESTIMATES_TUM, ("# t tx ty tz qx qy qz qw",), flush)
 
     def gyro(self, ns: int, estimate: AttitudeEstimate) -> None:
+        """One gyro row (and its TUM line); floats are Python floats, so ``repr`` is :func:`fmt`."""
         e = estimate
-        self._est.row([ns, e.t, *np.asarray(e.R_WB).reshape(-1), *e.bias_B, *e.omega_B, int(bool(e.corrected))])
-        self._tum.text_row([tum_line(ns, e.R_WB)])
+        R = np.asarray(e.R_WB, dtype=float).ravel().tolist()
+        b = np.asarray(e.bias_B, dtype=float).tolist()
+        w = np.asarray(e.omega_B, dtype=float).tolist()
+        self._est.text_row(
+            [str(ns), repr(float(e.t)), *map(repr, R), *map(repr, b), *map(repr, w), str(int(bool(e.corrected)))]
+        )
+        self._tum.text_row([" ".join([tum_time(ns), _ZERO_TRANSLATION, *map(repr, _quat_xyzw(*R))])])
 
     def frame(self, ns: int, t: float, index: int, angles: tuple[float, float] | None, output: FrameOutput,
               R_meas_WB: Array | None = None) -> None:
@@ -104,9 +118,9 @@ class EstimatesWriter:
         alpha, beta = angles if angles is not None else (float("nan"), float("nan"))
         fields = [str(ns), fmt(t), str(index), str(int(obs.n_blobs)), str(int(obs.n_rejected))]
         fields += [str(int(v)) for v in obs.valid]
-        fields += [fmt(v) for v in np.asarray(obs.uv, dtype=float).reshape(-1)]
+        fields += map(repr, np.asarray(obs.uv, dtype=float).ravel().tolist())
         fields += [fmt(alpha), fmt(beta)]
-        fields += [fmt(v) for v in np.asarray(R_meas).reshape(-1)] if R_meas is not None else [""] * 9
+        fields += map(repr, np.asarray(R_meas, dtype=float).ravel().tolist()) if R_meas is not None else [""] * 9
         self._frames.text_row(fields)
 
     def close(self) -> None:

@@ -22,7 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vision_hover.geometry.rotations import exp_so3, vee
+from vision_hover.estimation.small_linalg import observer_step
+from vision_hover.geometry.rotations import vee
 
 Array = np.ndarray
 
@@ -64,8 +65,8 @@ class AttitudeObserver:
         max_measurement_age_s: float = 0.5,
     ) -> None:
         self.k_omega, self.k_b = float(k_omega), float(k_b)
-        self.R_hat = np.eye(3) if R0_WB is None else np.asarray(R0_WB, dtype=float)
-        self.b_hat = np.zeros(3) if b0_B is None else np.asarray(b0_B, dtype=float)
+        self.R_hat = np.eye(3) if R0_WB is None else np.array(R0_WB, dtype=float)
+        self.b_hat = np.zeros(3) if b0_B is None else np.array(b0_B, dtype=float)
         self.max_age = float(max_measurement_age_s)
         self._R_meas: Array | None = None
         self._t_meas = -np.inf
@@ -82,18 +83,35 @@ class AttitudeObserver:
         self._R_meas = None
 
     def update_gyro(self, t: float, omega_r_B: Array) -> AttitudeEstimate:
-        """Integrate the observer from the previous gyro sample to ``t`` with rate omega_r."""
+        """Integrate the observer from the previous gyro sample to ``t`` with rate omega_r
+        (one compiled step of (6.3), (6.7), (6.8): :func:`small_linalg.observer_step`)."""
         omega_r = np.asarray(omega_r_B, dtype=float)
-        corrected = self._R_meas is not None and (t - self._t_meas) <= self.max_age
+        t = float(t)
+        R_meas = self._R_meas
+        corrected = R_meas is not None and (t - self._t_meas) <= self.max_age
         if self._t is not None:
-            dt = float(t - self._t)
-            s = s_omega(self._R_meas, self.R_hat) if corrected else np.zeros(3)
-            omega_hat = omega_r - self.b_hat - self.k_omega * s
-            self.R_hat = self.R_hat @ exp_so3(omega_hat * dt)
-            self.b_hat = self.b_hat + self.k_b * s * dt
-            if self._R_meas is not None:  # carry the measurement forward to t with the corrected gyro
-                dt_meas = min(dt, float(t - self._t_meas))
-                self._R_meas = self._R_meas @ exp_so3((omega_r - self.b_hat) * max(dt_meas, 0.0))
-        self._t = float(t)
+            dt = t - self._t
+            carry = R_meas is not None
+            R_new, b_new = np.empty((3, 3)), np.empty(3)
+            R_meas_new = np.empty((3, 3)) if carry else self.R_hat
+            observer_step(
+                self.R_hat,
+                self.b_hat,
+                R_meas if carry else self.R_hat,
+                omega_r,
+                dt,
+                min(dt, t - self._t_meas),
+                self.k_omega,
+                self.k_b,
+                corrected,
+                carry,
+                R_new,
+                b_new,
+                R_meas_new,
+            )
+            self.R_hat, self.b_hat = R_new, b_new
+            if carry:  # the measurement carried forward to t with the corrected gyro
+                self._R_meas = R_meas_new
+        self._t = t
         self._omega_corrected = omega_r - self.b_hat
-        return AttitudeEstimate(float(t), self.R_hat.copy(), self.b_hat.copy(), self._omega_corrected, corrected)
+        return AttitudeEstimate(t, self.R_hat.copy(), self.b_hat.copy(), self._omega_corrected, corrected)

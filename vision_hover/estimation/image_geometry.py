@@ -11,6 +11,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from vision_hover.estimation.small_linalg import solve3_into, velocity_lsq
+
 Array = np.ndarray
 
 
@@ -27,7 +29,11 @@ def centroid_image(uv: Array, X_I: Array) -> Array:
 def normalized(uv: Array, K: Array) -> Array:
     """Normalized image coordinates A^-1 [y; 1] (rows (N, 3), last column 1)."""
     uv = np.atleast_2d(np.asarray(uv, dtype=float))
-    return np.linalg.solve(K, np.vstack([uv.T, np.ones(len(uv))])).T
+    Y = np.ones((3, len(uv)))
+    Y[:2] = uv.T
+    out = np.empty((3, len(uv)))
+    solve3_into(np.asarray(K, dtype=float), Y, out)
+    return out.T
 
 
 def virtual_camera(y_n: Array, R_LC: Array) -> Array:
@@ -44,13 +50,12 @@ def velocity_over_height(s: Array, s_dot: Array) -> Array:
     the derivative is  s_dot_i,xy = -v_xy / z + s_i,xy v_z / z  (v the vehicle velocity,
     z-down axes), one pair of equations per landmark.
     """
-    s = np.atleast_2d(s)[:, :2]
-    s_dot = np.atleast_2d(s_dot)[:, :2]
-    n = len(s)
-    A = np.zeros((2 * n, 3))
-    A[0::2, 0] = -1.0
-    A[1::2, 1] = -1.0
-    A[0::2, 2] = s[:, 0]
-    A[1::2, 2] = s[:, 1]
-    w, *_ = np.linalg.lstsq(A, s_dot.reshape(-1), rcond=None)
+    s = np.ascontiguousarray(np.atleast_2d(s)[:, :2], dtype=float)
+    s_dot = np.ascontiguousarray(np.atleast_2d(s_dot)[:, :2], dtype=float)
+    if len(s) < 2:  # under-determined: the minimum-norm solution
+        A = np.zeros((2 * len(s), 3))
+        A[0::2, 0], A[1::2, 1], A[0::2, 2], A[1::2, 2] = -1.0, -1.0, s[:, 0], s[:, 1]
+        return np.linalg.lstsq(A, s_dot.reshape(-1), rcond=None)[0]
+    w = np.empty(3)
+    velocity_lsq(s, s_dot, w)  # the normal equations of the least-squares problem, in closed form
     return w

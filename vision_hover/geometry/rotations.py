@@ -8,6 +8,8 @@ as in the thesis, and converted from/to scipy's scalar-last form here only.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -73,10 +75,20 @@ def rotation_from_quat(q: Array) -> Array:
 
 
 def exp_so3(w: Array) -> Array:
-    """exp(S(w)) by the Rodrigues formula: the rotation by |w| rad about w."""
-    w = np.asarray(w, dtype=float)
-    theta = float(np.sqrt(w @ w))
-    K = skew(w)
+    """exp(S(w)) by the Rodrigues formula: the rotation by |w| rad about w (float arithmetic:
+    I + a S(w) + b S(w)^2, S(w)^2 = w w^T - |w|^2 I)."""
+    x, y, z = (float(v) for v in w)
+    theta = math.sqrt(x * x + y * y + z * z)
     if theta < 1e-8:
-        return np.eye(3) + K + 0.5 * K @ K
-    return np.eye(3) + (np.sin(theta) / theta) * K + ((1.0 - np.cos(theta)) / theta**2) * (K @ K)
+        a, b = 1.0, 0.5
+    else:
+        a, b = math.sin(theta) / theta, (1.0 - math.cos(theta)) / theta**2
+    xx, yy, zz = -(y * y) - z * z, -(x * x) - z * z, -(x * x) - y * y
+    xy, xz, yz = x * y, x * z, y * z
+    return np.array(
+        [
+            [1.0 + b * xx, -a * z + b * xy, a * y + b * xz],
+            [a * z + b * xy, 1.0 + b * yy, -a * x + b * yz],
+            [-a * y + b * xz, a * x + b * yz, 1.0 + b * zz],
+        ]
+    )
