@@ -73,9 +73,10 @@ def _quat_xyzw(
     else:
         s = 2.0 * math.sqrt(max(1.0 + r22 - r00 - r11, 0.0))
         q = ((r02 + r20) / s, (r12 + r21) / s, 0.25 * s, (r10 - r01) / s)
-    n = math.sqrt(sum(c * c for c in q))
-    sign = -1.0 if q[3] < 0 else 1.0
-    return tuple(sign * c / n for c in q)
+    x, y, z, w = q
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    sign = -1.0 if w < 0 else 1.0
+    return (sign * x / n, sign * y / n, sign * z / n, sign * w / n)
 
 
 _ZERO_TRANSLATION = " ".join([fmt(0.0)] * 3)
@@ -102,11 +103,8 @@ class EstimatesWriter:
         """One gyro row (and its TUM line); floats are Python floats, so ``repr`` is :func:`fmt`."""
         e = estimate
         R = np.asarray(e.R_WB, dtype=float).ravel().tolist()
-        b = np.asarray(e.bias_B, dtype=float).tolist()
-        w = np.asarray(e.omega_B, dtype=float).tolist()
-        self._est.text_row(
-            [str(ns), repr(float(e.t)), *map(repr, R), *map(repr, b), *map(repr, w), str(int(bool(e.corrected)))]
-        )
+        values = R + np.asarray(e.bias_B, dtype=float).tolist() + np.asarray(e.omega_B, dtype=float).tolist()
+        self._est.text_row([str(ns), repr(float(e.t)), *map(repr, values), "1" if e.corrected else "0"])
         self._tum.text_row([" ".join([tum_time(ns), _ZERO_TRANSLATION, *map(repr, _quat_xyzw(*R))])])
 
     def frame(self, ns: int, t: float, index: int, angles: tuple[float, float] | None, output: FrameOutput,

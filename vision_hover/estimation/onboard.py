@@ -93,10 +93,15 @@ class OnboardEstimator:
             return FrameResult(R_meas, None)
         # virtual camera (6.18) with the estimated attitude, thesis axes
         R_LC = world_to_thesis_rotation(self.attitude.R_WB) @ R_BC_thesis(encoders.alpha, encoders.beta)
-        s = virtual_camera(normalized(obs.uv, self.profile.K), R_LC)
         y_bar = centroid_image(obs.uv, self.landmarks_W)
-        s_bar = virtual_camera(normalized(y_bar, self.profile.K), R_LC)[0]
+        s, s_bar = self._virtual_images(obs.uv, y_bar, R_LC)
         _, s_dot = self.image_filter.update(obs.t, s[:, :2].reshape(-1))
         w = velocity_over_height(s, s_dot.reshape(-1, 2))
         self.image = ImageState(obs.t, y_bar, -s_bar[:2], w)
         return FrameResult(R_meas, self.image)
+
+    def _virtual_images(self, uv: Array, y_bar: Array, R_LC: Array) -> tuple[Array, Array]:
+        """Virtual-camera images (6.18) of the landmarks, s (N, 3), and of their centroid,
+        s_bar (3,), from undistorted pixels uv (N, 2) and y_bar (2,): one batch of N + 1 rays."""
+        s_all = virtual_camera(normalized(np.vstack([uv, y_bar]), self.profile.K), R_LC)
+        return s_all[:-1], s_all[-1]

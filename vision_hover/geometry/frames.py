@@ -27,5 +27,8 @@ def world_to_thesis_vector(v_W: Array) -> Array:
 
 def world_to_thesis_rotation(R_WB: Array) -> Array:
     """Body-to-inertial rotation in thesis frames: F R_WB F; an involution."""
-    F = F_THESIS_FROM_WORLD
-    return F @ np.asarray(R_WB, dtype=float) @ F
+    return np.asarray(R_WB, dtype=float) * _F_SIGNS  # F R F flips the signs of entries (i, j) with f_i f_j = -1
+
+
+_F_SIGNS = np.outer(np.diag(F_THESIS_FROM_WORLD), np.diag(F_THESIS_FROM_WORLD))
+"""f_i f_j of F = diag(f): (F R F)_ij = f_i R_ij f_j."""

@@ -126,8 +126,9 @@ def _levels(threshold: float, background: float, floor: float) -> tuple[int, int
     return math.floor(threshold), round(background), round(floor) if floor >= 0.5 else 0
 
 
-def _blob(row: Array) -> Blob:
-    u, v, area, mu20, mu11, mu02, bx, by, bw, bh, level, border, rim, crowded = row[:N_MEASURED].tolist()
+def _blob(row: list[float]) -> Blob:
+    """The Blob of one kernel row (a Python list: the rows are converted once per call)."""
+    u, v, area, mu20, mu11, mu02, bx, by, bw, bh, level, border, rim, crowded = row[:N_MEASURED]
     return Blob(u, v, area, mu20, mu11, mu02, (int(bx), int(by), int(bw), int(bh)), level, border > 0, rim, crowded > 0)
 
 
@@ -151,7 +152,7 @@ def extract_blobs(
     x0, y0, x1, y1 = (0, 0, w, h) if window is None else window
     thr, base, lift = _levels(threshold, background, floor)
     rows = blobs_in_window(image, x0, y0, x1, y1, thr, base, lift, float(min_area), float(max_area or 0.0))
-    return [_blob(r) for r in rows]
+    return [_blob(r) for r in rows.tolist()]
 
 
 def nearest_blobs(
@@ -171,4 +172,4 @@ def nearest_blobs(
     rows = nearest_in_windows(
         image, np.asarray(windows, dtype=np.int64), np.asarray(targets, dtype=float), thr, base, lift, float(gate)
     )
-    return [(_blob(r) if r[N_MEASURED] else None, int(r[N_MEASURED + 1])) for r in rows]
+    return [(_blob(r) if r[N_MEASURED] else None, int(r[N_MEASURED + 1])) for r in rows.tolist()]

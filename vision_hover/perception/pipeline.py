@@ -255,7 +255,6 @@ class LandmarkPerception:
         cfg = self.config
         n = self.n_landmarks
         self.last_verdict = verdict
-        uv = np.full((n, 2), np.nan)
         if verdict.ok:
             if cfg.correct_bias:
                 uv = verdict.uv
@@ -264,7 +263,9 @@ class LandmarkPerception:
                 uv = self.lens.undistort(np.array([b.uv for b in chosen]))
             self._uv = verdict.uv.copy()
             self._H = verdict.H
-        elif valid.any():
+            return self._observed(frame, uv, valid, chosen, n_blobs)
+        uv = np.full((n, 2), np.nan)
+        if valid.any():
             meas = np.array([b.uv for b, ok in zip(chosen, valid, strict=True) if ok])
             self._H = self._H_pred
             corr = self._partial_delta(pred, meas, valid)[valid] if cfg.correct_bias else 0.0
@@ -274,9 +275,16 @@ class LandmarkPerception:
         elif pred is not None:
             self._H = self._H_pred
             self._uv = pred.copy() if self._H is None else self._pixels_of(self._H)
-        if valid.any():
+        return self._observed(frame, uv, valid, chosen, n_blobs)
+
+    def _observed(
+        self, frame: CameraFrame, uv: Array, valid: Array, chosen: list, n_blobs: int
+    ) -> LandmarkObservation:
+        """The observation of a frame; remembers the areas of the blobs taken (valid rows)."""
+        n_valid = int(valid.sum())
+        if n_valid:
             self._area[valid] = [b.area for b, ok in zip(chosen, valid, strict=True) if ok]
-        return LandmarkObservation(frame.t, uv, valid.copy(), n_blobs=n_blobs, n_rejected=n_blobs - int(valid.sum()))
+        return LandmarkObservation(frame.t, uv, valid.copy(), n_blobs=n_blobs, n_rejected=n_blobs - n_valid)
 
     def _predicted_homography(self, predicted_uv: Array | None, pred: Array | None) -> Array | None:
         """H expected for this frame: predict()'s rotation of the last H, else that of the
