@@ -7,8 +7,10 @@ here first), all in one run on the same machine, files warm in the page cache:
 
 - decode: frames/s of a bare single-threaded ``np.fromfile`` + ``cv2.imdecode`` loop;
 - pipeline: frames/s of the onboard pipeline alone on pre-decoded images (all events);
-- process: frames/s of ``replay`` (what ``vision-hover process`` runs: decode in a helper process
-  ahead of the sequential filter, estimates written), and serial (decode inline, one core);
+- process: frames/s of ``replay`` (what ``vision-hover process`` runs: full-size images decoded
+  in two helper processes ahead of the sequential filter, small ones inline -- see
+  ``decode.PARALLEL_MIN_PIXELS`` --, estimates written; timed from the decoders' start-up), and
+  serial (decode inline, one core);
 - ratio: process / decode, wall clock (the target is >= 0.9);
 - CPU split of ``process``: CPU seconds per frame of the filter process and of the decoding
   helpers, and the bound they set on two free cores, frames / max(filter, (filter + helpers) / 2)

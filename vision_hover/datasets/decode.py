@@ -145,10 +145,17 @@ class ProcessDecoder:
         self._shm.unlink()
 
 
+PARALLEL_MIN_PIXELS = 100_000
+"""Images smaller than this decode inline: a 188x120 PNG decodes in ~0.25 ms, less than handing it
+over from a helper costs (benchmarks/bench_datasets.py: ``process`` at the ``ci`` profile ran at
+0.36 of the bare decode rate inline against 0.30 with the helpers; at 752x480, 0.81 against 1.26)."""
+
+
 def make_decoder(frames: list[FrameRef], shape: tuple[int, int], parallel: bool = True):
-    """A decoder for ``frames``: a helper process where ``fork`` exists (else a thread), or
-    inline decoding when ``parallel`` is False or there is next to nothing to decode."""
-    if not parallel or len(frames) < 2:
+    """A decoder for ``frames``: helper processes where ``fork`` exists (else a thread), or
+    inline decoding when ``parallel`` is False, the images are small (:data:`PARALLEL_MIN_PIXELS`)
+    or there is next to nothing to decode."""
+    if not parallel or len(frames) < 2 or shape[0] * shape[1] < PARALLEL_MIN_PIXELS:
         return InlineDecoder(frames, shape)
     if "fork" in mp.get_all_start_methods():
         return ProcessDecoder(frames, shape)

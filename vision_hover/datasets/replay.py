@@ -39,7 +39,8 @@ Array = np.ndarray
 
 @dataclass(frozen=True)
 class ReplaySummary:
-    """Counts of processed events, and the wall time of the replay [s]."""
+    """Counts of processed events, and the wall time of the replay [s] (decoder start-up, every
+    event, the estimates written and closed)."""
 
     frames: int
     gyro_samples: int
@@ -104,7 +105,8 @@ def _to_body(e: AttitudeEstimate, R_BBp: Array | None) -> AttitudeEstimate:
 def replay(dataset: Dataset, out_dir: Path, progress: bool = True, parallel: bool = True) -> ReplaySummary:
     """Run perception + observer over ``dataset`` and write the estimates format into ``out_dir``.
     Bad images are bad items of ``dataset.issues`` (raise, or skipped with ``--skip-bad``);
-    ``parallel``: decode images in a helper process ahead of the filter."""
+    ``parallel``: decode images in helper processes ahead of the filter (full-size images;
+    :func:`~vision_hover.datasets.decode.make_decoder`)."""
     config = estimator_settings(dataset)
     R_BBp = body_offset(dataset)
     R0 = initial_observer_attitude(config) if dataset.scenario is not None else np.eye(3)
@@ -112,6 +114,7 @@ def replay(dataset: Dataset, out_dir: Path, progress: bool = True, parallel: boo
                                       R0 if R_BBp is None else R0 @ R_BBp)
     angles = _Angles(dataset)
     profile = dataset.camera.profile
+    wall0 = time.perf_counter()  # from the decoders' start-up to the last row written
     decoder = make_decoder(dataset.frames, (profile.height, profile.width), parallel)
     writer = EstimatesWriter(out_dir, flush=False)
     order_frame, order_gyro = EVENT_ORDER.index("frame"), EVENT_ORDER.index("gyro")
@@ -119,7 +122,6 @@ def replay(dataset: Dataset, out_dir: Path, progress: bool = True, parallel: boo
     alt_values = dataset.altimeter.values if dataset.altimeter is not None else None
     counts = [0, 0, 0]
     bar = tqdm(total=len(dataset.frames), unit="frame", desc="process", disable=not progress)
-    wall0 = time.perf_counter()
     try:
         for ns, order, i in _events(dataset):
             t = dataset.seconds(ns)
