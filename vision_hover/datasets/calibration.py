@@ -38,7 +38,8 @@ class CameraCalibration:
 
 
 def _floats(values) -> str:
-    return "[" + ", ".join(fmt(v) for v in values) + "]"
+    """A YAML flow list of round-trip floats (+ 0.0: no signed zeros in a calibration)."""
+    return "[" + ", ".join(fmt(float(v) + 0.0) for v in values) + "]"
 
 
 def write_camera_yaml(path: Path, profile: CameraProfile, rate_hz: float, T_BS: Array, comment: str) -> None:
