@@ -11,7 +11,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from vision_hover.estimation.small_linalg import solve3_into, velocity_lsq
+from vision_hover.estimation.small_linalg import solve3_into, velocity_lsq, virtual_camera_into
 
 Array = np.ndarray
 
@@ -39,8 +39,10 @@ def normalized(uv: Array, K: Array) -> Array:
 def virtual_camera(y_n: Array, R_LC: Array) -> Array:
     """s_i of (6.18): R_LC [y_i; 1] / (u3^T R_LC [y_i; 1]) for normalized rows y_n (N, 3);
     returns (N, 3) with last column 1, i.e. (x_i/z, y_i/z, 1) of the landmark seen from the camera."""
-    rays = np.atleast_2d(y_n) @ np.asarray(R_LC, dtype=float).T
-    return rays / rays[:, 2:3]
+    y_n = np.atleast_2d(np.asarray(y_n, dtype=float))
+    out = np.empty((len(y_n), 3))
+    virtual_camera_into(y_n, np.asarray(R_LC, dtype=float), out)
+    return out
 
 
 def velocity_over_height(s: Array, s_dot: Array) -> Array:

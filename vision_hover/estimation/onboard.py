@@ -15,9 +15,10 @@ import numpy as np
 from vision_hover.camera.gimbal import R_BC, R_BC_thesis
 from vision_hover.camera.profile import CameraProfile
 from vision_hover.estimation.attitude_observer import AttitudeEstimate, AttitudeObserver
-from vision_hover.estimation.image_geometry import centroid_image, normalized, velocity_over_height, virtual_camera
+from vision_hover.estimation.image_geometry import centroid_image, velocity_over_height
 from vision_hover.estimation.landmark_attitude import camera_attitude
 from vision_hover.estimation.rate_filters import ConstantVelocityKF
+from vision_hover.estimation.small_linalg import virtual_images_into
 from vision_hover.geometry.frames import world_to_thesis_rotation
 from vision_hover.perception.types import LandmarkObservation
 from vision_hover.world.sensors import AltimeterSample, EncoderSample, GyroSample
@@ -58,6 +59,7 @@ class OnboardEstimator:
         plane_altitude: float = 0.0,
     ) -> None:
         self.profile = profile
+        self._K = np.ascontiguousarray(profile.K, dtype=float)
         self.landmarks_W = np.asarray(landmarks_W, dtype=float)
         self.observer = observer
         self.image_filter = image_filter
@@ -103,5 +105,6 @@ class OnboardEstimator:
     def _virtual_images(self, uv: Array, y_bar: Array, R_LC: Array) -> tuple[Array, Array]:
         """Virtual-camera images (6.18) of the landmarks, s (N, 3), and of their centroid,
         s_bar (3,), from undistorted pixels uv (N, 2) and y_bar (2,): one batch of N + 1 rays."""
-        s_all = virtual_camera(normalized(np.vstack([uv, y_bar]), self.profile.K), R_LC)
+        s_all = np.empty((len(uv) + 1, 3))
+        virtual_images_into(np.asarray(uv, dtype=float), np.asarray(y_bar, dtype=float), self._K, R_LC, s_all)
         return s_all[:-1], s_all[-1]

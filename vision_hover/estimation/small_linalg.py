@@ -252,3 +252,29 @@ def velocity_lsq(s: Array, s_dot: Array, w: Array) -> None:  # pragma: no cover 
     out = np.empty((3, 1))
     solve3_into(N, rhs, out)
     w[0], w[1], w[2] = out[0, 0], out[1, 0], out[2, 0]
+
+
+@njit(cache=True, error_model="numpy")
+def virtual_camera_into(y_n: Array, R_LC: Array, s: Array) -> None:  # pragma: no cover - compiled
+    """s_i of (6.18) for normalized rows y_n (N, 3) into s (N, 3): R_LC y_i / (u3^T R_LC y_i)."""
+    for r in range(y_n.shape[0]):
+        x0, x1, x2 = y_n[r, 0], y_n[r, 1], y_n[r, 2]
+        a = x0 * R_LC[0, 0] + x1 * R_LC[0, 1] + x2 * R_LC[0, 2]
+        b = x0 * R_LC[1, 0] + x1 * R_LC[1, 1] + x2 * R_LC[1, 2]
+        c = x0 * R_LC[2, 0] + x1 * R_LC[2, 1] + x2 * R_LC[2, 2]
+        s[r, 0], s[r, 1], s[r, 2] = a / c, b / c, c / c
+
+
+@njit(cache=True, error_model="numpy")
+def virtual_images_into(uv: Array, y_bar: Array, K: Array, R_LC: Array, s: Array) -> None:  # pragma: no cover
+    """Virtual-camera images (6.18) of undistorted pixels uv (N, 2) and y_bar (2,) into s (N + 1, 3)
+    (last row: y_bar's): normalized coordinates K^-1 [y; 1] (:func:`solve3_into`), then
+    :func:`virtual_camera_into`."""
+    n = uv.shape[0]
+    Y = np.ones((3, n + 1))
+    for r in range(n):
+        Y[0, r], Y[1, r] = uv[r, 0], uv[r, 1]
+    Y[0, n], Y[1, n] = y_bar[0], y_bar[1]
+    X = np.empty((3, n + 1))
+    solve3_into(K, Y, X)
+    virtual_camera_into(X.T, R_LC, s)

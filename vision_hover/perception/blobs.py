@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vision_hover.errors import DataError
+from vision_hover.perception import window_kernels as wk
 from vision_hover.perception.blob_kernels import N_MEASURED, blobs_in_window, nearest_in_windows
 
 Array = np.ndarray
@@ -58,25 +59,13 @@ class Blob:
     @property
     def ellipse_ratio(self) -> float:
         """area / (4 pi sqrt(det cov)): 1 for a uniform ellipse, < 1 for other shapes."""
-        det = self.mu20 * self.mu02 - self.mu11 * self.mu11
-        return self.area / (4.0 * math.pi * math.sqrt(det)) if det > 0 else 0.0
+        return wk.ellipse_ratio(self.area, self.mu20, self.mu11, self.mu02)
 
     def elliptic(self, lo: float, hi: float, blur_px: float = 0.0) -> bool:
         """Whether the blob can be a uniform ellipse seen through a blur of sigma up to
-        ``blur_px``: the ellipse ratio of cov - s^2 I lies in [lo, hi] for some s in [0, blur_px]
-        (blur adds s^2 I to the covariance and keeps the area). Small, pixel-quantized blobs get
-        (lo - 1.5 / area, hi + 2 / area)."""
-        lo, hi = lo - 1.5 / self.area, hi + 2.0 / self.area
-        r_sharp = self.ellipse_ratio  # s = 0: the smallest ratio
-        if r_sharp > hi:
-            return False
-        if r_sharp >= lo:
-            return True
-        b2 = blur_px * blur_px
-        det = (self.mu20 - b2) * (self.mu02 - b2) - self.mu11 * self.mu11
-        if self.mu20 <= b2 or self.mu02 <= b2 or det <= 0:
-            return True  # a blur this large could explain any small blob: leave it to the shape check
-        return self.area / (4.0 * math.pi * math.sqrt(det)) >= lo
+        ``blur_px`` (:func:`~vision_hover.perception.window_kernels.elliptic`: the ellipse ratio
+        of cov - s^2 I in [lo, hi] for some s in [0, blur_px], widened for small blobs)."""
+        return wk.elliptic(self.area, self.mu20, self.mu11, self.mu02, float(lo), float(hi), float(blur_px))
 
 
 def blob_arrays(blobs: list[Blob]) -> tuple[Array, Array, Array]:
@@ -120,10 +109,15 @@ def background_level(image: Array, samples: int = 600) -> tuple[float, float]:
     return float(med), 1.4826 * float(np.partition(dev, k)[k])
 
 
-def _levels(threshold: float, background: float, floor: float) -> tuple[int, int, int]:
+def kernel_levels(threshold: float, background: float, floor: float) -> tuple[int, int, int]:
     """Whole grey levels for the kernels: foreground above floor(threshold) (as cv2.threshold
     on uint8), the background subtracted, the noise floor lifted (0 under half a level)."""
     return math.floor(threshold), round(background), round(floor) if floor >= 0.5 else 0
+
+
+def blobs_of_rows(rows: Array) -> list[Blob]:
+    """The Blobs of kernel rows (M, >= N_MEASURED)."""
+    return [_blob(r) for r in rows.tolist()]
 
 
 def _blob(row: list[float]) -> Blob:
@@ -150,9 +144,9 @@ def extract_blobs(
     reaches the edge of the image or of the window."""
     h, w = image.shape
     x0, y0, x1, y1 = (0, 0, w, h) if window is None else window
-    thr, base, lift = _levels(threshold, background, floor)
+    thr, base, lift = kernel_levels(threshold, background, floor)
     rows = blobs_in_window(image, x0, y0, x1, y1, thr, base, lift, float(min_area), float(max_area or 0.0))
-    return [_blob(r) for r in rows.tolist()]
+    return blobs_of_rows(rows)
 
 
 def nearest_blobs(
@@ -168,7 +162,7 @@ def nearest_blobs(
     is unambiguous: within ``gate`` px of it, every other blob beyond 2 d + 3 px (by
     bounding-box centre), not touching the window edge. Returns (blob or None, number of
     blobs in the window) per window, all windows in one compiled call."""
-    thr, base, lift = _levels(threshold, background, floor)
+    thr, base, lift = kernel_levels(threshold, background, floor)
     rows = nearest_in_windows(
         image, np.asarray(windows, dtype=np.int64), np.asarray(targets, dtype=float), thr, base, lift, float(gate)
     )

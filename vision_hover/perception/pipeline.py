@@ -14,13 +14,22 @@ the disk centre (up to several px at 4 m range).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from vision_hover.camera.profile import CameraProfile
-from vision_hover.perception.blobs import Blob, background_level, blob_arrays, check_image, extract_blobs, nearest_blobs
+from vision_hover.perception import window_kernels as wk
+from vision_hover.perception.blob_kernels import N_MEASURED
+from vision_hover.perception.blobs import (
+    Blob,
+    background_level,
+    blob_arrays,
+    blobs_of_rows,
+    check_image,
+    extract_blobs,
+    kernel_levels,
+)
 from vision_hover.perception.board_geometry import homography
 from vision_hover.perception.identify import REJECT, Identifier, IdTolerances, Verdict
 from vision_hover.perception.types import CameraFrame, LandmarkObservation
@@ -28,6 +37,7 @@ from vision_hover.perception.undistort import lens_for
 from vision_hover.world.scene import LandmarkBoard
 
 Array = np.ndarray
+_NO_H = np.empty(0)  # rotation_prediction without a homography
 
 
 @dataclass(frozen=True)
@@ -97,7 +107,12 @@ class LandmarkPerception:
         self.config = config or PerceptionConfig()
         self.lens = lens_for(profile)
         self.identifier = Identifier(self.lens, board, self.config.tolerances)
-        self._K, self._Kinv = profile.K, np.linalg.inv(profile.K)
+        self._K = np.ascontiguousarray(profile.K, dtype=float)
+        self._Kinv = np.linalg.inv(self._K)
+        cfg = self.config
+        lo, hi = cfg.ellipse_ratio
+        tol = (lo, hi, cfg.tolerances.blur_px, cfg.rim_tol_px, cfg.rim_tol_fraction, float(cfg.reject_crowded))
+        self._shape_params = np.array(tol, dtype=float)  # window_kernels.SHAPE_COLUMNS
         self.reset()
 
     def reset(self) -> None:
@@ -106,7 +121,7 @@ class LandmarkPerception:
         self._uv = np.full((n, 2), np.nan)  # best estimate of every landmark's pixel at the last frame
         self._delta = np.zeros((n, 2))  # bias offsets of the last full set [distorted px]
         self._area = np.full(n, np.nan)  # blob area when last seen [px^2]
-        self.last_blobs: list[Blob] = []
+        self.last_blobs = []
         self.last_verdict: Verdict = REJECT
         self.last_path = ""
         self._floor = 0.0
@@ -121,12 +136,13 @@ class LandmarkPerception:
         bias-corrected gyros and gimbal encoders): :func:`predict_uv` of the pipeline's own
         estimate, which also holds landmarks not seen in the last frame (NaN before the first
         lock). Pass the result to :meth:`update`."""
-        Hr = self._K @ np.asarray(R_C1_C0, dtype=float) @ self._Kinv  # image motion of a pure rotation
-        p = self._uv @ Hr[:, :2].T + Hr[:, 2]
-        pred = p[:, :2] / p[:, 2:3]
-        pred[p[:, 2] <= 0] = np.nan  # rotated behind the camera
+        pred = np.empty_like(self._uv)
+        H = _NO_H if self._H is None else np.ascontiguousarray(self._H, dtype=float)
+        H_next = np.empty((3, 3))
+        R = np.ascontiguousarray(R_C1_C0, dtype=float)
+        wk.rotation_prediction(self._K, R, self._Kinv, self._uv, H, pred, H_next)  # Hr = K R K^-1; Hr H
         if self._H is not None:
-            self._H_next = Hr @ self._H
+            self._H_next = H_next
         self._pred_token = pred
         return pred
 
@@ -152,7 +168,7 @@ class LandmarkPerception:
         peak = float(image.max())
         if peak - ground < cfg.min_contrast:
             self.last_blobs, self.last_path = [], "no contrast"
-            return self._finish(frame, pred, REJECT, [], np.zeros(n, bool), 0)
+            return self._finish(frame, pred, REJECT, np.full((n, 2), np.nan), np.full(n, np.nan), np.zeros(n, bool), 0)
         thr = ground + max(cfg.min_contrast, cfg.threshold_fraction * (peak - ground))
         if cfg.fast_path and pred is not None and np.isfinite(pred).all() and np.isfinite(self._area).all():
             fast = self._windowed(frame, image, thr, ground, pred)
@@ -166,34 +182,41 @@ class LandmarkPerception:
     ) -> LandmarkObservation | None:
         """Blobs in one window per landmark around its predicted (distorted) pixel; the full set
         verified with the last frame's bias offsets. None: fall back to the whole frame."""
-        cfg, prof, lens = self.config, self.profile, self.lens
-        h, w = image.shape
-        gate = cfg.gate_fraction * prof.width
-        margin = max(cfg.window_fraction * prof.width, 4.0)
-        windows, targets = [], []
-        for (pu, pv), area in zip(pred.tolist(), self._area.tolist(), strict=True):
-            du, dv = lens.distort_point(pu, pv)
-            half = margin + 1.2 * math.sqrt(area / math.pi)
-            x0, y0 = max(int(du - half), 0), max(int(dv - half), 0)
-            x1, y1 = min(int(du + half) + 2, w), min(int(dv + half) + 2, h)
-            if x1 - x0 < 3 or y1 - y0 < 3:
-                return None
-            windows.append((x0, y0, x1, y1))
-            targets.append((du, dv))
-        chosen: list[Blob] = []
-        n_found = 0
-        for b, count in nearest_blobs(image, thr, bg, windows, targets, gate, self._floor):
-            n_found += count
-            if b is None or b.area < cfg.min_area_px or not self._shape_ok(b):
-                return None  # missing, ambiguous, cut by the window or image edge, not elliptic
-            chosen.append(b)
-        if len({(b.u, b.v) for b in chosen}) < len(chosen):
-            return None
-        verdict = self.identifier.verify(*blob_arrays(chosen), self._delta, iterations=0)
+        cfg, prof = self.config, self.profile
+        thr_i, base, lift = kernel_levels(thr, bg, self._floor)
+        status, rows, meas, area, cov = wk.window_stage(
+            image,
+            np.ascontiguousarray(pred),
+            self._area,
+            self.lens.params,
+            max(cfg.window_fraction * prof.width, 4.0),
+            cfg.gate_fraction * prof.width,
+            thr_i,
+            base,
+            lift,
+            float(cfg.min_area_px),
+            self._shape_params,
+        )
+        if status != wk.OK:
+            return None  # a window off the image; a blob missing, ambiguous, cut, not elliptic; taken twice
+        verdict = self.identifier.verify(meas, area, cov, self._delta, iterations=0)
         if not verdict.ok:
             return None
-        self.last_blobs, self.last_path = chosen, "windows"
-        return self._finish(frame, pred, verdict, chosen, np.ones(len(chosen), bool), n_found)
+        self._last_blobs, self._last_rows, self.last_path = None, rows, "windows"
+        n = len(area)
+        return self._finish(frame, pred, verdict, meas, area, np.ones(n, bool), int(rows[:, N_MEASURED + 1].sum()))
+
+    @property
+    def last_blobs(self) -> list[Blob]:
+        """The blobs of the last frame (diagnostic): every blob of the whole frame, or the one
+        taken in each window of the fast path (built on first access)."""
+        if self._last_blobs is None:
+            self._last_blobs = blobs_of_rows(self._last_rows)
+        return self._last_blobs
+
+    @last_blobs.setter
+    def last_blobs(self, blobs: list[Blob]) -> None:
+        self._last_blobs = blobs
 
     # -- the whole frame ------------------------------------------------------------
     def _full_frame(
@@ -223,35 +246,40 @@ class LandmarkPerception:
                 assign, verdict = found, v
                 self.last_path = "cold start"
         if verdict.ok:
-            chosen = [cands[j] for j in assign]
-            return self._finish(frame, pred, verdict, chosen, np.ones(n, bool), len(blobs))
+            meas, area, _ = blob_arrays([cands[j] for j in assign])
+            return self._finish(frame, pred, verdict, meas, area, np.ones(n, bool), len(blobs))
         valid = np.zeros(n, bool)
-        chosen: list[Blob | None] = [None] * n
+        meas, area = np.full((n, 2), np.nan), np.full(n, np.nan)
         if tracking:
             assign = self.identifier.associate(uv_raw, pred, gate, strict=True)
             valid = self._plausible_partial(cands, assign, pred, gate)
-            chosen = [cands[j] if ok else None for j, ok in zip(assign, valid, strict=True)]
+            if valid.any():
+                meas[valid], area[valid] = blob_arrays([cands[j] for j in assign[valid]])[:2]
             self.last_path = "partial"
-        return self._finish(frame, pred, REJECT, chosen, valid, len(blobs))
+        return self._finish(frame, pred, REJECT, meas, area, valid, len(blobs))
 
     def _shape_ok(self, b: Blob) -> bool:
         """A candidate blob must stand clear of other blobs (not crowded: a bright neighbour
         within 2 px spills light into its moments), be elliptic (:meth:`Blob.elliptic`) and
         have a smooth rim (outline within rim_tol_px + rim_tol_fraction * radius of its moment
         ellipse)."""
-        cfg = self.config
-        lo, hi = cfg.ellipse_ratio
-        if (b.crowded and cfg.reject_crowded) or not b.elliptic(lo, hi, cfg.tolerances.blur_px):
-            return False
-        return b.rim_dev_px <= cfg.rim_tol_px + cfg.rim_tol_fraction * math.sqrt(b.area / math.pi)
+        return wk.shape_ok(b.area, b.mu20, b.mu11, b.mu02, b.rim_dev_px, b.crowded, self._shape_params)
 
     def _verify(self, cands: list[Blob], assign: Array) -> Verdict:
         return self.identifier.verify(*blob_arrays([cands[j] for j in assign]))
 
     def _finish(
-        self, frame: CameraFrame, pred: Array | None, verdict: Verdict, chosen: list, valid: Array, n_blobs: int
+        self,
+        frame: CameraFrame,
+        pred: Array | None,
+        verdict: Verdict,
+        meas: Array,
+        area: Array,
+        valid: Array,
+        n_blobs: int,
     ) -> LandmarkObservation:
-        """Build the observation and update the track state."""
+        """Build the observation and update the track state; meas (N, 2) [px] and area (N,)
+        [px^2]: the blobs taken for the valid rows (distorted centroids)."""
         cfg = self.config
         n = self.n_landmarks
         self.last_verdict = verdict
@@ -260,13 +288,13 @@ class LandmarkPerception:
                 uv = verdict.uv
                 self._delta = verdict.delta
             else:
-                uv = self.lens.undistort(np.array([b.uv for b in chosen]))
+                uv = self.lens.undistort(meas)
             self._uv = verdict.uv.copy()
             self._H = verdict.H
-            return self._observed(frame, uv, valid, chosen, n_blobs)
+            return self._observed(frame, uv, valid, area, n_blobs)
         uv = np.full((n, 2), np.nan)
         if valid.any():
-            meas = np.array([b.uv for b, ok in zip(chosen, valid, strict=True) if ok])
+            meas = meas[valid]
             self._H = self._H_pred
             corr = self._partial_delta(pred, meas, valid)[valid] if cfg.correct_bias else 0.0
             uv[valid] = self.lens.undistort(meas - corr)
@@ -275,15 +303,13 @@ class LandmarkPerception:
         elif pred is not None:
             self._H = self._H_pred
             self._uv = pred.copy() if self._H is None else self._pixels_of(self._H)
-        return self._observed(frame, uv, valid, chosen, n_blobs)
+        return self._observed(frame, uv, valid, area, n_blobs)
 
-    def _observed(
-        self, frame: CameraFrame, uv: Array, valid: Array, chosen: list, n_blobs: int
-    ) -> LandmarkObservation:
+    def _observed(self, frame: CameraFrame, uv: Array, valid: Array, area: Array, n_blobs: int) -> LandmarkObservation:
         """The observation of a frame; remembers the areas of the blobs taken (valid rows)."""
         n_valid = int(valid.sum())
         if n_valid:
-            self._area[valid] = [b.area for b, ok in zip(chosen, valid, strict=True) if ok]
+            self._area[valid] = area[valid]
         return LandmarkObservation(frame.t, uv, valid.copy(), n_blobs=n_blobs, n_rejected=n_blobs - n_valid)
 
     def _predicted_homography(self, predicted_uv: Array | None, pred: Array | None) -> Array | None:
