@@ -215,6 +215,26 @@ def metric_check(H, Kinv, xy):
 
 
 # -- disk images --------------------------------------------------------------------------
+@numba.njit(cache=True, inline="always")
+def _green_sums(pu, pv, step):
+    """Green's-theorem edge sums of the polygon through every ``step``-th vertex of (pu, pv):
+    (2 A, 6 A c_x, 6 A c_y, 12 A E[x^2], 12 A E[y^2], 24 A E[xy]) with A the signed area."""
+    m = pu.shape[0]
+    a = sx = sy = sxx = syy = sxy = 0.0
+    for j in range(0, m, step):
+        x, y = pu[j], pv[j]
+        jn = j + step if j + step < m else 0
+        x1, y1 = pu[jn], pv[jn]
+        c = x * y1 - x1 * y
+        a += c
+        sx += (x + x1) * c
+        sy += (y + y1) * c
+        sxx += (x * x + x * x1 + x1 * x1) * c
+        syy += (y * y + y * y1 + y1 * y1) * c
+        sxy += (x * y1 + 2.0 * x * y + 2.0 * x1 * y1 + x1 * y) * c
+    return a, sx, sy, sxx, syy, sxy
+
+
 @numba.njit(cache=True)
 def disk_images(H, Kinv, bx, by, cxy, lp, inscribed, area, centroid, cov, centre):
     """Predicted blob of each disk under H into area (N,), centroid (N, 2), cov (N, 2, 2),
@@ -229,34 +249,8 @@ def disk_images(H, Kinv, bx, by, cxy, lp, inscribed, area, centroid, cov, centre
     for i in range(n):
         for j in range(m):
             pu[j], pv[j] = _through(G, bx[i, j], by[i, j], lp)
-        a = 0.0
-        sx = 0.0
-        sy = 0.0
-        sxx = 0.0
-        syy = 0.0
-        sxy = 0.0
-        for j in range(m):
-            x, y = pu[j], pv[j]
-            jn = j + 1 if j + 1 < m else 0
-            x1, y1 = pu[jn], pv[jn]
-            c = x * y1 - x1 * y
-            a += c
-            sx += (x + x1) * c
-            sy += (y + y1) * c
-            sxx += (x * x + x * x1 + x1 * x1) * c
-            syy += (y * y + y * y1 + y1 * y1) * c
-            sxy += (x * y1 + 2.0 * x * y + 2.0 * x1 * y1 + x1 * y) * c
-        ah = 0.0
-        hx = 0.0
-        hy = 0.0
-        for j in range(0, m, 2):
-            x, y = pu[j], pv[j]
-            jn = j + 2 if j + 2 < m else 0
-            x1, y1 = pu[jn], pv[jn]
-            c = x * y1 - x1 * y
-            ah += c
-            hx += (x + x1) * c
-            hy += (y + y1) * c
+        a, sx, sy, sxx, syy, sxy = _green_sums(pu, pv, 1)
+        ah, hx, hy, _, _, _ = _green_sums(pu, pv, 2)  # the every-other-vertex M/2-gon
         a *= 0.5
         ah *= 0.5
         ccx, ccy = sx / (6.0 * a), sy / (6.0 * a)
