@@ -295,6 +295,18 @@ def _nanmax(a, b):
 
 
 # -- the tracked check --------------------------------------------------------------------
+@numba.njit(cache=True, inline="always")
+def _corrected_homography(meas, delta, q, lp, uv, xy):
+    """uv = undistort(meas - delta) (q: scratch) and the homography board -> uv: (True, H), or
+    (False, zeros) when a point lies outside the image or is NaN."""
+    for k in range(meas.shape[0]):
+        q[k, 0] = meas[k, 0] - delta[k, 0]
+        q[k, 1] = meas[k, 1] - delta[k, 1]
+    if undistort_px(q, lp, uv).any():
+        return False, np.zeros((3, 3))
+    return True, homography4(xy, uv)
+
+
 @numba.njit(cache=True)
 def verify_track(meas, area, cov, delta0, iterations, xy, bx, by, Kinv, lp, tol, inscribed):
     """``Identifier.verify`` for 4 landmarks in one call (xy (4, 2): the board points, which are
@@ -316,12 +328,9 @@ def verify_track(meas, area, cov, delta0, iterations, xy, bx, by, Kinv, lp, tol,
     p_cov = np.empty((n, 2, 2))
     p_ctr = np.empty((n, 2))
     for _ in range(iterations):
-        for k in range(n):
-            q[k, 0] = meas[k, 0] - delta[k, 0]
-            q[k, 1] = meas[k, 1] - delta[k, 1]
-        if undistort_px(q, lp, uv).any():
+        inside, H = _corrected_homography(meas, delta, q, lp, uv, xy)
+        if not inside:
             return FALLBACK, math.inf, H, uv, delta
-        H = homography4(xy, uv)
         if not metric_side(_kinv_h(Kinv, H), xy)[2]:
             return REJECT, math.inf, H, uv, delta
         disk_images(H, Kinv, bx, by, xy, lp, inscribed, p_area, p_cen, p_cov, p_ctr)
@@ -333,12 +342,9 @@ def verify_track(meas, area, cov, delta0, iterations, xy, bx, by, Kinv, lp, tol,
                 delta[k, c] = d
         if step < _DELTA_STEP:
             break
-    for k in range(n):
-        q[k, 0] = meas[k, 0] - delta[k, 0]
-        q[k, 1] = meas[k, 1] - delta[k, 1]
-    if undistort_px(q, lp, uv).any():
+    inside, H = _corrected_homography(meas, delta, q, lp, uv, xy)
+    if not inside:
         return FALLBACK, math.inf, H, uv, delta
-    H = homography4(xy, uv)
     residual, above, front = metric_side(_kinv_h(Kinv, H), xy)
     if not above or not front:
         return REJECT, math.inf, H, uv, delta
