@@ -16,7 +16,7 @@ import numpy as np
 
 from vision_hover.errors import DataError
 from vision_hover.perception import window_kernels as wk
-from vision_hover.perception.blob_kernels import N_MEASURED, blobs_in_window, nearest_in_windows
+from vision_hover.perception.blob_kernels import N_MEASURED, blobs_in_window
 
 Array = np.ndarray
 
@@ -147,23 +147,3 @@ def extract_blobs(
     thr, base, lift = kernel_levels(threshold, background, floor)
     rows = blobs_in_window(image, x0, y0, x1, y1, thr, base, lift, float(min_area), float(max_area or 0.0))
     return blobs_of_rows(rows)
-
-
-def nearest_blobs(
-    image: Array,
-    threshold: float,
-    background: float,
-    windows: list[tuple[int, int, int, int]],
-    targets: list[tuple[float, float]],
-    gate: float,
-    floor: float = 0.0,
-) -> list[tuple[Blob | None, int]]:
-    """Per window (x0, y0, x1, y1), the blob nearest its target (u, v) [px], measured only if it
-    is unambiguous: within ``gate`` px of it, every other blob beyond 2 d + 3 px (by
-    bounding-box centre), not touching the window edge. Returns (blob or None, number of
-    blobs in the window) per window, all windows in one compiled call."""
-    thr, base, lift = kernel_levels(threshold, background, floor)
-    rows = nearest_in_windows(
-        image, np.asarray(windows, dtype=np.int64), np.asarray(targets, dtype=float), thr, base, lift, float(gate)
-    )
-    return [(_blob(r) if r[N_MEASURED] else None, int(r[N_MEASURED + 1])) for r in rows.tolist()]

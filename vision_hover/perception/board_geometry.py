@@ -156,20 +156,3 @@ class DiskImager:
             return np.stack([xd * L.fx + L.cx, yd * L.fy + L.cy], -1)
 
         return through(self._bx, self._by), through(self._cxy[:, 0], self._cxy[:, 1])
-
-
-def polygon_moments_xy(x: Array, y: Array, nxt: Array) -> tuple[Array, Array, Array]:
-    """:func:`polygon_moments` of polygons given as vertex arrays x, y (P, M) with ``nxt`` the
-    index of each vertex's successor (numpy; the per-frame path uses the compiled DiskImager)."""
-    x1, y1 = x[:, nxt], y[:, nxt]
-    c = x * y1 - x1 * y
-    a = c.sum(1) * 0.5
-    sx, sy = x + x1, y + y1
-    cx = (sx * c).sum(1) / (6 * a)
-    cy = (sy * c).sum(1) / (6 * a)
-    sxx = ((sx * sx - x * x1) * c).sum(1) / (12 * a)
-    syy = ((sy * sy - y * y1) * c).sum(1) / (12 * a)
-    sxy = ((sx * sy + x * y + x1 * y1) * c).sum(1) / (24 * a)
-    vxy = sxy - cx * cy
-    cov = np.stack([sxx - cx * cx, vxy, vxy, syy - cy * cy], 1).reshape(-1, 2, 2)
-    return np.abs(a), np.column_stack([cx, cy]), cov

@@ -56,30 +56,11 @@ class Lens:
             r2 + 2 * y * y
         ) + self.p2 * xy2
 
-    def _newton(self, x: Array, y: Array, xd: Array, yd: Array) -> tuple[Array, Array]:
-        """One Newton step of distort(x, y) = (xd, yd)."""
-        r2 = x * x + y * y
-        radial = 1.0 + r2 * (self.k1 + r2 * (self.k2 + r2 * self.k3))
-        dr = self.k1 + r2 * (2 * self.k2 + 3 * self.k3 * r2)
-        fx_ = x * radial + 2 * self.p1 * x * y + self.p2 * (r2 + 2 * x * x) - xd
-        fy_ = y * radial + self.p1 * (r2 + 2 * y * y) + 2 * self.p2 * x * y - yd
-        a = radial + 2 * x * x * dr + 2 * self.p1 * y + 6 * self.p2 * x
-        b = 2 * x * y * dr + 2 * self.p1 * x + 2 * self.p2 * y
-        d = radial + 2 * y * y * dr + 6 * self.p1 * y + 2 * self.p2 * x
-        det = a * d - b * b
-        return x - (d * fx_ - b * fy_) / det, y - (a * fy_ - b * fx_) / det
-
     def distort(self, uv: Array) -> Array:
         """Distorted pixels (M, 2) of ideal pinhole pixels uv (M, 2)."""
         uv = np.asarray(uv, dtype=float).reshape(-1, 2)
         x, y = self.distort_xy((uv[:, 0] - self.cx) / self.fx, (uv[:, 1] - self.cy) / self.fy)
         return np.column_stack([x * self.fx + self.cx, y * self.fy + self.cy])
-
-    def distort_point(self, u: float, v: float) -> tuple[float, float]:
-        """:meth:`distort` of one pixel, on Python floats (cheaper than numpy for a few points)."""
-        x, y = (u - self.cx) / self.fx, (v - self.cy) / self.fy
-        x, y = self.distort_xy(x, y)
-        return x * self.fx + self.cx, y * self.fy + self.cy
 
     def undistort(self, uv_d: Array) -> Array:
         """Ideal pinhole pixels (M, 2) of distorted pixels uv_d (M, 2): compiled Newton's method
