@@ -1,15 +1,16 @@
-"""The three image decoders (helper process, thread, inline) deliver the same images and the
-same problems, in order; the helper process is gone after close."""
+"""The three image decoders (shared helper process, thread, inline) deliver the same images and
+the same problems, in order, whichever process decodes each frame; the helper is gone after close."""
 
 from __future__ import annotations
 
 import shutil
+import time
 from pathlib import Path
 
 import numpy as np
 
 from vision_hover.datasets import layout
-from vision_hover.datasets.decode import InlineDecoder, ProcessDecoder, ThreadDecoder
+from vision_hover.datasets.decode import _STOP, InlineDecoder, SharedDecoder, ThreadDecoder
 from vision_hover.datasets.reader import read_dataset
 
 SAMPLE = Path(__file__).resolve().parents[1] / "datasets" / "sample"
@@ -22,12 +23,22 @@ def test_decoders_agree_on_images_and_problems(tmp_path):
     frames[7].path.write_bytes(b"\x89PNG\r\n\x1a\n garbage")
     shape = (120, 188)
     results = []
-    for cls in (InlineDecoder, ThreadDecoder, ProcessDecoder):
+    for cls in (InlineDecoder, ThreadDecoder):
         d = cls(frames, shape)
         results.append([d.next() for _ in frames])
         d.close()
-        if cls is ProcessDecoder:
-            assert len(d._procs) == 2 and not any(p.is_alive() for p in d._procs)
+    # the helper decodes every frame while the consumer is slow ...
+    d = SharedDecoder(frames, shape)
+    results.append([time.sleep(0.01) or d.next() for _ in frames])
+    d.close()
+    assert d.decoded_here == 0 and not d._proc.is_alive()
+    # ... and this process takes over the frames the helper has not claimed (here: it stopped)
+    d = SharedDecoder(frames, shape, slots=4)
+    with d._lock:
+        d._block.counters[_STOP] = 1
+    results.append([d.next() for _ in frames])
+    d.close()
+    assert d.decoded_here >= len(frames) - 4 and not d._proc.is_alive()
     ref = results[0]
     assert ref[7][0] is None and "corrupt" in ref[7][1]
     assert all(img is not None and img.shape == shape and img.dtype == np.uint8 for k, (img, _) in enumerate(ref)

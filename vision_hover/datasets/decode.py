@@ -1,30 +1,36 @@
 """Decoding a dataset's images ahead of the sequential filter.
 
-:class:`ProcessDecoder` decodes in two helper processes (forked, so they start at once) into a
-ring of shared-memory slots inherited from the parent. The image bytes never cross a pipe: only
-short text messages do (slot and path out, slot and reason back), so nothing is pickled. The
-helpers decode on the second core without competing with the filter for the interpreter lock,
-and two of them also use the time the filter leaves free on its own core.
-:class:`ThreadDecoder` (one thread) is the fallback where ``fork`` is unavailable;
-:class:`InlineDecoder` decodes on demand. All three yield ``(image, None)`` or
-``(None, reason)`` per frame, in order (:func:`vision_hover.datasets.reader.image_problem`).
+:class:`SharedDecoder` decodes in one helper process (forked, so it starts at once) into a ring
+of shared-memory slots inherited from the parent. Nothing crosses a pipe and nothing is pickled:
+a lock-guarded counter hands out frames, and the filter's process takes any frame the helper has
+not claimed yet when it needs it -- so the helper decodes on the second core while the filter is
+the slower part, and both cores decode when decoding is. :class:`ThreadDecoder` (one thread) is
+the fallback where ``fork`` is unavailable; :class:`InlineDecoder` decodes on demand. All three
+yield ``(image, None)`` or ``(None, reason)`` per frame, in order
+(:func:`vision_hover.datasets.reader.image_problem`).
 """
 
 from __future__ import annotations
 
-import contextlib
 import multiprocessing as mp
 import signal
+import time
 from collections import deque
 from concurrent.futures import Future, ThreadPoolExecutor
 from multiprocessing import shared_memory
-from pathlib import Path
 
 import numpy as np
 
 from vision_hover.datasets.reader import FrameRef, image_problem
 
 Array = np.ndarray
+
+
+def _decode(frame: FrameRef, shape: tuple[int, int]) -> tuple[Array | None, str | None]:
+    try:
+        return image_problem(frame, shape)
+    except Exception as exc:  # reported as this frame's problem
+        return None, f"image '{frame.path.name}' cannot be decoded ({exc})"
 
 
 class InlineDecoder:
@@ -36,7 +42,7 @@ class InlineDecoder:
     def next(self) -> tuple[Array | None, str | None]:
         frame = self._frames[self._next]
         self._next += 1
-        return image_problem(frame, self._shape)
+        return _decode(frame, self._shape)
 
     def close(self) -> None:
         pass
@@ -54,7 +60,7 @@ class ThreadDecoder:
 
     def _fill(self) -> None:
         while self._next < len(self._frames) and len(self._queue) < self._lookahead:
-            self._queue.append(self._pool.submit(image_problem, self._frames[self._next], self._shape))
+            self._queue.append(self._pool.submit(_decode, self._frames[self._next], self._shape))
             self._next += 1
 
     def next(self) -> tuple[Array | None, str | None]:
@@ -68,95 +74,139 @@ class ThreadDecoder:
         self._pool.shutdown(wait=True)
 
 
-def _worker(ring: Array, conn) -> None:
-    """Helper process (forked: ``ring`` is the parent's shared mapping): decode 'slot<TAB>path'
-    requests into the ring, reply 'slot<TAB>reason' (empty: decoded), until an empty request."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle; it closes us
-    shape = ring.shape[1:]
-    while True:
-        request = conn.recv_bytes().decode("utf-8")
-        if not request:
-            break
-        slot_text, path = request.split("\t", 1)
-        slot = int(slot_text)
-        try:
-            image, reason = image_problem(FrameRef(0, Path(path), ""), shape)
-        except Exception as exc:  # reported to the parent as this frame's problem
-            image, reason = None, f"image '{Path(path).name}' cannot be decoded ({exc})"
+REASON_BYTES = 480
+"""Room for one frame's problem text in the shared block (UTF-8, cut to fit)."""
+
+
+class _SharedBlock:
+    """The shared-memory block of :class:`SharedDecoder`: counters (next frame to claim, frames
+    consumed, stop flag), per ring slot the problem text of the frame it holds (length + 1 in
+    byte 0; 0: decoded), and the ring of images."""
+
+    def __init__(self, slots: int, shape: tuple[int, int]) -> None:
+        h, w = shape
+        self.shm = shared_memory.SharedMemory(create=True, size=24 + slots * (REASON_BYTES + h * w))
+        buf, off = self.shm.buf, 24
+        self.counters = np.ndarray((3,), np.int64, buf)
+        self.reasons = np.ndarray((slots, REASON_BYTES), np.uint8, buf, offset=off)
+        self.ring = np.ndarray((slots, h, w), np.uint8, buf, offset=off + slots * REASON_BYTES)
+        self.counters[:] = 0
+
+    def store(self, slot: int, image: Array | None, reason: str | None) -> None:
         if image is not None:
-            ring[slot] = image
-        conn.send_bytes(f"{slot}\t{reason or ''}".encode())
+            self.ring[slot] = image
+            self.reasons[slot, 0] = 0
+        else:
+            text = (reason or "").encode("utf-8")[: REASON_BYTES - 2]
+            self.reasons[slot, 0] = len(text) + 1
+            self.reasons[slot, 1:1 + len(text)] = np.frombuffer(text, np.uint8)
+
+    def load(self, slot: int) -> tuple[Array | None, str | None]:
+        n = int(self.reasons[slot, 0])
+        if n:
+            return None, self.reasons[slot, 1:n].tobytes().decode("utf-8", errors="replace")
+        return self.ring[slot].copy(), None
+
+    def release(self) -> None:
+        del self.counters, self.reasons, self.ring
+        self.shm.close()
+        self.shm.unlink()
 
 
-class ProcessDecoder:
-    """Decode up to ``slots`` frames ahead in ``helpers`` forked helper processes (module
-    docstring); frame k goes to helper k mod helpers, replies are read back in frame order."""
+_NEXT, _CONSUMED, _STOP = range(3)
 
-    def __init__(self, frames: list[FrameRef], shape: tuple[int, int], slots: int = 8, helpers: int = 2) -> None:
-        self._frames, self._shape = frames, shape
-        helpers = max(1, min(helpers, slots))
-        slots = helpers * max(1, slots // helpers)
-        self._shm = shared_memory.SharedMemory(create=True, size=max(slots * shape[0] * shape[1], 1))
-        self._ring = np.ndarray((slots, *shape), dtype=np.uint8, buffer=self._shm.buf)
+
+def _helper(frames: list[FrameRef], shape: tuple[int, int], block: _SharedBlock, lock, published) -> None:
+    """The forked helper: claim the next unclaimed frame while a ring slot is free, decode it into
+    its slot and post ``published``; until every frame is claimed or the stop flag is set."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle; it stops us
+    slots, c = len(block.reasons), block.counters
+    while True:
+        with lock:
+            k = int(c[_NEXT])
+            if c[_STOP] or k >= len(frames):
+                return
+            free = k < c[_CONSUMED] + slots
+            if free:
+                c[_NEXT] = k + 1
+        if not free:  # the filter is a ring ahead
+            time.sleep(1e-4)
+            continue
+        block.store(k % slots, *_decode(frames[k], shape))
+        published.release()
+
+
+class SharedDecoder:
+    """Decode ahead in one forked helper process into a ring of ``slots`` shared-memory images
+    (module docstring). Frames are claimed in order from a shared counter, by the helper or by
+    this process: the frame needed next if the helper has not claimed it, and one further frame
+    while waiting for the helper (at most ``slots`` held here), so neither core idles."""
+
+    def __init__(self, frames: list[FrameRef], shape: tuple[int, int], slots: int = 16) -> None:
+        self._frames, self._shape, self._slots = frames, shape, slots
+        self._block = _SharedBlock(slots, shape)
         ctx = mp.get_context("fork")
-        self._conns, self._procs = [], []
-        for _ in range(helpers):
-            conn, child = ctx.Pipe()
-            proc = ctx.Process(target=_worker, args=(self._ring, child), daemon=True)
-            proc.start()
-            child.close()
-            self._conns.append(conn)
-            self._procs.append(proc)
-        self._slots, self._next, self._done = slots, 0, 0
-        for _ in range(min(slots, len(frames))):
-            self._request()
+        self._lock = ctx.Lock()
+        self._published = ctx.Semaphore(0)  # frames the helper stored and this process has not taken
+        self._proc = ctx.Process(target=_helper, args=(frames, shape, self._block, self._lock, self._published),
+                                 daemon=True)
+        self._proc.start()
+        self._next = 0
+        self._here: dict[int, tuple[Array | None, str | None]] = {}  # decoded here ahead of need
+        self.decoded_here = 0
+        """Frames this process decoded itself."""
 
-    def _request(self) -> None:
-        if self._next < len(self._frames):
-            k = self._next
-            self._conns[k % len(self._conns)].send_bytes(f"{k % self._slots}\t{self._frames[k].path}".encode())
-            self._next += 1
+    def _claim(self, k: int | None = None) -> int | None:
+        """Claim frame ``k`` (None: the next unclaimed frame) if nobody has; the frame or None."""
+        c = self._block.counters
+        with self._lock:
+            j = int(c[_NEXT])
+            if j >= len(self._frames) or (k is not None and j != k):
+                return None
+            c[_NEXT] = j + 1
+        return j
+
+    def _decode_here(self, k: int) -> tuple[Array | None, str | None]:
+        self.decoded_here += 1
+        return _decode(self._frames[k], self._shape)
 
     def next(self) -> tuple[Array | None, str | None]:
-        helper = self._done % len(self._conns)
-        conn, proc = self._conns[helper], self._procs[helper]
-        while not conn.poll(1.0):
-            if not proc.is_alive():
-                raise RuntimeError("an image decoding process ended unexpectedly")
-        slot_text, reason = conn.recv_bytes().decode("utf-8").split("\t", 1)
-        image = None if reason else self._ring[int(slot_text)].copy()
-        self._done += 1
-        self._request()
-        return image, (reason or None)
+        k = self._next
+        self._next = k + 1
+        if k in self._here:
+            return self._here.pop(k)
+        if self._claim(k) is not None:
+            return self._decode_here(k)
+        # the helper has claimed frame k: it is the next one it publishes
+        while not self._published.acquire(block=False):
+            j = self._claim() if len(self._here) < self._slots else None
+            if j is not None:
+                self._here[j] = self._decode_here(j)
+                continue
+            while not self._published.acquire(timeout=1.0):
+                if not self._proc.is_alive():
+                    raise RuntimeError("the image decoding process ended unexpectedly")
+            break
+        result = self._block.load(k % self._slots)
+        with self._lock:
+            self._block.counters[_CONSUMED] = k + 1
+        return result
 
     def close(self) -> None:
-        for conn in self._conns:
-            with contextlib.suppress(BrokenPipeError, OSError):
-                conn.send_bytes(b"")
-        for proc in self._procs:
-            proc.join(timeout=5)
-            if proc.is_alive():
-                proc.terminate()
-                proc.join()
-        for conn in self._conns:
-            conn.close()
-        del self._ring
-        self._shm.close()
-        self._shm.unlink()
-
-
-PARALLEL_MIN_PIXELS = 100_000
-"""Images smaller than this decode inline: a 188x120 PNG decodes in ~0.25 ms, less than handing it
-over from a helper costs (benchmarks/bench_datasets.py: ``process`` at the ``ci`` profile ran at
-0.36 of the bare decode rate inline against 0.30 with the helpers; at 752x480, 0.81 against 1.26)."""
+        with self._lock:
+            self._block.counters[_STOP] = 1
+        self._proc.join(timeout=5)
+        if self._proc.is_alive():
+            self._proc.terminate()
+            self._proc.join()
+        self._block.release()
 
 
 def make_decoder(frames: list[FrameRef], shape: tuple[int, int], parallel: bool = True):
-    """A decoder for ``frames``: helper processes where ``fork`` exists (else a thread), or
-    inline decoding when ``parallel`` is False, the images are small (:data:`PARALLEL_MIN_PIXELS`)
-    or there is next to nothing to decode."""
-    if not parallel or len(frames) < 2 or shape[0] * shape[1] < PARALLEL_MIN_PIXELS:
+    """A decoder for ``frames``: a helper process where ``fork`` exists (else a thread), or
+    inline decoding when ``parallel`` is False or there is next to nothing to decode."""
+    if not parallel or len(frames) < 2:
         return InlineDecoder(frames, shape)
     if "fork" in mp.get_all_start_methods():
-        return ProcessDecoder(frames, shape)
+        return SharedDecoder(frames, shape)
     return ThreadDecoder(frames, shape)
