@@ -1,21 +1,20 @@
 """Offline processing throughput against the bare image-decode rate on the same files.
 
-    python benchmarks/bench_datasets.py [--repeats 3] [--pelican-seconds 3]
+    python benchmarks/bench_datasets.py [--repeats 3] [--ci-seconds 20] [--pelican-seconds 3]
 
-For each dataset (the ci sample in datasets/sample, and a pelican-resolution recording made
+For each dataset (the 3 s ci sample in datasets/sample, and a ci and a pelican recording made
 here first), all in one run on the same machine, files warm in the page cache:
 
 - decode: frames/s of a bare single-threaded ``np.fromfile`` + ``cv2.imdecode`` loop;
 - pipeline: frames/s of the onboard pipeline alone on pre-decoded images (all events);
-- process: frames/s of ``replay`` (what ``vision-hover process`` runs: full-size images decoded
-  in two helper processes ahead of the sequential filter, small ones inline -- see
-  ``decode.PARALLEL_MIN_PIXELS`` --, estimates written; timed from the decoders' start-up), and
-  serial (decode inline, one core);
+- process: frames/s of ``replay`` (what ``vision-hover process`` runs: images decoded by a
+  helper process and by the filter's process, see ``decode.SharedDecoder``, estimates written;
+  timed from the helper's start-up), and serial (decode inline, one core);
 - ratio: process / decode, wall clock (the target is >= 0.9);
-- CPU split of ``process``: CPU seconds per frame of the filter process and of the decoding
-  helpers, and the bound they set on two free cores, frames / max(filter, (filter + helpers) / 2)
-  CPU, over the bare decode rate (``cpu_bound_ratio``): what the wall-clock ratio becomes when no
-  other load competes for the two cores.
+- CPU split of ``process``: CPU seconds per frame of the filter's process (its own decodes
+  included) and of the helper, and the bound they set on two free cores, bare decode CPU over
+  max(pipeline alone, (filter + helper) / 2) CPU (``cpu_bound_ratio``): what the wall-clock
+  ratio becomes when no other load competes for the two cores.
 
 Medians over repeats; ratios are the figures to compare across machines.
 """
@@ -69,8 +68,9 @@ def process_rate(root: Path, parallel: bool) -> float:
     return s.frames / s.wall_s
 
 
-def pipeline_rate(root: Path) -> float:
-    """The filter alone: the replay with its decoder swapped for pre-decoded images."""
+def pipeline_rate(root: Path, cpu: bool = False) -> float:
+    """The filter alone: the replay with its decoder swapped for pre-decoded images (frames per
+    wall second, or per CPU second with ``cpu``)."""
     import vision_hover.datasets.replay as rp
 
     ds = read_dataset(root)
@@ -90,10 +90,12 @@ def pipeline_rate(root: Path) -> float:
     rp.make_decoder = Predecoded
     try:
         with tempfile.TemporaryDirectory() as tmp:
+            c0 = time.process_time()
             s = replay(ds, Path(tmp) / "out", progress=False)
+            c = time.process_time() - c0  # includes building the pipeline: a bound on the loop's CPU time
     finally:
         rp.make_decoder = original
-    return s.frames / s.wall_s
+    return s.frames / (c if cpu else s.wall_s)
 
 
 def measure(root: Path, repeats: int) -> dict[str, float]:
@@ -110,8 +112,9 @@ def measure(root: Path, repeats: int) -> dict[str, float]:
     r["filter_cpu_ms_per_frame"] = 1e3 * statistics.median(a for a, _ in splits)
     r["helper_cpu_ms_per_frame"] = 1e3 * statistics.median(b for _, b in splits)
     r["decode_cpu_ms_per_frame"] = 1e3 / statistics.median(decode_rate(root, cpu=True) for _ in range(repeats))
+    r["pipeline_cpu_ms_per_frame"] = 1e3 / statistics.median(pipeline_rate(root, cpu=True) for _ in range(repeats))
     f, h = r["filter_cpu_ms_per_frame"], r["helper_cpu_ms_per_frame"]
-    slowest = max(f, (f + h) / 2)  # two cores: the filter is sequential, the helpers share the rest
+    slowest = max(r["pipeline_cpu_ms_per_frame"], (f + h) / 2)  # the filter is sequential; decoding is shared
     r["cpu_bound_ratio"] = r["decode_cpu_ms_per_frame"] / slowest
     loadavg = Path("/proc/loadavg")
     r["load_average_1min"] = float(loadavg.read_text().split()[0]) if loadavg.exists() else None
@@ -121,20 +124,22 @@ def measure(root: Path, repeats: int) -> dict[str, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--ci-seconds", type=float, default=20.0, help="0: skip the ci recording")
     parser.add_argument("--pelican-seconds", type=float, default=3.0, help="0: skip the pelican recording")
     args = parser.parse_args()
     results = {"ci (datasets/sample)": measure(SAMPLE, args.repeats)}
-    if args.pelican_seconds > 0:
-        from vision_hover.datasets.record import record
-        from vision_hover.runner import prepare_scenario
+    from vision_hover.datasets.record import record
+    from vision_hover.runner import prepare_scenario
 
-        tmp = Path(tempfile.mkdtemp())
-        try:
-            prep = prepare_scenario("hover", ["camera.profile=pelican", f"duration={args.pelican_seconds}"])
-            record(prep, tmp / "pelican", progress=False)
-            results["pelican"] = measure(tmp / "pelican", args.repeats)
-        finally:
-            shutil.rmtree(tmp, ignore_errors=True)
+    tmp = Path(tempfile.mkdtemp())
+    try:
+        for profile, seconds in (("ci", args.ci_seconds), ("pelican", args.pelican_seconds)):
+            if seconds > 0:
+                prep = prepare_scenario("hover", [f"camera.profile={profile}", f"duration={seconds}"])
+                record(prep, tmp / profile, progress=False)
+                results[f"{profile} ({seconds:g} s)"] = measure(tmp / profile, args.repeats)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
     print(f"{'dataset':<22} {'frames':>6} {'decode/s':>9} {'filter/s':>9} {'process/s':>10} {'serial/s':>9} "
           f"{'ratio':>6} | CPU ms/frame: {'decode':>6} {'filter':>6} {'helper':>6} {'bound':>6}")
     for name, r in results.items():

@@ -11,6 +11,7 @@ from vision_hover.perception.blob_kernels import (
     N_MEASURED,
     RIM_MIN_RADIUS_PX,
     blobs_in_window,
+    grey_levels,
     label_components,
     nearest_in_windows,
 )
@@ -160,3 +161,20 @@ def test_extract_blobs_reports_window_coordinates_in_the_full_image():
     assert (windowed.u, windowed.v, windowed.area) == pytest.approx((whole.u, whole.v, whole.area), abs=1e-12)
     assert windowed.bbox == whole.bbox
     assert abs(whole.u - 50.2) < 0.05 and abs(whole.v - 30.7) < 0.05
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_grey_levels_equal_numpy_order_statistics(seed):
+    """Lower medians of the strided subsample and of its absolute deviations equal np.partition's
+    ceil(n/2)-th smallest values, the peak equals image.max(), on images with and without ties."""
+    rng = np.random.default_rng(seed)
+    for _ in range(40):
+        h, w = (int(v) for v in rng.integers(1, 140, 2))
+        spread = int(rng.choice([2, 12, 256]))  # few distinct grey levels: many ties
+        img = (rng.integers(0, spread, (h, w)) + rng.integers(0, 256 - spread + 1)).astype(np.uint8)
+        stride = int(rng.integers(1, 8))
+        sub = img[::stride, ::stride].ravel()
+        k = (sub.size - 1) // 2
+        med = int(np.partition(sub, k)[k])
+        mad = int(np.partition(np.abs(sub.astype(np.int16) - med), k)[k])
+        assert grey_levels(img, stride) == (med, mad, int(img.max()))

@@ -33,12 +33,12 @@ def test_decoders_agree_on_images_and_problems(tmp_path):
     d.close()
     assert d.decoded_here == 0 and not d._proc.is_alive()
     # ... and this process takes over the frames the helper has not claimed (here: it stopped)
-    d = SharedDecoder(frames, shape, slots=4)
+    d = SharedDecoder(frames, shape, ahead=2)
     with d._lock:
         d._block.counters[_STOP] = 1
     results.append([d.next() for _ in frames])
     d.close()
-    assert d.decoded_here >= len(frames) - 4 and not d._proc.is_alive()
+    assert d.decoded_here >= len(frames) - 2 and not d._proc.is_alive()
     ref = results[0]
     assert ref[7][0] is None and "corrupt" in ref[7][1]
     assert all(img is not None and img.shape == shape and img.dtype == np.uint8 for k, (img, _) in enumerate(ref)
@@ -48,3 +48,21 @@ def test_decoders_agree_on_images_and_problems(tmp_path):
             assert ra == rb
             assert (a is None and b is None) or np.array_equal(a, b)
     assert layout.CAM_IMAGES in str(frames[0].path)
+
+
+def test_shared_decoder_in_order_when_both_processes_decode():
+    """A consumer of uneven speed makes the helper and this process take frames in turn; every
+    frame still comes back once, in order, equal to the inline decode (ring slots never collide)."""
+    frames = read_dataset(SAMPLE).frames
+    shape = (120, 188)
+    inline = InlineDecoder(frames, shape)
+    reference = [inline.next()[0] for _ in frames]
+    delays = np.random.default_rng(0).exponential(3e-4, len(frames))
+    d = SharedDecoder(frames, shape, ahead=2)
+    got = []
+    for delay in delays:
+        got.append(d.next()[0])
+        time.sleep(delay)
+    d.close()
+    assert 0 < d.decoded_here < len(frames)
+    assert all(np.array_equal(a, b) for a, b in zip(reference, got, strict=True))

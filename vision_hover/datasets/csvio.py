@@ -61,6 +61,10 @@ class CsvAppender:
     def text_row(self, fields: list[str]) -> None:
         self._write(",".join(fields))
 
+    def text_line(self, line: str) -> None:
+        """Append one line given as text (no newline)."""
+        self._write(line)
+
     def close(self, sync: bool = True) -> None:
         if not self._f.closed:
             self._f.flush()

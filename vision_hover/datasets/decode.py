@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import signal
-import time
 from collections import deque
 from concurrent.futures import Future, ThreadPoolExecutor
 from multiprocessing import shared_memory
@@ -79,15 +78,15 @@ REASON_BYTES = 480
 
 
 class _SharedBlock:
-    """The shared-memory block of :class:`SharedDecoder`: counters (next frame to claim, frames
-    consumed, stop flag), per ring slot the problem text of the frame it holds (length + 1 in
+    """The shared-memory block of :class:`SharedDecoder`: counters (next frame to claim, stop
+    flag), per ring slot the problem text of the frame it holds (length + 1 in
     byte 0; 0: decoded), and the ring of images."""
 
     def __init__(self, slots: int, shape: tuple[int, int]) -> None:
         h, w = shape
-        self.shm = shared_memory.SharedMemory(create=True, size=24 + slots * (REASON_BYTES + h * w))
-        buf, off = self.shm.buf, 24
-        self.counters = np.ndarray((3,), np.int64, buf)
+        self.shm = shared_memory.SharedMemory(create=True, size=16 + slots * (REASON_BYTES + h * w))
+        buf, off = self.shm.buf, 16
+        self.counters = np.ndarray((2,), np.int64, buf)
         self.reasons = np.ndarray((slots, REASON_BYTES), np.uint8, buf, offset=off)
         self.ring = np.ndarray((slots, h, w), np.uint8, buf, offset=off + slots * REASON_BYTES)
         self.counters[:] = 0
@@ -113,43 +112,43 @@ class _SharedBlock:
         self.shm.unlink()
 
 
-_NEXT, _CONSUMED, _STOP = range(3)
+_NEXT, _STOP = range(2)
 
 
-def _helper(frames: list[FrameRef], shape: tuple[int, int], block: _SharedBlock, lock, published) -> None:
-    """The forked helper: claim the next unclaimed frame while a ring slot is free, decode it into
-    its slot and post ``published``; until every frame is claimed or the stop flag is set."""
+def _helper(frames: list[FrameRef], shape: tuple[int, int], block: _SharedBlock, lock, free, published) -> None:
+    """The forked helper: take a free ring slot (``free``), claim the next unclaimed frame, decode
+    it into its slot and post ``published``; until every frame is claimed or the stop flag is set."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle; it stops us
     slots, c = len(block.reasons), block.counters
     while True:
+        free.acquire()
         with lock:
             k = int(c[_NEXT])
             if c[_STOP] or k >= len(frames):
                 return
-            free = k < c[_CONSUMED] + slots
-            if free:
-                c[_NEXT] = k + 1
-        if not free:  # the filter is a ring ahead
-            time.sleep(1e-4)
-            continue
+            c[_NEXT] = k + 1
         block.store(k % slots, *_decode(frames[k], shape))
         published.release()
 
 
 class SharedDecoder:
-    """Decode ahead in one forked helper process into a ring of ``slots`` shared-memory images
+    """Decode up to ``ahead`` frames ahead in one forked helper process, into shared memory
     (module docstring). Frames are claimed in order from a shared counter, by the helper or by
     this process: the frame needed next if the helper has not claimed it, and one further frame
-    while waiting for the helper (at most ``slots`` held here), so neither core idles."""
+    while waiting for the helper (at most ``ahead`` held here), so neither core idles. Claimed
+    frames not yet taken lie within 2 ``ahead`` of the next one, so frame k uses ring slot
+    k mod 2 ``ahead``."""
 
-    def __init__(self, frames: list[FrameRef], shape: tuple[int, int], slots: int = 16) -> None:
-        self._frames, self._shape, self._slots = frames, shape, slots
-        self._block = _SharedBlock(slots, shape)
+    def __init__(self, frames: list[FrameRef], shape: tuple[int, int], ahead: int = 8) -> None:
+        self._frames, self._shape, self._ahead = frames, shape, ahead
+        self._slots = 2 * ahead
+        self._block = _SharedBlock(self._slots, shape)
         ctx = mp.get_context("fork")
         self._lock = ctx.Lock()
+        self._free = ctx.Semaphore(ahead)  # frames the helper may decode ahead
         self._published = ctx.Semaphore(0)  # frames the helper stored and this process has not taken
-        self._proc = ctx.Process(target=_helper, args=(frames, shape, self._block, self._lock, self._published),
-                                 daemon=True)
+        self._proc = ctx.Process(target=_helper, daemon=True,
+                                 args=(frames, shape, self._block, self._lock, self._free, self._published))
         self._proc.start()
         self._next = 0
         self._here: dict[int, tuple[Array | None, str | None]] = {}  # decoded here ahead of need
@@ -179,7 +178,7 @@ class SharedDecoder:
             return self._decode_here(k)
         # the helper has claimed frame k: it is the next one it publishes
         while not self._published.acquire(block=False):
-            j = self._claim() if len(self._here) < self._slots else None
+            j = self._claim() if len(self._here) < self._ahead else None
             if j is not None:
                 self._here[j] = self._decode_here(j)
                 continue
@@ -188,13 +187,13 @@ class SharedDecoder:
                     raise RuntimeError("the image decoding process ended unexpectedly")
             break
         result = self._block.load(k % self._slots)
-        with self._lock:
-            self._block.counters[_CONSUMED] = k + 1
+        self._free.release()  # the helper may decode one more
         return result
 
     def close(self) -> None:
         with self._lock:
             self._block.counters[_STOP] = 1
+        self._free.release()  # wake the helper if it waits for a slot
         self._proc.join(timeout=5)
         if self._proc.is_alive():
             self._proc.terminate()

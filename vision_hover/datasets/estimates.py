@@ -102,10 +102,11 @@ class EstimatesWriter:
     def gyro(self, ns: int, estimate: AttitudeEstimate) -> None:
         """One gyro row (and its TUM line); floats are Python floats, so ``repr`` is :func:`fmt`."""
         e = estimate
-        R = np.asarray(e.R_WB, dtype=float).ravel().tolist()
-        values = R + np.asarray(e.bias_B, dtype=float).tolist() + np.asarray(e.omega_B, dtype=float).tolist()
-        self._est.text_row([str(ns), repr(float(e.t)), *map(repr, values), "1" if e.corrected else "0"])
-        self._tum.text_row([" ".join([tum_time(ns), _ZERO_TRANSLATION, *map(repr, _quat_xyzw(*R))])])
+        R = e.R_WB.ravel().tolist()  # the observer's float64 arrays
+        values = ",".join(map(repr, R + e.bias_B.tolist() + e.omega_B.tolist()))
+        self._est.text_line(f"{ns},{float(e.t)!r},{values},{'1' if e.corrected else '0'}")
+        x, y, z, w = _quat_xyzw(*R)
+        self._tum.text_line(f"{tum_time(ns)} {_ZERO_TRANSLATION} {x!r} {y!r} {z!r} {w!r}")
 
     def frame(self, ns: int, t: float, index: int, angles: tuple[float, float] | None, output: FrameOutput,
               R_meas_WB: Array | None = None) -> None:

@@ -74,14 +74,15 @@ class _Angles:
         g = dataset.gimbal
         self._ns = g.ns if g is not None else None
         self._v = g.values if g is not None else None
-        self._index = {int(n): i for i, n in enumerate(g.ns)} if g is not None else {}
+        rows = zip(g.ns.tolist(), g.values[:, :2].tolist(), strict=True) if g is not None else ()
+        self._at = {n: (a, b) for n, (a, b) in rows}
 
     def at(self, ns: int) -> tuple[float, float]:
         if self._ns is None:
             return 0.0, 0.0
-        i = self._index.get(ns)
-        if i is not None:
-            return float(self._v[i, 0]), float(self._v[i, 1])
+        angles = self._at.get(ns)
+        if angles is not None:
+            return angles
         return (float(np.interp(ns, self._ns, self._v[:, 0])), float(np.interp(ns, self._ns, self._v[:, 1])))
 
 

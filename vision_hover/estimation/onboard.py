@@ -76,8 +76,8 @@ class OnboardEstimator:
 
     def update_altimeter(self, sample: AltimeterSample) -> tuple[float, float]:
         """Height z above the landmark plane [m] and its rate [m/s]."""
-        value, rate = self.height_filter.update(sample.t, [sample.altitude - self.plane_altitude])
-        self.height = (float(value[0]), float(rate[0]))
+        value, rate = self.height_filter.update_values(sample.t, [float(sample.altitude) - self.plane_altitude])
+        self.height = (value[0], rate[0])
         return self.height
 
     def update_encoders(self, sample: EncoderSample) -> None:

@@ -37,16 +37,21 @@ class ConstantVelocityKF:
 
     def update(self, t: float, z: Array) -> tuple[Array, Array]:
         """Fuse measurement z (n,) taken at t; returns (value, rate) estimates, each (n,)."""
-        z = np.asarray(z, dtype=float).reshape(self.n).tolist()
+        value, rate = self.update_values(t, np.asarray(z, dtype=float).reshape(self.n).tolist())
+        return np.array(value), np.array(rate)
+
+    def update_values(self, t: float, z: list[float]) -> tuple[list[float], list[float]]:
+        """:meth:`update` on Python floats: z (n values) in, (values, rates) out, as lists (not to
+        be modified)."""
         if self._t is None:
-            self._x0, self._x1 = z, [0.0] * self.n
+            self._x0, self._x1 = list(z), [0.0] * self.n
             self._P = (self.meas_var, 0.0, 0.0, 1.0)
         else:
             dt = max(float(t - self._t), 1e-9)
             self._predict(dt)
             self._correct(z)
         self._t = float(t)
-        return self.value, self.rate
+        return self._x0, self._x1
 
     def _predict(self, dt: float) -> None:
         """filterpy's predict: x = F x, P = F P F^T + Q."""

@@ -33,6 +33,37 @@ _jit = numba.njit(cache=True, nogil=True)
 
 
 @_jit
+def grey_levels(image, stride):
+    """(lower median m, lower median of |x - m|) of image[::stride, ::stride] -- the
+    ceil(n/2)-th smallest value of each, as np.partition gives it -- and the image's maximum,
+    by histograms of the uint8 grey levels."""
+    hist = np.zeros(256, np.int64)
+    n = 0
+    for y in range(0, image.shape[0], stride):
+        for x in range(0, image.shape[1], stride):
+            hist[image[y, x]] += 1
+            n += 1
+    k = (n - 1) // 2
+    med, seen = 0, hist[0]
+    while seen <= k:
+        med += 1
+        seen += hist[med]
+    dev = np.zeros(256, np.int64)
+    for v in range(256):
+        dev[abs(v - med)] += hist[v]
+    mad, seen = 0, dev[0]
+    while seen <= k:
+        mad += 1
+        seen += dev[mad]
+    peak = 0
+    for y in range(image.shape[0]):
+        for x in range(image.shape[1]):
+            if image[y, x] > peak:
+                peak = image[y, x]
+    return med, mad, peak
+
+
+@_jit
 def _find(parent, a):
     """Root of run a in the union-find forest (with path halving)."""
     while parent[a] != a:

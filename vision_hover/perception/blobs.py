@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vision_hover.errors import DataError
+from vision_hover.perception import blob_kernels as bk
 from vision_hover.perception import window_kernels as wk
 from vision_hover.perception.blob_kernels import N_MEASURED, blobs_in_window
 
@@ -96,17 +97,15 @@ def check_image(image: object, shape: tuple[int, int] | None = None) -> Array:
     return image
 
 
-def background_level(image: Array, samples: int = 600) -> tuple[float, float]:
+def background_level(image: Array, samples: int = 600) -> tuple[float, float, float]:
     """Ground grey level and its noise: (median, 1.4826 * median absolute deviation) of a
     strided subsample of about ``samples`` pixels (the ground covers most of the image), as
-    whole grey levels (lower medians: the ceil(n/2)-th smallest value, by np.partition)."""
+    whole grey levels (lower medians: the ceil(n/2)-th smallest value); and the brightest
+    grey level of the whole image (:func:`blob_kernels.grey_levels`)."""
     h, w = image.shape
     stride = max(1, round(math.sqrt(h * w / samples)))
-    sub = image[::stride, ::stride].ravel()
-    k = (sub.size - 1) // 2
-    med = int(np.partition(sub, k)[k])
-    dev = np.abs(sub.astype(np.int16) - med)
-    return float(med), 1.4826 * float(np.partition(dev, k)[k])
+    med, mad, peak = bk.grey_levels(image, stride)
+    return float(med), 1.4826 * float(mad), float(peak)
 
 
 def kernel_levels(threshold: float, background: float, floor: float) -> tuple[int, int, int]:
