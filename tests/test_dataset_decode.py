@@ -3,11 +3,15 @@ the same problems, in order, whichever process decodes each frame; the helper is
 
 from __future__ import annotations
 
+import os
 import shutil
+import subprocess
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from vision_hover.datasets import layout
 from vision_hover.datasets.decode import _STOP, InlineDecoder, SharedDecoder, ThreadDecoder
@@ -66,3 +70,33 @@ def test_shared_decoder_in_order_when_both_processes_decode():
     d.close()
     assert 0 < d.decoded_here < len(frames)
     assert all(np.array_equal(a, b) for a, b in zip(reference, got, strict=True))
+
+
+_INTERRUPTED = """
+import os, signal, sys
+from pathlib import Path
+from vision_hover.datasets.decode import SharedDecoder
+from vision_hover.datasets.reader import read_dataset
+frames = read_dataset(Path(sys.argv[1])).frames
+d = SharedDecoder(frames, (120, 188), ahead=2)
+print(d._block.shm.name, d._proc.pid, flush=True)
+try:
+    for k in range(len(frames)):
+        d.next()
+        if k == 5:
+            os.killpg(os.getpgid(0), signal.SIGINT)  # Ctrl-C: the whole foreground process group
+finally:
+    d.close()
+"""
+
+
+def test_ctrl_c_leaves_no_helper_and_no_shared_memory():
+    """Ctrl-C reaches the helper too: it ignores it, the parent alone reports the interrupt, and
+    closing ends the helper and releases the shared memory."""
+    proc = subprocess.run([sys.executable, "-c", _INTERRUPTED, str(SAMPLE)], capture_output=True, text=True,
+                          timeout=60, start_new_session=True)
+    name, pid = proc.stdout.split()
+    assert proc.returncode != 0 and proc.stderr.count("Traceback") == 1 and "KeyboardInterrupt" in proc.stderr
+    assert not (Path("/dev/shm") / name).exists()
+    with pytest.raises(ProcessLookupError):
+        os.kill(int(pid), 0)

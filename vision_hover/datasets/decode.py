@@ -155,14 +155,23 @@ class SharedDecoder:
         self.decoded_here = 0
         """Frames this process decoded itself."""
 
+    def _wait(self, sem) -> None:
+        """Acquire ``sem`` (the lock, or a published frame); an error if the helper has died."""
+        while not sem.acquire(timeout=1.0):
+            if not self._proc.is_alive():
+                raise RuntimeError("the image decoding process ended unexpectedly")
+
     def _claim(self, k: int | None = None) -> int | None:
         """Claim frame ``k`` (None: the next unclaimed frame) if nobody has; the frame or None."""
         c = self._block.counters
-        with self._lock:
+        self._wait(self._lock)
+        try:
             j = int(c[_NEXT])
             if j >= len(self._frames) or (k is not None and j != k):
                 return None
             c[_NEXT] = j + 1
+        finally:
+            self._lock.release()
         return j
 
     def _decode_here(self, k: int) -> tuple[Array | None, str | None]:
@@ -182,17 +191,17 @@ class SharedDecoder:
             if j is not None:
                 self._here[j] = self._decode_here(j)
                 continue
-            while not self._published.acquire(timeout=1.0):
-                if not self._proc.is_alive():
-                    raise RuntimeError("the image decoding process ended unexpectedly")
+            self._wait(self._published)
             break
         result = self._block.load(k % self._slots)
         self._free.release()  # the helper may decode one more
         return result
 
     def close(self) -> None:
-        with self._lock:
-            self._block.counters[_STOP] = 1
+        locked = self._lock.acquire(timeout=1.0)  # not if the helper died holding it
+        self._block.counters[_STOP] = 1
+        if locked:
+            self._lock.release()
         self._free.release()  # wake the helper if it waits for a slot
         self._proc.join(timeout=5)
         if self._proc.is_alive():
