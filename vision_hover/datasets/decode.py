@@ -210,11 +210,16 @@ class SharedDecoder:
         self._block.release()
 
 
+AHEAD_BYTES = 8 << 20
+"""How far the helper may decode ahead, in image bytes (8 to 64 frames; the ring holds twice
+that): far enough that it finishes -- and has exited -- before the filter's last frames."""
+
+
 def make_decoder(frames: list[FrameRef], shape: tuple[int, int], parallel: bool = True):
     """A decoder for ``frames``: a helper process where ``fork`` exists (else a thread), or
     inline decoding when ``parallel`` is False or there is next to nothing to decode."""
     if not parallel or len(frames) < 2:
         return InlineDecoder(frames, shape)
     if "fork" in mp.get_all_start_methods():
-        return SharedDecoder(frames, shape)
+        return SharedDecoder(frames, shape, ahead=max(8, min(64, AHEAD_BYTES // (shape[0] * shape[1]))))
     return ThreadDecoder(frames, shape)
