@@ -119,6 +119,7 @@ def _helper(frames: list[FrameRef], shape: tuple[int, int], block: _SharedBlock,
     """The forked helper: take a free ring slot (``free``), claim the next unclaimed frame, decode
     it into its slot and post ``published``; until every frame is claimed or the stop flag is set."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle; it stops us
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # held since the fork: now dropped
     slots, c = len(block.reasons), block.counters
     while True:
         free.acquire()
@@ -149,7 +150,11 @@ class SharedDecoder:
         self._published = ctx.Semaphore(0)  # frames the helper stored and this process has not taken
         self._proc = ctx.Process(target=_helper, daemon=True,
                                  args=(frames, shape, self._block, self._lock, self._free, self._published))
-        self._proc.start()
+        blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})  # the helper starts with Ctrl-C held
+        try:
+            self._proc.start()
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
         self._next = 0
         self._here: dict[int, tuple[Array | None, str | None]] = {}  # decoded here ahead of need
         self.decoded_here = 0
