@@ -166,7 +166,7 @@ def test_extract_blobs_reports_window_coordinates_in_the_full_image():
 @pytest.mark.parametrize("seed", range(3))
 def test_grey_levels_equal_numpy_order_statistics(seed):
     """Lower medians of the strided subsample and of its absolute deviations equal np.partition's
-    ceil(n/2)-th smallest values, the peak equals image.max(), on images with and without ties."""
+    ceil(n/2)-th smallest values, on images with and without ties."""
     rng = np.random.default_rng(seed)
     for _ in range(40):
         h, w = (int(v) for v in rng.integers(1, 140, 2))
@@ -177,4 +177,4 @@ def test_grey_levels_equal_numpy_order_statistics(seed):
         k = (sub.size - 1) // 2
         med = int(np.partition(sub, k)[k])
         mad = int(np.partition(np.abs(sub.astype(np.int16) - med), k)[k])
-        assert grey_levels(img, stride) == (med, mad, int(img.max()))
+        assert grey_levels(img, stride) == (med, mad)

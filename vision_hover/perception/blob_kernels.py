@@ -35,8 +35,8 @@ _jit = numba.njit(cache=True, nogil=True)
 @_jit
 def grey_levels(image, stride):
     """(lower median m, lower median of |x - m|) of image[::stride, ::stride] -- the
-    ceil(n/2)-th smallest value of each, as np.partition gives it -- and the image's maximum,
-    by histograms of the uint8 grey levels."""
+    ceil(n/2)-th smallest value of each, as np.partition gives it -- by histograms of the
+    uint8 grey levels."""
     hist = np.zeros(256, np.int64)
     n = 0
     for y in range(0, image.shape[0], stride):
@@ -55,12 +55,7 @@ def grey_levels(image, stride):
     while seen <= k:
         mad += 1
         seen += dev[mad]
-    peak = 0
-    for y in range(image.shape[0]):
-        for x in range(image.shape[1]):
-            if image[y, x] > peak:
-                peak = image[y, x]
-    return med, mad, peak
+    return med, mad
 
 
 @_jit

@@ -97,15 +97,14 @@ def check_image(image: object, shape: tuple[int, int] | None = None) -> Array:
     return image
 
 
-def background_level(image: Array, samples: int = 600) -> tuple[float, float, float]:
+def background_level(image: Array, samples: int = 600) -> tuple[float, float]:
     """Ground grey level and its noise: (median, 1.4826 * median absolute deviation) of a
     strided subsample of about ``samples`` pixels (the ground covers most of the image), as
-    whole grey levels (lower medians: the ceil(n/2)-th smallest value); and the brightest
-    grey level of the whole image (:func:`blob_kernels.grey_levels`)."""
+    whole grey levels (lower medians: the ceil(n/2)-th smallest value; :func:`blob_kernels.grey_levels`)."""
     h, w = image.shape
     stride = max(1, round(math.sqrt(h * w / samples)))
-    med, mad, peak = bk.grey_levels(image, stride)
-    return float(med), 1.4826 * float(mad), float(peak)
+    med, mad = bk.grey_levels(image, stride)
+    return float(med), 1.4826 * float(mad)
 
 
 def kernel_levels(threshold: float, background: float, floor: float) -> tuple[int, int, int]:

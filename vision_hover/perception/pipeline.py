@@ -163,8 +163,9 @@ class LandmarkPerception:
         elif cfg.track_without_prediction and np.isfinite(self._uv).any():
             pred = self._uv
         self._H_pred = self._predicted_homography(predicted_uv, pred)
-        ground, sigma, peak = background_level(image)
+        ground, sigma = background_level(image)
         self._floor = cfg.noise_floor_sigmas * sigma
+        peak = float(image.max())
         if peak - ground < cfg.min_contrast:
             self.last_blobs, self.last_path = [], "no contrast"
             return self._finish(frame, pred, REJECT, np.full((n, 2), np.nan), np.full(n, np.nan), np.zeros(n, bool), 0)
