@@ -37,9 +37,19 @@ class CameraCalibration:
         return self.T_BS[:3, :3]
 
 
+def yaml_float(x: float) -> str:
+    """A float as YAML text that YAML 1.1 readers (PyYAML's safe_load) load back as the same float:
+    round-trip digits (:func:`~vision_hover.datasets.layout.fmt`) with a point in the mantissa of
+    an exponent form (``1e-07`` loads as a string, ``1.0e-07`` as a float); + 0.0: no signed
+    zeros in a calibration."""
+    text = fmt(float(x) + 0.0)
+    mantissa, e, exponent = text.partition("e")
+    return f"{mantissa}.0e{exponent}" if e and "." not in mantissa else text
+
+
 def _floats(values) -> str:
-    """A YAML flow list of round-trip floats (+ 0.0: no signed zeros in a calibration)."""
-    return "[" + ", ".join(fmt(float(v) + 0.0) for v in values) + "]"
+    """A YAML flow list of :func:`yaml_float` numbers."""
+    return "[" + ", ".join(yaml_float(v) for v in values) + "]"
 
 
 def write_camera_yaml(path: Path, profile: CameraProfile, rate_hz: float, T_BS: Array, comment: str) -> None:
@@ -52,7 +62,7 @@ def write_camera_yaml(path: Path, profile: CameraProfile, rate_hz: float, T_BS: 
         f"comment: {comment}\n"
         "T_BS:\n  cols: 4\n  rows: 4\n"
         f"  data: {_floats(np.asarray(T_BS, dtype=float).reshape(-1))}\n"
-        f"rate_hz: {fmt(rate_hz)}\n"
+        f"rate_hz: {yaml_float(rate_hz)}\n"
         f"resolution: [{profile.width}, {profile.height}]\n"
         "camera_model: pinhole\n"
         f"intrinsics: {_floats([profile.fx, profile.fy, profile.cx, profile.cy])}  # fu, fv, cu, cv [px]\n"
@@ -70,10 +80,10 @@ def write_imu_yaml(path: Path, rate_hz: float, gyro_sigma: float, accel_sigma: f
         "sensor_type: imu\n"
         "comment: vision_hover rate gyros (constant bias, white noise) and accelerometer (specific force)\n"
         f"T_BS:\n  cols: 4\n  rows: 4\n  data: {_floats(np.eye(4).reshape(-1))}\n"
-        f"rate_hz: {fmt(rate_hz)}\n"
-        f"gyroscope_noise_density: {fmt(gyro_sigma / root)}  # [rad s^-1 Hz^-1/2]\n"
+        f"rate_hz: {yaml_float(rate_hz)}\n"
+        f"gyroscope_noise_density: {yaml_float(gyro_sigma / root)}  # [rad s^-1 Hz^-1/2]\n"
         "gyroscope_random_walk: 0.0  # constant bias\n"
-        f"accelerometer_noise_density: {fmt(accel_sigma / root)}  # [m s^-2 Hz^-1/2]\n"
+        f"accelerometer_noise_density: {yaml_float(accel_sigma / root)}  # [m s^-2 Hz^-1/2]\n"
         "accelerometer_random_walk: 0.0\n"
     )
     path.write_text(text, encoding="utf-8")
@@ -158,7 +168,7 @@ def write_landmarks_yaml(path: Path, board: LandmarkBoard) -> None:
     lines = ["# landmark board: centres in W [m] (z up, centroid at the origin, z = 0), disk radii [m]",
              "frame: W", "landmarks:"]
     for i, (p, r) in enumerate(zip(board.points_W, board.radii, strict=True)):
-        lines.append(f"  - {{id: {i}, position_W: {_floats(p)}, radius: {fmt(r)}}}")
+        lines.append(f"  - {{id: {i}, position_W: {_floats(p)}, radius: {yaml_float(r)}}}")
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from vision_hover.datasets.csvio import CsvAppender, Issues, read_rows
-from vision_hover.datasets.layout import fmt
+from vision_hover.datasets.layout import fmt, fmt_row
 from vision_hover.errors import DataError
 from vision_hover.estimation.attitude_observer import AttitudeEstimate
 from vision_hover.estimation.onboard_pipeline import FrameOutput
@@ -79,18 +79,18 @@ def _quat_xyzw(
     return (sign * x / n, sign * y / n, sign * z / n, sign * w / n)
 
 
-_ZERO_TRANSLATION = " ".join([fmt(0.0)] * 3)
+_ZERO_TRANSLATION = fmt_row([0.0] * 3, " ")
 
 
 def tum_line(ns: int, R: Array, p: Array | None = None) -> str:
     """One TUM line ``t tx ty tz qx qy qz qw`` (w last); translation 0 unless ``p`` is given."""
-    p_text = _ZERO_TRANSLATION if p is None else " ".join(fmt(v) for v in p)
-    return " ".join([tum_time(ns), p_text, *map(repr, quat_xyzw(R))])
+    p_text = _ZERO_TRANSLATION if p is None else fmt_row(np.asarray(p, dtype=float).tolist(), " ")
+    return " ".join([tum_time(ns), p_text, fmt_row(quat_xyzw(R), " ")])
 
 
 class EstimatesWriter:
     """Writes the three files of the estimates format into ``folder``, row by row (each row
-    flushed at once unless ``flush`` is False)."""
+    flushed at once and the files synced on close, unless ``flush`` is False: :class:`CsvAppender`)."""
 
     def __init__(self, folder: Path, flush: bool = True) -> None:
         folder.mkdir(parents=True, exist_ok=True)
@@ -100,13 +100,12 @@ class EstimatesWriter:
         self._tum = CsvAppender(folder / ESTIMATES_TUM, ("# t tx ty tz qx qy qz qw",), flush)
 
     def gyro(self, ns: int, estimate: AttitudeEstimate) -> None:
-        """One gyro row (and its TUM line); floats are Python floats, so ``repr`` is :func:`fmt`."""
+        """One gyro row (and its TUM line)."""
         e = estimate
         R = e.R_WB.ravel().tolist()  # the observer's float64 arrays
-        values = ",".join(map(repr, R + e.bias_B.tolist() + e.omega_B.tolist()))
-        self._est.text_line(f"{ns},{float(e.t)!r},{values},{'1' if e.corrected else '0'}")
-        x, y, z, w = _quat_xyzw(*R)
-        self._tum.text_line(f"{tum_time(ns)} {_ZERO_TRANSLATION} {x!r} {y!r} {z!r} {w!r}")
+        values = fmt_row([float(e.t), *R, *e.bias_B.tolist(), *e.omega_B.tolist()])
+        self._est.text_line(f"{ns},{values},{'1' if e.corrected else '0'}")
+        self._tum.text_line(f"{tum_time(ns)} {_ZERO_TRANSLATION} {fmt_row(_quat_xyzw(*R), ' ')}")
 
     def frame(self, ns: int, t: float, index: int, angles: tuple[float, float] | None, output: FrameOutput,
               R_meas_WB: Array | None = None) -> None:
@@ -115,12 +114,13 @@ class EstimatesWriter:
         obs = output.observation
         R_meas = output.result.R_meas_WB if R_meas_WB is None else R_meas_WB
         alpha, beta = angles if angles is not None else (float("nan"), float("nan"))
-        fields = [str(ns), fmt(t), str(index), str(int(obs.n_blobs)), str(int(obs.n_rejected))]
-        fields += [str(int(v)) for v in obs.valid]
-        fields += map(repr, np.asarray(obs.uv, dtype=float).ravel().tolist())
-        fields += [fmt(alpha), fmt(beta)]
-        fields += map(repr, np.asarray(R_meas, dtype=float).ravel().tolist()) if R_meas is not None else [""] * 9
-        self._frames.text_row(fields)
+        valid = ",".join("1" if v else "0" for v in obs.valid)
+        head = f"{ns},{fmt(t)},{index},{int(obs.n_blobs)},{int(obs.n_rejected)},{valid}"
+        floats = [*np.asarray(obs.uv, dtype=float).ravel().tolist(), float(alpha), float(beta)]
+        if R_meas is not None:
+            self._frames.text_line(f"{head},{fmt_row(floats + np.asarray(R_meas, dtype=float).ravel().tolist())}")
+        else:
+            self._frames.text_line(f"{head},{fmt_row(floats)},,,,,,,,,")
 
     def close(self) -> None:
         for f in (self._est, self._frames, self._tum):

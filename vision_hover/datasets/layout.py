@@ -12,7 +12,8 @@ Layout under the dataset root (EuRoC/ASL, ``mav0/<sensor>/data.csv`` with ``#tim
     mav0/landmarks.yaml                            landmark ids, W coordinates [m], radii [m]
     estimates/                                     online estimates (:mod:`estimates` format)
 
-Floats are written with ``repr`` (shortest round-trip form), so a reader gets the same bits.
+Floats are written in their shortest round-trip form (:func:`fmt_row`), so a reader gets the
+same bits.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import orjson
 
 Array = np.ndarray
 
@@ -69,13 +71,31 @@ def ns_of(t: float) -> int:
 
 def fmt(x: float) -> str:
     """A float in its shortest round-trip form (reading it back gives the same bits)."""
-    return repr(float(x))
+    return fmt_row((float(x),))
 
 
-def fmt_row(values) -> str:
-    """A CSV line (no newline) of ints (as is) and floats (:func:`fmt`)."""
-    return ",".join(str(v) if isinstance(v, int | np.integer) and not isinstance(v, bool) else fmt(v)
-                    for v in values)
+def _plain_number(value: object) -> float | int:
+    """numpy scalars as Python numbers, for orjson (float32 widened exactly, as ``float()`` does)."""
+    if isinstance(value, np.floating):
+        return float(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    raise TypeError(f"{type(value).__name__} is not a number")
+
+
+def fmt_row(values, sep: str = ",") -> str:
+    """Ints (as is) and floats in their shortest round-trip form, joined by ``sep`` (no newline);
+    ``nan``, ``inf``, ``-inf`` as Python writes them.
+
+    orjson formats the numbers (Ryu: the shortest digits that read back to the same double, as
+    ``repr``, about ten times faster; exponents as ``1e-7``/``1e+16``): one gyro row of the
+    estimates format costs about 1 us instead of 7 (``benchmarks/bench_datasets.py``).
+    """
+    text = orjson.dumps(values, default=_plain_number)[1:-1].decode()
+    if "null" in text:  # JSON has no nan/inf: orjson writes null
+        text = ",".join(repr(float(v)) if part == "null" else part
+                        for part, v in zip(text.split(","), values, strict=True))
+    return text if sep == "," else text.replace(",", sep)
 
 
 def image_name(ns: int) -> str:

@@ -9,5 +9,5 @@ resolution: [188, 120]
 camera_model: pinhole
 intrinsics: [86.025, 86.025, 91.775, 54.625]  # fu, fv, cu, cv [px]
 distortion_model: radial-tangential
-distortion_coefficients: [-0.3, 0.09, 0.00019, 1.8e-05]  # k1, k2, p1, p2[, k3]
+distortion_coefficients: [-0.3, 0.09, 0.00019, 0.000018]  # k1, k2, p1, p2[, k3]
 profile_name: ci
