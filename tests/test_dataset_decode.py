@@ -35,14 +35,21 @@ def test_decoders_agree_on_images_and_problems(tmp_path):
     d = SharedDecoder(frames, shape)
     results.append([time.sleep(0.01) or d.next() for _ in frames])
     d.close()
-    assert d.decoded_here == 0 and not d._proc.is_alive()
+    d._proc.join(timeout=5)  # after the last frame, close does not wait: the helper ends by itself
+    assert d.decoded_here == 0 and d._proc.exitcode == 0
     # ... and this process takes over the frames the helper has not claimed (here: it stopped)
     d = SharedDecoder(frames, shape, ahead=2)
     with d._lock:
         d._block.counters[_STOP] = 1
     results.append([d.next() for _ in frames])
     d.close()
-    assert d.decoded_here >= len(frames) - 2 and not d._proc.is_alive()
+    d._proc.join(timeout=5)
+    assert d.decoded_here >= len(frames) - 2 and d._proc.exitcode == 0
+    # closed before the last frame, close waits for the helper to stop
+    d = SharedDecoder(frames, shape, ahead=2)
+    early = [d.next() for _ in range(5)]
+    d.close()
+    assert not d._proc.is_alive() and d._proc.exitcode == 0
     ref = results[0]
     assert ref[7][0] is None and "corrupt" in ref[7][1]
     assert all(img is not None and img.shape == shape and img.dtype == np.uint8 for k, (img, _) in enumerate(ref)
@@ -51,6 +58,7 @@ def test_decoders_agree_on_images_and_problems(tmp_path):
         for (a, ra), (b, rb) in zip(ref, other, strict=True):
             assert ra == rb
             assert (a is None and b is None) or np.array_equal(a, b)
+    assert all(np.array_equal(a, b) for (a, _), (b, _) in zip(ref[:5], early, strict=True))
     assert layout.CAM_IMAGES in str(frames[0].path)
 
 

@@ -203,15 +203,20 @@ class SharedDecoder:
         return result
 
     def close(self) -> None:
+        """Stop the helper and free the shared block. After the last frame the helper has nothing
+        left to decode and ends by itself: its exit (3-4 ms, unmapping its forked copy of this
+        process) runs on its own core, not waited for here; multiprocessing reaps it (at the next
+        process start, or at interpreter exit). Closed early, the helper is waited for."""
         locked = self._lock.acquire(timeout=1.0)  # not if the helper died holding it
         self._block.counters[_STOP] = 1
         if locked:
             self._lock.release()
         self._free.release()  # wake the helper if it waits for a slot
-        self._proc.join(timeout=5)
-        if self._proc.is_alive():
-            self._proc.terminate()
-            self._proc.join()
+        if self._next < len(self._frames):
+            self._proc.join(timeout=5)
+            if self._proc.is_alive():
+                self._proc.terminate()
+                self._proc.join()
         self._block.release()
 
 
