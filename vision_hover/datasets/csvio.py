@@ -38,8 +38,9 @@ class Issues:
 
 
 class CsvAppender:
-    """Appends rows to ``path`` (header first if the file is new), each row flushed at once
-    (``flush``; False: buffered, for outputs that need not survive a crash row by row)."""
+    """Appends rows to ``path`` (header first if the file is new), each row flushed at once and
+    the file synced to disk on close (``flush``; False: buffered and not synced, for outputs that
+    can be made again, such as ``process`` estimates)."""
 
     def __init__(self, path: Path, header: tuple[str, ...], flush: bool = True) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -65,10 +66,10 @@ class CsvAppender:
         """Append one line given as text (no newline)."""
         self._write(line)
 
-    def close(self, sync: bool = True) -> None:
+    def close(self) -> None:
         if not self._f.closed:
             self._f.flush()
-            if sync:
+            if self._flush:
                 os.fsync(self._f.fileno())
             self._f.close()
 
