@@ -14,12 +14,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 from vision_hover.datasets import layout
 from vision_hover.datasets.calibration import CameraCalibration, read_camera_yaml, read_landmarks_yaml
 from vision_hover.datasets.csvio import CsvRow, Issues, parse_floats, read_rows
+from vision_hover.datasets.images import image_problem
 from vision_hover.errors import DataError
 from vision_hover.world.scene import LandmarkBoard
 
@@ -150,27 +150,10 @@ def read_dataset(root: Path | str, skip_bad: bool = False) -> Dataset:
     )
 
 
-def image_problem(frame: FrameRef, shape: tuple[int, int] | None = None) -> tuple[Array | None, str | None]:
-    """(image, None) with the frame's 8-bit grayscale image (H, W), or (None, reason) if it cannot
-    be read or decoded, is not 8-bit grayscale, or has the wrong size."""
-    name = frame.path.name
-    try:
-        data = np.fromfile(frame.path, dtype=np.uint8)
-    except OSError as exc:
-        return None, f"image '{name}' cannot be read ({exc.strerror or exc})"
-    image = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if data.size else None
-    if image is None:
-        return None, f"image '{name}' is corrupt (cannot be decoded)"
-    if image.dtype != np.uint8 or image.ndim != 2:
-        return None, f"image '{name}' must be 8-bit grayscale, got {image.dtype} with shape {image.shape}"
-    if shape is not None and image.shape != shape:
-        return None, f"image '{name}' is {image.shape[1]}x{image.shape[0]}, sensor.yaml says {shape[1]}x{shape[0]}"
-    return image, None
-
-
 def decode_image(frame: FrameRef, shape: tuple[int, int] | None = None) -> Array:
-    """The frame's image, or one DataError naming the image and its CSV line (:func:`image_problem`)."""
-    image, reason = image_problem(frame, shape)
+    """The frame's image, or one DataError naming the image and its CSV line
+    (:func:`~vision_hover.datasets.images.image_problem`)."""
+    image, reason = image_problem(frame.path, shape)
     if image is None:
         raise DataError(f"{frame.where}: {reason}")
     return image
