@@ -7,9 +7,11 @@ here first), all in one run on the same machine, files warm in the page cache:
 
 - decode: frames/s of a bare single-threaded ``np.fromfile`` + ``cv2.imdecode`` loop;
 - pipeline: frames/s of the onboard pipeline alone on pre-decoded images (all events);
-- process: frames/s of ``replay`` (what ``vision-hover process`` runs: images decoded by a
-  helper process and by the filter's process, see ``decode.SharedDecoder``, estimates written;
-  timed from the helper's start-up), and serial (decode inline, one core);
+- process: frames/s of ``replay`` (what ``vision-hover process`` runs: images decoded by the
+  decoding process and by the filter's process, see ``decode.SharedDecoder``, estimates written;
+  timed from the job's start, after the set-up, see ``replay.warm_up``), and serial (decode
+  inline, one core). As in ``vision-hover process``, the decoding process is started first thing,
+  before the heavy imports (``decode_process``);
 - ratio: process / decode, wall clock (the target is >= 0.9);
 - CPU split of ``process``: CPU seconds per frame of the filter's process (its own decodes
   included) and of the helper, and the bound they set on two free cores, bare decode CPU over
@@ -21,20 +23,24 @@ Medians over repeats; ratios are the figures to compare across machines.
 
 from __future__ import annotations
 
-import argparse
-import json
-import resource
-import shutil
-import statistics
-import tempfile
-import time
-from pathlib import Path
+from vision_hover.datasets import decode_process
 
-import cv2
-import numpy as np
+decode_process.start_decode_process()  # first thing, as `vision-hover process` does
 
-from vision_hover.datasets.reader import read_dataset
-from vision_hover.datasets.replay import replay
+import argparse  # noqa: E402
+import json  # noqa: E402
+import resource  # noqa: E402
+import shutil  # noqa: E402
+import statistics  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import cv2  # noqa: E402
+import numpy as np  # noqa: E402
+
+from vision_hover.datasets.reader import read_dataset  # noqa: E402
+from vision_hover.datasets.replay import replay  # noqa: E402
 
 SAMPLE = Path(__file__).resolve().parents[1] / "datasets" / "sample"
 
@@ -54,12 +60,29 @@ def _cpu(who: int) -> float:
 
 
 def process_cpu_split(root: Path) -> tuple[float, float]:
-    """CPU seconds per frame of the filter process and of the decoding helper in ``process``."""
+    """CPU seconds per frame of the filter process (from the job's start) and of the decoding
+    process in ``process``."""
+    import vision_hover.datasets.replay as rp
+
     ds = read_dataset(root)
-    s0, h0 = _cpu(resource.RUSAGE_SELF), _cpu(resource.RUSAGE_CHILDREN)
-    with tempfile.TemporaryDirectory() as tmp:
-        s = replay(ds, Path(tmp) / "out", progress=False, parallel=True)
-    return ((_cpu(resource.RUSAGE_SELF) - s0) / s.frames, (_cpu(resource.RUSAGE_CHILDREN) - h0) / s.frames)
+    helper = decode_process.decode_process()
+    helper.wait_idle()
+    h0, s0 = helper.cpu_s, [0.0]
+    original = rp.make_decoder
+
+    def make_decoder(*args, **kw):
+        s0[0] = _cpu(resource.RUSAGE_SELF)
+        return original(*args, **kw)
+
+    rp.make_decoder = make_decoder
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            s = replay(ds, Path(tmp) / "out", progress=False, parallel=True)
+            s1 = _cpu(resource.RUSAGE_SELF)
+    finally:
+        rp.make_decoder = original
+    helper.wait_idle()
+    return (s1 - s0[0]) / s.frames, (helper.cpu_s - h0) / s.frames
 
 
 def process_rate(root: Path, parallel: bool) -> float:
@@ -76,9 +99,12 @@ def pipeline_rate(root: Path, cpu: bool = False) -> float:
     ds = read_dataset(root)
     images = [cv2.imdecode(np.fromfile(f.path, dtype=np.uint8), cv2.IMREAD_UNCHANGED) for f in ds.frames]
 
+    start_cpu = [0.0]
+
     class Predecoded:
         def __init__(self, *_args, **_kw) -> None:
             self._it = iter(images)
+            start_cpu[0] = time.process_time()  # where the replay's wall time starts
 
         def next(self):
             return next(self._it), None
@@ -90,9 +116,8 @@ def pipeline_rate(root: Path, cpu: bool = False) -> float:
     rp.make_decoder = Predecoded
     try:
         with tempfile.TemporaryDirectory() as tmp:
-            c0 = time.process_time()
             s = replay(ds, Path(tmp) / "out", progress=False)
-            c = time.process_time() - c0  # includes building the pipeline: a bound on the loop's CPU time
+            c = time.process_time() - start_cpu[0]
     finally:
         rp.make_decoder = original
     return s.frames / (c if cpu else s.wall_s)

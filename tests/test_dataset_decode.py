@@ -1,5 +1,6 @@
 """The three image decoders (shared helper process, thread, inline) deliver the same images and
-the same problems, in order, whichever process decodes each frame; the helper is gone after close."""
+the same problems, in order, whichever process decodes each frame; the decoding process serves
+job after job, survives nothing it should not (a dead parent, Ctrl-C) and leaves nothing behind."""
 
 from __future__ import annotations
 
@@ -13,8 +14,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from vision_hover.datasets import decode_process as dp
 from vision_hover.datasets import layout
-from vision_hover.datasets.decode import _STOP, InlineDecoder, SharedDecoder, ThreadDecoder
+from vision_hover.datasets.decode import InlineDecoder, SharedDecoder, ThreadDecoder
 from vision_hover.datasets.reader import read_dataset
 
 SAMPLE = Path(__file__).resolve().parents[1] / "datasets" / "sample"
@@ -33,23 +35,23 @@ def test_decoders_agree_on_images_and_problems(tmp_path):
         d.close()
     # the helper decodes every frame while the consumer is slow ...
     d = SharedDecoder(frames, shape)
+    pid = d._helper.proc.pid
     results.append([time.sleep(0.01) or d.next() for _ in frames])
     d.close()
-    d._proc.join(timeout=5)  # after the last frame, close does not wait: the helper ends by itself
-    assert d.decoded_here == 0 and d._proc.exitcode == 0
+    assert d.decoded_here == 0 and d._helper.wait_idle(timeout=5)
     # ... and this process takes over the frames the helper has not claimed (here: it stopped)
     d = SharedDecoder(frames, shape, ahead=2)
-    with d._lock:
-        d._block.counters[_STOP] = 1
+    with d._helper.lock:
+        d._block.counters[dp.STOP] = 1
     results.append([d.next() for _ in frames])
     d.close()
-    d._proc.join(timeout=5)
-    assert d.decoded_here >= len(frames) - 2 and d._proc.exitcode == 0
-    # closed before the last frame, close waits for the helper to stop
+    assert d.decoded_here >= len(frames) - 2
+    # closed before the last frame, close waits until the helper has stopped; the same process
+    # serves every job
     d = SharedDecoder(frames, shape, ahead=2)
     early = [d.next() for _ in range(5)]
     d.close()
-    assert not d._proc.is_alive() and d._proc.exitcode == 0
+    assert d._helper._unanswered == 0 and d._helper.proc.pid == pid and d._helper.alive()
     ref = results[0]
     assert ref[7][0] is None and "corrupt" in ref[7][1]
     assert all(img is not None and img.shape == shape and img.dtype == np.uint8 for k, (img, _) in enumerate(ref)
@@ -80,6 +82,21 @@ def test_shared_decoder_in_order_when_both_processes_decode():
     assert all(np.array_equal(a, b) for a, b in zip(reference, got, strict=True))
 
 
+def _gone(pid: int) -> bool:
+    """No such process, or only its zombie left for whoever reaps orphans here."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    stat = Path(f"/proc/{pid}/stat")
+    return stat.exists() and stat.read_text().rsplit(")", 1)[1].split()[0] == "Z"
+
+
+def _shm_entries() -> set[str]:
+    shm = Path("/dev/shm")
+    return {p.name for p in shm.iterdir()} if shm.is_dir() else set()
+
+
 _INTERRUPTED = """
 import os, signal, sys
 from pathlib import Path
@@ -87,7 +104,7 @@ from vision_hover.datasets.decode import SharedDecoder
 from vision_hover.datasets.reader import read_dataset
 frames = read_dataset(Path(sys.argv[1])).frames
 d = SharedDecoder(frames, (120, 188), ahead=2)
-print(d._block.shm.name, d._proc.pid, flush=True)
+print(d._helper.proc.pid, flush=True)
 try:
     for k in range(len(frames)):
         d.next()
@@ -100,11 +117,75 @@ finally:
 
 def test_ctrl_c_leaves_no_helper_and_no_shared_memory():
     """Ctrl-C reaches the helper too: it ignores it, the parent alone reports the interrupt, and
-    closing ends the helper and releases the shared memory."""
+    the helper ends with the parent; the shared memory (a memfd) leaves nothing in /dev/shm."""
+    before = _shm_entries()
     proc = subprocess.run([sys.executable, "-c", _INTERRUPTED, str(SAMPLE)], capture_output=True, text=True,
                           timeout=60, start_new_session=True)
-    name, pid = proc.stdout.split()
+    pid = int(proc.stdout)
     assert proc.returncode != 0 and proc.stderr.count("Traceback") == 1 and "KeyboardInterrupt" in proc.stderr
-    assert not (Path("/dev/shm") / name).exists()
-    with pytest.raises(ProcessLookupError):
-        os.kill(int(pid), 0)
+    assert _shm_entries() <= before
+    assert _gone(pid)
+
+
+_KILLED = """
+import os, signal, sys
+from pathlib import Path
+from vision_hover.datasets.decode import SharedDecoder
+from vision_hover.datasets.reader import read_dataset
+frames = read_dataset(Path(sys.argv[1])).frames
+d = SharedDecoder(frames, (120, 188), ahead=2)
+d.next()
+print(d._helper.proc.pid, flush=True)
+os.kill(os.getpid(), signal.SIGKILL)  # no clean-up at all
+"""
+
+
+def test_helper_ends_by_itself_when_the_parent_is_killed():
+    proc = subprocess.run([sys.executable, "-c", _KILLED, str(SAMPLE)], capture_output=True, text=True, timeout=60)
+    pid = int(proc.stdout)
+    deadline = time.monotonic() + 10
+    while not _gone(pid) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert _gone(pid) and "Traceback" not in proc.stderr
+
+
+def test_a_dead_helper_is_an_error_not_a_hang_and_is_replaced():
+    frames = read_dataset(SAMPLE).frames
+    d = SharedDecoder(frames, (120, 188), ahead=2)
+    d.next()
+    d._helper.proc.kill()
+    d._helper.proc.join()
+    with pytest.raises(RuntimeError, match="decoding process ended unexpectedly"):
+        for _ in frames:
+            d.next()
+    d.close()
+    fresh = SharedDecoder(frames, (120, 188), ahead=2)
+    assert fresh._helper is not d._helper and fresh._helper.alive()
+    images = [fresh.next()[0] for _ in frames]
+    fresh.close()
+    assert all(img is not None and img.shape == (120, 188) for img in images)
+
+
+_EARLY = """
+import sys
+from vision_hover.datasets.decode_process import _PROCESSES, start_decode_process
+start_decode_process()
+assert "numpy" not in sys.modules and "cv2" not in sys.modules  # forked from a bare interpreter
+from pathlib import Path
+from vision_hover.datasets.decode import SharedDecoder
+from vision_hover.datasets.reader import read_dataset
+frames = read_dataset(Path(sys.argv[1])).frames
+d = SharedDecoder(frames, (120, 188))
+images = [d.next() for _ in frames]
+d.close()
+assert d._helper is _PROCESSES[0] and d._helper.wait_idle(timeout=5) and d._helper.cpu_s > 0
+print(d.decoded_here, len(frames), sum(img is not None for img, _ in images))
+"""
+
+
+def test_decoding_process_started_early_serves_later_jobs():
+    """:func:`start_decode_process` forks before numpy is imported; the decoders use that process."""
+    proc = subprocess.run([sys.executable, "-c", _EARLY, str(SAMPLE)], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    here, n, decoded = map(int, proc.stdout.split())
+    assert decoded == n == 91 and here < n  # the helper decoded some of them
