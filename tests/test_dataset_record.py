@@ -23,7 +23,7 @@ from vision_hover.datasets import layout
 from vision_hover.datasets.estimates import ESTIMATES_CSV, ESTIMATES_TUM, FRAMES_CSV, read_estimates
 from vision_hover.datasets.reader import decode_image, read_dataset
 from vision_hover.datasets.record import record
-from vision_hover.datasets.replay import replay
+from vision_hover.datasets.replay import estimator_settings, replay, warm_up
 from vision_hover.episode.vision import run_vision_episode
 from vision_hover.geometry.rotations import rotation_from_quat
 from vision_hover.runner import prepare_scenario
@@ -108,6 +108,16 @@ def test_offline_estimates_equal_online_bit_for_bit(recorded, tmp_path):
     assert np.array_equal(est.bias_B, b_log)
     _, uv_log = log.get("meas.uv")
     assert np.array_equal(np.nan_to_num(est.uv.reshape(-1, 8), nan=-1.0), np.nan_to_num(uv_log, nan=-1.0))
+
+
+@pytest.mark.parametrize("profile", ["ci", "pelican"])
+def test_warm_up_runs_detection_then_tracking(recorded, profile):
+    """The warm-up's synthetic frames take the paths a replay takes: a cold-start detection of the
+    full landmark set, then tracked frames (so every compiled kernel is loaded before timing)."""
+    ds = read_dataset(recorded)
+    outputs = warm_up(estimator_settings(ds), load_profile(profile), ds.board)
+    assert all(o.observation.full_set for o in outputs)
+    assert outputs[0].prediction is None and all(o.prediction is not None for o in outputs[1:])
 
 
 def test_truncated_last_line_is_ignored_and_noted(recorded, tmp_path):

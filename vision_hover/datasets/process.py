@@ -46,13 +46,15 @@ def process_dataset(dataset_dir: Path, out_dir: Path, skip_bad: bool = False, pr
         "gyro_samples": s.gyro_samples,
         "altimeter_samples": s.altimeter_samples,
         "wall_s": s.wall_s,
+        "setup_s": s.setup_s,
         "frames_per_s": s.frames / s.wall_s if s.wall_s > 0 else None,
         "skipped": list(issues.skipped),
         "notes": list(issues.notes),
         "scored": dataset.truth is not None and len(dataset.truth) > 0,
     }
     lines = [f"processed {s.frames} frames, {s.gyro_samples} gyro samples in {s.wall_s:.2f} s "
-             f"({summary['frames_per_s'] or 0:.0f} frames/s); camera {summary['camera_mount']}"]
+             f"({summary['frames_per_s'] or 0:.0f} frames/s, after {s.setup_s:.2f} s of set-up); "
+             f"camera {summary['camera_mount']}"]
     lines += [f"skipped: {m}" for m in issues.skipped]
     lines += [f"note: {m}" for m in issues.notes]
     result = ProcessResult(out_dir, summary)

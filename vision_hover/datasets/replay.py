@@ -24,6 +24,7 @@ import numpy as np
 from tqdm import tqdm
 
 from vision_hover.camera.gimbal import R_BC
+from vision_hover.camera.profile import CameraProfile
 from vision_hover.datasets.decode import make_decoder
 from vision_hover.datasets.estimates import EstimatesWriter
 from vision_hover.datasets.reader import Dataset
@@ -31,8 +32,9 @@ from vision_hover.episode.vision import build_onboard_pipeline, initial_observer
 from vision_hover.episode.vision_config import VisionScenario
 from vision_hover.errors import DataError, ScenarioError
 from vision_hover.estimation.attitude_observer import AttitudeEstimate
-from vision_hover.estimation.onboard_pipeline import EVENT_ORDER
+from vision_hover.estimation.onboard_pipeline import EVENT_ORDER, FrameOutput
 from vision_hover.perception.types import CameraFrame
+from vision_hover.world.scene import LandmarkBoard
 from vision_hover.world.sensors import AltimeterSample, EncoderSample, GyroSample
 
 Array = np.ndarray
@@ -40,13 +42,15 @@ Array = np.ndarray
 
 @dataclass(frozen=True)
 class ReplaySummary:
-    """Counts of processed events, and the wall time of the replay [s] (decoder start-up, every
-    event, the estimates written and closed)."""
+    """Counts of processed events, the wall time of the replay [s] (decoder start-up, every
+    event, the estimates written and closed) and of its set-up before that [s] (the pipeline
+    built, its compiled kernels loaded: :func:`warm_up`)."""
 
     frames: int
     gyro_samples: int
     altimeter_samples: int
     wall_s: float
+    setup_s: float
 
 
 def estimator_settings(dataset: Dataset) -> VisionScenario:
@@ -87,6 +91,27 @@ class _Angles:
         return (float(np.interp(ns, self._ns, self._v[:, 0])), float(np.interp(ns, self._ns, self._v[:, 1])))
 
 
+def warm_up(config: VisionScenario, profile: CameraProfile, board: LandmarkBoard) -> list[FrameOutput]:
+    """Load the pipeline's compiled kernels (numba's on-disk cache: about 0.2 s in a fresh
+    process, on the first frame otherwise) by running a throwaway pipeline over synthetic frames
+    of the board seen from above, so that the replay's wall time is the steady state. Returns
+    the throwaway pipeline's frame outputs (a full landmark set in each, tracked after the first)."""
+    from vision_hover.world.analytic_camera import render_board
+
+    pipeline = build_onboard_pipeline(config, profile, board)
+    X = np.abs(board.points_W)
+    height = 1.5 * max(X[:, 0].max() * profile.fx / profile.cx, X[:, 1].max() * profile.fy / profile.cy)
+    image = render_board(profile, board, R_BC(0.0, 0.0), np.array([0.0, 0.0, height]), supersample=2)
+    outputs = []
+    for k in range(3):  # a cold start, then tracked frames
+        t = 0.01 * k
+        encoders = EncoderSample(t, 0.0, 0.0)
+        pipeline.on_altimeter(AltimeterSample(t, height))
+        pipeline.on_gyro(GyroSample(t, np.zeros(3)), encoders)
+        outputs.append(pipeline.on_frame(CameraFrame(t, k, image), encoders))
+    return outputs
+
+
 def _events(dataset: Dataset) -> list[tuple[int, int, int]]:
     """(ns, order, index) of every event, sorted by time then :data:`EVENT_ORDER`."""
     alt, frame, gyro = (EVENT_ORDER.index(k) for k in ("altimeter", "frame", "gyro"))
@@ -109,6 +134,7 @@ def replay(dataset: Dataset, out_dir: Path, progress: bool = True, parallel: boo
     Bad images are bad items of ``dataset.issues`` (raise, or skipped with ``--skip-bad``);
     ``parallel``: decode images in a helper process ahead of the filter
     (:func:`~vision_hover.datasets.decode.make_decoder`)."""
+    setup0 = time.perf_counter()
     config = estimator_settings(dataset)
     R_BBp = body_offset(dataset)
     R0 = initial_observer_attitude(config) if dataset.scenario is not None else np.eye(3)
@@ -116,6 +142,7 @@ def replay(dataset: Dataset, out_dir: Path, progress: bool = True, parallel: boo
                                       R0 if R_BBp is None else R0 @ R_BBp)
     angles = _Angles(dataset)
     profile = dataset.camera.profile
+    warm_up(config, profile, dataset.board)
     wall0 = time.perf_counter()  # from the decoders' start-up to the last row written
     decoder = make_decoder(dataset.frames, (profile.height, profile.width), parallel)
     writer = EstimatesWriter(out_dir, flush=False)
@@ -155,4 +182,4 @@ def replay(dataset: Dataset, out_dir: Path, progress: bool = True, parallel: boo
         writer.close()
     wall = time.perf_counter() - wall0
     alt, frame, gyro = (counts[EVENT_ORDER.index(k)] for k in ("altimeter", "frame", "gyro"))
-    return ReplaySummary(frame, gyro, alt, wall)
+    return ReplaySummary(frame, gyro, alt, wall, wall0 - setup0)
