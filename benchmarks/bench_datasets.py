@@ -65,24 +65,26 @@ def process_cpu_split(root: Path) -> tuple[float, float]:
     import vision_hover.datasets.replay as rp
 
     ds = read_dataset(root)
-    helper = decode_process.decode_process()
-    helper.wait_idle()
-    h0, s0 = helper.cpu_s, [0.0]
+    start: dict[str, object] = {}
     original = rp.make_decoder
 
     def make_decoder(*args, **kw):
-        s0[0] = _cpu(resource.RUSAGE_SELF)
-        return original(*args, **kw)
+        start["cpu"] = _cpu(resource.RUSAGE_SELF)
+        decoder = original(*args, **kw)
+        start["helper"] = decoder.helper  # submitted: its CPU time is that at the end of its last job
+        start["helper_cpu"] = decoder.helper.cpu_s
+        return decoder
 
     rp.make_decoder = make_decoder
     try:
         with tempfile.TemporaryDirectory() as tmp:
             s = replay(ds, Path(tmp) / "out", progress=False, parallel=True)
-            s1 = _cpu(resource.RUSAGE_SELF)
+            filter_cpu = _cpu(resource.RUSAGE_SELF) - start["cpu"]
     finally:
         rp.make_decoder = original
+    helper = start["helper"]
     helper.wait_idle()
-    return (s1 - s0[0]) / s.frames, (helper.cpu_s - h0) / s.frames
+    return filter_cpu / s.frames, (helper.cpu_s - start["helper_cpu"]) / s.frames
 
 
 def process_rate(root: Path, parallel: bool) -> float:

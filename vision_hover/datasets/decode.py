@@ -86,6 +86,11 @@ class SharedDecoder:
         self.decoded_here = 0
         """Frames this process decoded itself."""
 
+    @property
+    def helper(self) -> dp.DecodeProcess:
+        """The decoding process of this decoder's job."""
+        return self._helper
+
     def _wait(self, sem) -> None:
         """Acquire ``sem`` (the lock, or a published frame); an error if the helper has died."""
         while not sem.acquire(timeout=1.0):

@@ -31,6 +31,7 @@ import os
 import signal
 import socket
 import struct
+import threading
 import time
 from pathlib import Path
 
@@ -199,7 +200,6 @@ class DecodeProcess:
             block.release()
             raise
         self._unanswered += 1
-        self.busy = True
         return block
 
     def finish(self, block: JobBlock, wait: bool) -> None:
@@ -244,27 +244,34 @@ class DecodeProcess:
             self.proc.terminate()
         self.proc.join()
         self._sock.close()
-        if self in _PROCESSES:
-            _PROCESSES.remove(self)
+        with _REGISTRY_LOCK:
+            if self in _PROCESSES:
+                _PROCESSES.remove(self)
 
 
 _PROCESSES: list[DecodeProcess] = []
+_REGISTRY_LOCK = threading.RLock()
 
 
 def decode_process() -> DecodeProcess:
-    """An idle decoding process: a running one if there is, else one started now."""
-    for p in list(_PROCESSES):
-        if not p.alive():
-            p.terminate()
-        elif not p.busy:
-            return p
-    p = DecodeProcess()
-    _PROCESSES.append(p)
-    return p
+    """A decoding process for one decoder, marked :attr:`~DecodeProcess.busy` until its
+    :meth:`~DecodeProcess.finish`: an idle running one if there is, else one started now."""
+    with _REGISTRY_LOCK:
+        for p in list(_PROCESSES):
+            if not p.alive():
+                p.terminate()
+            elif not p.busy:
+                p.busy = True
+                return p
+        p = DecodeProcess()
+        p.busy = True
+        _PROCESSES.append(p)
+        return p
 
 
 def start_decode_process() -> None:
     """Start the decoding process now, if the platform allows it and none is running: call it
     first thing in a program that will decode datasets (module docstring)."""
-    if supported() and not any(p.alive() for p in _PROCESSES):
-        _PROCESSES.append(DecodeProcess())
+    with _REGISTRY_LOCK:
+        if supported() and not any(p.alive() for p in _PROCESSES):
+            _PROCESSES.append(DecodeProcess())
