@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -189,3 +190,22 @@ def test_decoding_process_started_early_serves_later_jobs():
     assert proc.returncode == 0, proc.stderr
     here, n, decoded = map(int, proc.stdout.split())
     assert decoded == n == 91 and here < n  # the helper decoded some of them
+
+
+def test_a_stuck_helper_is_stopped_and_replaced(monkeypatch):
+    """A helper that never answers its last job (here: stopped with SIGSTOP) is killed when the
+    next job would wait for it, and the next decoder gets a fresh process."""
+    monkeypatch.setattr(dp, "IDLE_TIMEOUT_S", 0.5)
+    frames = read_dataset(SAMPLE).frames[:20]
+    d = SharedDecoder(frames, (120, 188), ahead=2)
+    stuck = d.helper
+    time.sleep(0.3)  # it has decoded its two frames ahead and waits for a free slot
+    os.kill(stuck.proc.pid, signal.SIGSTOP)
+    images = [d.next()[0] for _ in frames]  # this process decodes what the helper cannot
+    d.close()
+    fresh = SharedDecoder(frames, (120, 188), ahead=2)
+    try:
+        assert fresh.helper is not stuck and not stuck.proc.is_alive() and fresh.helper.alive()
+        assert all(np.array_equal(a, fresh.next()[0]) for a in images)
+    finally:
+        fresh.close()

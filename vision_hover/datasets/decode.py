@@ -79,8 +79,13 @@ class SharedDecoder:
     def __init__(self, frames: list[FrameRef], shape: tuple[int, int], ahead: int = 8) -> None:
         self._frames, self._shape, self._ahead = frames, shape, ahead
         self._slots = 2 * ahead
+        paths = [str(f.path) for f in frames]
         self._helper = dp.decode_process()
-        self._block = self._helper.submit([str(f.path) for f in frames], shape, self._slots, ahead)
+        try:
+            self._block = self._helper.submit(paths, shape, self._slots, ahead)
+        except RuntimeError:  # that process was stuck and is stopped: a fresh one
+            self._helper = dp.decode_process()
+            self._block = self._helper.submit(paths, shape, self._slots, ahead)
         self._next = 0
         self._here: dict[int, tuple[Array | None, str | None]] = {}  # decoded here ahead of need
         self.decoded_here = 0

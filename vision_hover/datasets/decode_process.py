@@ -39,6 +39,8 @@ REASON_BYTES = 480
 """Room for one frame's problem text in the block (UTF-8, cut to fit)."""
 NEXT, STOP = range(2)
 """Indices of the block's two counters: the next frame to claim, the stop flag."""
+IDLE_TIMEOUT_S = 5.0
+"""How long a job's end may take the helper (one frame's decode, normally) before it is stopped."""
 _COUNTERS_BYTES = 16
 _JOB = struct.Struct("<4q")  # ring slots, image height, width, bytes of the paths (JSON)
 _DONE = struct.Struct("<d")  # a finished job: the helper's CPU seconds so far
@@ -185,8 +187,11 @@ class DecodeProcess:
         """The helper's CPU seconds at the end of its last answered job."""
 
     def submit(self, paths: list[str], shape: tuple[int, int], slots: int, ahead: int) -> JobBlock:
-        """Start a job: the helper may decode ``ahead`` frames ahead into a ring of ``slots``."""
-        if not self.wait_idle(timeout=5.0):
+        """Start a job: the helper may decode ``ahead`` frames ahead into a ring of ``slots``.
+        A helper that does not finish its previous job within :data:`IDLE_TIMEOUT_S` is stopped
+        (RuntimeError)."""
+        if not self.wait_idle(timeout=IDLE_TIMEOUT_S):
+            self.terminate()
             raise RuntimeError("the image decoding process did not finish its previous job")
         for sem in (self.free, self.published):  # what an earlier job left
             while sem.acquire(block=False):
@@ -210,7 +215,7 @@ class DecodeProcess:
             self.lock.release()
         self.free.release()  # wake the helper if it waits for a slot
         block.release()
-        if wait and not self.wait_idle(timeout=5.0):
+        if wait and not self.wait_idle(timeout=IDLE_TIMEOUT_S):
             self.terminate()
         self.busy = False
 
@@ -239,9 +244,13 @@ class DecodeProcess:
         return self.proc.is_alive()
 
     def terminate(self) -> None:
-        """Stop the process now (it is replaced on next use)."""
+        """Stop the process now (it is replaced on next use); killed if SIGTERM does not end it
+        within a second (a stopped process)."""
         if self.proc.is_alive():
             self.proc.terminate()
+            self.proc.join(timeout=1.0)
+        if self.proc.is_alive():
+            self.proc.kill()
         self.proc.join()
         self._sock.close()
         with _REGISTRY_LOCK:
