@@ -87,9 +87,10 @@ def fmt_row(values, sep: str = ",") -> str:
     """Ints (as is) and floats in their shortest round-trip form, joined by ``sep`` (no newline);
     ``nan``, ``inf``, ``-inf`` as Python writes them.
 
-    orjson formats the numbers (Ryu: the shortest digits that read back to the same double, as
-    ``repr``, about ten times faster; exponents as ``1e-7``/``1e+16``): one gyro row of the
-    estimates format costs about 1 us instead of 7 (``benchmarks/bench_datasets.py``).
+    orjson formats the numbers: the shortest digits that read back to the same double, as
+    ``repr`` gives them (``tests/test_number_formats.py``), exponents as ``1e-7``/``1e+16``, about
+    ten times faster (R, b and omega of a gyro row of the estimates format, 15 floats: 0.75 us, against 7.2 us
+    joined from ``repr``).
     """
     text = orjson.dumps(values, default=_plain_number)[1:-1].decode()
     if "null" in text:  # JSON has no nan/inf: orjson writes null
