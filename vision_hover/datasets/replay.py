@@ -112,6 +112,10 @@ def warm_up(config: VisionScenario, profile: CameraProfile, board: LandmarkBoard
     return outputs
 
 
+_warm = False
+"""Whether :func:`warm_up` has run in this process."""
+
+
 def _events(dataset: Dataset) -> list[tuple[int, int, int]]:
     """(ns, order, index) of every event, sorted by time then :data:`EVENT_ORDER`."""
     alt, frame, gyro = (EVENT_ORDER.index(k) for k in ("altimeter", "frame", "gyro"))
@@ -142,7 +146,10 @@ def replay(dataset: Dataset, out_dir: Path, progress: bool = True, parallel: boo
                                       R0 if R_BBp is None else R0 @ R_BBp)
     angles = _Angles(dataset)
     profile = dataset.camera.profile
-    warm_up(config, profile, dataset.board)
+    global _warm
+    if not _warm:  # the kernels are compiled per argument type: once per process is enough
+        warm_up(config, profile, dataset.board)
+        _warm = True
     wall0 = time.perf_counter()  # from the decoders' start-up to the last row written
     decoder = make_decoder(dataset.frames, (profile.height, profile.width), parallel)
     writer = EstimatesWriter(out_dir, flush=False)
