@@ -3,13 +3,18 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+LOCK := constraints.txt
+# Closed-loop tests run under two OpenBLAS kernels: their figures must not depend on the
+# rounding of one BLAS (docs/testing.md). Haswell needs AVX2; without it both runs use Prescott.
+BLAS_A := $(shell grep -qs avx2 /proc/cpuinfo && echo Haswell || echo Prescott)
+BLAS_B := Prescott
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test lint lock bench clean
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml $(LOCK)
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	$(BIN)/python -m pip install --quiet -c $(LOCK) -e '.[test]'
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -17,7 +22,15 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/ruff check vision_hover tests benchmarks
-	$(BIN)/python -m pytest -q
+	OPENBLAS_CORETYPE=$(BLAS_A) $(BIN)/python -m pytest -q
+	OPENBLAS_CORETYPE=$(BLAS_B) $(BIN)/python -m pytest -q -m closed_loop
+
+# Re-resolve the pinned versions from pyproject's ranges (all Pythons >= 3.10); then run
+# `make test` on a fresh venv before committing the new constraints.txt.
+lock: $(STAMP)
+	$(BIN)/python -m pip install --quiet uv
+	$(BIN)/uv pip compile pyproject.toml --extra test --universal --python-version 3.10 \
+		--no-header --no-annotate -o $(LOCK)
 
 bench: $(STAMP)
 	for f in benchmarks/bench_*.py; do echo "== $$f"; $(BIN)/python $$f || exit 1; done
