@@ -117,6 +117,9 @@ def build_parser() -> argparse.ArgumentParser:
     p_run.add_argument("--no-progress", action="store_true", help="no progress bar")
     p_run.set_defaults(func=_cmd_run)
     _add_dataset_commands(sub)
+    from vision_hover.studies.cli import register as register_study_commands
+
+    register_study_commands(sub)
     return parser
 
 

@@ -1,0 +1,325 @@
+"""Run a study on Dask: an embedded LocalCluster or an existing scheduler; rows as runs finish.
+
+- Cluster: ``LocalCluster`` with worker processes of one thread each (BLAS and numba threads pinned
+  to 1, in the workers and in their run processes), as many as cores; or ``--scheduler ADDRESS``
+  for a running Dask cluster whose workers have vision_hover installed. Nothing in a run depends
+  on where it runs (:mod:`.sampling`).
+- Submission: a window of runs in flight (four per worker thread); a finished run's row is written
+  at once (:mod:`.table`), then the next run is submitted.
+- Faults: a run that raises, or whose run process dies, is a failed row; one past ``timeout_s`` is
+  a timed-out row (:mod:`.worker`); a worker that dies mid-run has its runs given to other workers
+  by the scheduler (up to ``distributed.scheduler.allowed-failures`` deaths per run, then a failed
+  row). Ctrl-C keeps every finished row; ``--resume`` runs only the missing ones.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import time
+import uuid
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from vision_hover.errors import ScenarioError
+from vision_hover.studies.child import THREAD_VARIABLES, one_line
+from vision_hover.studies.sampling import Plan, RunSpec, resolve_scenario, scenario_payload
+from vision_hover.studies.schema import StudyConfig, load_study_file, parse_study
+from vision_hover.studies.table import STUDY_METADATA_KEY, RowStore
+
+STUDY_FILE = "study.yaml"
+LOGS = "logs"
+WINDOW_PER_THREAD = 4
+
+
+@dataclass
+class Study:
+    """A validated study, ready to plan runs."""
+
+    name: str
+    config: StudyConfig
+    scenario: str
+    cli_overrides: list[str] = field(default_factory=list)
+
+    @property
+    def plan(self) -> Plan:
+        return Plan(self.config, self.scenario, self.cli_overrides)
+
+    def resolved(self) -> dict[str, Any]:
+        """What ``DIR/study.yaml`` holds: everything that defines the runs."""
+        return {"name": self.name, "scenario_resolved": self.scenario, "cli_set": list(self.cli_overrides),
+                "study": self.config.model_dump(mode="json", by_alias=True)}
+
+
+def _check_runs(study: Study) -> None:
+    """Validate run 0 of each scenario (every axis key and type), one line on a bad one."""
+    from vision_hover.runner import prepare_scenario
+
+    plan = study.plan
+    axis_keys = {k for k in study.config.axes}
+    for o in study.cli_overrides:
+        key = o.partition("=")[0].strip()
+        if key in axis_keys:
+            raise ScenarioError(f"study '{study.name}': --set {key}: that key is an axis of the study")
+    for cell in _scenario_cells(plan):
+        spec = plan.spec(cell)
+        try:
+            prepare_scenario(spec.scenario, list(spec.overrides), spec.seed)
+        except ScenarioError as exc:
+            raise ScenarioError(f"study '{study.name}', run {cell} ({spec.scenario}): {exc}") from None
+    names = {d.name for d in plan.dims}
+    if study.config.report.heatmap:
+        for dim in study.config.report.heatmap:
+            if dim not in names:
+                raise ScenarioError(f"study '{study.name}': report.heatmap '{dim}' is not a grid dimension; "
+                                    f"grid dimensions: {', '.join(sorted(names)) or 'none'}")
+
+
+def _scenario_cells(plan: Plan) -> range:
+    """The first cell of each scenario of the plan (the scenario axis is the slowest dimension)."""
+    stride = plan.n_cells // len(plan.scenario_values) if plan.scenario_values else plan.n_cells
+    return range(0, plan.n_cells, stride)
+
+
+def load_study(name_or_path: str, samples: int | None = None, overrides: list[str] = ()) -> Study:
+    """Load and validate a built-in study or a study file, with ``--samples`` and ``--set``."""
+    name, path, raw, config = load_study_file(name_or_path)
+    if samples is not None:
+        config = parse_study({**raw, "samples": samples}, name)
+    study = Study(name, config, resolve_scenario(config.scenario, path), list(overrides))
+    _check_runs(study)
+    return study
+
+
+def load_study_dir(out_dir: Path) -> Study:
+    """The study a study folder was run with (``DIR/study.yaml``)."""
+    path = Path(out_dir) / STUDY_FILE
+    if not path.is_file():
+        raise ScenarioError(f"'{out_dir}' is not a study folder (no {STUDY_FILE})")
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+        name, scenario, cli_set, raw = data["name"], data["scenario_resolved"], data["cli_set"], data["study"]
+    except (yaml.YAMLError, KeyError, TypeError) as exc:
+        raise ScenarioError(f"'{path}' is not a study file written by vision-hover study ({exc})") from None
+    return Study(name, parse_study(raw, name), scenario, list(cli_set))
+
+
+def _same_study(a: dict[str, Any], b: dict[str, Any]) -> bool:
+    strip = [{**x, "study": {k: v for k, v in x["study"].items() if k != "samples"}} for x in (a, b)]
+    return strip[0] == strip[1]
+
+
+def prepare_out_dir(study: Study, out_dir: Path, resume: bool) -> None:
+    """Create the study folder and ``study.yaml``; on ``resume`` check the folder holds this study."""
+    out_dir = Path(out_dir)
+    path = out_dir / STUDY_FILE
+    resolved = study.resolved()
+    if resume and path.is_file():
+        stored = yaml.safe_load(path.read_text(encoding="utf-8"))
+        if not _same_study(stored, resolved):
+            raise ScenarioError(f"'{out_dir}' holds another study (or other --set values): {STUDY_FILE} differs; "
+                                "--resume needs the same study, --set and scenario (only --samples may change)")
+    elif out_dir.exists() and any(out_dir.iterdir()):
+        raise ScenarioError(f"study folder '{out_dir}' is not empty; --resume continues it, or choose another --out")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(yaml.safe_dump(resolved, sort_keys=False), encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def derived_values(study: Study, spec: RunSpec) -> dict[str, Any]:
+    """The study's derived quantities of one run (None where its scenario does not validate)."""
+    if not study.config.derived:
+        return {}
+    from vision_hover.runner import prepare_scenario
+    from vision_hover.studies.derived import DERIVED
+
+    try:
+        config = prepare_scenario(spec.scenario, list(spec.overrides), spec.seed).config
+    except ScenarioError:
+        return {f"derived.{n}": None for n in study.config.derived}
+    return {f"derived.{n}": DERIVED[n](config) for n in study.config.derived}
+
+
+def make_row(study: Study, spec: RunSpec, result: dict[str, Any]) -> dict[str, Any]:
+    """The table row of one run from the worker's result."""
+    metrics = result.get("metrics") or {}
+    row: dict[str, Any] = {"run": spec.index, "cell": spec.cell, "replicate": spec.replicate, "seed": spec.seed,
+                           "status": result["status"], "error": result.get("error"), "success": None,
+                           "wall_s": result.get("wall_s"), "command": spec.command()}
+    row.update({f"param.{k}": v for k, v in spec.params.items()})
+    row.update(derived_values(study, spec))
+    row.update({f"metric.{k}": v for k, v in metrics.items()})
+    if result["status"] == "ok" and study.config.success:
+        row["success"] = all(c.holds(metrics.get(c.metric)) for c in study.config.success)
+    return row
+
+
+def _keep_log(out_dir: Path, spec: RunSpec, result: dict[str, Any]) -> None:
+    logs = out_dir / LOGS
+    logs.mkdir(exist_ok=True)
+    if result["status"] != "ok":
+        text = (f"run {spec.index}: {result['status']}: {result.get('error')}\nreproduce: {spec.command()}\n\n"
+                + (result.get("traceback") or ""))
+        (logs / f"run-{spec.index:08d}.txt").write_text(text, encoding="utf-8")
+    elif result.get("log_npz"):
+        folder = logs / f"run-{spec.index:08d}"
+        folder.mkdir(exist_ok=True)
+        (folder / "log.npz").write_bytes(result["log_npz"])
+        (folder / "command.txt").write_text(spec.command() + "\n", encoding="utf-8")
+
+
+@contextlib.contextmanager
+def dask_client(workers: int | None = None, scheduler: str | None = None) -> Iterator[Any]:
+    """A client of ``scheduler``, or of an embedded LocalCluster of ``workers`` processes (default:
+    one per core), one thread each, BLAS threads pinned to 1."""
+    import dask
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        try:
+            client = Client(scheduler, timeout="30s")
+        except (OSError, TimeoutError) as exc:
+            raise ScenarioError(f"--scheduler {scheduler}: no Dask scheduler answers there ({one_line(exc)})") from None
+        with client:
+            yield client
+        return
+    n = workers or os.cpu_count() or 1
+    environ = {**dask.config.get("distributed.nanny.pre-spawn-environ", {}), **{v: 1 for v in THREAD_VARIABLES}}
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}), \
+            LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                         silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+        yield client
+
+
+@dataclass
+class StudyOutcome:
+    """What a study command did."""
+
+    out_dir: Path
+    total: int
+    ran: int
+    counts: dict[str, int]
+    wall_s: float
+    interrupted: bool = False
+
+
+def _warm_up(client: Any, kinds: list[str]) -> None:
+    """Start every worker's run processes before the first run (a task pinned to each worker thread)."""
+    from vision_hover.studies.worker import warm_up
+
+    futures = []
+    for addr, n in client.nthreads().items():
+        for k in range(n):
+            futures.append(client.submit(warm_up, kinds, key=f"vh-warm-{uuid.uuid4().hex}-{k}", workers=[addr],
+                                         allow_other_workers=False, pure=False))
+    for f in futures:
+        with contextlib.suppress(Exception):
+            f.result()
+
+
+def run_study(study: Study, out_dir: Path, *, workers: int | None = None, scheduler: str | None = None,
+              resume: bool = False, progress: bool = True, client: Any = None,
+              on_row: Callable[[dict[str, Any]], None] | None = None) -> StudyOutcome:
+    """Run the study's missing runs into ``out_dir``; returns counts. ``client``: an existing Dask
+    client (tests), else one from :func:`dask_client`. ``on_row(row)`` is called after each row is
+    written."""
+    from tqdm import tqdm
+
+    out_dir = Path(out_dir)
+    prepare_out_dir(study, out_dir, resume)
+    store = RowStore(out_dir)
+    plan, cfg = study.plan, study.config
+    done = store.finished() if resume else set()
+    todo = [i for i in range(cfg.samples) if i not in done]
+    payloads: dict[str, Any] = {}
+    metadata = {STUDY_METADATA_KEY: yaml.safe_dump(study.resolved(), sort_keys=False).encode()}
+    counts = {"ok": 0, "failed": 0, "timed out": 0}
+    t0 = time.perf_counter()
+    bar = tqdm(total=cfg.samples, initial=len(done), disable=not progress, unit="run", desc=study.name,
+               dynamic_ncols=True)
+    ran = 0
+    try:
+        with contextlib.ExitStack() as stack:
+            if client is None:
+                client = stack.enter_context(dask_client(workers, scheduler))
+            ran = _run_all(study, plan, todo, payloads, store, client, bar, counts, out_dir, on_row, t0)
+    except KeyboardInterrupt:
+        store.consolidate(metadata)
+        bar.close()
+        return StudyOutcome(out_dir, cfg.samples, sum(counts.values()), counts, time.perf_counter() - t0, True)
+    finally:
+        bar.close()
+    store.consolidate(metadata)
+    return StudyOutcome(out_dir, cfg.samples, ran, counts, time.perf_counter() - t0)
+
+
+def _request(study: Study, spec: RunSpec, payloads: dict[str, Any]) -> dict[str, Any]:
+    if spec.scenario not in payloads:
+        from vision_hover.config import load_raw_scenario
+
+        payloads[spec.scenario] = (scenario_payload(spec.scenario), load_raw_scenario(spec.scenario).get("kind"))
+    payload, kind = payloads[spec.scenario]
+    return {"scenario": payload, "overrides": list(spec.overrides), "seed": spec.seed,
+            "keep_log": spec.index < study.config.keep_logs, "kind": kind}
+
+
+def _run_all(study: Study, plan: Plan, todo: list[int], payloads: dict[str, Any], store: RowStore, client: Any,
+             bar: Any, counts: dict[str, int], out_dir: Path, on_row: Callable | None, t0: float) -> int:
+    from distributed import as_completed
+
+    from vision_hover.studies.worker import run_task
+
+    kinds = sorted({_request(study, plan.spec(i), payloads)["kind"] for i in _scenario_cells(plan)} - {None})
+    _warm_up(client, kinds)
+    t0 = time.perf_counter()  # runs per minute from the first run on
+    token = uuid.uuid4().hex[:12]
+    pending = iter(todo)
+    index_of: dict[str, int] = {}
+    window = max(8, WINDOW_PER_THREAD * sum(client.nthreads().values()))
+    queue = as_completed()
+
+    def submit_next() -> bool:
+        i = next(pending, None)
+        if i is None:
+            return False
+        fut = client.submit(run_task, _request(study, plan.spec(i), payloads), study.config.timeout_s,
+                            key=f"vh-run-{token}-{i}", pure=False)
+        index_of[fut.key] = i
+        queue.add(fut)
+        return True
+
+    for _ in range(window):
+        if not submit_next():
+            break
+    ran = 0
+    for fut in queue:
+        i = index_of.pop(fut.key)
+        spec = plan.spec(i)
+        try:
+            result = fut.result()
+        except Exception as exc:
+            name = type(exc).__name__
+            why = ("its worker died while running it, on every try (KilledWorker)" if name == "KilledWorker"
+                   else one_line(exc))
+            result = {"status": "failed", "error": why}
+        fut.release()
+        row = make_row(study, spec, result)
+        store.write(row)
+        if result["status"] != "ok" or result.get("log_npz"):
+            _keep_log(out_dir, spec, result)
+        counts[result["status"]] += 1
+        ran += 1
+        minutes = (time.perf_counter() - t0) / 60
+        bar.set_postfix_str(f"failed {counts['failed']}, timed out {counts['timed out']}, "
+                            f"{ran / max(minutes, 1e-9):.1f} runs/min", refresh=False)
+        bar.update(1)
+        if on_row is not None:
+            on_row(row)
+        submit_next()
+    return ran

@@ -1,0 +1,101 @@
+"""The one seam between the study machinery and the simulator: run one scenario, get scalars.
+
+Today a run goes through the episode kinds' ``run(config, out_dir, progress=False)`` (the same call
+``vision-hover run`` makes), into a temporary folder that is deleted (or with no folder, for the
+kinds whose ``run`` accepts ``out_dir=None`` and then draws no plots). Everything else in
+:mod:`vision_hover.studies` depends only on :func:`execute_run`'s inputs and outputs, so its body is
+the only thing to change when runs become ``score(config, simulate(config))``.
+"""
+
+from __future__ import annotations
+
+import io
+import tempfile
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+Scalar = bool | int | float | str | None
+
+NO_PLOT_KINDS = frozenset({"se3-landmark", "double-integrator"})
+"""Kinds whose ``run`` accepts ``out_dir=None`` (no plots)."""
+
+TIMING_KEYS = frozenset({
+    "real_time_factor", "wall_s", "setup_s", "render_ms_per_frame", "perception_ms_per_frame",
+    "render_share_of_wall", "planning_time_s", "solve_time_s", "frames_per_s",
+})
+"""Metric names (last dotted part) that time the machine, not the method; the same set as
+``benchmarks/snapshot_outputs.py``. Tables compare equal without them."""
+
+
+@dataclass(frozen=True)
+class RunOutput:
+    """A finished run: its scalar metrics, and its ``log.npz`` bytes when asked for."""
+
+    metrics: dict[str, Scalar]
+    log_npz: bytes | None = None
+
+
+def flatten_metrics(value: Any, prefix: str = "") -> dict[str, Scalar]:
+    """Nested metrics as scalars: mapping keys and list positions joined with '.'; a list of strings
+    (a mode sequence) becomes one comma-separated string; numpy scalars become Python numbers."""
+    import numpy as np
+
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, Mapping):
+        out: dict[str, Scalar] = {}
+        for k, v in value.items():
+            out.update(flatten_metrics(v, f"{prefix}{k}."))
+        return out
+    if isinstance(value, list | tuple):
+        if value and all(isinstance(v, str) for v in value):
+            return {prefix[:-1]: ",".join(value)}
+        out = {}
+        for i, v in enumerate(value):
+            out.update(flatten_metrics(v, f"{prefix}{i}."))
+        return out
+    if value is None or isinstance(value, bool | int | float | str):
+        return {prefix[:-1]: value}
+    return {prefix[:-1]: str(value)}
+
+
+def execute_run(scenario: str | Mapping[str, Any], overrides: Sequence[str], seed: int,
+                keep_log: bool = False) -> RunOutput:
+    """Run ``scenario`` (a built-in name, a YAML file, or a scenario mapping) with ``--set`` texts
+    ``overrides`` and ``seed``; raises what the run raises."""
+    from vision_hover.runner import prepare_scenario
+
+    with tempfile.TemporaryDirectory(prefix="vision-hover-run-") as tmp:
+        folder = Path(tmp)
+        if isinstance(scenario, Mapping):
+            source = folder / "scenario.yaml"
+            source.write_text(yaml.safe_dump(dict(scenario), sort_keys=False), encoding="utf-8")
+            scenario = str(source)
+        prepared = prepare_scenario(scenario, list(overrides), seed)
+        out_dir: Path | None = None
+        if prepared.config.kind not in NO_PLOT_KINDS:
+            out_dir = folder / "run"
+            out_dir.mkdir()
+        result = prepared.kind.run(prepared.config, out_dir, progress=False)
+        log_npz = None
+        if keep_log:
+            buffer = io.BytesIO()
+            result.log.save(buffer)
+            log_npz = buffer.getvalue()
+        return RunOutput(flatten_metrics(result.metrics), log_npz)
+
+
+def run_scenario(scenario: str | Mapping[str, Any], overrides: Sequence[str], seed: int) -> dict[str, Scalar]:
+    """The scalar metrics of one run (see :func:`execute_run`)."""
+    return execute_run(scenario, overrides, seed).metrics
+
+
+def is_timing(metric: str) -> bool:
+    """Whether a flattened metric name times the machine."""
+    return metric.rsplit(".", 1)[-1] in TIMING_KEYS

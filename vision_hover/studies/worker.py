@@ -1,0 +1,168 @@
+"""What a Dask worker runs: :func:`run_task`, one run in the worker's run process, with its timeout.
+
+Each worker keeps a run process per thread (:mod:`.child`), started before the run's clock starts
+(the imports cost seconds once per worker, not per run). The timeout is enforced here: a run that
+has not answered within ``timeout_s`` is killed with its process (SIGKILL) and recorded as timed
+out; the next run starts a fresh process. A run process that dies (a crash in compiled code)
+makes a failed row. Nothing here raises for a bad run: only a dying worker loses its task, and
+the scheduler gives that task to another worker.
+"""
+
+from __future__ import annotations
+
+import os
+import select
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from typing import Any
+
+from vision_hover.studies.child import THREAD_VARIABLES, receive, send
+
+START_TIMEOUT_S = 300.0
+"""How long a run process may take to import and report ready."""
+
+class RunProcessError(RuntimeError):
+    """The run process died or misbehaved."""
+
+
+class RunProcess:
+    """A child process that runs scenarios on request (:mod:`.child`)."""
+
+    def __init__(self) -> None:
+        self.proc: subprocess.Popen | None = None
+        self.stderr = None
+        self.preloaded: set[str] = set()
+
+    def ensure_started(self) -> int:
+        """Start the process if it is not running; its pid."""
+        if self.proc is not None and self.proc.poll() is None:
+            return self.proc.pid
+        self.close()
+        self.preloaded = set()
+        env = dict(os.environ, MPLBACKEND="Agg", **{name: "1" for name in THREAD_VARIABLES})
+        self.stderr = tempfile.TemporaryFile()
+        self.proc = subprocess.Popen([sys.executable, "-m", "vision_hover.studies.child"], stdin=subprocess.PIPE,
+                                     stdout=subprocess.PIPE, stderr=self.stderr, env=env, start_new_session=True)
+        reply = self._read(START_TIMEOUT_S)
+        if reply is None or reply[0] != "ready":
+            raise RunProcessError(f"the run process did not start: {self._died()}")
+        return self.proc.pid
+
+    def _read(self, timeout_s: float) -> Any:
+        """The next message, or None if none came within ``timeout_s`` or the process died."""
+        assert self.proc is not None and self.proc.stdout is not None
+        ready, _, _ = select.select([self.proc.stdout], [], [], timeout_s)
+        if not ready:
+            return None
+        return receive(self.proc.stdout)
+
+    def _died(self) -> str:
+        """Why the process ended: its exit status and the last line it wrote to stderr."""
+        assert self.proc is not None
+        code = self.proc.wait()
+        why = f"killed by {signal.Signals(-code).name}" if code < 0 else f"exit status {code}"
+        tail = ""
+        if self.stderr is not None:
+            self.stderr.seek(0)
+            lines = [x for x in self.stderr.read().decode(errors="replace").splitlines() if x.strip()]
+            tail = f"; last output: {lines[-1].strip()}" if lines else ""
+        return f"run process ended ({why}){tail}"
+
+    def preload(self, kind: str) -> None:
+        """Import episode kind ``kind`` in the run process (once)."""
+        self.ensure_started()
+        assert self.proc is not None and self.proc.stdin is not None
+        if kind in self.preloaded:
+            return
+        send(self.proc.stdin, {"preload": kind})
+        if self._read(START_TIMEOUT_S) is None:
+            why = self._died() if self.proc.poll() is not None else "no answer"
+            self.close()
+            raise RunProcessError(f"the run process could not import kind {kind!r}: {why}")
+        self.preloaded.add(kind)
+
+    def run(self, request: dict[str, Any], timeout_s: float) -> dict[str, Any]:
+        """One run: ``{"status", "error", "traceback", "metrics", "log_npz", "wall_s"}``. ``request["kind"]``
+        (optional) is imported first, outside the timeout."""
+        self.ensure_started()
+        assert self.proc is not None and self.proc.stdin is not None
+        request = dict(request)
+        kind = request.pop("kind", None)
+        if kind is not None:
+            self.preload(kind)
+        t0 = time.perf_counter()
+        try:
+            send(self.proc.stdin, request)
+            reply = self._read(timeout_s)
+        except (BrokenPipeError, EOFError, OSError):
+            reply = None
+        wall = time.perf_counter() - t0
+        if reply is None:
+            if self.proc.poll() is None and wall >= timeout_s:
+                self.close()
+                return {"status": "timed out", "error": f"no result within timeout_s = {timeout_s:g} s (killed)",
+                        "wall_s": wall}
+            why = self._died()
+            self.close()
+            return {"status": "failed", "error": why, "wall_s": wall}
+        if reply[0] == "ok":
+            return {"status": "ok", "metrics": reply[1], "log_npz": reply[2], "wall_s": reply[3]}
+        return {"status": "failed", "error": reply[1], "traceback": reply[2], "wall_s": reply[3]}
+
+    def close(self) -> None:
+        """Kill the process (if running) and forget it."""
+        if self.proc is not None:
+            if self.proc.poll() is None:
+                self.proc.kill()
+            self.proc.wait()
+            for stream in (self.proc.stdin, self.proc.stdout):
+                if stream is not None:
+                    stream.close()
+            self.proc = None
+        if self.stderr is not None:
+            self.stderr.close()
+            self.stderr = None
+
+
+class _Pool:
+    """The idle run processes of this worker process (one in use per running task)."""
+
+    def __init__(self) -> None:
+        self.lock = threading.Lock()
+        self.idle: list[RunProcess] = []
+
+    def take(self) -> RunProcess:
+        with self.lock:
+            return self.idle.pop() if self.idle else RunProcess()
+
+    def give(self, proc: RunProcess) -> None:
+        with self.lock:
+            self.idle.append(proc)
+
+
+_POOL = _Pool()
+
+
+def warm_up(kinds: list[str] = ()) -> int:
+    """Start a run process and import ``kinds`` ahead of the first run (a task pinned to each worker
+    thread); the process's pid."""
+    proc = _POOL.take()
+    try:
+        for kind in kinds:
+            proc.preload(kind)
+        return proc.ensure_started()
+    finally:
+        _POOL.give(proc)
+
+
+def run_task(request: dict[str, Any], timeout_s: float) -> dict[str, Any]:
+    """The Dask task of one run (``request`` as :mod:`.child` takes it)."""
+    proc = _POOL.take()
+    try:
+        return proc.run(request, timeout_s)
+    finally:
+        _POOL.give(proc)
