@@ -56,22 +56,35 @@ class Study:
                 "study": self.config.model_dump(mode="json", by_alias=True)}
 
 
+CHECK_TRIES = 16
+"""Runs of a cell tried at load until one validates (a random draw may be refused: a failed row)."""
+
+
 def _check_runs(study: Study) -> None:
-    """Validate run 0 of each scenario (every axis key and type), one line on a bad one."""
+    """Validate the first cell of each scenario (every axis key and type): refused with one line
+    when none of its first :data:`CHECK_TRIES` runs validates."""
     from vision_hover.runner import prepare_scenario
 
     plan = study.plan
-    axis_keys = {k for k in study.config.axes}
+    axis_keys = set(study.config.axes)
     for o in study.cli_overrides:
         key = o.partition("=")[0].strip()
         if key in axis_keys:
             raise ScenarioError(f"study '{study.name}': --set {key}: that key is an axis of the study")
     for cell in _scenario_cells(plan):
-        spec = plan.spec(cell)
-        try:
-            prepare_scenario(spec.scenario, list(spec.overrides), spec.seed)
-        except ScenarioError as exc:
-            raise ScenarioError(f"study '{study.name}', run {cell} ({spec.scenario}): {exc}") from None
+        errors: list[ScenarioError] = []
+        for index in range(cell, min(study.config.samples, cell + CHECK_TRIES * plan.n_cells), plan.n_cells):
+            spec = plan.spec(index)
+            try:
+                prepare_scenario(spec.scenario, list(spec.overrides), spec.seed)
+                errors = []
+                break
+            except ScenarioError as exc:
+                errors.append(exc)
+                if "unknown scenario" in str(exc):  # a bad key: no other draw helps
+                    break
+        if errors:
+            raise ScenarioError(f"study '{study.name}', run {cell} ({plan.spec(cell).scenario}): {errors[0]}") from None
     names = {d.name for d in plan.dims}
     if study.config.report.heatmap:
         for dim in study.config.report.heatmap:
@@ -193,6 +206,7 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
     environ = {**dask.config.get("distributed.nanny.pre-spawn-environ", {}), **{v: 1 for v in THREAD_VARIABLES}}
     with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}), \
             LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                         scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},  # its HTTP routes: any free port
                          silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
         yield client
 
@@ -206,6 +220,8 @@ class StudyOutcome:
     ran: int
     counts: dict[str, int]
     wall_s: float
+    runs_wall_s: float = 0.0
+    """From the first run submitted (cluster up, run processes started) to the last row."""
     interrupted: bool = False
 
 
@@ -243,20 +259,21 @@ def run_study(study: Study, out_dir: Path, *, workers: int | None = None, schedu
     t0 = time.perf_counter()
     bar = tqdm(total=cfg.samples, initial=len(done), disable=not progress, unit="run", desc=study.name,
                dynamic_ncols=True)
-    ran = 0
+    timing: dict[str, float] = {}
     try:
         with contextlib.ExitStack() as stack:
             if client is None:
                 client = stack.enter_context(dask_client(workers, scheduler))
-            ran = _run_all(study, plan, todo, payloads, store, client, bar, counts, out_dir, on_row, t0)
+            _run_all(study, plan, todo, payloads, store, client, bar, counts, out_dir, on_row, timing)
     except KeyboardInterrupt:
         store.consolidate(metadata)
-        bar.close()
-        return StudyOutcome(out_dir, cfg.samples, sum(counts.values()), counts, time.perf_counter() - t0, True)
+        return StudyOutcome(out_dir, cfg.samples, sum(counts.values()), counts, time.perf_counter() - t0,
+                            timing.get("runs", 0.0), interrupted=True)
     finally:
         bar.close()
     store.consolidate(metadata)
-    return StudyOutcome(out_dir, cfg.samples, ran, counts, time.perf_counter() - t0)
+    return StudyOutcome(out_dir, cfg.samples, sum(counts.values()), counts, time.perf_counter() - t0,
+                        timing.get("runs", 0.0))
 
 
 def _request(study: Study, spec: RunSpec, payloads: dict[str, Any]) -> dict[str, Any]:
@@ -270,7 +287,7 @@ def _request(study: Study, spec: RunSpec, payloads: dict[str, Any]) -> dict[str,
 
 
 def _run_all(study: Study, plan: Plan, todo: list[int], payloads: dict[str, Any], store: RowStore, client: Any,
-             bar: Any, counts: dict[str, int], out_dir: Path, on_row: Callable | None, t0: float) -> int:
+             bar: Any, counts: dict[str, int], out_dir: Path, on_row: Callable | None, timing: dict) -> None:
     from distributed import as_completed
 
     from vision_hover.studies.worker import run_task
@@ -297,8 +314,7 @@ def _run_all(study: Study, plan: Plan, todo: list[int], payloads: dict[str, Any]
     for _ in range(window):
         if not submit_next():
             break
-    ran = 0
-    for fut in queue:
+    for ran, fut in enumerate(queue, start=1):
         i = index_of.pop(fut.key)
         spec = plan.spec(i)
         try:
@@ -314,12 +330,11 @@ def _run_all(study: Study, plan: Plan, todo: list[int], payloads: dict[str, Any]
         if result["status"] != "ok" or result.get("log_npz"):
             _keep_log(out_dir, spec, result)
         counts[result["status"]] += 1
-        ran += 1
-        minutes = (time.perf_counter() - t0) / 60
+        timing["runs"] = time.perf_counter() - t0
+        minutes = timing["runs"] / 60
         bar.set_postfix_str(f"failed {counts['failed']}, timed out {counts['timed out']}, "
                             f"{ran / max(minutes, 1e-9):.1f} runs/min", refresh=False)
         bar.update(1)
         if on_row is not None:
             on_row(row)
         submit_next()
-    return ran

@@ -43,10 +43,16 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
+def _succeeded(r: dict) -> bool:
+    """A run counts as a success only if it finished ok and met the criterion; failed and timed-out
+    runs count as unsuccessful."""
+    return r["status"] == "ok" and r["success"] is True
+
+
 def _rate_text(k: int, n: int) -> str:
     p, lo, hi = wilson(k, n)
     if p is None:
-        return "n/a (no ok runs)"
+        return "n/a (no runs)"
     return f"{k}/{n} = {100 * p:.1f} % (95 % CI {100 * lo:.1f}–{100 * hi:.1f} %)"
 
 
@@ -61,11 +67,9 @@ def _heatmap(path: Path, rows: list[dict], dims: tuple[str, str], values: tuple[
     k = np.zeros((len(ys), len(xs)))
     n = np.zeros((len(ys), len(xs)))
     for r in rows:
-        if r["status"] != "ok" or r["success"] is None:
-            continue
         i, j = ys.index(r[f"param.{dims[1]}"]), xs.index(r[f"param.{dims[0]}"])
         n[i, j] += 1
-        k[i, j] += bool(r["success"])
+        k[i, j] += _succeeded(r)
     rate = np.where(n > 0, k / np.maximum(n, 1), np.nan)
     fig = _figure(1.2 + 0.7 * len(xs) if len(xs) > 6 else 6.0, 4.5)
     ax = fig.add_subplot()
@@ -90,8 +94,8 @@ def _rate_plot(path: Path, dim: str, values: tuple, rows: list[dict], title: str
     x, p, lo, hi = [], [], [], []
     numeric = all(_num(v) is not None for v in values)
     for idx, v in enumerate(values):
-        sel = [r for r in rows if r["status"] == "ok" and r["success"] is not None and r[f"param.{dim}"] == v]
-        rate, low, high = wilson(sum(bool(r["success"]) for r in sel), len(sel))
+        sel = [r for r in rows if r[f"param.{dim}"] == v]
+        rate, low, high = wilson(sum(_succeeded(r) for r in sel), len(sel))
         if rate is None:
             continue
         x.append(float(v) if numeric else idx)
@@ -111,7 +115,8 @@ def _rate_plot(path: Path, dim: str, values: tuple, rows: list[dict], title: str
 
 def _histogram(path: Path, metric: str, rows: list[dict]) -> Path | None:
     ok = [r for r in rows if r["status"] == "ok"]
-    groups = {"success": [r for r in ok if r["success"] is True], "no success": [r for r in ok if r["success"] is False],
+    groups = {"success": [r for r in ok if r["success"] is True],
+              "no success": [r for r in ok if r["success"] is False],
               "ok": [r for r in ok if r["success"] is None]}
     data = {g: [_num(r.get(f"metric.{metric}")) for r in rs] for g, rs in groups.items()}
     data = {g: [v for v in vs if v is not None] for g, vs in data.items()}
@@ -183,7 +188,6 @@ def write_report(out_dir: Path, study: Study | None = None) -> Path:
     for r in rows:
         status[r["status"]] += 1
     ok = [r for r in rows if r["status"] == "ok"]
-    judged = [r for r in ok if r["success"] is not None]
     lines = [f"# Study `{study.name}`", ""]
     if cfg.description:
         lines += [cfg.description, ""]
@@ -196,9 +200,9 @@ def write_report(out_dir: Path, study: Study | None = None) -> Path:
         lines += ["Command-line overrides: " + ", ".join(f"`{o}`" for o in study.cli_overrides), ""]
     if cfg.success:
         criterion = " and ".join(c.text() for c in cfg.success)
-        lines += ["## Success", "", f"Criterion: {criterion}.", "",
-                  f"**Success rate (ok runs): {_rate_text(sum(bool(r['success']) for r in judged), len(judged))}**",
-                  ""]
+        lines += ["## Success", "", f"Criterion: {criterion}. Failed and timed-out runs count as unsuccessful.", "",
+                  f"**Success rate: {_rate_text(sum(_succeeded(r) for r in rows), len(rows))}**", "",
+                  f"Among the ok runs only: {_rate_text(sum(_succeeded(r) for r in ok), len(ok))}.", ""]
         if plan.dims:
             lines += _cell_table(plan, rows)
     lines += _figures_section(study, rows, out_dir)
@@ -222,17 +226,17 @@ def _cell_table(plan: Any, rows: list[dict]) -> list[str]:
     for r in rows:
         by_cell[r["cell"]].append(r)
     names = [d.name for d in plan.dims]
-    out = ["| " + " | ".join(names) + " | runs | ok | successes | success rate | 95 % CI |",
+    out = ["| " + " | ".join(names) + " | runs | failed / timed out | successes | success rate | 95 % CI |",
            "|" + "---|" * (len(names) + 5)]
     for cell in sorted(by_cell):
         rs = by_cell[cell]
-        judged = [r for r in rs if r["status"] == "ok" and r["success"] is not None]
-        k = sum(bool(r["success"]) for r in judged)
-        p, lo, hi = wilson(k, len(judged))
+        k = sum(_succeeded(r) for r in rs)
+        p, lo, hi = wilson(k, len(rs))
         ci = "n/a" if p is None else f"{100 * lo:.1f}–{100 * hi:.1f} %"
         rate = "n/a" if p is None else f"{100 * p:.1f} %"
         vals = [_fmt(v) for v in plan.cell_values(cell).values()]
-        out.append(f"| {' | '.join(vals)} | {len(rs)} | {len(judged)} | {k} | {rate} | {ci} |")
+        bad = f"{sum(r['status'] == 'failed' for r in rs)} / {sum(r['status'] == 'timed out' for r in rs)}"
+        out.append(f"| {' | '.join(vals)} | {len(rs)} | {bad} | {k} | {rate} | {ci} |")
     return [*out, ""]
 
 

@@ -188,10 +188,10 @@ class StudyConfig(ConfigModel):
     claim: str = Field("", description="what the thesis guarantees, quoted beside the measured rate")
     needs: str = Field("", description="what makes the study cheap or slow today (docs/studies.md)")
     scenario: str = Field(..., min_length=1)
-    set: dict[str, Any] = {}
+    set: dict[str, Any] = Field({})
     seed: int = Field(0, ge=0, lt=2**63)
     samples: int = Field(..., ge=1, le=MAX_SAMPLES)
-    axes: dict[str, Axis] = {}
+    axes: dict[str, Axis] = Field({})
     metrics: list[str] = Field([], max_length=100)
     success: list[Condition] = Field([], max_length=50)
     derived: list[str] = Field([], max_length=20)

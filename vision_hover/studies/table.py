@@ -93,10 +93,7 @@ def build_table(rows: list[dict[str, Any]], metadata: dict[bytes, bytes] | None 
     arrays, fields = [], []
     for name in column_order(names):
         values = [r.get(name) for r in rows]
-        if name in FIXED_COLUMNS:
-            kind = FIXED_COLUMNS[name]
-        else:
-            kind = column_type(values)
+        kind = FIXED_COLUMNS[name] if name in FIXED_COLUMNS else column_type(values)
         values = [_convert(v, kind) for v in values]
         if kind == pa.float64():
             values = [None if v is not None and math.isnan(v) else v for v in values]

@@ -44,7 +44,7 @@ class RunProcess:
         self.close()
         self.preloaded = set()
         env = dict(os.environ, MPLBACKEND="Agg", **{name: "1" for name in THREAD_VARIABLES})
-        self.stderr = tempfile.TemporaryFile()
+        self.stderr = tempfile.TemporaryFile()  # noqa: SIM115 (lives as long as the process; closed by close())
         self.proc = subprocess.Popen([sys.executable, "-m", "vision_hover.studies.child"], stdin=subprocess.PIPE,
                                      stdout=subprocess.PIPE, stderr=self.stderr, env=env, start_new_session=True)
         reply = self._read(START_TIMEOUT_S)

@@ -1,0 +1,157 @@
+"""Study throughput on the embedded LocalCluster, the scheduler's overhead, and what each built-in
+study costs here and on 100 cores.
+
+    .venv/bin/python benchmarks/bench_study.py                      # all parts
+    .venv/bin/python benchmarks/bench_study.py --runs 24 --builtin-samples 0   # no built-in studies
+
+1. Per-run cost outside Dask: ``--runs`` runs of a ~1 s double-integrator episode (numpy plant), in
+   this process through the same seam as a study (``vision_hover.studies.execute.execute_run``);
+   the median is the baseline.
+2. The same runs as a study on a LocalCluster of 1 and of 2 workers (one thread each): runs per
+   minute from the first run submitted to the last row (cluster start-up and run-process start-up
+   excluded; both are reported), the 2-worker / 1-worker ratio, and the scheduler overhead,
+   1 - (sum of run wall times) / (workers x elapsed): the share of worker time not spent in runs.
+3. For each built-in study, ``--builtin-samples`` runs on 2 workers: the median per-run cost, the
+   projected wall time of the full study here (2 cores) and on a 100-core cluster,
+   samples x (cost + overhead) / cores + start-up.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import pyarrow.parquet as pq
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+BENCH_STUDY = {
+    "description": "benchmark: ~1 s runs",
+    "scenario": "double-integrator",
+    "set": {"plant.engine": "numpy", "duration": 12.0, "metrics.steady_state_start_s": 6.0},
+    "seed": 1,
+    "samples": 24,
+    "axes": {"plant.initial.p_W": {"direction": {"magnitude": {"uniform": [0.5, 3.0]}, "center": [0.0, 0.0, 1.0]}}},
+    "metrics": ["position_error_final_m"],
+    "success": [{"metric": "bound_violations", "eq": 0}],
+    "timeout_s": 600.0,
+}
+
+
+def _load_bench_study(tmp: Path, samples: int):
+    import yaml
+
+    from vision_hover.studies.engine import load_study
+
+    path = tmp / "bench.yaml"
+    path.write_text(yaml.safe_dump({**BENCH_STUDY, "samples": samples}), encoding="utf-8")
+    return load_study(str(path))
+
+
+def per_run_baseline(study, runs: int) -> list[float]:
+    """Wall time of each run executed in this process (the kind imported and warmed by one run first)."""
+    from vision_hover.studies.execute import execute_run
+
+    plan = study.plan
+    spec = plan.spec(0)
+    execute_run(spec.scenario, spec.overrides, spec.seed)
+    times = []
+    for i in range(runs):
+        spec = plan.spec(i)
+        t0 = time.perf_counter()
+        execute_run(spec.scenario, spec.overrides, spec.seed)
+        times.append(time.perf_counter() - t0)
+    return times
+
+
+def on_cluster(study, workers: int, tmp: Path) -> dict[str, float]:
+    """Run the study on a fresh LocalCluster of ``workers``; timings."""
+    from vision_hover.studies.engine import dask_client, run_study
+
+    t0 = time.perf_counter()
+    with dask_client(workers=workers) as client:
+        client.wait_for_workers(workers)
+        startup = time.perf_counter() - t0
+        out = tmp / f"w{workers}"
+        outcome = run_study(study, out, client=client, progress=False)
+    rows = pq.read_table(out / "results.parquet").to_pylist()
+    assert all(r["status"] == "ok" for r in rows), [r["error"] for r in rows if r["status"] != "ok"]
+    busy = sum(r["wall_s"] for r in rows)
+    elapsed = outcome.runs_wall_s
+    return {"workers": workers, "startup_s": startup, "elapsed_s": elapsed, "runs": len(rows),
+            "runs_per_min": 60 * len(rows) / elapsed, "overhead": 1 - busy / (workers * elapsed),
+            "median_run_s": statistics.median(r["wall_s"] for r in rows),
+            "setup_s": outcome.wall_s - elapsed}
+
+
+def builtin_costs(samples: int, tmp: Path, overhead_s: float, startup_s: float) -> list[dict]:
+    """A few runs of each built-in study on 2 workers; projections of the full studies."""
+    from vision_hover.studies.engine import dask_client, load_study, run_study
+    from vision_hover.studies.schema import builtin_study_names
+
+    out = []
+    with dask_client(workers=2) as client:
+        client.wait_for_workers(2)
+        for name in builtin_study_names():
+            study = load_study(name)
+            full = study.config.samples
+            study = load_study(name, samples=samples)
+            outcome = run_study(study, tmp / name, client=client, progress=False)
+            rows = pq.read_table(tmp / name / "results.parquet").to_pylist()
+            cost = statistics.median(r["wall_s"] for r in rows if r["wall_s"] is not None)
+            out.append({"study": name, "samples": full, "measured_runs": len(rows),
+                        "statuses": ",".join(sorted({r["status"] for r in rows})),
+                        "cost_s": cost, "here_h": (full * (cost + overhead_s) / 2 + startup_s) / 3600,
+                        "core100_min": (full * (cost + overhead_s) / 100 + startup_s) / 60,
+                        "sample_wall_s": outcome.runs_wall_s})
+            print(f"  {name}: {len(rows)} runs, median {cost:.1f} s per run", flush=True)
+    return out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=24, help="runs per throughput measurement (default 24)")
+    ap.add_argument("--builtin-samples", type=int, default=2, help="runs of each built-in study (0: skip)")
+    args = ap.parse_args()
+    print(f"load average {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} {os.getloadavg()[2]:.2f}, "
+          f"{os.cpu_count()} cores", flush=True)
+    with tempfile.TemporaryDirectory(prefix="bench-study-") as tmp_name:
+        tmp = Path(tmp_name)
+        study = _load_bench_study(tmp, args.runs)
+        base = per_run_baseline(study, args.runs)
+        c = statistics.median(base)
+        print(f"per run outside Dask: median {c:.3f} s (min {min(base):.3f}, max {max(base):.3f}) "
+              f"over {len(base)} runs", flush=True)
+        results = [on_cluster(study, w, tmp) for w in (1, 2)]
+        print("\n| workers | runs/min | × 1 worker | scheduler overhead | median run s | cluster start s | "
+              "run-process start s |")
+        print("|---|---|---|---|---|---|---|")
+        for r in results:
+            ratio = r["runs_per_min"] / results[0]["runs_per_min"]
+            print(f"| {r['workers']} | {r['runs_per_min']:.1f} | {ratio:.2f} | {100 * r['overhead']:.1f} % | "
+                  f"{r['median_run_s']:.3f} | {r['startup_s']:.1f} | {r['setup_s']:.1f} |")
+        one = results[0]
+        overhead_s = one["elapsed_s"] / one["runs"] - c
+        print(f"\n1 worker: {one['elapsed_s'] / one['runs']:.3f} s per run against {c:.3f} s outside Dask: "
+              f"{overhead_s * 1000:+.0f} ms per run ({100 * overhead_s / c:+.1f} %)")
+        if args.builtin_samples > 0:
+            print(f"\nbuilt-in studies, {args.builtin_samples} runs each on 2 workers:", flush=True)
+            rows = builtin_costs(args.builtin_samples, tmp, max(overhead_s, 0.0),
+                                 results[1]["startup_s"] + results[1]["setup_s"])
+            print("\n| study | runs | statuses | median s per run | full study here (2 cores) | on 100 cores |")
+            print("|---|---|---|---|---|---|")
+            for r in rows:
+                print(f"| `{r['study']}` | {r['samples']} | {r['statuses']} | {r['cost_s']:.1f} | "
+                      f"{r['here_h']:.2f} h | {r['core100_min']:.1f} min |")
+    print(f"\nload average at the end {os.getloadavg()[0]:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,242 @@
+"""Studies on real Dask clusters: a 2-worker LocalCluster, and a scheduler + worker this test starts
+on localhost; real worker processes killed with a signal; real Parquet files read back by pyarrow."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shlex
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+import yaml
+
+from vision_hover.cli import main
+from vision_hover.studies.engine import dask_client, load_study, run_study
+from vision_hover.studies.execute import flatten_metrics, is_timing
+from vision_hover.studies.table import FIXED_COLUMNS, read_results
+
+ROOT = Path(__file__).resolve().parents[1]
+TIMEOUT_S = 5.0
+
+# 10 runs: sigma_max ~ N(0.5, 1) is negative in some (a failed row: the scenario refuses it); run 5
+# simulates 400 s (a timed-out row: about 20 s of work); the rest simulate 1 s of the double integrator.
+FAULTY = {
+    "description": "test study: ok, failed and timed-out runs",
+    "claim": "none",
+    "scenario": "double-integrator",
+    "set": {"plant.engine": "numpy", "metrics.steady_state_start_s": 0.5},
+    "seed": 11,
+    "samples": 10,
+    "axes": {
+        "duration": {"values": [1.0, 1.0, 1.0, 1.0, 1.0, 400.0]},
+        "controller.prop13.sigma_max": {"normal": [0.5, 1.0]},
+        "plant.initial.p_W": {"direction": {"magnitude": {"uniform": [0.5, 2.0]}, "center": [0.0, 0.0, 1.0]}},
+    },
+    "metrics": ["position_error_final_m", "max_abs_u"],
+    "success": [{"metric": "bound_violations", "eq": 0}, {"metric": "position_error_final_m", "lt": 1.0}],
+    "timeout_s": TIMEOUT_S,
+    "keep_logs": 2,
+}
+
+# 6 runs of about a second each: se3-landmark from attitudes uniform on SO(3)
+SE3 = {
+    "scenario": "se3-landmark",
+    "set": {"plant.engine": "numpy", "duration": 4.0, "metrics.steady_state_start_s": 2.0},
+    "seed": 5,
+    "samples": 6,
+    "axes": {"plant.initial.rpy_deg": {"so3": {"as": "rpy_deg"}}},
+    "metrics": ["position_error_final_m"],
+    "success": [{"metric": "bound_violations", "eq": 0}],
+    "timeout_s": 120.0,
+}
+
+
+def write_study(path: Path, raw: dict) -> str:
+    path.write_text(yaml.safe_dump(raw, sort_keys=False), encoding="utf-8")
+    return str(path)
+
+
+def comparable(table: pa.Table) -> list[dict]:
+    """The rows without the columns that time the machine."""
+    keep = [c for c in table.column_names if c != "wall_s" and not (c.startswith("metric.") and is_timing(c))]
+    return table.select(keep).to_pylist()
+
+
+@pytest.fixture(scope="module")
+def client():
+    with dask_client(workers=2) as c:
+        c.wait_for_workers(2)
+        yield c
+
+
+@pytest.fixture(scope="module")
+def faulty_two_workers(client, tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("faulty2")
+    study = load_study(write_study(tmp / "faulty.yaml", FAULTY))
+    outcome = run_study(study, tmp / "out", client=client, progress=False)
+    return study, outcome, tmp / "out"
+
+
+def test_failing_and_timed_out_runs_are_rows(faulty_two_workers):
+    _, outcome, out = faulty_two_workers
+    table = pq.read_table(out / "results.parquet")
+    rows = table.to_pylist()
+    assert [r["run"] for r in rows] == list(range(10)) and outcome.ran == 10
+    for r in rows:
+        negative = r["param.controller.prop13.sigma_max"] <= 0
+        long = r["param.duration"] == 400.0
+        if negative:  # refused by the scenario inside the run: a failed row naming the key
+            assert r["status"] == "failed" and "controller.prop13.sigma_max" in r["error"], r
+            assert (out / "logs" / f"run-{r['run']:08d}.txt").is_file()
+        elif long:
+            assert r["status"] == "timed out" and f"{TIMEOUT_S:g} s" in r["error"], r
+            assert r["wall_s"] >= TIMEOUT_S
+        else:
+            assert r["status"] == "ok" and r["error"] is None and r["success"] is not None, r
+            assert r["metric.bound_violations"] == 0
+    statuses = {r["status"] for r in rows}
+    assert statuses == {"ok", "failed", "timed out"}, "the study must exercise all three"
+    assert outcome.counts == {s: sum(r["status"] == s for r in rows) for s in ("ok", "failed", "timed out")}
+    assert (out / "logs" / "run-00000001").is_dir() and rows[1]["status"] == "ok"  # keep_logs: 2 (run 0 fails)
+    assert len(list((out / "logs").iterdir())) == 1 + sum(r["status"] != "ok" for r in rows)
+
+
+def test_same_table_on_one_worker_of_a_scheduler_the_test_starts(faulty_two_workers, tmp_path):
+    _, _, out2 = faulty_two_workers
+    dask = Path(sys.executable).with_name("dask")
+    scheduler_file = tmp_path / "scheduler.json"
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    procs = [subprocess.Popen([str(dask), "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                               "--scheduler-file", str(scheduler_file)], env=env,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        deadline = time.monotonic() + 60
+        while not scheduler_file.exists() and time.monotonic() < deadline:
+            time.sleep(0.2)
+        address = json.loads(scheduler_file.read_text())["address"]
+        assert address.startswith("tcp://127.0.0.1:")
+        procs.append(subprocess.Popen([str(dask), "worker", address, "--nthreads", "1", "--nworkers", "1",
+                                       "--no-dashboard", "--host", "127.0.0.1"], env=env,
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        from distributed import Client
+
+        with Client(address, timeout="60s") as c:
+            c.wait_for_workers(1, timeout=120)
+        study_file = write_study(tmp_path / "faulty.yaml", FAULTY)
+        code = main(["study", study_file, "--scheduler", address, "--out", str(tmp_path / "out1"), "--no-progress"])
+        assert code == 0
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in reversed(procs):
+            p.wait(timeout=60)
+    one = pq.read_table(tmp_path / "out1" / "results.parquet")
+    two = pq.read_table(out2 / "results.parquet")
+    assert one.schema.names == two.schema.names
+    assert comparable(one) == comparable(two)
+    report = (tmp_path / "out1" / "report.md").read_text()
+    assert "95 % CI" in report and "vision-hover run double-integrator" in report
+    assert (tmp_path / "out1" / "report-rate.png").is_file()
+
+
+def test_killed_worker_loses_no_row_and_a_reproduce_line_repeats_its_run(client, tmp_path):
+    study = load_study(write_study(tmp_path / "se3.yaml", SE3))
+    killed: list[int] = []
+
+    def kill_a_busy_worker(row: dict) -> None:
+        if killed:
+            return
+        busy = [addr for addr, keys in client.processing().items() if keys]
+        pids = client.run(os.getpid, workers=busy[:1])
+        pid = next(iter(pids.values()))
+        os.kill(pid, signal.SIGKILL)
+        killed.append(pid)
+
+    outcome = run_study(study, tmp_path / "out", client=client, progress=False, on_row=kill_a_busy_worker)
+    assert killed, "a worker was killed mid-run"
+    rows = pq.read_table(tmp_path / "out" / "results.parquet").to_pylist()
+    assert [r["run"] for r in rows] == list(range(6)) and outcome.ran == 6
+    assert all(r["status"] == "ok" for r in rows), [r["error"] for r in rows]
+    client.wait_for_workers(2, timeout=120)  # the nanny restarted it
+    assert killed[0] not in client.run(os.getpid).values()
+
+    # the worst row's command, run as a user would, gives its metrics bit for bit
+    row = max(rows, key=lambda r: r["metric.position_error_final_m"])
+    run_dir = tmp_path / "again"
+    words = shlex.split(row["command"])
+    assert words[:2] == ["vision-hover", "run"]
+    subprocess.run([sys.executable, "-m", "vision_hover.cli", *words[1:], "--out", str(run_dir), "--no-progress"],
+                   check=True, env=dict(os.environ, PYTHONPATH=str(ROOT)), stdout=subprocess.DEVNULL)
+
+    again = flatten_metrics(json.loads((run_dir / "metrics.json").read_text()))
+    compared = 0
+    for key, value in row.items():
+        name = key.removeprefix("metric.")
+        if key.startswith("metric.") and not is_timing(key) and value is not None:
+            assert again[name] == value and type(again[name]) is type(value), key
+            compared += 1
+    assert compared >= 8
+
+
+def test_interrupted_study_keeps_its_rows_and_resume_runs_only_the_missing(client, tmp_path):
+    raw = {**FAULTY, "axes": {k: v for k, v in FAULTY["axes"].items() if k != "duration"},
+           "set": {**FAULTY["set"], "duration": 1.0}, "samples": 10}
+    study = load_study(write_study(tmp_path / "s.yaml", raw), samples=10)
+    seen: list[int] = []
+
+    def interrupt_after_three(row: dict) -> None:
+        seen.append(row["run"])
+        if len(seen) == 3:
+            raise KeyboardInterrupt
+
+    out = tmp_path / "out"
+    first = run_study(study, out, client=client, progress=False, on_row=interrupt_after_three)
+    assert first.interrupted
+    kept = {r["run"]: r for r in read_results(out).to_pylist()}
+    assert set(seen) <= set(kept) and len(kept) >= 3
+    with pytest.raises(Exception, match="not empty"):
+        run_study(study, out, client=client, progress=False)
+    ran: list[int] = []
+    second = run_study(study, out, client=client, progress=False, resume=True, on_row=lambda r: ran.append(r["run"]))
+    assert sorted(ran) == sorted(set(range(10)) - set(kept)) and second.ran == len(ran)
+    rows = {r["run"]: r for r in pq.read_table(out / "results.parquet").to_pylist()}
+    assert sorted(rows) == list(range(10))
+    for run, r in kept.items():
+        assert rows[run]["wall_s"] == r["wall_s"]  # not run again
+    other = load_study(write_study(tmp_path / "s.yaml", raw), samples=10, overrides=["plant.mass_kg=2.0"])
+    with pytest.raises(Exception, match="holds another study"):
+        run_study(other, out, client=client, progress=False, resume=True)
+
+
+def test_parquet_schema_is_the_documented_one(faulty_two_workers):
+    _, _, out = faulty_two_workers
+    schema = pq.read_schema(out / "results.parquet")
+    doc = (ROOT / "docs" / "studies.md").read_text(encoding="utf-8")
+    section = doc.split("## The table", 1)[1].split("\n## ", 1)[0]
+    documented = dict(re.findall(r"^\| `([a-z_]+)` \| `([a-z0-9]+)` \|", section, flags=re.M))
+    assert list(documented) == list(FIXED_COLUMNS)
+    for name, kind in documented.items():
+        assert str(schema.field(name).type) == kind, name
+    assert b"vision_hover.study" in schema.metadata
+    for name in schema.names[len(FIXED_COLUMNS):]:
+        assert name.split(".", 1)[0] in ("param", "derived", "metric"), name
+
+
+def test_cli_lists_studies_and_refuses_bad_input_with_one_line(tmp_path, capsys):
+    assert main(["studies"]) == 0
+    listed = capsys.readouterr().out
+    assert "ch2-almost-global" in listed and "ch6-observer-domain" in listed
+    bad = write_study(tmp_path / "bad.yaml", {**SE3, "axes": {"plant.initial.rpy_deg": {"so3": {"as": "x"}}}})
+    assert main(["study", bad, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "axes.plant.initial.rpy_deg.so3.as" in err
+    assert main(["study-report", str(tmp_path)]) == 2
+    assert "not a study folder" in capsys.readouterr().err
