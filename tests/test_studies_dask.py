@@ -21,7 +21,7 @@ import yaml
 from vision_hover.cli import main
 from vision_hover.studies.engine import dask_client, load_study, run_study
 from vision_hover.studies.execute import flatten_metrics, is_timing
-from vision_hover.studies.table import FIXED_COLUMNS, read_results
+from vision_hover.studies.table import FIXED_COLUMNS
 
 ROOT = Path(__file__).resolve().parents[1]
 TIMEOUT_S = 5.0
@@ -199,9 +199,9 @@ def test_interrupted_study_keeps_its_rows_and_resume_runs_only_the_missing(clien
 
     out = tmp_path / "out"
     first = run_study(study, out, client=client, progress=False, on_row=interrupt_after_three)
-    assert first.interrupted
-    kept = {r["run"]: r for r in read_results(out).to_pylist()}
-    assert set(seen) <= set(kept) and len(kept) >= 3
+    assert first.interrupted and first.ran == 3
+    kept = {r["run"]: r for r in pq.read_table(out / "results.parquet").to_pylist()}
+    assert set(kept) == set(seen)  # merged at once; the runs in flight were stopped, not written
     with pytest.raises(Exception, match="not empty"):
         run_study(study, out, client=client, progress=False)
     ran: list[int] = []

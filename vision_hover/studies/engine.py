@@ -132,11 +132,14 @@ def prepare_out_dir(study: Study, out_dir: Path, resume: bool) -> None:
     out_dir = Path(out_dir)
     path = out_dir / STUDY_FILE
     resolved = study.resolved()
-    if resume and path.is_file():
-        stored = yaml.safe_load(path.read_text(encoding="utf-8"))
+    stored = yaml.safe_load(path.read_text(encoding="utf-8")) if path.is_file() else None
+    only_study_file = out_dir.is_dir() and [p.name for p in out_dir.iterdir()] == [STUDY_FILE]
+    if resume and stored is not None:
         if not _same_study(stored, resolved):
             raise ScenarioError(f"'{out_dir}' holds another study (or other --set values): {STUDY_FILE} differs; "
                                 "--resume needs the same study, --set and scenario (only --samples may change)")
+    elif only_study_file and stored == resolved:
+        pass  # a start that ran nothing (no cluster came up): start again
     elif out_dir.exists() and any(out_dir.iterdir()):
         raise ScenarioError(f"study folder '{out_dir}' is not empty; --resume continues it, or choose another --out")
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -259,31 +262,43 @@ def run_study(study: Study, out_dir: Path, *, workers: int | None = None, schedu
     t0 = time.perf_counter()
     bar = tqdm(total=cfg.samples, initial=len(done), disable=not progress, unit="run", desc=study.name,
                dynamic_ncols=True)
-    timing: dict[str, float] = {}
+    timing: dict[str, Any] = {"token": uuid.uuid4().hex[:12]}
+    interrupted = False
     try:
         with contextlib.ExitStack() as stack:
             if client is None:
                 client = stack.enter_context(dask_client(workers, scheduler))
-            _run_all(study, plan, todo, payloads, store, client, bar, counts, out_dir, on_row, timing)
-    except KeyboardInterrupt:
-        store.consolidate(metadata)
-        return StudyOutcome(out_dir, cfg.samples, sum(counts.values()), counts, time.perf_counter() - t0,
-                            timing.get("runs", 0.0), interrupted=True)
+            try:
+                _run_all(study, plan, todo, payloads, store, client, bar, counts, out_dir, on_row, timing)
+            except KeyboardInterrupt:
+                interrupted = True
+                store.consolidate(metadata)  # first: the finished rows are safe whatever follows
+                _stop_runs(client, timing["token"])
+    except KeyboardInterrupt:  # during start-up or shutdown of the cluster
+        interrupted = True
     finally:
         bar.close()
     store.consolidate(metadata)
     return StudyOutcome(out_dir, cfg.samples, sum(counts.values()), counts, time.perf_counter() - t0,
-                        timing.get("runs", 0.0))
+                        timing.get("runs", 0.0), interrupted=interrupted)
 
 
-def _request(study: Study, spec: RunSpec, payloads: dict[str, Any]) -> dict[str, Any]:
+def _stop_runs(client: Any, token: str) -> None:
+    """Kill this study's running runs (their rows are not written: --resume runs them again)."""
+    from vision_hover.studies.worker import stop_runs
+
+    with contextlib.suppress(Exception):
+        client.run(stop_runs, token, wait=True)
+
+
+def _request(study: Study, spec: RunSpec, payloads: dict[str, Any], token: str = "") -> dict[str, Any]:
     if spec.scenario not in payloads:
         from vision_hover.config import load_raw_scenario
 
         payloads[spec.scenario] = (scenario_payload(spec.scenario), load_raw_scenario(spec.scenario).get("kind"))
     payload, kind = payloads[spec.scenario]
     return {"scenario": payload, "overrides": list(spec.overrides), "seed": spec.seed,
-            "keep_log": spec.index < study.config.keep_logs, "kind": kind}
+            "keep_log": spec.index < study.config.keep_logs, "kind": kind, "token": token}
 
 
 def _run_all(study: Study, plan: Plan, todo: list[int], payloads: dict[str, Any], store: RowStore, client: Any,
@@ -295,7 +310,7 @@ def _run_all(study: Study, plan: Plan, todo: list[int], payloads: dict[str, Any]
     kinds = sorted({_request(study, plan.spec(i), payloads)["kind"] for i in _scenario_cells(plan)} - {None})
     _warm_up(client, kinds)
     t0 = time.perf_counter()  # runs per minute from the first run on
-    token = uuid.uuid4().hex[:12]
+    token = timing["token"]
     pending = iter(todo)
     index_of: dict[str, int] = {}
     window = max(8, WINDOW_PER_THREAD * sum(client.nthreads().values()))
@@ -305,7 +320,7 @@ def _run_all(study: Study, plan: Plan, todo: list[int], payloads: dict[str, Any]
         i = next(pending, None)
         if i is None:
             return False
-        fut = client.submit(run_task, _request(study, plan.spec(i), payloads), study.config.timeout_s,
+        fut = client.submit(run_task, _request(study, plan.spec(i), payloads, token), study.config.timeout_s,
                             key=f"vh-run-{token}-{i}", pure=False)
         index_of[fut.key] = i
         queue.add(fut)

@@ -62,6 +62,9 @@ def same_bits(a: Any, b: Any) -> bool:
 
 def as_override(key: str, value: Any) -> tuple[str, Any]:
     """``(key=text, value as read back from text)``; the read-back value is what the run uses."""
-    text = yaml_text(value)
+    try:
+        text = yaml_text(value)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{key}: {exc}") from None
     back = yaml.safe_load(text)
     return f"{key}={text}", back

@@ -36,6 +36,8 @@ class RunProcess:
         self.proc: subprocess.Popen | None = None
         self.stderr = None
         self.preloaded: set[str] = set()
+        self.token: str | None = None
+        """The study whose run this process is running (None when idle)."""
 
     def ensure_started(self) -> int:
         """Start the process if it is not running; its pid."""
@@ -92,14 +94,18 @@ class RunProcess:
         assert self.proc is not None and self.proc.stdin is not None
         request = dict(request)
         kind = request.pop("kind", None)
+        token = request.pop("token", None)
         if kind is not None:
             self.preload(kind)
         t0 = time.perf_counter()
+        self.token = token
         try:
             send(self.proc.stdin, request)
             reply = self._read(timeout_s)
         except (BrokenPipeError, EOFError, OSError):
             reply = None
+        finally:
+            self.token = None
         wall = time.perf_counter() - t0
         if reply is None:
             if self.proc.poll() is None and wall >= timeout_s:
@@ -134,10 +140,15 @@ class _Pool:
     def __init__(self) -> None:
         self.lock = threading.Lock()
         self.idle: list[RunProcess] = []
+        self.all: list[RunProcess] = []
 
     def take(self) -> RunProcess:
         with self.lock:
-            return self.idle.pop() if self.idle else RunProcess()
+            if self.idle:
+                return self.idle.pop()
+            proc = RunProcess()
+            self.all.append(proc)
+            return proc
 
     def give(self, proc: RunProcess) -> None:
         with self.lock:
@@ -157,6 +168,19 @@ def warm_up(kinds: list[str] = ()) -> int:
         return proc.ensure_started()
     finally:
         _POOL.give(proc)
+
+
+def stop_runs(token: str) -> int:
+    """Kill this worker's run processes that are running a run of study ``token`` (``Client.run``, when
+    that study is interrupted: its running tasks then return at once); how many were killed. Runs of
+    other studies sharing the cluster are left alone."""
+    killed = 0
+    for proc in list(_POOL.all):
+        p = proc.proc
+        if proc.token == token and p is not None and p.poll() is None:
+            p.kill()
+            killed += 1
+    return killed
 
 
 def run_task(request: dict[str, Any], timeout_s: float) -> dict[str, Any]:
