@@ -3,6 +3,7 @@ study costs here and on 100 cores.
 
     .venv/bin/python benchmarks/bench_study.py                      # all parts
     .venv/bin/python benchmarks/bench_study.py --runs 24 --builtin-samples 0   # no built-in studies
+    .venv/bin/python benchmarks/bench_study.py --builtin-dirs studies/*   # costs from study folders already run
 
 1. Per-run cost outside Dask: ``--runs`` runs of a ~1 s double-integrator episode (numpy plant), in
    this process through the same seam as a study (``vision_hover.studies.execute.execute_run``);
@@ -90,6 +91,19 @@ def on_cluster(study, workers: int, tmp: Path) -> dict[str, float]:
             "setup_s": outcome.wall_s - elapsed}
 
 
+def _projection(name: str, folder: Path, overhead_s: float, startup_s: float) -> dict:
+    from vision_hover.studies.engine import load_study
+
+    full = load_study(name).config.samples
+    rows = pq.read_table(folder / "results.parquet").to_pylist()
+    cost = statistics.median(r["wall_s"] for r in rows if r["wall_s"] is not None)
+    print(f"  {name}: {len(rows)} runs, median {cost:.1f} s per run", flush=True)
+    return {"study": name, "samples": full, "measured_runs": len(rows),
+            "statuses": ",".join(sorted({r["status"] for r in rows})),
+            "cost_s": cost, "here_h": (full * (cost + overhead_s) / 2 + startup_s) / 3600,
+            "core100_min": (full * (cost + overhead_s) / 100 + startup_s) / 60}
+
+
 def builtin_costs(samples: int, tmp: Path, overhead_s: float, startup_s: float) -> list[dict]:
     """A few runs of each built-in study on 2 workers; projections of the full studies."""
     from vision_hover.studies.engine import dask_client, load_study, run_study
@@ -99,18 +113,8 @@ def builtin_costs(samples: int, tmp: Path, overhead_s: float, startup_s: float) 
     with dask_client(workers=2) as client:
         client.wait_for_workers(2)
         for name in builtin_study_names():
-            study = load_study(name)
-            full = study.config.samples
-            study = load_study(name, samples=samples)
-            outcome = run_study(study, tmp / name, client=client, progress=False)
-            rows = pq.read_table(tmp / name / "results.parquet").to_pylist()
-            cost = statistics.median(r["wall_s"] for r in rows if r["wall_s"] is not None)
-            out.append({"study": name, "samples": full, "measured_runs": len(rows),
-                        "statuses": ",".join(sorted({r["status"] for r in rows})),
-                        "cost_s": cost, "here_h": (full * (cost + overhead_s) / 2 + startup_s) / 3600,
-                        "core100_min": (full * (cost + overhead_s) / 100 + startup_s) / 60,
-                        "sample_wall_s": outcome.runs_wall_s})
-            print(f"  {name}: {len(rows)} runs, median {cost:.1f} s per run", flush=True)
+            run_study(load_study(name, samples=samples), tmp / name, client=client, progress=False)
+            out.append(_projection(name, tmp / name, overhead_s, startup_s))
     return out
 
 
@@ -118,6 +122,8 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=24, help="runs per throughput measurement (default 24)")
     ap.add_argument("--builtin-samples", type=int, default=2, help="runs of each built-in study (0: skip)")
+    ap.add_argument("--builtin-dirs", nargs="*", type=Path, default=[],
+                    help="folders of built-in studies already run (per-run costs read from their tables)")
     args = ap.parse_args()
     print(f"load average {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} {os.getloadavg()[2]:.2f}, "
           f"{os.cpu_count()} cores", flush=True)
@@ -140,10 +146,17 @@ def main() -> int:
         overhead_s = one["elapsed_s"] / one["runs"] - c
         print(f"\n1 worker: {one['elapsed_s'] / one['runs']:.3f} s per run against {c:.3f} s outside Dask: "
               f"{overhead_s * 1000:+.0f} ms per run ({100 * overhead_s / c:+.1f} %)")
-        if args.builtin_samples > 0:
+        startup = results[1]["startup_s"] + results[1]["setup_s"]
+        rows = []
+        if args.builtin_dirs:
+            from vision_hover.studies.engine import load_study_dir
+
+            print("\nbuilt-in studies, per-run costs from their folders:", flush=True)
+            rows = [_projection(load_study_dir(d).name, d, max(overhead_s, 0.0), startup) for d in args.builtin_dirs]
+        elif args.builtin_samples > 0:
             print(f"\nbuilt-in studies, {args.builtin_samples} runs each on 2 workers:", flush=True)
-            rows = builtin_costs(args.builtin_samples, tmp, max(overhead_s, 0.0),
-                                 results[1]["startup_s"] + results[1]["setup_s"])
+            rows = builtin_costs(args.builtin_samples, tmp, max(overhead_s, 0.0), startup)
+        if rows:
             print("\n| study | runs | statuses | median s per run | full study here (2 cores) | on 100 cores |")
             print("|---|---|---|---|---|---|")
             for r in rows:

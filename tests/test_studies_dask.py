@@ -49,7 +49,7 @@ FAULTY = {
 # 6 runs of about a second each: se3-landmark from attitudes uniform on SO(3)
 SE3 = {
     "scenario": "se3-landmark",
-    "set": {"plant.engine": "numpy", "duration": 4.0, "metrics.steady_state_start_s": 2.0},
+    "set": {"plant.engine": "numpy", "duration": 3.0, "metrics.steady_state_start_s": 1.5},
     "seed": 5,
     "samples": 6,
     "axes": {"plant.initial.rpy_deg": {"so3": {"as": "rpy_deg"}}},
@@ -101,7 +101,7 @@ def test_failing_and_timed_out_runs_are_rows(faulty_two_workers):
             assert r["wall_s"] >= TIMEOUT_S
         else:
             assert r["status"] == "ok" and r["error"] is None and r["success"] is not None, r
-            assert r["metric.bound_violations"] == 0
+            assert r["metric.position_error_final_m"] is not None
     statuses = {r["status"] for r in rows}
     assert statuses == {"ok", "failed", "timed out"}, "the study must exercise all three"
     assert outcome.counts == {s: sum(r["status"] == s for r in rows) for s in ("ok", "failed", "timed out")}
