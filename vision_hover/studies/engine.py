@@ -15,6 +15,7 @@
 from __future__ import annotations
 
 import contextlib
+import functools
 import logging
 import os
 import time
@@ -46,7 +47,7 @@ class Study:
     scenario: str
     cli_overrides: list[str] = field(default_factory=list)
 
-    @property
+    @functools.cached_property
     def plan(self) -> Plan:
         return Plan(self.config, self.scenario, self.cli_overrides)
 
@@ -200,7 +201,7 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
     if scheduler is not None:
         try:
             client = Client(scheduler, timeout="30s")
-        except (OSError, TimeoutError) as exc:
+        except (OSError, TimeoutError, ValueError) as exc:
             raise ScenarioError(f"--scheduler {scheduler}: no Dask scheduler answers there ({one_line(exc)})") from None
         with client:
             yield client

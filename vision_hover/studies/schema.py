@@ -161,7 +161,9 @@ class Condition(ConfigModel):
         sym = {"lt": "<", "le": "<=", "gt": ">", "ge": ">=", "eq": "==", "ne": "!="}
         if op == "present":
             return f"{self.metric} {'has a value' if self.present else 'is n/a'}"
-        return f"{self.metric} {sym[op]} {getattr(self, op)!r}"
+        ref = getattr(self, op)
+        shown = f"{ref:g}" if isinstance(ref, float) else str(ref).lower() if isinstance(ref, bool) else repr(ref)
+        return f"{self.metric} {sym[op]} {shown}"
 
 
 class Worst(ConfigModel):
