@@ -115,7 +115,7 @@ def test_same_table_on_one_worker_of_a_scheduler_the_test_starts(faulty_two_work
     scheduler_file = tmp_path / "scheduler.json"
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     procs = [subprocess.Popen([str(dask), "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-                               "--scheduler-file", str(scheduler_file)], env=env,
+                               "--dashboard-address", "127.0.0.1:0", "--scheduler-file", str(scheduler_file)], env=env,
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
     try:
         deadline = time.monotonic() + 60
@@ -155,6 +155,8 @@ def test_killed_worker_loses_no_row_and_a_reproduce_line_repeats_its_run(client,
         if killed:
             return
         busy = [addr for addr, keys in client.processing().items() if keys]
+        if not busy:
+            return  # try at the next row
         pids = client.run(os.getpid, workers=busy[:1])
         pid = next(iter(pids.values()))
         os.kill(pid, signal.SIGKILL)

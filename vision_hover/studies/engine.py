@@ -208,7 +208,10 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
         return
     n = workers or os.cpu_count() or 1
     environ = {**dask.config.get("distributed.nanny.pre-spawn-environ", {}), **{v: 1 for v in THREAD_VARIABLES}}
-    with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}), \
+    # worker-saturation 1.0: a worker holds one run at a time, so none waits behind another's while a
+    # worker is idle (Dask's default 1.1 rounds up to two runs per one-thread worker)
+    settings = {"distributed.nanny.pre-spawn-environ": environ, "distributed.scheduler.worker-saturation": 1.0}
+    with dask.config.set(settings), \
             LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
                          scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},  # its HTTP routes: any free port
                          silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
