@@ -241,9 +241,15 @@ def _warm_up(client: Any, kinds: list[str]) -> None:
         for k in range(n):
             futures.append(client.submit(warm_up, kinds, key=f"vh-warm-{uuid.uuid4().hex}-{k}", workers=[addr],
                                          allow_other_workers=False, pure=False))
+    errors = []
     for f in futures:
-        with contextlib.suppress(Exception):
+        try:
             f.result()
+        except Exception as exc:  # a worker that cannot start runs fails its runs, one row each
+            errors.append(exc)
+    if futures and len(errors) == len(futures):
+        raise ScenarioError(f"no Dask worker could start a run process (is vision_hover installed on the "
+                            f"workers?): {one_line(errors[0])}")
 
 
 def run_study(study: Study, out_dir: Path, *, workers: int | None = None, scheduler: str | None = None,
