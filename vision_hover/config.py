@@ -3,7 +3,8 @@
 A scenario is a YAML mapping whose ``kind`` names the episode type (see
 :mod:`vision_hover.kinds`); the kind's pydantic model validates the rest. Unknown
 keys and bad values are refused with a single line naming the dotted key and
-what is allowed there.
+what is allowed there. Every number of every kind must be finite: NaN and infinity
+are refused here, once, for all sections (:class:`ConfigModel`), hybrid-slope included.
 """
 
 from __future__ import annotations
@@ -20,22 +21,48 @@ from vision_hover.resources import builtin_scenario_names, builtin_scenario_path
 
 
 class ConfigModel(BaseModel):
-    """Base of every scenario section: unknown keys are errors; values are frozen."""
+    """Base of every scenario section: unknown keys are errors; values are frozen; floats must be
+    finite (``allow_inf_nan=False`` reaches every float of the section, in tuples, lists and
+    dicts too): a NaN or an infinity is refused with the key that holds it."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
-def read_yaml_mapping(path: Path) -> dict[str, Any]:
-    """Read a YAML file that must hold a mapping (safe loader only)."""
+YAML_ERRORS = (yaml.YAMLError, ValueError, RecursionError)
+"""What PyYAML's safe loader raises on bad text: YAMLError, and ValueError (a date such as
+2001-13-01) or RecursionError (deep nesting) from its constructors."""
+
+
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+def printable(text: str) -> str:
+    """``text`` with control characters (newlines, tabs, ...) escaped, for one-line messages."""
+    text = str(text)
+    return text if text.isprintable() else "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
+def read_yaml_mapping(path: Path, what: str = "scenario file") -> dict[str, Any]:
+    """Read a YAML file that must hold a mapping (safe loader only); any problem with the file
+    (missing, a folder, unreadable, not UTF-8, not YAML, not a mapping) is one ScenarioError."""
     try:
-        with open(path, encoding="utf-8") as f:
-            data = yaml.safe_load(f)
+        text = Path(path).read_text(encoding="utf-8")
     except FileNotFoundError as exc:
-        raise ScenarioError(f"scenario file '{path}' does not exist") from exc
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f"scenario file '{path}' is not valid YAML: {exc}") from exc
+        raise ScenarioError(f"{what} '{path}' does not exist") from exc
+    except IsADirectoryError as exc:
+        raise ScenarioError(f"{what} '{path}' is a folder, not a YAML file") from exc
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{what} '{path}' is not UTF-8 text (byte {exc.start}); a scenario is a YAML "
+                            "text file") from exc
+    except OSError as exc:
+        raise ScenarioError(f"{what} '{path}' cannot be read: {exc.strerror or exc}") from exc
+    try:
+        data = yaml.safe_load(text)
+    except YAML_ERRORS as exc:
+        raise ScenarioError(f"{what} '{path}' is not valid YAML: {_one_line(exc)}") from exc
     if not isinstance(data, dict):
-        raise ScenarioError(f"scenario file '{path}' must hold a mapping of keys, not {type(data).__name__}")
+        raise ScenarioError(f"{what} '{path}' must hold a mapping of keys, not {type(data).__name__}")
     return data
 
 
@@ -44,7 +71,7 @@ def load_raw_scenario(name_or_path: str) -> dict[str, Any]:
     if name_or_path in builtin_scenario_names():
         return read_yaml_mapping(builtin_scenario_path(name_or_path))
     path = Path(name_or_path)
-    if path.suffix in (".yaml", ".yml") or path.exists():
+    if path.suffix in (".yaml", ".yml") or path.exists() or path.is_symlink():
         return read_yaml_mapping(path)
     allowed = ", ".join(builtin_scenario_names())
     raise ScenarioError(f"unknown scenario '{name_or_path}'; built-in scenarios: {allowed} (or a .yaml file)")
@@ -53,15 +80,15 @@ def load_raw_scenario(name_or_path: str) -> dict[str, Any]:
 def apply_override(raw: dict[str, Any], assignment: str) -> None:
     """Apply ``dotted.key=value`` (value in YAML syntax) to ``raw`` in place."""
     if "=" not in assignment:
-        raise ScenarioError(f"--set '{assignment}' must look like dotted.key=value")
+        raise ScenarioError(f"--set '{printable(assignment)}' must look like dotted.key=value")
     key, _, text = assignment.partition("=")
     key = key.strip()
-    if not key or any(not part for part in key.split(".")):
-        raise ScenarioError(f"--set '{assignment}': '{key}' is not a dotted key")
+    if not key or any(not part for part in key.split(".")) or not key.isprintable():
+        raise ScenarioError(f"--set '{printable(assignment)}': '{printable(key)}' is not a dotted key")
     try:
         value = yaml.safe_load(text) if text.strip() else None
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f"--set {key}: '{text}' is not a YAML value ({exc.__class__.__name__})") from exc
+    except YAML_ERRORS as exc:
+        raise ScenarioError(f"--set {key}: '{printable(text)}' is not a YAML value ({exc.__class__.__name__})") from exc
     node = raw
     parts = key.split(".")
     for part in parts[:-1]:
@@ -86,17 +113,34 @@ def _fields_at(model_cls: type[BaseModel], loc: tuple[Any, ...]) -> list[str] | 
     return sorted(fields) if fields else None
 
 
+def dotted_key(loc: tuple[Any, ...], prefix: str = "") -> str:
+    """``('initial', 'position', 0)`` -> ``initial.position[0]``."""
+    key = prefix
+    for part in loc:
+        key += f"[{part}]" if isinstance(part, int) else (f".{part}" if key else str(part))
+    return key
+
+
+def _short_repr(value: Any, limit: int = 60) -> str:
+    text = _one_line(repr(value))
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def format_validation_error(exc: ValidationError, model_cls: type[BaseModel], prefix: str = "") -> str:
     """One line for the first problem in ``exc``: the dotted key and what is allowed."""
     err = exc.errors()[0]
     loc = tuple(p for p in err["loc"] if not isinstance(p, int))
-    key = prefix + ".".join(str(p) for p in err["loc"])
+    key = printable(dotted_key(tuple(err["loc"]), prefix))
     if err["type"] == "extra_forbidden":
         allowed = _fields_at(model_cls, loc[:-1]) or []
-        where = ".".join(str(p) for p in loc[:-1]) or "the top level"
+        where = printable(".".join(str(p) for p in loc[:-1])) or "the top level"
         return f"unknown scenario key '{key}'; allowed under {where}: {', '.join(allowed)}"
-    value = err.get("input")
-    return f"scenario key '{key}' = {value!r} is not allowed: {err['msg']}"
+    msg = err["msg"]
+    if err["type"] == "finite_number":
+        msg = "it must be a finite number (NaN and infinity are not allowed)"
+    elif err["type"] == "value_error":
+        msg = msg.removeprefix("Value error, ")
+    return f"scenario key '{key}' = {_short_repr(err.get('input'))} is not allowed: {_one_line(msg)}"
 
 
 def validate(model_cls: type[BaseModel], raw: dict[str, Any]) -> BaseModel:

@@ -8,6 +8,7 @@ A = K and delta = 1 / z_C, followed by OpenCV's distortion model.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -132,8 +133,33 @@ def builtin_profile_names() -> list[str]:
     return sorted(p.stem for p in data_dir("camera").glob("*.yaml"))
 
 
+def _profile_number(path: Path, data: dict, key: str, positive: bool = False) -> float:
+    value = data[key]
+    try:
+        x = float(value) if not isinstance(value, bool) and isinstance(value, int | float | str) else math.nan
+    except (ValueError, OverflowError):
+        x = math.nan
+    if not math.isfinite(x) or (positive and x <= 0):
+        allowed = "a finite number > 0" if positive else "a finite number"
+        raise DataError(f"camera profile '{path}': {key} = {value!r} is not allowed: {allowed}")
+    return x
+
+
+def _profile_size(path: Path, data: dict, key: str) -> int:
+    value = data[key]
+    if isinstance(value, float) and value.is_integer():
+        value = int(value)
+    if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
+        raise DataError(f"camera profile '{path}': {key} = {data[key]!r} is not allowed: a positive integer [px]")
+    return value
+
+
 def load_profile(name_or_path: str) -> CameraProfile:
-    """A built-in profile by name, or a profile YAML file."""
+    """A built-in profile by name, or a profile YAML file. A bad file is one DataError naming the
+    file, the key and what is allowed: width, height positive integers [px]; fx, fy, rate_hz
+    finite and > 0; cx, cy finite; distortion a list of at most 5 finite numbers."""
+    from vision_hover.config import YAML_ERRORS
+
     path = Path(name_or_path)
     if name_or_path in builtin_profile_names():
         path = data_dir("camera") / f"{name_or_path}.yaml"
@@ -142,24 +168,28 @@ def load_profile(name_or_path: str) -> CameraProfile:
             f"camera.profile = '{name_or_path}' is not allowed; built-in profiles: "
             f"{', '.join(builtin_profile_names())} (or a profile .yaml file)"
         )
-    data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise DataError(f"camera profile '{path}' cannot be read ({' '.join(str(exc).split())})") from exc
+    except YAML_ERRORS as exc:
+        raise DataError(f"camera profile '{path}' is not valid YAML ({' '.join(str(exc).split())})") from exc
     missing = [k for k in _FIELDS if not isinstance(data, dict) or k not in data]
     if missing:
         raise DataError(f"camera profile '{path}' lacks {', '.join(missing)}")
-    try:
-        profile = CameraProfile(
-            name=str(data.get("name", path.stem)),
-            width=int(data["width"]),
-            height=int(data["height"]),
-            fx=float(data["fx"]),
-            fy=float(data["fy"]),
-            cx=float(data["cx"]),
-            cy=float(data["cy"]),
-            distortion=tuple(float(d) for d in data["distortion"]),
-            rate_hz=float(data["rate_hz"]),
-        )
-    except (TypeError, ValueError) as exc:
-        raise DataError(f"camera profile '{path}' has a bad value: {exc}") from exc
-    if profile.width <= 0 or profile.height <= 0 or profile.fx <= 0 or profile.fy <= 0 or len(profile.distortion) > 5:
-        raise DataError(f"camera profile '{path}': width, height, fx, fy must be > 0 and distortion <= 5 terms")
-    return profile
+    dist = data["distortion"]
+    if not isinstance(dist, list | tuple) or len(dist) > 5:
+        raise DataError(f"camera profile '{path}': distortion = {dist!r} is not allowed: a list of at most 5 "
+                        "numbers k1, k2, p1, p2, k3")
+    distortion = tuple(_profile_number(path, {"distortion": d}, "distortion") for d in dist)
+    return CameraProfile(
+        name=str(data.get("name", path.stem)),
+        width=_profile_size(path, data, "width"),
+        height=_profile_size(path, data, "height"),
+        fx=_profile_number(path, data, "fx", positive=True),
+        fy=_profile_number(path, data, "fy", positive=True),
+        cx=_profile_number(path, data, "cx"),
+        cy=_profile_number(path, data, "cy"),
+        distortion=distortion,
+        rate_hz=_profile_number(path, data, "rate_hz", positive=True),
+    )

@@ -1,4 +1,13 @@
-"""What every episode kind shares: the scenario header and the result type."""
+"""What every episode kind shares: the scenario header, the limits of its clock, the result type.
+
+Clock limits (checked for every kind that declares its clock, :meth:`ScenarioBase.clock_rates`):
+
+- the physics rate is at most :data:`MAX_PHYSICS_HZ`;
+- every event rate (sensors, controllers) is at most the physics rate: events happen on physics
+  steps (docs/conventions.md), so a faster rate would silently run at the physics rate while the
+  code that consumes it (a controller's integrator, a rate filter) assumed the rate it was given;
+- ``duration`` x physics rate is at most :data:`MAX_PHYSICS_STEPS` steps.
+"""
 
 from __future__ import annotations
 
@@ -6,10 +15,22 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from vision_hover.config import ConfigModel
 from vision_hover.episode.signal_log import SignalLog
+from vision_hover.errors import ScenarioError
+
+MAX_PHYSICS_HZ = 10_000.0
+"""Upper bound of a physics rate [Hz]: ten times the fastest plant of the built-in scenarios (the
+tracking kinds' 1 kHz) and 40 times PyBullet's 240 Hz design rate; every sensor and controller of
+the scenarios runs at 250 Hz or less, so a finer step resolves nothing more, while each step
+costs about 1 ms of wall time here (a 40 s episode at 10 kHz already takes ~7 min)."""
+
+MAX_PHYSICS_STEPS = 1_000_000
+"""Upper bound of ``duration`` x physics rate: each physics step costs ~1 ms and ~2 kB of
+in-memory signal log here (measured on the double-integrator and tracking kinds), so the longest
+run allowed takes ~20 min and ~2 GB; the built-in scenarios use at most 30 000 steps."""
 
 
 class ScenarioBase(ConfigModel):
@@ -19,6 +40,39 @@ class ScenarioBase(ConfigModel):
     description: str = ""
     seed: int = Field(0, ge=0, description="root of every random draw of the episode")
     duration: float = Field(..., gt=0, description="simulated time, s")
+
+    def clock_rates(self) -> tuple[tuple[str, float], list[tuple[str, float]]] | None:
+        """``((physics key, Hz), [(event key, Hz), ...])`` of a fixed-step kind, keys dotted as in
+        the scenario; None for a kind without a fixed physics clock (hybrid-slope)."""
+        return None
+
+    @model_validator(mode="after")
+    def _clock_limits(self) -> ScenarioBase:
+        rates = self.clock_rates()
+        if rates is None:
+            return self
+        (physics_key, physics_hz), events = rates
+        if physics_hz > MAX_PHYSICS_HZ:
+            raise ScenarioError(
+                f"scenario key '{physics_key}' = {physics_hz:g} Hz is not allowed: at most {MAX_PHYSICS_HZ:g} Hz "
+                "(ten times the fastest plant of the built-in scenarios; a finer step resolves nothing more "
+                "and costs ~1 ms per step)"
+            )
+        for key, hz in events:
+            if hz > physics_hz:
+                raise ScenarioError(
+                    f"scenario key '{key}' = {hz:g} Hz is not allowed: at most {physics_key} = {physics_hz:g} Hz "
+                    "(events happen on physics steps, so a faster rate would silently run at the physics rate); "
+                    f"lower it or raise {physics_key}"
+                )
+        steps = self.duration * physics_hz
+        if steps > MAX_PHYSICS_STEPS:
+            raise ScenarioError(
+                f"scenario key 'duration' = {self.duration:g} s is not allowed at {physics_key} = {physics_hz:g} Hz: "
+                f"{steps:.3g} physics steps, at most {MAX_PHYSICS_STEPS:,} (~20 min and ~2 GB of log); "
+                f"at this rate duration <= {MAX_PHYSICS_STEPS / physics_hz:g} s"
+            )
+        return self
 
 
 @dataclass

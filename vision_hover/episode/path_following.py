@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from vision_hover.config import ConfigModel
 from vision_hover.control.path_following import PathGains, RatePathFollower, TorquePathFollower
@@ -47,6 +47,14 @@ class PathConfig(ConfigModel):
     lemniscate_offset_down_m: float = Field(1.0, description="third coordinate of the lemniscate (printed: 1)")
     line_start_T: Vec3 = Field((0.0, 0.0, -1.0), description="line point at gamma = 0, T frame, m")
     line_direction_T: Vec3 = Field((1.0, 0.0, 0.0), description="line direction, T frame")
+
+    @field_validator("line_direction_T")
+    @classmethod
+    def _a_direction(cls, v: Vec3) -> Vec3:
+        length = float(np.linalg.norm(v))
+        if not (length > 0 and np.isfinite(length)):
+            raise ValueError("the line's direction must be a non-zero vector of finite length")
+        return v
 
     def build(self) -> Curve:
         if self.shape == "lemniscate":

@@ -40,7 +40,7 @@ from dataclasses import dataclass
 from typing import Literal, Protocol, runtime_checkable
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
 from tqdm import tqdm
 
 from vision_hover.config import ConfigModel
@@ -103,6 +103,13 @@ class PlantConfig(ConfigModel):
     gravity: float = Field(GRAVITY, ge=0, description="gravitational acceleration, m/s^2")
     initial: InitialStateConfig = InitialStateConfig()
 
+    @field_validator("inertia_diag")
+    @classmethod
+    def _positive_inertia(cls, v: Vec3) -> Vec3:
+        if min(v) <= 0:
+            raise ValueError("the principal moments of inertia must be three numbers > 0 (kg m^2)")
+        return v
+
     def params(self) -> RigidBodyParams:
         """The plant's :class:`RigidBodyParams`."""
         return RigidBodyParams(self.mass_kg, np.diag(np.array(self.inertia_diag, float)), self.gravity)
@@ -153,6 +160,14 @@ class TruthFedScenario(ScenarioBase):
     disturbance: DisturbanceConfig = DisturbanceConfig()
     drag: DragConfig = DragConfig()
     log: LogConfig = LogConfig()
+
+    def clock_rates(self) -> tuple[tuple[str, float], list[tuple[str, float]]]:
+        """The plant's physics rate; the mocap's and the controller's rates (event rates)."""
+        events = [("mocap.rate_hz", self.mocap.rate_hz)]
+        controller_hz = getattr(getattr(self, "controller", None), "rate_hz", None)
+        if controller_hz is not None:
+            events.append(("controller.rate_hz", controller_hz))
+        return ("plant.physics_hz", self.plant.physics_hz), events
 
     @model_validator(mode="after")
     def _steady_state_window_inside_run(self) -> TruthFedScenario:

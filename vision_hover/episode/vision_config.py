@@ -11,6 +11,7 @@ from pydantic import Field, field_validator, model_validator
 
 from vision_hover.config import ConfigModel
 from vision_hover.episode.base import ScenarioBase
+from vision_hover.errors import ScenarioError
 
 Vec3 = tuple[float, float, float]
 
@@ -35,6 +36,20 @@ class InitialConfig(ConfigModel):
     aim_camera: bool = Field(True, description="point the camera at the landmarks' centroid at t = 0")
     gimbal: tuple[float, float] = Field((0.0, 0.0), description="(alpha, beta) rad, when aim_camera is false")
     observer_attitude_error_deg: Vec3 = Field((0.0, 0.0, 0.0), description="R_hat(0) = R(0) exp(this), rotvec deg")
+
+    @model_validator(mode="after")
+    def _above_the_landmark_plane(self) -> InitialConfig:
+        """The vehicle (its collision box) and its camera start above the landmark plane z = 0."""
+        from vision_hover.episode.vision_limits import lowest_point_of_vehicle
+
+        what, z = lowest_point_of_vehicle(self.position, self.attitude_rpy_deg)
+        if z <= 0.0:
+            raise ScenarioError(
+                f"scenario key 'initial.position' = {list(self.position)} is not allowed: it puts the vehicle's "
+                f"{what} at z = {z:.3f} m; the vehicle and its camera must start above the landmark plane z = 0 "
+                "(the ground: the camera looks down at the landmarks and the height law (6.21) needs z > 0)"
+            )
+        return self
 
 
 class HoverConfig(ConfigModel):
@@ -152,6 +167,15 @@ class MetricsConfig(ConfigModel):
 
 class VisionScenario(ScenarioBase):
     """Scenario of kind ``vision``: the Chapter 6 system, end to end."""
+
+    def clock_rates(self) -> tuple[tuple[str, float], list[tuple[str, float]]]:
+        """Physics rate; camera (default: the profile's), gyro and altimeter rates (event rates)."""
+        from vision_hover.camera.profile import load_profile
+
+        camera_hz = self.camera.rate_hz or load_profile(self.camera.profile).rate_hz
+        return ("physics_hz", self.physics_hz), [
+            ("camera.rate_hz", camera_hz), ("sensors.gyro.rate_hz", self.sensors.gyro.rate_hz),
+            ("sensors.altimeter.rate_hz", self.sensors.altimeter.rate_hz)]
 
     kind: Literal["vision"]
     duration: float = Field(40.0, gt=0)
