@@ -11,3 +11,8 @@ class ScenarioError(VisionHoverError):
 
 class DataError(VisionHoverError):
     """A bad input file: image, dataset, profile."""
+
+
+class EpisodeError(VisionHoverError):
+    """An episode that could not be computed with the scenario's values: its numbers left the
+    model's domain (the state diverged, a law's precondition failed, a solver broke down)."""

@@ -2,7 +2,9 @@
 
 SIGTERM is turned into an interrupt for the duration of the recording, so ``kill`` (like Ctrl-C)
 leaves a dataset whose files are closed and synced; even SIGKILL leaves one that reads back whole
-up to its last listed frame (:mod:`vision_hover.datasets.writer`).
+up to its last listed frame (:mod:`vision_hover.datasets.writer`). A recording that fails or is
+interrupted before it recorded anything leaves no folder behind
+(:func:`vision_hover.runner.removed_on_failure`); one that has data keeps it.
 """
 
 from __future__ import annotations
@@ -11,12 +13,16 @@ import signal
 from dataclasses import dataclass
 from pathlib import Path
 
-import yaml
-
 from vision_hover.datasets import layout
 from vision_hover.datasets.writer import DatasetRecorder
 from vision_hover.errors import ScenarioError
-from vision_hover.runner import PreparedScenario, ensure_empty_out_dir
+from vision_hover.runner import (
+    PreparedScenario,
+    ensure_empty_out_dir,
+    keep_out_dir,
+    removed_on_failure,
+    write_resolved_scenario,
+)
 
 
 @dataclass(frozen=True)
@@ -40,19 +46,21 @@ def record(prepared: PreparedScenario, out_dir: Path, progress: bool = True, png
     config = prepared.config
     if config.kind != "vision":
         raise ScenarioError(f"record needs a vision scenario (kind: vision), '{prepared.name}' is kind '{config.kind}'")
-    ensure_empty_out_dir(out_dir)
-    resolved = config.model_dump(mode="json")
-    (out_dir / layout.SCENARIO_YAML).write_text(yaml.safe_dump(resolved, sort_keys=False), encoding="utf-8")
-    recorder = DatasetRecorder(out_dir, config, png_compression)
-    previous = signal.getsignal(signal.SIGTERM)
-    try:
-        signal.signal(signal.SIGTERM, _raise_interrupt)
-    except ValueError:  # not the main thread: leave SIGTERM alone
-        previous = None
-    try:
-        _, timing = run_vision_episode(config, progress, sinks=[recorder])
-    finally:
-        recorder.close()
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+    with removed_on_failure():
+        ensure_empty_out_dir(out_dir)
+        write_resolved_scenario(out_dir / layout.SCENARIO_YAML, config)
+        recorder = DatasetRecorder(out_dir, config, png_compression)
+        previous = signal.getsignal(signal.SIGTERM)
+        try:
+            signal.signal(signal.SIGTERM, _raise_interrupt)
+        except ValueError:  # not the main thread: leave SIGTERM alone
+            previous = None
+        try:
+            _, timing = run_vision_episode(config, progress, sinks=[recorder])
+        finally:
+            recorder.close()
+            if recorder.recorded_anything:
+                keep_out_dir(out_dir)  # an interrupted recording reads back whole up to its last frame
+            if previous is not None:
+                signal.signal(signal.SIGTERM, previous)
     return RecordResult(out_dir, recorder.frames, config.duration, timing)

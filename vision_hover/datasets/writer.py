@@ -79,6 +79,11 @@ class DatasetRecorder:
         self.frames = 0
         self._closed = False
 
+    @property
+    def recorded_anything(self) -> bool:
+        """Whether any event (a stamp of the clock) has been written."""
+        return self._last_clock >= 0
+
     # -- helpers ------------------------------------------------------------------------
     def _stamp(self, t: float) -> int:
         ns = layout.ns_of(t)

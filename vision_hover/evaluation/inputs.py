@@ -9,6 +9,8 @@ truth's time span are left out (noted).
 from __future__ import annotations
 
 import json
+import zipfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -113,9 +115,18 @@ def _from_run(folder: Path) -> EvaluationInput:
     from vision_hover.episode.vision import landmark_board
     from vision_hover.runner import prepare_scenario
 
-    log = SignalLog.load(folder / "log.npz")
+    try:
+        log = SignalLog.load(folder / "log.npz")
+    except (zipfile.BadZipFile, zlib.error, EOFError) as exc:  # a truncated or damaged archive
+        raise DataError(f"{folder / 'log.npz'}: not a readable .npz signal log (truncated or damaged: "
+                        f"{' '.join(str(exc).split())})") from exc
+    needed = ("est.R_WB", "est.bias_B", "truth.R_WB", "truth.bias_B", "meas.gyro_B", "meas.uv", "meas.valid",
+              "meas.encoders")
     if "est.R_WB" not in log or "truth.R_WB" not in log:
         raise DataError(f"{folder / 'log.npz'}: not a vision run (no est.R_WB / truth.R_WB)")
+    missing = [name for name in needed if name not in log]
+    if missing:
+        raise DataError(f"{folder / 'log.npz'}: a vision run log lacks {', '.join(missing)}")
     config = prepare_scenario(str(folder / "scenario.yaml")).config  # the run's resolved, validated scenario
     X = landmark_board(config).points_W
     profile = load_profile(config.camera.profile)
@@ -136,6 +147,17 @@ def _from_run(folder: Path) -> EvaluationInput:
                            uv[inside].reshape(-1, 4, 2), valid[inside].astype(bool), R_BCs, Rf, profile.K, X)
 
 
+def _processed_dataset(info_path: Path) -> Path:
+    """The dataset a process output came from (``dataset`` in its ``process.json``)."""
+    try:
+        info = json.loads(info_path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise DataError(f"{info_path}: not a readable process summary ({' '.join(str(exc).split())})") from exc
+    if not isinstance(info, dict) or not isinstance(info.get("dataset"), str):
+        raise DataError(f"{info_path}: lacks 'dataset', the path of the processed dataset")
+    return Path(info["dataset"])
+
+
 def load_evaluation_input(path: Path) -> EvaluationInput:
     """From a run folder (``log.npz``), a process output (``process.json`` + estimates) or a
     recorded dataset (``mav0/`` + its online ``estimates/``)."""
@@ -143,8 +165,7 @@ def load_evaluation_input(path: Path) -> EvaluationInput:
     if (path / "log.npz").is_file():
         return _from_run(path)
     if (path / "process.json").is_file() and (path / ESTIMATES_CSV).is_file():
-        info = json.loads((path / "process.json").read_text(encoding="utf-8"))
-        dataset = read_dataset(Path(info["dataset"]), skip_bad=True)
+        dataset = read_dataset(_processed_dataset(path / "process.json"), skip_bad=True)
         return _from_dataset(dataset, read_estimates(path, str(path)), str(path))
     if (path / layout.MAV).is_dir():
         est_dir = path / layout.ESTIMATES_DIR
