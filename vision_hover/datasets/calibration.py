@@ -9,6 +9,7 @@ angles in ``gimbal0/data.csv`` turn it by (6.1). Safe YAML only; an OpenCV-style
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -16,6 +17,7 @@ import numpy as np
 import yaml
 
 from vision_hover.camera.profile import CameraProfile
+from vision_hover.config import YAML_ERRORS
 from vision_hover.datasets.csvio import Issues
 from vision_hover.datasets.layout import fmt
 from vision_hover.errors import DataError
@@ -100,22 +102,61 @@ def _load_yaml(path: Path, label: str):
         text = "#" + text
     try:
         return yaml.compose(text, Loader=yaml.SafeLoader), yaml.safe_load(text)
-    except yaml.YAMLError as exc:
+    except YAML_ERRORS as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"{label}:{mark.line + 1}" if mark is not None else label
-        raise DataError(f"{where}: not valid YAML ({getattr(exc, 'problem', exc)})") from exc
+        problem = getattr(exc, "problem", None) or " ".join(str(exc).split())
+        raise DataError(f"{where}: not valid YAML ({problem})") from exc
+
+
+def _value_node(node, key: str):
+    """The YAML node of ``key``'s value in mapping ``node`` (the last one, as the loader takes)."""
+    found = None
+    if isinstance(node, yaml.MappingNode):
+        for k, v in node.value:
+            if isinstance(k, yaml.ScalarNode) and k.value == key:
+                found = (k, v)
+    return found
 
 
 def _line_of(node, key: str) -> int | None:
-    if isinstance(node, yaml.MappingNode):
-        for k, _ in node.value:
-            if k.value == key:
-                return k.start_mark.line + 1
-    return None
+    found = _value_node(node, key)
+    return None if found is None else found[0].start_mark.line + 1
+
+
+def _finite_number(value) -> float | None:
+    """A YAML number (or a number written as text, such as PyYAML's reading of ``1e-07``) as a
+    finite float, else None."""
+    if isinstance(value, bool) or not isinstance(value, int | float | str):
+        return None
+    try:
+        x = float(value)
+    except (ValueError, OverflowError):
+        return None
+    return x if math.isfinite(x) else None
+
+
+def _finite_numbers(values, count: int | tuple[int, ...]) -> list[float] | None:
+    """``values`` as a list of finite floats of one of the lengths ``count``, else None."""
+    counts = (count,) if isinstance(count, int) else count
+    if not isinstance(values, list | tuple) or len(values) not in counts:
+        return None
+    out = [_finite_number(v) for v in values]
+    return None if None in out else out
+
+
+def _positive_integer(value) -> int | None:
+    if isinstance(value, bool):
+        return None
+    if isinstance(value, float) and value.is_integer():
+        value = int(value)
+    return value if isinstance(value, int) and value > 0 else None
 
 
 def read_camera_yaml(path: Path, label: str) -> CameraCalibration:
-    """Read a camera ``sensor.yaml`` (ours or EuRoC's); one DataError naming file and line."""
+    """Read a camera ``sensor.yaml`` (ours or EuRoC's); one DataError naming file, line, key and
+    what is allowed. Every number must be finite; ``rate_hz`` > 0; ``resolution`` two positive
+    integers; fu, fv > 0; ``T_BS`` a rigid transform."""
     node, data = _load_yaml(path, label)
     if not isinstance(data, dict):
         raise DataError(f"{label}: must hold a mapping of keys")
@@ -124,7 +165,7 @@ def read_camera_yaml(path: Path, label: str) -> CameraCalibration:
         line = _line_of(node, key)
         return DataError(f"{label}{'' if line is None else f':{line}'}: {key}: {reason}")
 
-    for key in ("intrinsics", "resolution", "T_BS"):
+    for key in ("intrinsics", "resolution", "T_BS", "rate_hz"):
         if key not in data:
             raise DataError(f"{label}: lacks '{key}'")
     if data.get("camera_model", "pinhole") != "pinhole":
@@ -132,32 +173,32 @@ def read_camera_yaml(path: Path, label: str) -> CameraCalibration:
     model = data.get("distortion_model", "radial-tangential")
     if model not in ("radial-tangential", "radtan", "plumb_bob"):
         raise fail("distortion_model", f"'{model}' is not supported (radial-tangential only)")
-    try:
-        fu, fv, cu, cv = (float(v) for v in data["intrinsics"])
-    except (TypeError, ValueError) as exc:
-        raise fail("intrinsics", "must be four numbers fu, fv, cu, cv [px]") from exc
-    try:
-        width, height = (int(v) for v in data["resolution"])
-    except (TypeError, ValueError) as exc:
-        raise fail("resolution", "must be [width, height] in px") from exc
-    try:
-        dist = [float(v) for v in data.get("distortion_coefficients", [0.0] * 4)]
-    except (TypeError, ValueError) as exc:
-        raise fail("distortion_coefficients", "must be numbers k1, k2, p1, p2[, k3]") from exc
-    if len(dist) not in (4, 5):
-        raise fail("distortion_coefficients", f"4 or 5 terms expected, got {len(dist)}")
+    intrinsics = _finite_numbers(data["intrinsics"], 4)
+    if intrinsics is None or intrinsics[0] <= 0 or intrinsics[1] <= 0:
+        raise fail("intrinsics", "must be four finite numbers fu, fv, cu, cv [px] with fu, fv > 0")
+    fu, fv, cu, cv = intrinsics
+    res = data["resolution"]
+    size = [_positive_integer(v) for v in res] if isinstance(res, list | tuple) and len(res) == 2 else None
+    if size is None or None in size:
+        raise fail("resolution", "must be [width, height], two positive integers [px]")
+    width, height = size
+    dist = _finite_numbers(data.get("distortion_coefficients", [0.0] * 4), (4, 5))
+    if dist is None:
+        raise fail("distortion_coefficients", "must be 4 or 5 finite numbers k1, k2, p1, p2[, k3]")
     dist = dist + [0.0] * (5 - len(dist))
-    try:
-        rate = float(data.get("rate_hz", 0.0))
-        T = data["T_BS"]
-        T_BS = np.asarray([float(v) for v in (T["data"] if isinstance(T, dict) else T)]).reshape(4, 4)
-    except (TypeError, ValueError, KeyError) as exc:
-        raise fail("T_BS", "must be a 4x4 matrix: {cols: 4, rows: 4, data: [16 numbers]}") from exc
+    rate = _finite_number(data["rate_hz"])
+    if rate is None or rate <= 0:
+        raise fail("rate_hz", f"{data['rate_hz']!r} is not allowed: the frame rate, a finite number > 0 [Hz]")
+    T = data["T_BS"]
+    flat = _finite_numbers(T.get("data") if isinstance(T, dict) else T, 16)
+    if flat is None:
+        raise fail("T_BS", "must be a 4x4 matrix of finite numbers: {cols: 4, rows: 4, data: [16 numbers]}")
+    T_BS = np.asarray(flat).reshape(4, 4)
     R = T_BS[:3, :3]
     if not np.allclose(R @ R.T, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0:
         raise fail("T_BS", "its rotation part is not a rotation")
-    if width <= 0 or height <= 0 or fu <= 0 or fv <= 0:
-        raise fail("intrinsics", "fu, fv and the resolution must be positive")
+    if not np.allclose(T_BS[3], [0.0, 0.0, 0.0, 1.0], atol=1e-9):
+        raise fail("T_BS", "its last row must be 0, 0, 0, 1 (a rigid transform)")
     name = str(data.get("profile_name", path.parent.name))
     profile = CameraProfile(name, width, height, fu, fv, cu, cv, tuple(dist), rate)
     return CameraCalibration(profile, T_BS)
@@ -173,24 +214,31 @@ def write_landmarks_yaml(path: Path, board: LandmarkBoard) -> None:
 
 
 def read_landmarks_yaml(path: Path, label: str, issues: Issues, n_landmarks: int = 4) -> LandmarkBoard:
-    """Read the board; ids must be 0..n-1 (each once). An unknown or repeated id is a bad item
-    (file and line); the board must end up complete, coplanar in z = 0, centroid at the origin."""
+    """Read the board; ids must be 0..n-1 (each once). An unknown or repeated id, or an entry
+    without an integer id, finite position_W [x, y, z] and finite radius > 0, is a bad item (file
+    and line); the board must end up complete, coplanar in z = 0, centroid at the origin."""
     node, data = _load_yaml(path, label)
-    if not isinstance(data, dict) or not isinstance(data.get("landmarks"), list):
+    found = _value_node(node, "landmarks")
+    if not isinstance(data, dict) or not isinstance(data.get("landmarks"), list) or found is None \
+            or not isinstance(found[1], yaml.SequenceNode):
         raise DataError(f"{label}: must hold 'landmarks:', a list of {{id, position_W, radius}}")
-    items = node.value[[k.value for k, _ in node.value].index("landmarks")][1].value
+    items = found[1].value
     points: dict[int, tuple[Array, float]] = {}
     for entry, item_node in zip(data["landmarks"], items, strict=True):
         where = f"{label}:{item_node.start_mark.line + 1}"
-        try:
-            lid = int(entry["id"])
-            p = np.asarray([float(v) for v in entry["position_W"]], dtype=float)
-            r = float(entry.get("radius", 0.0))
-        except (TypeError, ValueError, KeyError):
+        lid = entry.get("id") if isinstance(entry, dict) else None
+        lid = lid if isinstance(lid, int) and not isinstance(lid, bool) else None
+        if lid is None or "position_W" not in entry:
             issues.bad(where, "a landmark needs id (integer), position_W ([x, y, z] m) and radius (m)")
             continue
-        if p.shape != (3,):
-            issues.bad(where, f"landmark {lid}: position_W must be [x, y, z] in m")
+        p = _finite_numbers(entry["position_W"], 3)
+        if p is None:
+            issues.bad(where, f"landmark {lid}: position_W must be [x, y, z], three finite numbers in m")
+            continue
+        r = _finite_number(entry.get("radius"))
+        if r is None or r <= 0:
+            issues.bad(where, f"landmark {lid}: radius = {entry.get('radius')!r} is not allowed: the disk radius, "
+                              "a finite number > 0 [m]")
             continue
         if not 0 <= lid < n_landmarks:
             issues.bad(where, f"unknown landmark id {lid} (the board's ids are 0..{n_landmarks - 1})")
@@ -198,7 +246,7 @@ def read_landmarks_yaml(path: Path, label: str, issues: Issues, n_landmarks: int
         if lid in points:
             issues.bad(where, f"landmark id {lid} appears twice")
             continue
-        points[lid] = (p, r)
+        points[lid] = (np.asarray(p, dtype=float), float(r))
     missing = [i for i in range(n_landmarks) if i not in points]
     if missing:
         raise DataError(f"{label}: landmark ids {missing} missing (the board needs ids 0..{n_landmarks - 1})")

@@ -2,14 +2,18 @@
 
 Writing: one row per ``write`` call, flushed at once, so a killed writer leaves whole rows and
 at most one truncated last line. Reading: ``#`` lines are headers; a last line without its
-newline is crash residue and ignored (noted); any other malformed line, or a time stamp that
-does not increase, is a bad item: one :class:`~vision_hover.errors.DataError` naming the file
-and line, or -- with ``skip_bad`` -- skipped and reported.
+newline is crash residue and ignored (noted); any other malformed line, a time stamp that is not
+an integer in 0..2^63-1 ns, or one out of order (the fewest rows whose removal leaves the stamps
+strictly increasing), is a bad item: one :class:`~vision_hover.errors.DataError` naming the file
+and line, or -- with ``skip_bad`` -- skipped and reported. An empty (0-byte) file is a bad item.
 """
 
 from __future__ import annotations
 
+import bisect
+import itertools
 import os
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TextIO
@@ -83,16 +87,89 @@ class CsvRow:
     fields: tuple[str, ...]
 
 
+INT64_MAX = 2**63 - 1
+"""The largest time stamp a dataset can hold [ns] (stamps are stored as int64)."""
+
+_INTEGER = re.compile(r"[+-]?[0-9]+")
+
+
+def _stamp_problem(text: str) -> tuple[int | None, str | None]:
+    """(ns, None) for a valid time stamp, else (None, what is wrong and what is allowed)."""
+    if not _INTEGER.fullmatch(text):
+        return None, f"time stamp '{text}' is not an integer number of nanoseconds"
+    ns = int(text)
+    if ns < 0:
+        return None, f"time stamp {ns} ns is negative (allowed: 0 to {INT64_MAX} ns)"
+    if ns > INT64_MAX:
+        return None, f"time stamp {text} ns is beyond int64 (allowed: 0 to {INT64_MAX} ns)"
+    return ns, None
+
+
+def _increasing_subset(ns: list[int]) -> list[bool]:
+    """Which stamps to keep so that they increase strictly while dropping as few as possible
+    (a longest strictly increasing subsequence); among the equally long ones, the one that keeps
+    earlier rows. One wild stamp is then the one row dropped, not the good rows after it."""
+    if all(a < b for a, b in itertools.pairwise(ns)):
+        return [True] * len(ns)
+    longest_from = [0] * len(ns)  # the longest strictly increasing run of stamps starting at i
+    tails: list[int] = []  # tails[k]: the largest -start of such runs of length k + 1 seen so far
+    for i in range(len(ns) - 1, -1, -1):
+        k = bisect.bisect_left(tails, -ns[i])
+        if k == len(tails):
+            tails.append(-ns[i])
+        else:
+            tails[k] = -ns[i]
+        longest_from[i] = k + 1
+    need, last, keep = max(longest_from), None, [False] * len(ns)
+    for i, n in enumerate(ns):
+        if need and (last is None or n > last) and longest_from[i] == need:
+            keep[i], last, need = True, n, need - 1
+    return keep
+
+
+def _order_problems(rows: list[CsvRow], keep: list[bool]) -> list[tuple[int, str]]:
+    """(line, why) of each row not kept: behind the previous kept row, or ahead of the next one."""
+    prev: list[CsvRow | None] = []
+    last = None
+    for row, k in zip(rows, keep, strict=True):
+        prev.append(last)
+        last = row if k else last
+    following: list[CsvRow | None] = [None] * len(rows)
+    last = None
+    for i in range(len(rows) - 1, -1, -1):
+        following[i] = last
+        last = rows[i] if keep[i] else last
+    problems = []
+    for i, row in enumerate(rows):
+        if keep[i]:
+            continue
+        before, after = prev[i], following[i]
+        if before is not None and row.ns <= before.ns:
+            what = "repeats" if row.ns == before.ns else "goes backwards from"
+            why = f"time stamp {row.ns} ns {what} the previous row's {before.ns} ns (line {before.line})"
+        else:  # then a later kept row is not after it (else keeping it would make a longer run)
+            where = "" if after is None else f" (line {after.line}: {after.ns} ns)"
+            why = f"time stamp {row.ns} ns jumps ahead of the rows after it{where}; stamps must increase strictly"
+        problems.append((row.line, why))
+    return problems
+
+
 def read_rows(path: Path, label: str, n_fields: int, issues: Issues, min_fields: int | None = None) -> list[CsvRow]:
     """Data rows of an EuRoC-style CSV (``#timestamp [ns],...``) with strictly increasing stamps.
 
     ``label``: how messages name the file (path relative to the dataset); ``n_fields``: fields per
     row including the time stamp (``min_fields``: fewer allowed, e.g. optional trailing columns).
+    A stamp is an integer 0 <= ns <= 2^63 - 1. Rows whose stamps break the strict increase are
+    the fewest that can be dropped to restore it (:func:`_increasing_subset`); every bad row is
+    reported in line order. An empty file (0 bytes, not even the header) is a bad item.
     """
     try:
         data = path.read_bytes()
     except OSError as exc:
         raise DataError(f"{label}: cannot be read ({exc.strerror or exc})") from exc
+    if not data:
+        issues.bad(label, "empty file (0 bytes): expected a '#timestamp [ns],...' header line and data rows")
+        return []
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
@@ -103,30 +180,28 @@ def read_rows(path: Path, label: str, n_fields: int, issues: Issues, min_fields:
         issues.note(f"{label}:{len(lines)}: truncated last line (no newline) ignored -- an interrupted recording")
     lines = lines[:-1]
     rows: list[CsvRow] = []
-    last_ns: int | None = None
+    problems: list[tuple[int, str]] = []
     lo = n_fields if min_fields is None else min_fields
     for number, raw in enumerate(lines, start=1):
         line = raw.rstrip("\r")
         if not line.strip() or line.lstrip().startswith("#"):
             continue
         fields = tuple(f.strip() for f in line.split(","))
-        where = f"{label}:{number}"
         if not lo <= len(fields) <= n_fields:
             want = n_fields if lo == n_fields else f"{lo} to {n_fields}"
-            issues.bad(where, f"expected {want} comma-separated fields, got {len(fields)} (truncated or malformed)")
+            problems.append((number, f"expected {want} comma-separated fields, got {len(fields)} (truncated or "
+                                     "malformed)"))
             continue
-        try:
-            ns = int(fields[0])
-        except ValueError:
-            issues.bad(where, f"time stamp '{fields[0]}' is not an integer number of nanoseconds")
-            continue
-        if last_ns is not None and ns <= last_ns:
-            what = "repeats" if ns == last_ns else "goes backwards from"
-            issues.bad(where, f"time stamp {ns} ns {what} the previous row's {last_ns} ns")
+        ns, problem = _stamp_problem(fields[0])
+        if problem is not None:
+            problems.append((number, problem))
             continue
         rows.append(CsvRow(number, ns, fields[1:]))
-        last_ns = ns
-    return rows
+    keep = _increasing_subset([r.ns for r in rows])
+    problems += _order_problems(rows, keep)
+    for number, problem in sorted(problems):
+        issues.bad(f"{label}:{number}", problem)
+    return [r for r, k in zip(rows, keep, strict=True) if k]
 
 
 def parse_floats(row: CsvRow, label: str, issues: Issues) -> list[float] | None:

@@ -108,6 +108,6 @@ def inside(root: Path, path: Path) -> bool:
     """Whether ``path`` (symlinks resolved) lies inside ``root``."""
     try:
         path.resolve().relative_to(root.resolve())
-    except ValueError:
+    except (ValueError, OSError):  # outside; a NUL byte in the name; a symlink loop
         return False
     return True

@@ -5,7 +5,9 @@ Required: ``cam0/{data.csv, sensor.yaml}``, ``imu0/data.csv`` and ``landmarks.ya
 ``clock0`` (exact float seconds; without it t = ns / 1e9) and ``scenario.yaml`` (the estimator's
 settings; without it the defaults). Crash residue is tolerated: a truncated last CSV line and a
 last camera row whose image is missing are ignored (and noted). Everything else that is wrong is
-a bad item (:class:`~vision_hover.datasets.csvio.Issues`): one message naming file and line.
+a bad item (:class:`~vision_hover.datasets.csvio.Issues`): one message naming file and line
+(stamps outside 0..2^63-1 ns or out of order, non-finite values, empty files, ...); a dataset
+left without a frame or a gyro row is refused.
 Images are not decoded here (see :func:`decode_image`).
 """
 
@@ -135,11 +137,16 @@ def read_dataset(root: Path | str, skip_bad: bool = False) -> Dataset:
 
         scenario = read_yaml_mapping(root / layout.SCENARIO_YAML)
     imu = _series(root, layout.IMU_CSV, 6, issues, min_values=3)
+    frames = _frames(root, issues)
+    if len(imu) == 0:
+        raise DataError(f"{layout.IMU_CSV}: no gyro rows (a dataset needs at least one)")
+    if not frames:
+        raise DataError(f"{layout.CAM_CSV}: no frames listed with their image (a dataset needs at least one)")
     return Dataset(
         root=root,
         camera=camera,
         board=board,
-        frames=_frames(root, issues),
+        frames=frames,
         imu=imu,
         gimbal=_series(root, layout.GIMBAL_CSV, 2, issues),
         altimeter=_series(root, layout.ALTIMETER_CSV, 1, issues),
