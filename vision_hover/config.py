@@ -140,7 +140,10 @@ def format_validation_error(exc: ValidationError, model_cls: type[BaseModel], pr
         msg = "it must be a finite number (NaN and infinity are not allowed)"
     elif err["type"] == "value_error":
         msg = msg.removeprefix("Value error, ")
-    return f"scenario key '{key}' = {_short_repr(err.get('input'))} is not allowed: {_one_line(msg)}"
+    value = err.get("input")
+    if isinstance(value, dict):  # a section's own check (its keys together)
+        return f"scenario key '{key}' is not allowed as set: {_one_line(msg)}"
+    return f"scenario key '{key}' = {_short_repr(value)} is not allowed: {_one_line(msg)}"
 
 
 def validate(model_cls: type[BaseModel], raw: dict[str, Any]) -> BaseModel:

@@ -6,7 +6,9 @@ Clock limits (checked for every kind that declares its clock, :meth:`ScenarioBas
 - every event rate (sensors, controllers) is at most the physics rate: events happen on physics
   steps (docs/conventions.md), so a faster rate would silently run at the physics rate while the
   code that consumes it (a controller's integrator, a rate filter) assumed the rate it was given;
-- ``duration`` x physics rate is at most :data:`MAX_PHYSICS_STEPS` steps.
+- ``duration`` x physics rate is at most :data:`MAX_PHYSICS_STEPS` steps; a kind without a fixed
+  physics clock whose loop ticks every ``dt`` seconds (hybrid-slope) gets the same budget for
+  ``duration`` / ``dt``.
 """
 
 from __future__ import annotations
@@ -50,7 +52,7 @@ class ScenarioBase(ConfigModel):
     def _clock_limits(self) -> ScenarioBase:
         rates = self.clock_rates()
         if rates is None:
-            return self
+            return self._tick_limit()
         (physics_key, physics_hz), events = rates
         if physics_hz > MAX_PHYSICS_HZ:
             raise ScenarioError(
@@ -71,6 +73,18 @@ class ScenarioBase(ConfigModel):
                 f"scenario key 'duration' = {self.duration:g} s is not allowed at {physics_key} = {physics_hz:g} Hz: "
                 f"{steps:.3g} physics steps, at most {MAX_PHYSICS_STEPS:,} (~20 min and ~2 GB of log); "
                 f"at this rate duration <= {MAX_PHYSICS_STEPS / physics_hz:g} s"
+            )
+        return self
+
+    def _tick_limit(self) -> ScenarioBase:
+        """A kind whose loop ticks every ``dt`` seconds (hybrid-slope's supervisor) gets the same
+        step budget: ``duration`` / ``dt`` at most :data:`MAX_PHYSICS_STEPS`."""
+        dt = getattr(self, "dt", None)
+        if isinstance(dt, float) and dt > 0 and self.duration / dt > MAX_PHYSICS_STEPS:
+            raise ScenarioError(
+                f"scenario key 'dt' = {dt:g} s is not allowed with duration = {self.duration:g} s: "
+                f"{self.duration / dt:.3g} steps, at most {MAX_PHYSICS_STEPS:,}; dt >= "
+                f"{self.duration / MAX_PHYSICS_STEPS:g} s"
             )
         return self
 

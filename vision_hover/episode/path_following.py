@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import Field, field_validator
+from pydantic import Field, field_validator, model_validator
 
 from vision_hover.config import ConfigModel
 from vision_hover.control.path_following import PathGains, RatePathFollower, TorquePathFollower
@@ -77,6 +77,15 @@ class TimingConfig(ConfigModel):
     gamma0: float = 0.0
     gamma_dot0: float = 1.0
 
+    @model_validator(mode="after")
+    def _bumps_and_offset(self) -> TimingConfig:
+        for (an, a), (bn, b) in ((("A", self.A), ("B", self.B)), (("wait_A", self.wait_A), ("wait_B", self.wait_B))):
+            if not a < b:
+                raise ValueError(f"a bump Psi_{{A,B}} needs 0 < A < B, got {an} = {a:g}, {bn} = {b:g}")
+        if self.M == 0:
+            raise ValueError("the offset M of (4.23) must not be 0")
+        return self
+
     def build(self) -> TimingLaw:
         return TimingLaw(self.k1, self.k3, self.V, Bump(self.A, self.B), self.M, Bump(self.wait_A, self.wait_B),
                          self.trigger)
@@ -87,14 +96,14 @@ class PathControllerConfig(ConfigModel):
 
     actuation: Literal["rate", "torque"] = "torque"
     rate_hz: float = Field(250.0, gt=0, description="controller update rate, Hz (the law is stiff: >= 250)")
-    k2: float = 3.0
-    k3: float = 1.0
-    k4: float = 3.0
-    ka: float = 20.0
-    kb1: float = 1.0
-    kb2: float = 0.05
-    l1: float = 1.0
-    l2: float = 1.0
+    k2: float = Field(3.0, gt=0)
+    k3: float = Field(1.0, gt=0)
+    k4: float = Field(3.0, gt=0)
+    ka: float = Field(20.0, gt=0)
+    kb1: float = Field(1.0, gt=0)
+    kb2: float = Field(0.05, gt=0)
+    l1: float = Field(1.0, gt=0)
+    l2: float = Field(1.0, gt=0)
     sigma: SigmoidConfig = SigmoidConfig(M=2.0, r=1.0)
     timing: TimingConfig = TimingConfig()
 
