@@ -266,18 +266,27 @@ def _values_hint(prepared: PreparedScenario) -> str:
             "vehicle, an overflow); choose values nearer the built-in scenario's")
 
 
+@contextlib.contextmanager
+def episode_failures_as_errors(prepared: PreparedScenario) -> Iterator[list[warnings.WarningMessage]]:
+    """Inside, :data:`NUMERICAL_FAILURES` become one EpisodeError line; the warnings raised inside
+    are collected in the list yielded (the caller shows them after a run; a failure drops them,
+    its one line says what happened)."""
+    with warnings.catch_warnings(record=True) as caught:
+        try:
+            yield caught
+        except NUMERICAL_FAILURES as exc:
+            raise EpisodeError(f"the episode failed: {exc.__class__.__name__}: {' '.join(str(exc).split())}; "
+                               f"{_values_hint(prepared)}") from exc
+
+
 def run_prepared(prepared: PreparedScenario, out_dir: Path, progress: bool = True, **options: Any) -> EpisodeResult:
     """Run a prepared scenario into ``out_dir`` (must be empty or absent); a run that fails or is
     interrupted leaves no folder behind (:func:`removed_on_failure`)."""
     with removed_on_failure():
         ensure_empty_out_dir(out_dir)
         write_resolved_scenario(out_dir / "scenario.yaml", prepared.config)
-        with warnings.catch_warnings(record=True) as caught:  # shown after a run, dropped with a failure
-            try:
-                result: EpisodeResult = prepared.kind.run(prepared.config, out_dir, progress=progress, **options)
-            except NUMERICAL_FAILURES as exc:
-                raise EpisodeError(f"the episode failed: {exc.__class__.__name__}: {' '.join(str(exc).split())}; "
-                                   f"{_values_hint(prepared)}") from exc
+        with episode_failures_as_errors(prepared) as caught:
+            result: EpisodeResult = prepared.kind.run(prepared.config, out_dir, progress=progress, **options)
         diverged = first_non_finite_state(result.log)
         if diverged is not None:
             raise EpisodeError(f"the episode diverged: {diverged[0]} is not finite from t = {diverged[1]:g} s on; "

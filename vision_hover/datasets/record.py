@@ -4,12 +4,14 @@ SIGTERM is turned into an interrupt for the duration of the recording, so ``kill
 leaves a dataset whose files are closed and synced; even SIGKILL leaves one that reads back whole
 up to its last listed frame (:mod:`vision_hover.datasets.writer`). A recording that fails or is
 interrupted before it recorded anything leaves no folder behind
-(:func:`vision_hover.runner.removed_on_failure`); one that has data keeps it.
+(:func:`vision_hover.runner.removed_on_failure`); an interrupted one that has data keeps it. A
+failure of the episode (one EpisodeError line) leaves no folder.
 """
 
 from __future__ import annotations
 
 import signal
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -19,6 +21,7 @@ from vision_hover.errors import ScenarioError
 from vision_hover.runner import (
     PreparedScenario,
     ensure_empty_out_dir,
+    episode_failures_as_errors,
     keep_out_dir,
     removed_on_failure,
     write_resolved_scenario,
@@ -56,11 +59,17 @@ def record(prepared: PreparedScenario, out_dir: Path, progress: bool = True, png
         except ValueError:  # not the main thread: leave SIGTERM alone
             previous = None
         try:
-            _, timing = run_vision_episode(config, progress, sinks=[recorder])
-        finally:
+            with episode_failures_as_errors(prepared) as caught:
+                _, timing = run_vision_episode(config, progress, sinks=[recorder])
+        except KeyboardInterrupt:
             recorder.close()
             if recorder.recorded_anything:
                 keep_out_dir(out_dir)  # an interrupted recording reads back whole up to its last frame
+            raise
+        finally:
+            recorder.close()
             if previous is not None:
                 signal.signal(signal.SIGTERM, previous)
+        for w in caught:
+            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
     return RecordResult(out_dir, recorder.frames, config.duration, timing)
