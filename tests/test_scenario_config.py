@@ -72,3 +72,52 @@ def test_non_empty_output_folder_is_not_overwritten(tmp_path, capsys):
 def test_scenarios_command_lists_built_ins(capsys):
     assert main(["scenarios"]) == 0
     assert any(line.startswith("hover ") for line in capsys.readouterr().out.splitlines())
+
+
+def test_every_scenario_section_refuses_nan_and_infinity():
+    """One check for all kinds: every section derives from ConfigModel and keeps allow_inf_nan off
+    (the hybrid-slope schema included, which this check does not edit)."""
+    import importlib
+
+    from vision_hover.config import ConfigModel
+    from vision_hover.kinds import KINDS
+
+    for target in KINDS.values():
+        importlib.import_module(target.partition(":")[0])
+
+    def subclasses(cls):
+        for sub in cls.__subclasses__():
+            yield sub
+            yield from subclasses(sub)
+
+    sections = list(subclasses(ConfigModel))
+    assert any(c.__module__ == "vision_hover.hybrid.config" for c in sections)
+    for cls in sections:
+        assert cls.model_config.get("allow_inf_nan") is False, cls
+
+
+def test_vehicle_geometry_of_the_start_check_is_the_urdf():
+    """The start-above-the-plane check uses the URDF's collision box and camera mount."""
+    import xml.etree.ElementTree as ET
+
+    import numpy as np
+
+    from vision_hover.camera.gimbal import CAMERA_OFFSET_B
+    from vision_hover.episode.vision_limits import BODY_HALF_EXTENTS_M
+    from vision_hover.resources import data_dir
+
+    robot = ET.parse(data_dir("rendering") / "quadrotor.urdf").getroot()
+    boxes = [b.get("size") for b in robot.findall("./link[@name='base']/collision/geometry/box")]
+    assert len(boxes) == 1
+    assert np.allclose([float(x) / 2 for x in boxes[0].split()], BODY_HALF_EXTENTS_M)
+    pan = robot.find("./joint[@name='pan_joint']/origin").get("xyz")
+    assert np.allclose([float(x) for x in pan.split()], CAMERA_OFFSET_B)
+
+
+def test_a_record_whose_episode_fails_leaves_no_folder(tmp_path, capsys):
+    out = tmp_path / "ds"
+    code = main(["record", "hover", "--set", "camera.profile=ci", "--set", "duration=0.2",
+                 "--set", "sensors.altimeter.noise_sigma=1.0e9", "--out", str(out), "--no-progress"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "the episode failed" in err[0] and "(6.21)" in err[0], err
+    assert not out.exists()
