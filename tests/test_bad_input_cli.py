@@ -302,3 +302,11 @@ def test_run_help_reads_well(capsys):
     for words in ("--set KEY=VALUE", "--video", "finite", "above the landmark plane", "at most the",
                   "leaves no folder behind"):
         assert words in out, out
+
+
+def test_a_refusal_in_a_fresh_process_is_exactly_one_stderr_line():
+    """Nothing else reaches stderr (PyBullet prints a banner when the vision kind loads it)."""
+    proc = _cli("run", "hover", "--set", "initial.position=[0, 0, -5]", "--no-progress")
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 2 and out == "", out
+    assert err.count("\n") == 1 and err.startswith("vision-hover: error: scenario key 'initial.position'"), err

@@ -21,6 +21,7 @@ import os
 import shutil
 import sys
 import tempfile
+import threading
 import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -39,7 +40,12 @@ from vision_hover.kinds import get_kind
 @contextlib.contextmanager
 def _native_stderr_silenced() -> Iterator[None]:
     """File descriptor 2 goes to /dev/null inside (what C extensions print while they load), so
-    that a refusal is the one line the CLI prints. Python exceptions are unaffected."""
+    that a refusal is the one line the CLI prints. Python exceptions are unaffected. The
+    descriptor is the process's: only the main thread silences it, and only before PyBullet
+    (whose banner this is) has been loaded."""
+    if "pybullet" in sys.modules or threading.current_thread() is not threading.main_thread():
+        yield
+        return
     sys.stderr.flush()
     try:
         saved = os.dup(2)
