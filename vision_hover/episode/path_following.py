@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, field_validator, model_validator
 
 from vision_hover.config import ConfigModel
 from vision_hover.control.path_following import PathGains, RatePathFollower, TorquePathFollower
@@ -48,6 +48,14 @@ class PathConfig(ConfigModel):
     line_start_T: Vec3 = Field((0.0, 0.0, -1.0), description="line point at gamma = 0, T frame, m")
     line_direction_T: Vec3 = Field((1.0, 0.0, 0.0), description="line direction, T frame")
 
+    @field_validator("line_direction_T")
+    @classmethod
+    def _a_direction(cls, v: Vec3) -> Vec3:
+        length = float(np.linalg.norm(v))
+        if not (length > 0 and np.isfinite(length)):
+            raise ValueError("the line's direction must be a non-zero vector of finite length")
+        return v
+
     def build(self) -> Curve:
         if self.shape == "lemniscate":
             return horizontal_lemniscate(self.lemniscate_offset_down_m)
@@ -69,6 +77,15 @@ class TimingConfig(ConfigModel):
     gamma0: float = 0.0
     gamma_dot0: float = 1.0
 
+    @model_validator(mode="after")
+    def _bumps_and_offset(self) -> TimingConfig:
+        for (an, a), (bn, b) in ((("A", self.A), ("B", self.B)), (("wait_A", self.wait_A), ("wait_B", self.wait_B))):
+            if not a < b:
+                raise ValueError(f"a bump Psi_{{A,B}} needs 0 < A < B, got {an} = {a:g}, {bn} = {b:g}")
+        if self.M == 0:
+            raise ValueError("the offset M of (4.23) must not be 0")
+        return self
+
     def build(self) -> TimingLaw:
         return TimingLaw(self.k1, self.k3, self.V, Bump(self.A, self.B), self.M, Bump(self.wait_A, self.wait_B),
                          self.trigger)
@@ -79,14 +96,14 @@ class PathControllerConfig(ConfigModel):
 
     actuation: Literal["rate", "torque"] = "torque"
     rate_hz: float = Field(250.0, gt=0, description="controller update rate, Hz (the law is stiff: >= 250)")
-    k2: float = 3.0
-    k3: float = 1.0
-    k4: float = 3.0
-    ka: float = 20.0
-    kb1: float = 1.0
-    kb2: float = 0.05
-    l1: float = 1.0
-    l2: float = 1.0
+    k2: float = Field(3.0, gt=0)
+    k3: float = Field(1.0, gt=0)
+    k4: float = Field(3.0, gt=0)
+    ka: float = Field(20.0, gt=0)
+    kb1: float = Field(1.0, gt=0)
+    kb2: float = Field(0.05, gt=0)
+    l1: float = Field(1.0, gt=0)
+    l2: float = Field(1.0, gt=0)
     sigma: SigmoidConfig = SigmoidConfig(M=2.0, r=1.0)
     timing: TimingConfig = TimingConfig()
 
