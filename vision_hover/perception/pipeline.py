@@ -37,7 +37,6 @@ from vision_hover.perception.undistort import lens_for
 from vision_hover.world.scene import LandmarkBoard
 
 Array = np.ndarray
-_NO_H = np.empty(0)  # rotation_prediction without a homography
 
 
 @dataclass(frozen=True)
@@ -137,7 +136,7 @@ class LandmarkPerception:
         estimate, which also holds landmarks not seen in the last frame (NaN before the first
         lock). Pass the result to :meth:`update`."""
         pred = np.empty_like(self._uv)
-        H = _NO_H if self._H is None else np.ascontiguousarray(self._H, dtype=float)
+        H = wk.NO_H if self._H is None else np.ascontiguousarray(self._H, dtype=float)
         H_next = np.empty((3, 3))
         R = np.ascontiguousarray(R_C1_C0, dtype=float)
         wk.rotation_prediction(self._K, R, self._Kinv, self._uv, H, pred, H_next)  # Hr = K R K^-1; Hr H

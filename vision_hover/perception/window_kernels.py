@@ -26,6 +26,9 @@ NO_WINDOW = 1  # a window under 3 px wide or high
 NO_BLOB = 2  # missing, ambiguous, too small or badly shaped blob
 DUPLICATE = 3  # one blob taken for two landmarks
 
+NO_H = np.empty((0, 0))
+"""The ``H`` of :func:`rotation_prediction` when there is no homography yet (2-D, like a real one)."""
+
 SHAPE_COLUMNS = ("lo", "hi", "blur_px", "rim_tol_px", "rim_tol_fraction", "reject_crowded")
 """The ``shape`` array of :func:`shape_ok` (reject_crowded: 1.0 or 0.0)."""
 
@@ -111,7 +114,9 @@ def window_stage(image, pred, last_area, lp, margin, gate, thr, base, lift, min_
 def rotation_prediction(K, R, Kinv, uv, H, pred, H_next):
     """Image motion of a pure camera rotation R (b_C1 = R b_C0): Hr = K R K^-1; pred (N, 2) the
     undistorted pixels uv (N, 2) mapped by Hr (NaN behind the camera), H_next = Hr H (3, 3)
-    when H is given (size 9; an empty array: none)."""
+    when H is given: H is always 2-D (numba types the indexing ``H[i, j]`` even where the branch
+    is not taken, so a 1-D "none" does not compile) -- (3, 3), or (0, 0) for no homography
+    (:data:`NO_H`), which leaves H_next untouched."""
     KR = np.empty((3, 3))
     Hr = np.empty((3, 3))
     for i in range(3):
@@ -129,7 +134,7 @@ def rotation_prediction(K, R, Kinv, uv, H, pred, H_next):
             pred[r, 0], pred[r, 1] = np.nan, np.nan  # rotated behind the camera
         else:
             pred[r, 0], pred[r, 1] = x / z, y / z
-    if H.size == 9:
+    if H.shape[0] == 3 and H.shape[1] == 3:
         for i in range(3):
             for j in range(3):
                 H_next[i, j] = Hr[i, 0] * H[0, j] + Hr[i, 1] * H[1, j] + Hr[i, 2] * H[2, j]
