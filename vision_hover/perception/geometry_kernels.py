@@ -30,6 +30,7 @@ _NEWTON_STEP = 1e-13  # normalized coordinates
 _LU_EPS = 100.0 * np.finfo(np.float64).eps  # OpenCV's pivot limit for its LU solve (double)
 _IN_FRONT_EPS = 1e-12
 _DELTA_STEP = 0.005  # [px]: bias offsets converged
+_OFFSET_SLACK_PX = 1.0  # added to the blob's major axis in offset_plausible
 
 # verify_track status codes
 OK, REJECT, REJECT_SCORED, FALLBACK = 0, 1, 2, 3
@@ -295,6 +296,20 @@ def _nanmax(a, b):
 
 
 # -- the tracked check --------------------------------------------------------------------
+@numba.njit(cache=True)
+def offset_plausible(dx, dy, c):
+    """Whether a bias offset (dx, dy) [px] (disk-image centroid minus image of the disk centre)
+    can belong to the measured blob of covariance c (2, 2) [px^2]: both points lie inside the
+    disk's image, which an assignment that passes must match in area and covariance (to a
+    few %), so |delta| is at most its major axis, 4 sqrt(lambda_max) for a uniform ellipse
+    (+ 1 px). True views stay below 0.06 of it (random views, both profiles); offsets beyond
+    it come from homographies of wrong assignments (up to 1e5 axes). False for NaN."""
+    a, b, d = c[0, 0], c[0, 1], c[1, 1]
+    lam = 0.5 * (a + d) + math.sqrt(0.25 * (a - d) * (a - d) + b * b)
+    lim = 4.0 * math.sqrt(max(lam, 0.0)) + _OFFSET_SLACK_PX
+    return dx * dx + dy * dy <= lim * lim
+
+
 @numba.njit(cache=True, inline="always")
 def _corrected_homography(meas, delta, q, lp, uv, xy):
     """uv = undistort(meas - delta) (q: scratch) and the homography board -> uv: (True, H), or
@@ -313,7 +328,10 @@ def verify_track(meas, area, cov, delta0, iterations, xy, bx, by, Kinv, lp, tol,
     the disk centres): returns (status, score, H, uv, delta).
 
     status OK: passed (H of the corrected centroids, the refined uv and delta); REJECT: side
-    or in-front check failed; REJECT_SCORED: a residual beyond its limit (score);
+    or in-front check failed, or an offset of the iterations not :func:`offset_plausible`
+    (such an H would send the corrected points anywhere, often out of the image: without
+    this check every one went to the caller's slow path); REJECT_SCORED: a residual beyond
+    its limit (score);
     FALLBACK: a point to undistort lies outside the image (or is NaN) or N != 4 -- the
     caller runs the numpy/cv2 path."""
     n = meas.shape[0]
@@ -340,6 +358,8 @@ def verify_track(meas, area, cov, delta0, iterations, xy, bx, by, Kinv, lp, tol,
                 d = p_cen[k, c] - p_ctr[k, c]
                 step = _nanmax(step, abs(d - delta[k, c]))
                 delta[k, c] = d
+            if not offset_plausible(delta[k, 0], delta[k, 1], cov[k]):
+                return REJECT, math.inf, H, uv, delta
         if step < _DELTA_STEP:
             break
     inside, H = _corrected_homography(meas, delta, q, lp, uv, xy)

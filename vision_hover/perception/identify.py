@@ -19,11 +19,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from itertools import combinations
 
 import numpy as np
 
 from vision_hover.perception import geometry_kernels as gk
+from vision_hover.perception import search_kernels as sk
 from vision_hover.perception.blobs import Blob, blob_arrays
 from vision_hover.perception.board_geometry import DiskImager, DiskImages, homography
 from vision_hover.perception.undistort import Lens
@@ -105,7 +105,12 @@ class Identifier:
         self.xy = np.asarray(board.points_W, dtype=float)[:, :2]
         self.radii = np.asarray(board.radii, dtype=float)
         self.n = len(self.xy)
+        if self.n != 4:
+            raise ValueError(
+                f"landmark board: the identifier needs exactly four landmarks (Assumption 23), got {self.n}"
+            )
         self.cycle = board_cycle(self.xy)
+        self._cycle = np.ascontiguousarray(self.cycle, dtype=np.int64)
         self.tol = tol or IdTolerances()
         self.imager = DiskImager(lens, self.xy, self.radii)
         self._Kinv = np.linalg.inv(lens.profile.K)
@@ -130,12 +135,14 @@ class Identifier:
         (:func:`~vision_hover.perception.geometry_kernels.verify_track`); otherwise (a point
         to undistort outside the image or NaN, N != 4) the same steps on numpy / cv2."""
         meas = np.ascontiguousarray(meas, dtype=np.float64)
+        area = np.ascontiguousarray(area, dtype=np.float64)
+        cov = np.ascontiguousarray(cov, dtype=np.float64)
         delta = np.zeros_like(meas) if delta0 is None else np.ascontiguousarray(delta0, dtype=np.float64)
         im = self.imager
         status, score, H, uv, d = gk.verify_track(
             meas,
-            np.ascontiguousarray(area, dtype=np.float64),
-            np.ascontiguousarray(cov, dtype=np.float64),
+            area,
+            cov,
             delta,
             iterations,
             im._cxy,
@@ -164,6 +171,8 @@ class Identifier:
             pred = self.imager(H)
             step = float(np.abs(pred.centroid - pred.centre - delta).max())
             delta = pred.centroid - pred.centre
+            if not all(gk.offset_plausible(d[0], d[1], c) for d, c in zip(delta, cov, strict=True)):
+                return REJECT
             if step < 0.005:
                 break
         uv = lens.undistort(meas - delta)
@@ -226,31 +235,29 @@ class Identifier:
     def cold_start(self, blobs: list[Blob], max_candidates: int = 10) -> tuple[Array | None, Verdict]:
         """Search every N-subset of (at most ``max_candidates`` largest) blobs and every cyclic
         shift of their hull order; return (assign, verdict) with assign[i] = index of landmark
-        i's blob when exactly one assignment passes, else (None, REJECT)."""
+        i's blob when exactly one assignment passes, else (None, REJECT). One compiled call
+        (:func:`~vision_hover.perception.search_kernels.cold_start_search`); the hypotheses it
+        hands back for the slow path are verified here."""
         if len(blobs) < self.n:
             return None, REJECT
-        idx = sorted(np.argsort([-b.area for b in blobs])[:max_candidates].tolist())
-        meas_all, area_all, cov_all = blob_arrays(blobs)
+        idx = np.array(sorted(np.argsort([-b.area for b in blobs])[:max_candidates].tolist()), dtype=np.int64)
+        meas_all, area_all, cov_all = (np.ascontiguousarray(a, dtype=np.float64) for a in blob_arrays(blobs))
         raw = self.lens.undistort(meas_all)
-        passing: list[tuple[Array, Verdict]] = []
-        for subset in combinations(idx, self.n):
-            sub = np.array(subset)
-            order = image_cycle(raw[sub])
-            if order is None:
-                continue
-            ring = sub[order][::-1]  # counter-clockwise on screen = counter-clockwise seen from above
-            for shift in range(self.n):
-                assign = np.empty(self.n, dtype=int)
-                assign[self.cycle] = np.roll(ring, shift)
-                H = homography(self.xy, raw[assign])
-                _, above = self.metric_residual(H)
-                if not above or not self.in_front(H):
-                    continue
-                v = self.verify(meas_all[assign], area_all[assign], cov_all[assign])
-                if v.ok:
-                    passing.append((assign, v))
-                    if len(passing) > 1:
-                        return None, REJECT
+        im = self.imager
+        count, assign, H, uv, d, score, pending = sk.cold_start_search(
+            raw, meas_all, area_all, cov_all, idx, self._cycle, im._cxy, im._bx, im._by, self._Kinv,
+            self.lens.params, self._tol, im._inscribed,
+        )  # fmt: skip
+        if count > 1:
+            return None, REJECT
+        passing = [(assign.astype(int), Verdict(True, H, uv, d, score))] if count else []
+        zero = np.zeros((self.n, 2))
+        for a in pending:
+            v = self._verify_numpy(meas_all[a], area_all[a], cov_all[a], zero, sk.COLD_START_ITERATIONS)
+            if v.ok:
+                passing.append((a.astype(int), v))
+                if len(passing) > 1:
+                    return None, REJECT
         return passing[0] if len(passing) == 1 else (None, REJECT)
 
     # -- tracking -------------------------------------------------------------------
