@@ -48,11 +48,17 @@ def _reference_cold_start(idf: Identifier, blobs, max_candidates: int = 10, pre:
             _, above = idf.metric_residual(H)
             if not above or not idf.in_front(H):
                 continue
-            if pre and not sk._pre_check(
-                H, idf._Kinv, idf._xy, np.ascontiguousarray(raw[assign]), area_all[assign],
-                np.ascontiguousarray(cov_all[assign]), im._bx, im._by, idf.lens.params, idf._tol, im._inscribed,
-            ):  # fmt: skip
-                continue
+            if pre:
+                uv = raw[assign]
+                extent = np.ptp(uv[:, 0]) * np.ptp(uv[:, 1])
+                residual, _ = idf.metric_residual(H)
+                if not residual <= sk.PRE_METRIC * (idf.tol.metric + idf.tol.metric_px / np.sqrt(max(extent, 1e-9))):
+                    continue
+                if not sk._shape_pre_check(
+                    H, idf._Kinv, idf._xy, area_all[assign], np.ascontiguousarray(cov_all[assign]), im._bx, im._by,
+                    idf.lens.params, idf._tol, im._inscribed,
+                ):  # fmt: skip
+                    continue
             v = idf.verify(meas_all[assign], area_all[assign], cov_all[assign])
             if v.ok:
                 passing.append((assign, v))
@@ -178,7 +184,7 @@ def _search(idf, raw, meas, area, cov, idx):
     im = idf.imager
     return sk.cold_start_search(
         np.ascontiguousarray(raw), np.ascontiguousarray(meas), np.ascontiguousarray(area),
-        np.ascontiguousarray(cov), np.asarray(idx, dtype=np.int64), idf._cycle, im._cxy, im._bx, im._by,
+        np.ascontiguousarray(cov), np.asarray(idx, dtype=np.int64), idf._cycle, idf._shifts, im._cxy, im._bx, im._by,
         idf._Kinv, idf.lens.params, idf._tol, im._inscribed,
     )  # fmt: skip
 
@@ -230,6 +236,24 @@ def test_hypotheses_for_the_slow_path_are_verified_by_numpy_with_the_same_result
     count, _, _, _, _, _, pending = _search(idf, *two, list(range(8)))
     assert count == 0 and len(pending) == 16
     assert idf.cold_start(cands + cands) == (None, REJECT)
+
+
+def test_closed_form_homographies_of_the_shifts_equal_the_solved_ones(profile):
+    """B C[s] (unit square -> ring, times the shift map) is the homography of hypothesis s."""
+    idf = Identifier(LandmarkPerception(profile, BOARD).lens, BOARD)
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        R, p = syn.random_view(rng, profile, BOARD)
+        pts = syn.true_centres_px(profile, BOARD, R, p)[rng.permutation(4)]
+        ring = np.empty(4, np.int64)
+        assert sk.hull_ring(pts, np.arange(4), ring, np.empty(4), np.empty(4, np.int64))
+        B = np.empty((3, 3))
+        sk.square_to_quad(pts, ring, B)
+        for s in range(4):
+            assign = np.empty(4, int)
+            assign[idf.cycle] = np.roll(ring, s)
+            H = B @ idf._shifts[s]
+            np.testing.assert_allclose(H / H[2, 2], homography(idf.xy, pts[assign]), rtol=1e-9, atol=1e-9)
 
 
 def test_identifier_needs_four_landmarks():

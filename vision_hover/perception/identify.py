@@ -40,6 +40,9 @@ class IdTolerances:
     (+ area_px / sqrt(predicted area)): |log(measured / predicted blob area)|; cov
     (+ cov_px / sqrt(predicted area)): relative Frobenius error of the blob covariance.
     blur_px: largest blur (sigma [px]) whose isotropic covariance excess is forgiven.
+    area_noise: in heavy noise (:meth:`Identifier.set_noise`), area_log grows by area_noise *
+    noise sigma / contrast: the plateau level of a blob (its brightest pixel) is then off by a
+    few % (saturated disks under read sigma 25, shot gain 2: 7 % low at pelican).
     partial_factor widens the shape limits for partial sets, whose H comes partly from
     predicted pixels. Set from the worst cases over random views (aliased, anti-aliased, noisy; range 4-13 m)
     with a margin of 1.2-1.5; the 1/sqrt(area) terms cover pixel quantization of small blobs.
@@ -53,6 +56,7 @@ class IdTolerances:
     cov_px: float = 1.2
     partial_factor: float = 1.5
     blur_px: float = 1.0
+    area_noise: float = 0.5
 
 
 @dataclass(frozen=True)
@@ -111,13 +115,25 @@ class Identifier:
             )
         self.cycle = board_cycle(self.xy)
         self._cycle = np.ascontiguousarray(self.cycle, dtype=np.int64)
+        self._shifts = sk.shift_maps(self.xy, self._cycle)
         self.tol = tol or IdTolerances()
         self.imager = DiskImager(lens, self.xy, self.radii)
         self._Kinv = np.linalg.inv(lens.profile.K)
         self._xy1 = np.column_stack([self.xy, np.ones(self.n)])
         self._xy = np.ascontiguousarray(self.xy)
+        self._noise = math.nan
+        self.set_noise(0.0)
+
+    def set_noise(self, noise_to_contrast: float) -> None:
+        """Heavy noise (the pipeline smooths the frame): the area tolerance of the checks that follow
+        widens by ``tol.area_noise * noise_to_contrast`` (the ground's noise sigma over the frame's
+        contrast, peak - ground); 0 restores it."""
+        if noise_to_contrast == self._noise:
+            return
+        self._noise = noise_to_contrast
         t = self.tol
-        self._tol = gk.tolerance_params(t.metric, t.metric_px, t.area_log, t.area_px, t.cov, t.cov_px, t.blur_px)
+        area_log = t.area_log + t.area_noise * noise_to_contrast
+        self._tol = gk.tolerance_params(t.metric, t.metric_px, area_log, t.area_px, t.cov, t.cov_px, t.blur_px)
 
     # -- checking one assignment ------------------------------------------------------
     def verify(self, meas: Array, area: Array, cov: Array, delta0: Array | None = None, iterations: int = 6) -> Verdict:
@@ -245,7 +261,7 @@ class Identifier:
         raw = self.lens.undistort(meas_all)
         im = self.imager
         count, assign, H, uv, d, score, pending = sk.cold_start_search(
-            raw, meas_all, area_all, cov_all, idx, self._cycle, im._cxy, im._bx, im._by, self._Kinv,
+            raw, meas_all, area_all, cov_all, idx, self._cycle, self._shifts, im._cxy, im._bx, im._by, self._Kinv,
             self.lens.params, self._tol, im._inscribed,
         )  # fmt: skip
         if count > 1:

@@ -2,7 +2,8 @@
 -> landmark ids (-> :class:`~vision_hover.perception.types.LandmarkObservation`).
 
 Per frame: background = median of a strided subsample, threshold = background +
-max(min_contrast, threshold_fraction * (peak - background)) (follows exposure changes).
+max(min_contrast, threshold_fraction * (peak - background), threshold_sigmas * noise sigma)
+(follows exposure changes; stays above heavy noise).
 Fast path (a prediction for every landmark): blobs are extracted only in a window around
 each predicted pixel, the nearest unambiguous blob is taken and the full set verified
 (identify.py). Otherwise, or when that fails: the whole frame; blobs touching the image
@@ -16,6 +17,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import cv2
 import numpy as np
 
 from vision_hover.camera.profile import CameraProfile
@@ -43,7 +45,13 @@ Array = np.ndarray
 class PerceptionConfig:
     """Tuning of the pipeline (pixel quantities are for the profile at hand).
 
-    threshold_fraction, min_contrast: segmentation threshold above background (grey levels);
+    denoise_sigma: above this ground noise sigma [grey levels] the frame is smoothed first (3 x 3
+    Gaussian, sigma 0.8 px: noise / 2.7, covariance + 0.64 px^2, forgiven as blur) and the area
+    tolerance widens (:attr:`IdTolerances.area_noise`);
+    threshold_fraction, min_contrast, threshold_sigmas: segmentation threshold above background
+    (grey levels): the largest of min_contrast, threshold_fraction * (peak - background) and
+    threshold_sigmas * the ground's noise sigma (heavy noise: read sigma 25 put 2 % of the ground
+    above the fractional threshold, thousands of noise blobs per pelican frame);
     noise_floor_sigmas: moments weigh (I - ground - k sigma)^+ (sigma: the ground's noise);
     min_area_px / max_area_fraction: blob area limits [px^2] / [fraction of the image];
     ellipse_ratio: accepted range of area / (4 pi sqrt(det cov)) (1 for an ellipse), see
@@ -60,6 +68,8 @@ class PerceptionConfig:
     """
 
     threshold_fraction: float = 0.25
+    threshold_sigmas: float = 4.0
+    denoise_sigma: float = 8.0
     noise_floor_sigmas: float = 3.0
     min_contrast: float = 25.0
     min_area_px: float = 2.0
@@ -163,12 +173,17 @@ class LandmarkPerception:
             pred = self._uv
         self._H_pred = self._predicted_homography(predicted_uv, pred)
         ground, sigma = background_level(image)
+        noise = sigma if sigma > cfg.denoise_sigma else 0.0
+        if noise:
+            image = cv2.GaussianBlur(image, (3, 3), 0)
+            ground, sigma = background_level(image)
         self._floor = cfg.noise_floor_sigmas * sigma
         peak = float(image.max())
         if peak - ground < cfg.min_contrast:
             self.last_blobs, self.last_path = [], "no contrast"
             return self._finish(frame, pred, REJECT, np.full((n, 2), np.nan), np.full(n, np.nan), np.zeros(n, bool), 0)
-        thr = ground + max(cfg.min_contrast, cfg.threshold_fraction * (peak - ground))
+        self.identifier.set_noise(noise / (peak - ground))
+        thr = ground + max(cfg.min_contrast, cfg.threshold_fraction * (peak - ground), cfg.threshold_sigmas * sigma)
         if cfg.fast_path and pred is not None and np.isfinite(pred).all() and np.isfinite(self._area).all():
             fast = self._windowed(frame, image, thr, ground, pred)
             if fast is not None:

@@ -2,8 +2,10 @@
 
 Every 4-subset of the candidate blobs in strictly convex position, every cyclic shift of its
 hull order (docs/perception.md, "Identification"): the homography of the raw undistorted
-centroids, the side and in-front checks, two cheap pre-checks, then the full
-:func:`~vision_hover.perception.geometry_kernels.verify_track`. In Python each hypothesis cost
+centroids (closed form, :func:`square_to_quad` and :func:`shift_maps`), the side and in-front
+checks, two cheap pre-checks, then the full
+:func:`~vision_hover.perception.geometry_kernels.verify_track` (which solves its own
+homographies as the tracked path does). In Python each hypothesis cost
 ~50 us of glue (ten small numpy calls) and a wrong one whose offsets left the image went to the
 numpy / cv2 verification (~4 ms); with 20 spurious blobs or heavy noise that was 0.5-1.3 s per
 cold start, tried every frame without a lock.
@@ -31,8 +33,7 @@ from vision_hover.perception.geometry_kernels import (
     FALLBACK,
     OK,
     disk_images,
-    homography4,
-    metric_check,
+    metric_side,
     shape_residuals,
     verify_track,
 )
@@ -45,18 +46,16 @@ _jit = numba.njit(cache=True, nogil=True)
 
 
 @_jit
-def hull_ring(raw, sub, ring):
+def hull_ring(raw, sub, ring, ang, order):
     """The candidates ``sub`` (4,) by increasing atan2 about their mean (clockwise on screen,
     image y down), reversed, into ``ring`` (4,); False unless strictly convex in that order
-    (as :func:`~vision_hover.perception.identify.image_cycle`)."""
+    (as :func:`~vision_hover.perception.identify.image_cycle`). ang, order: scratch (4,)."""
     n = sub.shape[0]
     mx, my = 0.0, 0.0
     for m in range(n):
         mx += raw[sub[m], 0]
         my += raw[sub[m], 1]
     mx, my = mx / n, my / n
-    ang = np.empty(n)
-    order = np.empty(n, np.int64)
     for m in range(n):
         ang[m] = math.atan2(raw[sub[m], 1] - my, raw[sub[m], 0] - mx)
         order[m] = m
@@ -79,20 +78,50 @@ def hull_ring(raw, sub, ring):
 
 
 @_jit
-def _pre_check(H, Kinv, xy, uv, area, cov, bx, by, lp, tol, inscribed):
-    """Side, in-front and the pre-checks of one hypothesis (raw H of the undistorted centroids
-    uv (4, 2); the blobs' area, cov): True when it goes on to the full verification."""
-    residual, above, front = metric_check(H, Kinv, xy)
-    if not above or not front:
-        return False
-    n = uv.shape[0]
-    umin, umax, vmin, vmax = uv[0, 0], uv[0, 0], uv[0, 1], uv[0, 1]
-    for k in range(1, n):
-        umin, umax = min(umin, uv[k, 0]), max(umax, uv[k, 0])
-        vmin, vmax = min(vmin, uv[k, 1]), max(vmax, uv[k, 1])
-    metric_tol = tol[0] + tol[1] / math.sqrt(max((umax - umin) * (vmax - vmin), 1e-9))
-    if not residual <= PRE_METRIC * metric_tol:
-        return False
+def square_to_quad(p, ring, B):
+    """B (3, 3): the projective map of the unit square's corners (0, 0), (1, 0), (1, 1), (0, 1)
+    to the points p[ring[0]] ... p[ring[3]] (closed form, Heckbert 1989), up to scale."""
+    x0, y0 = p[ring[0], 0], p[ring[0], 1]
+    x1, y1 = p[ring[1], 0], p[ring[1], 1]
+    x2, y2 = p[ring[2], 0], p[ring[2], 1]
+    x3, y3 = p[ring[3], 0], p[ring[3], 1]
+    sx, sy = x0 - x1 + x2 - x3, y0 - y1 + y2 - y3
+    dx1, dx2, dy1, dy2 = x1 - x2, x3 - x2, y1 - y2, y3 - y2
+    den = dx1 * dy2 - dx2 * dy1
+    g = (sx * dy2 - dx2 * sy) / den
+    h = (dx1 * sy - sx * dy1) / den
+    B[0, 0], B[0, 1], B[0, 2] = x1 - x0 + g * x1, x3 - x0 + h * x3, x0
+    B[1, 0], B[1, 1], B[1, 2] = y1 - y0 + g * y1, y3 - y0 + h * y3, y0
+    B[2, 0], B[2, 1], B[2, 2] = g, h, 1.0
+
+
+def shift_maps(board_xy: np.ndarray, cycle: np.ndarray) -> np.ndarray:
+    """C (4, 3, 3): for each cyclic shift s, the map with H_s = B C[s], where B maps the unit
+    square's corners to the image points in ring order and H_s is the homography of the
+    hypothesis that gives landmark cycle[q] the ring's point (q - s) mod 4 (up to scale):
+    C[s] = Q^-s S^-1, S the square's map to the board points in cycle order, Q the square's
+    corner rotation e_q -> e_(q+1)."""
+    xy = np.asarray(board_xy, dtype=np.float64)[:, :2]
+    S = np.empty((3, 3))
+    square_to_quad(np.ascontiguousarray(xy), np.ascontiguousarray(cycle, dtype=np.int64), S)
+    Q = np.array([[0.0, -1.0, 1.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])  # (u, v) -> (1 - v, u)
+    S_inv = np.linalg.inv(S)
+    Q_inv = np.linalg.inv(Q)
+    return np.ascontiguousarray([np.linalg.matrix_power(Q_inv, s) @ S_inv for s in range(4)])
+
+
+@_jit
+def _matmul3(A, B, out):
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
+
+
+@_jit
+def _shape_pre_check(H, Kinv, xy, area, cov, bx, by, lp, tol, inscribed):
+    """Shape residuals of the blobs (area, cov) against the disk images under H all within
+    PRE_SHAPE (NaN: no)."""
+    n = area.shape[0]
     p_area, p_cen, p_cov, p_ctr = np.empty(n), np.empty((n, 2)), np.empty((n, 2, 2)), np.empty((n, 2))
     disk_images(H, Kinv, bx, by, xy, lp, inscribed, p_area, p_cen, p_cov, p_ctr)
     e = np.empty(n)
@@ -104,10 +133,12 @@ def _pre_check(H, Kinv, xy, uv, area, cov, bx, by, lp, tol, inscribed):
 
 
 @_jit
-def cold_start_search(raw, meas, area, cov, idx, cycle, xy, bx, by, Kinv, lp, tol, inscribed):
+def cold_start_search(raw, meas, area, cov, idx, cycle, shifts, xy, bx, by, Kinv, lp, tol, inscribed):
     """Every hypothesis over the candidates ``idx`` (sorted, int64) of the blobs (raw undistorted
     centroids raw (M, 2), distorted centroids meas (M, 2), area (M,), cov (M, 2, 2)); cycle:
-    the board's counter-clockwise order; the rest as :func:`verify_track`.
+    the board's counter-clockwise order; shifts: :func:`shift_maps`; the rest as
+    :func:`verify_track`. Per subset one closed-form map of the square to its hull; per shift
+    the raw homography is that times shifts[s] (27 products instead of an 8 x 8 solve).
 
     Returns (passing, assign (4,), H, uv, delta, score, pending (K, 4)): the number of
     hypotheses that passed (stops at 2), the assignment (assign[i] = blob of landmark i) and
@@ -123,29 +154,43 @@ def cold_start_search(raw, meas, area, cov, idx, cycle, xy, bx, by, Kinv, lp, to
     n_pending = 0
     if m < n or n != 4:
         return passing, best, H_best, uv_best, d_best, score_best, pending.copy()
-    sub = np.empty(n, np.int64)
-    ring = np.empty(n, np.int64)
-    assign = np.empty(n, np.int64)
-    uv = np.empty((n, 2))
+    sub, ring, order, assign = (
+        np.empty(n, np.int64),
+        np.empty(n, np.int64),
+        np.empty(n, np.int64),
+        np.empty(n, np.int64),
+    )
+    ang = np.empty(n)
+    B, KB, H, M = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
     ms, ar, cv = np.empty((n, 2)), np.empty(n), np.empty((n, 2, 2))
     zero = np.zeros((n, 2))
     pos = np.arange(n)  # positions in idx of the subset, lexicographic (itertools.combinations)
     while True:
         for q in range(n):
             sub[q] = idx[pos[q]]
-        if hull_ring(raw, sub, ring):
+        if hull_ring(raw, sub, ring, ang, order):
+            square_to_quad(raw, ring, B)
+            _matmul3(Kinv, B, KB)
+            umin, umax, vmin, vmax = raw[sub[0], 0], raw[sub[0], 0], raw[sub[0], 1], raw[sub[0], 1]
+            for q in range(1, n):
+                umin, umax = min(umin, raw[sub[q], 0]), max(umax, raw[sub[q], 0])
+                vmin, vmax = min(vmin, raw[sub[q], 1]), max(vmax, raw[sub[q], 1])
+            metric_tol = tol[0] + tol[1] / math.sqrt(max((umax - umin) * (vmax - vmin), 1e-9))
             for shift in range(n):
+                _matmul3(KB, shifts[shift], M)
+                residual, above, front = metric_side(M, xy)
+                if not above or not front or not residual <= PRE_METRIC * metric_tol:
+                    continue
                 for q in range(n):
                     assign[cycle[q]] = ring[(q - shift) % n]
                 for q in range(n):
                     b = assign[q]
-                    uv[q, 0], uv[q, 1] = raw[b, 0], raw[b, 1]
                     ms[q, 0], ms[q, 1], ar[q] = meas[b, 0], meas[b, 1], area[b]
                     for r in range(2):
                         for c in range(2):
                             cv[q, r, c] = cov[b, r, c]
-                H = homography4(xy, uv)
-                if not _pre_check(H, Kinv, xy, uv, ar, cv, bx, by, lp, tol, inscribed):
+                _matmul3(B, shifts[shift], H)
+                if not _shape_pre_check(H, Kinv, xy, ar, cv, bx, by, lp, tol, inscribed):
                     continue
                 status, score, Hv, uvv, dv = verify_track(
                     ms, ar, cv, zero, COLD_START_ITERATIONS, xy, bx, by, Kinv, lp, tol, inscribed
