@@ -178,3 +178,58 @@ def test_grey_levels_equal_numpy_order_statistics(seed):
         med = int(np.partition(sub, k)[k])
         mad = int(np.partition(np.abs(sub.astype(np.int16) - med), k)[k])
         assert grey_levels(img, stride) == (med, mad)
+
+
+# -- every branch a caller can reach (measured with NUMBA_DISABLE_JIT=1, docs/perception.md) ------
+def test_a_blob_without_weight_gets_area_zero_and_unit_covariance():
+    """The noise floor (lift) above every pixel of a component: no centroid weight, so area 0,
+    covariance I, rim 0 (a window's nearest blob like that is not found)."""
+    img = _disk_image((30, 30), [(14.5, 14.5)], 4.0, level=100, ground=40, seed=1)
+    (row,) = blobs_in_window(img, 0, 0, 30, 30, 80, 40, 200, 0.0, 0.0)
+    assert row[:6].tolist() == [0.0, 0.0, 0.0, 1.0, 0.0, 1.0] and row[COL["rim"]] == 0.0
+    found = nearest_in_windows(img, np.array([[0, 0, 30, 30]], np.int64), np.array([[14.5, 14.5]]), 80, 40, 200, 5.0)
+    assert found[0, N_MEASURED] == 0.0 and found[0, N_MEASURED + 1] == 1.0
+
+
+def test_rim_deviation_of_a_degenerate_blob_is_infinite():
+    """A one-pixel-wide line (area 30: radius above RIM_MIN_RADIUS_PX) has a singular covariance."""
+    img = np.full((20, 50), 40, np.uint8)
+    img[10, 10:40] = 220
+    (row,) = blobs_in_window(img, 0, 0, 50, 20, 130, 40, 0, 2.0, 0.0)
+    assert row[COL["area"]] == 30.0 and row[COL["mu02"]] == 0.0
+    assert row[COL["rim"]] == np.inf
+
+
+def test_rim_deviation_needs_eight_rim_pixels():
+    """A dim diagonal of 7 pixels in a bright halo just below the threshold: area 69 px^2
+    (radius 4.7 px) from the halo's light, but only 7 rim pixels: deviation 0."""
+    img = np.full((30, 30), 38, np.uint8)
+    img[9:18, 9:18] = 90
+    for k in range(7):
+        img[10 + k, 10 + k] = 100
+    (row,) = blobs_in_window(img, 0, 0, 30, 30, 90, 38, 0, 2.0, 0.0)
+    assert row[COL["area"]] == pytest.approx(7 + 74 * 52 / 62) and row[COL["rim"]] == 0.0
+
+
+def test_blobs_outside_the_area_limits_are_dropped():
+    img = np.full((30, 60), 40, np.uint8)
+    img[5, 5] = 220  # one pixel: box under min_area
+    img[20:22, 10] = 220  # two pixels at full level: area 2
+    img[20, 30], img[21, 30] = 220, 60  # two pixels, one barely above the threshold: area 1.09
+    img[5:15, 40:52] = 220  # 120 px: above max_area
+    rows = blobs_in_window(img, 0, 0, 60, 30, 50, 40, 0, 2.0, 25.0)
+    assert rows[:, COL["area"]].tolist() == [2.0]
+    big = blobs_in_window(img, 0, 0, 60, 30, 50, 40, 0, 2.0, 100.0)  # box 120 < 4 x 100, area 120 > 100
+    assert sorted(big[:, COL["area"]].tolist()) == [2.0]
+    assert sorted(blobs_in_window(img, 0, 0, 60, 30, 50, 40, 0, 2.0, 0.0)[:, COL["area"]].tolist()) == [2.0, 120.0]
+
+
+def test_nearest_in_windows_with_an_empty_window_and_three_blobs():
+    """An empty window: nothing found, count 0. Three blobs in raster order at growing
+    distance from the target: the nearest is measured, the third is neither first nor second."""
+    img = _disk_image((60, 120), [(20.0, 15.0), (30.0, 30.0), (45.0, 50.0)], 3.0)
+    windows = np.array([[80, 5, 110, 40], [0, 0, 70, 60]], np.int64)
+    rows = nearest_in_windows(img, windows, np.array([[95.0, 20.0], [19.0, 14.0]]), 130, 40, 0, 5.0)
+    assert rows[0, N_MEASURED] == 0.0 and rows[0, N_MEASURED + 1] == 0.0
+    assert rows[1, N_MEASURED] == 1.0 and rows[1, N_MEASURED + 1] == 3.0
+    assert abs(rows[1, COL["u"]] - 20.0) < 0.05 and abs(rows[1, COL["v"]] - 15.0) < 0.05

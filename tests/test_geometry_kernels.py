@@ -172,3 +172,76 @@ def test_verify_falls_back_to_cv2_for_points_outside_the_image(profile):
     nan = meas.copy()
     nan[1] = np.nan
     assert not idf.verify(nan, area, cov, delta, iterations=0).ok
+
+
+# -- every branch a caller can reach (measured with NUMBA_DISABLE_JIT=1, docs/perception.md) ------
+def _verify_args(idf, meas, area, cov, delta, iterations, lp=None):
+    im = idf.imager
+    return (
+        np.ascontiguousarray(meas, dtype=float), np.ascontiguousarray(area, dtype=float),
+        np.ascontiguousarray(cov, dtype=float), np.ascontiguousarray(delta, dtype=float), iterations, im._cxy,
+        im._bx, im._by, idf._Kinv, idf.lens.params if lp is None else lp, idf._tol, im._inscribed,
+    )  # fmt: skip
+
+
+def test_newton_stops_after_its_step_limit_unconverged():
+    prof = load_profile("pelican")
+    lens = Lens(prof)
+    one = lens.params.copy()
+    one[11] = 1.0  # a single Newton step
+    u, v = 20.0, 15.0  # a corner: strong distortion
+    x30, y30, ok30 = gk.undistort_one(u, v, lens.params)
+    x1, y1, ok1 = gk.undistort_one(u, v, one)
+    assert ok30 and ok1
+    assert np.hypot(x1 - x30, y1 - y30) > 1e-3  # stopped by the limit, not converged
+    np.testing.assert_allclose((x30, y30), prof.undistort_pixels(np.array([[u, v]]))[0], atol=1e-6)
+
+
+def test_a_degenerate_homography_is_no_view_and_never_divides_by_zero(profile):
+    """Coincident centroids: homography4's failed solve diag(0, 0, 1) has no camera, nothing in
+    front; both verifications reject it (its disk images would divide by zero)."""
+    idf, meas, area, cov, _ = _case(profile, 1)
+    H = gk.homography4(idf._xy, np.tile(meas[:1], (4, 1)))
+    np.testing.assert_array_equal(H, np.diag([0.0, 0.0, 1.0]))
+    assert gk.metric_check(H, idf._Kinv, idf._xy) == (np.inf, False, False)
+    assert not idf.in_front(H)
+    same = np.tile(meas[:1], (4, 1))
+    for iterations in (0, 6):
+        assert not idf.verify(same, area, cov, iterations=iterations).ok
+        assert not idf._verify_numpy(same, area, cov, np.zeros((4, 2)), iterations).ok
+
+
+def test_a_nan_residual_fails_on_both_paths(profile):
+    """A NaN blob area makes a NaN shape residual: it must fail (NaN > 1 is False)."""
+    idf, meas, area, cov, delta = _case(profile, 2)
+    assert idf.verify(meas, area, cov, delta, iterations=0).ok
+    bad = area.copy()
+    bad[2] = np.nan
+    status, score = gk.verify_track(*_verify_args(idf, meas, bad, cov, delta, 0))[:2]
+    assert status == gk.REJECT_SCORED and np.isnan(score)
+    assert not idf.verify(meas, bad, cov, delta, iterations=0).ok
+    assert not idf._verify_numpy(meas, bad, cov, delta, 0).ok
+
+
+def test_verify_track_needs_four_points(profile):
+    idf, meas, area, cov, delta = _case(profile, 3)
+    assert gk.verify_track(*_verify_args(idf, meas[:3], area[:3], cov[:3], delta[:3], 0))[0] == gk.FALLBACK
+
+
+def test_refined_points_outside_the_image_go_to_the_slow_path(profile):
+    """The last refinement (offsets of the final H) takes a corrected point past the lens array's
+    width while the first correction stayed inside: FALLBACK, and the numpy / cv2 path decides."""
+    idf, meas, area, cov, delta = _case(profile, 4)
+    k = int(np.argmax(meas[:, 0] - delta[:, 0]))
+    edge = meas[k, 0] - delta[k, 0]
+    start = delta.copy()
+    start[k, 0] += 0.4  # the first correction lands 0.4 px left of the refined one
+    lp = idf.lens.params.copy()
+    lp[9] = edge - 0.2 + 1.0  # undistort_one: inside while u <= width - 1
+    status = gk.verify_track(*_verify_args(idf, meas, area, cov, start, 0, lp))[0]
+    assert status == gk.FALLBACK
+    lens = Lens(profile)
+    lens.params = lp
+    cut = Identifier(lens, BOARD)
+    got, ref = cut.verify(meas, area, cov, start, iterations=0), cut._verify_numpy(meas, area, cov, start, 0)
+    assert got.ok == ref.ok and got.score == ref.score

@@ -97,3 +97,42 @@ def test_virtual_images_match_numpy() -> None:
     virtual_images_into(uv, y_bar, K, R, s)
     rays = normalized(np.vstack([uv, y_bar]), K) @ R.T
     np.testing.assert_allclose(s, rays / rays[:, 2:3], rtol=1e-13)
+
+
+# -- every branch a caller can reach (measured with NUMBA_DISABLE_JIT=1, docs/perception.md) ------
+def test_rotation_prediction_without_a_homography_and_behind_the_camera() -> None:
+    """NO_H (2-D, (0, 0)): the pixels are predicted and H_next is left alone -- the call the
+    pipeline makes before its first lock (a 1-D empty H did not compile: issue 12). A half turn
+    about the camera's x axis puts every landmark behind the camera: NaN."""
+    K = np.array([[150.0, 0.0, 94.0], [0.0, 151.0, 60.0], [0.0, 0.0, 1.0]])
+    Kinv = np.linalg.inv(K)
+    uv = np.array([[10.0, 20.0], [100.0, 60.0], [170.0, 110.0], [90.0, 5.0]])
+    assert wk.NO_H.ndim == 2 and wk.NO_H.size == 0
+    pred, H_next = np.empty((4, 2)), np.full((3, 3), 7.0)
+    wk.rotation_prediction(K, np.eye(3), Kinv, uv, wk.NO_H, pred, H_next)
+    np.testing.assert_allclose(pred, uv, rtol=0, atol=1e-12)
+    assert (H_next == 7.0).all()
+    wk.rotation_prediction(K, exp_so3(np.array([np.pi, 0.0, 0.0])), Kinv, uv, wk.NO_H, pred, H_next)
+    assert np.isnan(pred).all()
+
+
+def test_shape_ok_rejects_crowded_blobs_only_when_asked() -> None:
+    area, mu = 50.0, 50.0 / (4.0 * math.pi)  # a uniform disk: ratio 1
+    for crowded, reject, ok in [(False, 0.0, True), (True, 0.0, True), (True, 1.0, False)]:
+        shape = np.array([0.85, 1.12, 1.0, 1.5, 0.04, reject])
+        assert wk.shape_ok(area, mu, 0.0, mu, 0.5, crowded, shape) == ok
+    assert not wk.shape_ok(area, mu, 0.0, mu, 2.0, False, np.array([0.85, 1.12, 1.0, 1.5, 0.04, 0.0]))  # rough rim
+
+
+def test_window_stage_refuses_a_badly_shaped_blob() -> None:
+    """A ring (a disk with a hole: ellipse ratio 0.6) in one window: NO_BLOB."""
+    centres = [(40.0, 30.0), (140.0, 35.0), (135.0, 90.0), (45.0, 85.0)]
+    img = _disk_image(centres, radius=6.0)
+    yy, xx = np.mgrid[0:120, 0:188]
+    img[(xx - 140.0) ** 2 + (yy - 35.0) ** 2 <= 9.0] = 20
+    lp = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 150.0, 150.0, 94.0, 60.0, 188.0, 120.0, 30.0])
+    pred = np.array(centres)
+    area = np.full(4, math.pi * 36.0)
+    shape = np.array([0.85, 1.12, 1.0, 1.5, 0.04, 0.0])
+    status, rows, *_ = wk.window_stage(img, pred, area, lp, 4.0, 7.5, 120, 20, 0, 2.0, shape)
+    assert status == wk.NO_BLOB and rows[1, N_MEASURED] == 1.0  # found, then refused by its shape

@@ -176,7 +176,9 @@ def _kinv_h(Kinv, H):
 @numba.njit(cache=True)
 def metric_side(M, xy):
     """For M = Kinv H = lambda [r1 r2 t]: (hypot(|r1|/|r2| - 1, cos(r1, r2)), camera above
-    the board, every board point xy (N, 2) in front (one sign of homogeneous scale, finite))."""
+    the board, every board point xy (N, 2) in front (one sign of homogeneous scale, finite, and
+    M non-degenerate: a zero r1 or r2 -- e.g. the failed solve of coincident points -- is no
+    view, whose disk images would divide by zero))."""
     a1, a2, a3 = M[0, 0], M[1, 0], M[2, 0]
     b1, b2, b3 = M[0, 1], M[1, 1], M[2, 1]
     t1, t2, t3 = M[0, 2], M[1, 2], M[2, 2]
@@ -191,8 +193,8 @@ def metric_side(M, xy):
         neg = neg and w < -_IN_FRONT_EPS
     front = front and (pos or neg)
     n1, n2 = math.sqrt(a1 * a1 + a2 * a2 + a3 * a3), math.sqrt(b1 * b1 + b2 * b2 + b3 * b3)
-    if n1 <= 0.0 or n2 <= 0.0:
-        return math.inf, False, front
+    if n1 <= 0.0 or n2 <= 0.0:  # degenerate (homography4's failed solve): no camera, nothing in front
+        return math.inf, False, False
     cos12 = (a1 * b1 + a2 * b2 + a3 * b3) / (n1 * n2)
     s = 1.0 if t3 > 0 else -1.0
     height = -((a2 * b3 - a3 * b2) * t1 + (a3 * b1 - a1 * b3) * t2 + (a1 * b2 - a2 * b1) * t3) * s
@@ -385,7 +387,7 @@ def verify_track(meas, area, cov, delta0, iterations, xy, bx, by, Kinv, lp, tol,
     r = residual / metric_tol
     if r > worst:  # Python's max(worst, r)
         worst = r
-    if worst > 1.0:
+    if not worst <= 1.0:  # NaN fails
         return REJECT_SCORED, worst, H, uv, delta
     for k in range(n):
         for c in range(2):

@@ -203,7 +203,7 @@ class Identifier:
             return Verdict(False, score=residual / metric_tol)
         pred = self.imager(H)
         worst = max(float(self.shape_residuals(pred, area, cov).max()), residual / metric_tol)
-        if worst > 1.0:
+        if not worst <= 1.0:  # NaN fails
             return Verdict(False, score=worst)
         delta = pred.centroid - pred.centre
         uv = lens.undistort(meas - delta)  # refined with the offsets of this H
