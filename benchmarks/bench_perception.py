@@ -5,7 +5,8 @@ Run: ``.venv/bin/python benchmarks/bench_perception.py [--quick] [--out runs/ben
 
 Sections (per profile, `ci` and `pelican`):
 - speed: per frame, image in memory, on tracked sequences (each frame predicted from the
-  last by the true rotation) and from cold starts: this pipeline (extraction + undistortion
+  last by the true rotation) and from cold starts, on clean frames and (hard images, issue 12)
+  with 20 lookalike spurious blobs or heavy noise (read sigma 25, shot gain 2): this pipeline (extraction + undistortion
   + identification + bias correction) beside threshold + findContours + moments,
   threshold + connectedComponentsWithStats and cv2.SimpleBlobDetector (bright blobs, one
   threshold), all single-threaded. The baselines give raw blob centres only (no ids, no bias correction): their
@@ -118,10 +119,60 @@ def _time_cold(profile, frame: CameraFrame) -> float:
     return _best_time(run, repeats=3)
 
 
-def bench_speed(profile, n_seq: int, seq_len: int, rng) -> dict:
-    """Tracked sequences along random smooth paths; every method on the same frames."""
+def _clean_frame(profile, R, p, rng):
+    return syn.render_board(profile, BOARD, R, p, supersample=2)
+
+
+def _spurious_frame(n: int):
+    """``n`` bright disks (radius 0.5-2x the smallest landmark's image, grey 180-255, drawn like the
+    fault matrix's spurious kind) anywhere they do not touch a landmark: every landmark stays
+    identifiable, the blobs look like landmarks."""
+
+    def make(profile, R, p, rng):
+        polys = [
+            profile.project(syn.to_camera(syn.circle_points_W(x, r, 32), R, p), distort=True)
+            for x, r in zip(np.asarray(BOARD.points_W, dtype=float), BOARD.radii, strict=True)
+        ]
+        centres = np.array([q.mean(axis=0) for q in polys])
+        radii = np.array([0.5 * np.mean(np.ptp(q, axis=0)) for q in polys])
+        extras = []
+        while len(extras) < n:
+            e = syn.ImageDisk(
+                rng.uniform(0, profile.width),
+                rng.uniform(0, profile.height),
+                radii.min() * rng.uniform(0.5, 2.0),
+                rng.uniform(180, 255),
+            )
+            if np.all(np.hypot(centres[:, 0] - e.u, centres[:, 1] - e.v) - radii - e.radius > 1.0):
+                extras.append(e)
+        return syn.render_board(profile, BOARD, R, p, supersample=2, extras=tuple(extras))
+
+    return make
+
+
+def _noisy_frame(read: float, shot: float):
+    def make(profile, R, p, rng):
+        return _noisy(syn.render_board(profile, BOARD, R, p, supersample=2), rng, read, shot, 0.0)
+
+    return make
+
+
+HARD_IMAGES = {
+    "20 spurious blobs": _spurious_frame(20),
+    "read_sigma=25, shot_gain=2": _noisy_frame(25.0, 2.0),
+}
+"""The hard-image cases of issue 12 (the clean case is :func:`_clean_frame`)."""
+
+
+def bench_speed(profile, n_seq: int, seq_len: int, rng, make_frame=_clean_frame) -> dict:
+    """Tracked sequences along random smooth paths; every method on the same frames (drawn by
+    ``make_frame(profile, R, p, rng)``). "this pipeline, per frame" times every frame as it comes
+    (the first of each sequence a cold start, a lost track its re-acquisition): what ``process``
+    sees; "frames with the full set" and "wrong ids" (a reported landmark > 2 px from its true
+    centre) are over every frame."""
     base = _baselines(profile)
-    t_track, t_cold, e_ours = [], [], []
+    t_track, t_cold, t_any, e_ours = [], [], [], []
+    full = wrong = frames = 0
     t_base = {k: [] for k in base}
     e_base = {k: [] for k in base}
     for _ in range(n_seq):
@@ -131,19 +182,25 @@ def bench_speed(profile, n_seq: int, seq_len: int, rng) -> dict:
         for k in range(seq_len):
             R = R0 @ cv2.Rodrigues(np.array([0.01, -0.008, 0.012]) * k)[0]
             p = p0 + np.array([0.02, -0.01, 0.01]) * k
-            img = syn.render_board(profile, BOARD, R, p, supersample=2)
+            img = make_frame(profile, R, p, rng)
             truth = syn.true_centres_px(profile, BOARD, R, p)
             frame = CameraFrame(k / 30, k, img)
             if R_last is None:
+                t_any.append(_time_cold(profile, frame))
                 obs = per.update(frame)
             else:
                 R_rel = R.T @ R_last
                 t_track.append(_time_tracked(per, frame, R_rel))
+                t_any.append(t_track[-1])
                 obs = per.update(frame, per.predict(R_rel))
                 t_cold.append(_time_cold(profile, frame))
             R_last = R
+            frames += 1
+            full += int(obs.full_set)
+            err = np.linalg.norm(obs.uv - truth, axis=1)
+            wrong += int((obs.valid & ~(err <= 2.0)).sum())
             if obs.full_set:
-                e_ours.append(np.linalg.norm(obs.uv - truth, axis=1))
+                e_ours.append(err)
             for name, fn in base.items():
                 t_base[name].append(_best_time(lambda fn=fn, img=img: fn(img)))
                 e_base[name].append(_nearest_err(profile, fn(img), truth))
@@ -151,6 +208,13 @@ def bench_speed(profile, n_seq: int, seq_len: int, rng) -> dict:
     out = {
         "this pipeline, tracked": {"ms_per_frame": 1e3 * float(np.median(t_track)), "rms_err_px": rms(e_ours)},
         "this pipeline, cold start": {"ms_per_frame": 1e3 * float(np.median(t_cold))},
+        "this pipeline, per frame": {
+            "ms_per_frame": 1e3 * float(np.median(t_any)),
+            "mean_ms_per_frame": 1e3 * float(np.mean(t_any)),
+            "max_ms_per_frame": 1e3 * float(np.max(t_any)),
+            "frames_with_full_set": round(full / frames, 4),
+            "wrong_ids": wrong,
+        },
     }
     for name in base:
         out[name] = {
@@ -161,6 +225,14 @@ def bench_speed(profile, n_seq: int, seq_len: int, rng) -> dict:
     ref = out["findContours+moments"]["ms_per_frame"]
     for v in out.values():
         v["x_findContours"] = round(v["ms_per_frame"] / ref, 2)
+    return out
+
+
+def bench_hard_images(profile, n_seq: int, seq_len: int, seed: int) -> dict:
+    """:func:`bench_speed` on the hard images (:data:`HARD_IMAGES`) beside the clean ones, same views."""
+    out = {"clean": bench_speed(profile, n_seq, seq_len, np.random.default_rng(seed))}
+    for name, make in HARD_IMAGES.items():
+        out[name] = bench_speed(profile, n_seq, seq_len, np.random.default_rng(seed), make)
     return out
 
 
@@ -282,13 +354,16 @@ def main() -> None:
     ap.add_argument("--profiles", default="ci,pelican")
     args = ap.parse_args()
     q = args.quick
-    cv2.setNumThreads(1)  # one thread for every method: CPU times comparable
+    cv2.setNumThreads(1)  # one thread for every method: CPU times comparable (also the pipeline's smoothing)
     results = {"cv2": cv2.__version__, "numpy": np.__version__, "cv2_threads": 1, "timer": "process_time"}
     for name in args.profiles.split(","):
         prof = load_profile(name)
         print(f"[{name}] speed ...", flush=True)
         r = {"speed": bench_speed(prof, 2 if q else 6, 6 if q else 15, np.random.default_rng(1))}
         print(json.dumps(r["speed"], indent=1), flush=True)
+        print(f"[{name}] hard images ...", flush=True)
+        r["hard_images"] = bench_hard_images(prof, 2 if q else 6, 6 if q else 15, seed=6)
+        print(json.dumps(r["hard_images"], indent=1), flush=True)
         print(f"[{name}] render modes ...", flush=True)
         r["render_modes"] = bench_render_modes(prof, 3 if q else (10 if name == "pelican" else 30), seed=5)
         print(json.dumps(r["render_modes"], indent=1), flush=True)

@@ -25,7 +25,7 @@ from vision_hover.world.scene import LandmarkBoard
 BOARD = syn.example_board()
 
 
-def _reference_cold_start(idf: Identifier, blobs, max_candidates: int = 10, pre: bool = False):
+def _reference_cold_start(idf: Identifier, blobs, max_candidates: int, pre: bool = False):
     """The cold start as it was in Python (every hypothesis verified one by one); with ``pre``
     the pre-checks of the compiled search are applied too."""
     if len(blobs) < idf.n:
@@ -103,8 +103,8 @@ def profile(request):
 def test_compiled_search_equals_the_python_search(profile):
     idf = Identifier(LandmarkPerception(profile, BOARD).lens, BOARD)
     locked = 0
-    for cands, truth in _hard_frames(profile, seed=11, n=30 if profile.name == "ci" else 12):
-        for m in (4, 10):
+    for cands, truth in _hard_frames(profile, seed=11, n=18 if profile.name == "ci" else 9):
+        for m in (4, 10, 16):
             got_a, got_v = idf.cold_start(cands, m)
             ref_a, ref_v = _reference_cold_start(idf, cands, m, pre=True)
             assert (got_a is None) == (ref_a is None)
@@ -120,11 +120,12 @@ def test_compiled_search_equals_the_python_search(profile):
 
 
 def test_the_pre_checks_never_drop_an_assignment_that_passes(profile):
-    """Without the pre-checks the search finds the same (or no) lock on the same frames."""
+    """Without the pair test and the pre-checks the search finds the same (or no) lock on the same
+    frames (16 candidates: the Python search is slow)."""
     idf = Identifier(LandmarkPerception(profile, BOARD).lens, BOARD)
     for cands, _ in _hard_frames(profile, seed=12, n=15 if profile.name == "ci" else 6):
-        got_a, _ = idf.cold_start(cands)
-        ref_a, _ = _reference_cold_start(idf, cands)
+        got_a, _ = idf.cold_start(cands, 16)
+        ref_a, _ = _reference_cold_start(idf, cands, 16)
         assert (got_a is None) == (ref_a is None)
         if ref_a is not None:
             np.testing.assert_array_equal(got_a, ref_a)
@@ -184,8 +185,8 @@ def _search(idf, raw, meas, area, cov, idx):
     im = idf.imager
     return sk.cold_start_search(
         np.ascontiguousarray(raw), np.ascontiguousarray(meas), np.ascontiguousarray(area),
-        np.ascontiguousarray(cov), np.asarray(idx, dtype=np.int64), idf._cycle, idf._shifts, im._cxy, im._bx, im._by,
-        idf._Kinv, idf.lens.params, idf._tol, im._inscribed,
+        np.ascontiguousarray(cov), np.asarray(idx, dtype=np.int64), idf._cycle, idf._shifts, idf._pairs, im._cxy,
+        im._bx, im._by, idf._Kinv, idf.lens.params, idf._tol, im._inscribed,
     )  # fmt: skip
 
 

@@ -116,6 +116,7 @@ class Identifier:
         self.cycle = board_cycle(self.xy)
         self._cycle = np.ascontiguousarray(self.cycle, dtype=np.int64)
         self._shifts = sk.shift_maps(self.xy, self._cycle)
+        self._pairs = sk.pair_limits(self.xy, self.radii)
         self.tol = tol or IdTolerances()
         self.imager = DiskImager(lens, self.xy, self.radii)
         self._Kinv = np.linalg.inv(lens.profile.K)
@@ -248,7 +249,7 @@ class Identifier:
         return gk.metric_check(np.ascontiguousarray(H, dtype=np.float64), self._Kinv, self._xy)[2]
 
     # -- cold start -----------------------------------------------------------------
-    def cold_start(self, blobs: list[Blob], max_candidates: int = 10) -> tuple[Array | None, Verdict]:
+    def cold_start(self, blobs: list[Blob], max_candidates: int = 24) -> tuple[Array | None, Verdict]:
         """Search every N-subset of (at most ``max_candidates`` largest) blobs and every cyclic
         shift of their hull order; return (assign, verdict) with assign[i] = index of landmark
         i's blob when exactly one assignment passes, else (None, REJECT). One compiled call
@@ -261,8 +262,8 @@ class Identifier:
         raw = self.lens.undistort(meas_all)
         im = self.imager
         count, assign, H, uv, d, score, pending = sk.cold_start_search(
-            raw, meas_all, area_all, cov_all, idx, self._cycle, self._shifts, im._cxy, im._bx, im._by, self._Kinv,
-            self.lens.params, self._tol, im._inscribed,
+            raw, meas_all, area_all, cov_all, idx, self._cycle, self._shifts, self._pairs, im._cxy, im._bx, im._by,
+            self._Kinv, self.lens.params, self._tol, im._inscribed,
         )  # fmt: skip
         if count > 1:
             return None, REJECT

@@ -64,7 +64,8 @@ class PerceptionConfig:
     inside falls back to the whole frame); fast_path: use those windows at all (False: always
     the whole frame); track_without_prediction:
     use the previous frame's pixels when no prediction is given; correct_bias: apply the
-    perspective/lens bias correction; max_candidates: blobs searched at cold start.
+    perspective/lens bias correction; max_candidates: blobs searched at cold start (the largest;
+    24: with 20 lookalike spurious blobs the 10 largest often left a landmark out, 1.3-5 ms a search).
     """
 
     threshold_fraction: float = 0.25
@@ -83,7 +84,7 @@ class PerceptionConfig:
     track_without_prediction: bool = True
     fast_path: bool = True
     correct_bias: bool = True
-    max_candidates: int = 10
+    max_candidates: int = 24
     tolerances: IdTolerances = field(default_factory=IdTolerances)
 
 

@@ -10,7 +10,8 @@ homographies as the tracked path does). In Python each hypothesis cost
 numpy / cv2 verification (~4 ms); with 20 spurious blobs or heavy noise that was 0.5-1.3 s per
 cold start, tried every frame without a lock.
 
-The pre-checks reject a hypothesis before the bias iterations when it is far from passing:
+Subsets with two blobs whose distance does not fit their sizes (:func:`pairs_possible`) are
+skipped. The pre-checks reject a hypothesis before the bias iterations when it is far from passing:
 the metric residual of the raw homography beyond ``PRE_METRIC`` times its limit, or (after the
 first disk images) a shape residual beyond ``PRE_SHAPE`` times its limit. True views stay below
 0.95 and 1.75 of those limits (random views 4-13 m, aliased, anti-aliased, noisy and blurred,
@@ -132,11 +133,51 @@ def _shape_pre_check(H, Kinv, xy, area, cov, bx, by, lp, tol, inscribed):
     return worst <= PRE_SHAPE
 
 
+PAIR_MARGIN = 2.0  # factor on the pair limits of pair_limits
+
+
+def pair_limits(board_xy: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    """(upper, lower) of :func:`pairs_possible`: PAIR_MARGIN * (largest landmark distance / smallest
+    radius) and (smallest distance / largest radius) / PAIR_MARGIN."""
+    xy = np.asarray(board_xy, dtype=float)[:, :2]
+    d = np.linalg.norm(xy[:, None] - xy[None], axis=2)[np.triu_indices(len(xy), 1)]
+    r = np.asarray(radii, dtype=float)
+    return np.array([PAIR_MARGIN * d.max() / r.min(), d.min() / r.max() / PAIR_MARGIN])
+
+
 @_jit
-def cold_start_search(raw, meas, area, cov, idx, cycle, shifts, xy, bx, by, Kinv, lp, tol, inscribed):
+def pairs_possible(raw, cov, idx, limits, blur_px):
+    """(M, M) bool over the candidates idx: whether two blobs can be two landmarks of one view,
+    by scale. A disk of radius r imaged with semi-axes (a, b) (2 sqrt of the covariance's
+    eigenvalues) is seen at a local scale between b / r and a / r [px/m], so two landmarks D m
+    apart lie between about D min(b) / r_max and D max(a) / r_min px apart: true pairs reach 1.07
+    of the upper and 1.3 of the lower bound (random views, aliased, anti-aliased, noisy, blurred;
+    b without blur_px^2); ``limits`` (:func:`pair_limits`) keep a factor PAIR_MARGIN either way.
+    A subset with an impossible pair cannot pass the shape check (its homography would image the
+    disks at another scale than the blobs): it is skipped before its hull and homography."""
+    m = idx.shape[0]
+    a_max, b_min = np.empty(m), np.empty(m)
+    b2 = blur_px * blur_px
+    for q in range(m):
+        c = cov[idx[q]]
+        half, diff = 0.5 * (c[0, 0] + c[1, 1]), math.sqrt(0.25 * (c[0, 0] - c[1, 1]) ** 2 + c[0, 1] * c[0, 1])
+        a_max[q] = 2.0 * math.sqrt(max(half + diff, 0.0))
+        b_min[q] = 2.0 * math.sqrt(max(half - diff - b2, 0.0))
+    ok = np.empty((m, m), np.bool_)
+    for q in range(m):
+        ok[q, q] = False
+        for r in range(q + 1, m):
+            d = math.hypot(raw[idx[q], 0] - raw[idx[r], 0], raw[idx[q], 1] - raw[idx[r], 1])
+            ok[q, r] = ok[r, q] = limits[1] * min(b_min[q], b_min[r]) <= d <= limits[0] * max(a_max[q], a_max[r])
+    return ok
+
+
+@_jit
+def cold_start_search(raw, meas, area, cov, idx, cycle, shifts, pairs, xy, bx, by, Kinv, lp, tol, inscribed):
     """Every hypothesis over the candidates ``idx`` (sorted, int64) of the blobs (raw undistorted
     centroids raw (M, 2), distorted centroids meas (M, 2), area (M,), cov (M, 2, 2)); cycle:
-    the board's counter-clockwise order; shifts: :func:`shift_maps`; the rest as
+    the board's counter-clockwise order; shifts: :func:`shift_maps`; pairs: :func:`pair_limits`
+    (subsets with a pair that fails :func:`pairs_possible` are skipped); the rest as
     :func:`verify_track`. Per subset one closed-form map of the square to its hull; per shift
     the raw homography is that times shifts[s] (27 products instead of an 8 x 8 solve).
 
@@ -164,11 +205,16 @@ def cold_start_search(raw, meas, area, cov, idx, cycle, shifts, xy, bx, by, Kinv
     B, KB, H, M = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
     ms, ar, cv = np.empty((n, 2)), np.empty(n), np.empty((n, 2, 2))
     zero = np.zeros((n, 2))
+    possible = pairs_possible(raw, cov, idx, pairs, tol[6])
     pos = np.arange(n)  # positions in idx of the subset, lexicographic (itertools.combinations)
     while True:
         for q in range(n):
             sub[q] = idx[pos[q]]
-        if hull_ring(raw, sub, ring, ang, order):
+        fits = True
+        for q in range(n):
+            for r in range(q + 1, n):
+                fits = fits and possible[pos[q], pos[r]]
+        if fits and hull_ring(raw, sub, ring, ang, order):
             square_to_quad(raw, ring, B)
             _matmul3(Kinv, B, KB)
             umin, umax, vmin, vmax = raw[sub[0], 0], raw[sub[0], 0], raw[sub[0], 1], raw[sub[0], 1]
