@@ -261,3 +261,26 @@ def test_identifier_needs_four_landmarks():
     lens = LandmarkPerception(load_profile("ci"), BOARD).lens
     with pytest.raises(ValueError, match="exactly four"):
         Identifier(lens, LandmarkBoard(BOARD.points_W[:3], BOARD.radii[:3]))
+
+
+def test_landmark_pairs_are_possible_and_blobs_of_the_wrong_scale_are_not(profile):
+    """Every pair of a true view's blobs passes the scale test (with the margin to spare); two
+    small blobs much farther apart than their size allows, or two big ones too close, do not."""
+    idf = Identifier(LandmarkPerception(profile, BOARD).lens, BOARD)
+    up, lo = idf._pairs
+    assert up == pytest.approx(sk.PAIR_MARGIN * 5.0 / 0.45, rel=0.2) and lo < up
+    for seed in range(10):
+        _, pred = _true_case(profile, seed)
+        raw = idf.lens.undistort(pred.centroid)
+        cov = np.ascontiguousarray(pred.cov)
+        assert sk.pairs_possible(raw, cov, np.arange(4), idf._pairs, 1.0)[np.triu_indices(4, 1)].all()
+        tight = np.array([up / sk.PAIR_MARGIN * 1.1, lo * sk.PAIR_MARGIN / 1.3])  # the bounds without margin
+        assert sk.pairs_possible(raw, cov, np.arange(4), tight, 1.0)[np.triu_indices(4, 1)].all()
+    small = np.tile(np.eye(2) * 0.25, (2, 1, 1))  # semi-axes 1 px
+    far = np.array([[0.0, 0.0], [2.5 * up, 0.0]])
+    assert not sk.pairs_possible(far, small, np.arange(2), idf._pairs, 0.0)[0, 1]
+    big = np.tile(np.eye(2) * 100.0, (2, 1, 1))  # semi-axes 20 px
+    near = np.array([[0.0, 0.0], [0.5 * lo * 20.0, 0.0]])
+    assert not sk.pairs_possible(near, big, np.arange(2), idf._pairs, 0.0)[0, 1]
+    mid = np.array([[0.0, 0.0], [lo * 20.0 * 1.01, 0.0]])
+    assert sk.pairs_possible(mid, big, np.arange(2), idf._pairs, 0.0)[0, 1]
