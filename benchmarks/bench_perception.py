@@ -1,7 +1,8 @@
 """Perception benchmark (issue 3): speed and error beside OpenCV baselines, accuracy over
 random views, error against sensor noise, and the fault matrix.
 
-Run: ``.venv/bin/python benchmarks/bench_perception.py [--quick] [--out runs/bench_perception.json]``
+Run: ``.venv/bin/python benchmarks/bench_perception.py [--quick] [--sections speed,hard_images]
+[--out runs/bench_perception.json]``
 
 Sections (per profile, `ci` and `pelican`):
 - speed: per frame, image in memory, on tracked sequences (each frame predicted from the
@@ -347,39 +348,50 @@ def bench_render_modes(profile, n: int, seed: int) -> dict:
     return out
 
 
+SECTIONS = ("speed", "hard_images", "render_modes", "accuracy", "noise", "faults")
+
+
+def _sections(prof, q: bool) -> dict:
+    """Each section of the benchmark for one profile, as a call (``q``: the quick sizes)."""
+    pel = prof.name == "pelican"
+    n_pb = (5 if q else 100) if pel else (20 if q else 500)
+    n_seq, seq_len = (2, 6) if q else (6, 15)
+
+    def faults() -> dict:
+        fm = run_fault_matrix(prof, BOARD, seed=4, sequences=1 if q else (2 if pel else 5), frames_per_sequence=30)
+        return {k: v.as_dict() for k, v in fm.items()}
+
+    return {
+        "speed": lambda: bench_speed(prof, n_seq, seq_len, np.random.default_rng(1)),
+        "hard_images": lambda: bench_hard_images(prof, n_seq, seq_len, seed=6),
+        "render_modes": lambda: bench_render_modes(prof, 3 if q else (10 if pel else 30), seed=5),
+        "accuracy": lambda: bench_accuracy(prof, 50 if q else 500, n_pb, seed=2),
+        "noise": lambda: bench_noise(prof, 20 if q else 100, seed=3),
+        "faults": faults,
+    }
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="fewer frames (a smoke run)")
     ap.add_argument("--out", default="runs/bench_perception.json")
     ap.add_argument("--profiles", default="ci,pelican")
+    ap.add_argument("--sections", default=",".join(SECTIONS), help="comma-separated subset of: " + ", ".join(SECTIONS))
     args = ap.parse_args()
     q = args.quick
     cv2.setNumThreads(1)  # one thread for every method: CPU times comparable (also the pipeline's smoothing)
     results = {"cv2": cv2.__version__, "numpy": np.__version__, "cv2_threads": 1, "timer": "process_time"}
+    sections = set(args.sections.split(","))
+    unknown = sections - set(SECTIONS)
+    if unknown:
+        ap.error(f"unknown sections {sorted(unknown)}; allowed: {', '.join(SECTIONS)}")
     for name in args.profiles.split(","):
-        prof = load_profile(name)
-        print(f"[{name}] speed ...", flush=True)
-        r = {"speed": bench_speed(prof, 2 if q else 6, 6 if q else 15, np.random.default_rng(1))}
-        print(json.dumps(r["speed"], indent=1), flush=True)
-        print(f"[{name}] hard images ...", flush=True)
-        r["hard_images"] = bench_hard_images(prof, 2 if q else 6, 6 if q else 15, seed=6)
-        print(json.dumps(r["hard_images"], indent=1), flush=True)
-        print(f"[{name}] render modes ...", flush=True)
-        r["render_modes"] = bench_render_modes(prof, 3 if q else (10 if name == "pelican" else 30), seed=5)
-        print(json.dumps(r["render_modes"], indent=1), flush=True)
-        print(f"[{name}] accuracy ...", flush=True)
-        n_pb = (5 if q else 100) if name == "pelican" else (20 if q else 500)
-        r["accuracy"] = bench_accuracy(prof, 50 if q else 500, n_pb, seed=2)
-        print(json.dumps(r["accuracy"], indent=1), flush=True)
-        print(f"[{name}] noise ...", flush=True)
-        r["noise"] = bench_noise(prof, 20 if q else 100, seed=3)
-        print(json.dumps(r["noise"], indent=1), flush=True)
-        print(f"[{name}] fault matrix ...", flush=True)
-        fm = run_fault_matrix(
-            prof, BOARD, seed=4, sequences=1 if q else (5 if name == "ci" else 2), frames_per_sequence=30
-        )
-        r["faults"] = {k: v.as_dict() for k, v in fm.items()}
-        print(json.dumps(r["faults"], indent=1), flush=True)
+        r = {}
+        for key, run in _sections(load_profile(name), q).items():
+            if key in sections:
+                print(f"[{name}] {key} ...", flush=True)
+                r[key] = run()
+                print(json.dumps(r[key], indent=1), flush=True)
         results[name] = r
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
