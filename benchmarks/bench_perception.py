@@ -1,11 +1,13 @@
 """Perception benchmark (issue 3): speed and error beside OpenCV baselines, accuracy over
 random views, error against sensor noise, and the fault matrix.
 
-Run: ``.venv/bin/python benchmarks/bench_perception.py [--quick] [--out runs/bench_perception.json]``
+Run: ``.venv/bin/python benchmarks/bench_perception.py [--quick] [--sections speed,hard_images]
+[--out runs/bench_perception.json]``
 
 Sections (per profile, `ci` and `pelican`):
 - speed: per frame, image in memory, on tracked sequences (each frame predicted from the
-  last by the true rotation) and from cold starts: this pipeline (extraction + undistortion
+  last by the true rotation) and from cold starts, on clean frames and (hard images, issue 12)
+  with 20 lookalike spurious blobs or heavy noise (read sigma 25, shot gain 2): this pipeline (extraction + undistortion
   + identification + bias correction) beside threshold + findContours + moments,
   threshold + connectedComponentsWithStats and cv2.SimpleBlobDetector (bright blobs, one
   threshold), all single-threaded. The baselines give raw blob centres only (no ids, no bias correction): their
@@ -118,10 +120,60 @@ def _time_cold(profile, frame: CameraFrame) -> float:
     return _best_time(run, repeats=3)
 
 
-def bench_speed(profile, n_seq: int, seq_len: int, rng) -> dict:
-    """Tracked sequences along random smooth paths; every method on the same frames."""
+def _clean_frame(profile, R, p, rng):
+    return syn.render_board(profile, BOARD, R, p, supersample=2)
+
+
+def _spurious_frame(n: int):
+    """``n`` bright disks (radius 0.5-2x the smallest landmark's image, grey 180-255, drawn like the
+    fault matrix's spurious kind) anywhere they do not touch a landmark: every landmark stays
+    identifiable, the blobs look like landmarks."""
+
+    def make(profile, R, p, rng):
+        polys = [
+            profile.project(syn.to_camera(syn.circle_points_W(x, r, 32), R, p), distort=True)
+            for x, r in zip(np.asarray(BOARD.points_W, dtype=float), BOARD.radii, strict=True)
+        ]
+        centres = np.array([q.mean(axis=0) for q in polys])
+        radii = np.array([0.5 * np.mean(np.ptp(q, axis=0)) for q in polys])
+        extras = []
+        while len(extras) < n:
+            e = syn.ImageDisk(
+                rng.uniform(0, profile.width),
+                rng.uniform(0, profile.height),
+                radii.min() * rng.uniform(0.5, 2.0),
+                rng.uniform(180, 255),
+            )
+            if np.all(np.hypot(centres[:, 0] - e.u, centres[:, 1] - e.v) - radii - e.radius > 1.0):
+                extras.append(e)
+        return syn.render_board(profile, BOARD, R, p, supersample=2, extras=tuple(extras))
+
+    return make
+
+
+def _noisy_frame(read: float, shot: float):
+    def make(profile, R, p, rng):
+        return _noisy(syn.render_board(profile, BOARD, R, p, supersample=2), rng, read, shot, 0.0)
+
+    return make
+
+
+HARD_IMAGES = {
+    "20 spurious blobs": _spurious_frame(20),
+    "read_sigma=25, shot_gain=2": _noisy_frame(25.0, 2.0),
+}
+"""The hard-image cases of issue 12 (the clean case is :func:`_clean_frame`)."""
+
+
+def bench_speed(profile, n_seq: int, seq_len: int, rng, make_frame=_clean_frame) -> dict:
+    """Tracked sequences along random smooth paths; every method on the same frames (drawn by
+    ``make_frame(profile, R, p, rng)``). "this pipeline, per frame" times every frame as it comes
+    (the first of each sequence a cold start, a lost track its re-acquisition): what ``process``
+    sees; "frames with the full set" and "wrong ids" (a reported landmark > 2 px from its true
+    centre) are over every frame."""
     base = _baselines(profile)
-    t_track, t_cold, e_ours = [], [], []
+    t_track, t_cold, t_any, e_ours = [], [], [], []
+    full = wrong = frames = 0
     t_base = {k: [] for k in base}
     e_base = {k: [] for k in base}
     for _ in range(n_seq):
@@ -131,19 +183,25 @@ def bench_speed(profile, n_seq: int, seq_len: int, rng) -> dict:
         for k in range(seq_len):
             R = R0 @ cv2.Rodrigues(np.array([0.01, -0.008, 0.012]) * k)[0]
             p = p0 + np.array([0.02, -0.01, 0.01]) * k
-            img = syn.render_board(profile, BOARD, R, p, supersample=2)
+            img = make_frame(profile, R, p, rng)
             truth = syn.true_centres_px(profile, BOARD, R, p)
             frame = CameraFrame(k / 30, k, img)
             if R_last is None:
+                t_any.append(_time_cold(profile, frame))
                 obs = per.update(frame)
             else:
                 R_rel = R.T @ R_last
                 t_track.append(_time_tracked(per, frame, R_rel))
+                t_any.append(t_track[-1])
                 obs = per.update(frame, per.predict(R_rel))
                 t_cold.append(_time_cold(profile, frame))
             R_last = R
+            frames += 1
+            full += int(obs.full_set)
+            err = np.linalg.norm(obs.uv - truth, axis=1)
+            wrong += int((obs.valid & ~(err <= 2.0)).sum())
             if obs.full_set:
-                e_ours.append(np.linalg.norm(obs.uv - truth, axis=1))
+                e_ours.append(err)
             for name, fn in base.items():
                 t_base[name].append(_best_time(lambda fn=fn, img=img: fn(img)))
                 e_base[name].append(_nearest_err(profile, fn(img), truth))
@@ -151,6 +209,13 @@ def bench_speed(profile, n_seq: int, seq_len: int, rng) -> dict:
     out = {
         "this pipeline, tracked": {"ms_per_frame": 1e3 * float(np.median(t_track)), "rms_err_px": rms(e_ours)},
         "this pipeline, cold start": {"ms_per_frame": 1e3 * float(np.median(t_cold))},
+        "this pipeline, per frame": {
+            "ms_per_frame": 1e3 * float(np.median(t_any)),
+            "mean_ms_per_frame": 1e3 * float(np.mean(t_any)),
+            "max_ms_per_frame": 1e3 * float(np.max(t_any)),
+            "frames_with_full_set": round(full / frames, 4),
+            "wrong_ids": wrong,
+        },
     }
     for name in base:
         out[name] = {
@@ -161,6 +226,14 @@ def bench_speed(profile, n_seq: int, seq_len: int, rng) -> dict:
     ref = out["findContours+moments"]["ms_per_frame"]
     for v in out.values():
         v["x_findContours"] = round(v["ms_per_frame"] / ref, 2)
+    return out
+
+
+def bench_hard_images(profile, n_seq: int, seq_len: int, seed: int) -> dict:
+    """:func:`bench_speed` on the hard images (:data:`HARD_IMAGES`) beside the clean ones, same views."""
+    out = {"clean": bench_speed(profile, n_seq, seq_len, np.random.default_rng(seed))}
+    for name, make in HARD_IMAGES.items():
+        out[name] = bench_speed(profile, n_seq, seq_len, np.random.default_rng(seed), make)
     return out
 
 
@@ -275,36 +348,50 @@ def bench_render_modes(profile, n: int, seed: int) -> dict:
     return out
 
 
+SECTIONS = ("speed", "hard_images", "render_modes", "accuracy", "noise", "faults")
+
+
+def _sections(prof, q: bool) -> dict:
+    """Each section of the benchmark for one profile, as a call (``q``: the quick sizes)."""
+    pel = prof.name == "pelican"
+    n_pb = (5 if q else 100) if pel else (20 if q else 500)
+    n_seq, seq_len = (2, 6) if q else (6, 15)
+
+    def faults() -> dict:
+        fm = run_fault_matrix(prof, BOARD, seed=4, sequences=1 if q else (2 if pel else 5), frames_per_sequence=30)
+        return {k: v.as_dict() for k, v in fm.items()}
+
+    return {
+        "speed": lambda: bench_speed(prof, n_seq, seq_len, np.random.default_rng(1)),
+        "hard_images": lambda: bench_hard_images(prof, n_seq, seq_len, seed=6),
+        "render_modes": lambda: bench_render_modes(prof, 3 if q else (10 if pel else 30), seed=5),
+        "accuracy": lambda: bench_accuracy(prof, 50 if q else 500, n_pb, seed=2),
+        "noise": lambda: bench_noise(prof, 20 if q else 100, seed=3),
+        "faults": faults,
+    }
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="fewer frames (a smoke run)")
     ap.add_argument("--out", default="runs/bench_perception.json")
     ap.add_argument("--profiles", default="ci,pelican")
+    ap.add_argument("--sections", default=",".join(SECTIONS), help="comma-separated subset of: " + ", ".join(SECTIONS))
     args = ap.parse_args()
     q = args.quick
-    cv2.setNumThreads(1)  # one thread for every method: CPU times comparable
+    cv2.setNumThreads(1)  # one thread for every method: CPU times comparable (also the pipeline's smoothing)
     results = {"cv2": cv2.__version__, "numpy": np.__version__, "cv2_threads": 1, "timer": "process_time"}
+    sections = set(args.sections.split(","))
+    unknown = sections - set(SECTIONS)
+    if unknown:
+        ap.error(f"unknown sections {sorted(unknown)}; allowed: {', '.join(SECTIONS)}")
     for name in args.profiles.split(","):
-        prof = load_profile(name)
-        print(f"[{name}] speed ...", flush=True)
-        r = {"speed": bench_speed(prof, 2 if q else 6, 6 if q else 15, np.random.default_rng(1))}
-        print(json.dumps(r["speed"], indent=1), flush=True)
-        print(f"[{name}] render modes ...", flush=True)
-        r["render_modes"] = bench_render_modes(prof, 3 if q else (10 if name == "pelican" else 30), seed=5)
-        print(json.dumps(r["render_modes"], indent=1), flush=True)
-        print(f"[{name}] accuracy ...", flush=True)
-        n_pb = (5 if q else 100) if name == "pelican" else (20 if q else 500)
-        r["accuracy"] = bench_accuracy(prof, 50 if q else 500, n_pb, seed=2)
-        print(json.dumps(r["accuracy"], indent=1), flush=True)
-        print(f"[{name}] noise ...", flush=True)
-        r["noise"] = bench_noise(prof, 20 if q else 100, seed=3)
-        print(json.dumps(r["noise"], indent=1), flush=True)
-        print(f"[{name}] fault matrix ...", flush=True)
-        fm = run_fault_matrix(
-            prof, BOARD, seed=4, sequences=1 if q else (5 if name == "ci" else 2), frames_per_sequence=30
-        )
-        r["faults"] = {k: v.as_dict() for k, v in fm.items()}
-        print(json.dumps(r["faults"], indent=1), flush=True)
+        r = {}
+        for key, run in _sections(load_profile(name), q).items():
+            if key in sections:
+                print(f"[{name}] {key} ...", flush=True)
+                r[key] = run()
+                print(json.dumps(r[key], indent=1), flush=True)
         results[name] = r
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
