@@ -110,3 +110,42 @@ def test_video_option_writes_the_camera_view(tmp_path):
     reader = imageio.get_reader(str(out / "camera.mp4"))
     frames = sum(1 for _ in reader)
     assert frames == 31  # 30 Hz over [0, 1] s, both ends
+
+
+_COMPILE_PROBE = """
+import sys, numba
+from vision_hover.camera.profile import load_profile
+from vision_hover.episode import vision
+from vision_hover.runner import prepare_scenario
+
+def compiled():
+    return {f"{name}.{attr}": len(obj.signatures) for name, mod in list(sys.modules.items())
+            if name.startswith("vision_hover") for attr, obj in vars(mod).items()
+            if isinstance(obj, numba.core.registry.CPUDispatcher)}
+
+cfg = prepare_scenario("hover", ["camera.profile=ci", "duration=1.0"]).config
+print("warm-up s", vision.warm_up_once(cfg, load_profile("ci"), vision.landmark_board(cfg)))
+before = compiled()
+vision.run_vision_episode(cfg, progress=False)
+after = compiled()
+print("kernels", len(after), "signatures", sum(after.values()))
+print("new", {k: (before.get(k, 0), n) for k, n in after.items() if before.get(k, 0) != n})
+vision._warm = False  # as in a fresh process: the episode warms up by itself, before its timed loop
+print("episode-warm-up-s", vision.run_vision_episode(cfg, progress=False)[1]["warm_up_s"])
+"""
+
+
+def test_no_kernel_is_compiled_inside_the_timed_loop():
+    """Numba compiles (or loads from its cache) each kernel signature on its first call: the
+    episode's warm-up must have made every call the loop makes, so that no compilation is ever
+    counted as per-frame perception time or real-time factor (issue 12, section 7). Run in a
+    fresh process, where nothing else has loaded a kernel yet."""
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-c", _COMPILE_PROBE], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    lines = dict(line.split(" ", 1) for line in proc.stdout.splitlines() if " " in line)
+    assert int(lines["kernels"].split()[0]) >= 10  # the probe sees the compiled kernels
+    assert lines["new"] == "{}", lines["new"]
+    assert float(lines["episode-warm-up-s"]) > 0

@@ -50,19 +50,27 @@ def _synthetic(n: int = 401, dt: float = 0.01) -> tuple[EvaluationInput, np.ndar
 def test_metrics_against_analytic_errors():
     ev, theta_deg = _synthetic()
     m, _ = evaluation_metrics(ev, threshold_deg=1.0)
-    assert m["attitude_error_rms_deg"] == pytest.approx(np.sqrt(np.mean(theta_deg**2)), rel=1e-9)
-    assert m["attitude_error_max_deg"] == pytest.approx(10.0, rel=1e-9)
-    assert m["attitude_error_median_deg"] == pytest.approx(np.median(theta_deg), rel=1e-9)
+    assert m["attitude_error_rms_deg_whole_run"] == pytest.approx(np.sqrt(np.mean(theta_deg**2)), rel=1e-9)
+    assert m["attitude_error_max_deg_whole_run"] == pytest.approx(10.0, rel=1e-9)
+    assert m["attitude_error_median_deg_whole_run"] == pytest.approx(np.median(theta_deg), rel=1e-9)
+    # attitude_error_*_deg: the second half of the span (t >= 2 s), as in a run's metrics.json
+    late = theta_deg[ev.t >= 2.0]
+    assert m["samples_second_half"] == len(late) == 201
+    assert m["attitude_error_rms_deg"] == pytest.approx(np.sqrt(np.mean(late**2)), rel=1e-9)
+    assert m["attitude_error_max_deg"] == pytest.approx(10.0 * np.exp(-4.0), rel=1e-9)
     # theta < 1 deg from t = 0.5 ln 10 = 1.1513 s on: the first sample after it
     assert m["convergence_time_s"] == pytest.approx(np.ceil(0.5 * np.log(10.0) / 0.01) * 0.01, abs=1e-12)
     after = theta_deg[ev.t >= m["convergence_time_s"]]
-    assert m["attitude_error"]["after_convergence"]["rms_deg"] == pytest.approx(np.sqrt(np.mean(after**2)))
+    assert m["attitude_error_after_convergence"]["rms_deg"] == pytest.approx(np.sqrt(np.mean(after**2)))
     assert m["bias_error_final_rad_s"] == pytest.approx(0.05 * np.exp(-4.0), rel=1e-9)
     # gyro-only from R_est(0): the initial 10 deg plus the bias integrated, |b| t
     gyro = m["baselines"]["gyro_only"]
     drift = 10.0 + np.rad2deg(0.05 * ev.t)
-    assert gyro["max_deg"] == pytest.approx(drift[-1], rel=1e-6)
-    assert gyro["rms_deg"] == pytest.approx(np.sqrt(np.mean(drift**2)), rel=1e-6)
+    assert gyro["attitude_error_max_deg_whole_run"] == pytest.approx(drift[-1], rel=1e-6)
+    assert gyro["attitude_error_rms_deg_whole_run"] == pytest.approx(np.sqrt(np.mean(drift**2)), rel=1e-6)
+    assert gyro["attitude_error_rms_deg"] == pytest.approx(np.sqrt(np.mean(drift[ev.t >= 2.0] ** 2)), rel=1e-6)
+    # no frames at all: the PnP baseline has no figure, said as n/a (None), never 0
+    assert m["baselines"]["pnp"]["attitude_error_rms_deg"] is None and m["frames_without_full_set"] == 0
 
 
 def test_convergence_time_never_and_immediately():
@@ -102,27 +110,35 @@ def sample_processed(tmp_path_factory) -> Path:
 def test_process_writes_metrics_plots_and_report(sample_processed):
     out = sample_processed
     m = json.loads((out / "metrics.json").read_text())
-    for key in ("attitude_error_rms_deg", "attitude_error_max_deg", "convergence_time_s", "bias_error_final_rad_s"):
+    for key in ("attitude_error_rms_deg", "attitude_error_max_deg", "attitude_error_rms_deg_whole_run",
+                "convergence_time_s", "bias_error_final_rad_s"):
         assert isinstance(m[key], float), key
     for name in ("pnp", "gyro_only"):
         b = m["baselines"][name]
-        assert {"rms_deg", "median_deg", "max_deg"} <= set(b) and "rms_deg" in b["after_convergence"]
+        assert {"attitude_error_rms_deg", "attitude_error_median_deg", "attitude_error_max_deg",
+                "attitude_error_rms_deg_whole_run"} <= set(b) and "rms_deg" in b["attitude_error_after_convergence"]
     # the sample starts with a (4, -3, 6) deg observer error that the observer removes
-    assert m["attitude_error_max_deg"] > 7.0 and m["attitude_error"]["after_convergence"]["rms_deg"] < 1.0
-    assert m["baselines"]["gyro_only"]["after_convergence"]["rms_deg"] > m["attitude_error"]["after_convergence"][
-        "rms_deg"]
+    assert m["attitude_error_max_deg_whole_run"] > 7.0 and m["attitude_error_after_convergence"]["rms_deg"] < 1.0
+    assert m["attitude_error_max_deg"] < m["attitude_error_max_deg_whole_run"]
+    assert (m["baselines"]["gyro_only"]["attitude_error_after_convergence"]["rms_deg"]
+            > m["attitude_error_after_convergence"]["rms_deg"])
     # independent recomputation from the files: estimates.csv against the ground-truth CSV
     est = read_estimates(out)
     gt = np.loadtxt(SAMPLE / layout.TRUTH_CSV, delimiter=",", comments="#")
     assert np.array_equal(gt[:, 0].astype(np.int64), est.ns)
     R_true = Rotation.from_quat(gt[:, [5, 6, 7, 4]]).as_matrix()  # EuRoC w first -> scipy w last
     err = np.rad2deg(angle_between(est.R_WB, R_true))
-    assert m["attitude_error_rms_deg"] == pytest.approx(np.sqrt(np.mean(err**2)), abs=1e-6)
+    assert m["attitude_error_rms_deg_whole_run"] == pytest.approx(np.sqrt(np.mean(err**2)), abs=1e-6)
+    late = est.t >= est.t[0] + (est.t[-1] - est.t[0]) / 2
+    assert m["attitude_error_rms_deg"] == pytest.approx(np.sqrt(np.mean(err[late] ** 2)), abs=1e-6)
     report = (out / "report.md").read_text()
     for fig in ("attitude_error.png", "attitude_axes.png", "gyro_bias.png"):
         assert f"]({fig})" in report and (out / fig).stat().st_size > 10_000
     info = json.loads((out / "process.json").read_text())
     assert info["scored"] and info["frames"] == 91 and info["skipped"] == []
+    # frames without the full set, counted independently from frames.csv, in process.json and metrics.json
+    missing = int((~est.valid.all(axis=1)).sum())
+    assert info["frames_without_full_set"] == m["frames_without_full_set"] == missing
 
 
 def test_evaluate_a_run_folder(tmp_path, capsys):
@@ -134,10 +150,16 @@ def test_evaluate_a_run_folder(tmp_path, capsys):
     with np.load(run / "log.npz") as log:
         err = np.rad2deg(angle_between(log["est.R_WB"].reshape(-1, 3, 3),
                                        log["truth.R_WB"].reshape(-1, 3, 3)))
-    assert m["attitude_error_rms_deg"] == pytest.approx(np.sqrt(np.mean(err**2)), abs=1e-6)
-    assert m["attitude_error_max_deg"] == pytest.approx(err.max(), abs=1e-6)
+    assert m["attitude_error_rms_deg_whole_run"] == pytest.approx(np.sqrt(np.mean(err**2)), abs=1e-6)
+    assert m["attitude_error_max_deg_whole_run"] == pytest.approx(err.max(), abs=1e-6)
     assert m["baselines"]["pnp"]["frames_used"] == 46
-    assert "outputs:" in capsys.readouterr().out
+    # one name, one meaning: the run's metrics.json and evaluate agree on every shared key
+    run_m = json.loads((run / "metrics.json").read_text())
+    for key in ("attitude_error_rms_deg", "attitude_error_max_deg", "attitude_error_median_deg",
+                "attitude_error_rms_deg_whole_run", "attitude_error_max_deg_whole_run", "attitude_error_final_deg"):
+        assert m[key] == pytest.approx(run_m[key], abs=1e-6), key
+    assert m["frames"] == run_m["frames"] and m["frames_without_full_set"] == run_m["frames_without_full_set"]
+    assert "frames without the full landmark set" in capsys.readouterr().out
     assert main(["evaluate", str(run)]) == 2  # refuses to overwrite its earlier evaluation
 
 

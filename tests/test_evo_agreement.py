@@ -53,7 +53,7 @@ def processed(tmp_path_factory) -> Path:
 
 
 def test_evo_ape_equals_our_observer_rms(processed, tmp_path):
-    ours = json.loads((processed / "metrics.json").read_text())["attitude_error_rms_deg"]
+    ours = json.loads((processed / "metrics.json").read_text())["attitude_error_rms_deg_whole_run"]
     evo = _evo_rmse(processed / "tum" / "groundtruth.tum", processed / "tum" / "estimates.tum", tmp_path)
     assert ours > 0.1  # a real error to agree on
     assert abs(evo - ours) < 1e-6

@@ -43,6 +43,7 @@ def process_dataset(dataset_dir: Path, out_dir: Path, skip_bad: bool = False, pr
         "camera_mount": "fixed at T_BS (no gimbal0)" if dataset.fixed_camera else "pan-tilt (gimbal0 angles)",
         "estimator_settings": "scenario.yaml" if dataset.scenario is not None else "defaults (no scenario.yaml)",
         "frames": s.frames,
+        "frames_without_full_set": s.frames_without_full_set,
         "gyro_samples": s.gyro_samples,
         "altimeter_samples": s.altimeter_samples,
         "wall_s": s.wall_s,
@@ -52,7 +53,8 @@ def process_dataset(dataset_dir: Path, out_dir: Path, skip_bad: bool = False, pr
         "notes": list(issues.notes),
         "scored": dataset.truth is not None and len(dataset.truth) > 0,
     }
-    lines = [f"processed {s.frames} frames, {s.gyro_samples} gyro samples in {s.wall_s:.2f} s "
+    lines = [f"processed {s.frames} frames ({s.frames_without_full_set} without the full landmark set), "
+             f"{s.gyro_samples} gyro samples in {s.wall_s:.2f} s "
              f"({summary['frames_per_s'] or 0:.0f} frames/s, after {s.setup_s:.2f} s of set-up); "
              f"camera {summary['camera_mount']}"]
     lines += [f"skipped: {m}" for m in issues.skipped]

@@ -24,17 +24,20 @@ import numpy as np
 from tqdm import tqdm
 
 from vision_hover.camera.gimbal import R_BC
-from vision_hover.camera.profile import CameraProfile
 from vision_hover.datasets.decode import make_decoder
 from vision_hover.datasets.estimates import EstimatesWriter
 from vision_hover.datasets.reader import Dataset
-from vision_hover.episode.vision import build_onboard_pipeline, initial_observer_attitude
+from vision_hover.episode.vision import (  # noqa: F401  (warm_up: the name tests and benchmarks use)
+    build_onboard_pipeline,
+    initial_observer_attitude,
+    warm_up,
+    warm_up_once,
+)
 from vision_hover.episode.vision_config import VisionScenario
 from vision_hover.errors import DataError, ScenarioError
 from vision_hover.estimation.attitude_observer import AttitudeEstimate
-from vision_hover.estimation.onboard_pipeline import EVENT_ORDER, FrameOutput
+from vision_hover.estimation.onboard_pipeline import EVENT_ORDER
 from vision_hover.perception.types import CameraFrame
-from vision_hover.world.scene import LandmarkBoard
 from vision_hover.world.sensors import AltimeterSample, EncoderSample, GyroSample
 
 Array = np.ndarray
@@ -42,15 +45,17 @@ Array = np.ndarray
 
 @dataclass(frozen=True)
 class ReplaySummary:
-    """Counts of processed events, the wall time of the replay [s] (decoder start-up, every
-    event, the estimates written and closed) and of its set-up before that [s] (the pipeline
-    built, its compiled kernels loaded: :func:`warm_up`)."""
+    """Counts of processed events and of processed frames without the full landmark set, the
+    wall time of the replay [s] (decoder start-up, every event, the estimates written and closed)
+    and of its set-up before that [s] (the pipeline built, its compiled kernels loaded once per
+    process: :func:`~vision_hover.episode.vision.warm_up_once`)."""
 
     frames: int
     gyro_samples: int
     altimeter_samples: int
     wall_s: float
     setup_s: float
+    frames_without_full_set: int = 0
 
 
 def estimator_settings(dataset: Dataset) -> VisionScenario:
@@ -91,31 +96,6 @@ class _Angles:
         return (float(np.interp(ns, self._ns, self._v[:, 0])), float(np.interp(ns, self._ns, self._v[:, 1])))
 
 
-def warm_up(config: VisionScenario, profile: CameraProfile, board: LandmarkBoard) -> list[FrameOutput]:
-    """Load the pipeline's compiled kernels (numba's on-disk cache: about 0.2 s in a fresh
-    process, on the first frame otherwise) by running a throwaway pipeline over synthetic frames
-    of the board seen from above, so that the replay's wall time is the steady state. Returns
-    the throwaway pipeline's frame outputs (a full landmark set in each, tracked after the first)."""
-    from vision_hover.world.analytic_camera import render_board
-
-    pipeline = build_onboard_pipeline(config, profile, board)
-    X = np.abs(board.points_W)
-    height = 1.5 * max(X[:, 0].max() * profile.fx / profile.cx, X[:, 1].max() * profile.fy / profile.cy)
-    image = render_board(profile, board, R_BC(0.0, 0.0), np.array([0.0, 0.0, height]), supersample=2)
-    outputs = []
-    for k in range(3):  # a cold start, then tracked frames
-        t = 0.01 * k
-        encoders = EncoderSample(t, 0.0, 0.0)
-        pipeline.on_altimeter(AltimeterSample(t, height))
-        pipeline.on_gyro(GyroSample(t, np.zeros(3)), encoders)
-        outputs.append(pipeline.on_frame(CameraFrame(t, k, image), encoders))
-    return outputs
-
-
-_warm = False
-"""Whether :func:`warm_up` has run in this process."""
-
-
 def _events(dataset: Dataset) -> list[tuple[int, int, int]]:
     """(ns, order, index) of every event, sorted by time then :data:`EVENT_ORDER`."""
     alt, frame, gyro = (EVENT_ORDER.index(k) for k in ("altimeter", "frame", "gyro"))
@@ -146,10 +126,7 @@ def replay(dataset: Dataset, out_dir: Path, progress: bool = True, parallel: boo
                                       R0 if R_BBp is None else R0 @ R_BBp)
     angles = _Angles(dataset)
     profile = dataset.camera.profile
-    global _warm
-    if not _warm:  # the kernels are compiled per argument type: once per process is enough
-        warm_up(config, profile, dataset.board)
-        _warm = True
+    warm_up_once(config, profile, dataset.board)
     wall0 = time.perf_counter()  # from the decoders' start-up to the last row written
     decoder = make_decoder(dataset.frames, (profile.height, profile.width), parallel)
     writer = EstimatesWriter(out_dir, flush=False)
@@ -157,6 +134,7 @@ def replay(dataset: Dataset, out_dir: Path, progress: bool = True, parallel: boo
     gyro_values = dataset.imu.values
     alt_values = dataset.altimeter.values if dataset.altimeter is not None else None
     counts = [0, 0, 0]
+    without_full_set = 0
     bar = tqdm(total=len(dataset.frames), unit="frame", desc="process", disable=not progress)
     try:
         for ns, order, i in _events(dataset):
@@ -169,6 +147,7 @@ def replay(dataset: Dataset, out_dir: Path, progress: bool = True, parallel: boo
                     continue
                 a, b = angles.at(ns)
                 out = pipeline.on_frame(CameraFrame(t, i, image), EncoderSample(t, a, b))
+                without_full_set += not out.observation.full_set
                 R_meas = out.result.R_meas_WB
                 if R_BBp is not None and R_meas is not None:
                     R_meas = R_meas @ R_BBp.T
@@ -189,4 +168,4 @@ def replay(dataset: Dataset, out_dir: Path, progress: bool = True, parallel: boo
         writer.close()
     wall = time.perf_counter() - wall0
     alt, frame, gyro = (counts[EVENT_ORDER.index(k)] for k in ("altimeter", "frame", "gyro"))
-    return ReplaySummary(frame, gyro, alt, wall, wall0 - setup0)
+    return ReplaySummary(frame, gyro, alt, wall, wall0 - setup0, without_full_set)

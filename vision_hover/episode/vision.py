@@ -105,6 +105,60 @@ def build_onboard_pipeline(
     return OnboardPipeline(LandmarkPerception(profile, board), estimator)
 
 
+def build_controller(config: VisionScenario, profile: CameraProfile) -> VisionController:
+    """The Chapter 6 controllers, (6.14), (6.21), (6.27), (6.31), with the scenario's gains."""
+    c, k = config, config.control
+    return VisionController(
+        profile.K, c.vehicle.mass, c.vehicle.gravity,
+        VerticalGains(k.k1, k.k2, c.hover.height),
+        NestedSaturationGains(k.lambda1, k.lambda2, k.K1, k.K2), k.K_P, k.K_D, k.k_c,
+    )
+
+
+def warm_up(config: VisionScenario, profile: CameraProfile, board: LandmarkBoard) -> list[FrameOutput]:
+    """Load the pipeline's compiled kernels (numba: compiled on the first call after installing,
+    seconds; loaded from the on-disk cache in about 0.2 s after that) by running a throwaway
+    pipeline over synthetic frames of the board seen from above, so that no timed figure (an
+    episode's per-frame perception time and real-time factor, a replay's wall time) counts
+    compilation; the controller is run once on the result (it has compiled kernels too).
+    Returns the throwaway pipeline's frame outputs (a full landmark set in each, tracked after
+    the first)."""
+    from vision_hover.camera.gimbal import R_BC
+    from vision_hover.world.analytic_camera import render_board
+
+    pipeline = build_onboard_pipeline(config, profile, board)
+    X = np.abs(board.points_W)
+    height = 1.5 * max(X[:, 0].max() * profile.fx / profile.cx, X[:, 1].max() * profile.fy / profile.cy)
+    image = render_board(profile, board, R_BC(0.0, 0.0), np.array([0.0, 0.0, height]), supersample=2)
+    outputs = []
+    for k in range(3):  # a cold start, then tracked frames
+        t = 0.01 * k
+        encoders = EncoderSample(t, 0.0, 0.0)
+        pipeline.on_altimeter(AltimeterSample(t, height))
+        pipeline.on_gyro(GyroSample(t, np.zeros(3)), encoders)
+        outputs.append(pipeline.on_frame(CameraFrame(t, k, image), encoders))
+    attitude = pipeline.on_gyro(GyroSample(0.03, np.zeros(3)), EncoderSample(0.03, 0.0, 0.0))
+    height_estimate = pipeline.on_altimeter(AltimeterSample(0.03, height))
+    build_controller(config, profile).update(attitude, pipeline.estimator.image, height_estimate, (0.0, 0.0))
+    return outputs
+
+
+_warm = False
+"""Whether :func:`warm_up_once` has run in this process."""
+
+
+def warm_up_once(config: VisionScenario, profile: CameraProfile, board: LandmarkBoard) -> float:
+    """:func:`warm_up`, the first time in this process only (the kernels are compiled per argument
+    type, not per profile or board); returns the seconds it took (0 when already warm)."""
+    global _warm
+    if _warm:
+        return 0.0
+    t0 = time.perf_counter()
+    warm_up(config, profile, board)
+    _warm = True
+    return time.perf_counter() - t0
+
+
 def make_renderer(kind: str, client: int, profile: CameraProfile, board: LandmarkBoard) -> Any:
     """The image source of ``camera.renderer`` (anything with ``render(p_WC, R_WC) -> image``)."""
     if kind == "opencv":
@@ -151,12 +205,7 @@ class _System:
         self.altimeter = Altimeter(c.sensors.altimeter.noise_sigma, rng_for(seed, "altimeter"))
         self.encoders = GimbalEncoders(c.gimbal.encoder_resolution)
         self.onboard = build_onboard_pipeline(c, self.profile, self.board, initial_observer_attitude(c))
-        k = c.control
-        self.controller = VisionController(
-            self.profile.K, c.vehicle.mass, c.vehicle.gravity,
-            VerticalGains(k.k1, k.k2, c.hover.height),
-            NestedSaturationGains(k.lambda1, k.lambda2, k.K1, k.K2), k.K_P, k.K_D, k.k_c,
-        )
+        self.controller = build_controller(c, self.profile)
         self.camera_rate = c.camera.rate_hz or self.profile.rate_hz
 
     def true_landmark_pixels(self) -> Array:
@@ -188,6 +237,8 @@ def run_vision_episode(
 ) -> tuple[SignalLog, dict]:
     """Run the closed loop; returns the signal log and timing figures. ``sinks`` (optional,
     see :class:`EpisodeSink`) receive every sensor event (datasets, video)."""
+    # compiled kernels loaded before anything is timed: compilation is never per-frame cost
+    warm_up_s = warm_up_once(config, load_profile(config.camera.profile), landmark_board(config))
     sys_ = _System(config)
     sinks = sinks or []
     c, log, plant = config, SignalLog(), sys_.plant
@@ -282,6 +333,7 @@ def run_vision_episode(
         "perception_ms_per_frame": 1e3 * perception_s / max(n_frames, 1),
         "render_share_of_wall": render_s / wall,
         "frames": n_frames,
+        "warm_up_s": warm_up_s,
     }
     return log, timing
 

@@ -53,25 +53,32 @@ def landmark_id_metrics(log: SignalLog, swap_px: float = 3.0) -> dict[str, Any]:
     }
 
 
-def _error_stats(t: Array, err_deg: Array) -> dict[str, Any]:
-    """RMS / median / max of an attitude error over the whole run and its second half."""
-    if len(err_deg) == 0:
-        return {"frames": 0}
-    half = t >= t[-1] / 2
-    return {
-        "frames": len(err_deg),
-        "attitude_error_rms_deg": float(np.sqrt(np.mean(err_deg[half] ** 2))),
-        "attitude_error_median_deg": float(np.median(err_deg[half])),
-        "attitude_error_max_deg": float(err_deg[half].max()),
-        "attitude_error_rms_deg_whole_run": float(np.sqrt(np.mean(err_deg**2))),
-    }
+def second_half_start(t: Array) -> float:
+    """The start of the second half of the span of sample times ``t`` [s]."""
+    return float(t[0] + (t[-1] - t[0]) / 2)
 
 
-def image_baselines(log: SignalLog, config: VisionScenario) -> dict[str, Any]:
-    """What the image alone says, frame by frame, against truth at the frame times (second half,
-    like ``attitude_error_rms_deg``): per-frame PnP (IPPE, the ambiguity resolved by the previous
-    frame's solution) and the unfiltered Lemma 24 attitude R_m. The gap to the observer is what
-    fusing the gyros buys."""
+def attitude_error_summary(t: Array, err_deg: Array, t_half: float) -> dict[str, Any]:
+    """One vocabulary for every attitude error series (a run, ``evaluate``, the baselines):
+    ``attitude_error_{rms,median,max}_deg`` over the second half, t >= ``t_half`` (the steady
+    state; None when no sample lies there), ``attitude_error_{rms,median,max}_deg_whole_run``
+    over every sample (None when there is none), and the sample counts."""
+    t, err_deg = np.asarray(t, dtype=float), np.asarray(err_deg, dtype=float)
+    out: dict[str, Any] = {"samples": len(err_deg), "samples_second_half": int(np.sum(t >= t_half))}
+    for suffix, e in (("", err_deg[t >= t_half]), ("_whole_run", err_deg)):
+        empty = len(e) == 0
+        out[f"attitude_error_rms_deg{suffix}"] = None if empty else float(np.sqrt(np.mean(e**2)))
+        out[f"attitude_error_median_deg{suffix}"] = None if empty else float(np.median(e))
+        out[f"attitude_error_max_deg{suffix}"] = None if empty else float(e.max())
+    return out
+
+
+def image_baselines(log: SignalLog, config: VisionScenario, t_half: float) -> dict[str, Any]:
+    """What the image alone says, frame by frame, against truth at the frame times: per-frame PnP
+    (IPPE, the ambiguity resolved by the previous frame's solution) and the unfiltered Lemma 24
+    attitude R_m, summarised like the observer (:func:`attitude_error_summary`) with the
+    episode's own second half (from ``t_half``): without a full-set frame there, n/a. The gap to
+    the observer is what fusing the gyros buys."""
     from vision_hover.camera.gimbal import R_BC
     from vision_hover.camera.profile import load_profile
     from vision_hover.episode.vision import landmark_board
@@ -91,14 +98,14 @@ def image_baselines(log: SignalLog, config: VisionScenario) -> dict[str, Any]:
         prior = R_WC
         times.append(t[k])
         errs.append(np.rad2deg(angle_between(R_WC @ R_BC(*enc[k]).T, R_true[k])))
-    out = {"pnp": _error_stats(np.asarray(times), np.asarray(errs))}
+    out = {"pnp": attitude_error_summary(np.asarray(times), np.asarray(errs), t_half)}
     if "meas.R_WB_image" in log:
         from vision_hover.geometry.rotations import project_to_so3
 
         ti, R_img = log.get("meas.R_WB_image")
         idx = np.searchsorted(t, ti)
         R_img = np.array([project_to_so3(R.reshape(3, 3)) for R in R_img])
-        out["image_only"] = _error_stats(ti, np.rad2deg(angle_between(R_img, R_true[idx])))
+        out["image_only"] = attitude_error_summary(ti, np.rad2deg(angle_between(R_img, R_true[idx])), t_half)
     return out
 
 
@@ -110,7 +117,7 @@ def vision_metrics(log: SignalLog, config: VisionScenario, timing: dict[str, Any
     _, R_est = log.get("est.R_WB")
     _, R_true = log.get("truth.R_WB")
     att_err = attitude_errors_deg(R_est, R_true)
-    second_half = t >= t[-1] / 2
+    t_half = second_half_start(t)
     _, b_est = log.get("est.bias_B")
     _, b_true = log.get("truth.bias_B")
     radius = config.metrics.convergence_radius_m
@@ -119,8 +126,7 @@ def vision_metrics(log: SignalLog, config: VisionScenario, timing: dict[str, Any
         "position_error_initial_m": float(pos_err[0]),
         "position_settling_time_s": settling_time(t, pos_err, radius),
         "height_min_m": float(p[:, 2].min()),
-        "attitude_error_rms_deg": float(np.sqrt(np.mean(att_err[second_half] ** 2))),
-        "attitude_error_max_deg": float(att_err[second_half].max()),
+        **attitude_error_summary(t, att_err, t_half),
         "attitude_error_final_deg": float(att_err[-1]),
         "bias_error_final_rad_s": float(np.linalg.norm(b_est[-1] - b_true[-1])),
         "centroid_image_error_final_px": None,
@@ -130,9 +136,9 @@ def vision_metrics(log: SignalLog, config: VisionScenario, timing: dict[str, Any
         profile_c = np.array([_principal_point(config)])
         metrics["centroid_image_error_final_px"] = float(np.linalg.norm(y_bar[-1] - profile_c))
     metrics.update(landmark_id_metrics(log))
-    metrics["baselines"] = image_baselines(log, config)
+    metrics["baselines"] = image_baselines(log, config, t_half)
     metrics.update({k: timing[k] for k in ("real_time_factor", "render_ms_per_frame", "perception_ms_per_frame",
-                                            "render_share_of_wall")})
+                                            "render_share_of_wall", "warm_up_s")})
     metrics["converged"] = bool(pos_err[-1] < radius and metrics["attitude_error_rms_deg"] < 1.0)
     metrics["convergence_criterion"] = f"position error < {radius} m at the end and attitude RMS < 1 deg"
     return metrics

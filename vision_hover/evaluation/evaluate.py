@@ -4,9 +4,11 @@ process output against ground truth, beside the PnP and gyro-only baselines.
 Writes ``metrics.json`` (keys below), ``attitude_error.png``, ``attitude_axes.png``,
 ``gyro_bias.png``, ``report.md``, and ``tum/groundtruth.tum`` + ``tum/estimates.tum`` at the same
 stamps for evo (``evo_ape tum tum/groundtruth.tum tum/estimates.tum -r angle_deg`` gives
-``attitude_error_rms_deg``). metrics.json: ``attitude_error_{rms,median,max}_deg`` (whole run),
-``attitude_error.after_convergence.*``, ``convergence_time_s``, ``bias_error_final_rad_s``,
-``baselines.{pnp,gyro_only}.{rms_deg,median_deg,max_deg,after_convergence.*}``.
+``attitude_error_rms_deg_whole_run``). metrics.json (names and meanings as in a run's, docs/outputs.md):
+``attitude_error_{rms,median,max}_deg`` (second half of the estimates' span, the steady state),
+``attitude_error_{rms,median,max}_deg_whole_run``, ``attitude_error_after_convergence.*``,
+``convergence_time_s``, ``bias_error_final_rad_s``, ``frames_without_full_set``, and the same
+statistics for ``baselines.{pnp,gyro_only}``.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from vision_hover.datasets.estimates import tum_line
+from vision_hover.episode.vision_metrics import second_half_start
 from vision_hover.evaluation.baselines import gyro_only_track, pnp_track
 from vision_hover.evaluation.inputs import EvaluationInput, load_evaluation_input
 from vision_hover.evaluation.metrics import attitude_error_deg, convergence_time, window_stats
@@ -57,7 +60,8 @@ def evaluation_metrics(ev: EvaluationInput, threshold_deg: float = 1.0) -> tuple
     err = attitude_error_deg(ev.R_est, ev.R_true)
     t_conv = convergence_time(ev.t, err, threshold_deg)
     t_from = None if t_conv is None else ev.t[0] + t_conv
-    observer = window_stats(ev.t, err, t_from)
+    t_half = second_half_start(ev.t)
+    observer = window_stats(ev.t, err, t_half, t_from)
     pnp = pnp_track(ev.frame_t, ev.uv, ev.valid, ev.R_BC, ev.K, ev.X_W)
     pnp_err = attitude_error_deg(pnp.R_WB, ev.R_true_frames[pnp.index])
     gyro = gyro_only_track(ev.t, ev.omega_r, ev.R_est[0])
@@ -68,19 +72,17 @@ def evaluation_metrics(ev: EvaluationInput, threshold_deg: float = 1.0) -> tuple
         "samples": len(ev.t),
         "frames": len(ev.frame_t),
         "duration_s": float(ev.t[-1] - ev.t[0]),
+        "frames_without_full_set": int((~ev.valid.all(axis=1)).sum()),
         "convergence_threshold_deg": threshold_deg,
-        "attitude_error_rms_deg": observer["rms_deg"],
-        "attitude_error_median_deg": observer["median_deg"],
-        "attitude_error_max_deg": observer["max_deg"],
+        **observer,
         "attitude_error_final_deg": float(err[-1]),
-        "attitude_error": observer,
         "convergence_time_s": t_conv,
         "bias_error_final_rad_s": float(b_err[-1]),
         "bias_error_initial_rad_s": float(b_err[0]),
         "baselines": {
-            "pnp": {**window_stats(pnp.t, pnp_err, t_from), "frames_used": len(pnp.t),
+            "pnp": {**window_stats(pnp.t, pnp_err, t_half, t_from), "frames_used": len(pnp.t),
                     "frames_with_full_set": int(ev.valid.all(axis=1).sum())},
-            "gyro_only": {**window_stats(gyro.t, gyro_err, t_from),
+            "gyro_only": {**window_stats(gyro.t, gyro_err, t_half, t_from),
                           "bias_error_final_rad_s": float(np.linalg.norm(ev.b_true[-1]))},
         },
         "notes": list(ev.notes),
@@ -109,13 +111,17 @@ def summary_lines(m: dict[str, Any]) -> list[str]:
     def f(v, spec=".3f"):
         return "n/a" if v is None else format(v, spec)
 
-    a = m["attitude_error"]["after_convergence"]
+    a = m["attitude_error_after_convergence"]
     p, g = m["baselines"]["pnp"], m["baselines"]["gyro_only"]
     return [
-        f"attitude error: RMS {f(m['attitude_error_rms_deg'])} deg, max {f(m['attitude_error_max_deg'])} deg "
-        f"(after convergence at {f(m['convergence_time_s'], '.2f')} s: RMS {f(a['rms_deg'])} deg)",
-        f"baselines: PnP per frame RMS {f(p['rms_deg'])} deg ({p['frames_used']} frames), "
-        f"gyro only RMS {f(g['rms_deg'])} deg; final bias error {f(m['bias_error_final_rad_s'], '.5f')} rad/s",
+        f"attitude error (2nd half): RMS {f(m['attitude_error_rms_deg'])} deg, max {f(m['attitude_error_max_deg'])} "
+        f"deg; whole run: RMS {f(m['attitude_error_rms_deg_whole_run'])} deg, max "
+        f"{f(m['attitude_error_max_deg_whole_run'])} deg (after convergence at {f(m['convergence_time_s'], '.2f')} s: "
+        f"RMS {f(a['rms_deg'])} deg)",
+        f"baselines (2nd half): PnP per frame RMS {f(p['attitude_error_rms_deg'])} deg ({p['frames_used']} frames), "
+        f"gyro only RMS {f(g['attitude_error_rms_deg'])} deg; final bias error "
+        f"{f(m['bias_error_final_rad_s'], '.5f')} rad/s",
+        f"frames without the full landmark set: {m['frames_without_full_set']} of {m['frames']}",
     ]
 
 

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from vision_hover.episode.vision_metrics import settling_time
+from vision_hover.episode.vision_metrics import attitude_error_summary, settling_time
 
 Array = np.ndarray
 
@@ -41,8 +41,9 @@ def convergence_time(t: Array, err: Array, threshold_deg: float) -> float | None
     return None if t_settle is None else float(t_settle - t[0])
 
 
-def window_stats(t: Array, err: Array, t_from: float | None) -> dict[str, Any]:
-    """Statistics over the whole series and from ``t_from`` on (absolute seconds; None: empty)."""
-    whole = error_stats(err)
+def window_stats(t: Array, err: Array, t_half: float, t_from: float | None) -> dict[str, Any]:
+    """:func:`~vision_hover.episode.vision_metrics.attitude_error_summary` (second half from
+    ``t_half``, and whole run) and ``attitude_error_after_convergence``: :func:`error_stats` from
+    ``t_from`` on (absolute seconds; None: never converged, empty)."""
     after = error_stats(err[t >= t_from]) if t_from is not None else error_stats(np.zeros(0))
-    return {**whole, "after_convergence": after}
+    return {**attitude_error_summary(t, err, t_half), "attitude_error_after_convergence": after}
