@@ -31,7 +31,7 @@ from vision_hover.estimation.onboard import OnboardEstimator
 from vision_hover.estimation.onboard_pipeline import FrameOutput, OnboardPipeline
 from vision_hover.estimation.rate_filters import ConstantVelocityKF
 from vision_hover.perception.types import CameraFrame
-from vision_hover.world.analytic_camera import AnalyticCamera, AnalyticRenderer
+from vision_hover.world.analytic_camera import AnalyticCamera, AnalyticRenderer, disk_samples_W, hidden_landmarks
 from vision_hover.world.pybullet_plant import GimbalSpec, PyBulletPlant
 from vision_hover.world.randomness import rng_for
 from vision_hover.world.renderer import PyBulletCamera, load_egl
@@ -48,6 +48,7 @@ from vision_hover.world.sensors import (
     ImageNoise,
     RateGyro,
 )
+from vision_hover.world.vehicle import vehicle_shape
 
 Array = np.ndarray
 
@@ -162,7 +163,7 @@ def warm_up_once(config: VisionScenario, profile: CameraProfile, board: Landmark
 def make_renderer(kind: str, client: int, profile: CameraProfile, board: LandmarkBoard) -> Any:
     """The image source of ``camera.renderer`` (anything with ``render(p_WC, R_WC) -> image``)."""
     if kind == "opencv":
-        return AnalyticRenderer(profile, board)
+        return AnalyticRenderer(profile, board, vehicle=vehicle_shape())
     if kind == "roi":
         return RoiCamera(client, profile, board)
     if kind == "egl":
@@ -191,7 +192,8 @@ class _System:
         self.camera = None
         if c.camera.renderer == "analytic":
             self.analytic_camera = AnalyticCamera(
-                self.profile, self.board, rng_for(seed, "camera"), noise_px=c.camera.analytic_noise_px
+                self.profile, self.board, rng_for(seed, "camera"), noise_px=c.camera.analytic_noise_px,
+                vehicle=vehicle_shape(),
             )
         else:
             n = c.camera.noise
@@ -207,12 +209,17 @@ class _System:
         self.onboard = build_onboard_pipeline(c, self.profile, self.board, initial_observer_attitude(c))
         self.controller = build_controller(c, self.profile)
         self.camera_rate = c.camera.rate_hz or self.profile.rate_hz
+        self._disk_samples = disk_samples_W(self.board)
 
     def true_landmark_pixels(self) -> Array:
         """Undistorted pixels of the true landmark centres (evaluation only)."""
         p_WC, R_WC = self.plant.camera_pose()
         r_C = (self.board.points_W - p_WC) @ R_WC
         return self.profile.project(r_C, distort=False)
+
+    def hidden_by_vehicle(self, p_WC: Array, R_WC: Array, R_BC: Array) -> Array:
+        """(4,) bool: the vehicle hides part of landmark i's disk in the image (evaluation only)."""
+        return hidden_landmarks(self.profile, self._disk_samples, vehicle_shape(), R_WC, p_WC, R_BC)
 
 
 class EpisodeSink(Protocol):
@@ -269,12 +276,14 @@ def run_vision_episode(
             if cam_s.due(t):
                 enc = sys_.encoders.sample(t, alpha, beta)
                 p_WC, R_WC = plant.camera_pose()
+                R_BC = truth.R_WB.T @ R_WC
                 log.record("truth.R_WB_frame", t, truth.R_WB.reshape(-1))
+                log.record("truth.hidden_by_vehicle", t, sys_.hidden_by_vehicle(p_WC, R_WC, R_BC).astype(float))
                 if sys_.analytic_camera is not None:
-                    out = onboard.on_observation(sys_.analytic_camera.observe(t, p_WC, R_WC), enc)
+                    out = onboard.on_observation(sys_.analytic_camera.observe(t, p_WC, R_WC, R_BC), enc)
                 else:
                     r0 = time.perf_counter()
-                    frame = sys_.camera.capture(t, p_WC, R_WC)
+                    frame = sys_.camera.capture(t, p_WC, R_WC, R_BC)
                     render_s += time.perf_counter() - r0
                     out = onboard.on_frame(frame, enc)
                     _notify(sinks, "on_frame", frame, enc, out)

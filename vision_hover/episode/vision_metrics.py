@@ -44,12 +44,15 @@ def landmark_id_metrics(log: SignalLog, swap_px: float = 3.0) -> dict[str, Any]:
                 swapped += 1
                 break
     full = valid.all(axis=1)
+    hidden = log.get("truth.hidden_by_vehicle")[1].astype(bool) if "truth.hidden_by_vehicle" in log else None
     return {
         "centroid_error_rms_px": float(np.sqrt(np.mean(err[valid] ** 2))) if valid.any() else None,
         "swapped_ids": swapped,
         "frames": len(uv),
         "frames_without_full_set": int((~full).sum()),
         "landmarks_visible_fraction": float(full.mean()),
+        "landmarks_hidden_by_vehicle": None if hidden is None else int(hidden.sum()),
+        "frames_with_landmarks_hidden_by_vehicle": None if hidden is None else int(hidden.any(axis=1).sum()),
     }
 
 

@@ -7,10 +7,15 @@ Two forms, both from the true camera pose (R_WC: camera C -> world W, p_WC [m]):
   front of the camera and inside the image (its lens-distorted boundary at least
   ``margin_px`` from the edges), like the image pipeline's border rule; optional random
   dropouts. Ids are always right: this is the idealized sensor.
-- :class:`AnalyticRenderer`: ``render(p_WC, R_WC)`` draws the lens-distorted frame with
+- :class:`AnalyticRenderer`: ``render(p_WC, R_WC, R_BC)`` draws the lens-distorted frame with
   OpenCV (:func:`render_board`) -- a drop-in for the PyBullet camera inside
   :class:`~vision_hover.world.sensors.CameraSensor` when the perception pipeline should run
   but PyBullet rendering is too slow.
+
+Both see the vehicle as PyBullet draws it (:mod:`vision_hover.world.vehicle`, the URDF's
+visuals) when given the camera mounting R_BC (camera -> body): the renderer paints every pixel
+whose ray meets the vehicle in the vehicle's grey (pixel-centre sampling), and the analytic
+camera drops a landmark whose disk the vehicle hides in part (:func:`hidden_landmarks`).
 
 :func:`render_board`: each landmark disk's boundary circle is projected exactly through the
 profile's pinhole and lens-distortion model (a dense polygon in the distorted image), filled
@@ -29,6 +34,7 @@ import numpy as np
 from vision_hover.camera.profile import CameraProfile
 from vision_hover.perception.types import LandmarkObservation
 from vision_hover.world.scene import LandmarkBoard
+from vision_hover.world.vehicle import VehicleShape
 
 Array = np.ndarray
 
@@ -127,6 +133,32 @@ def true_centres_px(profile: CameraProfile, board: LandmarkBoard, R_WC: Array, p
     return profile.project(to_camera(board.points_W, R_WC, p_WC), distort=False)
 
 
+def disk_samples_W(board: LandmarkBoard, n: int = 32) -> Array:
+    """(N, n + 1, 3): each landmark disk's centre and n points of its rim, in W."""
+    X = np.asarray(board.points_W, dtype=float)
+    return np.stack([np.vstack([x, circle_points_W(x, r, n)]) for x, r in zip(X, board.radii, strict=True)])
+
+
+def hidden_landmarks(
+    profile: CameraProfile, samples_W: Array, vehicle: VehicleShape, R_WC: Array, p_WC: Array, R_BC: Array
+) -> Array:
+    """(N,) bool: some sample of disk i (``samples_W`` (N, k, 3), :func:`disk_samples_W`) lies in
+    front of the camera, inside the image, and behind the vehicle (truth, for the analytic
+    camera and the evaluator)."""
+    n, k = samples_W.shape[:2]
+    r_C = to_camera(samples_W.reshape(-1, 3), R_WC, p_WC)
+    front = r_C[:, 2] > 1e-3
+    inside = np.zeros(len(r_C), bool)
+    if front.any():
+        uv = profile.project(r_C[front], distort=True)
+        inside[front] = (uv[:, 0] >= 0) & (uv[:, 1] >= 0) & (uv[:, 0] <= profile.width - 1) & (
+            uv[:, 1] <= profile.height - 1)
+    hidden = np.zeros(len(r_C), bool)
+    if inside.any():
+        hidden[inside] = vehicle.hides(r_C[inside], R_BC)
+    return hidden.reshape(n, k).any(axis=1)
+
+
 class AnalyticCamera:
     """Noisy exact projections of the landmark centres as a LandmarkObservation."""
 
@@ -139,15 +171,17 @@ class AnalyticCamera:
         margin_px: float = 1.0,
         dropout: float = 0.0,
         boundary_points: int = 32,
+        vehicle: VehicleShape | None = None,
     ) -> None:
         if noise_px < 0 or not 0.0 <= dropout <= 1.0:
             raise ValueError("AnalyticCamera: noise_px must be >= 0 and dropout in [0, 1]")
-        self.profile, self.board, self.rng = profile, board, rng
+        self.profile, self.board, self.rng, self.vehicle = profile, board, rng, vehicle
         self.noise_px, self.margin_px, self.dropout = float(noise_px), float(margin_px), float(dropout)
         self._X = np.asarray(board.points_W, dtype=float)
         self._rings = np.stack(
             [circle_points_W(x, r, boundary_points) for x, r in zip(self._X, board.radii, strict=True)]
         )
+        self._samples = disk_samples_W(board, boundary_points)
 
     def visible(self, p_WC: Array, R_WC: Array) -> Array:
         """(N,) bool: disk i entirely in front of the camera and inside the image."""
@@ -165,9 +199,12 @@ class AnalyticCamera:
             )
         return out
 
-    def observe(self, t: float, p_WC: Array, R_WC: Array) -> LandmarkObservation:
-        """The observation at time t [s] from the true pose."""
+    def observe(self, t: float, p_WC: Array, R_WC: Array, R_BC: Array | None = None) -> LandmarkObservation:
+        """The observation at time t [s] from the true pose; with the mounting R_BC, a landmark the
+        vehicle hides in part is not valid."""
         valid = self.visible(p_WC, R_WC)
+        if self.vehicle is not None and R_BC is not None and valid.any():
+            valid &= ~hidden_landmarks(self.profile, self._samples, self.vehicle, R_WC, p_WC, R_BC)
         if self.dropout > 0:
             valid &= self.rng.random(len(valid)) >= self.dropout
         uv = np.full((len(valid), 2), np.nan)
@@ -179,11 +216,39 @@ class AnalyticCamera:
 
 
 class AnalyticRenderer:
-    """``render(p_WC, R_WC)``: the lens-distorted uint8 frame (H, W) drawn with OpenCV from the
-    exact disk boundaries (``supersample`` x area coverage; 1: pixel-centre sampling)."""
+    """``render(p_WC, R_WC, R_BC)``: the lens-distorted uint8 frame (H, W) drawn with OpenCV from
+    the exact disk boundaries (``supersample`` x area coverage; 1: pixel-centre sampling), and
+    with the mounting R_BC the vehicle over them (pixel-centre sampling)."""
 
-    def __init__(self, profile: CameraProfile, board: LandmarkBoard, supersample: int = 4) -> None:
-        self.profile, self.board, self.supersample = profile, board, int(supersample)
+    def __init__(
+        self, profile: CameraProfile, board: LandmarkBoard, supersample: int = 4, vehicle: VehicleShape | None = None
+    ) -> None:
+        self.profile, self.board, self.supersample, self.vehicle = profile, board, int(supersample), vehicle
+        self._rays_C: Array | None = None
 
-    def render(self, p_WC: Array, R_WC: Array) -> Array:
-        return render_board(self.profile, self.board, R_WC, p_WC, supersample=self.supersample)
+    def pixel_rays_C(self) -> Array:
+        """(H*W, 3) unit camera-frame rays through the sensor's pixel centres (lens undone)."""
+        if self._rays_C is None:
+            p = self.profile
+            uu, vv = np.meshgrid(np.arange(p.width, dtype=float), np.arange(p.height, dtype=float))
+            ideal = p.undistort_pixels(np.column_stack([uu.ravel(), vv.ravel()]))
+            rays = np.column_stack([(ideal[:, 0] - p.cx) / p.fx, (ideal[:, 1] - p.cy) / p.fy, np.ones(len(ideal))])
+            self._rays_C = rays / np.linalg.norm(rays, axis=1, keepdims=True)
+        return self._rays_C
+
+    def vehicle_mask(self, R_BC: Array) -> Array:
+        """(H, W) bool: the pixels whose ray meets the vehicle (rays nearer straight down than the
+        vehicle's lowest view angle are culled first)."""
+        p, v = self.profile, self.vehicle
+        d_B = self.pixel_rays_C() @ np.asarray(R_BC, dtype=float).T
+        mask = np.zeros(len(d_B), bool)
+        candidates = np.flatnonzero(-d_B[:, 2] < np.cos(v.lowest_view_angle) + 1e-9)
+        if len(candidates):
+            mask[candidates] = v.ray_hits(d_B[candidates])
+        return mask.reshape(p.height, p.width)
+
+    def render(self, p_WC: Array, R_WC: Array, R_BC: Array | None = None) -> Array:
+        img = render_board(self.profile, self.board, R_WC, p_WC, supersample=self.supersample)
+        if self.vehicle is not None and R_BC is not None:
+            img[self.vehicle_mask(R_BC)] = self.vehicle.grey
+        return img

@@ -166,8 +166,9 @@ class PyBulletCamera:
         c = self.canvas
         return render_gray(self.client, c.width, c.height, opengl_view(p_WC, R_WC), self._proj, self._pb_renderer)
 
-    def render(self, p_WC: Array, R_WC: Array) -> Array:
-        """The noise-free sensor image (H, W) uint8: pinhole render warped by the lens."""
+    def render(self, p_WC: Array, R_WC: Array, R_BC: Array | None = None) -> Array:
+        """The noise-free sensor image (H, W) uint8: pinhole render warped by the lens. (``R_BC``
+        is not needed: PyBullet draws the vehicle's own URDF visuals.)"""
         return self.warp.apply(self.render_pinhole(p_WC, R_WC))
 
 

@@ -115,8 +115,9 @@ class RoiCamera:
         proj = column_major(opengl_projection(K, w, h, self.near, self.far, self._offset))
         return render_gray(self.client, w, h, opengl_view(p_WC, R_WC), proj, self._pb_renderer)
 
-    def render(self, p_WC: Array, R_WC: Array) -> Array:
-        """The sensor image (H, W) uint8: each window as the full-frame render would give it,
+    def render(self, p_WC: Array, R_WC: Array, R_BC: Array | None = None) -> Array:
+        """The sensor image (H, W) uint8: each window as the full-frame render would give it (the
+        vehicle included where it covers a window: PyBullet draws it; ``R_BC`` is not needed),
         ground grey elsewhere."""
         prof = self.profile
         img = np.full((prof.height, prof.width), self._ground, np.uint8)

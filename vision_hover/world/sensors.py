@@ -102,15 +102,16 @@ def apply_image_noise(image: Array, noise: ImageNoise, rng: np.random.Generator)
 
 
 class CameraSensor:
-    """Renders a frame from the camera's true pose (any object with ``render(p_WC, R_WC)``),
-    then adds sensor noise."""
+    """Renders a frame from the camera's true pose and mounting (any object with
+    ``render(p_WC, R_WC, R_BC)``: R_BC camera -> body, for renderers that draw the vehicle
+    themselves), then adds sensor noise."""
 
     def __init__(self, renderer, noise: ImageNoise, rng: np.random.Generator) -> None:
         self.renderer, self.noise, self._rng = renderer, noise, rng
         self._index = 0
 
-    def capture(self, t: float, p_WC: Array, R_WC: Array) -> CameraFrame:
-        image = apply_image_noise(self.renderer.render(p_WC, R_WC), self.noise, self._rng)
+    def capture(self, t: float, p_WC: Array, R_WC: Array, R_BC: Array | None = None) -> CameraFrame:
+        image = apply_image_noise(self.renderer.render(p_WC, R_WC, R_BC), self.noise, self._rng)
         frame = CameraFrame(t, self._index, image)
         self._index += 1
         return frame
