@@ -148,3 +148,29 @@ def test_no_part_of_the_vehicle_in_view_is_nearer_than_the_near_plane():
             inside = (uv >= 0).all(axis=1) & (uv[:, 0] < canvas.width) & (uv[:, 1] < canvas.height)
             nearest = min(nearest, r_C[inside, 2].min(initial=np.inf))
     assert 0.05 < nearest < 0.2  # in view (the camera does see it), beyond the 5 cm near plane
+
+
+@pytest.mark.parametrize("profile_name", ["ci", "pelican"])
+def test_windowed_vehicle_mask_equals_every_pixel_ray_tested(profile_name):
+    """The opencv renderer tests each part only over the windows that can hold its image: an
+    optimisation that must change no pixel against testing every pixel's ray, over random
+    mountings within the joint limits."""
+    from vision_hover.camera.gimbal import R_BC
+    from vision_hover.camera.profile import load_profile
+    from vision_hover.world.analytic_camera import AnalyticRenderer
+    from vision_hover.world.scene import LandmarkBoard
+
+    v = vehicle_shape()
+    ren = AnalyticRenderer(load_profile(profile_name), LandmarkBoard(np.zeros((4, 3)), (0.5,) * 4), vehicle=v)
+    rays = ren.pixel_rays_C()
+    rng = np.random.default_rng(11)
+    seen = 0
+    mountings = [(0.0, 0.0), (-0.9, -0.9), *rng.uniform(-1.5, 1.5, (5, 2))]
+    if profile_name == "pelican":  # every pixel ray of a 752x480 frame: one mounting is enough
+        mountings = mountings[1:2]
+    for alpha, beta in mountings:
+        R = R_BC(alpha, beta)
+        mask = ren.vehicle_mask(R)
+        assert np.array_equal(mask, v.ray_hits(rays.reshape(-1, 3) @ R.T).reshape(mask.shape)), (alpha, beta)
+        seen += mask.sum()
+    assert seen > 0

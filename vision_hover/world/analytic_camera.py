@@ -227,25 +227,61 @@ class AnalyticRenderer:
         self._rays_C: Array | None = None
 
     def pixel_rays_C(self) -> Array:
-        """(H*W, 3) unit camera-frame rays through the sensor's pixel centres (lens undone)."""
+        """(H, W, 3) camera-frame rays (x/z, y/z, 1) through the sensor's pixel centres (lens undone)."""
         if self._rays_C is None:
             p = self.profile
             uu, vv = np.meshgrid(np.arange(p.width, dtype=float), np.arange(p.height, dtype=float))
             ideal = p.undistort_pixels(np.column_stack([uu.ravel(), vv.ravel()]))
             rays = np.column_stack([(ideal[:, 0] - p.cx) / p.fx, (ideal[:, 1] - p.cy) / p.fy, np.ones(len(ideal))])
-            self._rays_C = rays / np.linalg.norm(rays, axis=1, keepdims=True)
+            self._rays_C = rays.reshape(p.height, p.width, 3)
+            self._ray_bounds = rays[:, :2].min(axis=0), rays[:, :2].max(axis=0)
+            self._half_fov = float(np.arccos(np.min(1.0 / np.linalg.norm(rays, axis=1))))  # widest pixel ray
         return self._rays_C
 
     def vehicle_mask(self, R_BC: Array) -> Array:
-        """(H, W) bool: the pixels whose ray meets the vehicle (rays nearer straight down than the
-        vehicle's lowest view angle are culled first)."""
+        """(H, W) bool: the pixels whose ray meets the vehicle. Each primitive is tested only over
+        the pixel windows holding the images of its pieces (:attr:`VehicleShape.pieces`): the
+        rectangle of normalized coordinates bounding a piece (:meth:`VehicleShape.image_extent`),
+        clipped to the sensor's, whose lens-distorted boundary bounds its window (the lens model
+        is monotonic, docs/camera.md)."""
         p, v = self.profile, self.vehicle
-        d_B = self.pixel_rays_C() @ np.asarray(R_BC, dtype=float).T
-        mask = np.zeros(len(d_B), bool)
-        candidates = np.flatnonzero(-d_B[:, 2] < np.cos(v.lowest_view_angle) + 1e-9)
-        if len(candidates):
-            mask[candidates] = v.ray_hits(d_B[candidates])
-        return mask.reshape(p.height, p.width)
+        rays = self.pixel_rays_C()
+        lo, hi = self._ray_bounds
+        mask = np.zeros((p.height, p.width), bool)
+        near = v.pieces_in_view(R_BC, self._half_fov)
+        if len(near) == 0:
+            return mask
+        ext = v.piece_extents(R_BC, pieces=near)
+        ext[:, 0] = np.maximum(ext[:, 0], lo)
+        ext[:, 1] = np.minimum(ext[:, 1], hi)
+        inside = np.all(ext[:, 0] <= ext[:, 1], axis=1)  # NaN compares False: behind
+        seen, ext = near[inside], ext[inside]
+        if len(seen) == 0:
+            return mask
+        s = np.linspace(0.0, 1.0, 16)
+        (x0, y0), (x1, y1) = ext[:, 0].T, ext[:, 1].T
+        xs, ys = x0[:, None] + s * (x1 - x0)[:, None], y0[:, None] + s * (y1 - y0)[:, None]
+        edge = np.concatenate([np.stack([xs, np.broadcast_to(y0[:, None], xs.shape)], -1),
+                               np.stack([xs, np.broadcast_to(y1[:, None], xs.shape)], -1),
+                               np.stack([np.broadcast_to(x0[:, None], ys.shape), ys], -1),
+                               np.stack([np.broadcast_to(x1[:, None], ys.shape), ys], -1)], axis=1)
+        uv = p.project(np.concatenate([edge, np.ones((*edge.shape[:2], 1))], -1).reshape(-1, 3), distort=True)
+        uv = uv.reshape(len(seen), -1, 2)
+        corner0 = np.maximum(np.floor(uv.min(axis=1)).astype(int) - 1, 0)
+        corner1 = np.minimum(np.ceil(uv.max(axis=1)).astype(int) + 2, [p.width, p.height])
+        R = np.asarray(R_BC, dtype=float)
+        candidates: dict[int, Array] = {}  # primitive -> the union of its pieces' windows
+        for j, (u0, v0), (u1, v1) in zip(seen, corner0, corner1, strict=True):
+            if u1 > u0 and v1 > v0:
+                k = v.piece_parent[j]
+                if k not in candidates:
+                    candidates[k] = np.zeros((p.height, p.width), bool)
+                candidates[k][v0:v1, u0:u1] = True
+        flat_rays, flat_mask = rays.reshape(-1, 3), mask.reshape(-1)
+        for k, window in candidates.items():
+            idx = np.flatnonzero(window)
+            flat_mask[idx] |= v.ray_hits(flat_rays[idx] @ R.T, (v.primitives[k],))
+        return mask
 
     def render(self, p_WC: Array, R_WC: Array, R_BC: Array | None = None) -> Array:
         img = render_board(self.profile, self.board, R_WC, p_WC, supersample=self.supersample)

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
-from functools import cache
+from functools import cache, cached_property
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -56,28 +56,104 @@ class VehicleShape:
             hit |= (s_out >= np.maximum(s_in, 0.0)) & (s_in <= 1.0)
         return hit
 
-    def ray_hits(self, directions_B: Array) -> Array:
-        """(M,) bool: the camera ray along each direction (M, 3) in B meets the vehicle."""
+    def ray_hits(self, directions_B: Array, primitives: tuple[Primitive, ...] | None = None) -> Array:
+        """(M,) bool: the camera ray along each direction (M, 3) in B meets the vehicle (or one of
+        ``primitives``)."""
         hit = np.zeros(len(directions_B), bool)
-        for prim in self.primitives:
+        for prim in self.primitives if primitives is None else primitives:
             s_in, s_out = _entry_exit(prim, self.camera_B, directions_B)
             hit |= s_out >= np.maximum(s_in, 0.0)
         return hit
 
     def hides(self, r_C: Array, R_BC: Array) -> Array:
-        """(M,) bool: the vehicle lies between the camera and each point r_C (M, 3) [m, camera frame]."""
-        return self.segment_hits(self.camera_B, np.asarray(r_C, dtype=float) @ np.asarray(R_BC, dtype=float).T)
+        """(M,) bool: the vehicle lies between the camera and each point r_C (M, 3) [m, camera frame].
+        Each primitive is tested only on the points whose direction lies in its bounding cone."""
+        delta = np.asarray(r_C, dtype=float) @ np.asarray(R_BC, dtype=float).T
+        hit = np.zeros(len(delta), bool)
+        direction, radius = self._primitive_cones
+        angle = np.arccos(np.clip((delta / np.linalg.norm(delta, axis=1, keepdims=True)) @ direction.T, -1.0, 1.0))
+        for k in np.flatnonzero((angle <= radius).any(axis=0)):
+            rows = np.flatnonzero(angle[:, k] <= radius[k])
+            s_in, s_out = _entry_exit(self.primitives[k], self.camera_B, delta[rows])
+            hit[rows] |= (s_out >= np.maximum(s_in, 0.0)) & (s_in <= 1.0)
+        return hit
 
-    @property
-    def lowest_view_angle(self) -> float:
-        """The smallest angle [rad] between straight down (-z of B) and a camera ray that can meet
-        the vehicle (a bound from the primitives' corners, for culling pixel rays)."""
-        worst = np.pi
+    @cached_property
+    def _primitive_cones(self) -> tuple[Array, Array]:
+        return _cones(self.camera_B, self.primitives)
+
+    @cached_property
+    def pieces(self) -> tuple[tuple[Primitive, Primitive], ...]:
+        """(piece, primitive) pairs: each long primitive cut along its longest axis into boxes
+        about twice as long as wide, so that their image extents hug a thin part seen obliquely
+        (for windowing only: the pieces' union covers the primitive)."""
+        out = []
         for prim in self.primitives:
-            for corner in _bounding_corners(prim):
-                d = corner - self.camera_B
-                worst = min(worst, float(np.arccos(np.clip(-d[2] / np.linalg.norm(d), -1.0, 1.0))))
-        return worst
+            k = int(np.argmax(prim.half))
+            n = max(1, int(np.ceil(prim.half[k] / (2.0 * np.sort(prim.half)[1]))))
+            for i in range(n):
+                half = prim.half.copy()
+                half[k] = prim.half[k] / n
+                offset = np.zeros(3)
+                offset[k] = -prim.half[k] + (2 * i + 1) * half[k]
+                out.append((Primitive("box", prim.centre_B + prim.R_BL @ offset, prim.R_BL, half), prim))
+        return tuple(out)
+
+    @cached_property
+    def piece_parent(self) -> tuple[int, ...]:
+        """The index into :attr:`primitives` of each piece's primitive."""
+        index = {id(prim): k for k, prim in enumerate(self.primitives)}
+        return tuple(index[id(prim)] for _, prim in self.pieces)
+
+    @cached_property
+    def _piece_corners(self) -> Array:
+        return np.stack([_bounding_corners(piece) for piece, _ in self.pieces])
+
+    @cached_property
+    def _piece_cones(self) -> tuple[Array, Array]:
+        return _cones(self.camera_B, tuple(piece for piece, _ in self.pieces))
+
+    def pieces_in_view(self, R_BC: Array, half_fov: float) -> Array:
+        """Indices of the pieces whose bounding cone reaches within ``half_fov`` [rad] of the
+        optical axis (the others cannot be in a view of that half-angle)."""
+        direction, radius = self._piece_cones
+        axis_B = np.asarray(R_BC, dtype=float)[:, 2]
+        angle = np.arccos(np.clip(direction @ axis_B, -1.0, 1.0))
+        return np.flatnonzero(angle - radius < half_fov)
+
+    def piece_extents(self, R_BC: Array, near: float = 1e-3, pieces: Array | None = None) -> Array:
+        """(P, 2, 2): for each of :attr:`pieces` (or of those indexed by ``pieces``), the normalized
+        image coordinates (x/z, y/z) bounding what the camera can see of it, [[x0, y0], [x1, y1]]:
+        its box clipped to z_C >= ``near`` and projected (NaN: wholly behind). Every ray through
+        the part of a piece in front of the camera passes through its rectangle (a convex set in
+        front of the camera projects into the hull of its vertices' projections)."""
+        corners = self._piece_corners if pieces is None else self._piece_corners[pieces]
+        c = (corners - self.camera_B) @ np.asarray(R_BC, dtype=float)  # (P, 8, 3) in C
+        a, b = c[:, _EDGES[:, 0]], c[:, _EDGES[:, 1]]  # (P, 12, 3)
+        za, zb = a[..., 2] - near, b[..., 2] - near
+        cross = za * zb < 0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s = np.where(cross, -za / (zb - za), 0.0)
+        clipped = a + s[..., None] * (b - a)
+        points = np.concatenate([c, clipped], axis=1)  # (P, 20, 3)
+        keep = np.concatenate([c[..., 2] >= near, cross], axis=1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            xy = points[..., :2] / points[..., 2:3]
+        lo = np.where(keep[..., None], xy, np.inf).min(axis=1)
+        hi = np.where(keep[..., None], xy, -np.inf).max(axis=1)
+        out = np.stack([lo, hi], axis=1)
+        out[~keep.any(axis=1)] = np.nan
+        return out
+
+
+def _cones(apex_B: Array, prims: tuple[Primitive, ...]) -> tuple[Array, Array]:
+    """Unit directions (P, 3) in B from ``apex_B`` to each primitive's bounding sphere, and the
+    sphere's angular radius [rad] (pi when the apex is inside it): every ray from the apex that
+    meets a primitive lies in its cone."""
+    d = np.array([prim.centre_B for prim in prims]) - apex_B
+    dist = np.linalg.norm(d, axis=1)
+    rho = np.array([np.linalg.norm(prim.half) for prim in prims])
+    return d / dist[:, None], np.where(dist > rho, np.arcsin(np.minimum(rho / dist, 1.0)), np.pi)
 
 
 def _entry_exit(prim: Primitive, origin_B: Array, delta_B: Array) -> tuple[Array, Array]:
@@ -113,9 +189,14 @@ def _entry_exit(prim: Primitive, origin_B: Array, delta_B: Array) -> tuple[Array
     return s_in, s_out
 
 
+_SIGNS = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=float)
+_EDGES = np.array([(i, j) for i in range(8) for j in range(i + 1, 8) if np.sum(_SIGNS[i] != _SIGNS[j]) == 1])
+"""The 12 edges of a box, as pairs of corner indices into _SIGNS."""
+
+
 def _bounding_corners(prim: Primitive) -> Array:
-    signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=float)
-    return prim.centre_B + (signs * prim.half) @ prim.R_BL.T
+    """The 8 corners (in B) of the primitive's bounding box (a cylinder's: its square prism)."""
+    return prim.centre_B + (_SIGNS * prim.half) @ prim.R_BL.T
 
 
 def _floats(text: str | None, n: int, default: float = 0.0) -> Array:
