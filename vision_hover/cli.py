@@ -108,7 +108,10 @@ def build_parser() -> argparse.ArgumentParser:
     p_list = sub.add_parser("scenarios", help="list the built-in scenarios")
     p_list.set_defaults(func=_cmd_scenarios)
 
-    p_run = sub.add_parser("run", help="run a scenario and write metrics, log and plots")
+    from vision_hover.episode.vision_config import faults_help
+
+    p_run = sub.add_parser("run", help="run a scenario and write metrics, log and plots", epilog=faults_help(),
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
     p_run.add_argument("scenario", help="built-in scenario name or a YAML file")
     p_run.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario key (YAML value)")
     p_run.add_argument("--seed", type=int, help="scenario seed (every random draw derives from it)")

@@ -25,6 +25,7 @@ from vision_hover.episode.schedule import RateSchedule
 from vision_hover.episode.signal_log import SignalLog
 from vision_hover.episode.video import VideoSink
 from vision_hover.episode.vision_config import VisionScenario
+from vision_hover.episode.vision_faults import CapturedFrame, FrameLink, build_loop_faults
 from vision_hover.errors import ScenarioError
 from vision_hover.estimation.attitude_observer import AttitudeEstimate, AttitudeObserver
 from vision_hover.estimation.onboard import OnboardEstimator
@@ -188,6 +189,7 @@ class _System:
         add_ground(self.plant.client)
         add_landmarks(self.plant.client, self.board)
         seed = c.seed
+        self.faults = build_loop_faults(c, self.profile, self.board)
         self.analytic_camera = None
         self.camera = None
         if c.camera.renderer == "analytic":
@@ -201,6 +203,7 @@ class _System:
                 make_renderer(c.camera.renderer, self.plant.client, self.profile, self.board),
                 ImageNoise(n.read_sigma, n.shot_gain, n.blur_sigma, n.exposure),
                 rng_for(seed, "camera"),
+                self.faults.image,
             )
         g = c.sensors.gyro
         self.gyro = RateGyro(g.bias, g.noise_sigma, rng_for(seed, "gyro"))
@@ -221,6 +224,28 @@ class _System:
         """(4,) bool: the vehicle hides part of landmark i's disk in the image (evaluation only)."""
         return hidden_landmarks(self.profile, self._disk_samples, vehicle_shape(), R_WC, p_WC, R_BC)
 
+    def capture(
+        self, t: float, truth: RigidBodyState, alpha: float, beta: float, delay: float
+    ) -> tuple[CapturedFrame, float]:
+        """Expose a frame at t (an image, or the analytic camera's observation) with the encoder
+        sample and the truth of that instant, due at t + delay; and the seconds spent rendering."""
+        enc = self.encoders.sample(t, alpha, beta)
+        p_WC, R_WC = self.plant.camera_pose()
+        R_BC = truth.R_WB.T @ R_WC
+        r0 = time.perf_counter()
+        if self.analytic_camera is not None:
+            payload = self.analytic_camera.observe(t, p_WC, R_WC, R_BC)
+            if self.faults.image is not None:
+                payload = self.faults.image.occlude(payload)
+            render_s = 0.0
+        else:
+            payload = self.camera.capture(t, p_WC, R_WC, R_BC)
+            render_s = time.perf_counter() - r0
+        contact = None if self.faults.image is None else self.faults.image.last_blob_contact.copy()
+        captured = CapturedFrame(t, t + delay, enc, payload, truth.R_WB, self.true_landmark_pixels(),
+                                 self.hidden_by_vehicle(p_WC, R_WC, R_BC), contact)
+        return captured, render_s
+
 
 class EpisodeSink(Protocol):
     """Receives every sensor event of an episode with what the onboard pipeline made of it
@@ -239,6 +264,28 @@ def _notify(sinks: list[Any], method: str, *args: Any) -> None:
             handler(*args)
 
 
+def _record_frame(log: SignalLog, captured: CapturedFrame, out: FrameOutput) -> None:
+    """Log one delivered frame under its exposure time: what it showed, the truth of that instant,
+    and what the estimator made of it."""
+    t, enc = captured.t, captured.encoders
+    obs, result = out.observation, out.result
+    log.record("truth.R_WB_frame", t, captured.R_WB.reshape(-1))
+    log.record("truth.hidden_by_vehicle", t, captured.hidden_by_vehicle.astype(float))
+    if captured.blob_contact is not None:
+        log.record("fault.blob_on_landmark", t, captured.blob_contact.astype(float))
+    log.record("meas.uv", t, obs.uv.reshape(-1))
+    log.record("meas.valid", t, obs.valid.astype(float))
+    log.record("meas.n_blobs", t, [obs.n_blobs, obs.n_rejected])
+    log.record("truth.uv", t, captured.true_uv.reshape(-1))
+    log.record("meas.encoders", t, [enc.alpha, enc.beta])
+    if result.R_meas_WB is not None:
+        log.record("meas.R_WB_image", t, result.R_meas_WB.reshape(-1))
+    if result.image is not None:
+        log.record("est.y_bar_px", t, result.image.y_bar_px)
+        log.record("est.pos_over_height", t, result.image.pos_over_height)
+        log.record("est.vel_over_height", t, result.image.vel_over_height)
+
+
 def run_vision_episode(
     config: VisionScenario, progress: bool = True, sinks: list[Any] | None = None
 ) -> tuple[SignalLog, dict]:
@@ -255,6 +302,7 @@ def run_vision_episode(
     gyro_s = RateSchedule(c.sensors.gyro.rate_hz)
     alt_s = RateSchedule(c.sensors.altimeter.rate_hz)
     cam_s = RateSchedule(sys_.camera_rate)
+    faults, link = sys_.faults, FrameLink()
     command = None
     height = None
     render_s = perception_s = 0.0
@@ -270,39 +318,39 @@ def run_vision_episode(
             alpha, beta = plant.gimbal_angles()
             if alt_s.due(t):
                 a = sys_.altimeter.sample(t, truth.p_W[2])
-                height = onboard.on_altimeter(a)
-                log.record("meas.altitude", t, a.altitude)
-                _notify(sinks, "on_altimeter", a, height)
-            if cam_s.due(t):
-                enc = sys_.encoders.sample(t, alpha, beta)
-                p_WC, R_WC = plant.camera_pose()
-                R_BC = truth.R_WB.T @ R_WC
-                log.record("truth.R_WB_frame", t, truth.R_WB.reshape(-1))
-                log.record("truth.hidden_by_vehicle", t, sys_.hidden_by_vehicle(p_WC, R_WC, R_BC).astype(float))
-                if sys_.analytic_camera is not None:
-                    out = onboard.on_observation(sys_.analytic_camera.observe(t, p_WC, R_WC, R_BC), enc)
+                # the first sample always arrives: the height law (6.21) needs a height to start from
+                if faults.altimeter is not None and height is not None and faults.altimeter.dropped(t):
+                    log.record("fault.altimeter_dropout", t, 1.0)
                 else:
-                    r0 = time.perf_counter()
-                    frame = sys_.camera.capture(t, p_WC, R_WC, R_BC)
-                    render_s += time.perf_counter() - r0
-                    out = onboard.on_frame(frame, enc)
-                    _notify(sinks, "on_frame", frame, enc, out)
+                    height = onboard.on_altimeter(a)
+                    log.record("meas.altitude", t, a.altitude)
+                    _notify(sinks, "on_altimeter", a, height)
+            if cam_s.due(t):
+                delay = 0.0 if faults.frames is None else faults.frames.draw(t)
+                if delay is None:
+                    log.record("fault.frame_dropped", t, 1.0)
+                else:
+                    captured, seconds = sys_.capture(t, truth, alpha, beta, delay)
+                    link.push(captured)
+                    render_s += seconds
+            for captured in link.ready(t + 1e-9):
+                tf, enc = captured.t, captured.encoders
+                if sys_.analytic_camera is not None:
+                    out = onboard.on_observation(captured.payload, enc)
+                else:
+                    out = onboard.on_frame(captured.payload, enc)
+                    _notify(sinks, "on_frame", captured.payload, enc, out)
                 perception_s += onboard.last_perception_s
                 n_frames += 1
-                obs, result = out.observation, out.result
-                log.record("meas.uv", t, obs.uv.reshape(-1))
-                log.record("meas.valid", t, obs.valid.astype(float))
-                log.record("meas.n_blobs", t, [obs.n_blobs, obs.n_rejected])
-                log.record("truth.uv", t, sys_.true_landmark_pixels().reshape(-1))
-                log.record("meas.encoders", t, [enc.alpha, enc.beta])
-                if result.R_meas_WB is not None:
-                    log.record("meas.R_WB_image", t, result.R_meas_WB.reshape(-1))
-                if result.image is not None:
-                    log.record("est.y_bar_px", t, result.image.y_bar_px)
-                    log.record("est.pos_over_height", t, result.image.pos_over_height)
-                    log.record("est.vel_over_height", t, result.image.vel_over_height)
+                _record_frame(log, captured, out)
+                if faults.frames is not None:
+                    log.record("fault.frame_latency_s", tf, t - tf)
             if gyro_s.due(t):
                 g = sys_.gyro.sample(t, truth.omega_B)
+                if faults.gyro is not None:
+                    g, spiked = faults.gyro.apply(g)
+                    if spiked:
+                        log.record("fault.gyro_spike", t, 1.0)
                 enc = sys_.encoders.sample(t, alpha, beta)
                 att = onboard.on_gyro(g, enc)
                 command = sys_.controller.update(att, onboard.estimator.image, height, (enc.alpha, enc.beta))

@@ -5,7 +5,7 @@ Every key is validated; an unknown key or a bad value is refused with one line.
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
 
 from pydantic import Field, field_validator, model_validator
 
@@ -150,6 +150,122 @@ class MetricsConfig(ConfigModel):
     convergence_radius_m: float = Field(0.2, gt=0)
 
 
+FaultFloat = Annotated[float, Field(allow_inf_nan=False)]
+TimeWindow = tuple[FaultFloat, FaultFloat]
+"""A fault window [start, end) on the simulation clock [s]."""
+
+
+def _check_windows(windows: list[TimeWindow], what: str) -> list[TimeWindow]:
+    for start, end in windows:
+        if not 0.0 <= start < end:
+            raise ValueError(f"{what}: each window is [start, end] s with 0 <= start < end, not [{start}, {end}]")
+    return windows
+
+
+class OcclusionConfig(ConfigModel):
+    """Chosen landmarks hidden over time windows (a dark object over each disk in the image; the
+    analytic camera drops them)."""
+
+    landmarks: list[int] = Field(..., min_length=1, description="landmark ids 0-3 to hide")
+    windows: list[TimeWindow] = Field(..., min_length=1, description="[[start, end], ...] s")
+    level: FaultFloat = Field(20.0, ge=0, le=255, description="grey level of the occluder")
+
+    @field_validator("landmarks")
+    @classmethod
+    def _ids(cls, v: list[int]) -> list[int]:
+        if any(not 0 <= i <= 3 for i in v) or len(set(v)) != len(v):
+            raise ValueError("landmark ids are distinct numbers among 0, 1, 2, 3")
+        return v
+
+    @field_validator("windows")
+    @classmethod
+    def _windows(cls, v: list[TimeWindow]) -> list[TimeWindow]:
+        return _check_windows(v, "faults.occlusions windows")
+
+
+class SpuriousBlobsConfig(ConfigModel):
+    """Bright disks drawn into the image (reflections, other objects), moving in straight lines
+    and bouncing off the image edges; positions, directions and radii drawn from the seed."""
+
+    count: int = Field(0, ge=0, le=200, description="number of blobs")
+    radius_px: tuple[FaultFloat, FaultFloat] = Field((2.0, 5.0), description="radius range [min, max], px")
+    speed_px_s: FaultFloat = Field(0.0, ge=0, le=1e5, description="speed of each blob across the image, px/s")
+    level: FaultFloat = Field(255.0, ge=0, le=255, description="grey level of the blobs")
+    windows: list[TimeWindow] = Field([], description="[[start, end], ...] s when they are there; empty: always")
+
+    @field_validator("radius_px")
+    @classmethod
+    def _radii(cls, v: tuple[float, float]) -> tuple[float, float]:
+        if not 0 < v[0] <= v[1] <= 1000:
+            raise ValueError("radius_px is [min, max] with 0 < min <= max <= 1000")
+        return v
+
+    @field_validator("windows")
+    @classmethod
+    def _windows(cls, v: list[TimeWindow]) -> list[TimeWindow]:
+        return _check_windows(v, "faults.spurious_blobs.windows")
+
+
+class FrameFaultsConfig(ConfigModel):
+    """Frames lost before perception, and frames delivered late (in order) to perception and the
+    observer, which then fuse them under their exposure time stamps."""
+
+    drop_probability: FaultFloat = Field(0.0, ge=0, lt=1, description="chance that a frame is lost")
+    drop_windows: list[TimeWindow] = Field([], description="[[start, end], ...] s in which every frame is lost")
+    latency_s: FaultFloat = Field(0.0, ge=0, le=10, description="delay of every frame from exposure to delivery, s")
+    late_probability: FaultFloat = Field(0.0, ge=0, le=1, description="chance that a frame is delayed late_by_s more")
+    late_by_s: FaultFloat = Field(0.0, ge=0, le=10, description="extra delay of a late frame, s")
+
+    @field_validator("drop_windows")
+    @classmethod
+    def _windows(cls, v: list[TimeWindow]) -> list[TimeWindow]:
+        return _check_windows(v, "faults.frames.drop_windows")
+
+
+class GyroFaultsConfig(ConfigModel):
+    """Spikes (one sample off by a fixed magnitude in a random direction) and saturation."""
+
+    spike_rate_hz: FaultFloat = Field(0.0, ge=0, description="mean spikes per second (at most one per sample)")
+    spike_magnitude_rad_s: FaultFloat = Field(1.0, gt=0, le=1e3, description="size of a spike, rad/s")
+    saturation_rad_s: FaultFloat | None = Field(None, gt=0, description="each axis clipped to +-this, rad/s")
+
+
+class AltimeterFaultsConfig(ConfigModel):
+    """Altimeter samples that never arrive (the height estimate holds its last value)."""
+
+    dropout_probability: FaultFloat = Field(0.0, ge=0, le=1, description="chance that a sample is lost")
+    dropout_windows: list[TimeWindow] = Field([], description="[[start, end], ...] s in which every sample is lost")
+
+    @field_validator("dropout_windows")
+    @classmethod
+    def _windows(cls, v: list[TimeWindow]) -> list[TimeWindow]:
+        return _check_windows(v, "faults.altimeter.dropout_windows")
+
+
+class FaultsConfig(ConfigModel):
+    """Faults injected while flying (docs/faults.md); all off by default, every draw from the seed."""
+
+    occlusions: list[OcclusionConfig] = Field([], description="[{landmarks: [ids], windows: [[t0, t1]]}, ...]")
+    spurious_blobs: SpuriousBlobsConfig = SpuriousBlobsConfig()
+    frames: FrameFaultsConfig = FrameFaultsConfig()
+    gyro: GyroFaultsConfig = GyroFaultsConfig()
+    altimeter: AltimeterFaultsConfig = AltimeterFaultsConfig()
+
+
+def faults_help() -> str:
+    """The ``faults`` keys, for ``vision-hover run --help``."""
+    lines = ["fault injection while flying (vision scenarios; all off by default; docs/faults.md):"]
+    for name, field in FaultsConfig.model_fields.items():
+        sub = field.annotation
+        if name == "occlusions":
+            keys = ", ".join(OcclusionConfig.model_fields)
+            lines.append(f"  faults.occlusions=[{{{keys}}}, ...]  e.g. --set "
+                         "'faults.occlusions=[{landmarks: [2], windows: [[5, 6.5]]}]'")
+        else:
+            lines.append(f"  faults.{name}.{{{', '.join(sub.model_fields)}}}")
+    return "\n".join(lines)
+
+
 class VisionScenario(ScenarioBase):
     """Scenario of kind ``vision``: the Chapter 6 system, end to end."""
 
@@ -167,3 +283,14 @@ class VisionScenario(ScenarioBase):
     rate_filters: RateFilterConfig = RateFilterConfig()
     control: ControlConfig = ControlConfig()
     metrics: MetricsConfig = MetricsConfig()
+    faults: FaultsConfig = FaultsConfig()
+
+    @model_validator(mode="after")
+    def _faults_need_images(self) -> VisionScenario:
+        if self.camera.renderer == "analytic" and self.faults.spurious_blobs.count > 0:
+            from vision_hover.errors import ScenarioError
+
+            raise ScenarioError("scenario key 'faults.spurious_blobs.count' is not allowed with camera.renderer = "
+                                "'analytic': it draws blobs into images and the analytic camera renders none "
+                                "(use tiny, egl, roi or opencv)")
+        return self

@@ -56,6 +56,63 @@ def landmark_id_metrics(log: SignalLog, swap_px: float = 3.0) -> dict[str, Any]:
     }
 
 
+def _count(log: SignalLog, name: str) -> int:
+    return len(log.get(name)[0]) if name in log else 0
+
+
+def reacquisitions(t: Array, full: Array) -> tuple[list[float], int]:
+    """Losses of the full landmark set over camera instants t (sorted; ``full``: the frame there
+    arrived with all landmarks identified): a loss starts at the first instant without the full
+    set after one with it, and ends at the next instant with it. Returns each ended loss's time to
+    reacquire [s] and the number of losses still open at the end (the first acquisition is not
+    a loss)."""
+    times, start, seen = [], None, False
+    for tk, ok in zip(t, full, strict=True):
+        if ok:
+            if start is not None:
+                times.append(float(tk - start))
+            start, seen = None, True
+        elif seen and start is None:
+            start = tk
+    return times, int(start is not None)
+
+
+def loop_fault_metrics(log: SignalLog, config: VisionScenario) -> dict[str, Any]:
+    """What the faults of the loop did (docs/faults.md): frames lost and late, gyro spikes and
+    saturated samples, altimeter dropouts, blobs on landmarks, time coasting on gyros, the first
+    full landmark set, its losses and the time to reacquire it."""
+    _, corrected = log.get("est.corrected")
+    coasting = ~corrected.astype(bool)
+    t_f, valid = log.get("meas.valid")
+    ticks = [(float(tk), bool(v.all())) for tk, v in zip(t_f, valid.astype(bool), strict=True)]
+    if "fault.frame_dropped" in log:
+        ticks += [(float(tk), False) for tk in log.get("fault.frame_dropped")[0]]
+    ticks.sort()
+    times, open_losses = reacquisitions(np.array([tk for tk, _ in ticks]), np.array([ok for _, ok in ticks]))
+    first_full = next((tk for tk, ok in ticks if ok), None)
+    limit = config.faults.gyro.saturation_rad_s
+    saturated = None
+    if limit is not None:
+        saturated = int(np.sum(np.any(np.abs(log.get("meas.gyro_B")[1]) >= limit, axis=1)))
+    return {
+        "frames_dropped": _count(log, "fault.frame_dropped"),
+        "frame_latency_max_s": float(log.get("fault.frame_latency_s")[1].max())
+        if _count(log, "fault.frame_latency_s") else None,
+        "gyro_spikes": _count(log, "fault.gyro_spike"),
+        "gyro_saturated_samples": saturated,
+        "altimeter_dropouts": _count(log, "fault.altimeter_dropout"),
+        "frames_with_blob_on_landmark": int(log.get("fault.blob_on_landmark")[1].any(axis=1).sum())
+        if "fault.blob_on_landmark" in log else None,
+        "coasting_time_s": float(coasting.sum() / config.sensors.gyro.rate_hz),
+        "coasting_fraction": float(coasting.mean()),
+        "first_full_set_s": first_full,
+        "full_set_losses": len(times) + open_losses,
+        "full_set_losses_unrecovered": open_losses,
+        "reacquire_time_median_s": float(np.median(times)) if times else None,
+        "reacquire_time_max_s": float(np.max(times)) if times else None,
+    }
+
+
 def second_half_start(t: Array) -> float:
     """The start of the second half of the span of sample times ``t`` [s]."""
     return float(t[0] + (t[-1] - t[0]) / 2)
@@ -139,6 +196,7 @@ def vision_metrics(log: SignalLog, config: VisionScenario, timing: dict[str, Any
         profile_c = np.array([_principal_point(config)])
         metrics["centroid_image_error_final_px"] = float(np.linalg.norm(y_bar[-1] - profile_c))
     metrics.update(landmark_id_metrics(log))
+    metrics.update(loop_fault_metrics(log, config))
     metrics["baselines"] = image_baselines(log, config, t_half)
     metrics.update({k: timing[k] for k in ("real_time_factor", "render_ms_per_frame", "perception_ms_per_frame",
                                             "render_share_of_wall", "warm_up_s")})
@@ -174,6 +232,11 @@ def summarize(m: dict[str, Any]) -> list[str]:
         f"{100 * m.get('landmarks_visible_fraction', 0):.1f} % of frames; swapped ids: {m.get('swapped_ids')}",
         f"per-frame PnP baseline (2nd half): RMS {_baseline(m, 'pnp')} deg; image-only (Lemma 24): RMS "
         f"{_baseline(m, 'image_only')} deg",
+        f"full set lost {m.get('full_set_losses')} times (reacquired in median "
+        f"{f('reacquire_time_median_s', '.2f')} s, max {f('reacquire_time_max_s', '.2f')} s; "
+        f"{m.get('full_set_losses_unrecovered')} not by the end); coasting on gyros {f('coasting_time_s', '.2f')} s; "
+        f"frames dropped {m.get('frames_dropped')}; landmarks hidden by the vehicle "
+        f"{m.get('landmarks_hidden_by_vehicle')}",
         f"real-time factor {f('real_time_factor', '.2f')} (render {f('render_ms_per_frame', '.1f')} ms/frame, "
         f"perception {f('perception_ms_per_frame', '.2f')} ms/frame); converged: {m.get('converged')}",
     ]

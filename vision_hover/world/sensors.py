@@ -104,14 +104,19 @@ def apply_image_noise(image: Array, noise: ImageNoise, rng: np.random.Generator)
 class CameraSensor:
     """Renders a frame from the camera's true pose and mounting (any object with
     ``render(p_WC, R_WC, R_BC)``: R_BC camera -> body, for renderers that draw the vehicle
-    themselves), then adds sensor noise."""
+    themselves), draws the scenario's image faults into it (optional, any object with
+    ``apply(image, t, p_WC, R_WC)``: :class:`vision_hover.world.faults.ImageFaults`), then adds
+    sensor noise."""
 
-    def __init__(self, renderer, noise: ImageNoise, rng: np.random.Generator) -> None:
-        self.renderer, self.noise, self._rng = renderer, noise, rng
+    def __init__(self, renderer, noise: ImageNoise, rng: np.random.Generator, faults=None) -> None:
+        self.renderer, self.noise, self._rng, self.faults = renderer, noise, rng, faults
         self._index = 0
 
     def capture(self, t: float, p_WC: Array, R_WC: Array, R_BC: Array | None = None) -> CameraFrame:
-        image = apply_image_noise(self.renderer.render(p_WC, R_WC, R_BC), self.noise, self._rng)
+        image = self.renderer.render(p_WC, R_WC, R_BC)
+        if self.faults is not None:
+            image = self.faults.apply(image, t, p_WC, R_WC)
+        image = apply_image_noise(image, self.noise, self._rng)
         frame = CameraFrame(t, self._index, image)
         self._index += 1
         return frame
