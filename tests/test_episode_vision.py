@@ -1,4 +1,5 @@
-"""End to end: the hover scenario at the ci profile, with noise and gyro bias, through the CLI."""
+"""End to end: the hover scenario at the ci profile, with noise and gyro bias, through the CLI; the
+closed-loop figures over five seeds and a 1e-9 perturbation of the initial state (docs/testing.md)."""
 
 from __future__ import annotations
 
@@ -9,33 +10,65 @@ import pytest
 
 from vision_hover.cli import main
 from vision_hover.episode.signal_log import SignalLog
+from vision_hover.episode.vision import run_vision_episode
+from vision_hover.episode.vision_metrics import vision_metrics
+from vision_hover.runner import prepare_scenario
 
 REQUIRED_METRICS = {
     "position_error_final_m", "attitude_error_rms_deg", "bias_error_final_rad_s", "centroid_image_error_final_px",
     "landmarks_visible_fraction", "real_time_factor", "converged", "centroid_error_rms_px", "swapped_ids",
-    "frames_without_full_set", "render_ms_per_frame", "perception_ms_per_frame",
+    "frames_without_full_set", "render_ms_per_frame", "perception_ms_per_frame", "attitude_error_rms_deg_whole_run",
+    "landmarks_hidden_by_vehicle", "coasting_time_s", "full_set_losses", "reacquire_time_max_s", "frames_dropped",
+    "warm_up_s",
 }
 
 
+RUNS = [(seed, False) for seed in range(5)] + [(0, True)]
+"""Seeds 0-4, and seed 0 with the initial position moved by 1e-9 m (docs/testing.md)."""
+
+
+def _position(perturbed: bool) -> str:
+    return "initial.position=[8.000000001, 6, 8]" if perturbed else "initial.position=[8, 6, 8]"
+
+
 @pytest.fixture(scope="module")
-def hover_run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("hover") / "run"
-    assert main(["run", "hover", "--set", "camera.profile=ci", "--out", str(out), "--no-progress"]) == 0
+def hover_runs(tmp_path_factory):
+    """The 40 s hover at ci with images and perception in the loop (the opencv camera: the same
+    perception as the PyBullet renders, 5x cheaper), over the runs of :data:`RUNS`; the first
+    through the command line into a run folder. Returns (folder or None, metrics) per run."""
+    out = []
+    for k, (seed, perturbed) in enumerate(RUNS):
+        sets = ["camera.profile=ci", "camera.renderer=opencv", _position(perturbed)]
+        if k == 0:
+            folder = tmp_path_factory.mktemp("hover") / "run"
+            args = ["run", "hover", *[a for s in sets for a in ("--set", s)], "--seed", str(seed)]
+            assert main([*args, "--out", str(folder), "--no-progress"]) == 0
+            out.append((folder, json.loads((folder / "metrics.json").read_text())))
+        else:
+            config = prepare_scenario("hover", sets, seed=seed).config
+            log, timing = run_vision_episode(config, progress=False)
+            out.append((None, vision_metrics(log, config, timing)))
     return out
 
 
-def test_hover_ends_at_the_hover_point_with_an_accurate_observer(hover_run):
-    m = json.loads((hover_run / "metrics.json").read_text())
-    assert set(m) >= REQUIRED_METRICS
-    assert m["position_error_final_m"] < 0.2
-    assert m["attitude_error_rms_deg"] < 1.0
-    assert m["bias_error_final_rad_s"] < 0.005  # the true bias is 0.027 rad/s in norm
-    assert m["swapped_ids"] == 0 and m["landmarks_visible_fraction"] > 0.95
-    assert m["centroid_image_error_final_px"] < 2.0  # centroid image at the image centre (Fig. 6.4)
-    assert m["converged"] is True
+@pytest.mark.closed_loop
+def test_hover_ends_at_the_hover_point_with_an_accurate_observer(hover_runs):
+    """Theorem 34 in the loop, with noise and gyro bias: at the end within metrics.convergence_radius_m
+    (0.2 m) of the hover point, z > 0 throughout (Lemma 29), the observer's steady-state RMS below
+    1 deg and the bias found (design margins of the scenario's convergence criterion)."""
+    assert set(hover_runs[0][1]) >= REQUIRED_METRICS
+    for _, m in hover_runs:
+        assert m["position_error_final_m"] < 0.2
+        assert m["height_min_m"] > 0
+        assert m["attitude_error_rms_deg"] < 1.0
+        assert m["bias_error_final_rad_s"] < 0.005  # the true bias is 0.027 rad/s in norm
+        assert m["swapped_ids"] == 0 and m["landmarks_visible_fraction"] > 0.95
+        assert m["centroid_image_error_final_px"] < 2.0  # centroid image at the image centre (Fig. 6.4)
+        assert m["converged"] is True
 
 
-def test_run_folder_holds_log_plots_and_resolved_scenario(hover_run):
+def test_run_folder_holds_log_plots_and_resolved_scenario(hover_runs):
+    hover_run = hover_runs[0][0]
     log = SignalLog.load(hover_run / "log.npz")
     for name in ("truth.p_W", "truth.R_WB", "meas.gyro_B", "meas.uv", "meas.altitude", "est.R_WB", "est.bias_B",
                  "cmd.thrust", "cmd.torque_B", "cmd.gimbal_rates"):
@@ -63,15 +96,17 @@ def test_same_seed_gives_the_same_log_bit_for_bit(tmp_path):
     assert not np.array_equal(a.get("meas.gyro_B")[1], c.get("meas.gyro_B")[1])
 
 
-def test_gyro_fusion_beats_the_per_frame_image_baselines(hover_run):
+@pytest.mark.closed_loop
+def test_gyro_fusion_beats_the_per_frame_image_baselines(hover_runs):
     """The observer against the per-frame PnP (IPPE + LM, ambiguity resolved by the previous frame)
-    and the unfiltered Lemma 24 attitude over the same second half."""
-    m = json.loads((hover_run / "metrics.json").read_text())
-    pnp, image_only = m["baselines"]["pnp"], m["baselines"]["image_only"]
-    assert pnp["frames"] > 1000 and image_only["frames"] > 1000
-    assert pnp["attitude_error_rms_deg"] < 2.0  # a wrong branch of the planar ambiguity costs tens of degrees
-    assert m["attitude_error_rms_deg"] < image_only["attitude_error_rms_deg"]
-    assert m["attitude_error_rms_deg"] < pnp["attitude_error_rms_deg"]
+    and the unfiltered Lemma 24 attitude over the same second half: fusing the gyros filters the
+    image noise, in every run."""
+    for _, m in hover_runs:
+        pnp, image_only = m["baselines"]["pnp"], m["baselines"]["image_only"]
+        assert pnp["samples_second_half"] > 500 and image_only["samples_second_half"] > 500
+        assert pnp["attitude_error_rms_deg"] < 2.0  # a wrong branch of the planar ambiguity costs tens of degrees
+        assert m["attitude_error_rms_deg"] < image_only["attitude_error_rms_deg"]
+        assert m["attitude_error_rms_deg"] < pnp["attitude_error_rms_deg"]
 
 
 def test_roi_rendering_gives_the_full_frame_centroids(tmp_path):
@@ -91,13 +126,19 @@ def test_roi_rendering_gives_the_full_frame_centroids(tmp_path):
     assert np.max(np.abs(uv_full - uv_roi)) < 0.01
 
 
-def test_analytic_camera_hovers_at_the_pelican_profile_and_video_needs_images(tmp_path, capsys):
-    out = tmp_path / "analytic"
-    args = ["run", "hover", "--set", "camera.renderer=analytic", "--out", str(out), "--no-progress"]
-    assert main(args) == 0
-    m = json.loads((out / "metrics.json").read_text())
-    assert m["position_error_final_m"] < 0.2 and m["attitude_error_rms_deg"] < 0.5
-    assert main([*args[:-3], "--video", "--out", str(tmp_path / "v"), "--no-progress"]) == 2
+@pytest.mark.closed_loop
+@pytest.mark.parametrize("seed, perturbed", RUNS)
+def test_analytic_camera_hovers_at_the_pelican_profile(seed, perturbed):
+    config = prepare_scenario("hover", ["camera.renderer=analytic", _position(perturbed)], seed=seed).config
+    log, timing = run_vision_episode(config, progress=False)
+    m = vision_metrics(log, config, timing)
+    assert m["position_error_final_m"] < 0.2 and m["height_min_m"] > 0
+    assert m["attitude_error_rms_deg"] < 0.5  # 0.1 px of noise at 752x480: a quarter of the ci error margin
+
+
+def test_video_needs_images(tmp_path, capsys):
+    args = ["run", "hover", "--set", "camera.renderer=analytic", "--video", "--out", str(tmp_path / "v")]
+    assert main([*args, "--no-progress"]) == 2
     assert "--video needs images" in capsys.readouterr().err
 
 

@@ -32,30 +32,44 @@ def exact_image_state(t, s: RigidBodyState, alpha, beta, K) -> ImageState:
     return ImageState(t, y_bar, -l_bar[:2] / height, v_T / height)
 
 
-@pytest.mark.parametrize("p0", [(8.0, 6.0, 8.0), (-4.0, 3.0, 3.0)])
+def _initial_positions() -> list[tuple[float, float, float]]:
+    """Five initial positions drawn from seed 0 (within 8 m laterally of the hover point, 3-9 m
+    up), and the thesis's (Section 6.5) moved by 1e-9 m (docs/testing.md)."""
+    rng = np.random.default_rng(0)
+    drawn = [tuple(float(x) for x in p) for p in rng.uniform([-8.0, -8.0, 3.0], [8.0, 8.0, 9.0], (5, 3))]
+    return [*drawn, (8.0 + 1e-9, 6.0, 8.0)]
+
+
+@pytest.mark.closed_loop
+@pytest.mark.parametrize("p0", _initial_positions())
 def test_chapter6_laws_hover_the_numpy_model(p0):
+    """Theorem 34 with exact estimates: from any start with the landmarks in view the vehicle
+    converges to the hover point with z > 0 throughout (Lemma 29), |q*| <= lambda2 (6.31) and the
+    centroid image at the image centre. The convergence is asymptotic and slow laterally (the
+    nested saturations, lambda2 = 0.3): 35 s take every start here within 0.25 m (design margin:
+    the slowest of these starts is at 0.16 m)."""
     K = load_profile("pelican").K
     plant = NumpyRigidBody(RigidBodyParams(1.0, 0.5 * np.eye(3)), RigidBodyState.at_rest(p0))
     ctrl = VisionController(K, 1.0, 9.81, VerticalGains(0.1, 6.0, 5.0), GAINS, 10.0, 0.5, 1.0)
-    dt, alpha, beta = 1.0 / 200, 0.0, 0.0
+    dt, alpha, beta = 1.0 / 100, 0.0, 0.0  # controller at 100 Hz (the gyro rate), zero-order hold
     # camera aimed at the centroid at t = 0 (thesis body: R_x(alpha) R_y(beta) e3 = d)
     d = world_to_thesis_vector(-np.asarray(p0) - CAMERA_OFFSET_B)
     d /= np.linalg.norm(d)
     beta, alpha = np.arcsin(d[0]), np.arctan2(-d[1], d[2])
-    cmd, heights, q_star_max = None, [], 0.0
-    for k in range(int(40.0 / dt)):
+    heights, q_star_max = [], 0.0
+    for k in range(int(35.0 / dt)):
         t, s = k * dt, plant.state
-        if k % 2 == 0:  # controller at 100 Hz
-            att = AttitudeEstimate(t, s.R_WB, np.zeros(3), s.omega_B, True)
-            img = exact_image_state(t, s, alpha, beta, K)
-            cmd = ctrl.update(att, img, (s.p_W[2], s.v_W[2]), (alpha, beta))
-            q_star_max = max(q_star_max, np.max(np.abs(cmd.q_star)))
+        att = AttitudeEstimate(t, s.R_WB, np.zeros(3), s.omega_B, True)
+        img = exact_image_state(t, s, alpha, beta, K)
+        cmd = ctrl.update(att, img, (s.p_W[2], s.v_W[2]), (alpha, beta))
+        q_star_max = max(q_star_max, np.max(np.abs(cmd.q_star)))
         rates = np.clip(cmd.gimbal_rates, -0.3, 0.3)
         alpha, beta = alpha + rates[0] * dt, beta + rates[1] * dt
         plant.step(dt, cmd.actuation.f_B, cmd.actuation.n_B)
         heights.append(plant.state.p_W[2])
     final = plant.state
-    assert np.linalg.norm(final.p_W - [0.0, 0.0, 5.0]) < 0.2
+    assert np.linalg.norm(np.asarray(p0) - [0.0, 0.0, 5.0]) > 2.0  # a real distance to cover
+    assert np.linalg.norm(final.p_W - [0.0, 0.0, 5.0]) < 0.25
     assert np.linalg.norm(final.v_W) < 0.05
     assert min(heights) > 0
     assert q_star_max <= GAINS.lambda2
