@@ -162,7 +162,7 @@ def warm_up_once(config: VisionScenario, profile: CameraProfile, board: Landmark
 
 
 def make_renderer(kind: str, client: int, profile: CameraProfile, board: LandmarkBoard) -> Any:
-    """The image source of ``camera.renderer`` (anything with ``render(p_WC, R_WC) -> image``)."""
+    """The image source of ``camera.renderer`` (anything with ``render(p_WC, R_WC, R_BC) -> image``)."""
     if kind == "opencv":
         return AnalyticRenderer(profile, board, vehicle=vehicle_shape())
     if kind == "roi":
