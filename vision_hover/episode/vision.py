@@ -25,13 +25,14 @@ from vision_hover.episode.schedule import RateSchedule
 from vision_hover.episode.signal_log import SignalLog
 from vision_hover.episode.video import VideoSink
 from vision_hover.episode.vision_config import VisionScenario
+from vision_hover.episode.vision_faults import CapturedFrame, FrameLink, build_loop_faults
 from vision_hover.errors import ScenarioError
 from vision_hover.estimation.attitude_observer import AttitudeEstimate, AttitudeObserver
 from vision_hover.estimation.onboard import OnboardEstimator
 from vision_hover.estimation.onboard_pipeline import FrameOutput, OnboardPipeline
 from vision_hover.estimation.rate_filters import ConstantVelocityKF
 from vision_hover.perception.types import CameraFrame
-from vision_hover.world.analytic_camera import AnalyticCamera, AnalyticRenderer
+from vision_hover.world.analytic_camera import AnalyticCamera, AnalyticRenderer, disk_samples_W, hidden_landmarks
 from vision_hover.world.pybullet_plant import GimbalSpec, PyBulletPlant
 from vision_hover.world.randomness import rng_for
 from vision_hover.world.renderer import PyBulletCamera, load_egl
@@ -48,6 +49,7 @@ from vision_hover.world.sensors import (
     ImageNoise,
     RateGyro,
 )
+from vision_hover.world.vehicle import vehicle_shape
 
 Array = np.ndarray
 
@@ -105,10 +107,64 @@ def build_onboard_pipeline(
     return OnboardPipeline(LandmarkPerception(profile, board), estimator)
 
 
+def build_controller(config: VisionScenario, profile: CameraProfile) -> VisionController:
+    """The Chapter 6 controllers, (6.14), (6.21), (6.27), (6.31), with the scenario's gains."""
+    c, k = config, config.control
+    return VisionController(
+        profile.K, c.vehicle.mass, c.vehicle.gravity,
+        VerticalGains(k.k1, k.k2, c.hover.height),
+        NestedSaturationGains(k.lambda1, k.lambda2, k.K1, k.K2), k.K_P, k.K_D, k.k_c,
+    )
+
+
+def warm_up(config: VisionScenario, profile: CameraProfile, board: LandmarkBoard) -> list[FrameOutput]:
+    """Load the pipeline's compiled kernels (numba: compiled on the first call after installing,
+    seconds; loaded from the on-disk cache in about 0.2 s after that) by running a throwaway
+    pipeline over synthetic frames of the board seen from above, so that no timed figure (an
+    episode's per-frame perception time and real-time factor, a replay's wall time) counts
+    compilation; the controller is run once on the result (it has compiled kernels too).
+    Returns the throwaway pipeline's frame outputs (a full landmark set in each, tracked after
+    the first)."""
+    from vision_hover.camera.gimbal import R_BC
+    from vision_hover.world.analytic_camera import render_board
+
+    pipeline = build_onboard_pipeline(config, profile, board)
+    X = np.abs(board.points_W)
+    height = 1.5 * max(X[:, 0].max() * profile.fx / profile.cx, X[:, 1].max() * profile.fy / profile.cy)
+    image = render_board(profile, board, R_BC(0.0, 0.0), np.array([0.0, 0.0, height]), supersample=2)
+    outputs = []
+    for k in range(3):  # a cold start, then tracked frames
+        t = 0.01 * k
+        encoders = EncoderSample(t, 0.0, 0.0)
+        pipeline.on_altimeter(AltimeterSample(t, height))
+        pipeline.on_gyro(GyroSample(t, np.zeros(3)), encoders)
+        outputs.append(pipeline.on_frame(CameraFrame(t, k, image), encoders))
+    attitude = pipeline.on_gyro(GyroSample(0.03, np.zeros(3)), EncoderSample(0.03, 0.0, 0.0))
+    height_estimate = pipeline.on_altimeter(AltimeterSample(0.03, height))
+    build_controller(config, profile).update(attitude, pipeline.estimator.image, height_estimate, (0.0, 0.0))
+    return outputs
+
+
+_warm = False
+"""Whether :func:`warm_up_once` has run in this process."""
+
+
+def warm_up_once(config: VisionScenario, profile: CameraProfile, board: LandmarkBoard) -> float:
+    """:func:`warm_up`, the first time in this process only (the kernels are compiled per argument
+    type, not per profile or board); returns the seconds it took (0 when already warm)."""
+    global _warm
+    if _warm:
+        return 0.0
+    t0 = time.perf_counter()
+    warm_up(config, profile, board)
+    _warm = True
+    return time.perf_counter() - t0
+
+
 def make_renderer(kind: str, client: int, profile: CameraProfile, board: LandmarkBoard) -> Any:
-    """The image source of ``camera.renderer`` (anything with ``render(p_WC, R_WC) -> image``)."""
+    """The image source of ``camera.renderer`` (anything with ``render(p_WC, R_WC, R_BC) -> image``)."""
     if kind == "opencv":
-        return AnalyticRenderer(profile, board)
+        return AnalyticRenderer(profile, board, vehicle=vehicle_shape())
     if kind == "roi":
         return RoiCamera(client, profile, board)
     if kind == "egl":
@@ -133,11 +189,13 @@ class _System:
         add_ground(self.plant.client)
         add_landmarks(self.plant.client, self.board)
         seed = c.seed
+        self.faults = build_loop_faults(c, self.profile, self.board)
         self.analytic_camera = None
         self.camera = None
         if c.camera.renderer == "analytic":
             self.analytic_camera = AnalyticCamera(
-                self.profile, self.board, rng_for(seed, "camera"), noise_px=c.camera.analytic_noise_px
+                self.profile, self.board, rng_for(seed, "camera"), noise_px=c.camera.analytic_noise_px,
+                vehicle=vehicle_shape(),
             )
         else:
             n = c.camera.noise
@@ -145,25 +203,48 @@ class _System:
                 make_renderer(c.camera.renderer, self.plant.client, self.profile, self.board),
                 ImageNoise(n.read_sigma, n.shot_gain, n.blur_sigma, n.exposure),
                 rng_for(seed, "camera"),
+                self.faults.image,
             )
         g = c.sensors.gyro
         self.gyro = RateGyro(g.bias, g.noise_sigma, rng_for(seed, "gyro"))
         self.altimeter = Altimeter(c.sensors.altimeter.noise_sigma, rng_for(seed, "altimeter"))
         self.encoders = GimbalEncoders(c.gimbal.encoder_resolution)
         self.onboard = build_onboard_pipeline(c, self.profile, self.board, initial_observer_attitude(c))
-        k = c.control
-        self.controller = VisionController(
-            self.profile.K, c.vehicle.mass, c.vehicle.gravity,
-            VerticalGains(k.k1, k.k2, c.hover.height),
-            NestedSaturationGains(k.lambda1, k.lambda2, k.K1, k.K2), k.K_P, k.K_D, k.k_c,
-        )
+        self.controller = build_controller(c, self.profile)
         self.camera_rate = c.camera.rate_hz or self.profile.rate_hz
+        self._disk_samples = disk_samples_W(self.board)
 
     def true_landmark_pixels(self) -> Array:
         """Undistorted pixels of the true landmark centres (evaluation only)."""
         p_WC, R_WC = self.plant.camera_pose()
         r_C = (self.board.points_W - p_WC) @ R_WC
         return self.profile.project(r_C, distort=False)
+
+    def hidden_by_vehicle(self, p_WC: Array, R_WC: Array, R_BC: Array) -> Array:
+        """(4,) bool: the vehicle hides part of landmark i's disk in the image (evaluation only)."""
+        return hidden_landmarks(self.profile, self._disk_samples, vehicle_shape(), R_WC, p_WC, R_BC)
+
+    def capture(
+        self, t: float, truth: RigidBodyState, alpha: float, beta: float, delay: float
+    ) -> tuple[CapturedFrame, float]:
+        """Expose a frame at t (an image, or the analytic camera's observation) with the encoder
+        sample and the truth of that instant, due at t + delay; and the seconds spent rendering."""
+        enc = self.encoders.sample(t, alpha, beta)
+        p_WC, R_WC = self.plant.camera_pose()
+        R_BC = truth.R_WB.T @ R_WC
+        r0 = time.perf_counter()
+        if self.analytic_camera is not None:
+            payload = self.analytic_camera.observe(t, p_WC, R_WC, R_BC)
+            if self.faults.image is not None:
+                payload = self.faults.image.occlude(payload)
+            render_s = 0.0
+        else:
+            payload = self.camera.capture(t, p_WC, R_WC, R_BC)
+            render_s = time.perf_counter() - r0
+        contact = None if self.faults.image is None else self.faults.image.last_blob_contact.copy()
+        captured = CapturedFrame(t, t + delay, enc, payload, truth.R_WB, self.true_landmark_pixels(),
+                                 self.hidden_by_vehicle(p_WC, R_WC, R_BC), contact)
+        return captured, render_s
 
 
 class EpisodeSink(Protocol):
@@ -183,11 +264,35 @@ def _notify(sinks: list[Any], method: str, *args: Any) -> None:
             handler(*args)
 
 
+def _record_frame(log: SignalLog, captured: CapturedFrame, out: FrameOutput) -> None:
+    """Log one delivered frame under its exposure time: what it showed, the truth of that instant,
+    and what the estimator made of it."""
+    t, enc = captured.t, captured.encoders
+    obs, result = out.observation, out.result
+    log.record("truth.R_WB_frame", t, captured.R_WB.reshape(-1))
+    log.record("truth.hidden_by_vehicle", t, captured.hidden_by_vehicle.astype(float))
+    if captured.blob_contact is not None:
+        log.record("fault.blob_on_landmark", t, captured.blob_contact.astype(float))
+    log.record("meas.uv", t, obs.uv.reshape(-1))
+    log.record("meas.valid", t, obs.valid.astype(float))
+    log.record("meas.n_blobs", t, [obs.n_blobs, obs.n_rejected])
+    log.record("truth.uv", t, captured.true_uv.reshape(-1))
+    log.record("meas.encoders", t, [enc.alpha, enc.beta])
+    if result.R_meas_WB is not None:
+        log.record("meas.R_WB_image", t, result.R_meas_WB.reshape(-1))
+    if result.image is not None:
+        log.record("est.y_bar_px", t, result.image.y_bar_px)
+        log.record("est.pos_over_height", t, result.image.pos_over_height)
+        log.record("est.vel_over_height", t, result.image.vel_over_height)
+
+
 def run_vision_episode(
     config: VisionScenario, progress: bool = True, sinks: list[Any] | None = None
 ) -> tuple[SignalLog, dict]:
     """Run the closed loop; returns the signal log and timing figures. ``sinks`` (optional,
     see :class:`EpisodeSink`) receive every sensor event (datasets, video)."""
+    # compiled kernels loaded before anything is timed: compilation is never per-frame cost
+    warm_up_s = warm_up_once(config, load_profile(config.camera.profile), landmark_board(config))
     sys_ = _System(config)
     sinks = sinks or []
     c, log, plant = config, SignalLog(), sys_.plant
@@ -197,6 +302,7 @@ def run_vision_episode(
     gyro_s = RateSchedule(c.sensors.gyro.rate_hz)
     alt_s = RateSchedule(c.sensors.altimeter.rate_hz)
     cam_s = RateSchedule(sys_.camera_rate)
+    faults, link = sys_.faults, FrameLink()
     command = None
     height = None
     render_s = perception_s = 0.0
@@ -212,37 +318,39 @@ def run_vision_episode(
             alpha, beta = plant.gimbal_angles()
             if alt_s.due(t):
                 a = sys_.altimeter.sample(t, truth.p_W[2])
-                height = onboard.on_altimeter(a)
-                log.record("meas.altitude", t, a.altitude)
-                _notify(sinks, "on_altimeter", a, height)
-            if cam_s.due(t):
-                enc = sys_.encoders.sample(t, alpha, beta)
-                p_WC, R_WC = plant.camera_pose()
-                log.record("truth.R_WB_frame", t, truth.R_WB.reshape(-1))
-                if sys_.analytic_camera is not None:
-                    out = onboard.on_observation(sys_.analytic_camera.observe(t, p_WC, R_WC), enc)
+                # the first sample always arrives: the height law (6.21) needs a height to start from
+                if faults.altimeter is not None and height is not None and faults.altimeter.dropped(t):
+                    log.record("fault.altimeter_dropout", t, 1.0)
                 else:
-                    r0 = time.perf_counter()
-                    frame = sys_.camera.capture(t, p_WC, R_WC)
-                    render_s += time.perf_counter() - r0
-                    out = onboard.on_frame(frame, enc)
-                    _notify(sinks, "on_frame", frame, enc, out)
+                    height = onboard.on_altimeter(a)
+                    log.record("meas.altitude", t, a.altitude)
+                    _notify(sinks, "on_altimeter", a, height)
+            if cam_s.due(t):
+                delay = 0.0 if faults.frames is None else faults.frames.draw(t)
+                if delay is None:
+                    log.record("fault.frame_dropped", t, 1.0)
+                else:
+                    captured, seconds = sys_.capture(t, truth, alpha, beta, delay)
+                    link.push(captured)
+                    render_s += seconds
+            for captured in link.ready(t + 1e-9):
+                tf, enc = captured.t, captured.encoders
+                if sys_.analytic_camera is not None:
+                    out = onboard.on_observation(captured.payload, enc)
+                else:
+                    out = onboard.on_frame(captured.payload, enc)
+                    _notify(sinks, "on_frame", captured.payload, enc, out)
                 perception_s += onboard.last_perception_s
                 n_frames += 1
-                obs, result = out.observation, out.result
-                log.record("meas.uv", t, obs.uv.reshape(-1))
-                log.record("meas.valid", t, obs.valid.astype(float))
-                log.record("meas.n_blobs", t, [obs.n_blobs, obs.n_rejected])
-                log.record("truth.uv", t, sys_.true_landmark_pixels().reshape(-1))
-                log.record("meas.encoders", t, [enc.alpha, enc.beta])
-                if result.R_meas_WB is not None:
-                    log.record("meas.R_WB_image", t, result.R_meas_WB.reshape(-1))
-                if result.image is not None:
-                    log.record("est.y_bar_px", t, result.image.y_bar_px)
-                    log.record("est.pos_over_height", t, result.image.pos_over_height)
-                    log.record("est.vel_over_height", t, result.image.vel_over_height)
+                _record_frame(log, captured, out)
+                if faults.frames is not None:
+                    log.record("fault.frame_latency_s", tf, t - tf)
             if gyro_s.due(t):
                 g = sys_.gyro.sample(t, truth.omega_B)
+                if faults.gyro is not None:
+                    g, spiked = faults.gyro.apply(g)
+                    if spiked:
+                        log.record("fault.gyro_spike", t, 1.0)
                 enc = sys_.encoders.sample(t, alpha, beta)
                 att = onboard.on_gyro(g, enc)
                 command = sys_.controller.update(att, onboard.estimator.image, height, (enc.alpha, enc.beta))
@@ -282,6 +390,7 @@ def run_vision_episode(
         "perception_ms_per_frame": 1e3 * perception_s / max(n_frames, 1),
         "render_share_of_wall": render_s / wall,
         "frames": n_frames,
+        "warm_up_s": warm_up_s,
     }
     return log, timing
 
