@@ -26,28 +26,35 @@ Yaw (4.26)-(4.28): R_d = [r1d r2d r3d] with r1d along the part of p_d' normal to
 r2d = r3d x p_d' / |.|; w3d = r2d^T r1d'; rate: w3 = w3d - l1 r2d^T r1 (4.28); torque:
 tau3 = -l2 (w3 - w3d + l1 r2d^T r1) + w3d' - l1 (r2d^T r1)' (4.27).
 
-Every derivative (r3d'_hat, h_hat, dr3d/dz2, dz4/dz2, w3d, w3d') is exact, by the nested
-dual numbers of :mod:`vision_hover.control.tracking_autodiff`.
+Every derivative (r3d'_hat, h_hat, dr3d/dz2, dz4/dz2, w3d, w3d') is exact: the law is written once
+as CasADi expressions (:class:`Chapter4Law`) and differentiated by CasADi (``jtimes`` along the model,
+``jacobian`` in z2); each controller calls one compiled function per update
+(:mod:`vision_hover.control.compiled`: arrays in, arrays out), built once per process and parameter set.
+The path enters as its derivatives p_d^(k)(gamma0), k <= 4, at the current gamma0: the law's
+gamma is gamma0 + dgamma with p_d' and p_d'' expanded to second order in dgamma (exact for the
+second derivatives the torque law takes), evaluated at dgamma = 0.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import casadi as ca
 import numpy as np
 
-from vision_hover.control import tracking_autodiff as ad
+from vision_hover.control import compiled
+from vision_hover.control import symbolic as sym
 from vision_hover.control.actuation import Actuation
 from vision_hover.control.path_following_timing import TimingLaw
 from vision_hover.control.references import Curve
-from vision_hover.control.tracking_autodiff import Num
-from vision_hover.control.tracking_boundary import ThesisState, to_simulator, to_thesis
+from vision_hover.control.symbolic import SX, Expr
+from vision_hover.control.tracking_boundary import simulator_command, simulator_inputs
 from vision_hover.control.tracking_sigmoid import AlgebraicSigmoid
-from vision_hover.geometry.rotations import skew
 from vision_hover.world.mocap_types import MocapSample
 
 Array = np.ndarray
 E3 = np.array([0.0, 0.0, 1.0])
+JET_ORDER = 4  # p_d^(k)(gamma), k = 0..4: (4.21) needs p_d'', the torque law its second derivative
 
 
 @dataclass(frozen=True)
@@ -65,87 +72,200 @@ class PathGains:
     sigma: AlgebraicSigmoid = field(default_factory=lambda: AlgebraicSigmoid(2.0, 1.0))
 
 
-class Chapter4Law:
-    """The expressions of Section 4.3 as functions of (z1, z2, z0, gamma, gamma', R, b_hat)."""
 
-    def __init__(self, path: Curve, gains: PathGains, timing: TimingLaw, mass: float, gravity: float) -> None:
-        self.path, self.g, self.timing, self.m, self.grav = path, gains, timing, mass, gravity
+def _taylor(derivs: list[Expr], dgamma: Expr) -> Expr:
+    """f(gamma0 + dgamma) to second order from f(gamma0), f'(gamma0), f''(gamma0)."""
+    return derivs[0] + dgamma * derivs[1] + (dgamma * dgamma / 2.0) * derivs[2]
+
+
+class Chapter4Law:
+    """The expressions of Section 4.3 as CasADi expressions of (z1, z2, z0, gamma, gamma', R, b_hat).
+
+    ``jet``: p_d^(k)(gamma0), k = 0..4, at gamma0 (T frame, unit-speed path); ``dgamma`` = gamma - gamma0."""
+
+    def __init__(self, gains: PathGains, timing: TimingLaw, mass: float, gravity: float) -> None:
+        self.g, self.timing, self.m, self.grav = gains, timing, mass, gravity
 
     # -- (4.5)-(4.7), (4.21)-(4.23), (4.26) --------------------------------------------
-    def virtual(self, z1: Num, z2: Num, z0: Num, gamma: Num, gdot: Num, jet: Array) -> dict[str, Num]:
-        """u*, F_d, T_d, r3d, gamma'', p_d'', dV_DI/dz2 and the yaw references r1d, r2d.
-
-        ``jet``: p_d^(k)(gamma0), k = 0..5, at gamma0 = real(gamma) (T frame, unit-speed path)."""
+    def virtual(self, z1: Expr, z2: Expr, z0: Expr, dgamma: Expr, gdot: Expr, jet: list[Expr]) -> dict[str, Expr]:
+        """u*, F_d, T_d, r3d, gamma'', p_d'', dV_DI/dz2 and the yaw references r1d, r2d (zero where
+        r3d is parallel to p_d': ``yaw_ok`` 0)."""
         g, sig = self.g, self.g.sigma
-        p1 = ad.taylor([jet[1], jet[2], jet[3]], gamma)
-        p2 = ad.taylor([jet[2], jet[3], jet[4]], gamma)
+        p1 = _taylor([jet[1], jet[2], jet[3]], dgamma)
+        p2 = _taylor([jet[2], jet[3], jet[4]], dgamma)
         s1, ds1 = sig(z1), sig.d1(z1)
         ustar = -g.k2 * (z2 + s1) - s1 - ds1 * z2
         sz0 = sig.radial(z0)
         y = -ustar + self.grav * E3 - gdot * gdot * p2 + sz0
-        ph = ad.sqrt(p1[0] * p1[0] + p1[1] * p1[1])  # = sqrt(1 - (e3^T p_d')^2)
+        ph = sym.sqrt(p1[0] * p1[0] + p1[1] * p1[1])  # = sqrt(1 - (e3^T p_d')^2)
         ct, st = p1[0] / ph, p1[1] / ph  # R(gamma) of (4.17) takes p_d' to (ph, 0, p1_3)
-        v = ad.stack([ct * y[0] + st * y[1], -st * y[0] + ct * y[1], y[2]])
+        v = sym.vector(ct * y[0] + st * y[1], -st * y[0] + ct * y[1], y[2])
         gr_dot, gr_ddot = self.timing.reference_speed(z1, z2)
         gdd, psi = self.timing.gamma_ddot(v, p1[2], ph, gdot, gr_dot, gr_ddot)
         pdd = gdot * gdot * p2 + gdd * p1
         Fd = self.m * (-ustar + self.grav * E3 - pdd + sz0)
-        Td = ad.norm(Fd)
+        Td = sym.norm(Fd)
         r3d = Fd / Td
-        normal = p1 - ad.dot(r3d, p1) * r3d
-        side = ad.cross(r3d, p1)
-        yaw_ok = float(np.linalg.norm(ad.real(side))) > 1e-3
-        r1d = normal / ad.norm(normal) if yaw_ok else 0.0 * normal
-        r2d = side / ad.norm(side) if yaw_ok else 0.0 * side
+        normal = p1 - sym.dot(r3d, p1) * r3d
+        side = sym.cross(r3d, p1)
+        yaw_ok = sym.norm(side) > 1e-3
+        r1d = sym.if_else(yaw_ok, normal / sym.norm(sym.safe(yaw_ok, normal, 1.0)), 0.0 * normal)
+        r2d = sym.if_else(yaw_ok, side / sym.norm(sym.safe(yaw_ok, side, 1.0)), 0.0 * side)
         return {"ustar": ustar, "Fd": Fd, "Td": Td, "r3d": r3d, "gdd": gdd, "psi": psi, "pdd": pdd,
                 "dV": z2 + s1, "sz0": sz0, "r1d": r1d, "r2d": r2d, "yaw_ok": yaw_ok, "gr_dot": gr_dot}
 
-    def state_rates(self, vals: dict[str, Num], z2: Num, gdot: Num, R: Num, b: Num) -> tuple[Num, ...]:
+    def state_rates(self, vals: dict[str, Expr], z2: Expr, gdot: Expr, R: Expr, b: Expr) -> list[Expr]:
         """(z1', z2', z0', gamma', gamma'') along (4.2) with the thrust (4.5) and ``b`` for the disturbance."""
         r3 = R[:, 2]
-        T = vals["Td"] * ad.dot(vals["r3d"], r3)
+        T = vals["Td"] * sym.dot(vals["r3d"], r3)
         z2dot = -(T / self.m) * r3 + self.grav * E3 - vals["pdd"] + b
-        return z2, z2dot, vals["dV"], gdot, vals["gdd"]
+        return [z2, z2dot, vals["dV"], gdot, vals["gdd"]]
 
     def with_rates(
-        self, z1: Num, z2: Num, z0: Num, gamma: Num, gdot: Num, R: Num, b: Num, jet: Array
-    ) -> tuple[dict[str, Num], Num, Num]:
+        self, z1: SX, z2: SX, z0: SX, dgamma: SX, gdot: SX, R: SX, b: SX, jet: list[SX]
+    ) -> tuple[dict[str, Expr], Expr, Expr]:
         """``(vals, r3d'_hat, r1d'_hat)``: the derivatives along the model with ``b`` for the disturbance."""
-        vals = self.virtual(z1, z2, z0, gamma, gdot, jet)
+        vals = self.virtual(z1, z2, z0, dgamma, gdot, jet)
         rates = self.state_rates(vals, z2, gdot, R, b)
+        d = sym.jvp(ca.vertcat(vals["r3d"], vals["r1d"]), [z1, z2, z0, dgamma, gdot], rates)
+        return vals, d[0:3], d[3:6]
 
-        def frame(*x: Num) -> Num:
-            out = self.virtual(*x, jet)
-            return ad.stack([out["r3d"], out["r1d"]])
-
-        _, d = ad.directional(frame, (z1, z2, z0, gamma, gdot), rates)
-        return vals, d[0], d[1]
-
-    def attitude_terms(self, vals: dict[str, Num], r3d_dot: Num, R: Num) -> tuple[Num, Num]:
+    def attitude_terms(self, vals: dict[str, Expr], r3d_dot: Expr, R: Expr) -> tuple[Expr, Expr]:
         """(R^T S(r3d) r3d'_hat, R^T ((T_d/m) dV_DI/dz2 + k3 r3d))."""
-        Rt = ad.transpose(R)
-        a = ad.matvec(Rt, ad.cross(vals["r3d"], r3d_dot))
-        c = ad.matvec(Rt, (vals["Td"] / self.m) * vals["dV"] + self.g.k3 * vals["r3d"])
+        a = R.T @ sym.cross(vals["r3d"], r3d_dot)
+        c = R.T @ ((vals["Td"] / self.m) * vals["dV"] + self.g.k3 * vals["r3d"])
         return a, c
 
-    def g4_and_yaw(self, z1: Num, z2: Num, z0: Num, gamma: Num, gdot: Num, R: Num, b1: Num, jet: Array) -> Num:
+    def g4_and_yaw(self, z1: SX, z2: SX, z0: SX, dgamma: SX, gdot: SX, R: SX, b1: SX, jet: list[SX]) -> Expr:
         """(G4_1, G4_2, w3d, r2d^T r1, r3d): the torque law's z4 - P w / k_a of (4.10), the yaw signals
-        and r3d (so that one pass along z2 also gives dr3d/dz2)."""
-        vals, r3d_dot, r1d_dot = self.with_rates(z1, z2, z0, gamma, gdot, R, b1, jet)
+        and r3d (so that one Jacobian in z2 also gives dr3d/dz2)."""
+        vals, r3d_dot, r1d_dot = self.with_rates(z1, z2, z0, dgamma, gdot, R, b1, jet)
         a, c = self.attitude_terms(vals, r3d_dot, R)
-        g4 = -(1.0 / self.g.ka) * a - ad.skew_apply_e3(c)
-        w3d = ad.dot(vals["r2d"], r1d_dot)
-        yaw = ad.dot(vals["r2d"], R[:, 0])
-        r3d = vals["r3d"]
-        return ad.stack([g4[0], g4[1], w3d, yaw, r3d[0], r3d[1], r3d[2]])
+        g4 = -(1.0 / self.g.ka) * a - sym.skew_e3(c)
+        w3d = sym.dot(vals["r2d"], r1d_dot)
+        yaw = sym.dot(vals["r2d"], R[:, 0])
+        return ca.vertcat(g4[0], g4[1], w3d, yaw, vals["r3d"])
 
-    def dr3d_dz2(self, z1: Array, z2: Array, z0: Array, gamma: float, gdot: float, jet: Array) -> Array:
-        """Jacobian dr3d/dz2 (3, 3) at fixed z1, z0, gamma, gamma'."""
-        cols = []
-        for k in range(3):
-            dirs = (np.zeros(3), np.eye(3)[k], np.zeros(3), 0.0, 0.0)
-            cols.append(ad.directional(lambda *x: self.virtual(*x, jet)["r3d"], (z1, z2, z0, gamma, gdot), dirs)[1])
-        return np.column_stack(cols)
+
+@dataclass(frozen=True)
+class _Symbols:
+    """The law's variables as SX symbols (thesis frame); the law is differentiated in these."""
+
+    z1: SX
+    z2: SX
+    z0: SX
+    dgamma: SX
+    gdot: SX
+    R: SX
+    w: SX
+    b1: SX
+    b2: SX
+    jet: list[SX]
+
+    @staticmethod
+    def make() -> _Symbols:
+        v = SX.sym
+        return _Symbols(v("z1", 3), v("z2", 3), v("z0", 3), v("dgamma"), v("gdot"), v("R", 3, 3), v("w", 3),
+                        v("b1", 3), v("b2", 3), [v(f"jet{k}", 3) for k in range(JET_ORDER + 1)])
+
+    def listed(self) -> list[SX]:
+        return [self.z1, self.z2, self.z0, self.dgamma, self.gdot, self.R, self.w, self.b1, self.b2, *self.jet]
+
+
+STATE = (("z0", (3,)), ("gdot", ()), ("b1", (3,)), ("b2", (3,)))  # the controller state (and gamma, a float)
+STATE_IN = (("p_W", (3,)), ("v_W", (3,)), ("R_WB", (3, 3)), ("omega_B", (3,)), *STATE, ("jet", (JET_ORDER + 1, 3)),
+            ("dt", ()))
+SIGNALS = (("z1", (3,)), ("z2", (3,)), ("sigma_z0", (3,)), ("z3", (3,)), ("z4", (3,)), ("T_d", ()),
+           ("gamma_dot_ref", ()), ("psi_timing", ()), ("yaw_ok", ()), ("yaw_error", ()), ("p_d", (3,)),
+           ("thrust", ()))
+OUT = compiled.Layout.of(("f_B", (3,)), ("n_B", (3,)), ("omega_B", (3,)), ("next", (10,)), ("gdd", ()), *SIGNALS)
+"""The flat output of both laws: the command in simulator frames (the unused one of n_B, omega_B zero), the
+controller state (z0, gamma', b1_hat, b2_hat) after the hold interval dt, gamma'' and the logged signals
+(z4 zero for the rate law)."""
+
+
+def input_layout(n_params: int) -> compiled.Layout:
+    """The flat input: the mocap sample (simulator frames), the controller state, the path's jet
+    p_d^(k)(gamma0) (T frame), the hold interval dt [s] and the parameters (:func:`parameter_values`)."""
+    return compiled.Layout.of(*STATE_IN, ("params", (n_params,)))
+
+
+def parameter_values(gains: PathGains, timing: TimingLaw, mass: float, gravity: float, J: Array) -> list[float]:
+    """The law's numeric parameters in the order :func:`build_law` reads them: the gains, the timing
+    law, m [kg], g [m/s^2] and J (thesis body frame, row-major) [kg m^2]."""
+    return [*compiled.parameters(gains)[0], *compiled.parameters(timing)[0], float(mass), float(gravity),
+            *np.asarray(J, dtype=float).ravel()]
+
+
+def _common(law: Chapter4Law, s: _Symbols, vals: dict[str, Expr]) -> dict[str, Expr]:
+    """Signals both laws log, and the rates of z0, gamma' and b1_hat (Lemma 17's b1 law)."""
+    r3 = s.R[:, 2]
+    J_r3d = sym.jac(vals["r3d"], s.z2)
+    return {
+        "thrust": vals["Td"] * sym.dot(vals["r3d"], r3), "z1": s.z1, "z2": s.z2, "sigma_z0": vals["sz0"],
+        "z3": r3 - vals["r3d"], "T_d": vals["Td"], "gamma_dot_ref": vals["gr_dot"], "psi_timing": vals["psi"],
+        "yaw_ok": vals["yaw_ok"], "yaw_error": 1.0 - sym.dot(vals["r2d"], s.R[:, 1]), "p_d": s.jet[0],
+        "dV": vals["dV"], "gdd": vals["gdd"], "b1dot": -(law.g.kb1 / law.g.ka) * (J_r3d.T @ r3),
+    }
+
+
+def rate_outputs(law: Chapter4Law, s: _Symbols) -> dict[str, Expr]:
+    """Lemma 18: thrust (4.5), body rate (4.13) omega_T, yaw (4.28); signals and state rates."""
+    g = law.g
+    vals, r3d_dot, r1d_dot = law.with_rates(s.z1, s.z2, s.z0, s.dgamma, s.gdot, s.R, s.b1, s.jet)
+    a, c = law.attitude_terms(vals, r3d_dot, s.R)
+    w = sym.horizontal(a + g.ka * sym.skew_e3(c))
+    w3 = sym.dot(vals["r2d"], r1d_dot) - g.l1 * sym.dot(vals["r2d"], s.R[:, 0])
+    out = _common(law, s, vals)
+    out.update(omega_T=ca.vertcat(w[0], w[1], sym.if_else(vals["yaw_ok"], w3, 0.0)), b2dot=SX.zeros(3),
+               z4=SX.zeros(3))
+    return out
+
+
+def torque_outputs(law: Chapter4Law, s: _Symbols, J: SX) -> dict[str, Expr]:
+    """Lemma 17: thrust (4.5), torque (4.12) n_T with b2_hat, yaw (4.27); signals and state rates. ``J`` the
+    inertia in the thesis body frame."""
+    g, R, w = law.g, s.R, s.w
+    vals = law.virtual(s.z1, s.z2, s.z0, s.dgamma, s.gdot, s.jet)
+    G = law.g4_and_yaw(s.z1, s.z2, s.z0, s.dgamma, s.gdot, R, s.b1, s.jet)
+    out = _common(law, s, vals)
+    rates = law.state_rates(vals, s.z2, s.gdot, R, s.b2)
+    dG = sym.jvp(G, [s.z1, s.z2, s.z0, s.dgamma, s.gdot, R, s.b1], [*rates, R @ sym.skew(w), out["b1dot"]])
+    z4 = ca.vertcat(w[0] / g.ka + G[0], w[1] / g.ka + G[1], 0.0)
+    h_hat = ca.vertcat(dG[0], dG[1], 0.0)
+    rt_r3d = R.T @ vals["r3d"]
+    tau12 = g.ka * (-h_hat + ca.vertcat(-rt_r3d[1], rt_r3d[0], 0.0) - g.k4 * z4)
+    w3d, yaw, w3d_dot, yaw_dot = G[2], G[3], dG[2], dG[3]
+    tau3 = sym.if_else(vals["yaw_ok"], -g.l2 * (w[2] - w3d + g.l1 * yaw) + w3d_dot - g.l1 * yaw_dot, -g.l2 * w[2])
+    tau = ca.vertcat(tau12[0], tau12[1], tau3)
+    dG_dz2 = sym.jac(G[0:2], s.z2)
+    out.update(n_T=J @ tau + sym.cross(w, J @ w), z4=z4, b2dot=g.kb2 * (dG_dz2.T @ z4[0:2]))  # (3.6)
+    return out
+
+
+def build_law(gains: PathGains, timing: TimingLaw, torque: bool) -> ca.Function:
+    """The flat function of :func:`input_layout` to :data:`OUT`: the sample converted to thesis frames
+    (:mod:`tracking_boundary`), the errors z1 = p - p_d, z2 = pdot - gamma' p_d', the law at dgamma = 0,
+    the state integrated over dt (Euler, as the controller holds its command) and the command converted
+    back. ``gains`` and ``timing`` give the structure only (the trigger); every number is an input."""
+    g_sym, p_gains = compiled.symbolic_copy(gains, "gains")
+    t_sym, p_timing = compiled.symbolic_copy(timing, "timing")
+    m, grav, J, dt = SX.sym("mass"), SX.sym("gravity"), SX.sym("J", 3, 3), SX.sym("dt")
+    law, s = Chapter4Law(g_sym, t_sym, m, grav), _Symbols.make()
+    out = torque_outputs(law, s, J) if torque else rate_outputs(law, s)
+    out["f_B"], out["n_B"], out["omega_B"] = simulator_command(out["thrust"], out.get("n_T"), out.get("omega_T"))
+    out["next"] = ca.vertcat(s.z0 + dt * out["dV"], s.gdot + dt * out["gdd"], s.b1 + dt * out["b1dot"],
+                             s.b2 + dt * out["b2dot"])
+    scalars = [*p_gains, *p_timing, m, grav]
+    name = "path_following_" + ("torque" if torque else "rate")
+    core = ca.Function(f"{name}_core", [*s.listed(), dt, *scalars, J], [OUT.pack_symbolic(out)])
+    given = {"params": ca.vertcat(*scalars, ca.vec(J.T)), "dt": dt}
+    flat, v = input_layout(len(scalars) + 9).symbols(given)
+    p, pdot, R, w = simulator_inputs(v["p_W"], v["v_W"], v["R_WB"], v["omega_B"])
+    jet = [v["jet"][k, :].T for k in range(JET_ORDER + 1)]
+    y = core(p - jet[0], pdot - v["gdot"] * jet[1], v["z0"], 0.0, v["gdot"], R, w, v["b1"], v["b2"], *jet,
+             dt, *scalars, J)
+    return ca.Function(name, [flat], [y], {"cse": True})
 
 
 @dataclass
@@ -159,7 +279,12 @@ class PathStatus:
 
 
 class _PathFollowerBase:
-    """Shared state (z0, gamma, gamma', b1_hat) of the two Chapter 4 controllers (controller protocol)."""
+    """Shared state (z0, gamma, gamma', b1_hat, b2_hat) of the two Chapter 4 controllers (controller protocol).
+
+    The controller state lives in the flat law input (``z0``, ``gdot``, ``b1``, ``b2`` blocks) and gamma in a
+    float; the attributes ``z0``, ``gamma``, ``gdot``, ``b1``, ``b2`` read and set it."""
+
+    torque = False
 
     def __init__(
         self,
@@ -173,55 +298,90 @@ class _PathFollowerBase:
         gamma0: float = 0.0,
         gamma_dot0: float = 1.0,
     ) -> None:
-        self.law = Chapter4Law(path, gains, timing, mass, gravity)
-        self.path, self.gains, self.m, self.J = path, gains, mass, np.asarray(J, dtype=float)
+        self.path, self.gains, self.timing = path, gains, timing
+        self.m, self.J = float(mass), np.asarray(J, dtype=float)
         self.rate_hz = float(rate_hz)
         self.dt = 1.0 / self.rate_hz
-        self.gamma, self.gdot = float(gamma0), float(gamma_dot0)
-        self.z0 = np.zeros(3)
-        self.b1 = np.zeros(3)
-        self.b2 = np.zeros(3)
+        params = parameter_values(gains, timing, mass, gravity, self.J)
+        key = ("chapter4", self.torque, compiled.parameters(gains)[1], compiled.parameters(timing)[1])
+        self._call = compiled.FlatCall(compiled.cached(key, lambda: build_law(gains, timing, self.torque)))
+        layout_in = input_layout(len(params))
+        self._in = layout_in.views(self._call.x)
+        self._in["params"][...] = params
+        self._in["dt"][...] = self.dt
+        self._state = slice(layout_in.index["z0"].start, layout_in.index["b2"].stop)  # z0, gdot, b1, b2
+        self._ix = OUT.index
+        logged = [name for name, _ in SIGNALS if name not in ("yaw_ok",) and (self.torque or name != "z4")]
+        self._logged = [(k, self._ix[k]) for k in logged]
+        self.gamma = float(gamma0)
+        self.gdot = float(gamma_dot0)
+        self._in["jet"][...] = path.derivatives(self.gamma, JET_ORDER)  # also loads a compiled curve's kernel
         self.status = PathStatus()
         self._signals: dict[str, Array] = {}
 
-    def _prepare(self, sample: MocapSample) -> tuple[ThesisState, Array, Array, Array]:
-        s = to_thesis(sample)
-        jet = self.path.derivatives(self.gamma, 5)
-        z1 = s.p - jet[0]
-        z2 = s.pdot - self.gdot * jet[1]
-        return s, jet, z1, z2
+    # controller state, stored in the law's input
+    @property
+    def z0(self) -> Array:
+        return self._in["z0"].copy()
 
-    def _common_signals(
-        self, s: ThesisState, jet: Array, z1: Array, z2: Array, vals: dict[str, Num], T: float
-    ) -> dict[str, Array]:
-        self.status.min_thrust = min(self.status.min_thrust, T)
-        self.status.max_thrust = max(self.status.max_thrust, T)
-        self.status.min_Td = min(self.status.min_Td, float(vals["Td"]))
-        r2d = np.asarray(vals["r2d"])
-        return {
-            "z1": z1, "z2": z2, "z0": self.z0.copy(), "sigma_z0": np.asarray(vals["sz0"]),
-            "z3": s.R[:, 2] - vals["r3d"], "b1_hat": self.b1.copy(), "b2_hat": self.b2.copy(),
-            "thrust": np.array(T), "T_d": np.array(float(vals["Td"])), "gamma": np.array(self.gamma),
-            "gamma_dot": np.array(self.gdot), "gamma_dot_ref": np.array(float(vals["gr_dot"])),
-            "psi_timing": np.array(float(vals["psi"])), "p_d": jet[0],
-            "yaw_error": np.array(1.0 - float(r2d @ s.R[:, 1]) if vals["yaw_ok"] else np.nan),
-        }
+    @z0.setter
+    def z0(self, value: Array) -> None:
+        self._in["z0"][...] = value
 
-    def _advance(self, vals: dict[str, Num], z1: Array, z2: Array, R: Array, J_r3d: Array) -> None:
-        """Integrate z0, gamma, gamma' and b1_hat over the hold interval (Lemma 17's b1 law)."""
-        dt, gdd = self.dt, float(vals["gdd"])
-        b1dot = -(self.gains.kb1 / self.gains.ka) * (J_r3d.T @ R[:, 2])
-        self.z0 = self.z0 + dt * np.asarray(vals["dV"])
-        self.gamma += self.gdot * dt + 0.5 * gdd * dt * dt
-        self.gdot += gdd * dt
-        self.b1 = self.b1 + dt * b1dot
+    @property
+    def gdot(self) -> float:
+        return float(self._in["gdot"])
+
+    @gdot.setter
+    def gdot(self, value: float) -> None:
+        self._in["gdot"][...] = value
+
+    @property
+    def b1(self) -> Array:
+        return self._in["b1"].copy()
+
+    @b1.setter
+    def b1(self, value: Array) -> None:
+        self._in["b1"][...] = value
+
+    @property
+    def b2(self) -> Array:
+        return self._in["b2"].copy()
+
+    @b2.setter
+    def b2(self, value: Array) -> None:
+        self._in["b2"][...] = value
+
+    def update(self, sample: MocapSample) -> Actuation:
+        """One update: thrust T [N] along +z_B (may be <= 0) and the body-rate or torque command."""
+        x, ix = self._in, self._ix
+        before = self._call.x[self._state].copy()  # z0, gdot, b1, b2 before the update, for the log
+        x["p_W"][...] = sample.p_W
+        x["v_W"][...] = sample.v_W
+        x["R_WB"][...] = sample.R_WB
+        x["omega_B"][...] = sample.omega_B
+        x["jet"][...] = self.path.derivatives(self.gamma, JET_ORDER)
+        y = self._call().copy()
+        T, Td, yaw_ok = float(y[ix["thrust"]]), float(y[ix["T_d"]]), bool(y[ix["yaw_ok"]])
+        st = self.status
+        st.min_thrust, st.max_thrust, st.min_Td = min(st.min_thrust, T), max(st.max_thrust, T), min(st.min_Td, Td)
+        if not yaw_ok:
+            st.yaw_fallback_steps += 1
+        sig = {k: y[i] for k, i in self._logged}
+        sig.update(z0=before[0:3], b1_hat=before[4:7], b2_hat=before[7:10], gamma=self.gamma, gamma_dot=before[3])
+        if not yaw_ok:
+            sig["yaw_error"] = np.nan
+        self._signals = sig
+        # the controller states over the hold interval (gamma'' held)
+        dt, gdd = self.dt, float(y[ix["gdd"]])
+        self.gamma += float(before[3]) * dt + 0.5 * gdd * dt * dt
+        self._call.x[self._state] = y[ix["next"]]
+        return Actuation(y[ix["f_B"]], y[ix["n_B"]], None if self.torque else y[ix["omega_B"]])
 
     def log_signals(self) -> dict[str, Array]:
-        """Controller signals after the last update (thesis frame)."""
+        """Controller signals after the last update (thesis frame): z1, z2, z0, sigma(z0), z3 = r3 - r3d,
+        (z4), b1_hat, b2_hat, thrust, T_d, gamma, gamma', gamma_r', Psi(trigger), p_d, yaw error."""
         return self._signals
-
-    def update(self, sample: MocapSample) -> Actuation:  # pragma: no cover - abstract
-        raise NotImplementedError
 
 
 class RatePathFollower(_PathFollowerBase):
@@ -229,21 +389,7 @@ class RatePathFollower(_PathFollowerBase):
 
     update(MocapSample) -> Actuation: thrust T [N] along +z_B (may be <= 0), omega_cmd_B [rad/s]."""
 
-    def update(self, sample: MocapSample) -> Actuation:
-        s, jet, z1, z2 = self._prepare(sample)
-        law, g = self.law, self.gains
-        vals, r3d_dot, r1d_dot = law.with_rates(z1, z2, self.z0, self.gamma, self.gdot, s.R, self.b1, jet)
-        T = float(vals["Td"] * (vals["r3d"] @ s.R[:, 2]))
-        a, c = law.attitude_terms(vals, r3d_dot, s.R)
-        w = np.asarray(ad.horizontal(a + g.ka * ad.skew_apply_e3(c)), dtype=float)
-        if vals["yaw_ok"]:
-            w[2] = float(vals["r2d"] @ r1d_dot) - g.l1 * float(vals["r2d"] @ s.R[:, 0])
-        else:
-            self.status.yaw_fallback_steps += 1
-        self._signals = self._common_signals(s, jet, z1, z2, vals, T)
-        J_r3d = law.dr3d_dz2(z1, z2, self.z0, self.gamma, self.gdot, jet)
-        self._advance(vals, z1, z2, s.R, J_r3d)
-        return to_simulator(T, omega_T=w)
+    torque = False
 
 
 class TorquePathFollower(_PathFollowerBase):
@@ -251,39 +397,4 @@ class TorquePathFollower(_PathFollowerBase):
 
     update(MocapSample) -> Actuation: thrust T [N] along +z_B (may be <= 0), body torque n_B [N m]."""
 
-    def update(self, sample: MocapSample) -> Actuation:
-        s, jet, z1, z2 = self._prepare(sample)
-        law, g, R, w = self.law, self.gains, s.R, s.omega
-        vals = law.virtual(z1, z2, self.z0, self.gamma, self.gdot, jet)
-        T = float(vals["Td"] * (vals["r3d"] @ R[:, 2]))
-        args = (z1, z2, self.z0, self.gamma, self.gdot, R, self.b1)
-
-        def packed(*x: Num) -> Num:
-            return law.g4_and_yaw(*x, jet)
-
-        dG_dz2, J_r3d = np.zeros((3, 3)), np.zeros((3, 3))
-        for k in range(3):
-            dirs = (np.zeros(3), np.eye(3)[k], np.zeros(3), 0.0, 0.0, np.zeros((3, 3)), np.zeros(3))
-            col = ad.directional(packed, args, dirs)[1]
-            dG_dz2[:2, k], J_r3d[:, k] = col[:2], col[4:]
-        b1dot = -(g.kb1 / g.ka) * (J_r3d.T @ R[:, 2])
-        rates = law.state_rates(vals, z2, self.gdot, R, self.b2)
-        G, dG = ad.directional(packed, args, (*rates, R @ skew(w), b1dot))
-        z4 = np.array([w[0] / g.ka + G[0], w[1] / g.ka + G[1], 0.0])
-        h_hat = np.array([dG[0], dG[1], 0.0])
-        rt_r3d = R.T @ np.asarray(vals["r3d"])
-        s_e3_c = np.array([-rt_r3d[1], rt_r3d[0], 0.0])  # S(e3) R^T r3d
-        tau = g.ka * (-h_hat + s_e3_c - g.k4 * z4)
-        tau[2] = 0.0
-        if vals["yaw_ok"]:
-            w3d, yaw, w3d_dot, yaw_dot = G[2], G[3], dG[2], dG[3]
-            tau[2] = -g.l2 * (w[2] - w3d + g.l1 * yaw) + w3d_dot - g.l1 * yaw_dot
-        else:
-            self.status.yaw_fallback_steps += 1
-            tau[2] = -g.l2 * w[2]
-        n_T = self.J @ tau + np.cross(w, self.J @ w)  # (3.6)
-        self._signals = self._common_signals(s, jet, z1, z2, vals, T)
-        self._signals["z4"] = z4
-        self._advance(vals, z1, z2, R, J_r3d)
-        self.b2 = self.b2 + self.dt * g.kb2 * (dG_dz2.T @ z4)
-        return to_simulator(T, n_T=n_T)
+    torque = True

@@ -1,4 +1,4 @@
-"""Section 4.3.1: the bump functions and the path timing law (4.23), for dual numbers.
+"""Section 4.3.1: the bump functions and the path timing law (4.23), for numbers or CasADi expressions.
 
 Bump function (corrected; docs/chapter4.md, D4). The printed
 ``Psi = tanh(-lambda / (1 - lambda^2) + 1/2)`` with ``lambda = (2s - A + B) / (B - A)``
@@ -28,8 +28,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
-from vision_hover.control import tracking_autodiff as ad
-from vision_hover.control.tracking_autodiff import Num
+import numpy as np
+
+from vision_hover.control import symbolic as sym
+from vision_hover.control.symbolic import Expr as Num
 
 
 @dataclass(frozen=True)
@@ -44,34 +46,31 @@ class Bump:
             raise ValueError("bump needs 0 < A < B")
 
     def _lam(self, a: Num) -> Num:
-        return (2.0 * a - self.A - self.B) / (self.B - self.A)
+        """lambda at |s| = a, inside (A, B) only: elsewhere 0, where the middle formula stays finite."""
+        inside = (a > self.A) * (a < self.B) if sym.is_symbolic(a) else np.logical_and(a > self.A, a < self.B)
+        return sym.safe(inside, (2.0 * a - self.A - self.B) / (self.B - self.A), 0.0)
 
     def psi_of_abs(self, a: Num) -> Num:
         """Psi at |s| = a >= 0."""
-        ar = float(ad.real(a))
-        if ar <= self.A:
-            return 1.0
-        if ar >= self.B:
-            return 0.0
         lam = self._lam(a)
-        return 0.5 * (1.0 + ad.tanh(-lam / (1.0 - lam * lam)))
+        middle = 0.5 * (1.0 + sym.tanh(-lam / (1.0 - lam * lam)))
+        return sym.if_else(a <= self.A, 1.0, sym.if_else(a >= self.B, 0.0, middle))
 
     def dpsi_of_abs(self, a: Num) -> Num:
         """dPsi/d|s| at |s| = a."""
-        ar = float(ad.real(a))
-        if ar <= self.A or ar >= self.B:
-            return 0.0
         lam = self._lam(a)
         q = 1.0 - lam * lam
-        th = ad.tanh(-lam / q)
-        return 0.5 * (1.0 - th * th) * (-(1.0 + lam * lam) / (q * q)) * (2.0 / (self.B - self.A))
+        th = sym.tanh(-lam / q)
+        middle = 0.5 * (1.0 - th * th) * (-(1.0 + lam * lam) / (q * q)) * (2.0 / (self.B - self.A))
+        return sym.if_else(a <= self.A, 0.0, sym.if_else(a >= self.B, 0.0, middle))
 
     def __call__(self, s: Num) -> Num:
-        return self.psi_of_abs(s if float(ad.real(s)) >= 0 else -s)
+        return self.psi_of_abs(sym.fabs(s))
 
     def phi(self, s: Num) -> Num:
         """Phi_{A,B} = 1 - Psi_{A,B}."""
         return 1.0 - self(s)
+
 
 
 @dataclass(frozen=True)
@@ -90,24 +89,25 @@ class TimingLaw:
     wait: Bump = field(default_factory=lambda: Bump(0.5, 1.0))
     trigger: Literal["v2", "v2w"] = "v2w"
 
+
     def reference_speed(self, z1: Num, z2: Num) -> tuple[Num, Num]:
-        """(gamma_r', gamma_r'') from |z1| with |z1|' = z1^T z2 / |z1|."""
-        a2 = ad.dot(z1, z1)
-        if float(ad.real(a2)) <= self.wait.A**2:
-            return self.V, 0.0
-        a = ad.sqrt(a2)
-        return self.V * self.wait.psi_of_abs(a), self.V * self.wait.dpsi_of_abs(a) * ad.dot(z1, z2) / a
+        """(gamma_r', gamma_r'') from |z1| with |z1|' = z1^T z2 / |z1| (V, 0 while |z1| <= A_r)."""
+        a2 = sym.dot(z1, z1)
+        far = a2 > self.wait.A**2
+        a = sym.sqrt(sym.safe(far, a2, self.wait.A**2))
+        speed = sym.if_else(far, self.V * self.wait.psi_of_abs(a), self.V)
+        accel = sym.if_else(far, self.V * self.wait.dpsi_of_abs(a) * sym.dot(z1, z2) / a, 0.0)
+        return speed, accel
 
     def gamma_ddot(self, v: Num, s3: Num, c: Num, gdot: Num, gr_dot: Num, gr_ddot: Num) -> tuple[Num, Num]:
         """(gamma'', Psi(trigger)) from v = (v1, v2, v3) of (4.21), s3 = e3^T p_d', c = sqrt(1 - s3^2)."""
         if self.trigger == "v2":
-            trig = v[1]
+            psi = self.bump(v[1])
         else:
             w = v[2] * c - v[0] * s3
-            trig = ad.sqrt(v[1] * v[1] + w * w)
-        psi = self.bump(trig)
+            trig2 = v[1] * v[1] + w * w
+            # Psi = 1 wherever |(v2, w)| <= A: the root is taken only above A (finite derivative)
+            psi = self.bump.psi_of_abs(sym.sqrt(sym.safe(trig2 > self.bump.A**2, trig2, self.bump.A**2)))
         zg = gdot - gr_dot
         track = -(self.k1 * zg + self.k3 * zg * zg * zg - gr_ddot)
-        if isinstance(psi, float) and psi == 0.0:
-            return track, psi
         return (1.0 - psi) * track + psi * (v[0] - self.M) / c, psi

@@ -22,10 +22,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
-from vision_hover.control import tracking_autodiff as ad
-from vision_hover.control.tracking_autodiff import Num
+from vision_hover.control import symbolic as sym
+from vision_hover.control.symbolic import Expr as Num
 
 Array = np.ndarray
 
@@ -49,29 +50,46 @@ class SmoothProjection:
         """B + eps: the bound P1 guarantees on |b_hat|."""
         return self.B + self.eps
 
+
     def __call__(self, xi: Num, b: Num) -> Num:
-        bb = ad.dot(b, b)
-        excess = bb - self.B**2
-        if float(ad.real(excess)) <= 0.0:
-            return xi
-        eta1 = excess ** (self.n + 1)
-        a = ad.dot(b, xi)
-        eta2 = a + ad.sqrt(a * a + self.delta**2)
+        """Proj(xi, b) for numbers or CasADi expressions (the identity where |b| <= B)."""
+        excess = sym.dot(b, b) - self.B**2
+        a = sym.dot(b, xi)
+        eta2 = a + sym.sqrt(a * a + self.delta**2)
         denom = 2.0 * (self.eps**2 + 2.0 * self.eps * self.B) ** (self.n + 1) * self.B**2
-        return xi - eta1 * eta2 / denom * b
+        corrected = xi - excess ** (self.n + 1) * eta2 / denom * b
+        return sym.if_else(excess > 0.0, corrected, xi)
 
     def step(self, b: Array, xi: Array, gain: float, dt: float) -> Array:
         """Integrate b' = gain Proj(xi, b) over ``dt`` with ``xi`` held (explicit Euler
         sub-steps small enough that one sub-step moves b by at most eps / 50, so the
-        discrete estimate keeps P1 up to rounding)."""
+        discrete estimate keeps P1 up to rounding). While the whole step stays inside |b| <= B,
+        where Proj is the identity, the sub-steps add up to one Euler step, taken at once.
+        Compiled (:func:`_euler_steps`: :meth:`__call__` written out for floats, tested equal)."""
         b = np.asarray(b, dtype=float)
         xi = np.asarray(xi, dtype=float)
+        if math.sqrt(float(b @ b)) + gain * dt * math.sqrt(float(xi @ xi)) < self.B:
+            return b + dt * gain * xi
         rate_bound = gain * (
             float(np.linalg.norm(xi)) * (1.0 + (self.bound / self.B) ** 2)
             + self.bound * self.delta / (2.0 * self.B**2)
         )  # P3 (corrected form)
         n_sub = min(10_000, max(1, math.ceil(rate_bound * dt / (self.eps / 50.0))))
-        h = dt / n_sub
-        for _ in range(n_sub):
-            b = b + h * gain * self(xi, b)
-        return b
+        return _euler_steps(b.copy(), xi, gain * dt / n_sub, n_sub, self.B, self.eps, self.delta, self.n)
+
+
+@numba.njit(cache=True)
+def _euler_steps(b: Array, xi: Array, h: float, n_sub: int, B: float, eps: float, delta: float, n: int) -> Array:
+    """``n_sub`` steps b <- b + h Proj(xi, b) (in place; ``h`` includes the gain)."""
+    denom = 2.0 * (eps**2 + 2.0 * eps * B) ** (n + 1) * B**2
+    for _ in range(n_sub):
+        excess = b[0] * b[0] + b[1] * b[1] + b[2] * b[2] - B**2
+        if excess > 0.0:
+            a = b[0] * xi[0] + b[1] * xi[1] + b[2] * xi[2]
+            c = excess ** (n + 1) * (a + math.sqrt(a * a + delta**2)) / denom
+            for i in range(3):
+                b[i] = b[i] + h * (xi[i] - c * b[i])
+        else:
+            for i in range(3):
+                b[i] = b[i] + h * xi[i]
+    return b

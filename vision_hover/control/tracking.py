@@ -28,26 +28,34 @@ The yaw input is free (omega3 = 0, tau3 = 0 as in Section 3.6). T and T' are con
 states integrated at the update rate. Assumption 14 (T >= T_min > 0) is monitored:
 below the floor the law inverts M(T_min) instead, and the step is counted and reported
 (``thrust_floor_hits``), never raised.
+
+The law is written once as CasADi expressions (:class:`Chapter3Law`); u*'_hat, h_hat (``jtimes``
+along the model) and dGamma/dz2 (``jacobian``) are CasADi's exact derivatives, and each controller
+calls one compiled function per update (:mod:`vision_hover.control.compiled`: arrays in, arrays out),
+built once per process and law structure, with every gain and model number an input.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import casadi as ca
 import numpy as np
 
-from vision_hover.control import tracking_autodiff as ad
+from vision_hover.control import compiled
+from vision_hover.control import symbolic as sym
 from vision_hover.control.actuation import Actuation
 from vision_hover.control.projection import SmoothProjection
 from vision_hover.control.references import Curve
-from vision_hover.control.tracking_autodiff import Num
-from vision_hover.control.tracking_boundary import ThesisState, to_simulator, to_thesis
+from vision_hover.control.symbolic import SX, Expr
+from vision_hover.control.tracking_boundary import simulator_command, simulator_inputs
 from vision_hover.control.tracking_sigmoid import AlgebraicSigmoid
-from vision_hover.geometry.rotations import skew
+from vision_hover.geometry.frames import world_to_thesis_rotation
 from vision_hover.world.mocap_types import MocapSample
 
 Array = np.ndarray
 E3 = np.array([0.0, 0.0, 1.0])
+JET_ORDER = 4  # p_d^(k)(t), k = 0..4: h of the torque law needs the fourth derivative
 
 
 @dataclass(frozen=True)
@@ -77,18 +85,23 @@ def M_of(T: float) -> Array:
     return np.array([[0.0, 0.0, -T], [0.0, T, 0.0], [-1.0, 0.0, 0.0]])
 
 
-def M_inv_apply(T: float, y: Array) -> Array:
+def M_apply(T: Expr, mu: Expr) -> Expr:
+    """M(T) mu = (-T mu3, T mu2, -mu1)."""
+    return sym.vector(-T * mu[2], T * mu[1], -mu[0])
+
+
+def M_inv_apply(T: Expr, y: Expr) -> Expr:
     """M(T)^-1 y = (-y3, y2 / T, -y1 / T)."""
-    return np.array([-y[2], y[1] / T, -y[0] / T])
+    return sym.vector(-y[2], y[1] / T, -y[0] / T)
 
 
 class Chapter3Law:
-    """The expressions of Section 3.4 as functions of the state, for dual numbers too."""
+    """The expressions of Section 3.4 as functions of the state, for numbers or CasADi expressions."""
 
     def __init__(self, gains: TrackingGains, model: TrackingModel, projection: SmoothProjection) -> None:
         self.g, self.m, self.proj = gains, model, projection
 
-    def terms(self, z1: Num, z2: Num, T: Num, R: Num, b1: Num, a_d: Num, j_d: Num) -> dict[str, Num]:
+    def terms(self, z1: Expr, z2: Expr, T: Expr, R: Expr, b1: Expr, a_d: Expr, j_d: Expr) -> dict[str, Expr]:
         """u*, its partials, z3, xi, b1_hat', u*'_hat and Gamma at one state.
 
         Inputs (T frame): z1 [m], z2 [m/s], thrust T [N], R body->T, b1 = b1_hat [m/s^2],
@@ -107,8 +120,104 @@ class Chapter3Law:
         gamma = k.k3 * z3 + z2 + b1dot - j_d - udot_hat
         return {"ustar": ustar, "du2": du2, "uhat": uhat, "z3": z3, "xi": xi, "b1dot": b1dot, "Gamma": gamma}
 
-    def gamma(self, z1: Num, z2: Num, T: Num, R: Num, b1: Num, a_d: Num, j_d: Num) -> Num:
-        return self.terms(z1, z2, T, R, b1, a_d, j_d)["Gamma"]
+
+@dataclass(frozen=True)
+class _Symbols:
+    """The law's variables as SX symbols (thesis frame); the law is differentiated in these."""
+
+    z1: SX
+    z2: SX
+    T: SX
+    Tdot: SX
+    R: SX
+    w: SX
+    b1: SX
+    b2: SX
+    jet: list[SX]
+
+    @staticmethod
+    def make() -> _Symbols:
+        v = SX.sym
+        return _Symbols(v("z1", 3), v("z2", 3), v("T"), v("Tdot"), v("R", 3, 3), v("w", 3), v("b1", 3), v("b2", 3),
+                        [v(f"jet{k}", 3) for k in range(JET_ORDER + 1)])
+
+    def listed(self) -> list[SX]:
+        return [self.z1, self.z2, self.T, self.Tdot, self.R, self.w, self.b1, self.b2, *self.jet]
+
+
+STATE_IN = (("p_W", (3,)), ("v_W", (3,)), ("R_WB", (3, 3)), ("omega_B", (3,)), ("T", ()), ("Tdot", ()),
+            ("b1", (3,)), ("b2", (3,)), ("jet", (JET_ORDER + 1, 3)))
+OUT_RATE = compiled.Layout.of(("z1", (3,)), ("z2", (3,)), ("z3", (3,)), ("Tdot", ()), ("omega_B", (3,)),
+                              ("xi1", (3,)))
+OUT_TORQUE = compiled.Layout.of(("z1", (3,)), ("z2", (3,)), ("z3", (3,)), ("z4", (3,)), ("Tddot", ()),
+                                ("n_B", (3,)), ("xi1", (3,)), ("xi2", (3,)))
+"""The flat outputs: the errors, T' (rate law) or T'' (torque law), the command in simulator frames and the
+drives xi of the estimators (3.17) (b1_hat' = k_b1 Proj(xi1, b1_hat), b2_hat' = k_b2 Proj(xi2, b2_hat))."""
+
+
+def input_layout(n_params: int) -> compiled.Layout:
+    """The flat input: the mocap sample (simulator frames), the thrust the law uses (T, floored), T', the
+    estimates, the reference jet p_d^(k)(t) (T frame) and the parameters (:func:`parameter_values`)."""
+    return compiled.Layout.of(*STATE_IN, ("params", (n_params,)))
+
+
+def parameter_values(gains: TrackingGains, model: TrackingModel, projection: SmoothProjection) -> list[float]:
+    """The law's numeric parameters in the order :func:`build_law` reads them: gains, projection,
+    m [kg], g [m/s^2] and J (thesis body frame, row-major) [kg m^2]."""
+    return [*compiled.parameters(gains)[0], *compiled.parameters(projection)[0], float(model.mass),
+            float(model.gravity), *np.asarray(model.J, dtype=float).ravel()]
+
+
+def rate_outputs(law: Chapter3Law, s: _Symbols) -> dict[str, Expr]:
+    """Theorem 15, (3.19): mu = (T', w1, w2) = -m M(T)^-1 R^T Gamma (the blocks of :data:`OUT_RATE`)."""
+    t = law.terms(s.z1, s.z2, s.T, s.R, s.b1, s.jet[2], s.jet[3])
+    mu = M_inv_apply(s.T, -law.m.mass * (s.R.T @ t["Gamma"]))
+    omega_B = simulator_command(s.T, omega_T=ca.vertcat(mu[1], mu[2], 0.0))[2]
+    return {"z1": s.z1, "z2": s.z2, "z3": t["z3"], "Tdot": mu[0], "omega_B": omega_B, "xi1": t["xi"]}
+
+
+def torque_outputs(law: Chapter3Law, s: _Symbols) -> dict[str, Expr]:
+    """Theorem 16, (3.20)-(3.23) and n = J tau + S(w) J w (3.6) (the blocks of :data:`OUT_TORQUE`)."""
+    m, R, w, T, Tdot = law.m.mass, s.R, s.w, s.T, s.Tdot
+    t = law.terms(s.z1, s.z2, T, R, s.b1, s.jet[2], s.jet[3])
+    mu = ca.vertcat(Tdot, w[0], w[1])
+    z4 = R @ M_apply(T, mu) / m + t["Gamma"]
+    # h_hat: dGamma/dt along the model with b2_hat for b (3.21)
+    x1dot = s.z2 - law.g.sigma(s.z1)
+    z2dot = t["uhat"] - s.b1 + s.b2 + law.g.sigma.d1(s.z1) * x1dot
+    h_hat = sym.jvp(t["Gamma"], [s.z1, s.z2, T, R, s.b1, s.jet[2], s.jet[3]],
+                    [x1dot, z2dot, Tdot, R @ sym.skew(w), t["b1dot"], s.jet[3], s.jet[4]])
+    dG_dz2 = sym.jac(t["Gamma"], s.z2)
+    Mdot_mu = ca.vertcat(-Tdot * mu[2], Tdot * mu[1], 0.0)
+    inner = t["z3"] + law.g.k4 * z4 + (R @ sym.skew(w) @ M_apply(T, mu) + R @ Mdot_mu) / m + h_hat
+    nu = M_inv_apply(T, -m * (R.T @ inner))
+    tau = ca.vertcat(nu[1], nu[2], 0.0)
+    J = law.m.J
+    n_B = simulator_command(T, n_T=J @ tau + sym.cross(w, J @ w))[1]
+    return {"z1": s.z1, "z2": s.z2, "z3": t["z3"], "z4": z4, "Tddot": nu[0], "n_B": n_B, "xi1": t["xi"],
+            "xi2": dG_dz2.T @ z4}
+
+
+def build_law(projection: SmoothProjection, torque: bool) -> ca.Function:
+    """The flat function of :func:`input_layout` to :data:`OUT_TORQUE` (``torque``) or :data:`OUT_RATE`:
+    the sample converted to thesis frames (:mod:`tracking_boundary`), the errors z1 = p - p_d,
+    z2 = z1' + sigma(z1), and the law. ``projection`` gives the structure only (its order n); every
+    number is an input (:func:`parameter_values`)."""
+    g_sym, p_gains = compiled.symbolic_copy(TrackingGains(), "gains")
+    proj_sym, p_proj = compiled.symbolic_copy(projection, "projection")
+    m, grav, J = SX.sym("mass"), SX.sym("gravity"), SX.sym("J", 3, 3)
+    law, s = Chapter3Law(g_sym, TrackingModel(m, grav, J), proj_sym), _Symbols.make()
+    out, layout = (torque_outputs(law, s), OUT_TORQUE) if torque else (rate_outputs(law, s), OUT_RATE)
+    scalars = [*p_gains, *p_proj, m, grav]
+    name = "tracking_" + ("torque" if torque else "rate")
+    core = ca.Function(f"{name}_core", [*s.listed(), *scalars, J], [layout.pack_symbolic(out)])
+    flat, v = input_layout(len(scalars) + 9).symbols({"params": ca.vertcat(*scalars, ca.vec(J.T))})
+    p, pdot, R, w = simulator_inputs(v["p_W"], v["v_W"], v["R_WB"], v["omega_B"])
+    jet = [v["jet"][k, :].T for k in range(JET_ORDER + 1)]
+    z1 = p - jet[0]
+    z2 = (pdot - jet[1]) + g_sym.sigma(z1)
+    y = core(z1, z2, v["T"], v["Tdot"], R, w, v["b1"], v["b2"], *jet, *scalars, J)
+    return ca.Function(name, [flat], [y], {"cse": True})
 
 
 @dataclass
@@ -123,7 +232,13 @@ class TrackerStatus:
 
 
 class _TrackerBase:
-    """Shared state and frame handling of the two Chapter 3 controllers (controller protocol)."""
+    """Shared state and frame handling of the two Chapter 3 controllers (controller protocol).
+
+    The estimates live in the flat law input (``b1``, ``b2``: the attributes read and set them); the
+    thrust state T (None until the first update) and T' are floats."""
+
+    torque = False
+    _logged: tuple[str, ...] = ("z1", "z2", "z3")
 
     def __init__(
         self,
@@ -140,22 +255,51 @@ class _TrackerBase:
         self.rate_hz = float(rate_hz)
         self.dt = 1.0 / self.rate_hz
         self.thrust_floor = float(thrust_floor)
+        params = parameter_values(gains, model, projection)
+        key = ("chapter3", self.torque, compiled.parameters(projection)[1])
+        self._call = compiled.FlatCall(compiled.cached(key, lambda: build_law(projection, self.torque)))
+        self._in = input_layout(len(params)).views(self._call.x)
+        self._in["params"][...] = params
+        self._ix = (OUT_TORQUE if self.torque else OUT_RATE).index
         self.T: float | None = initial_thrust
-        self.b1 = np.zeros(3)
+        self.Tdot = 0.0
+        self._in["jet"][...] = reference.derivatives(0.0, JET_ORDER)  # loads a compiled curve's kernel
+        projection.step(np.full(3, projection.B), np.ones(3), 1.0, 1e-9)  # and the projection's
         self.status = TrackerStatus()
         self._signals: dict[str, Array] = {}
 
-    def _errors(self, s: ThesisState) -> tuple[Array, Array, Array]:
-        jet = self.reference.derivatives(s.t, 4)
-        z1 = s.p - jet[0]
-        z2 = (s.pdot - jet[1]) + self.gains.sigma(z1)
-        return z1, z2, jet
+    @property
+    def b1(self) -> Array:
+        return self._in["b1"].copy()
 
-    def _init_thrust(self, z1: Array, z2: Array, R: Array, jet: Array) -> None:
-        """T(0) minimizing |z3(0)|: T = m r3^T (g e3 + b1 - p_d'' - u*)."""
-        if self.T is None:
-            t = self.law.terms(z1, z2, 0.0, R, self.b1, jet[2], jet[3])
-            self.T = float(self.model.mass * R[:, 2] @ (t["uhat"] - t["ustar"]))
+    @b1.setter
+    def b1(self, value: Array) -> None:
+        self._in["b1"][...] = value
+
+    @property
+    def b2(self) -> Array:
+        return self._in["b2"].copy()
+
+    @b2.setter
+    def b2(self, value: Array) -> None:
+        self._in["b2"][...] = value
+
+    def _evaluate(self, sample: MocapSample) -> Array:
+        """The law's flat output (:data:`OUT_RATE` / :data:`OUT_TORQUE`, a fresh array) at ``sample`` with the
+        current states, T floored at T_min (Assumption 14). Sets T(0) on the first call."""
+        x, t = self._in, float(sample.t)
+        x["p_W"][...] = sample.p_W
+        x["v_W"][...] = sample.v_W
+        x["R_WB"][...] = sample.R_WB
+        x["omega_B"][...] = sample.omega_B
+        x["Tdot"][...] = self.Tdot
+        x["jet"][...] = self.reference.derivatives(t, JET_ORDER)
+        if self.T is None:  # T(0) minimizing |z3(0)|: T = m r3^T (g e3 + b1 - p_d'' - u*) = m r3^T z3 at T = 0
+            x["T"][...] = 0.0
+            z3 = self._call()[self._ix["z3"]]
+            self.T = float(self.model.mass * world_to_thesis_rotation(sample.R_WB)[:, 2] @ z3)
+        x["T"][...] = self._safe_thrust(t)
+        return self._call().copy()
 
     def _safe_thrust(self, t: float) -> float:
         assert self.T is not None
@@ -167,8 +311,22 @@ class _TrackerBase:
             self.status.first_floor_hit_t = t
         return self.thrust_floor
 
+    def _record_signals(self, y: Array) -> None:
+        assert self.T is not None
+        sig = {k: y[self._ix[k]] for k in self._logged}
+        sig["b1_hat"] = self._in["b1"].copy()
+        if self.torque:
+            sig["b2_hat"] = self._in["b2"].copy()
+        sig["thrust"] = self.T
+        sig["p_d"] = self._in["jet"][0].copy()
+        sig["thrust_floor_hit"] = float(self.thrust_floor > self.T)
+        self._signals = sig
+
     def _record_b(self) -> None:
-        self.status.max_b1_norm = max(self.status.max_b1_norm, float(np.linalg.norm(self.b1)))
+        b1, b2 = self._in["b1"], self._in["b2"]
+        self.status.max_b1_norm = max(self.status.max_b1_norm, float(np.sqrt(b1 @ b1)))
+        if self.torque:
+            self.status.max_b2_norm = max(self.status.max_b2_norm, float(np.sqrt(b2 @ b2)))
 
     def log_signals(self) -> dict[str, Array]:
         """Controller signals after the last update (thesis frame): z1..z4, b1_hat, b2_hat,
@@ -184,31 +342,27 @@ class RateTracker(_TrackerBase):
 
     update(MocapSample) -> Actuation with thrust T [N] along +z_B and omega_cmd_B [rad/s]."""
 
+    torque = False
+
     def update(self, sample: MocapSample) -> Actuation:
-        s = to_thesis(sample)
-        z1, z2, jet = self._errors(s)
-        self._init_thrust(z1, z2, s.R, jet)
-        T = self._safe_thrust(s.t)
-        terms = self.law.terms(z1, z2, T, s.R, self.b1, jet[2], jet[3])
-        y = -self.model.mass * (s.R.T @ terms["Gamma"])
-        Tdot, w1, w2 = M_inv_apply(T, y)
-        omega_cmd = np.array([w1, w2, 0.0])
-        thrust_cmd = float(self.T)
-        self._signals = {
-            "z1": z1, "z2": z2, "z3": terms["z3"], "b1_hat": self.b1.copy(), "thrust": np.array(thrust_cmd),
-            "p_d": jet[0], "thrust_floor_hit": np.array(float(self.thrust_floor > self.T)),
-        }
+        y, ix = self._evaluate(sample), self._ix
+        assert self.T is not None
+        self._record_signals(y)
+        cmd = Actuation(np.array([0.0, 0.0, self.T]), np.zeros(3), y[ix["omega_B"]])
         # integrate the controller states over the hold interval
-        self.T = float(self.T + Tdot * self.dt)
-        self.b1 = self.proj.step(self.b1, terms["xi"], self.gains.kb1, self.dt)
+        self.T = float(self.T + float(y[ix["Tdot"]]) * self.dt)
+        self.b1 = self.proj.step(self._in["b1"], y[ix["xi1"]], self.gains.kb1, self.dt)
         self._record_b()
-        return to_simulator(thrust_cmd, omega_T=omega_cmd)
+        return cmd
 
 
 class TorqueTracker(_TrackerBase):
     """Theorem 16: torque-actuated tracking law (3.23) with estimators (3.17) and b2_hat.
 
     update(MocapSample) -> Actuation with thrust T [N] along +z_B and body torque n_B [N m]."""
+
+    torque = True
+    _logged = ("z1", "z2", "z3", "z4")
 
     def __init__(
         self,
@@ -223,45 +377,16 @@ class TorqueTracker(_TrackerBase):
     ) -> None:
         super().__init__(reference, gains, model, projection, rate_hz, thrust_floor, initial_thrust)
         self.Tdot = float(initial_thrust_rate)
-        self.b2 = np.zeros(3)
 
     def update(self, sample: MocapSample) -> Actuation:
-        s = to_thesis(sample)
-        m, R, w = self.model.mass, s.R, s.omega
-        z1, z2, jet = self._errors(s)
-        self._init_thrust(z1, z2, R, jet)
-        T = self._safe_thrust(s.t)
-        terms = self.law.terms(z1, z2, T, R, self.b1, jet[2], jet[3])
-        mu = np.array([self.Tdot, w[0], w[1]])
-        z4 = R @ M_of(T) @ mu / m + terms["Gamma"]
-        # h_hat: dGamma/dt along the model with b2_hat for b (3.21)
-        x1dot = z2 - self.gains.sigma(z1)
-        uhat2 = terms["uhat"] - self.b1 + self.b2
-        z2dot = uhat2 + self.gains.sigma.d1(z1) * x1dot
-        args = (z1, z2, T, R, self.b1, jet[2], jet[3])
-        dirs = (x1dot, z2dot, self.Tdot, R @ skew(w), terms["b1dot"], jet[3], jet[4])
-        _, h_hat = ad.directional(self.law.gamma, args, dirs)
-        zero = (np.zeros(3), 0.0, np.zeros((3, 3)), np.zeros(3), np.zeros(3), np.zeros(3))
-        dG_dz2 = np.column_stack(
-            [ad.directional(self.law.gamma, args, (zero[0], np.eye(3)[k], *zero[1:]))[1] for k in range(3)]
-        )
-        Mdot_mu = np.array([-self.Tdot * mu[2], self.Tdot * mu[1], 0.0])
-        inner = terms["z3"] + self.gains.k4 * z4 + (R @ skew(w) @ M_of(T) @ mu + R @ Mdot_mu) / m + h_hat
-        Tddot, tau1, tau2 = M_inv_apply(T, -m * (R.T @ inner))
-        tau = np.array([tau1, tau2, 0.0])
-        J = self.model.J
-        n_T = J @ tau + np.cross(w, J @ w)  # (3.6)
-        thrust_cmd = float(self.T)
-        self._signals = {
-            "z1": z1, "z2": z2, "z3": terms["z3"], "z4": z4, "b1_hat": self.b1.copy(), "b2_hat": self.b2.copy(),
-            "thrust": np.array(thrust_cmd), "p_d": jet[0],
-            "thrust_floor_hit": np.array(float(self.thrust_floor > self.T)),
-        }
-        dt = self.dt
+        y, ix = self._evaluate(sample), self._ix
+        assert self.T is not None
+        self._record_signals(y)
+        cmd = Actuation(np.array([0.0, 0.0, self.T]), y[ix["n_B"]])
+        dt, Tddot = self.dt, float(y[ix["Tddot"]])
         self.T = float(self.T + self.Tdot * dt + 0.5 * Tddot * dt * dt)
         self.Tdot = float(self.Tdot + Tddot * dt)
-        self.b1 = self.proj.step(self.b1, terms["xi"], self.gains.kb1, dt)
-        self.b2 = self.proj.step(self.b2, dG_dz2.T @ z4, self.gains.kb2, dt)
+        self.b1 = self.proj.step(self._in["b1"], y[ix["xi1"]], self.gains.kb1, dt)
+        self.b2 = self.proj.step(self._in["b2"], y[ix["xi2"]], self.gains.kb2, dt)
         self._record_b()
-        self.status.max_b2_norm = max(self.status.max_b2_norm, float(np.linalg.norm(self.b2)))
-        return to_simulator(thrust_cmd, n_T=n_T)
+        return cmd

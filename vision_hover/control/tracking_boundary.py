@@ -10,17 +10,21 @@ commands) is z up. Every conversion goes through
 and back: the thesis body force ``-T e3`` is ``F (-T e3) = (0, 0, T)`` in B (so the
 thrust value T is the same number in both frames), ``n_B = F n_T``,
 ``omega_cmd_B = F omega_T``. A world force disturbance ``m b`` with b in T is
-``f_W = m F b``.
+``f_W = m F b``. :func:`simulator_inputs` and :func:`simulator_command` are the same conversions on
+CasADi expressions, for the compiled laws that take the mocap sample and return the command as the
+simulator has them.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
+import casadi as ca
 import numpy as np
 
 from vision_hover.control.actuation import Actuation
-from vision_hover.geometry.frames import world_to_thesis_rotation, world_to_thesis_vector
+from vision_hover.geometry.frames import F_THESIS_FROM_WORLD, world_to_thesis_rotation, world_to_thesis_vector
 from vision_hover.world.mocap_types import MocapSample
 
 Array = np.ndarray
@@ -47,6 +51,21 @@ def to_thesis(sample: MocapSample) -> ThesisState:
         world_to_thesis_rotation(sample.R_WB),
         world_to_thesis_vector(sample.omega_B),
     )
+
+
+def simulator_inputs(p_W: Any, v_W: Any, R_WB: Any, omega_B: Any) -> tuple[Any, Any, Any, Any]:
+    """(p, pdot, R, omega) in thesis frames from simulator-frame CasADi expressions (as :func:`to_thesis`)."""
+    F = ca.DM(F_THESIS_FROM_WORLD)
+    return F @ p_W, F @ v_W, F @ R_WB @ F, F @ omega_B
+
+
+def simulator_command(thrust: Any, n_T: Any = None, omega_T: Any = None) -> tuple[Any, Any, Any]:
+    """(f_B, n_B, omega_cmd_B) of a thesis-frame command, for CasADi expressions (as :func:`to_simulator`;
+    the absent one of n_T, omega_T is zero)."""
+    F = ca.DM(F_THESIS_FROM_WORLD)
+    zero = ca.SX.zeros(3)
+    return (ca.vertcat(0.0, 0.0, thrust), zero if n_T is None else F @ n_T,
+            zero if omega_T is None else F @ omega_T)
 
 
 def to_simulator(thrust: float, n_T: Array | None = None, omega_T: Array | None = None) -> Actuation:
