@@ -32,6 +32,15 @@ class SignalLog:
         self._v[name].append(np.array(value, dtype=float))
         self._frozen = None
 
+    def extend(self, name: str, t: Array, values: Array) -> None:
+        """Append samples of signal ``name`` at once: times ``t`` (N,), values (N, ...)."""
+        values = np.array(values, dtype=float)
+        if values.shape[:1] != np.shape(t):
+            raise ValueError(f"signal '{name}': {np.shape(t)} times for values of shape {values.shape}")
+        self._t[name].extend(np.asarray(t, dtype=float).tolist())
+        self._v[name].extend(values)
+        self._frozen = None
+
     def names(self) -> list[str]:
         """Signal names, sorted."""
         return sorted(self._t)

@@ -13,13 +13,19 @@ step of length dt = 1 / ``plant.physics_hz`` (>= 240 Hz), at t = i dt:
    (in body frame at the identity: a left-invariant covector field; ||v_B|| = ||v_W||);
 6. advance the plant by dt.
 
+Steps 4-6 belong to the plant (:mod:`vision_hover.world.numpy_plant`): between two events (a mocap
+sample, a controller update) the loop asks it to advance over the whole hold interval, which the
+numpy plant does in one compiled call; PyBullet is stepped from Python with the same lag and drag
+code. What the loop records is kept in arrays and lists and becomes the signal log at the end.
+
 The **controller protocol** (:class:`Controller`): an object with
 
 - ``rate_hz: float`` -- its update rate [Hz];
 - ``update(sample: MocapSample) -> Actuation`` -- the command in simulator frames
   (body force f_B [N], body torque n_B [N m], or body-rate command omega_cmd_B [rad/s]);
 - optionally ``log_signals() -> dict[str, array]`` -- controller-internal signals (estimates,
-  bounds, errors) that the loop records after every update as ``ctrl.<name>``.
+  bounds, errors) that the loop records after every update as ``ctrl.<name>``. The loop keeps the
+  arrays it is given (no copy): return arrays the controller does not change afterwards.
 
 A controller written in thesis frames converts at its own boundary with
 :mod:`vision_hover.geometry.frames`; the loop knows only simulator frames
@@ -34,10 +40,12 @@ every ``log_every`` physics steps; ``meas.p_W, meas.v_W, meas.R_WB, meas.omega_B
 
 from __future__ import annotations
 
+import itertools
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Literal, Protocol, runtime_checkable
 
 import numpy as np
 from pydantic import Field, model_validator
@@ -49,11 +57,14 @@ from vision_hover.episode.base import ScenarioBase
 from vision_hover.episode.signal_log import SignalLog
 from vision_hover.errors import ScenarioError
 from vision_hover.geometry.rotations import Rx, Ry, Rz
-from vision_hover.world.actuators import FirstOrderLag
 from vision_hover.world.mocap import MocapConfig, MocapSensor
 from vision_hover.world.mocap_types import MocapSample
+from vision_hover.world.numpy_plant import LOG_COLUMNS, NumpyPlant, Surroundings, warm_up, wrench
 from vision_hover.world.randomness import rng_for
-from vision_hover.world.rigid_body import GRAVITY, NumpyRigidBody, RigidBodyParams, RigidBodyState
+from vision_hover.world.rigid_body import GRAVITY, RigidBodyParams, RigidBodyState
+
+if TYPE_CHECKING:
+    from vision_hover.world.pybullet_plant import PyBulletPlant
 
 Array = np.ndarray
 Vec3 = tuple[float, float, float]
@@ -170,34 +181,45 @@ class TruthFedScenario(ScenarioBase):
 
 
 class Plant(Protocol):
-    """Common face of the two plants, used by the loop."""
+    """Common face of the two plants, used by the loop: ``advance`` runs physics steps i0..i1-1 with a held
+    command ``raw`` = (f_B, n_B) (6,) [and a body-rate command], the surroundings of
+    :mod:`vision_hover.world.numpy_plant` (lag, drag, switched force), writing truth rows into ``log``."""
 
     dt: float
 
-    def step(self, f_B: Array, n_B: Array, f_W: Array | None = None, omega_cmd_B: Array | None = None) -> None: ...
+    def advance(self, i0: int, i1: int, raw: Array, omega_cmd: Array | None, surroundings: Surroundings,
+                log: Array, log_every: int) -> None: ...
 
     def state(self) -> RigidBodyState: ...
 
     def close(self) -> None: ...
 
 
-class NumpyPlant:
-    """Adapter: :class:`NumpyRigidBody` with a fixed step ``dt`` and a ``state()`` method."""
+class SteppedPlant:
+    """A plant stepped one physics step at a time from Python (PyBullet) in the same surroundings as the
+    compiled numpy plant (:func:`vision_hover.world.numpy_plant.wrench`: the same lag and drag code)."""
 
-    def __init__(self, params: RigidBodyParams, initial: RigidBodyState, physics_hz: float) -> None:
-        self.dt = 1.0 / physics_hz
-        self.model = NumpyRigidBody(params, initial)
+    def __init__(self, plant: PyBulletPlant) -> None:
+        self.plant = plant
+        self.dt = plant.dt
+        warm_up()
 
-    def step(self, f_B: Array, n_B: Array, f_W: Array | None = None, omega_cmd_B: Array | None = None) -> None:
-        """One step of length ``dt`` (inputs as :meth:`NumpyRigidBody.step`)."""
-        self.model.step(self.dt, f_B, n_B, f_W, omega_cmd_B)
+    def advance(self, i0: int, i1: int, raw: Array, omega_cmd: Array | None, surroundings: Surroundings,
+                log: Array, log_every: int) -> None:
+        w = np.empty(12)
+        for i in range(i0, i1):
+            t = i * self.dt
+            x = self.plant.state().vector()
+            wrench(x, raw, t, surroundings.values, surroundings.lag_state, w)
+            if i % log_every == 0:
+                log[i // log_every] = np.concatenate([[t], x, w[:9]])
+            self.plant.step(w[0:3], w[3:6] + w[9:12], w[6:9], omega_cmd)
 
     def state(self) -> RigidBodyState:
-        """The current state."""
-        return self.model.state
+        return self.plant.state()
 
     def close(self) -> None:
-        """Nothing to release."""
+        self.plant.close()
 
 
 def make_plant(config: PlantConfig, initial: RigidBodyState | None = None) -> Plant:
@@ -207,7 +229,14 @@ def make_plant(config: PlantConfig, initial: RigidBodyState | None = None) -> Pl
         return NumpyPlant(config.params(), state, config.physics_hz)
     from vision_hover.world.pybullet_plant import PyBulletPlant
 
-    return PyBulletPlant(config.params(), state, physics_hz=config.physics_hz)
+    return SteppedPlant(PyBulletPlant(config.params(), state, physics_hz=config.physics_hz))
+
+
+def make_surroundings(config: TruthFedScenario, dt: float) -> Surroundings:
+    """The actuator lag, drag and disturbance sections as the plants read them."""
+    a, d = config.actuators, config.disturbance
+    return Surroundings.make(dt, a.lag_pole_hz, a.mask(), config.drag.linear, config.drag.angular,
+                             np.asarray(d.force_W, dtype=float), d.start_s)
 
 
 # --------------------------------------------------------------------------- the loop
@@ -234,10 +263,57 @@ def _due(step: int, count: int, dt: float, rate_hz: float) -> bool:
     return step * dt * rate_hz + 1e-9 >= count
 
 
+def event_steps(n_steps: int, dt: float, rate_hz: float) -> list[int]:
+    """The physics steps below ``n_steps`` at which a ``rate_hz`` clock fires: its ``k``-th event at the first
+    step where it is due (:func:`_due`), and at most one event per step (a late event moves to the next)."""
+    k = np.arange(math.ceil(n_steps * dt * rate_hz + 1e-9) + 2, dtype=float)
+    s = np.maximum(0.0, np.ceil((k - 1e-9) / (dt * rate_hz)))
+    for _ in range(2):  # settle rounding: the first step s with s dt rate + 1e-9 >= k, exactly as _due
+        s = np.where((s > 0) & ((s - 1) * dt * rate_hz + 1e-9 >= k), s - 1, s)
+        s = np.where(s * dt * rate_hz + 1e-9 < k, s + 1, s)
+    offsets = np.arange(len(s))
+    steps = np.maximum.accumulate(s - offsets) + offsets  # e_k = max(s_k, e_(k-1) + 1)
+    return [int(x) for x in steps if x < n_steps]
+
+
 def drag_wrench(drag: DragConfig, state: RigidBodyState) -> tuple[Array, Array]:
     """Quadratic drag of Section 2.7: world force [N] and body torque [N m]."""
     v, w = np.asarray(state.v_W), np.asarray(state.omega_B)
     return -drag.linear * np.linalg.norm(v) * v, -drag.angular * np.linalg.norm(w) * w
+
+
+def _assemble(truth: Array, samples: list[MocapSample], commands: list[tuple[float, Actuation]],
+              signals: list[tuple[float, dict[str, Array]]]) -> SignalLog:
+    """The signal log of a run from what the loop collected (module docstring)."""
+    log = SignalLog()
+    t = truth[:, 0]
+    for name, cols in (("p_W", slice(1, 4)), ("v_W", slice(4, 7)), ("R_WB", slice(7, 16)), ("omega_B", slice(16, 19)),
+                       ("f_B", slice(19, 22)), ("n_B", slice(22, 25)), ("f_W", slice(25, 28))):
+        values = truth[:, cols]
+        log.extend(f"truth.{name}", t, values.reshape(-1, 3, 3) if name == "R_WB" else values)
+    if samples:
+        ts = np.array([s.t for s in samples])
+        for name in ("p_W", "v_W", "R_WB", "omega_B"):
+            log.extend(f"meas.{name}", ts, np.array([getattr(s, name) for s in samples], dtype=float))
+    if commands:
+        tc = np.array([c[0] for c in commands])
+        log.extend("cmd.f_B", tc, np.array([c[1].f_B for c in commands], dtype=float))
+        log.extend("cmd.n_B", tc, np.array([c[1].n_B for c in commands], dtype=float))
+        rated = [(tk, c.omega_cmd_B) for tk, c in commands if c.omega_cmd_B is not None]
+        if rated:
+            log.extend("cmd.omega_B", np.array([r[0] for r in rated]), np.array([r[1] for r in rated], dtype=float))
+    start = 0
+    while start < len(signals):  # runs of updates with the same signal names, transposed at once
+        keys = tuple(signals[start][1])
+        stop = start + 1
+        while stop < len(signals) and tuple(signals[stop][1]) == keys:
+            stop += 1
+        run = signals[start:stop]
+        ts = np.array([tk for tk, _ in run])
+        for name, column in zip(keys, zip(*(values.values() for _, values in run), strict=True), strict=True):
+            log.extend(f"ctrl.{name}", ts, np.array(column, dtype=float))
+        start = stop
+    return log
 
 
 def run_truth_fed(
@@ -250,65 +326,52 @@ def run_truth_fed(
     """Run ``controller`` on the plant of ``config`` for ``config.duration`` seconds.
 
     ``initial`` overrides ``config.plant.initial`` (tests sample initial states this way);
-    ``on_step(t, truth)`` is called each physics step before the plant advances (optional hook).
+    ``on_step(t, truth)`` is called each physics step before the plant advances (optional hook; it makes
+    the plant advance one step per call).
     """
     plant = make_plant(config.plant, initial)
     mocap = MocapSensor(config.mocap, rng_for(config.seed, "mocap"))
     dt = plant.dt
     n_steps = round(config.duration / dt)
-    lag = FirstOrderLag(config.actuators.lag_pole_hz, np.zeros(6))
-    lag_mask = config.actuators.mask()
-    dist = np.asarray(config.disturbance.force_W, dtype=float)
-    log = SignalLog()
+    surroundings = make_surroundings(config, dt)
+    every = config.log.truth_every
+    truth = np.empty((-(-n_steps // every), LOG_COLUMNS))
     log_signals = getattr(controller, "log_signals", None)
-    n_mocap = n_ctrl = 0
-    sample: MocapSample | None = None
-    cmd = Actuation(np.zeros(3), np.zeros(3))
+    samples: list[MocapSample] = []
+    commands: list[tuple[float, Actuation]] = []
+    signals: list[tuple[float, dict[str, Array]]] = []
     bar = tqdm(total=n_steps, disable=not progress, desc=config.kind or "truth-fed", unit="step", leave=False)
-    chunk = max(1, n_steps // 100)
     wall0 = time.perf_counter()
-    state = plant.state()
+    mocap_steps = event_steps(n_steps, dt, config.mocap.rate_hz)
+    ctrl_steps = event_steps(n_steps, dt, controller.rate_hz)
+    # the plant advances from event to event, holding the command (step by step for the hook)
+    events = sorted(set(mocap_steps) | set(ctrl_steps) | {n_steps}) if on_step is None else list(range(n_steps + 1))
+    is_mocap, is_ctrl = set(mocap_steps), set(ctrl_steps)
+    n_ctrl = 0
+    sample: MocapSample | None = None
+    raw, omega_cmd = np.zeros(6), None
     try:
-        for i in range(n_steps):
+        for i, j in itertools.pairwise(events):
             t = i * dt
-            state = plant.state()
-            if _due(i, n_mocap, dt, config.mocap.rate_hz):
-                sample = mocap.sample(t, state)
-                n_mocap += 1
-                log.record("meas.p_W", t, sample.p_W)
-                log.record("meas.v_W", t, sample.v_W)
-                log.record("meas.R_WB", t, sample.R_WB)
-                log.record("meas.omega_B", t, sample.omega_B)
-            if _due(i, n_ctrl, dt, controller.rate_hz):
+            if i in is_mocap:
+                sample = mocap.sample(t, plant.state())
+                samples.append(sample)
+            if i in is_ctrl:
                 assert sample is not None  # the first mocap sample is taken at step 0
                 cmd = controller.update(sample)
                 n_ctrl += 1
-                log.record("cmd.f_B", t, cmd.f_B)
-                log.record("cmd.n_B", t, cmd.n_B)
-                if cmd.omega_cmd_B is not None:
-                    log.record("cmd.omega_B", t, cmd.omega_cmd_B)
+                raw = np.concatenate([cmd.f_B, cmd.n_B]).astype(float)
+                omega_cmd = None if cmd.omega_cmd_B is None else np.asarray(cmd.omega_cmd_B, dtype=float)
+                commands.append((t, cmd))
                 if log_signals is not None:
-                    for name, value in log_signals().items():
-                        log.record(f"ctrl.{name}", t, value)
-            raw = np.concatenate([cmd.f_B, cmd.n_B])
-            applied = lag_mask * lag.step(raw, dt) + (1.0 - lag_mask) * raw
-            f_B, n_B = applied[:3], applied[3:]
-            f_drag, n_drag = drag_wrench(config.drag, state)
-            f_W = f_drag + (dist if t >= config.disturbance.start_s else 0.0)
-            if i % config.log.truth_every == 0:
-                log.record("truth.p_W", t, state.p_W)
-                log.record("truth.v_W", t, state.v_W)
-                log.record("truth.R_WB", t, state.R_WB)
-                log.record("truth.omega_B", t, state.omega_B)
-                log.record("truth.f_B", t, f_B)
-                log.record("truth.n_B", t, n_B)
-                log.record("truth.f_W", t, f_W)
+                    signals.append((t, log_signals()))
             if on_step is not None:
-                on_step(t, state)
-            plant.step(f_B, n_B + n_drag, f_W, cmd.omega_cmd_B)
-            if (i + 1) % chunk == 0:
-                bar.update(chunk)
+                on_step(t, plant.state())
+            plant.advance(i, j, raw, omega_cmd, surroundings, truth, every)
+            if progress:
+                bar.update(j - i)
         state = plant.state()
+        log = _assemble(truth, samples, commands, signals)
     finally:
         bar.close()
         plant.close()

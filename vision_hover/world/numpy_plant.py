@@ -1,0 +1,124 @@
+"""The numpy plant of the truth-fed loop: the rigid body behind its actuators, in its surroundings.
+
+Per physics step of length dt, at t = i dt, with the command (f_B, n_B [, omega_cmd_B]) held:
+
+1. the first-order actuator lag (pole f_c, exact for a held input: y <- a y + (1 - a) u,
+   a = exp(-2 pi f_c dt)) on the channels its mask selects; the others pass through;
+2. quadratic drag of Section 2.7 from the state at the start of the step, held over it:
+   F = -c_v ||v|| v (world), n = -c_w ||w|| w (body);
+3. a constant world force, switched on for t >= ``start_s``;
+4. one step of the rigid body (:func:`vision_hover.world.rigid_body.step_kernel`).
+
+:func:`advance` runs steps i0..i1-1 in one compiled call and writes one row of
+:data:`LOG_COLUMNS` (t, state, applied f_B and n_B before drag, world force) every ``log_every``
+steps; :class:`Surroundings` holds the lag state and the numbers of 1-3 as one flat vector.
+:func:`wrench` (the same steps 1-3 alone) serves plants stepped from Python (PyBullet).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from vision_hover.world.rigid_body import STATE_SIZE, RigidBodyParams, RigidBodyState, step_kernel
+
+Array = np.ndarray
+LOG_COLUMNS = 1 + STATE_SIZE + 9  # t, state (18), f_B, n_B, f_W
+# surroundings vector: lag a, lag on (0/1), mask (6), c_v, c_w, force_W (3), start_s
+_SURROUNDINGS_SIZE = 14
+
+
+@dataclass
+class Surroundings:
+    """Actuator lag (with its state), drag and the switched constant force, as the kernels read them."""
+
+    values: Array  # (14,): a, lag on, mask (6), c_v, c_w, force_W (3), start_s
+    lag_state: Array  # (6,): the lag output y for (f_B, n_B)
+
+    @staticmethod
+    def make(dt: float, lag_pole_hz: float | None, lag_mask: Array, drag_linear: float, drag_angular: float,
+             force_W: Array, start_s: float) -> Surroundings:
+        """``lag_pole_hz`` None: no lag; ``lag_mask`` (6,) 1 where the lag acts on (f_B, n_B)."""
+        a = 0.0 if lag_pole_hz is None else float(np.exp(-2.0 * np.pi * lag_pole_hz * dt))
+        values = np.concatenate([[a, 0.0 if lag_pole_hz is None else 1.0], np.asarray(lag_mask, dtype=float),
+                                 [drag_linear, drag_angular], np.asarray(force_W, dtype=float), [start_s]])
+        return Surroundings(values, np.zeros(6))
+
+
+@numba.njit(cache=True)
+def wrench(x: Array, raw: Array, t: float, surroundings: Array, lag_state: Array, out: Array) -> None:
+    """Steps 1-3 for the state ``x`` (18,) and the held command ``raw`` = (f_B, n_B) at time t: ``out`` (12,) =
+    applied f_B, applied n_B (after the lag, before drag), world force (drag + switched force), drag torque.
+    Advances ``lag_state``."""
+    a, lag_on = surroundings[0], surroundings[1] != 0.0
+    for j in range(6):
+        if lag_on:
+            lag_state[j] = a * lag_state[j] + (1.0 - a) * raw[j]
+        else:
+            lag_state[j] = raw[j]
+        out[j] = lag_state[j] if surroundings[2 + j] != 0.0 else raw[j]
+    c_v, c_w = surroundings[8], surroundings[9]
+    speed = math.sqrt(x[3] * x[3] + x[4] * x[4] + x[5] * x[5])
+    spin = math.sqrt(x[15] * x[15] + x[16] * x[16] + x[17] * x[17])
+    on = t >= surroundings[13]
+    for j in range(3):
+        out[6 + j] = -c_v * speed * x[3 + j] + (surroundings[10 + j] if on else 0.0)
+        out[9 + j] = -c_w * spin * x[15 + j]
+
+
+@numba.njit(cache=True)
+def advance(x: Array, i0: int, i1: int, dt: float, raw: Array, omega_cmd: Array, rate_actuated: bool,
+            surroundings: Array, lag_state: Array, body: Array, log: Array, log_every: int) -> None:
+    """Physics steps i0..i1-1 (t = i dt) of the plant from ``x`` (in place) with the held command
+    ``raw`` = (f_B, n_B) [and ``omega_cmd``]; row i // log_every of ``log`` for each i % log_every == 0."""
+    w = np.empty(12)
+    n_B = np.empty(3)
+    for i in range(i0, i1):
+        t = i * dt
+        wrench(x, raw, t, surroundings, lag_state, w)
+        if i % log_every == 0:
+            row = log[i // log_every]
+            row[0] = t
+            row[1 : 1 + STATE_SIZE] = x
+            row[1 + STATE_SIZE :] = w[0:9]
+        for j in range(3):
+            n_B[j] = w[3 + j] + w[9 + j]
+        step_kernel(x, w[0:3], n_B, w[6:9], omega_cmd, rate_actuated, dt, body, x)
+
+
+def warm_up() -> None:
+    """Load (or, the first time ever, compile) the kernels outside any timed part: one call each on scratch data."""
+    x = RigidBodyState.at_rest((0.0, 0.0, 0.0)).vector()
+    body = RigidBodyParams(1.0).vector()
+    surroundings = Surroundings.make(1e-3, None, np.zeros(6), 0.0, 0.0, np.zeros(3), 0.0)
+    advance(x, 0, 1, 1e-3, np.zeros(6), np.zeros(3), False, surroundings.values, surroundings.lag_state, body,
+            np.empty((1, LOG_COLUMNS)), 1)
+    wrench(x, np.zeros(6), 0.0, surroundings.values, surroundings.lag_state, np.empty(12))
+
+
+class NumpyPlant:
+    """The numpy rigid body at a fixed step ``dt``, advanced over hold intervals by :func:`advance`."""
+
+    def __init__(self, params: RigidBodyParams, initial: RigidBodyState, physics_hz: float) -> None:
+        self.dt = 1.0 / physics_hz
+        self.params = params
+        self._body = params.vector()
+        self.x = initial.vector()
+        warm_up()
+
+    def state(self) -> RigidBodyState:
+        """The current state (a copy)."""
+        return RigidBodyState.from_vector(self.x)
+
+    def advance(self, i0: int, i1: int, raw: Array, omega_cmd: Array | None, surroundings: Surroundings,
+                log: Array, log_every: int) -> None:
+        """Steps i0..i1-1 with the held command ``raw`` = (f_B, n_B) (6,) [and ``omega_cmd``]."""
+        rate = omega_cmd is not None
+        advance(self.x, i0, i1, self.dt, raw, omega_cmd if rate else raw[3:6], rate, surroundings.values,
+                surroundings.lag_state, self._body, log, log_every)
+
+    def close(self) -> None:
+        """Nothing to release."""
