@@ -10,7 +10,7 @@ import pytest
 from vision_hover.control.path_following import PathGains, RatePathFollower, TorquePathFollower
 from vision_hover.control.path_following_timing import Bump, TimingLaw
 from vision_hover.control.references import StraightLine, horizontal_lemniscate
-from vision_hover.geometry.rotations import Rx
+from vision_hover.geometry.rotations import Rx, Rz
 from vision_hover.world.mocap_types import MocapSample
 from vision_hover.world.rigid_body import NumpyRigidBody, RigidBodyParams, RigidBodyState
 
@@ -18,6 +18,16 @@ M, J = 0.080, np.eye(3) / 100  # Section 4.4.1: J = I3 / 100
 B_TRUE_T = np.array([0.3, -0.2, 0.1])  # Section 4.4.1, thesis frame, m/s^2
 MIRROR = np.diag([1.0, -1.0, -1.0])
 RATE_HZ = 250.0
+# The Chapter 4 scenarios have no noise: a seed changes nothing. The closed-loop figures below are checked
+# instead from five initial states each (docs/testing.md): the printed start moved by 1e-9 m and by 1 mm to
+# 20 cm, tilted by the same order in radians.
+PERTURBATIONS = [1e-9, 1e-3, 1e-2, 0.05, 0.2]
+
+
+def perturbed(start: RigidBodyState, eps: float) -> RigidBodyState:
+    """``start`` moved by eps [m] along a fixed direction and tilted by eps [rad]."""
+    return RigidBodyState(start.p_W + eps * np.array([0.6, -0.48, 0.64]), start.v_W,
+                          start.R_WB @ Rx(eps) @ Rz(-0.5 * eps), start.omega_B)
 
 
 def fly(ctl, duration: float, start: RigidBodyState, b_T=B_TRUE_T, b_on_s: float = 0.0):
@@ -55,20 +65,22 @@ def test_bump_function_properties() -> None:
     assert abs(bump.dpsi_of_abs(0.5 + 1e-3)) < 1e-6 and abs(bump.dpsi_of_abs(1.0 - 1e-3)) < 1e-6
 
 
-@pytest.fixture(scope="module")
-def upside_down_run() -> dict[str, np.ndarray]:
+@pytest.fixture(scope="module", params=PERTURBATIONS)
+def upside_down_run(request: pytest.FixtureRequest) -> dict[str, np.ndarray]:
     """Section 4.4.3: at rest at p(0) = (10, -5, -3) m, r3(0) = (0, 0, -1), torque actuated."""
     ctl = TorquePathFollower(horizontal_lemniscate(1.0), PathGains(), TimingLaw(), M, J, RATE_HZ)
     start = RigidBodyState.at_rest(MIRROR @ np.array([10.0, -5.0, -3.0]), Rx(np.pi))
-    return fly(ctl, 9.0, start)
+    return fly(ctl, 9.0, perturbed(start, request.param))
 
 
+@pytest.mark.closed_loop
 def test_upside_down_start_converges(upside_down_run: dict[str, np.ndarray]) -> None:
     err = np.linalg.norm(upside_down_run["z1"], axis=1)
     assert err[0] > 10.0
     assert err[upside_down_run["t"] >= 8.5].max() < 0.1
 
 
+@pytest.mark.closed_loop
 def test_upside_down_thrust_starts_negative_and_r3_inverts(upside_down_run: dict[str, np.ndarray]) -> None:
     """Figure 4.10: thrust initially negative, positive at the end; Figure 4.9: r3 inverts
     (z3_3 = r3_3 - r3d_3 starts below -1, r3 opposing r3d, and ends at 0)."""
@@ -79,20 +91,21 @@ def test_upside_down_thrust_starts_negative_and_r3_inverts(upside_down_run: dict
     assert run["T_d"].min() > 0.0  # the timing law keeps F_d != 0: the law is defined all along
 
 
-@pytest.fixture(scope="module")
-def lemniscate_run() -> dict[str, np.ndarray]:
+@pytest.fixture(scope="module", params=PERTURBATIONS)
+def lemniscate_run(request: pytest.FixtureRequest) -> dict[str, np.ndarray]:
     """Rate law (Lemma 18) on the lemniscate of Section 4.4.1 from rest at the origin."""
     ctl = RatePathFollower(horizontal_lemniscate(1.0), PathGains(), TimingLaw(), M, J, RATE_HZ)
-    return fly(ctl, 6.0, RigidBodyState.at_rest(np.zeros(3)))
+    return {**fly(ctl, 6.0, perturbed(RigidBodyState.at_rest(np.zeros(3)), request.param)), "eps": request.param}
 
 
+@pytest.mark.closed_loop
 def test_gamma_dot_converges_to_V(lemniscate_run: dict[str, np.ndarray]) -> None:
     """Lemma 19: gamma' -> V on the lemniscate; with the printed trigger (v2 alone) it does not (D5)."""
     late = lemniscate_run["t"] >= 5.0
     assert np.abs(lemniscate_run["gamma_dot"][late] - 1.0).max() < 1e-2
     assert np.linalg.norm(lemniscate_run["z1"][late], axis=1).max() < 0.03
     printed = RatePathFollower(horizontal_lemniscate(1.0), PathGains(), TimingLaw(trigger="v2"), M, J, RATE_HZ)
-    run = fly(printed, 5.0, RigidBodyState.at_rest(np.zeros(3)))
+    run = fly(printed, 5.0, perturbed(RigidBodyState.at_rest(np.zeros(3)), lemniscate_run["eps"]))
     assert np.abs(run["gamma_dot"][run["t"] >= 4.5] - 1.0).max() > 0.5
 
 
@@ -110,6 +123,7 @@ def lemma_17_V(run: dict[str, np.ndarray], b: np.ndarray, ka: float = 20.0, kb1:
     return V
 
 
+@pytest.mark.closed_loop
 def test_lemma_17_lyapunov_function_decreases(upside_down_run: dict[str, np.ndarray]) -> None:
     """Torque law (4.12) with both estimators: V decreases along the upside-down run (to the
     discretisation: increments below 1e-4 V(0))."""
@@ -119,6 +133,7 @@ def test_lemma_17_lyapunov_function_decreases(upside_down_run: dict[str, np.ndar
     assert V[-1] < 0.2 * V[0]
 
 
+@pytest.mark.closed_loop
 def test_lemma_18_lyapunov_function_decreases(lemniscate_run: dict[str, np.ndarray]) -> None:
     """V = V_DI + int_0^|z0| sigma + int_0^|b| sigma^-1 - b^T z0 + |z3|^2 / (2 k_a) + |b - b1_hat|^2 / (2 k_b1)
     (sigma(s) = 2 s / sqrt(1 + s^2), written out here) decreases along the closed loop: this checks the
@@ -129,7 +144,9 @@ def test_lemma_18_lyapunov_function_decreases(lemniscate_run: dict[str, np.ndarr
     assert V[-1] < 0.05 * V[0]
 
 
-def test_constant_disturbance_is_rejected() -> None:
+@pytest.mark.closed_loop
+@pytest.mark.parametrize("eps", [1e-9, 1e-6, 1e-5, 1e-4, 1e-3])  # starts near the hover point: the gust dominates
+def test_constant_disturbance_is_rejected(eps: float) -> None:
     """Section 4.4.2: hovering (V = 0 on a line), a constant lateral force switched on at 1 s.
     The error peaks, then decays towards zero while the integral term sigma(z0) converges to b.
     With the printed gains the attitude error absorbs most of the gust at first (the tilt
@@ -137,10 +154,11 @@ def test_constant_disturbance_is_rejected() -> None:
     line = StraightLine(np.array([0.0, 0.0, -1.0]), np.array([1.0, 0.0, 0.0]))
     ctl = RatePathFollower(line, PathGains(), TimingLaw(V=0.0), M, J, 100.0, gamma_dot0=0.0)
     b_gust = np.array([0.0, 1.2, 0.0])
-    run = fly(ctl, 40.0, RigidBodyState.at_rest(MIRROR @ np.array([0.0, 0.0, -1.0])), b_T=b_gust, b_on_s=1.0)
+    start = perturbed(RigidBodyState.at_rest(MIRROR @ np.array([0.0, 0.0, -1.0])), eps)
+    run = fly(ctl, 40.0, start, b_T=b_gust, b_on_s=1.0)
     err = np.linalg.norm(run["z1"], axis=1)
     t = run["t"]
-    assert err[t < 1.0].max() < 1e-6
+    assert err[t < 1.0].max() <= max(err[0], 1e-6) + 1e-9  # holds the point until the gust
     peak = err.max()
     assert peak > 0.01  # the gust does push the vehicle away
     late = err[t >= 20.0]
@@ -148,3 +166,67 @@ def test_constant_disturbance_is_rejected() -> None:
     assert late[-1] < 0.3 * peak
     dist = np.linalg.norm(run["sigma_z0"] - b_gust, axis=1)
     assert dist[-1] < 0.5 and np.all(np.diff(dist[t >= 20.0]) <= 1e-6)
+
+
+def _central(f, args: list, dirs: list, h: float) -> np.ndarray:
+    """Fourth-order central difference of f along dirs (one direction per argument)."""
+
+    def at(c: float) -> np.ndarray:
+        return np.asarray(f(*[a + c * h * d for a, d in zip(args, dirs, strict=True)]), dtype=float).ravel()
+
+    return (-at(2.0) + 8.0 * at(1.0) - 8.0 * at(-1.0) + at(-2.0)) / (12.0 * h)
+
+
+def test_chapter4_derivatives_match_central_differences() -> None:
+    """The derivatives CasADi takes in the Chapter 4 laws agree with central differences: r3d'_hat and r1d'_hat
+    along the model (Lemma 18, of r3d and r1d evaluated on plain numbers by the same :class:`Chapter4Law`),
+    and, one level up, the torque law's G4 and yaw signals differentiated along the model (h_hat, w3d')
+    and in z2 (dz4/dz2, dr3d/dz2), against differences of G evaluated by CasADi."""
+    import casadi as ca
+
+    from vision_hover.control import path_following as pf
+    from vision_hover.control import symbolic as sym
+
+    law = pf.Chapter4Law(PathGains(), TimingLaw(), M, 9.81)
+    s = pf._Symbols.make()
+    vals = law.virtual(s.z1, s.z2, s.z0, s.dgamma, s.gdot, s.jet)
+    first = [s.z1, s.z2, s.z0, s.dgamma, s.gdot]
+    rates = law.state_rates(vals, s.z2, s.gdot, s.R, s.b1)
+    d_frame = sym.jvp(ca.vertcat(vals["r3d"], vals["r1d"]), first, rates)
+    G = law.g4_and_yaw(s.z1, s.z2, s.z0, s.dgamma, s.gdot, s.R, s.b1, s.jet)
+    b1dot = -(1.0 / 20.0) * (sym.jac(vals["r3d"], s.z2).T @ s.R[:, 2])
+    dirs_G = [*law.state_rates(vals, s.z2, s.gdot, s.R, s.b2), s.R @ sym.skew(s.w), b1dot]
+    second = [*first, s.R, s.b1]
+    f = ca.Function("f", s.listed(), [d_frame, sym.jvp(G, second, dirs_G), sym.jac(G, s.z2), *rates, *dirs_G])
+    f_G = ca.Function("G", s.listed(), [G])
+    path = horizontal_lemniscate(1.0)
+    rng = np.random.default_rng(7)
+    from scipy.spatial.transform import Rotation
+
+    for _ in range(10):
+        jet = list(path.derivatives(rng.uniform(0, 8), 4))
+        # z1, z2, z0, dgamma, gamma', R, w, b1_hat, b2_hat, jet
+        num = [rng.normal(size=3) * 0.3, rng.normal(size=3) * 0.3, rng.normal(size=3) * 0.3, 0.0, rng.uniform(0.5, 1.5),
+               Rotation.from_rotvec(rng.normal(size=3)).as_matrix(), rng.normal(size=3), rng.normal(size=3) * 0.2,
+               rng.normal(size=3) * 0.2, *jet]
+        out = [np.asarray(v, dtype=float) for v in f(*num)]
+        d_frame_num, dG, JG = out[0].ravel(), out[1].ravel(), out[2]
+        r = [np.squeeze(v) for v in out[3:8]]
+        dG_dirs = [np.squeeze(v) for v in out[8:]]
+
+        def frame(z1, z2, z0, dg, gdot, jet=jet):
+            v = law.virtual(z1, z2, z0, dg, gdot, jet)
+            return np.concatenate([v["r3d"], v["r1d"]])
+
+        fd = _central(frame, num[:5], [r[0], r[1], r[2], float(r[3]), float(r[4])], 1e-4)
+        np.testing.assert_allclose(d_frame_num, fd, rtol=1e-6, atol=1e-7 * np.abs(fd).max())
+
+        def g_of(z1, z2, z0, dg, gdot, R, b1, num=num):  # G does not depend on w and b2_hat
+            return f_G(z1, z2, z0, dg, gdot, R, num[6], b1, num[8], *num[9:])
+
+        fd = _central(g_of, [*num[:6], num[7]], [dG_dirs[0], dG_dirs[1], dG_dirs[2], float(dG_dirs[3]),
+                                                float(dG_dirs[4]), dG_dirs[5], dG_dirs[6]], 1e-4)
+        np.testing.assert_allclose(dG, fd, rtol=1e-5, atol=1e-6 * np.abs(fd).max())
+        for k in range(3):
+            col = _central(lambda z2, num=num: g_of(num[0], z2, *num[2:6], num[7]), [num[1]], [np.eye(3)[k]], 1e-4)
+            np.testing.assert_allclose(JG[:, k], col, rtol=1e-6, atol=1e-7 * np.abs(col).max())

@@ -64,3 +64,27 @@ def test_pybullet_and_numpy_agree_over_four_seconds() -> None:
     _, v_a = a.get("truth.v_W")
     _, v_b = b.get("truth.v_W")
     assert np.max(np.linalg.norm(v_a - v_b, axis=1)) < 0.02
+
+
+def test_numpy_plant_kernels_batch_and_so3() -> None:
+    """The batch step is the single step row by row, and the attitude stays a rotation to rounding over a
+    long tumbling run (the polar step after the exponential map)."""
+    from vision_hover.world.rigid_body import RigidBodyParams, RigidBodyState, step_batch, step_kernel
+
+    rng = np.random.default_rng(3)
+    body = RigidBodyParams(2.0, np.diag([1.0, 2.0, 3.0])).vector()
+    X = np.array([RigidBodyState(rng.normal(size=3), rng.normal(size=3), np.eye(3), rng.normal(size=3)).vector()
+                  for _ in range(8)])
+    F_B, N_B, F_W, W = (rng.normal(size=(8, 3)) for _ in range(4))
+    for rate in (False, True):
+        out = np.empty_like(X)
+        step_batch(X, F_B, N_B, F_W, W, rate, 1e-3, body, out)
+        for k in range(8):
+            one = np.empty(18)
+            step_kernel(X[k], F_B[k], N_B[k], F_W[k], W[k], rate, 1e-3, body, one)
+            assert np.array_equal(one, out[k])
+    x = X[0].copy()
+    for _ in range(20000):
+        step_kernel(x, np.zeros(3), np.array([0.1, -0.2, 0.05]), np.zeros(3), np.zeros(3), False, 1e-3, body, x)
+    R = x[6:15].reshape(3, 3)
+    assert np.abs(R @ R.T - np.eye(3)).max() < 1e-14 and abs(np.linalg.det(R) - 1.0) < 1e-14

@@ -178,3 +178,31 @@ def test_metrics_helpers() -> None:
     assert tm.min_thrust_n(np.array([3.0, -1.0])) == -1.0
     with pytest.raises(ValueError):
         tm.steady_state_window(10.0, 12.0)
+
+
+@pytest.mark.parametrize("physics_hz", [240.0, 250.0, 333.0, 1000.0])
+def test_event_schedule_is_the_step_by_step_rule(physics_hz: float) -> None:
+    """The loop advances from event to event: the schedule it computes up front is the one the per-step rule
+    (_due, one event per step at most) gives, also for clocks faster than the physics."""
+    from vision_hover.episode.truth_fed import _due, event_steps
+
+    dt = 1.0 / physics_hz
+    n = round(5.3 / dt)
+    for rate in (50.0, 100.0, 120.0, 125.0, 200.0, 250.0, 37.3, 1000.0):
+        expected, count = [], 0
+        for i in range(n):
+            if _due(i, count, dt, rate):
+                expected.append(i)
+                count += 1
+        assert event_steps(n, dt, rate) == expected
+
+
+def test_step_hook_sees_every_step_and_changes_nothing() -> None:
+    """With on_step the plant advances one step per call; the log is the same as without it."""
+    seen: list[float] = []
+    sc = _scenario(drag__linear=0.3, actuators__lag_pole_hz=2.0, plant__initial={"v_W": (1.0, 0.0, 0.0)})
+    a = run_truth_fed(sc, ConstantForce([1.0, 0.5, 0.0], rate_hz=40.0), on_step=lambda t, s: seen.append(t))
+    b = run_truth_fed(sc, ConstantForce([1.0, 0.5, 0.0], rate_hz=40.0))
+    assert len(seen) == 240
+    for name in ("truth.p_W", "truth.f_B", "truth.f_W", "meas.v_W", "cmd.f_B"):
+        assert np.array_equal(a.log.get(name)[1], b.log.get(name)[1])
