@@ -1,0 +1,210 @@
+"""The compiled laws of Chapters 3 and 4 against the dual-number laws they replaced, on random states.
+
+For each of the four controllers (Chapter 3 rate / torque tracker, Chapter 4 rate / torque path
+follower) this draws N random situations -- a mocap sample near and far from the reference, a
+random attitude and body rate, random controller states (thrust and its rate, disturbance
+estimates inside the ball and in the projection's boundary layer, z0, gamma, gamma') -- sets the
+controller's state, calls ``update`` once and records the command, the controller state after the
+update and every logged signal. It does so twice: with the current tree, and with the tree of a
+git revision whose laws still use ``vision_hover/control/tracking_autodiff.py`` (by default the last
+one; ``git archive`` into a temporary folder, run in a subprocess with that folder first on the path).
+It prints, per controller and output, the largest relative difference max|new - old| / max|old|
+over the N situations, and exits 1 above ``--tol``.
+
+    .venv/bin/python -m benchmarks.check_law_equality            # N = 10000 (minutes: the old laws are slow)
+    .venv/bin/python -m benchmarks.check_law_equality -n 500 --rev <commit>
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import pickle
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+DUAL_IMPORT = "tracking_autodiff"
+CONTROLLERS = ("tracking-rate", "tracking-torque", "path-following-rate", "path-following-torque")
+
+
+def _git(*args: str) -> str:
+    return subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True, check=True).stdout
+
+
+def dual_revision() -> str:
+    """The newest revision whose Chapter 4 law still imports the dual-number module: the parent of the
+    newest commit that changed that import."""
+    law = "vision_hover/control/path_following.py"
+    if DUAL_IMPORT in _git("show", f"HEAD:{law}"):
+        return "HEAD"
+    changed = _git("log", "--format=%H", "-G", DUAL_IMPORT, "--", law).split()
+    if not changed:
+        raise SystemExit(f"no revision of this repository has a {law} importing the dual-number module")
+    return f"{changed[0]}^"
+
+
+def export_tree(rev: str, dest: Path) -> None:
+    """``git archive`` of the package at ``rev`` into ``dest``."""
+    archive = subprocess.run(["git", "archive", rev, "vision_hover"], cwd=ROOT, capture_output=True, check=True)
+    subprocess.run(["tar", "-x", "-C", str(dest)], input=archive.stdout, check=True)
+
+
+def _controllers() -> dict[str, Any]:
+    """Factories of the four controllers with the scenarios' parameters (imported from the tree on the path)."""
+    from vision_hover.control.path_following import PathGains, RatePathFollower, TorquePathFollower
+    from vision_hover.control.path_following_timing import TimingLaw
+    from vision_hover.control.projection import SmoothProjection
+    from vision_hover.control.references import horizontal_lemniscate, inclined_lemniscate
+    from vision_hover.control.tracking import RateTracker, TorqueTracker, TrackingGains, TrackingModel
+    from vision_hover.control.tracking_sigmoid import AlgebraicSigmoid
+
+    proj = SmoothProjection(1.0, 0.2, 0.1, 2)
+    model = TrackingModel(0.08, 9.81, np.diag([4.5e-4, 4.5e-4, 9e-4]))
+    rate_gains = TrackingGains(k3=4.0, kb1=1.0, sigma=AlgebraicSigmoid(1.5, 3.0), rho=AlgebraicSigmoid(1.0, 2.0))
+    J4 = np.eye(3) / 100
+    return {
+        "tracking-rate": lambda T0: RateTracker(inclined_lemniscate(1.0), rate_gains, model, proj, 200.0, 0.08, T0),
+        "tracking-torque": lambda T0: TorqueTracker(inclined_lemniscate(1.0), TrackingGains(), model, proj, 200.0,
+                                                    0.08, T0),
+        "path-following-rate": lambda _: RatePathFollower(horizontal_lemniscate(1.0), PathGains(), TimingLaw(), 0.08,
+                                                          J4, 250.0),
+        "path-following-torque": lambda _: TorquePathFollower(horizontal_lemniscate(1.0), PathGains(), TimingLaw(),
+                                                              0.08, J4, 250.0),
+    }
+
+
+def situations(n: int, seed: int) -> list[dict[str, Any]]:
+    """N random situations (simulator-frame sample and controller states), the same in both trees."""
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(seed)
+    F = np.diag([1.0, -1.0, -1.0])
+    out = []
+    for i in range(n):
+        scale = (0.02, 0.3, 0.8, 3.0)[i % 4]  # near the reference, in the bumps' middle ranges, far
+        b = rng.normal(size=(2, 3))  # near the reference some in the projection's layer B < |b| < B + eps
+        b *= rng.uniform(0.0, 1.2 if scale < 0.5 else 0.9, size=(2, 1)) / np.linalg.norm(b, axis=1, keepdims=True)
+        out.append({
+            "t": rng.uniform(0.0, 20.0), "gamma": rng.uniform(0.0, 8.0), "gdot": rng.uniform(-0.5, 2.0),
+            "dp": rng.normal(size=3) * scale, "dv": rng.normal(size=3) * scale,
+            "R": Rotation.from_rotvec(rng.normal(size=3) * (0.4 if i % 5 else 2.5)).as_matrix(), "scale": scale,
+            "R_small": Rotation.from_rotvec(rng.normal(size=3) * 0.15).as_matrix(),
+            "w": rng.normal(size=3), "w_small": 0.05 * rng.normal(size=3), "Tdot": rng.normal(),
+            "T0": None if i % 7 == 0 else rng.uniform(0.02, 1.5),
+            "b1": b[0], "b2": b[1], "z0": rng.normal(size=3) * 0.5, "F": F,
+        })
+    return out
+
+
+def evaluate(n: int, seed: int, names: list[str] | None = None) -> dict[str, list[dict[str, Any]]]:
+    """The controllers' outputs on the situations (run in the tree on the path)."""
+    from vision_hover.world.mocap_types import MocapSample
+
+    results: dict[str, list[dict[str, Any]]] = {}
+    cases = situations(n, seed)
+    for name, make in _controllers().items():
+        if names and name not in names:
+            continue
+        rows = []
+        t0 = time.perf_counter()
+        for c in cases:
+            ctl = make(c["T0"])
+            F = c["F"]
+            if name.startswith("tracking"):  # small errors (T > 0 near the reference), whose estimator drives
+                # xi keep the old projection's Euler sub-steps (up to 10^4 per update far away) affordable
+                jet = ctl.reference.derivatives(c["t"], 1)
+                t, v_ref = c["t"], F @ jet[1]
+                ctl.Tdot = 0.1 * c["Tdot"]
+                c = {**c, "dp": c["dp"] / c["scale"] * min(c["scale"], 0.15),
+                     "dv": c["dv"] / c["scale"] * min(c["scale"], 0.15), "R": c["R_small"], "w": c["w_small"]}
+            else:
+                jet = ctl.path.derivatives(c["gamma"], 1)
+                t, v_ref = 0.0, F @ (c["gdot"] * jet[1])
+                ctl.gamma, ctl.gdot, ctl.z0 = c["gamma"], c["gdot"], c["z0"]
+            ctl.b1, ctl.b2 = c["b1"], c["b2"]
+            sample = MocapSample(t, F @ jet[0] + c["dp"], c["R"], v_ref + c["dv"], c["w"])
+            cmd = ctl.update(sample)
+            row = {"f_B": cmd.f_B, "n_B": cmd.n_B, "omega_cmd_B": cmd.omega_cmd_B, "b1": ctl.b1, "b2": ctl.b2}
+            if name.startswith("tracking"):
+                row.update(T=ctl.T, Tdot=ctl.Tdot, floor_hits=ctl.status.thrust_floor_hits)
+            else:
+                row.update(gamma=ctl.gamma, gdot=ctl.gdot, z0=ctl.z0, yaw_fallback=ctl.status.yaw_fallback_steps)
+            row.update({f"signal.{k}": np.asarray(v, dtype=float) for k, v in ctl.log_signals().items()})
+            rows.append(row)
+        print(f"  {name}: {1e3 * (time.perf_counter() - t0) / n:.3f} ms per update (incl. construction)",
+              file=sys.stderr, flush=True)
+        results[name] = rows
+    return results
+
+
+def compare(old: dict[str, list[dict[str, Any]]], new: dict[str, list[dict[str, Any]]]) -> dict[str, dict[str, float]]:
+    """Per controller and output: max over situations of max|new - old| / max|old| (NaN where both NaN)."""
+    table: dict[str, dict[str, float]] = {}
+    for name, rows_old in old.items():
+        worst: dict[str, float] = {}
+        for a, b in zip(rows_old, new[name], strict=True):
+            if set(a) != set(b):
+                raise SystemExit(f"{name}: outputs differ: {sorted(set(a) ^ set(b))}")
+            for key, x in a.items():
+                y = b[key]
+                if x is None or y is None:
+                    worst[key] = worst.get(key, 0.0) if x is None and y is None else np.inf
+                    continue
+                x, y = np.atleast_1d(np.asarray(x, dtype=float)), np.atleast_1d(np.asarray(y, dtype=float))
+                both_nan = np.isnan(x) & np.isnan(y)
+                if np.any(np.isnan(x) != np.isnan(y)):
+                    worst[key] = np.inf
+                    continue
+                x, y = x[~both_nan], y[~both_nan]
+                scale = float(np.max(np.abs(x))) if x.size else 0.0
+                diff = float(np.max(np.abs(x - y))) if x.size else 0.0
+                rel = diff / scale if scale > 0 else diff
+                worst[key] = max(worst.get(key, 0.0), rel)
+        table[name] = worst
+    return table
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("-n", type=int, default=10_000, help="random situations per controller")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--rev", default=None, help="revision with the dual-number laws (default: the last one)")
+    parser.add_argument("--tol", type=float, default=1e-9, help="largest relative difference allowed")
+    parser.add_argument("--controllers", nargs="+", default=None, choices=list(CONTROLLERS),
+                        help="only these (default: all four)")
+    parser.add_argument("--dump", type=Path, default=None, help=argparse.SUPPRESS)  # the subprocess's output
+    args = parser.parse_args(argv)
+    if args.dump is not None:
+        args.dump.write_bytes(pickle.dumps(evaluate(args.n, args.seed, args.controllers)))
+        return 0
+    rev = args.rev or dual_revision()
+    with tempfile.TemporaryDirectory() as tmp:
+        export_tree(rev, Path(tmp))
+        dump = Path(tmp) / "old.pkl"
+        print(f"dual-number laws at {rev[:12]} ({args.n} situations):", file=sys.stderr)
+        # run this file by path from the old tree's folder: its vision_hover comes first on the path
+        only = ["--controllers", *args.controllers] if args.controllers else []
+        subprocess.run([sys.executable, str(Path(__file__).resolve()), "-n", str(args.n), "--seed", str(args.seed),
+                        "--dump", str(dump), *only], cwd=tmp, env={**os.environ, "PYTHONPATH": tmp}, check=True)
+        old = pickle.loads(dump.read_bytes())
+    print("compiled laws (this tree):", file=sys.stderr)
+    new = evaluate(args.n, args.seed, args.controllers)
+    table = compare(old, new)
+    ok = True
+    for name, worst in table.items():
+        top = max(worst.values())
+        ok = ok and top <= args.tol
+        key = max(worst, key=worst.get)
+        print(f"{name:24s} max relative difference {top:9.2e} ({key}) over {len(worst)} outputs")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
