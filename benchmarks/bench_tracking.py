@@ -11,8 +11,8 @@ z-down convention as the thesis (m v' = m g e3 - f R e3), so both controllers sh
     e_R = vee(R_d^T R - R^T R_d) / 2,  e_W = W - R^T R_d W_d,
     M = -k_R e_R - k_W e_W + W x J W - J (S(W) R^T R_d W_d - R^T R_d W_d').
 
-W_d = vee(R_d^T R_d') and W_d' are exact (nested dual numbers along the model), not finite
-differences. Gains: the paper's k_x = 16 m, k_v = 5.6 m; k_R, k_W scaled from the paper's
+W_d = vee(R_d^T R_d') and W_d' are exact (CasADi derivatives along the model, as the Chapter 3 law's),
+not finite differences. Gains: the paper's k_x = 16 m, k_v = 5.6 m; k_R, k_W scaled from the paper's
 (8.81, 2.54 for J_xx = 0.082 kg m^2) by J_xx to keep the same attitude bandwidth. No
 integral action: under the constant disturbance b its position error is biased (m b / k_x).
 
@@ -26,9 +26,11 @@ from __future__ import annotations
 import argparse
 import time
 
+import casadi as ca
 import numpy as np
 
-from vision_hover.control import tracking_autodiff as ad
+from vision_hover.control import compiled
+from vision_hover.control import symbolic as sym
 from vision_hover.control.actuation import Actuation
 from vision_hover.control.references import Curve, inclined_lemniscate
 from vision_hover.control.tracking_boundary import to_simulator, to_thesis
@@ -46,44 +48,22 @@ class LeeGeometricTracker:
     """Lee et al. (2010) geometric tracking controller, torque actuated, thesis frame inside."""
 
     def __init__(self, reference: Curve, mass: float, J: np.ndarray, rate_hz: float, gravity: float = 9.81) -> None:
-        self.ref, self.m, self.J, self.g = reference, mass, np.asarray(J), gravity
+        self.ref, self.m, self.J = reference, mass, np.asarray(J)
         self.rate_hz = rate_hz
         self.kx, self.kv = 16.0 * mass, 5.6 * mass
         scale = self.J[0, 0] / 0.082
         self.kR, self.kW = 8.81 * scale, 2.54 * scale
-        self.b1d = np.array([1.0, 0.0, 0.0])
+        key = ("lee2010", float(mass), float(gravity), self.kx, self.kv)
+        self._call = compiled.FlatCall(compiled.cached(key, lambda: _desired_attitude(mass, gravity, self.kx, self.kv)))
         self._signals: dict[str, np.ndarray] = {}
-
-    def _Rd(self, ex, ev, a_d):
-        A = -self.kx * ex - self.kv * ev - self.m * self.g * E3 + self.m * a_d
-        b3 = -A / ad.norm(A)
-        b2 = ad.cross(b3, self.b1d)
-        b2 = b2 / ad.norm(b2)
-        b1 = ad.cross(b2, b3)
-        return ad.transpose(ad.stack([b1, b2, b3])), A
 
     def update(self, sample: MocapSample) -> Actuation:
         s = to_thesis(sample)
         jet = self.ref.derivatives(s.t, 4)
         ex, ev, R, W = s.p - jet[0], s.pdot - jet[1], s.R, s.omega
-        Rd, A = self._Rd(ex, ev, jet[2])
-        f = float(-A @ R[:, 2])
-
-        def flow(ex_, ev_, ad_, jd_, R_):
-            _, A_ = self._Rd(ex_, ev_, ad_)
-            f_ = -ad.dot(A_, R_[:, 2])
-            return ev_, self.g * E3 - (f_ / self.m) * R_[:, 2] - ad_, jd_
-
-        def rd_rate(ex_, ev_, ad_, jd_, R_):
-            Rd_, _ = self._Rd(ex_, ev_, ad_)
-            rates = flow(ex_, ev_, ad_, jd_, R_)
-            d = ad.directional(lambda a, b, c: self._Rd(a, b, c)[0], (ex_, ev_, ad_), rates)[1]
-            return ad.stack([Rd_[:, 0], Rd_[:, 1], Rd_[:, 2], d[:, 0], d[:, 1], d[:, 2]])
-
-        args = (ex, ev, jet[2], jet[3], R)
-        rates = flow(*args)
-        val, der = ad.directional(rd_rate, args, (*rates, jet[4], R @ skew(W)))
-        Rd_dot, Rd_ddot = val[3:].T, der[3:].T
+        self._call.x[:] = np.concatenate([ex, ev, jet[2], jet[3], jet[4], R.ravel(), W])
+        y = self._call()
+        f, Rd, Rd_dot, Rd_ddot = y[0], y[1:10].reshape(3, 3), y[10:19].reshape(3, 3), y[19:28].reshape(3, 3)
         Wd = vee(Rd.T @ Rd_dot)
         Wd_dot = vee(Rd.T @ Rd_ddot - skew(Wd) @ skew(Wd))
         eR = 0.5 * vee(Rd.T @ R - R.T @ Rd)
@@ -95,6 +75,29 @@ class LeeGeometricTracker:
 
     def log_signals(self) -> dict[str, np.ndarray]:
         return self._signals
+
+
+def _desired_attitude(m: float, g: float, kx: float, kv: float) -> ca.Function:
+    """(e_x, e_v, and the reference's 2nd, 3rd, 4th derivatives, R row-major, W) -> (f, R_d, R_d', R_d''),
+    matrices row-major: R_d and its first two derivatives along the closed loop (R' = R S(W)), exact."""
+    x = ca.SX.sym("x", 27)
+    ex, ev, a_d, j_d, s_d = (x[3 * k : 3 * k + 3] for k in range(5))
+    R, W = ca.reshape(x[15:24], 3, 3).T, x[24:27]
+    b1d = ca.DM([1.0, 0.0, 0.0])
+
+    def desired(ex_: ca.SX, ev_: ca.SX, ad_: ca.SX) -> tuple[ca.SX, ca.SX]:
+        A = -kx * ex_ - kv * ev_ - m * g * E3 + m * ad_
+        b3 = -A / sym.norm(A)
+        b2 = sym.cross(b3, b1d)
+        b2 = b2 / sym.norm(b2)
+        return ca.horzcat(sym.cross(b2, b3), b2, b3), A
+
+    Rd, A = desired(ex, ev, a_d)
+    f = -sym.dot(A, R[:, 2])
+    flow = [ev, g * E3 - (f / m) * R[:, 2] - a_d, j_d]  # (e_x, e_v, p_d'')' along the model
+    Rd_dot = sym.jvp(ca.vec(Rd.T), [ex, ev, a_d], flow)
+    Rd_ddot = sym.jvp(Rd_dot, [ex, ev, a_d, j_d, R], [*flow, s_d, R @ sym.skew(W)])
+    return ca.Function("lee2010_desired", [x], [ca.vertcat(f, ca.vec(Rd.T), Rd_dot, Rd_ddot)], {"cse": True})
 
 
 def run_one(name: str, controller: str, lag: bool, disturbed: bool, duration: float, engine: str) -> dict:
