@@ -253,7 +253,7 @@ def sympy_side(limit_s: float = 300.0) -> None:
         print("SymPy: not installed")
         return
     t0 = time.perf_counter()
-    z1, z2, z0 = (sp.Matrix(sp.symbols(f"{n}0:3", real=True)) for n in ("z1", "z2", "z0"))
+    z1, z2, z0 = (sp.Matrix(sp.symbols(f"{n}_0:3", real=True)) for n in ("z1", "z2", "z0"))
     gdot, dg = sp.symbols("gdot dgamma", real=True)
     jet = [sp.Matrix(sp.symbols(f"j{k}_0:3", real=True)) for k in range(5)]
     R = sp.Matrix(3, 3, sp.symbols("R0:9", real=True))

@@ -1,7 +1,8 @@
 """Benchmark: every built-in truth-fed scenario on the numpy model and on PyBullet, in one run.
 
 Reports, per scenario and engine, the loop's real-time factor (simulated time / wall time of the
-truth-fed loop, ``metrics.json``'s ``real_time_factor``), the median wall time of one controller
+truth-fed loop, ``metrics.json``'s ``real_time_factor``; also per CPU second of the process, which a
+shared machine's preemptions inflate less), the median wall time of one controller
 update (``update`` as the loop calls it: frames, reference, law, bookkeeping; the median over the
 run's updates, robust to the preemptions of a shared machine) and, on PyBullet, the
 share of the loop spent in the PyBullet plant's own ``step`` and ``state``. Each figure is the
@@ -73,7 +74,7 @@ class _Probe:
 
         self.modules = [importlib.import_module(f"vision_hover.episode.{m}") for m in EPISODE_MODULES]
         self.update_times: list[float] = []
-        self.plant_s = 0.0
+        self.plant_s = self.loop_cpu_s = 0.0
 
     def __enter__(self) -> _Probe:
         self._saved = [(m, m.run_truth_fed) for m in self.modules]
@@ -89,7 +90,10 @@ class _Probe:
                 return out
 
             controller.update = update
-            return probe._saved[0][1](config, controller, *args, **kwargs)
+            c0 = time.process_time()
+            out = probe._saved[0][1](config, controller, *args, **kwargs)
+            probe.loop_cpu_s += time.process_time() - c0
+            return out
 
         for m in self.modules:
             m.run_truth_fed = wrapped
@@ -121,7 +125,7 @@ class _Probe:
 def bench(name: str, engine: str, duration: float | None, repeats: int = 3) -> dict[str, Any]:
     """Run one scenario on one engine ``repeats`` times; the medians of its timing figures."""
     prepared = _prepare(name, engine, duration)
-    rtf, update_us, share, walls = [], [], [], []
+    rtf, cpu_rtf, update_us, share, walls = [], [], [], [], []
     for _ in range(repeats):
         with tempfile.TemporaryDirectory() as tmp, _Probe() as probe:
             t0 = time.perf_counter()
@@ -129,6 +133,7 @@ def bench(name: str, engine: str, duration: float | None, repeats: int = 3) -> d
             walls.append(time.perf_counter() - t0)
         r = float(result.metrics["real_time_factor"])
         rtf.append(r)
+        cpu_rtf.append(prepared.config.duration / probe.loop_cpu_s)
         update_us.append(1e6 * statistics.median(probe.update_times))
         loop_s = prepared.config.duration / r
         share.append(probe.plant_s / loop_s if engine == "pybullet" else float("nan"))
@@ -137,6 +142,7 @@ def bench(name: str, engine: str, duration: float | None, repeats: int = 3) -> d
         "engine": engine,
         "sim_time_s": prepared.config.duration,
         "real_time_factor": statistics.median(rtf),
+        "cpu_real_time_factor": statistics.median(cpu_rtf),
         "update_us": statistics.median(update_us),
         "pybullet_share": statistics.median(share),
         "run_wall_s": statistics.median(walls),
@@ -185,8 +191,8 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     rows: list[dict[str, Any]] = []
     head = f"{'scenario':28s} {'sim s':>6s}"
     if old:
-        head += f" {'RTF numpy (dual)':>17s} {'update us (dual)':>17s}"
-    head += f" {'RTF numpy':>10s} {'update us':>10s}"
+        head += f" {'RTF numpy (dual)':>17s} {'(cpu)':>6s} {'update us (dual)':>17s}"
+    head += f" {'RTF numpy':>10s} {'(cpu)':>6s} {'update us':>10s}"
     if old:
         head += f" {'x dual':>7s}"
     if "pybullet" in args.engines:
@@ -198,10 +204,11 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
         line = f"{name:28s} {next(iter(by_engine.values()))['sim_time_s']:6.1f}"
         if old:
             rows.append({**old[name], "engine": "numpy (dual-number laws)"})
-            line += f" {old[name]['real_time_factor']:17.1f} {old[name]['update_us']:17.0f}"
+            o = old[name]
+            line += f" {o['real_time_factor']:17.1f} {o['cpu_real_time_factor']:6.1f} {o['update_us']:17.0f}"
         if "numpy" in by_engine:
             n = by_engine["numpy"]
-            line += f" {n['real_time_factor']:10.1f} {n['update_us']:10.1f}"
+            line += f" {n['real_time_factor']:10.1f} {n['cpu_real_time_factor']:6.0f} {n['update_us']:10.1f}"
             if old:
                 line += f" {n['real_time_factor'] / old[name]['real_time_factor']:7.1f}"
         if "pybullet" in by_engine:

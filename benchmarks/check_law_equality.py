@@ -8,8 +8,9 @@ controller's state, calls ``update`` once and records the command, the controlle
 update and every logged signal. It does so twice: with the current tree, and with the tree of a
 git revision whose laws still use ``vision_hover/control/tracking_autodiff.py`` (by default the last
 one; ``git archive`` into a temporary folder, run in a subprocess with that folder first on the path).
-It prints, per controller and output, the largest relative difference max|new - old| / max|old|
-over the N situations, and exits 1 above ``--tol``.
+It prints, per controller, the largest difference relative to each output's range over the N
+situations (and the stricter difference relative to the value itself), and exits 1 when the first
+exceeds ``--tol``.
 
     .venv/bin/python -m benchmarks.check_law_equality            # N = 10000 (minutes: the old laws are slow)
     .venv/bin/python -m benchmarks.check_law_equality -n 500 --rev <commit>
@@ -144,30 +145,38 @@ def evaluate(n: int, seed: int, names: list[str] | None = None) -> dict[str, lis
     return results
 
 
-def compare(old: dict[str, list[dict[str, Any]]], new: dict[str, list[dict[str, Any]]]) -> dict[str, dict[str, float]]:
-    """Per controller and output: max over situations of max|new - old| / max|old| (NaN where both NaN)."""
-    table: dict[str, dict[str, float]] = {}
+def compare(old: dict[str, list[dict[str, Any]]],
+            new: dict[str, list[dict[str, Any]]]) -> dict[str, dict[str, tuple[float, float]]]:
+    """Per controller and output, two relative differences: max over situations of max|new - old| divided
+    by the output's largest magnitude over all situations (relative to its range), and divided by its
+    magnitude in that situation (the stricter one, large where the value itself is nearly zero: the
+    bumps' tails 1 + tanh(.) -> 0 cancel in both implementations). inf where NaN appears in only one."""
+    table: dict[str, dict[str, tuple[float, float]]] = {}
     for name, rows_old in old.items():
-        worst: dict[str, float] = {}
+        diff: dict[str, list[float]] = {}
+        scale: dict[str, float] = {}
+        local: dict[str, float] = {}
         for a, b in zip(rows_old, new[name], strict=True):
             if set(a) != set(b):
                 raise SystemExit(f"{name}: outputs differ: {sorted(set(a) ^ set(b))}")
             for key, x in a.items():
                 y = b[key]
                 if x is None or y is None:
-                    worst[key] = worst.get(key, 0.0) if x is None and y is None else np.inf
+                    diff.setdefault(key, []).append(0.0 if x is None and y is None else np.inf)
                     continue
                 x, y = np.atleast_1d(np.asarray(x, dtype=float)), np.atleast_1d(np.asarray(y, dtype=float))
-                both_nan = np.isnan(x) & np.isnan(y)
                 if np.any(np.isnan(x) != np.isnan(y)):
-                    worst[key] = np.inf
+                    diff.setdefault(key, []).append(np.inf)
                     continue
-                x, y = x[~both_nan], y[~both_nan]
-                scale = float(np.max(np.abs(x))) if x.size else 0.0
-                diff = float(np.max(np.abs(x - y))) if x.size else 0.0
-                rel = diff / scale if scale > 0 else diff
-                worst[key] = max(worst.get(key, 0.0), rel)
-        table[name] = worst
+                keep = ~np.isnan(x)
+                x, y = x[keep], y[keep]
+                d = float(np.max(np.abs(x - y))) if x.size else 0.0
+                m = float(np.max(np.abs(x))) if x.size else 0.0
+                diff.setdefault(key, []).append(d)
+                scale[key] = max(scale.get(key, 0.0), m)
+                local[key] = max(local.get(key, 0.0), d / m if m > 0 else d)
+        table[name] = {k: (max(v) / scale[k] if scale.get(k, 0.0) > 0 else max(v), local.get(k, max(v)))
+                       for k, v in diff.items()}
     return table
 
 
@@ -199,10 +208,12 @@ def main(argv: list[str] | None = None) -> int:
     table = compare(old, new)
     ok = True
     for name, worst in table.items():
-        top = max(worst.values())
+        top = max(v[0] for v in worst.values())
         ok = ok and top <= args.tol
-        key = max(worst, key=worst.get)
-        print(f"{name:24s} max relative difference {top:9.2e} ({key}) over {len(worst)} outputs")
+        key = max(worst, key=lambda k: worst[k][0])
+        key_local = max(worst, key=lambda k: worst[k][1])
+        print(f"{name:24s} {len(worst)} outputs: max difference relative to the output's range {top:9.2e} ({key}); "
+              f"relative to the value itself {worst[key_local][1]:9.2e} ({key_local})")
     return 0 if ok else 1
 
 
