@@ -33,10 +33,10 @@ import cv2
 import numpy as np
 
 from vision_hover.camera.profile import load_profile
-from vision_hover.perception import synthetic as syn
-from vision_hover.perception.faults import _noisy, run_fault_matrix
+from vision_hover.messages import CameraFrame
 from vision_hover.perception.pipeline import LandmarkPerception
-from vision_hover.perception.types import CameraFrame
+from vision_hover.testing import synthetic as syn
+from vision_hover.testing.perception_faults import noisy_image, run_fault_matrix
 
 BOARD = syn.example_board()
 
@@ -153,7 +153,7 @@ def _spurious_frame(n: int):
 
 def _noisy_frame(read: float, shot: float):
     def make(profile, R, p, rng):
-        return _noisy(syn.render_board(profile, BOARD, R, p, supersample=2), rng, read, shot, 0.0)
+        return noisy_image(syn.render_board(profile, BOARD, R, p, supersample=2), rng, read, shot, 0.0)
 
     return make
 
@@ -287,7 +287,7 @@ def bench_noise(profile, n: int, seed: int) -> dict:
         for blur in (0.0, 0.7):
             res = _accuracy(
                 profile,
-                lambda R, p, r, read=read, blur=blur: _noisy(
+                lambda R, p, r, read=read, blur=blur: noisy_image(
                     syn.render_board(profile, BOARD, R, p, supersample=1), r, read, 0.5 if read else 0.0, blur
                 ),
                 n,

@@ -31,15 +31,14 @@ import numpy as np
 
 from vision_hover.control import compiled
 from vision_hover.control import symbolic as sym
-from vision_hover.control.actuation import Actuation
 from vision_hover.control.references import Curve, inclined_lemniscate
 from vision_hover.control.tracking_boundary import to_simulator, to_thesis
 from vision_hover.episode import truth_fed_metrics as tm
 from vision_hover.episode.tracking import build_controller, with_thesis_disturbance
 from vision_hover.episode.truth_fed import run_truth_fed
 from vision_hover.geometry.rotations import skew, vee
+from vision_hover.messages import Actuation, MocapSample
 from vision_hover.runner import prepare_scenario
-from vision_hover.world.mocap_types import MocapSample
 
 E3 = np.array([0.0, 0.0, 1.0])
 

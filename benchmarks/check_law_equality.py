@@ -106,7 +106,7 @@ def situations(n: int, seed: int) -> list[dict[str, Any]]:
 
 def evaluate(n: int, seed: int, names: list[str] | None = None) -> dict[str, list[dict[str, Any]]]:
     """The controllers' outputs on the situations (run in the tree on the path)."""
-    from vision_hover.world.mocap_types import MocapSample
+    from vision_hover.messages import MocapSample
 
     results: dict[str, list[dict[str, Any]]] = {}
     cases = situations(n, seed)

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from vision_hover.camera.profile import load_profile
-from vision_hover.perception import synthetic as syn
+from vision_hover.messages import CameraFrame, LandmarkObservation
 from vision_hover.perception.pipeline import LandmarkPerception
-from vision_hover.perception.types import CameraFrame, LandmarkObservation
+from vision_hover.testing import synthetic as syn
 from vision_hover.world.analytic_camera import AnalyticCamera, AnalyticRenderer
 
 BOARD = syn.example_board()

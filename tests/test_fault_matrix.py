@@ -1,4 +1,4 @@
-"""Issue 3 robustness: the fault matrix (vision_hover.perception.faults) against truth.
+"""Issue 3 robustness: the fault matrix (vision_hover.testing.perception_faults) against truth.
 
 Over >= 1000 faulted frames at `ci` (9 fault kinds x 5 sequences x 30 frames, each sequence
 between clean frames): zero wrong ids, a detection rate per fault, frames without the full
@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from vision_hover.camera.profile import load_profile
-from vision_hover.perception import synthetic as syn
-from vision_hover.perception.faults import FAULT_KINDS, fault_sequence, run_fault_matrix
+from vision_hover.testing import synthetic as syn
+from vision_hover.testing.perception_faults import FAULT_KINDS, fault_sequence, run_fault_matrix
 
 BOARD = syn.example_board()
 MIN_DETECTION = {"leave_fov": 0.9, "merge": 0.9, "occlusion": 0.9}

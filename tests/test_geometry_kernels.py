@@ -9,10 +9,10 @@ import pytest
 
 from vision_hover.camera.profile import load_profile
 from vision_hover.perception import geometry_kernels as gk
-from vision_hover.perception import synthetic as syn
 from vision_hover.perception.board_geometry import DiskImager, apply_h, homography, polygon_moments
 from vision_hover.perception.identify import Identifier
 from vision_hover.perception.undistort import Lens
+from vision_hover.testing import synthetic as syn
 
 BOARD = syn.example_board()
 

@@ -21,9 +21,9 @@ import numba
 import numpy as np
 from vision_hover.camera.profile import load_profile
 from vision_hover.perception import blob_kernels, geometry_kernels, search_kernels, window_kernels
-from vision_hover.perception import synthetic as syn
+from vision_hover.testing import synthetic as syn
 from vision_hover.perception.board_geometry import homography
-from vision_hover.perception.faults import _noisy, run_fault_matrix
+from vision_hover.testing.perception_faults import noisy_image, run_fault_matrix
 from vision_hover.perception.identify import Identifier
 from vision_hover.perception.pipeline import LandmarkPerception
 from vision_hover.perception.types import CameraFrame
@@ -38,8 +38,8 @@ for name in ("ci", "pelican"):
     ground = np.full((prof.height, prof.width), 38, np.uint8)
     rng = np.random.default_rng(0)
     R, p = syn.random_view(rng, prof, board)
-    frames = [ground, _noisy(ground, rng, 25.0, 2.0, 0.0), syn.render_board(prof, board, R, p)]
-    frames.append(_noisy(frames[-1], rng, 25.0, 2.0, 0.0))
+    frames = [ground, noisy_image(ground, rng, 25.0, 2.0, 0.0), syn.render_board(prof, board, R, p)]
+    frames.append(noisy_image(frames[-1], rng, 25.0, 2.0, 0.0))
     u, v = prof.project(syn.to_camera(board.points_W[:1], R, p), distort=True)[0]
     hide = syn.ImageDisk(u, v, 0.6 * prof.fx * board.radii[0] / np.linalg.norm(p) + 4.0, syn.GROUND_LEVEL)
     frames.append(syn.render_board(prof, board, R, p, extras=(hide,)))  # landmark 0 hidden: a partial set

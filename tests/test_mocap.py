@@ -7,8 +7,8 @@ import pytest
 from pydantic import ValidationError
 
 from vision_hover.geometry.rotations import Rz, angle_between
+from vision_hover.messages import RigidBodyState
 from vision_hover.world.mocap import MocapConfig, MocapSensor
-from vision_hover.world.rigid_body import RigidBodyState
 
 
 def _state(p, R=None, w=(0.0, 0.0, 0.0)) -> RigidBodyState:

@@ -11,8 +11,8 @@ from vision_hover.control.path_following import PathGains, RatePathFollower, Tor
 from vision_hover.control.path_following_timing import Bump, TimingLaw
 from vision_hover.control.references import StraightLine, horizontal_lemniscate
 from vision_hover.geometry.rotations import Rx, Rz
-from vision_hover.world.mocap_types import MocapSample
-from vision_hover.world.rigid_body import NumpyRigidBody, RigidBodyParams, RigidBodyState
+from vision_hover.messages import MocapSample, RigidBodyState
+from vision_hover.world.rigid_body import NumpyRigidBody, RigidBodyParams
 
 M, J = 0.080, np.eye(3) / 100  # Section 4.4.1: J = I3 / 100
 B_TRUE_T = np.array([0.3, -0.2, 0.1])  # Section 4.4.1, thesis frame, m/s^2

@@ -1,7 +1,7 @@
 """Perception pipeline: blobs, bias-corrected centroids, identification, tracking, bad input.
 
 Truth is analytic: each landmark centre projected through the profile's pinhole model
-(`synthetic.true_centres_px`); frames are drawn by `vision_hover.perception.synthetic`.
+(`synthetic.true_centres_px`); frames are drawn by `vision_hover.testing.synthetic`.
 """
 
 from __future__ import annotations
@@ -12,14 +12,13 @@ import pytest
 from vision_hover.camera.profile import load_profile
 from vision_hover.errors import DataError
 from vision_hover.geometry.rotations import Rx, Ry, Rz
-from vision_hover.perception import synthetic as syn
+from vision_hover.messages import CameraFrame, LandmarkBoard
 from vision_hover.perception.blobs import extract_blobs
 from vision_hover.perception.board_geometry import DiskImager, homography, plane_pose, polygon_moments
 from vision_hover.perception.identify import board_cycle
 from vision_hover.perception.pipeline import LandmarkPerception, PerceptionConfig, predict_uv
-from vision_hover.perception.types import CameraFrame
 from vision_hover.perception.undistort import lens_for
-from vision_hover.world.scene import LandmarkBoard
+from vision_hover.testing import synthetic as syn
 
 BOARD = syn.example_board()
 

@@ -14,9 +14,9 @@ import pybullet as pb
 import pytest
 
 from vision_hover.camera.profile import load_profile
-from vision_hover.perception import synthetic as syn
+from vision_hover.messages import CameraFrame
 from vision_hover.perception.pipeline import LandmarkPerception
-from vision_hover.perception.types import CameraFrame
+from vision_hover.testing import synthetic as syn
 from vision_hover.world.renderer import PyBulletCamera
 from vision_hover.world.scene import add_ground, add_landmarks
 

@@ -5,10 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from vision_hover.control.actuation import Actuation
 from vision_hover.episode.truth_fed import TruthFedScenario, run_truth_fed
 from vision_hover.geometry.rotations import angle_between
-from vision_hover.world.mocap_types import MocapSample
+from vision_hover.messages import Actuation, MocapSample
 
 
 class OpenLoop:
@@ -69,7 +68,8 @@ def test_pybullet_and_numpy_agree_over_four_seconds() -> None:
 def test_numpy_plant_kernels_batch_and_so3() -> None:
     """The batch step is the single step row by row, and the attitude stays a rotation to rounding over a
     long tumbling run (the polar step after the exponential map)."""
-    from vision_hover.world.rigid_body import RigidBodyParams, RigidBodyState, step_batch, step_kernel
+    from vision_hover.messages import RigidBodyState
+    from vision_hover.world.rigid_body import RigidBodyParams, step_batch, step_kernel
 
     rng = np.random.default_rng(3)
     body = RigidBodyParams(2.0, np.diag([1.0, 2.0, 3.0])).vector()

@@ -7,8 +7,9 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from vision_hover.camera.gimbal import CAMERA_OFFSET_B, R_BC
+from vision_hover.messages import RigidBodyState
 from vision_hover.world.pybullet_plant import GimbalSpec, PyBulletPlant
-from vision_hover.world.rigid_body import RigidBodyParams, RigidBodyState
+from vision_hover.world.rigid_body import RigidBodyParams
 
 J = np.diag([0.5, 1.0, 1.5])
 R0 = Rotation.from_euler("xyz", [35.0, -20.0, 60.0], degrees=True).as_matrix()

@@ -8,8 +8,9 @@ import pybullet as pb
 import pytest
 from scipy.spatial.transform import Rotation
 
+from vision_hover.messages import LandmarkBoard
 from vision_hover.world.renderer import PyBulletCamera, opengl_projection
-from vision_hover.world.scene import LandmarkBoard, add_ground, add_landmarks
+from vision_hover.world.scene import add_ground, add_landmarks
 
 
 @pytest.fixture

@@ -8,9 +8,9 @@ import pybullet as pb
 import pytest
 
 from vision_hover.camera.profile import load_profile
-from vision_hover.perception import synthetic as syn
+from vision_hover.messages import CameraFrame
 from vision_hover.perception.pipeline import LandmarkPerception
-from vision_hover.perception.types import CameraFrame
+from vision_hover.testing import synthetic as syn
 from vision_hover.world import roi_render
 
 BOARD = syn.example_board()

@@ -14,8 +14,8 @@ from vision_hover.episode.truth_fed import rotation_from_rpy_deg
 from vision_hover.geometry.frames import F_THESIS_FROM_WORLD as F
 from vision_hover.geometry.frames import world_to_thesis_rotation
 from vision_hover.geometry.rotations import skew
+from vision_hover.messages import RigidBodyState
 from vision_hover.runner import prepare_scenario, run_prepared
-from vision_hover.world.rigid_body import RigidBodyState
 
 FAST = ["plant.engine=pybullet", "plant.physics_hz=240", "mocap.rate_hz=60", "controller.rate_hz=60"]
 

@@ -10,17 +10,16 @@ import numpy as np
 import pytest
 
 from vision_hover.camera.profile import load_profile
+from vision_hover.messages import CameraFrame, LandmarkBoard
 from vision_hover.perception import geometry_kernels as gk
 from vision_hover.perception import search_kernels as sk
-from vision_hover.perception import synthetic as syn
 from vision_hover.perception.blobs import blob_arrays
 from vision_hover.perception.board_geometry import homography
-from vision_hover.perception.faults import _noisy
 from vision_hover.perception.identify import REJECT, Identifier, image_cycle
 from vision_hover.perception.pipeline import LandmarkPerception
-from vision_hover.perception.types import CameraFrame
 from vision_hover.perception.undistort import Lens
-from vision_hover.world.scene import LandmarkBoard
+from vision_hover.testing import synthetic as syn
+from vision_hover.testing.perception_faults import noisy_image
 
 BOARD = syn.example_board()
 
@@ -86,7 +85,7 @@ def _hard_frames(profile, seed: int, n: int):
             )
         img = syn.render_board(profile, BOARD, R, p, supersample=2, extras=extras)
         if kind == 2:
-            img = _noisy(img, rng, 25.0, 2.0, 0.0)
+            img = noisy_image(img, rng, 25.0, 2.0, 0.0)
         per.reset()
         per.update(CameraFrame(k / 30, k, img))
         yield (

@@ -12,8 +12,8 @@ from vision_hover.control.references import Lemniscate, inclined_lemniscate
 from vision_hover.control.tracking import RateTracker, TorqueTracker, TrackingGains, TrackingModel
 from vision_hover.control.tracking_sigmoid import AlgebraicSigmoid
 from vision_hover.geometry.rotations import Rx, Rz, skew
-from vision_hover.world.mocap_types import MocapSample
-from vision_hover.world.rigid_body import NumpyRigidBody, RigidBodyParams, RigidBodyState
+from vision_hover.messages import MocapSample, RigidBodyState
+from vision_hover.world.rigid_body import NumpyRigidBody, RigidBodyParams
 
 M, G = 0.080, 9.81
 J = np.diag([4.5e-4, 4.5e-4, 9e-4])

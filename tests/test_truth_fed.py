@@ -5,10 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vision_hover.control.actuation import Actuation
 from vision_hover.episode import truth_fed_metrics as tm
 from vision_hover.episode.truth_fed import Controller, TruthFedScenario, run_truth_fed
-from vision_hover.world.mocap_types import MocapSample
+from vision_hover.messages import Actuation, MocapSample
 from vision_hover.world.randomness import rng_for
 
 

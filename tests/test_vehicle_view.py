@@ -157,8 +157,8 @@ def test_windowed_vehicle_mask_equals_every_pixel_ray_tested(profile_name):
     mountings within the joint limits."""
     from vision_hover.camera.gimbal import R_BC
     from vision_hover.camera.profile import load_profile
+    from vision_hover.messages import LandmarkBoard
     from vision_hover.world.analytic_camera import AnalyticRenderer
-    from vision_hover.world.scene import LandmarkBoard
 
     v = vehicle_shape()
     ren = AnalyticRenderer(load_profile(profile_name), LandmarkBoard(np.zeros((4, 3)), (0.5,) * 4), vehicle=v)

@@ -8,9 +8,9 @@ import numpy as np
 
 from vision_hover.camera.profile import load_profile
 from vision_hover.episode import video
-from vision_hover.perception import synthetic as syn
+from vision_hover.messages import CameraFrame
 from vision_hover.perception.pipeline import LandmarkPerception
-from vision_hover.perception.types import CameraFrame
+from vision_hover.testing import synthetic as syn
 
 BOARD = syn.example_board()
 

@@ -11,10 +11,9 @@ from vision_hover.camera.profile import load_profile
 from vision_hover.control.nested_saturation import NestedSaturationGains, attitude_reference
 from vision_hover.control.vertical import VerticalGains
 from vision_hover.control.vision_controller import VisionController
-from vision_hover.estimation.attitude_observer import AttitudeEstimate
-from vision_hover.estimation.onboard import ImageState
 from vision_hover.geometry.frames import world_to_thesis_rotation, world_to_thesis_vector
-from vision_hover.world.rigid_body import NumpyRigidBody, RigidBodyParams, RigidBodyState
+from vision_hover.messages import AttitudeEstimate, ImageState, RigidBodyState
+from vision_hover.world.rigid_body import NumpyRigidBody, RigidBodyParams
 
 GAINS = NestedSaturationGains(lambda1=10.0, lambda2=0.3, K1=0.3, K2=0.3)
 

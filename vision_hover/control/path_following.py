@@ -44,13 +44,12 @@ import numpy as np
 
 from vision_hover.control import compiled
 from vision_hover.control import symbolic as sym
-from vision_hover.control.actuation import Actuation
 from vision_hover.control.path_following_timing import TimingLaw
 from vision_hover.control.references import Curve
 from vision_hover.control.symbolic import SX, Expr
 from vision_hover.control.tracking_boundary import simulator_command, simulator_inputs
 from vision_hover.control.tracking_sigmoid import AlgebraicSigmoid
-from vision_hover.world.mocap_types import MocapSample
+from vision_hover.messages import Actuation, MocapSample
 
 Array = np.ndarray
 E3 = np.array([0.0, 0.0, 1.0])

@@ -23,9 +23,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from vision_hover.control.actuation import Actuation
 from vision_hover.geometry.frames import F_THESIS_FROM_WORLD, world_to_thesis_rotation, world_to_thesis_vector
-from vision_hover.world.mocap_types import MocapSample
+from vision_hover.messages import Actuation, MocapSample
 
 Array = np.ndarray
 

@@ -8,11 +8,8 @@ with :mod:`vision_hover.geometry.frames` -- no sign is flipped inside a law.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
-from vision_hover.control.actuation import Actuation
 from vision_hover.control.nested_saturation import (
     NestedSaturationGains,
     attitude_pd_torque,
@@ -21,25 +18,12 @@ from vision_hover.control.nested_saturation import (
 )
 from vision_hover.control.pan_tilt import pan_tilt_rates
 from vision_hover.control.vertical import VerticalGains, vertical_thrust
-from vision_hover.estimation.attitude_observer import AttitudeEstimate
 from vision_hover.estimation.image_geometry import normalized
-from vision_hover.estimation.onboard import ImageState
 from vision_hover.geometry.frames import world_to_thesis_rotation, world_to_thesis_vector
 from vision_hover.geometry.rotations import quat_from_rotation
+from vision_hover.messages import Actuation, AttitudeEstimate, ImageState, VisionCommand
 
 Array = np.ndarray
-
-
-@dataclass(frozen=True)
-class VisionCommand:
-    """One controller update: plant actuation (simulator frames), gimbal rate commands
-    [rad/s], and the internal signals worth logging (thesis frame)."""
-
-    actuation: Actuation
-    gimbal_rates: tuple[float, float]
-    q_star: Array
-    zeta1: Array
-    zeta2: Array
 
 
 class VisionController:

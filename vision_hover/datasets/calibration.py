@@ -21,7 +21,7 @@ from vision_hover.config import YAML_ERRORS
 from vision_hover.datasets.csvio import Issues
 from vision_hover.datasets.layout import fmt
 from vision_hover.errors import DataError
-from vision_hover.world.scene import LandmarkBoard
+from vision_hover.messages import LandmarkBoard
 
 Array = np.ndarray
 

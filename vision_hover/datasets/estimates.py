@@ -24,8 +24,7 @@ import numpy as np
 from vision_hover.datasets.csvio import CsvAppender, Issues, read_rows
 from vision_hover.datasets.layout import fmt, fmt_row
 from vision_hover.errors import DataError
-from vision_hover.estimation.attitude_observer import AttitudeEstimate
-from vision_hover.estimation.onboard_pipeline import FrameOutput
+from vision_hover.messages import AttitudeEstimate, FrameOutput
 
 Array = np.ndarray
 

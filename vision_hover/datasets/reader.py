@@ -23,7 +23,7 @@ from vision_hover.datasets.calibration import CameraCalibration, read_camera_yam
 from vision_hover.datasets.csvio import CsvRow, Issues, parse_floats, read_rows
 from vision_hover.datasets.images import image_problem
 from vision_hover.errors import DataError
-from vision_hover.world.scene import LandmarkBoard
+from vision_hover.messages import LandmarkBoard
 
 Array = np.ndarray
 

@@ -35,10 +35,8 @@ from vision_hover.episode.vision import (  # noqa: F401  (warm_up: the name test
 )
 from vision_hover.episode.vision_config import VisionScenario
 from vision_hover.errors import DataError, ScenarioError
-from vision_hover.estimation.attitude_observer import AttitudeEstimate
 from vision_hover.estimation.onboard_pipeline import EVENT_ORDER
-from vision_hover.perception.types import CameraFrame
-from vision_hover.world.sensors import AltimeterSample, EncoderSample, GyroSample
+from vision_hover.messages import AltimeterSample, AttitudeEstimate, CameraFrame, EncoderSample, GyroSample
 
 Array = np.ndarray
 

@@ -26,13 +26,17 @@ from vision_hover.datasets.csvio import CsvAppender
 from vision_hover.datasets.estimates import EstimatesWriter
 from vision_hover.episode.vision import landmark_board
 from vision_hover.episode.vision_config import VisionScenario
-from vision_hover.estimation.attitude_observer import AttitudeEstimate
-from vision_hover.estimation.onboard_pipeline import FrameOutput
 from vision_hover.geometry.rotations import quat_from_rotation
-from vision_hover.perception.types import CameraFrame
+from vision_hover.messages import (
+    AltimeterSample,
+    AttitudeEstimate,
+    CameraFrame,
+    EncoderSample,
+    FrameOutput,
+    GyroSample,
+    RigidBodyState,
+)
 from vision_hover.world.randomness import rng_for
-from vision_hover.world.rigid_body import RigidBodyState
-from vision_hover.world.sensors import AltimeterSample, EncoderSample, GyroSample
 
 Array = np.ndarray
 

@@ -17,7 +17,6 @@ import numpy as np
 from pydantic import Field
 
 from vision_hover.config import ConfigModel
-from vision_hover.control.actuation import Actuation
 from vision_hover.control.double_integrator import NestedDI, QuadraticTail, SaturatedPD
 from vision_hover.control.tracking_sigmoid import AlgebraicSigmoid
 from vision_hover.episode import truth_fed_metrics as tm
@@ -25,8 +24,7 @@ from vision_hover.episode import truth_fed_plots as tp
 from vision_hover.episode.base import EpisodeResult
 from vision_hover.episode.truth_fed import TruthFedScenario, run_truth_fed
 from vision_hover.geometry.rotations import vee
-from vision_hover.world.mocap_types import MocapSample
-from vision_hover.world.rigid_body import RigidBodyState
+from vision_hover.messages import Actuation, MocapSample, RigidBodyState
 
 Array = np.ndarray
 Vec3 = tuple[float, float, float]

@@ -21,7 +21,6 @@ import numpy as np
 from pydantic import Field, ValidationInfo, field_validator
 
 from vision_hover.config import ConfigModel
-from vision_hover.control.actuation import Actuation
 from vision_hover.control.se3_landmark import SE3LandmarkLaw, landmark_outputs
 from vision_hover.episode import truth_fed_metrics as tm
 from vision_hover.episode import truth_fed_plots as tp
@@ -30,9 +29,8 @@ from vision_hover.episode.truth_fed import TruthFedScenario, rotation_from_rpy_d
 from vision_hover.geometry.frames import F_THESIS_FROM_WORLD as F
 from vision_hover.geometry.frames import world_to_thesis_rotation
 from vision_hover.geometry.rotations import angle_between
-from vision_hover.world.mocap_types import MocapSample
+from vision_hover.messages import Actuation, MocapSample, RigidBodyState
 from vision_hover.world.randomness import rng_for
-from vision_hover.world.rigid_body import RigidBodyState
 
 Array = np.ndarray
 Vec3 = tuple[float, float, float]

@@ -25,7 +25,6 @@ import numpy as np
 from pydantic import Field
 
 from vision_hover.config import ConfigModel
-from vision_hover.control.actuation import Actuation
 from vision_hover.control.projection import SmoothProjection
 from vision_hover.control.references import inclined_lemniscate
 from vision_hover.control.tracking import RateTracker, TorqueTracker, TrackingGains, TrackingModel
@@ -37,7 +36,7 @@ from vision_hover.episode.base import EpisodeResult
 from vision_hover.episode.truth_fed import DisturbanceConfig, TruthFedScenario, run_truth_fed
 from vision_hover.errors import VisionHoverError
 from vision_hover.geometry.frames import F_THESIS_FROM_WORLD as F
-from vision_hover.world.mocap_types import MocapSample
+from vision_hover.messages import Actuation, MocapSample
 
 Array = np.ndarray
 Vec3 = tuple[float, float, float]

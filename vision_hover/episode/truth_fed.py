@@ -52,16 +52,15 @@ from pydantic import Field, field_validator, model_validator
 from tqdm import tqdm
 
 from vision_hover.config import ConfigModel
-from vision_hover.control.actuation import Actuation
 from vision_hover.episode.base import ScenarioBase
 from vision_hover.episode.signal_log import SignalLog
 from vision_hover.errors import ScenarioError
 from vision_hover.geometry.rotations import Rx, Ry, Rz
+from vision_hover.messages import Actuation, MocapSample, RigidBodyState
 from vision_hover.world.mocap import MocapConfig, MocapSensor
-from vision_hover.world.mocap_types import MocapSample
 from vision_hover.world.numpy_plant import LOG_COLUMNS, NumpyPlant, Surroundings, warm_up, wrench
 from vision_hover.world.randomness import rng_for
-from vision_hover.world.rigid_body import GRAVITY, RigidBodyParams, RigidBodyState
+from vision_hover.world.rigid_body import GRAVITY, RigidBodyParams
 
 if TYPE_CHECKING:
     from vision_hover.world.pybullet_plant import PyBulletPlant

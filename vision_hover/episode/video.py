@@ -21,7 +21,7 @@ import cv2
 import numpy as np
 
 from vision_hover.camera.profile import CameraProfile
-from vision_hover.perception.types import CameraFrame, LandmarkObservation
+from vision_hover.messages import CameraFrame, LandmarkObservation
 
 Array = np.ndarray
 

@@ -27,28 +27,28 @@ from vision_hover.episode.video import VideoSink
 from vision_hover.episode.vision_config import VisionScenario
 from vision_hover.episode.vision_faults import CapturedFrame, FrameLink, build_loop_faults
 from vision_hover.errors import ScenarioError
-from vision_hover.estimation.attitude_observer import AttitudeEstimate, AttitudeObserver
+from vision_hover.estimation.attitude_observer import AttitudeObserver
 from vision_hover.estimation.onboard import OnboardEstimator
-from vision_hover.estimation.onboard_pipeline import FrameOutput, OnboardPipeline
+from vision_hover.estimation.onboard_pipeline import OnboardPipeline
 from vision_hover.estimation.rate_filters import ConstantVelocityKF
-from vision_hover.perception.types import CameraFrame
+from vision_hover.messages import (
+    AltimeterSample,
+    AttitudeEstimate,
+    CameraFrame,
+    EncoderSample,
+    FrameOutput,
+    GyroSample,
+    LandmarkBoard,
+    RigidBodyState,
+)
 from vision_hover.world.analytic_camera import AnalyticCamera, AnalyticRenderer, disk_samples_W, hidden_landmarks
 from vision_hover.world.pybullet_plant import GimbalSpec, PyBulletPlant
 from vision_hover.world.randomness import rng_for
 from vision_hover.world.renderer import PyBulletCamera, load_egl
-from vision_hover.world.rigid_body import RigidBodyParams, RigidBodyState
+from vision_hover.world.rigid_body import RigidBodyParams
 from vision_hover.world.roi_render import RoiCamera
-from vision_hover.world.scene import LandmarkBoard, add_ground, add_landmarks
-from vision_hover.world.sensors import (
-    Altimeter,
-    AltimeterSample,
-    CameraSensor,
-    EncoderSample,
-    GimbalEncoders,
-    GyroSample,
-    ImageNoise,
-    RateGyro,
-)
+from vision_hover.world.scene import add_ground, add_landmarks
+from vision_hover.world.sensors import Altimeter, CameraSensor, GimbalEncoders, ImageNoise, RateGyro
 from vision_hover.world.vehicle import vehicle_shape
 
 Array = np.ndarray

@@ -17,6 +17,7 @@ import numpy as np
 
 from vision_hover.camera.profile import CameraProfile
 from vision_hover.episode.vision_config import VisionScenario
+from vision_hover.messages import EncoderSample, LandmarkBoard
 from vision_hover.world.faults import (
     AltimeterFaults,
     FrameFaults,
@@ -26,8 +27,6 @@ from vision_hover.world.faults import (
     SpuriousBlobs,
 )
 from vision_hover.world.randomness import rng_for
-from vision_hover.world.scene import LandmarkBoard
-from vision_hover.world.sensors import EncoderSample
 
 Array = np.ndarray
 

@@ -18,27 +18,13 @@ seen for ``max_measurement_age_s`` the correction is off and the observer coasts
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from vision_hover.estimation.small_linalg import observer_step
 from vision_hover.geometry.rotations import vee
+from vision_hover.messages import AttitudeEstimate
 
 Array = np.ndarray
-
-
-@dataclass(frozen=True)
-class AttitudeEstimate:
-    """Observer output at time t [s]: R_WB, gyro bias b_hat [rad/s] and the bias-corrected
-    body rate omega_r - b_hat [rad/s] (both in B); ``corrected``: a fresh image measurement
-    is steering the estimate (False while coasting on gyros)."""
-
-    t: float
-    R_WB: Array
-    bias_B: Array
-    omega_B: Array
-    corrected: bool
 
 
 def s_omega(R_meas: Array, R_hat: Array) -> Array:

@@ -8,42 +8,27 @@ samples and landmark observations -- never ground truth. The same object serves 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from vision_hover.camera.gimbal import R_BC, R_BC_thesis
 from vision_hover.camera.profile import CameraProfile
-from vision_hover.estimation.attitude_observer import AttitudeEstimate, AttitudeObserver
+from vision_hover.estimation.attitude_observer import AttitudeObserver
 from vision_hover.estimation.image_geometry import centroid_image, velocity_over_height
 from vision_hover.estimation.landmark_attitude import camera_attitude
 from vision_hover.estimation.rate_filters import ConstantVelocityKF
 from vision_hover.estimation.small_linalg import virtual_images_into
 from vision_hover.geometry.frames import world_to_thesis_rotation
-from vision_hover.perception.types import LandmarkObservation
-from vision_hover.world.sensors import AltimeterSample, EncoderSample, GyroSample
+from vision_hover.messages import (
+    AltimeterSample,
+    AttitudeEstimate,
+    EncoderSample,
+    FrameResult,
+    GyroSample,
+    ImageState,
+    LandmarkObservation,
+)
 
 Array = np.ndarray
-
-
-@dataclass(frozen=True)
-class ImageState:
-    """Image-derived quantities at time t of the last full-set frame (thesis axes):
-    y_bar_px: centroid image (undistorted px); pos_over_height: (x, y)/z of the vehicle over
-    the centroid; vel_over_height: (v_x, v_y, v_z)/z from (6.19)."""
-
-    t: float
-    y_bar_px: Array
-    pos_over_height: Array
-    vel_over_height: Array
-
-
-@dataclass(frozen=True)
-class FrameResult:
-    """What one frame gave the estimator: the image-only attitude R_m (None without a full set)."""
-
-    R_meas_WB: Array | None
-    image: ImageState | None
 
 
 class OnboardEstimator:

@@ -8,31 +8,26 @@ camera frame, gyro (:data:`EVENT_ORDER`) and a replay must keep it.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from vision_hover.camera.gimbal import R_BC
-from vision_hover.estimation.attitude_observer import AttitudeEstimate
-from vision_hover.estimation.onboard import FrameResult, OnboardEstimator
-from vision_hover.perception.types import CameraFrame, LandmarkObservation
-from vision_hover.world.sensors import AltimeterSample, EncoderSample, GyroSample
+from vision_hover.estimation.onboard import OnboardEstimator
+from vision_hover.messages import (
+    AltimeterSample,
+    AttitudeEstimate,
+    CameraFrame,
+    EncoderSample,
+    FrameOutput,
+    GyroSample,
+    LandmarkObservation,
+)
 
 Array = np.ndarray
 
 EVENT_ORDER = ("altimeter", "frame", "gyro")
 """Processing order of events that share a time stamp."""
-
-
-@dataclass(frozen=True)
-class FrameOutput:
-    """What one frame produced: the observation, the estimator's use of it, and the
-    gyro-propagated prediction handed to perception (None at a cold start)."""
-
-    observation: LandmarkObservation
-    result: FrameResult
-    prediction: Array | None
 
 
 class OnboardPipeline:

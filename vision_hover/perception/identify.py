@@ -22,12 +22,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vision_hover.messages import LandmarkBoard
 from vision_hover.perception import geometry_kernels as gk
 from vision_hover.perception import search_kernels as sk
 from vision_hover.perception.blobs import Blob, blob_arrays
 from vision_hover.perception.board_geometry import DiskImager, DiskImages, homography
 from vision_hover.perception.undistort import Lens
-from vision_hover.world.scene import LandmarkBoard
 
 Array = np.ndarray
 

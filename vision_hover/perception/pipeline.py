@@ -1,5 +1,5 @@
 """The landmark perception pipeline: image -> blobs -> sub-pixel centroids -> undistortion
--> landmark ids (-> :class:`~vision_hover.perception.types.LandmarkObservation`).
+-> landmark ids (-> :class:`~vision_hover.messages.LandmarkObservation`).
 
 Per frame: background = median of a strided subsample, threshold = background +
 max(min_contrast, threshold_fraction * (peak - background), threshold_sigmas * noise sigma)
@@ -21,6 +21,7 @@ import cv2
 import numpy as np
 
 from vision_hover.camera.profile import CameraProfile
+from vision_hover.messages import CameraFrame, LandmarkBoard, LandmarkObservation
 from vision_hover.perception import window_kernels as wk
 from vision_hover.perception.blob_kernels import N_MEASURED
 from vision_hover.perception.blobs import (
@@ -34,9 +35,7 @@ from vision_hover.perception.blobs import (
 )
 from vision_hover.perception.board_geometry import homography
 from vision_hover.perception.identify import REJECT, Identifier, IdTolerances, Verdict
-from vision_hover.perception.types import CameraFrame, LandmarkObservation
 from vision_hover.perception.undistort import lens_for
-from vision_hover.world.scene import LandmarkBoard
 
 Array = np.ndarray
 

@@ -2,7 +2,7 @@
 
 Two forms, both from the true camera pose (R_WC: camera C -> world W, p_WC [m]):
 - :class:`AnalyticCamera`: skips images altogether and returns the perception output type,
-  :class:`~vision_hover.perception.types.LandmarkObservation`: each landmark centre's true
+  :class:`~vision_hover.messages.LandmarkObservation`: each landmark centre's true
   undistorted pixel plus Gaussian noise (sigma [px]), valid only when the whole disk is in
   front of the camera and inside the image (its lens-distorted boundary at least
   ``margin_px`` from the edges), like the image pipeline's border rule; optional random
@@ -32,8 +32,7 @@ import cv2
 import numpy as np
 
 from vision_hover.camera.profile import CameraProfile
-from vision_hover.perception.types import LandmarkObservation
-from vision_hover.world.scene import LandmarkBoard
+from vision_hover.messages import LandmarkBoard, LandmarkObservation
 from vision_hover.world.vehicle import VehicleShape
 
 Array = np.ndarray

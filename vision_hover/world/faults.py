@@ -22,10 +22,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from vision_hover.camera.profile import CameraProfile
-from vision_hover.perception.types import LandmarkObservation
+from vision_hover.messages import GyroSample, LandmarkBoard, LandmarkObservation
 from vision_hover.world.analytic_camera import circle_points_W, fill_polygon, to_camera
-from vision_hover.world.scene import LandmarkBoard
-from vision_hover.world.sensors import GyroSample
 
 Array = np.ndarray
 Window = tuple[float, float]

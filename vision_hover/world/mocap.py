@@ -25,8 +25,7 @@ from pydantic import Field
 from scipy.spatial.transform import Rotation
 
 from vision_hover.config import ConfigModel
-from vision_hover.world.mocap_types import MocapSample
-from vision_hover.world.rigid_body import RigidBodyState
+from vision_hover.messages import MocapSample, RigidBodyState
 
 Array = np.ndarray
 Vec3 = tuple[float, float, float]

@@ -23,7 +23,8 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from vision_hover.world.rigid_body import STATE_SIZE, RigidBodyParams, RigidBodyState, step_kernel
+from vision_hover.messages import RigidBodyState
+from vision_hover.world.rigid_body import STATE_SIZE, RigidBodyParams, step_kernel
 
 Array = np.ndarray
 LOG_COLUMNS = 1 + STATE_SIZE + 9  # t, state (18), f_B, n_B, f_W

@@ -19,8 +19,9 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as pb
 
+from vision_hover.messages import RigidBodyState
 from vision_hover.resources import data_dir
-from vision_hover.world.rigid_body import RigidBodyParams, RigidBodyState
+from vision_hover.world.rigid_body import RigidBodyParams
 
 Array = np.ndarray
 

@@ -24,35 +24,11 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
+from vision_hover.messages import RigidBodyState
+
 Array = np.ndarray
 GRAVITY = 9.81  # m/s^2, the thesis's g
 STATE_SIZE = 18  # p_W (3), v_W (3), R_WB (9, row-major), omega_B (3)
-
-
-@dataclass(frozen=True)
-class RigidBodyState:
-    """Pose and velocity: p_W [m], v_W [m/s], R_WB (body->world), omega_B [rad/s]."""
-
-    p_W: Array
-    v_W: Array
-    R_WB: Array
-    omega_B: Array
-
-    @staticmethod
-    def at_rest(p_W: Array, R_WB: Array | None = None) -> RigidBodyState:
-        """A state at rest at position ``p_W`` with attitude ``R_WB`` (identity by default)."""
-        R = np.eye(3) if R_WB is None else np.asarray(R_WB, dtype=float)
-        return RigidBodyState(np.asarray(p_W, dtype=float), np.zeros(3), R, np.zeros(3))
-
-    def vector(self) -> Array:
-        """The flat state (18,): p_W, v_W, R_WB row-major, omega_B."""
-        return np.concatenate([np.ravel(self.p_W), np.ravel(self.v_W), np.ravel(self.R_WB), np.ravel(self.omega_B)])
-
-    @staticmethod
-    def from_vector(x: Array) -> RigidBodyState:
-        """The state of a flat vector (copies)."""
-        x = np.array(x, dtype=float)
-        return RigidBodyState(x[0:3], x[3:6], x[6:15].reshape(3, 3), x[15:18])
 
 
 @dataclass(frozen=True)

@@ -22,6 +22,7 @@ import numpy as np
 import pybullet as pb
 
 from vision_hover.camera.profile import CameraProfile
+from vision_hover.messages import LandmarkBoard
 from vision_hover.world.renderer import (
     RENDERER_PIXEL_OFFSET,
     PyBulletCamera,
@@ -30,7 +31,7 @@ from vision_hover.world.renderer import (
     opengl_view,
     render_gray,
 )
-from vision_hover.world.scene import GROUND_RGBA, LandmarkBoard
+from vision_hover.world.scene import GROUND_RGBA
 
 Array = np.ndarray
 

@@ -9,10 +9,10 @@ renders at grey 38, the disks at 255, with no shading across a disk.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import pybullet as pb
+
+from vision_hover.messages import LandmarkBoard
 
 Array = np.ndarray
 
@@ -20,14 +20,6 @@ GROUND_HALF_EXTENT_M = 500.0
 GROUND_RGBA = (0.15, 0.15, 0.15, 1.0)
 LANDMARK_RGBA = (1.0, 1.0, 1.0, 1.0)
 _DISK_HEIGHT = 0.002
-
-
-@dataclass(frozen=True)
-class LandmarkBoard:
-    """Landmark centres x_i in W (shape (N, 3), z = 0) and each disk's radius [m]."""
-
-    points_W: Array
-    radii: tuple[float, ...]
 
 
 def add_ground(client: int) -> int:

@@ -12,34 +12,9 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from vision_hover.perception.types import CameraFrame
+from vision_hover.messages import AltimeterSample, CameraFrame, EncoderSample, GyroSample
 
 Array = np.ndarray
-
-
-@dataclass(frozen=True)
-class GyroSample:
-    """omega_r = omega_B + b + noise [rad/s] at time t [s], in B."""
-
-    t: float
-    omega_B: Array
-
-
-@dataclass(frozen=True)
-class AltimeterSample:
-    """Absolute altitude h [m] at time t [s] (pressure-sensor-like: independent of the ground)."""
-
-    t: float
-    altitude: float
-
-
-@dataclass(frozen=True)
-class EncoderSample:
-    """Measured pan and tilt angles [rad] at time t [s]."""
-
-    t: float
-    alpha: float
-    beta: float
 
 
 class RateGyro:

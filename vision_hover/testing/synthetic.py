@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from vision_hover.camera.profile import CameraProfile
+from vision_hover.messages import LandmarkBoard
 from vision_hover.world.analytic_camera import (
     DISK_LEVEL,
     GROUND_LEVEL,
@@ -21,7 +22,6 @@ from vision_hover.world.analytic_camera import (
     to_camera,
     true_centres_px,
 )
-from vision_hover.world.scene import LandmarkBoard
 
 __all__ = [
     "BOARD_POINTS_W",

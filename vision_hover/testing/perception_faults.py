@@ -2,7 +2,7 @@
 runner that scores perception on them (ids and positions against truth).
 
 Each fault kind is a short sequence from a smooth camera path over the board, drawn with
-:mod:`vision_hover.perception.synthetic`; perception tracks through it with a prediction
+:mod:`vision_hover.testing.synthetic`; perception tracks through it with a prediction
 from the true inter-frame camera rotation perturbed like a gyro propagation would be. Per
 frame the truth says which landmarks are *eligible* (disk whole in the image, not occluded,
 not touching a spurious blob); a reported landmark is a **wrong id** when it lies farther
@@ -17,10 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from vision_hover.camera.profile import CameraProfile
-from vision_hover.perception import synthetic as syn
+from vision_hover.messages import CameraFrame, LandmarkBoard
 from vision_hover.perception.pipeline import LandmarkPerception, PerceptionConfig
-from vision_hover.perception.types import CameraFrame
-from vision_hover.world.scene import LandmarkBoard
+from vision_hover.testing import synthetic as syn
 
 Array = np.ndarray
 
@@ -152,7 +151,7 @@ def fault_sequence(
             gain, offset = rng.uniform(0.3, 2.0), rng.uniform(-20, 20)
             image = np.clip(image.astype(np.float32) * gain + offset, 0, 255).astype(np.uint8)
         elif fault == "noise":
-            image = _noisy(image, rng, read=rng.uniform(1, 6), shot=0.5, blur=rng.uniform(0, 1.0))
+            image = noisy_image(image, rng, read=rng.uniform(1, 6), shot=0.5, blur=rng.uniform(0, 1.0))
         if fault == "dropped":
             if drop_left == 0 and rng.random() < 0.25:
                 drop_left = int(rng.integers(1, 7))
@@ -162,7 +161,9 @@ def fault_sequence(
         yield FaultFrame(k / 30.0, k, image, R, p, truth, eligible, radius_px, on)
 
 
-def _noisy(image: Array, rng: np.random.Generator, read: float, shot: float, blur: float) -> Array:
+def noisy_image(image: Array, rng: np.random.Generator, read: float, shot: float, blur: float) -> Array:
+    """The image blurred (Gaussian, sigma ``blur`` px), with read noise ``read`` and shot noise
+    ``shot`` * sqrt(grey) [grey levels] drawn from ``rng``, rounded and clipped to 8 bits."""
     import cv2
 
     img = image.astype(np.float32)
