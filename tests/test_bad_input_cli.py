@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 from vision_hover.cli import main
-from vision_hover.runner import ensure_empty_out_dir, prepare_scenario, removed_on_failure, write_metrics
+from vision_hover.outputs import ensure_empty_out_dir, removed_on_failure, write_metrics
+from vision_hover.runner import prepare_scenario
 
 QUICK_VISION = ["--set", "camera.profile=ci", "--set", "camera.renderer=analytic", "--set", "duration=0.1"]
 

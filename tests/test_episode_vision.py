@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from vision_hover.cli import main
-from vision_hover.episode.signal_log import SignalLog
 from vision_hover.episode.vision import run_vision_episode
 from vision_hover.episode.vision_metrics import vision_metrics
 from vision_hover.runner import prepare_scenario
+from vision_hover.signal_log import SignalLog
 
 REQUIRED_METRICS = {
     "position_error_final_m", "attitude_error_rms_deg", "bias_error_final_rad_s", "centroid_image_error_final_px",

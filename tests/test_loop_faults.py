@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from vision_hover.cli import main
-from vision_hover.episode.signal_log import SignalLog
 from vision_hover.episode.vision import run_vision_episode
 from vision_hover.episode.vision_metrics import reacquisitions, summarize, vision_metrics
 from vision_hover.runner import prepare_scenario
+from vision_hover.signal_log import SignalLog
 
 DURATION = 2.5
 FRAME = 1.0 / 30.0

@@ -9,7 +9,7 @@
 Bad input of any kind (a scenario key or value, a command-line argument, a file, a dataset, the
 file system) ends the command with one line on stderr, ``vision-hover: error: ...``, and exit
 status 2; Ctrl-C and SIGTERM with ``vision-hover: interrupted`` and status 130. A command that
-fails or is interrupted leaves no output folder behind (:func:`vision_hover.runner.removed_on_failure`
+fails or is interrupted leaves no output folder behind (:func:`vision_hover.outputs.removed_on_failure`
 around the work of each command; ``record`` keeps a recording that has data, datasets/README.md).
 Output into a closed pipe (``vision-hover scenarios | head -1``) ends quietly with status 141.
 """
@@ -45,7 +45,8 @@ def _cmd_scenarios(_: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from vision_hover.runner import check_run_options, default_out_dir, prepare_scenario, run_prepared
+    from vision_hover.outputs import default_out_dir
+    from vision_hover.runner import check_run_options, prepare_scenario, run_prepared
 
     prepared = prepare_scenario(args.scenario, args.set or [], args.seed)
     options = check_run_options(prepared, video=args.video)
@@ -73,7 +74,7 @@ def _cmd_process(args: argparse.Namespace) -> int:
 
     start_decode_process()  # first, while this process is small (vision_hover.datasets.decode_process)
     from vision_hover.datasets.process import process_dataset
-    from vision_hover.runner import removed_on_failure
+    from vision_hover.outputs import removed_on_failure
 
     with removed_on_failure():
         result = process_dataset(Path(args.dataset), Path(args.out), skip_bad=args.skip_bad,
@@ -86,7 +87,7 @@ def _cmd_process(args: argparse.Namespace) -> int:
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     from vision_hover.evaluation.evaluate import evaluate_path
-    from vision_hover.runner import removed_on_failure
+    from vision_hover.outputs import removed_on_failure
 
     with removed_on_failure():
         result = evaluate_path(Path(args.path), Path(args.out) if args.out else None, args.converged_deg)

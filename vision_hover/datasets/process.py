@@ -15,7 +15,7 @@ from typing import Any
 from vision_hover.datasets import layout
 from vision_hover.datasets.reader import read_dataset
 from vision_hover.datasets.replay import replay
-from vision_hover.runner import ensure_empty_out_dir, write_metrics
+from vision_hover.outputs import ensure_empty_out_dir, write_metrics
 
 NO_TRUTH_NOTE = (f"no ground truth ({layout.TRUTH_CSV}): the estimates were written but cannot be scored "
                  "(no metrics.json, plots or report)")

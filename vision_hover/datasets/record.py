@@ -4,7 +4,7 @@ SIGTERM is turned into an interrupt for the duration of the recording, so ``kill
 leaves a dataset whose files are closed and synced; even SIGKILL leaves one that reads back whole
 up to its last listed frame (:mod:`vision_hover.datasets.writer`). A recording that fails or is
 interrupted before it recorded anything leaves no folder behind
-(:func:`vision_hover.runner.removed_on_failure`); an interrupted one that has data keeps it. A
+(:func:`vision_hover.outputs.removed_on_failure`); an interrupted one that has data keeps it. A
 failure of the episode (one EpisodeError line) leaves no folder.
 """
 
@@ -18,14 +18,8 @@ from pathlib import Path
 from vision_hover.datasets import layout
 from vision_hover.datasets.writer import DatasetRecorder
 from vision_hover.errors import ScenarioError
-from vision_hover.runner import (
-    PreparedScenario,
-    ensure_empty_out_dir,
-    episode_failures_as_errors,
-    keep_out_dir,
-    removed_on_failure,
-    write_resolved_scenario,
-)
+from vision_hover.outputs import ensure_empty_out_dir, keep_out_dir, removed_on_failure, write_resolved_scenario
+from vision_hover.runner import PreparedScenario, episode_failures_as_errors
 
 
 @dataclass(frozen=True)

@@ -20,8 +20,8 @@ from typing import Any
 from pydantic import Field, model_validator
 
 from vision_hover.config import ConfigModel
-from vision_hover.episode.signal_log import SignalLog
 from vision_hover.errors import ScenarioError
+from vision_hover.signal_log import SignalLog
 
 MAX_PHYSICS_HZ = 10_000.0
 """Upper bound of a physics rate [Hz]: ten times the fastest plant of the built-in scenarios (the

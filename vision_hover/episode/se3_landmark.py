@@ -30,7 +30,7 @@ from vision_hover.geometry.frames import F_THESIS_FROM_WORLD as F
 from vision_hover.geometry.frames import world_to_thesis_rotation
 from vision_hover.geometry.rotations import angle_between
 from vision_hover.messages import Actuation, MocapSample, RigidBodyState
-from vision_hover.world.randomness import rng_for
+from vision_hover.randomness import rng_for
 
 Array = np.ndarray
 Vec3 = tuple[float, float, float]

@@ -31,7 +31,7 @@ A controller written in thesis frames converts at its own boundary with
 :mod:`vision_hover.geometry.frames`; the loop knows only simulator frames
 (W: z up, gravity -z; B: x forward, y left, z up).
 
-Logged signals (:class:`~vision_hover.episode.signal_log.SignalLog`):
+Logged signals (:class:`~vision_hover.signal_log.SignalLog`):
 ``truth.p_W, truth.v_W, truth.R_WB, truth.omega_B`` and the applied actuation
 ``truth.f_B, truth.n_B`` (after the lag, before drag) and world force ``truth.f_W`` (disturbance + drag)
 every ``log_every`` physics steps; ``meas.p_W, meas.v_W, meas.R_WB, meas.omega_B`` per mocap sample;
@@ -53,13 +53,13 @@ from tqdm import tqdm
 
 from vision_hover.config import ConfigModel
 from vision_hover.episode.base import ScenarioBase
-from vision_hover.episode.signal_log import SignalLog
 from vision_hover.errors import ScenarioError
 from vision_hover.geometry.rotations import Rx, Ry, Rz
 from vision_hover.messages import Actuation, MocapSample, RigidBodyState
+from vision_hover.randomness import rng_for
+from vision_hover.signal_log import SignalLog
 from vision_hover.world.mocap import MocapConfig, MocapSensor
 from vision_hover.world.numpy_plant import LOG_COLUMNS, NumpyPlant, Surroundings, warm_up, wrench
-from vision_hover.world.randomness import rng_for
 from vision_hover.world.rigid_body import GRAVITY, RigidBodyParams
 
 if TYPE_CHECKING:

@@ -22,9 +22,8 @@ from vision_hover.control.vertical import VerticalGains
 from vision_hover.control.vision_controller import VisionController
 from vision_hover.episode.base import EpisodeResult
 from vision_hover.episode.schedule import RateSchedule
-from vision_hover.episode.signal_log import SignalLog
 from vision_hover.episode.video import VideoSink
-from vision_hover.episode.vision_config import VisionScenario
+from vision_hover.episode.vision_config import VisionScenario, landmark_board
 from vision_hover.episode.vision_faults import CapturedFrame, FrameLink, build_loop_faults
 from vision_hover.errors import ScenarioError
 from vision_hover.estimation.attitude_observer import AttitudeObserver
@@ -41,9 +40,10 @@ from vision_hover.messages import (
     LandmarkBoard,
     RigidBodyState,
 )
+from vision_hover.randomness import rng_for
+from vision_hover.signal_log import SignalLog
 from vision_hover.world.analytic_camera import AnalyticCamera, AnalyticRenderer, disk_samples_W, hidden_landmarks
 from vision_hover.world.pybullet_plant import GimbalSpec, PyBulletPlant
-from vision_hover.world.randomness import rng_for
 from vision_hover.world.renderer import PyBulletCamera, load_egl
 from vision_hover.world.rigid_body import RigidBodyParams
 from vision_hover.world.roi_render import RoiCamera
@@ -52,12 +52,6 @@ from vision_hover.world.sensors import Altimeter, CameraSensor, GimbalEncoders, 
 from vision_hover.world.vehicle import vehicle_shape
 
 Array = np.ndarray
-
-
-def landmark_board(config: VisionScenario) -> LandmarkBoard:
-    """The scenario's landmarks in W (z = 0) and radii."""
-    X = np.column_stack([np.asarray(config.world.landmarks, dtype=float), np.zeros(4)])
-    return LandmarkBoard(X, tuple(config.world.landmark_radii))
 
 
 def aim_gimbal(p_W: Array, R_WB: Array) -> tuple[float, float]:

@@ -7,11 +7,13 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
+import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from vision_hover.config import ConfigModel
 from vision_hover.episode.base import ScenarioBase
 from vision_hover.errors import ScenarioError
+from vision_hover.messages import LandmarkBoard
 
 Vec3 = tuple[float, float, float]
 
@@ -318,3 +320,9 @@ class VisionScenario(ScenarioBase):
                                 "'analytic': it draws blobs into images and the analytic camera renders none "
                                 "(use tiny, egl, roi or opencv)")
         return self
+
+
+def landmark_board(config: VisionScenario) -> LandmarkBoard:
+    """The scenario's landmarks in W (z = 0) and radii."""
+    X = np.column_stack([np.asarray(config.world.landmarks, dtype=float), np.zeros(4)])
+    return LandmarkBoard(X, tuple(config.world.landmark_radii))

@@ -18,6 +18,7 @@ import numpy as np
 from vision_hover.camera.profile import CameraProfile
 from vision_hover.episode.vision_config import VisionScenario
 from vision_hover.messages import EncoderSample, LandmarkBoard
+from vision_hover.randomness import rng_for
 from vision_hover.world.faults import (
     AltimeterFaults,
     FrameFaults,
@@ -26,7 +27,6 @@ from vision_hover.world.faults import (
     Occlusion,
     SpuriousBlobs,
 )
-from vision_hover.world.randomness import rng_for
 
 Array = np.ndarray
 

@@ -6,9 +6,10 @@ from typing import Any
 
 import numpy as np
 
-from vision_hover.episode.signal_log import SignalLog
-from vision_hover.episode.vision_config import VisionScenario
+from vision_hover.episode.vision_config import VisionScenario, landmark_board
+from vision_hover.evaluation.metrics import attitude_error_summary, second_half_start, settling_time
 from vision_hover.geometry.rotations import angle_between
+from vision_hover.signal_log import SignalLog
 
 Array = np.ndarray
 
@@ -16,16 +17,6 @@ Array = np.ndarray
 def attitude_errors_deg(R_est: Array, R_true: Array) -> Array:
     """Geodesic angle between estimated and true attitude, per sample [deg]; inputs (N, 9)."""
     return np.rad2deg(angle_between(R_est.reshape(-1, 3, 3), R_true.reshape(-1, 3, 3)))
-
-
-def settling_time(t: Array, error: Array, radius: float) -> float | None:
-    """First time after which ``error`` stays below ``radius`` (None if it never does)."""
-    outside = np.nonzero(error >= radius)[0]
-    if len(outside) == 0:
-        return float(t[0])
-    if outside[-1] == len(t) - 1:
-        return None
-    return float(t[outside[-1] + 1])
 
 
 def landmark_id_metrics(log: SignalLog, swap_px: float = 3.0) -> dict[str, Any]:
@@ -113,26 +104,6 @@ def loop_fault_metrics(log: SignalLog, config: VisionScenario) -> dict[str, Any]
     }
 
 
-def second_half_start(t: Array) -> float:
-    """The start of the second half of the span of sample times ``t`` [s]."""
-    return float(t[0] + (t[-1] - t[0]) / 2)
-
-
-def attitude_error_summary(t: Array, err_deg: Array, t_half: float) -> dict[str, Any]:
-    """One vocabulary for every attitude error series (a run, ``evaluate``, the baselines):
-    ``attitude_error_{rms,median,max}_deg`` over the second half, t >= ``t_half`` (the steady
-    state; None when no sample lies there), ``attitude_error_{rms,median,max}_deg_whole_run``
-    over every sample (None when there is none), and the sample counts."""
-    t, err_deg = np.asarray(t, dtype=float), np.asarray(err_deg, dtype=float)
-    out: dict[str, Any] = {"samples": len(err_deg), "samples_second_half": int(np.sum(t >= t_half))}
-    for suffix, e in (("", err_deg[t >= t_half]), ("_whole_run", err_deg)):
-        empty = len(e) == 0
-        out[f"attitude_error_rms_deg{suffix}"] = None if empty else float(np.sqrt(np.mean(e**2)))
-        out[f"attitude_error_median_deg{suffix}"] = None if empty else float(np.median(e))
-        out[f"attitude_error_max_deg{suffix}"] = None if empty else float(e.max())
-    return out
-
-
 def image_baselines(log: SignalLog, config: VisionScenario, t_half: float) -> dict[str, Any]:
     """What the image alone says, frame by frame, against truth at the frame times: per-frame PnP
     (IPPE, the ambiguity resolved by the previous frame's solution) and the unfiltered Lemma 24
@@ -141,7 +112,6 @@ def image_baselines(log: SignalLog, config: VisionScenario, t_half: float) -> di
     the observer is what fusing the gyros buys."""
     from vision_hover.camera.gimbal import R_BC
     from vision_hover.camera.profile import load_profile
-    from vision_hover.episode.vision import landmark_board
     from vision_hover.estimation.pnp_baseline import pnp_camera_attitude
 
     K = load_profile(config.camera.profile).K

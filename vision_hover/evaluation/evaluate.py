@@ -20,13 +20,12 @@ from typing import Any
 import numpy as np
 
 from vision_hover.datasets.estimates import tum_line
-from vision_hover.episode.vision_metrics import second_half_start
 from vision_hover.evaluation.baselines import gyro_only_track, pnp_track
 from vision_hover.evaluation.inputs import EvaluationInput, load_evaluation_input
-from vision_hover.evaluation.metrics import attitude_error_deg, convergence_time, window_stats
+from vision_hover.evaluation.metrics import attitude_error_deg, convergence_time, second_half_start, window_stats
 from vision_hover.evaluation.plots import plot_axes, plot_bias, plot_errors
 from vision_hover.evaluation.report import write_report
-from vision_hover.runner import ensure_empty_out_dir, write_metrics
+from vision_hover.outputs import ensure_empty_out_dir, write_metrics
 
 Array = np.ndarray
 

@@ -111,9 +111,9 @@ def _from_dataset(dataset: Dataset, est: Estimates, source: str) -> EvaluationIn
 
 def _from_run(folder: Path) -> EvaluationInput:
     from vision_hover.camera.profile import load_profile
-    from vision_hover.episode.signal_log import SignalLog
-    from vision_hover.episode.vision import landmark_board
+    from vision_hover.episode.vision_config import landmark_board
     from vision_hover.runner import prepare_scenario
+    from vision_hover.signal_log import SignalLog
 
     try:
         log = SignalLog.load(folder / "log.npz")

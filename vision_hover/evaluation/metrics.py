@@ -12,9 +12,40 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from vision_hover.episode.vision_metrics import attitude_error_summary, settling_time
-
 Array = np.ndarray
+
+
+def settling_time(t: Array, error: Array, radius: float) -> float | None:
+    """First time after which ``error`` stays below ``radius`` (None if it never does)."""
+    outside = np.nonzero(error >= radius)[0]
+    if len(outside) == 0:
+        return float(t[0])
+    if outside[-1] == len(t) - 1:
+        return None
+    return float(t[outside[-1] + 1])
+
+
+
+def second_half_start(t: Array) -> float:
+    """The start of the second half of the span of sample times ``t`` [s]."""
+    return float(t[0] + (t[-1] - t[0]) / 2)
+
+
+
+def attitude_error_summary(t: Array, err_deg: Array, t_half: float) -> dict[str, Any]:
+    """One vocabulary for every attitude error series (a run, ``evaluate``, the baselines):
+    ``attitude_error_{rms,median,max}_deg`` over the second half, t >= ``t_half`` (the steady
+    state; None when no sample lies there), ``attitude_error_{rms,median,max}_deg_whole_run``
+    over every sample (None when there is none), and the sample counts."""
+    t, err_deg = np.asarray(t, dtype=float), np.asarray(err_deg, dtype=float)
+    out: dict[str, Any] = {"samples": len(err_deg), "samples_second_half": int(np.sum(t >= t_half))}
+    for suffix, e in (("", err_deg[t >= t_half]), ("_whole_run", err_deg)):
+        empty = len(e) == 0
+        out[f"attitude_error_rms_deg{suffix}"] = None if empty else float(np.sqrt(np.mean(e**2)))
+        out[f"attitude_error_median_deg{suffix}"] = None if empty else float(np.median(e))
+        out[f"attitude_error_max_deg{suffix}"] = None if empty else float(e.max())
+    return out
+
 
 
 def attitude_error_deg(R_est: Array, R_true: Array) -> Array:
@@ -42,7 +73,7 @@ def convergence_time(t: Array, err: Array, threshold_deg: float) -> float | None
 
 
 def window_stats(t: Array, err: Array, t_half: float, t_from: float | None) -> dict[str, Any]:
-    """:func:`~vision_hover.episode.vision_metrics.attitude_error_summary` (second half from
+    """:func:`attitude_error_summary` (second half from
     ``t_half``, and whole run) and ``attitude_error_after_convergence``: :func:`error_stats` from
     ``t_from`` on (absolute seconds; None: never converged, empty)."""
     after = error_stats(err[t >= t_from]) if t_from is not None else error_stats(np.zeros(0))

@@ -9,13 +9,13 @@ from typing import Any
 import numpy as np
 
 from vision_hover.episode.base import EpisodeResult
-from vision_hover.episode.signal_log import SignalLog
 from vision_hover.hybrid import plots
 from vision_hover.hybrid.build import build
 from vision_hover.hybrid.config import SlopeConfig
 from vision_hover.hybrid.metrics import episode_metrics
 from vision_hover.hybrid.model import Mode, gear_A, gear_B
 from vision_hover.hybrid.simulator import SimResult
+from vision_hover.signal_log import SignalLog
 
 MODE_INDEX = {m: k for k, m in enumerate(Mode)}
 THESIS_LANDING_TIMES_S = [8.0, 11.5, 12.0]  # Section 5.5.3: TLs ~8 s, TL 11.5 s, LL ~12 s

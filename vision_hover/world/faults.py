@@ -1,7 +1,7 @@
 """Sensor faults injected while flying (scenario section ``faults``, docs/faults.md).
 
 Each fault is a small object owned by the sensor it corrupts, drawing from its own seeded
-stream (:func:`vision_hover.world.randomness.rng_for`), so switching one fault on changes no
+stream (:func:`vision_hover.randomness.rng_for`), so switching one fault on changes no
 other draw, and a scenario without faults runs exactly as before:
 
 - :class:`ImageFaults` (camera): occlusions of chosen landmarks over time windows (a dark disk
