@@ -129,6 +129,7 @@ def warm_up(config: VisionScenario, profile: CameraProfile, board: LandmarkBoard
     from vision_hover.world.analytic_camera import render_board
 
     pipeline = build_onboard_pipeline(config, profile, board)
+    pipeline.perception.load_kernels()
     X = np.abs(board.points_W)
     height = 1.5 * max(X[:, 0].max() * profile.fx / profile.cx, X[:, 1].max() * profile.fy / profile.cy)
     image = render_board(profile, board, R_BC(0.0, 0.0), np.array([0.0, 0.0, height]), supersample=2)

@@ -140,6 +140,17 @@ class LandmarkPerception:
         self._pred_token: Array | None = None  # the array predict() returned
         self._H_pred: Array | None = None  # the homography predicted for the current frame
 
+    def load_kernels(self) -> None:
+        """Call once each compiled kernel that Python calls directly, with the argument types the
+        pipeline passes: the 4-point homography of a prediction and the metric/side check
+        (:meth:`Identifier.in_front`, :meth:`Identifier.metric_residual`). Numba compiles or loads
+        a kernel on its first call; a warm-up calls this so that no timed frame pays for it (the
+        blob, window, search and verification kernels are loaded by running frames)."""
+        idf = self.identifier
+        H = homography(idf.xy, np.ascontiguousarray(idf.xy * 100.0 + self.profile.K[:2, 2]))
+        idf.in_front(H)
+        idf.metric_residual(H)
+
     def predict(self, R_C1_C0: Array) -> Array:
         """Predicted undistorted pixels (N, 2) of every landmark in the next frame, given the
         camera rotation since the last processed frame (b_C1 = R_C1_C0 b_C0, e.g. from the
