@@ -29,6 +29,8 @@ from typing import Any
 
 import numpy as np
 
+from vision_hover.signal_log import CHANNELS_KEY
+
 TIMING_KEYS = frozenset({
     "real_time_factor", "wall_s", "setup_s", "render_ms_per_frame", "perception_ms_per_frame",
     "render_share_of_wall", "planning_time_s", "solve_time_s", "frames_per_s",
@@ -119,7 +121,10 @@ def compare_one(a: Path, b: Path, rtol: float) -> list[str]:
     if worst > rtol:
         problems.append(f"metrics: largest relative difference {worst:.3g} ('{worst_key}')")
     with np.load(a / "log.npz") as la, np.load(b / "log.npz") as lb:
-        ka, kb = set(la.files), set(lb.files)
+        # the channel declarations are metadata (docs/log_format.md): equal where both have them
+        ka, kb = set(la.files) - {CHANNELS_KEY}, set(lb.files) - {CHANNELS_KEY}
+        if CHANNELS_KEY in la.files and CHANNELS_KEY in lb.files and str(la[CHANNELS_KEY]) != str(lb[CHANNELS_KEY]):
+            problems.append("log: the channel declarations differ")
         for key in sorted(ka ^ kb):
             problems.append(f"log channel '{key}' only in {'first' if key in ka else 'second'}")
         worst, worst_key = 0.0, ""

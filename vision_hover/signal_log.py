@@ -1,15 +1,25 @@
-"""Time-stamped signal log, saved as a plain ``.npz`` (no pickle).
+"""Time-stamped signal log, saved as a plain ``.npz`` (no pickle), with declared channels.
 
-Format (docs/log_format.md): for each signal ``name`` the archive holds
-``name`` (shape (N, ...), float64) and ``name.t`` (shape (N,), seconds on the
-simulation clock). Names are dotted by group: ``truth.p_W``, ``meas.gyro_B``,
-``est.R_WB``, ``cmd.thrust`` ...
+Format (docs/log_format.md): for each signal ``name`` the archive holds ``name`` (shape (N, ...),
+float64) and ``name.t`` (shape (N,), seconds on the simulation clock), and ``__channels__`` the
+declarations of the signals as JSON text (name, per-sample shape, units, frame, clock,
+description). Names are dotted by group: ``truth.p_W``, ``meas.gyro_B``, ``est.R_WB``,
+``cmd.thrust`` ...
+
+A block that records signals declares them once (:class:`Channel`); a log made with
+declarations refuses a signal that was not declared, or a sample whose shape is not the
+declared one, so the declarations, the files and docs/log_format.md (generated from them) cannot
+drift apart.
 """
 
 from __future__ import annotations
 
+import json
 from collections import defaultdict
+from collections.abc import Iterable
+from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import IO
 
 import numpy as np
 
@@ -18,18 +28,72 @@ from vision_hover.errors import DataError
 Array = np.ndarray
 
 
-class SignalLog:
-    """Append-only store of time-stamped samples, one stream per signal name."""
+CHANNELS_KEY = "__channels__"
 
-    def __init__(self) -> None:
+
+@dataclass(frozen=True)
+class Channel:
+    """One declared signal: dotted ``name``; per-sample ``shape`` (() for a scalar; -1 for a length
+    fixed by the scenario, e.g. 2 x the landmark count); ``units`` (SI, 'px', '1' for a pure number,
+    'flag' for 0/1); ``frame`` the vector's frame or rotation's frame pair (docs/conventions.md;
+    '' where none applies); ``clock`` what times its samples (physics, gyro, camera, altimeter,
+    controller, mocap, supervisor, or event); ``description`` one line, with equation numbers."""
+
+    name: str
+    shape: tuple[int, ...]
+    units: str
+    frame: str
+    clock: str
+    description: str
+
+    def accepts(self, sample_shape: tuple[int, ...]) -> bool:
+        """Whether a sample of ``sample_shape`` fits the declared shape."""
+        return len(sample_shape) == len(self.shape) and all(
+            want in (-1, got) for want, got in zip(self.shape, sample_shape, strict=True))
+
+
+class SignalLog:
+    """Append-only store of time-stamped samples, one stream per signal name.
+
+    ``channels``: the declarations; when given (or added by :meth:`declare`), recording an
+    undeclared name or a sample of another shape raises ``ValueError`` (a programming error in
+    the recording block, found by the tests that fly each kind)."""
+
+    def __init__(self, channels: Iterable[Channel] = ()) -> None:
         self._t: dict[str, list[float]] = defaultdict(list)
         self._v: dict[str, list[Array]] = defaultdict(list)
         self._frozen: dict[str, tuple[Array, Array]] | None = None
+        self._channels: dict[str, Channel] = {}
+        self.declare(*channels)
+
+    def declare(self, *channels: Channel) -> None:
+        """Add declarations (a name declared twice must be declared the same way)."""
+        for ch in channels:
+            known = self._channels.get(ch.name)
+            if known is not None and known != ch:
+                raise ValueError(f"signal '{ch.name}' declared twice, differently: {known} and {ch}")
+            self._channels[ch.name] = ch
+
+    @property
+    def channels(self) -> dict[str, Channel]:
+        """The declarations, by name (empty for an undeclared log, e.g. one loaded from an older file)."""
+        return dict(self._channels)
+
+    def _check(self, name: str, sample_shape: tuple[int, ...]) -> None:
+        if not self._channels:
+            return
+        ch = self._channels.get(name)
+        if ch is None:
+            raise ValueError(f"signal '{name}' is not declared (declared: {', '.join(sorted(self._channels))})")
+        if not ch.accepts(sample_shape):
+            raise ValueError(f"signal '{name}': a sample of shape {sample_shape}, declared {ch.shape}")
 
     def record(self, name: str, t: float, value: Array | float) -> None:
         """Append one sample of signal ``name`` at time ``t``."""
+        sample = np.array(value, dtype=float)
+        self._check(name, sample.shape)
         self._t[name].append(float(t))
-        self._v[name].append(np.array(value, dtype=float))
+        self._v[name].append(sample)
         self._frozen = None
 
     def extend(self, name: str, t: Array, values: Array) -> None:
@@ -37,6 +101,7 @@ class SignalLog:
         values = np.array(values, dtype=float)
         if values.shape[:1] != np.shape(t):
             raise ValueError(f"signal '{name}': {np.shape(t)} times for values of shape {values.shape}")
+        self._check(name, values.shape[1:])
         self._t[name].extend(np.asarray(t, dtype=float).tolist())
         self._v[name].extend(values)
         self._frozen = None
@@ -62,12 +127,16 @@ class SignalLog:
     def __contains__(self, name: str) -> bool:
         return name in self._t
 
-    def save(self, path: Path) -> Path:
-        """Write the log as ``.npz`` (arrays only)."""
+    def save(self, path: Path | IO[bytes]) -> Path | IO[bytes]:
+        """Write the log as ``.npz`` (arrays only; the declarations of its signals as JSON text)."""
         payload: dict[str, Array] = {}
-        for name, (t, v) in self._arrays().items():
+        arrays = self._arrays()
+        for name, (t, v) in arrays.items():
             payload[name] = v
             payload[f"{name}.t"] = t
+        if self._channels:
+            declared = [asdict(self._channels[n]) for n in sorted(arrays) if n in self._channels]
+            payload[CHANNELS_KEY] = np.array(json.dumps(declared))
         np.savez_compressed(path, **payload)
         return path
 
@@ -78,6 +147,9 @@ class SignalLog:
         try:
             with np.load(path, allow_pickle=False) as data:
                 keys = set(data.files)
+                if CHANNELS_KEY in keys:
+                    log.declare(*_channels_from_json(str(data[CHANNELS_KEY][()]), path))
+                    keys.discard(CHANNELS_KEY)
                 for name in sorted(k for k in keys if not k.endswith(".t")):
                     if f"{name}.t" not in keys:
                         raise DataError(f"log '{path}': signal '{name}' has no '{name}.t' timestamps")
@@ -86,3 +158,11 @@ class SignalLog:
         except (OSError, ValueError) as exc:
             raise DataError(f"log '{path}' is not a readable .npz signal log: {exc}") from exc
         return log
+
+
+def _channels_from_json(text: str, path: Path) -> list[Channel]:
+    try:
+        return [Channel(d["name"], tuple(d["shape"]), d["units"], d["frame"], d["clock"], d["description"])
+                for d in json.loads(text)]
+    except (ValueError, KeyError, TypeError) as exc:
+        raise DataError(f"log '{path}': its channel declarations ({CHANNELS_KEY}) are damaged: {exc}") from exc

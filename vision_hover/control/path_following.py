@@ -46,6 +46,7 @@ from vision_hover.control import compiled
 from vision_hover.control import symbolic as sym
 from vision_hover.control.path_following_timing import TimingLaw
 from vision_hover.control.references import Curve
+from vision_hover.control.signals import RATE_PATH_SIGNALS, TORQUE_PATH_SIGNALS
 from vision_hover.control.symbolic import SX, Expr
 from vision_hover.control.tracking_boundary import simulator_command, simulator_inputs
 from vision_hover.control.tracking_sigmoid import AlgebraicSigmoid
@@ -388,6 +389,8 @@ class RatePathFollower(_PathFollowerBase):
 
     update(MocapSample) -> Actuation: thrust T [N] along +z_B (may be <= 0), omega_cmd_B [rad/s]."""
 
+    signals = RATE_PATH_SIGNALS
+
     torque = False
 
 
@@ -395,5 +398,7 @@ class TorquePathFollower(_PathFollowerBase):
     """Lemma 17: thrust (4.5), torque (4.12) with b2_hat, yaw (4.27).
 
     update(MocapSample) -> Actuation: thrust T [N] along +z_B (may be <= 0), body torque n_B [N m]."""
+
+    signals = TORQUE_PATH_SIGNALS
 
     torque = True

@@ -46,6 +46,7 @@ from vision_hover.control import compiled
 from vision_hover.control import symbolic as sym
 from vision_hover.control.projection import SmoothProjection
 from vision_hover.control.references import Curve
+from vision_hover.control.signals import RATE_TRACKING_SIGNALS, TORQUE_TRACKING_SIGNALS
 from vision_hover.control.symbolic import SX, Expr
 from vision_hover.control.tracking_boundary import simulator_command, simulator_inputs
 from vision_hover.control.tracking_sigmoid import AlgebraicSigmoid
@@ -341,6 +342,8 @@ class RateTracker(_TrackerBase):
 
     update(MocapSample) -> Actuation with thrust T [N] along +z_B and omega_cmd_B [rad/s]."""
 
+    signals = RATE_TRACKING_SIGNALS
+
     torque = False
 
     def update(self, sample: MocapSample) -> Actuation:
@@ -359,6 +362,8 @@ class TorqueTracker(_TrackerBase):
     """Theorem 16: torque-actuated tracking law (3.23) with estimators (3.17) and b2_hat.
 
     update(MocapSample) -> Actuation with thrust T [N] along +z_B and body torque n_B [N m]."""
+
+    signals = TORQUE_TRACKING_SIGNALS
 
     torque = True
     _logged = ("z1", "z2", "z3", "z4")

@@ -18,6 +18,7 @@ from pydantic import Field
 
 from vision_hover.config import ConfigModel
 from vision_hover.control.double_integrator import NestedDI, QuadraticTail, SaturatedPD
+from vision_hover.control.signals import DOUBLE_INTEGRATOR_SIGNALS
 from vision_hover.control.tracking_sigmoid import AlgebraicSigmoid
 from vision_hover.episode import truth_fed_metrics as tm
 from vision_hover.episode import truth_fed_plots as tp
@@ -100,6 +101,8 @@ class DoubleIntegratorAgent:
 
     Output: f_B = R^T m (u + g e3) [N], n_B = attitude hold [N m] (simulator frames).
     """
+
+    signals = DOUBLE_INTEGRATOR_SIGNALS
 
     def __init__(self, law: SaturatedPD | NestedDI, c: DIControllerConfig, mass: float, gravity: float) -> None:
         self.law, self.c, self.rate_hz = law, c, c.rate_hz

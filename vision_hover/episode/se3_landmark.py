@@ -22,6 +22,7 @@ from pydantic import Field, ValidationInfo, field_validator
 
 from vision_hover.config import ConfigModel
 from vision_hover.control.se3_landmark import SE3LandmarkLaw, landmark_outputs
+from vision_hover.control.signals import SE3_LANDMARK_SIGNALS
 from vision_hover.episode import truth_fed_metrics as tm
 from vision_hover.episode import truth_fed_plots as tp
 from vision_hover.episode.base import EpisodeResult
@@ -122,6 +123,8 @@ class SE3LandmarkAgent:
     Inputs (simulator frames): the :class:`MocapSample`. Output: :class:`Actuation` with body
     force f_B = F u_f [N] and torque n_B = F u_tau [N m]. The landmark noise draws from ``rng``.
     """
+
+    signals = SE3_LANDMARK_SIGNALS
 
     def __init__(self, law: SE3LandmarkLaw, X_T: Array, rate_hz: float, noise_sigma_m: float, rng: np.random.Generator):
         self.law, self.X_T, self.rate_hz = law, X_T, rate_hz

@@ -37,6 +37,7 @@ from vision_hover.episode.truth_fed import DisturbanceConfig, TruthFedScenario, 
 from vision_hover.errors import VisionHoverError
 from vision_hover.geometry.frames import F_THESIS_FROM_WORLD as F
 from vision_hover.messages import Actuation, MocapSample
+from vision_hover.signal_log import Channel
 
 Array = np.ndarray
 Vec3 = tuple[float, float, float]
@@ -157,6 +158,11 @@ class StopOnThrustFloor:
 
     def log_signals(self) -> dict[str, Array]:
         return self.inner.log_signals()
+
+    @property
+    def signals(self) -> tuple[Channel, ...]:
+        """The wrapped controller's declared signals."""
+        return tuple(self.inner.signals)
 
 
 def build_controller(config: Config) -> TorqueTracker | RateTracker:

@@ -25,7 +25,9 @@ The **controller protocol** (:class:`Controller`): an object with
   (body force f_B [N], body torque n_B [N m], or body-rate command omega_cmd_B [rad/s]);
 - optionally ``log_signals() -> dict[str, array]`` -- controller-internal signals (estimates,
   bounds, errors) that the loop records after every update as ``ctrl.<name>``. The loop keeps the
-  arrays it is given (no copy): return arrays the controller does not change afterwards.
+  arrays it is given (no copy): return arrays the controller does not change afterwards. Such a
+  controller declares them in ``signals: tuple[Channel, ...]`` (name ``ctrl.<name>``, shape,
+  units, frame: :mod:`vision_hover.episode.truth_fed_channels`); the log refuses an undeclared one.
 
 A controller written in thesis frames converts at its own boundary with
 :mod:`vision_hover.geometry.frames`; the loop knows only simulator frames
@@ -53,11 +55,12 @@ from tqdm import tqdm
 
 from vision_hover.config import ConfigModel
 from vision_hover.episode.base import ScenarioBase
+from vision_hover.episode.truth_fed_channels import EVAL_CHANNELS, LOOP_CHANNELS
 from vision_hover.errors import ScenarioError
 from vision_hover.geometry.rotations import Rx, Ry, Rz
 from vision_hover.messages import Actuation, MocapSample, RigidBodyState
 from vision_hover.randomness import rng_for
-from vision_hover.signal_log import SignalLog
+from vision_hover.signal_log import Channel, SignalLog
 from vision_hover.world.mocap import MocapConfig, MocapSensor
 from vision_hover.world.numpy_plant import LOG_COLUMNS, NumpyPlant, Surroundings, warm_up, wrench
 from vision_hover.world.rigid_body import GRAVITY, RigidBodyParams
@@ -297,9 +300,10 @@ def drag_wrench(drag: DragConfig, state: RigidBodyState) -> tuple[Array, Array]:
 
 
 def _assemble(truth: Array, samples: list[MocapSample], commands: list[tuple[float, Actuation]],
-              signals: list[tuple[float, dict[str, Array]]]) -> SignalLog:
-    """The signal log of a run from what the loop collected (module docstring)."""
-    log = SignalLog()
+              signals: list[tuple[float, dict[str, Array]]], declared: tuple[Channel, ...]) -> SignalLog:
+    """The signal log of a run from what the loop collected (module docstring); ``declared``: the
+    controller's ``ctrl.*`` channels."""
+    log = SignalLog((*LOOP_CHANNELS, *declared, *EVAL_CHANNELS))
     t = truth[:, 0]
     for name, cols in (("p_W", slice(1, 4)), ("v_W", slice(4, 7)), ("R_WB", slice(7, 16)), ("omega_B", slice(16, 19)),
                        ("f_B", slice(19, 22)), ("n_B", slice(22, 25)), ("f_W", slice(25, 28))):
@@ -385,7 +389,7 @@ def run_truth_fed(
             if progress:
                 bar.update(j - i)
         state = plant.state()
-        log = _assemble(truth, samples, commands, signals)
+        log = _assemble(truth, samples, commands, signals, tuple(getattr(controller, "signals", ())))
     finally:
         bar.close()
         plant.close()

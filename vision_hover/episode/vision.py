@@ -23,6 +23,7 @@ from vision_hover.control.vision_controller import VisionController
 from vision_hover.episode.base import EpisodeResult
 from vision_hover.episode.schedule import RateSchedule
 from vision_hover.episode.video import VideoSink
+from vision_hover.episode.vision_channels import VISION_CHANNELS
 from vision_hover.episode.vision_config import VisionScenario, landmark_board
 from vision_hover.episode.vision_faults import CapturedFrame, FrameLink, build_loop_faults
 from vision_hover.errors import ScenarioError
@@ -290,7 +291,7 @@ def run_vision_episode(
     warm_up_s = warm_up_once(config, load_profile(config.camera.profile), landmark_board(config))
     sys_ = _System(config)
     sinks = sinks or []
-    c, log, plant = config, SignalLog(), sys_.plant
+    c, log, plant = config, SignalLog(VISION_CHANNELS), sys_.plant
     onboard = sys_.onboard
     dt = plant.dt
     n_steps = round(c.duration / dt)

@@ -15,15 +15,29 @@ from vision_hover.hybrid.config import SlopeConfig
 from vision_hover.hybrid.metrics import episode_metrics
 from vision_hover.hybrid.model import Mode, gear_A, gear_B
 from vision_hover.hybrid.simulator import SimResult
-from vision_hover.signal_log import SignalLog
+from vision_hover.signal_log import Channel, SignalLog
 
 MODE_INDEX = {m: k for k, m in enumerate(Mode)}
 THESIS_LANDING_TIMES_S = [8.0, 11.5, 12.0]  # Section 5.5.3: TLs ~8 s, TL 11.5 s, LL ~12 s
 
 
+HYBRID_CHANNELS = (
+    Channel("truth.q", (6,), "m, rad, m/s, rad/s", "inertial plane", "supervisor",
+            "inertial planar state (x, z, theta, x', z', theta') of the centre of mass"),
+    Channel("truth.y_native", (6,), "m, rad, m/s, rad/s", "mode", "supervisor",
+            "the active mode's native state (Sec. 5.2.1: slope coordinates of gear A on the ground)"),
+    Channel("mode", (), "1", "", "supervisor", "hybrid mode index (LL, LLs, TL, TLs, FF in Mode order)"),
+    Channel("cmd.F", (2,), "N", "", "supervisor", "motor forces (F1, F2)"),
+    Channel("ref.xi", (6,), "m, rad, m/s, rad/s", "slope", "supervisor",
+            "the active maneuver's state reference, NaN-padded to 6"),
+    Channel("truth.gear_height", (2,), "m", "slope", "supervisor", "height of gears A and B above the slope"),
+)
+"""What a hybrid-slope episode logs (declared once; docs/log_format.md)."""
+
+
 def signal_log(res: SimResult, setup) -> SignalLog:
     """Every sample of the run: truth, mode, forces, reference (NaN-padded to 6 slots)."""
-    log = SignalLog()
+    log = SignalLog(HYBRID_CHANNELS)
     v, ter = setup.vehicle, setup.terrain
     for t, mode, q, y, info in zip(res.t, res.mode, res.q, res.y, res.info, strict=True):
         log.record("truth.q", t, q)
