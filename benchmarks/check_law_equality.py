@@ -105,8 +105,12 @@ def situations(n: int, seed: int) -> list[dict[str, Any]]:
 
 
 def evaluate(n: int, seed: int, names: list[str] | None = None) -> dict[str, list[dict[str, Any]]]:
-    """The controllers' outputs on the situations (run in the tree on the path)."""
-    from vision_hover.messages import MocapSample
+    """The controllers' outputs on the situations (run in the tree on the path: the old tree has
+    the mocap sample in world/mocap_types.py, the new one in messages.py)."""
+    try:
+        from vision_hover.messages import MocapSample
+    except ImportError:  # a tree from before the messages floor
+        from vision_hover.world.mocap_types import MocapSample
 
     results: dict[str, list[dict[str, Any]]] = {}
     cases = situations(n, seed)
