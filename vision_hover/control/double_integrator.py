@@ -23,7 +23,7 @@ Saturations are objects with ``__call__``, ``d1`` (derivative), ``integral`` (in
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
@@ -36,7 +36,8 @@ Array = np.ndarray
 class Saturation(Protocol):
     """A C^2 odd saturation with |s(x)| < M, derivative ``d1`` and integral from 0."""
 
-    M: float
+    @property
+    def M(self) -> float: ...
 
     def __call__(self, s: Array) -> Array: ...
 
@@ -53,34 +54,39 @@ def max_slope(sat: Saturation) -> float:
 # --------------------------------------------------------------------------- Appendix A.1
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class SaturatedPD:
     """u = -sigma(k1 x1 + k2 x2) (A.1, sign corrected); |u| < sigma.M.
 
     k1 [1/s^2], k2 [1/s] > 0; ``a`` in (0, k2^2 / k1) weights the Lyapunov function (default: half
-    the upper limit).
+    the upper limit); sigma defaults to ``AlgebraicSigmoid(1, 1)``. The constructor resolves the
+    defaults, so the fields always hold a saturation and a number.
     """
 
     k1: float
     k2: float
-    sigma: Saturation = field(default_factory=lambda: AlgebraicSigmoid(1.0, 1.0))
-    a: float | None = None
+    sigma: Saturation
+    a: float
 
-    def __post_init__(self) -> None:
-        if self.k1 <= 0 or self.k2 <= 0:
+    def __init__(self, k1: float, k2: float, sigma: Saturation | None = None, a: float | None = None) -> None:
+        if k1 <= 0 or k2 <= 0:
             raise ValueError("k1 and k2 must be positive (Appendix A.1)")
-        a_max = self.k2**2 / self.k1
-        if self.a is None:
-            object.__setattr__(self, "a", 0.5 * a_max)
-        elif not 0 < self.a < a_max:
-            raise ValueError(f"a = {self.a} must lie in (0, k2^2/k1 = {a_max}) for P > 0 and Q < 0")
+        a_max = k2**2 / k1
+        if a is None:
+            a = 0.5 * a_max
+        elif not 0 < a < a_max:
+            raise ValueError(f"a = {a} must lie in (0, k2^2/k1 = {a_max}) for P > 0 and Q < 0")
+        object.__setattr__(self, "k1", k1)
+        object.__setattr__(self, "k2", k2)
+        object.__setattr__(self, "sigma", AlgebraicSigmoid(1.0, 1.0) if sigma is None else sigma)
+        object.__setattr__(self, "a", a)
 
     @property
     def bound(self) -> float:
         """sup |u| = sigma_max."""
         return float(self.sigma.M)
 
-    def s(self, x1: Array, x2: Array) -> Array:
+    def s(self, x1: Array | float, x2: Array | float) -> Array:
         """s = k1 x1 + k2 x2."""
         return self.k1 * np.asarray(x1) + self.k2 * np.asarray(x2)
 
@@ -105,7 +111,8 @@ class SaturatedPD:
         s = self.s(x1, x2)
         y1, y2 = self.sigma(s), np.asarray(x2)
         quad = 0.5 * (a * y1**2 - 2 * a * k1 / k2 * y1 * y2 + k1 * y2**2)
-        return quad + self.sigma.integral(s)
+        out: Array = quad + self.sigma.integral(s)
+        return out
 
     def V_dot(self, x1: Array, x2: Array) -> Array:
         """V' along the closed loop: -(k2 - a k1/k2) sigma^2 - a k2 sigma' (sigma - k1 x2 / k2)^2 = y^T Q y."""
@@ -130,31 +137,40 @@ class QuadraticTail:
     def __call__(self, s: Array) -> Array:
         s = np.asarray(s, dtype=float)
         r = np.maximum(np.abs(s) - self.c, 0.0)
-        return s + np.sign(s) * self.k * r**4 / (1.0 + r**2)
+        out: Array = s + np.sign(s) * self.k * r**4 / (1.0 + r**2)
+        return out
 
     def d1(self, s: Array) -> Array:
         """Omega'(s) = 1 + k (4 r^3 + 2 r^5) / (1 + r^2)^2 >= 1."""
         r = np.maximum(np.abs(np.asarray(s, dtype=float)) - self.c, 0.0)
-        return 1.0 + self.k * (4 * r**3 + 2 * r**5) / (1.0 + r**2) ** 2
+        out: Array = 1.0 + self.k * (4 * r**3 + 2 * r**5) / (1.0 + r**2) ** 2
+        return out
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class NestedDI:
     """Proposition 13's bounded law (3.8) (sign of its second term corrected), elementwise.
 
-    sigma, rho: C^2 saturations; omega: Omega of Proposition 13 (default :class:`QuadraticTail`
-    with c = 2 sigma_max, which makes sup |u| finite a priori).
+    sigma, rho: C^2 saturations (default ``AlgebraicSigmoid(1, 1)`` and ``AlgebraicSigmoid(1, 2)``);
+    omega: Omega of Proposition 13 (default :class:`QuadraticTail` with c = 2 sigma_max, which makes
+    sup |u| finite a priori). The constructor resolves the defaults, so the fields are never None.
     """
 
-    sigma: Saturation = field(default_factory=lambda: AlgebraicSigmoid(1.0, 1.0))
-    rho: Saturation = field(default_factory=lambda: AlgebraicSigmoid(1.0, 2.0))
-    omega: QuadraticTail | None = None
+    sigma: Saturation
+    rho: Saturation
+    omega: QuadraticTail
 
-    def __post_init__(self) -> None:
-        if self.omega is None:
-            object.__setattr__(self, "omega", QuadraticTail(2.0 * self.sigma.M))
-        elif self.omega.c < 2.0 * self.sigma.M:
+    def __init__(
+        self, sigma: Saturation | None = None, rho: Saturation | None = None, omega: QuadraticTail | None = None
+    ) -> None:
+        sigma = AlgebraicSigmoid(1.0, 1.0) if sigma is None else sigma
+        if omega is None:
+            omega = QuadraticTail(2.0 * sigma.M)
+        elif omega.c < 2.0 * sigma.M:
             raise ValueError("Omega must be the identity on |s| < 2 sigma_max (Proposition 13)")
+        object.__setattr__(self, "sigma", sigma)
+        object.__setattr__(self, "rho", AlgebraicSigmoid(1.0, 2.0) if rho is None else rho)
+        object.__setattr__(self, "omega", omega)
 
     def _quotient(self, x2: Array, sx1: Array) -> Array:
         """(x2 + sigma) / (Omega(x2) + Omega(sigma)) in (0, 1]; its limit 1/Omega'(x2) at x2 = -sigma."""
@@ -169,12 +185,14 @@ class NestedDI:
         sx1 = self.sigma(x1)
         z = x2 + sx1
         dO = self.omega.d1(x2)
-        return -self._quotient(x2, sx1) * (self.rho(z) + sx1) / dO - self.sigma.d1(x1) * x2 / dO
+        out: Array = -self._quotient(x2, sx1) * (self.rho(z) + sx1) / dO - self.sigma.d1(x1) * x2 / dO
+        return out
 
     def bound(self, x2: Array) -> Array:
         """|u| <= (rho_max + sigma_max + sigma'_max |x2|) / Omega'(x2) (Proposition 13)."""
         x2 = np.asarray(x2, dtype=float)
-        return (self.rho.M + self.sigma.M + max_slope(self.sigma) * np.abs(x2)) / self.omega.d1(x2)
+        out: Array = (self.rho.M + self.sigma.M + max_slope(self.sigma) * np.abs(x2)) / self.omega.d1(x2)
+        return out
 
     def global_bound(self) -> float:
         """sup over x2 of :meth:`bound` (finite because Omega is asymptotically quadratic), numerically."""
@@ -184,11 +202,13 @@ class NestedDI:
     def V(self, x1: Array, x2: Array) -> Array:
         """V = phi(x1) + 1/2 (Omega(x2) + Omega(sigma(x1)))^2."""
         x1, x2 = np.asarray(x1, dtype=float), np.asarray(x2, dtype=float)
-        return self.sigma.integral(x1) + 0.5 * (self.omega(x2) + self.omega(self.sigma(x1))) ** 2
+        out: Array = self.sigma.integral(x1) + 0.5 * (self.omega(x2) + self.omega(self.sigma(x1))) ** 2
+        return out
 
     def V_dot(self, x1: Array, x2: Array) -> Array:
         """V' = -sigma(x1)^2 - z rho(z), z = x2 + sigma(x1) (Proposition 13, equality for the corrected law)."""
         x1, x2 = np.asarray(x1, dtype=float), np.asarray(x2, dtype=float)
         sx1 = self.sigma(x1)
         z = x2 + sx1
-        return -(sx1**2) - z * self.rho(z)
+        out: Array = -(sx1**2) - z * self.rho(z)
+        return out
