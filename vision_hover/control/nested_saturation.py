@@ -50,4 +50,5 @@ def attitude_reference(zeta2: Array, gains: NestedSaturationGains) -> Array:
 def attitude_pd_torque(q_star: Array, q_hat: Array, omega_hat: Array, K_P: float, K_D: float) -> Array:
     """n = K_P (eta - K_D omega_hat), eta = q* - q_hat (vector parts), (6.27); thesis body frame."""
     eta = np.asarray(q_star, dtype=float) - np.asarray(q_hat, dtype=float)
-    return K_P * (eta - K_D * np.asarray(omega_hat, dtype=float))
+    out: Array = K_P * (eta - K_D * np.asarray(omega_hat, dtype=float))
+    return out

@@ -107,7 +107,8 @@ def clip_inside(u: Array, bound: float, margin: float = 1e-6) -> tuple[Array, bo
 def psi(K: Array, x: Array) -> Array:
     """Bounded dissipative map K x / (1 + ||K x||) of Section 2.5.2; norm < 1."""
     y = K @ x
-    return y / (1.0 + np.linalg.norm(y))
+    out: Array = y / (1.0 + np.linalg.norm(y))
+    return out
 
 
 @dataclass(frozen=True)
@@ -154,7 +155,8 @@ class SE3LandmarkLaw:
     @property
     def M_star(self) -> Array:
         """Q* Q*^T."""
-        return self.Q_star @ self.Q_star.T
+        out: Array = self.Q_star @ self.Q_star.T
+        return out
 
     @property
     def delta_tau(self) -> float:
