@@ -38,6 +38,7 @@ built once per process and law structure, with every gain and model number an in
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import casadi as ca
 import numpy as np
@@ -79,6 +80,29 @@ class TrackingModel:
     J: Array = field(default_factory=lambda: np.diag([4.5e-4, 4.5e-4, 9e-4]))
 
 
+class LawModel(Protocol):
+    """What :class:`Chapter3Law` reads of the vehicle: numbers (a :class:`TrackingModel`) or, when the law
+    is built as a CasADi function, SX symbols (:class:`_SymbolicModel`)."""
+
+    @property
+    def mass(self) -> Expr: ...
+
+    @property
+    def gravity(self) -> Expr: ...
+
+    @property
+    def J(self) -> Expr: ...
+
+
+@dataclass(frozen=True)
+class _SymbolicModel:
+    """The model's numbers as SX symbols: inputs of the compiled law (:func:`build_law`)."""
+
+    mass: SX
+    gravity: SX
+    J: SX
+
+
 def M_of(T: float) -> Array:
     """M(T) of Section 3.4: RM(T) mu = -(T' R e3 + T R S(w) e3) for mu = (T', w1, w2)."""
     return np.array([[0.0, 0.0, -T], [0.0, T, 0.0], [-1.0, 0.0, 0.0]])
@@ -97,7 +121,7 @@ def M_inv_apply(T: Expr, y: Expr) -> Expr:
 class Chapter3Law:
     """The expressions of Section 3.4 as functions of the state, for numbers or CasADi expressions."""
 
-    def __init__(self, gains: TrackingGains, model: TrackingModel, projection: SmoothProjection) -> None:
+    def __init__(self, gains: TrackingGains, model: LawModel, projection: SmoothProjection) -> None:
         self.g, self.m, self.proj = gains, model, projection
 
     def terms(self, z1: Expr, z2: Expr, T: Expr, R: Expr, b1: Expr, a_d: Expr, j_d: Expr) -> dict[str, Expr]:
@@ -205,7 +229,7 @@ def build_law(projection: SmoothProjection, torque: bool) -> ca.Function:
     g_sym, p_gains = compiled.symbolic_copy(TrackingGains(), "gains")
     proj_sym, p_proj = compiled.symbolic_copy(projection, "projection")
     m, grav, J = SX.sym("mass"), SX.sym("gravity"), SX.sym("J", 3, 3)
-    law, s = Chapter3Law(g_sym, TrackingModel(m, grav, J), proj_sym), _Symbols.make()
+    law, s = Chapter3Law(g_sym, _SymbolicModel(m, grav, J), proj_sym), _Symbols.make()
     out, layout = (torque_outputs(law, s), OUT_TORQUE) if torque else (rate_outputs(law, s), OUT_RATE)
     scalars = [*p_gains, *p_proj, m, grav]
     name = "tracking_" + ("torque" if torque else "rate")
@@ -265,11 +289,12 @@ class _TrackerBase:
         self._in["jet"][...] = reference.derivatives(0.0, JET_ORDER)  # loads a compiled curve's kernel
         projection.step(np.full(3, projection.B), np.ones(3), 1.0, 1e-9)  # and the projection's
         self.status = TrackerStatus()
-        self._signals: dict[str, Array] = {}
+        self._signals: dict[str, Array | float] = {}
 
     @property
     def b1(self) -> Array:
-        return self._in["b1"].copy()
+        out: Array = self._in["b1"].copy()
+        return out
 
     @b1.setter
     def b1(self, value: Array) -> None:
@@ -277,7 +302,8 @@ class _TrackerBase:
 
     @property
     def b2(self) -> Array:
-        return self._in["b2"].copy()
+        out: Array = self._in["b2"].copy()
+        return out
 
     @b2.setter
     def b2(self, value: Array) -> None:
@@ -298,7 +324,8 @@ class _TrackerBase:
             z3 = self._call()[self._ix["z3"]]
             self.T = float(self.model.mass * world_to_thesis_rotation(sample.R_WB)[:, 2] @ z3)
         x["T"][...] = self._safe_thrust(t)
-        return self._call().copy()
+        out: Array = self._call().copy()
+        return out
 
     def _safe_thrust(self, t: float) -> float:
         assert self.T is not None
@@ -312,7 +339,7 @@ class _TrackerBase:
 
     def _record_signals(self, y: Array) -> None:
         assert self.T is not None
-        sig = {k: y[self._ix[k]] for k in self._logged}
+        sig: dict[str, Array | float] = {k: y[self._ix[k]] for k in self._logged}
         sig["b1_hat"] = self._in["b1"].copy()
         if self.torque:
             sig["b2_hat"] = self._in["b2"].copy()
@@ -327,9 +354,9 @@ class _TrackerBase:
         if self.torque:
             self.status.max_b2_norm = max(self.status.max_b2_norm, float(np.sqrt(b2 @ b2)))
 
-    def log_signals(self) -> dict[str, Array]:
-        """Controller signals after the last update (thesis frame): z1..z4, b1_hat, b2_hat,
-        thrust T, p_d and whether the thrust floor was hit."""
+    def log_signals(self) -> dict[str, Array | float]:
+        """Controller signals after the last update (thesis frame): z1..z4, b1_hat, b2_hat, p_d (arrays),
+        thrust T and whether the thrust floor was hit (floats)."""
         return self._signals
 
     def update(self, sample: MocapSample) -> Actuation:  # pragma: no cover - abstract

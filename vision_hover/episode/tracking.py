@@ -155,7 +155,7 @@ class StopOnThrustFloor:
             )
         return cmd
 
-    def log_signals(self) -> dict[str, Array]:
+    def log_signals(self) -> dict[str, Array | float]:
         return self.inner.log_signals()
 
 
