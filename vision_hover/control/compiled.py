@@ -106,7 +106,7 @@ class Layout:
         return {key: flat[sl].reshape(shapes[key]) for key, sl in self.slices().items()}
 
 
-def _is_float_field(f: dataclasses.Field) -> bool:
+def _is_float_field(f: dataclasses.Field[Any]) -> bool:
     return f.type in ("float", float)
 
 
@@ -178,7 +178,8 @@ def compile_c(fn: ca.Function, flags: Sequence[str] = ("-O1",)) -> ca.Function:
         gen.add(fn)
         src_path = Path(gen.generate(tmp + os.sep))
         source = src_path.read_bytes()
-        digest = hashlib.sha256(source + " ".join(flags).encode() + ca.__version__.encode()).hexdigest()[:20]
+        version: str = ca.__version__  # type: ignore[attr-defined]  # casadi's stubs omit __version__
+        digest = hashlib.sha256(source + " ".join(flags).encode() + version.encode()).hexdigest()[:20]
         target = cache_dir() / "casadi" / f"{fn.name()}_{digest}.so"
         if not target.exists():
             target.parent.mkdir(parents=True, exist_ok=True)
@@ -219,8 +220,11 @@ class FlatCall:
         self.x = np.zeros(fn.nnz_in(0))
         self.y = np.zeros(fn.nnz_out(0))
         self._buf, self._eval = fn.buffer()
-        self._buf.set_arg(0, memoryview(self.x))
-        self._buf.set_res(0, memoryview(self.y))
+        # casadi's stubs list the C++ size argument of set_arg / set_res, which the binding fills in
+        # from the buffer itself (passing it is a runtime error): hence the ignores. ``.data`` is the
+        # array's memoryview (numpy's stubs give ndarray the buffer protocol only on Python >= 3.12).
+        self._buf.set_arg(0, self.x.data)  # type: ignore[call-arg]
+        self._buf.set_res(0, self.y.data)  # type: ignore[call-arg]
 
     def __call__(self) -> Array:
         self._eval()
@@ -236,8 +240,8 @@ class BatchCall:
         self.x = np.zeros((n, fn.nnz_in(0)))
         self.y = np.zeros((n, fn.nnz_out(0)))
         self._buf, self._eval = self.fn.buffer()
-        self._buf.set_arg(0, memoryview(self.x.reshape(-1)))
-        self._buf.set_res(0, memoryview(self.y.reshape(-1)))
+        self._buf.set_arg(0, self.x.reshape(-1).data)  # type: ignore[call-arg]  # as in FlatCall
+        self._buf.set_res(0, self.y.reshape(-1).data)  # type: ignore[call-arg]
 
     def __call__(self, x: Array | None = None) -> Array:
         if x is not None:
