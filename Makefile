@@ -22,6 +22,7 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/ruff check vision_hover tests benchmarks
+	$(BIN)/python -m mypy  # files and strictness: [tool.mypy] in pyproject.toml
 	OPENBLAS_CORETYPE=$(BLAS_A) $(BIN)/python -m pytest -q
 	OPENBLAS_CORETYPE=$(BLAS_B) $(BIN)/python -m pytest -q -m closed_loop
 
