@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from vision_hover.config import apply_override, load_raw_scenario, validate
-from vision_hover.episode.base import EpisodeResult, ScenarioBase
+from vision_hover.episode.base import DivergedError, EpisodeResult, ScenarioBase, first_non_finite_state
 from vision_hover.errors import EpisodeError, ScenarioError
 from vision_hover.kinds import get_kind
 from vision_hover.outputs import ensure_empty_out_dir, removed_on_failure, write_metrics, write_resolved_scenario
@@ -95,23 +95,6 @@ NUMERICAL_FAILURES = (ArithmeticError, np.linalg.LinAlgError, ValueError)
 overflow, a singular or non-finite matrix, a law's precondition (e.g. (6.21) needs z > 0), a math
 domain error or a NaN where an integer is needed. The CLI reports it as one line (EpisodeError)."""
 
-STATE_SIGNALS = ("truth.p_W", "truth.v_W", "truth.R_WB", "truth.omega_B", "truth.q")
-"""The logged true state of every kind (hybrid-slope: ``truth.q``)."""
-
-
-def first_non_finite_state(log: Any) -> tuple[str, float] | None:
-    """(signal, t) of the earliest non-finite sample of the true state in ``log``, or None."""
-    first: tuple[str, float] | None = None
-    for name in STATE_SIGNALS:
-        if name not in log:
-            continue
-        t, values = log.get(name)
-        bad = ~np.isfinite(np.asarray(values, dtype=float).reshape(len(t), -1)).all(axis=1)
-        if bad.any() and (first is None or t[bad][0] < first[1]):
-            first = (name, float(t[bad][0]))
-    return first
-
-
 def _values_hint(prepared: PreparedScenario) -> str:
     where = f"with --set {' --set '.join(prepared.overrides)}" if prepared.overrides else "with its file's values"
     return (f"scenario '{prepared.name}' {where} takes the model outside its domain (a diverging or crashing "
@@ -126,6 +109,8 @@ def episode_failures_as_errors(prepared: PreparedScenario) -> Iterator[list[warn
     with warnings.catch_warnings(record=True) as caught:
         try:
             yield caught
+        except DivergedError as exc:
+            raise EpisodeError(f"the episode diverged: {exc}; {_values_hint(prepared)}") from exc
         except NUMERICAL_FAILURES as exc:
             raise EpisodeError(f"the episode failed: {exc.__class__.__name__}: {' '.join(str(exc).split())}; "
                                f"{_values_hint(prepared)}") from exc
@@ -141,8 +126,7 @@ def run_prepared(prepared: PreparedScenario, out_dir: Path, progress: bool = Tru
             result: EpisodeResult = prepared.kind.run(prepared.config, out_dir, progress=progress, **options)
         diverged = first_non_finite_state(result.log)
         if diverged is not None:
-            raise EpisodeError(f"the episode diverged: {diverged[0]} is not finite from t = {diverged[1]:g} s on; "
-                               f"{_values_hint(prepared)}")
+            raise EpisodeError(f"the episode diverged: {DivergedError(*diverged)}; {_values_hint(prepared)}")
         for w in caught:
             warnings.showwarning(w.message, w.category, w.filename, w.lineno)
         metrics = {"scenario": prepared.name, "kind": prepared.config.kind, "seed": prepared.config.seed}

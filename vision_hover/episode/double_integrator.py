@@ -22,7 +22,7 @@ from vision_hover.control.signals import DOUBLE_INTEGRATOR_SIGNALS
 from vision_hover.control.tracking_sigmoid import AlgebraicSigmoid
 from vision_hover.episode import truth_fed_metrics as tm
 from vision_hover.episode import truth_fed_plots as tp
-from vision_hover.episode.base import EpisodeResult
+from vision_hover.episode.base import EpisodeResult, Report, Simulation, run_stages
 from vision_hover.episode.truth_fed import TruthFedScenario, run_truth_fed
 from vision_hover.geometry.rotations import vee
 from vision_hover.messages import Actuation, MocapSample, RigidBodyState
@@ -129,28 +129,33 @@ class DoubleIntegratorAgent:
         return self._signals
 
 
-def run(
-    config: Config, out_dir: Path | None, progress: bool = True, initial: RigidBodyState | None = None, **_: Any
-) -> EpisodeResult:
-    """Run the scenario; write plots into ``out_dir`` (None: no plots)."""
-    c, m = config.controller, config.metrics
+def simulate(config: Config, progress: bool = False, initial: RigidBodyState | None = None) -> Simulation:
+    """The closed loop, then the Lyapunov function along the true state (``eval.V``)."""
+    c = config.controller
     law = build_law(c)
     agent = DoubleIntegratorAgent(law, c, config.plant.mass_kg, config.plant.gravity)
     res = run_truth_fed(config, agent, progress=progress, initial=initial)
     log = res.log
     t, p = log.get("truth.p_W")
     _, v = log.get("truth.v_W")
-    target = np.array(c.target_p_W)
-    err = p - target
-    V_truth = np.sum(law.V(err, v), axis=1)
+    V_truth = np.sum(law.V(p - np.array(c.target_p_W), v), axis=1)
     for i, ti in enumerate(t):
         log.record("eval.V", ti, V_truth[i])
-    tc, u = log.get("ctrl.u")
+    return Simulation(log, {"real_time_factor": res.real_time_factor})
+
+
+def score(config: Config, simulation: Simulation) -> dict[str, Any]:
+    """metrics.json: errors over the steady-state window, convergence, the bound of Prop. 13 and
+    the decrease of V."""
+    c, m, log = config.controller, config.metrics, simulation.log
+    law = build_law(c)
+    t, p = log.get("truth.p_W")
+    _, V_truth = log.get("eval.V")
+    err = p - np.array(c.target_p_W)
+    _, u = log.get("ctrl.u")
     _, u_bound = log.get("ctrl.u_bound")
     window = tm.steady_state_window(config.duration, m.steady_state_start_s)
-    increases = int(np.count_nonzero(np.diff(V_truth) > 1e-9 * V_truth[0]))
-    violations = int(np.count_nonzero(np.any(np.abs(u) >= u_bound, axis=1)))
-    metrics: dict[str, Any] = {
+    return {
         "law": c.law,
         "position_error_final_m": float(np.linalg.norm(err[-1])),
         "position_error_rms_m": tm.position_error_rms_m(t, err, window),
@@ -158,18 +163,28 @@ def run(
         "steady_state_window_s": list(window),
         "convergence_time_s": tm.convergence_time_s(t, err, m.converged_position_m),
         "convergence_threshold_m": m.converged_position_m,
-        "bound_violations": violations,
+        "bound_violations": int(np.count_nonzero(np.any(np.abs(u) >= u_bound, axis=1))),
         "max_abs_u": float(np.max(np.abs(u))),
         "u_bound_global": float(law.bound if isinstance(law, SaturatedPD) else law.global_bound()),
-        "lyapunov_increase_steps": increases,
+        "lyapunov_increase_steps": int(np.count_nonzero(np.diff(V_truth) > 1e-9 * V_truth[0])),
         "lyapunov_final_over_initial": float(V_truth[-1] / V_truth[0]) if V_truth[0] > 0 else 0.0,
-        "real_time_factor": res.real_time_factor,
+        "real_time_factor": simulation.timing["real_time_factor"],
         "plant_engine": config.plant.engine,
     }
+
+
+def report(config: Config, simulation: Simulation, metrics: dict[str, Any], out_dir: Path | None) -> Report:
+    """Position error, input and bound, V and the trajectory into ``out_dir`` (None: none); the summary."""
+    c, log = config.controller, simulation.log
+    t, p = log.get("truth.p_W")
+    _, V_truth = log.get("eval.V")
+    target = np.array(c.target_p_W)
+    tc, u = log.get("ctrl.u")
+    _, u_bound = log.get("ctrl.u_bound")
     figures: list[Path] = []
     if out_dir is not None:
         figures = [
-            tp.plot_errors(out_dir / "position_error.png", t, {"p - p*": err}, "m", f"Position error ({c.law})"),
+            tp.plot_errors(out_dir / "position_error.png", t, {"p - p*": p - target}, "m", f"Position error ({c.law})"),
             tp.plot_actuations(
                 out_dir / "u.png", tc, {"u": u, "bound": u_bound[:, 0]}, None, "m/s^2", "Bounded input u per axis"
             ),
@@ -180,15 +195,26 @@ def run(
         ]
     summary = [
         f"{c.law}: final position error {metrics['position_error_final_m']:.4f} m, converged at "
-        f"{metrics['convergence_time_s']:.2f} s; max |u| {metrics['max_abs_u']:.3f} (bound violations {violations})",
-        f"V decreased {V_truth[0]:.3g} -> {V_truth[-1]:.3g} ({increases} increasing steps); "
-        f"real-time factor {res.real_time_factor:.1f}",
+        f"{metrics['convergence_time_s']:.2f} s; max |u| {metrics['max_abs_u']:.3f} (bound violations "
+        f"{metrics['bound_violations']})",
+        f"V decreased {V_truth[0]:.3g} -> {V_truth[-1]:.3g} ({metrics['lyapunov_increase_steps']} increasing steps); "
+        f"real-time factor {metrics['real_time_factor']:.1f}",
     ]
-    return EpisodeResult(metrics, log, summary, figures)
+    return Report(summary, figures)
+
+
+def run(
+    config: Config, out_dir: Path | None, progress: bool = True, initial: RigidBodyState | None = None, **_: Any
+) -> EpisodeResult:
+    """The three stages; plots into ``out_dir`` (None: no plots)."""
+    return run_stages(DoubleIntegratorEpisode, config, out_dir, progress, initial=initial)
 
 
 class DoubleIntegratorEpisode:
     """Registry entry (:mod:`vision_hover.kinds`)."""
 
     Config = Config
+    simulate = staticmethod(simulate)
+    score = staticmethod(score)
+    report = staticmethod(report)
     run = staticmethod(run)

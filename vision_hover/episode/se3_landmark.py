@@ -25,7 +25,7 @@ from vision_hover.control.se3_landmark import SE3LandmarkLaw, landmark_outputs
 from vision_hover.control.signals import SE3_LANDMARK_SIGNALS
 from vision_hover.episode import truth_fed_metrics as tm
 from vision_hover.episode import truth_fed_plots as tp
-from vision_hover.episode.base import EpisodeResult
+from vision_hover.episode.base import EpisodeResult, Report, Simulation, run_stages
 from vision_hover.episode.truth_fed import TruthFedScenario, rotation_from_rpy_deg, run_truth_fed
 from vision_hover.geometry.frames import F_THESIS_FROM_WORLD as F
 from vision_hover.geometry.frames import world_to_thesis_rotation
@@ -168,10 +168,9 @@ def truth_errors(config: Config, t: Array, p_W: Array, R_WB: Array) -> tuple[Arr
     return np.linalg.norm(p_W - p_star, axis=1), np.degrees(angle_between(R_WB, R_star[None]))
 
 
-def run(
-    config: Config, out_dir: Path | None, progress: bool = True, initial: RigidBodyState | None = None, **_: Any
-) -> EpisodeResult:
-    """Run the scenario; write plots into ``out_dir`` (None: no plots)."""
+def simulate(config: Config, progress: bool = False, initial: RigidBodyState | None = None) -> Simulation:
+    """The closed loop, then the truth-derived errors ``eval.position_error_m`` and
+    ``eval.attitude_error_deg`` at every logged step (``initial`` overrides the scenario's state)."""
     law, X_T = build_law(config)
     agent = SE3LandmarkAgent(
         law, X_T, config.controller.rate_hz, config.landmark_noise_sigma_m, rng_for(config.seed, "landmarks")
@@ -184,7 +183,15 @@ def run(
     for i, ti in enumerate(t):
         log.record("eval.position_error_m", ti, e_p[i])
         log.record("eval.attitude_error_deg", ti, e_R[i])
-    tc, u_tau_n = log.get("ctrl.u_tau_norm")
+    return Simulation(log, {"real_time_factor": res.real_time_factor})
+
+
+def score(config: Config, simulation: Simulation) -> dict[str, Any]:
+    """metrics.json: errors over the steady-state window, convergence time, Prop. 6's bounds."""
+    log = simulation.log
+    t, e_p = log.get("eval.position_error_m")
+    _, e_R = log.get("eval.attitude_error_deg")
+    _, u_tau_n = log.get("ctrl.u_tau_norm")
     _, u_f_n = log.get("ctrl.u_f_norm")
     c, m = config.controller, config.metrics
     window = tm.steady_state_window(config.duration, m.steady_state_start_s)
@@ -192,7 +199,7 @@ def run(
         tm.convergence_time_s(t, e_p, m.converged_position_m), tm.convergence_time_s(t, e_R, m.converged_attitude_deg)
     )
     violations = tm.bound_violations(u_tau_n, c.max_torque_nm) + tm.bound_violations(u_f_n, c.max_force_n)
-    metrics: dict[str, Any] = {
+    return {
         "position_error_final_m": float(e_p[-1]),
         "attitude_error_final_deg": float(e_R[-1]),
         "position_error_rms_m": tm.position_error_rms_m(t, e_p, window),
@@ -207,11 +214,21 @@ def run(
         "max_force_norm_n": float(np.max(u_f_n)),
         "torque_bound_nm": c.max_torque_nm,
         "force_bound_n": c.max_force_n,
-        "real_time_factor": res.real_time_factor,
+        "real_time_factor": simulation.timing["real_time_factor"],
         "plant_engine": config.plant.engine,
     }
+
+
+def report(config: Config, simulation: Simulation, metrics: dict[str, Any], out_dir: Path | None) -> Report:
+    """Figs. 2.2-2.5 and the trajectory into ``out_dir`` (None: none); the summary lines."""
+    log, c = simulation.log, config.controller
+    t, e_p = log.get("eval.position_error_m")
+    _, e_R = log.get("eval.attitude_error_deg")
+    tc, u_tau_n = log.get("ctrl.u_tau_norm")
+    _, u_f_n = log.get("ctrl.u_f_norm")
     figures: list[Path] = []
     if out_dir is not None:
+        _, p = log.get("truth.p_W")
         _, u_tau = log.get("ctrl.u_tau")
         _, u_f = log.get("ctrl.u_f")
         figures = [
@@ -242,16 +259,27 @@ def run(
                 points=np.array(config.landmarks_W, dtype=float),
             ),
         ]
+    conv, violations, rtf = metrics["convergence_time_s"], metrics["bound_violations"], metrics["real_time_factor"]
     summary = [
         f"final position error {e_p[-1]:.4f} m, attitude error {e_R[-1]:.3f} deg; converged at {conv:.2f} s",
         f"max ||u_tau|| {np.max(u_tau_n):.3f} < {c.max_torque_nm} N m, max ||u_f|| {np.max(u_f_n):.3f} < "
-        f"{c.max_force_n} N; bound violations {violations}; real-time factor {res.real_time_factor:.1f}",
+        f"{c.max_force_n} N; bound violations {violations}; real-time factor {rtf:.1f}",
     ]
-    return EpisodeResult(metrics, log, summary, figures)
+    return Report(summary, figures)
+
+
+def run(
+    config: Config, out_dir: Path | None, progress: bool = True, initial: RigidBodyState | None = None, **_: Any
+) -> EpisodeResult:
+    """The three stages; plots into ``out_dir`` (None: no plots)."""
+    return run_stages(SE3LandmarkEpisode, config, out_dir, progress, initial=initial)
 
 
 class SE3LandmarkEpisode:
     """Registry entry (:mod:`vision_hover.kinds`)."""
 
     Config = Config
+    simulate = staticmethod(simulate)
+    score = staticmethod(score)
+    report = staticmethod(report)
     run = staticmethod(run)

@@ -32,7 +32,7 @@ from vision_hover.control.tracking_boundary import disturbance_force_W
 from vision_hover.control.tracking_sigmoid import AlgebraicSigmoid
 from vision_hover.episode import truth_fed_metrics as tm
 from vision_hover.episode import truth_fed_plots as tp
-from vision_hover.episode.base import EpisodeResult
+from vision_hover.episode.base import EpisodeResult, Report, Simulation, run_stages
 from vision_hover.episode.truth_fed import DisturbanceConfig, TruthFedScenario, run_truth_fed
 from vision_hover.errors import VisionHoverError
 from vision_hover.geometry.frames import F_THESIS_FROM_WORLD as F
@@ -179,7 +179,8 @@ def build_controller(config: Config) -> TorqueTracker | RateTracker:
     )
 
 
-def _metrics(config: Config, log: Any, ctl: Any, rtf: float) -> tuple[dict[str, Any], list[str]]:
+def _metrics(config: Config, log: Any, rtf: float) -> dict[str, Any]:
+    """metrics.json of a tracking run (docs/chapter3.md)."""
     c = config.controller
     t, z1 = signal(log, "ctrl.z1")
     window = tm.steady_state_window(config.duration, config.metrics.steady_state_start_s)
@@ -223,6 +224,16 @@ def _metrics(config: Config, log: Any, ctl: Any, rtf: float) -> tuple[dict[str, 
     }
     for key, value in config.thesis_figures.items():
         metrics[f"thesis_{key}"] = value
+    return metrics
+
+
+def _summary(config: Config, metrics: dict[str, Any], first_floor_hit_t: float | None) -> list[str]:
+    """The terminal lines of a tracking run, from its metrics."""
+    c = config.controller
+    window = metrics["steady_state_window_s"]
+    b1_last, b_true = np.array(metrics["b1_hat_final"]), np.array(metrics["b_true"])
+    bound, rtf = metrics["projection_bound"], metrics["real_time_factor"]
+    n_floor = metrics["bound_violations_detail"]["thrust_floor"]
     summary = [
         f"steady state ({window[0]:.0f}-{window[1]:.0f} s): RMS {100 * metrics['position_error_rms_m']:.2f} cm, "
         f"max {100 * metrics['position_error_max_m']:.2f} cm"
@@ -232,16 +243,16 @@ def _metrics(config: Config, log: Any, ctl: Any, rtf: float) -> tuple[dict[str, 
             if {"position_error_rms_m", "position_error_max_m"} <= set(config.thesis_figures)
             else ""
         ),
-        f"b1_hat = {np.round(b1[-1], 3).tolist()} (b = {b_true.tolist()}); max |b1_hat| = "
+        f"b1_hat = {np.round(b1_last, 3).tolist()} (b = {b_true.tolist()}); max |b1_hat| = "
         f"{metrics['max_b1_hat_norm']:.3f} <= B + eps = {bound:.3f}",
         f"min thrust {metrics['min_thrust_n']:.3f} N; real-time factor {rtf:.2f}",
     ]
     if n_floor:
         summary.append(
             f"WARNING: Assumption 14 violated: thrust below T_min = {c.thrust_floor_n} N on {n_floor} updates "
-            f"from t = {ctl.status.first_floor_hit_t:.2f} s; the law ran on M(T_min) there (not covered by Thm 15/16)"
+            f"from t = {first_floor_hit_t:.2f} s; the law ran on M(T_min) there (not covered by Thm 15/16)"
         )
-    return metrics, summary
+    return summary
 
 
 def _plots(out_dir: Path, log: Any, config: Config) -> list[Path]:
@@ -288,16 +299,30 @@ def _position_plot(out_dir: Path, log: Any) -> Path:
 
 
 class TrackingEpisode:
-    """Kind ``tracking``: ``Config`` and ``run``."""
+    """Kind ``tracking``: ``Config`` and the three stages (:mod:`vision_hover.episode.base`)."""
 
     Config = Config
 
     @staticmethod
-    def run(config: Config, out_dir: Path, progress: bool = True, **options: Any) -> EpisodeResult:
+    def simulate(config: Config, progress: bool = False) -> Simulation:
+        """The closed loop with the thesis disturbance; results: when the thrust first went below the
+        floor of Assumption 14 (None: never)."""
         ctl = build_controller(config)
         loop_config = with_thesis_disturbance(config, config.thesis_disturbance)
         loop_ctl: Any = StopOnThrustFloor(ctl) if config.controller.on_thrust_floor == "stop" else ctl
         result = run_truth_fed(loop_config, loop_ctl, progress=progress)
-        metrics, summary = _metrics(config, result.log, ctl, result.real_time_factor)
-        figures = _plots(out_dir, result.log, config)
-        return EpisodeResult(metrics, result.log, summary, figures)
+        return Simulation(result.log, {"real_time_factor": result.real_time_factor},
+                          {"first_floor_hit_t": ctl.status.first_floor_hit_t})
+
+    @staticmethod
+    def score(config: Config, simulation: Simulation) -> dict[str, Any]:
+        return _metrics(config, simulation.log, simulation.timing["real_time_factor"])
+
+    @staticmethod
+    def report(config: Config, simulation: Simulation, metrics: dict[str, Any], out_dir: Path | None) -> Report:
+        figures = [] if out_dir is None else _plots(out_dir, simulation.log, config)
+        return Report(_summary(config, metrics, simulation.results["first_floor_hit_t"]), figures)
+
+    @staticmethod
+    def run(config: Config, out_dir: Path, progress: bool = True, **options: Any) -> EpisodeResult:
+        return run_stages(TrackingEpisode, config, out_dir, progress)

@@ -20,7 +20,7 @@ from vision_hover.camera.profile import CameraProfile, load_profile
 from vision_hover.control.nested_saturation import NestedSaturationGains
 from vision_hover.control.vertical import VerticalGains
 from vision_hover.control.vision_controller import VisionController
-from vision_hover.episode.base import EpisodeResult
+from vision_hover.episode.base import EpisodeResult, Report, Simulation, run_stages
 from vision_hover.episode.schedule import RateSchedule
 from vision_hover.episode.video import VideoSink
 from vision_hover.episode.vision_channels import VISION_CHANNELS
@@ -392,25 +392,43 @@ def run_vision_episode(
 
 
 class VisionEpisode:
-    """Episode kind ``vision``."""
+    """Episode kind ``vision``: :func:`run_vision_episode`, :func:`vision_metrics`, the plots."""
 
     Config = VisionScenario
 
     @staticmethod
-    def run(config: VisionScenario, out_dir: Path, progress: bool = True, **options: Any) -> EpisodeResult:
-        from vision_hover.episode.vision_metrics import summarize, vision_metrics
+    def simulate(config: VisionScenario, progress: bool = False, sinks: list[Any] | None = None) -> Simulation:
+        """The closed loop (``sinks``: see :class:`EpisodeSink`)."""
+        log, timing = run_vision_episode(config, progress, sinks)
+        return Simulation(log, timing)
+
+    @staticmethod
+    def score(config: VisionScenario, simulation: Simulation) -> dict[str, Any]:
+        """metrics.json (docs/outputs.md)."""
+        from vision_hover.episode.vision_metrics import vision_metrics
+
+        return vision_metrics(simulation.log, config, simulation.timing)
+
+    @staticmethod
+    def report(config: VisionScenario, simulation: Simulation, metrics: dict[str, Any],
+               out_dir: Path | None) -> Report:
+        """The figures of docs/outputs.md into ``out_dir`` (None: none) and the summary lines."""
+        from vision_hover.episode.vision_metrics import summarize
         from vision_hover.episode.vision_plots import plot_vision_run
 
+        figures = [] if out_dir is None else plot_vision_run(simulation.log, config, out_dir)
+        return Report(summarize(metrics), figures)
+
+    @staticmethod
+    def run(config: VisionScenario, out_dir: Path, progress: bool = True, **options: Any) -> EpisodeResult:
+        """The three stages; ``video=True`` also writes ``camera.mp4`` into ``out_dir``."""
         sinks = []
         if options.get("video"):
             if config.camera.renderer == "analytic":
                 raise ScenarioError("--video needs images: camera.renderer = 'analytic' renders none")
             sinks.append(VideoSink(out_dir / "camera.mp4", load_profile(config.camera.profile)))
         try:
-            log, timing = run_vision_episode(config, progress, sinks)
+            return run_stages(VisionEpisode, config, out_dir, progress, sinks=sinks)
         finally:
             for sink in sinks:
                 sink.close()
-        metrics = vision_metrics(log, config, timing)
-        figures = plot_vision_run(log, config, out_dir)
-        return EpisodeResult(metrics, log, summarize(metrics), figures)

@@ -1,10 +1,10 @@
 """The one seam between the study machinery and the simulator: run one scenario, get scalars.
 
-Today a run goes through the episode kinds' ``run(config, out_dir, progress=False)`` (the same call
-``vision-hover run`` makes), into a temporary folder that is deleted (or with no folder, for the
-kinds whose ``run`` accepts ``out_dir=None`` and then draws no plots). Everything else in
-:mod:`vision_hover.studies` depends only on :func:`execute_run`'s inputs and outputs, so its body is
-the only thing to change when runs become ``score(config, simulate(config))``.
+A run is ``score(config, simulate(config))`` of its kind (:mod:`vision_hover.episode.base`): no
+files, no plots. The kinds not yet split into stages (path-following, hybrid-slope) go through
+``run(config, out_dir, progress=False)`` (the call ``vision-hover run`` makes) into a temporary
+folder that is deleted. Everything else in :mod:`vision_hover.studies` depends only on
+:func:`execute_run`'s inputs and outputs.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ import yaml
 Scalar = bool | int | float | str | None
 
 NO_PLOT_KINDS = frozenset({"se3-landmark", "double-integrator"})
-"""Kinds whose ``run`` accepts ``out_dir=None`` (no plots)."""
+"""Kinds whose ``run`` accepts ``out_dir=None`` (no plots; for kinds without the stages)."""
 
 TIMING_KEYS = frozenset({
     "real_time_factor", "wall_s", "setup_s", "render_ms_per_frame", "perception_ms_per_frame",
@@ -69,6 +69,7 @@ def execute_run(scenario: str | Mapping[str, Any], overrides: Sequence[str], see
                 keep_log: bool = False) -> RunOutput:
     """Run ``scenario`` (a built-in name, a YAML file, or a scenario mapping) with ``--set`` texts
     ``overrides`` and ``seed``; raises what the run raises."""
+    from vision_hover.episode.base import simulate_checked
     from vision_hover.runner import prepare_scenario
 
     with tempfile.TemporaryDirectory(prefix="vision-hover-run-") as tmp:
@@ -78,17 +79,23 @@ def execute_run(scenario: str | Mapping[str, Any], overrides: Sequence[str], see
             source.write_text(yaml.safe_dump(dict(scenario), sort_keys=False), encoding="utf-8")
             scenario = str(source)
         prepared = prepare_scenario(scenario, list(overrides), seed)
-        out_dir: Path | None = None
-        if prepared.config.kind not in NO_PLOT_KINDS:
-            out_dir = folder / "run"
-            out_dir.mkdir()
-        result = prepared.kind.run(prepared.config, out_dir, progress=False)
+        kind, config = prepared.kind, prepared.config
+        if hasattr(kind, "simulate"):  # the pure stages: no files, no plots
+            simulation = simulate_checked(kind, config)
+            metrics, log = kind.score(config, simulation), simulation.log
+        else:
+            out_dir: Path | None = None
+            if config.kind not in NO_PLOT_KINDS:
+                out_dir = folder / "run"
+                out_dir.mkdir()
+            result = kind.run(config, out_dir, progress=False)
+            metrics, log = result.metrics, result.log
         log_npz = None
         if keep_log:
             buffer = io.BytesIO()
-            result.log.save(buffer)
+            log.save(buffer)
             log_npz = buffer.getvalue()
-        return RunOutput(flatten_metrics(result.metrics), log_npz)
+        return RunOutput(flatten_metrics(metrics), log_npz)
 
 
 def run_scenario(scenario: str | Mapping[str, Any], overrides: Sequence[str], seed: int) -> dict[str, Scalar]:
