@@ -378,6 +378,28 @@ class _PathFollowerBase:
         self._call.x[self._state] = y[ix["next"]]
         return Actuation(y[ix["f_B"]], y[ix["n_B"]], None if self.torque else y[ix["omega_B"]])
 
+    def evaluate(self, sample: MocapSample, state: Array, gamma: float) -> dict[str, Array]:
+        """The law at one situation, the controller left as it was: ``sample`` (simulator frames),
+        ``state`` = (z0, gamma', b1_hat, b2_hat) (10,) and gamma. Every block of :data:`OUT` (``next`` as
+        after an update) and ``rates``: d/dt of ``state`` along the law ((4.3), (4.23), the estimators),
+        for integrating the continuous closed loop (tests, docs/chapter4.md)."""
+        x, saved = self._in, self._call.x.copy()
+        try:
+            x["p_W"][...], x["v_W"][...] = sample.p_W, sample.v_W
+            x["R_WB"][...], x["omega_B"][...] = sample.R_WB, sample.omega_B
+            self._call.x[self._state] = state
+            x["jet"][...] = self.path.derivatives(float(gamma), JET_ORDER)
+            x["dt"][...] = 1.0  # next = state + dt * rate, so with dt = 1 the rate is next - state
+            y = self._call().copy()
+            out = {k: y[i].copy() for k, i in self._ix.items()}
+            out["rates"] = out["next"] - np.asarray(state, dtype=float)
+            x["dt"][...] = self.dt
+            self._call.x[self._state] = state
+            out["next"] = self._call()[self._ix["next"]].copy()
+        finally:
+            self._call.x[...] = saved
+        return out
+
     def log_signals(self) -> dict[str, Array]:
         """Controller signals after the last update (thesis frame): z1, z2, z0, sigma(z0), z3 = r3 - r3d,
         (z4), b1_hat, b2_hat, thrust, T_d, gamma, gamma', gamma_r', Psi(trigger), p_d, yaw error."""

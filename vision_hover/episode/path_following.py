@@ -9,6 +9,11 @@ or a straight line (with V = 0: hover at a point of it, the fan experiment of Se
 The thrust may be zero or negative (Section 4.4.3): that is not a violation. The one
 property whose failure would make the law undefined, F_d != 0 (kept by the timing law,
 Lemma 19), is counted in ``bound_violations``.
+
+The laws are continuous-time results; sampled at ``controller.rate_hz`` with the command held, they
+diverge from starts where their fast attitude mode outruns the hold (docs/chapter4.md, "Sampling").
+Such a run is a result, not an error: ``diverged`` true, ``diverged_at_s``, ``divergence_reason``
+(:class:`SampledLoopGuard`), the log up to that time, the end-of-run metrics n/a.
 """
 
 from __future__ import annotations
@@ -20,12 +25,14 @@ import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from vision_hover.config import ConfigModel
+from vision_hover.control.actuation import Actuation
 from vision_hover.control.path_following import PathGains, RatePathFollower, TorquePathFollower
 from vision_hover.control.path_following_timing import Bump, TimingLaw
 from vision_hover.control.references import Curve, StraightLine, horizontal_lemniscate
 from vision_hover.episode import truth_fed_metrics as tm
 from vision_hover.episode import truth_fed_plots as tp
 from vision_hover.episode.base import EpisodeResult
+from vision_hover.episode.signal_log import SignalLog
 from vision_hover.episode.tracking import (
     SigmoidConfig,
     ThesisDisturbanceConfig,
@@ -34,7 +41,9 @@ from vision_hover.episode.tracking import (
     with_thesis_disturbance,
 )
 from vision_hover.episode.truth_fed import TruthFedScenario, run_truth_fed
+from vision_hover.errors import EpisodeError
 from vision_hover.geometry.frames import F_THESIS_FROM_WORLD as F
+from vision_hover.world.mocap_types import MocapSample
 
 Array = np.ndarray
 Vec3 = tuple[float, float, float]
@@ -132,6 +141,10 @@ def build_controller(config: Config) -> TorquePathFollower | RatePathFollower:
                c.timing.gamma0, c.timing.gamma_dot0)
 
 
+def _or_none(x: float) -> float | None:
+    return x if np.isfinite(x) else None
+
+
 def _metrics(config: Config, log: Any, ctl: Any, rtf: float) -> tuple[dict[str, Any], list[str]]:
     t, z1 = signal(log, "ctrl.z1")
     window = tm.steady_state_window(config.duration, config.metrics.steady_state_start_s)
@@ -151,7 +164,8 @@ def _metrics(config: Config, log: Any, ctl: Any, rtf: float) -> tuple[dict[str, 
         "position_error_max_m": tm.position_error_max_m(t, z1, window),
         "position_error_final_m": float(err[-1]),
         "attitude_error_final_deg": float(np.degrees(2 * np.arcsin(min(1.0, np.linalg.norm(z3[-1]) / 2)))),
-        "convergence_time_s": tm.convergence_time_s(t, z1, config.metrics.converged_position_m),
+        # n/a (None) where it never settles: a study's `present` condition reads None, not nan, as n/a
+        "convergence_time_s": _or_none(tm.convergence_time_s(t, z1, config.metrics.converged_position_m)),
         "convergence_threshold_m": config.metrics.converged_position_m,
         "bound_violations": int(np.count_nonzero(Td <= 1e-9)),
         "bound_violations_detail": {"F_d_zero (law undefined, Lemma 19)": int(np.count_nonzero(Td <= 1e-9))},
@@ -183,7 +197,7 @@ def _metrics(config: Config, log: Any, ctl: Any, rtf: float) -> tuple[dict[str, 
         f"steady state ({window[0]:.0f}-{window[1]:.0f} s): RMS {100 * metrics['position_error_rms_m']:.2f} cm, "
         f"max {100 * metrics['position_error_max_m']:.2f} cm; final {100 * err[-1]:.2f} cm",
         f"converged below {100 * config.metrics.converged_position_m:.0f} cm at "
-        + (f"{conv:.1f} s" if np.isfinite(conv) else "never")
+        + (f"{conv:.1f} s" if conv is not None else "never")
         + (f" (thesis: about {config.thesis_figures['convergence_time_s']:.0f} s)"
            if "convergence_time_s" in config.thesis_figures else ""),
         f"gamma' final {gdot[-1]:.4f} (V = {V}); thrust min {metrics['min_thrust_n']:.3f} N"
@@ -233,16 +247,115 @@ def _plots(out_dir: Path, log: Any, config: Config) -> list[Path]:
     return figs
 
 
+class SampledLoopGuard:
+    """The controller protocol around a Chapter 4 controller, ending the run where the sampled loop has left
+    the region in which the law can be sampled (docs/chapter4.md, "Sampling").
+
+    Lemma 17 and Lemma 18 are continuous-time results. Far from the path the laws' attitude loop has a
+    closed-loop mode of about k_a |(T_d/m) dV_DI/dz2 + k3 r3d| (up to ~1.4e3 1/s for the printed gains from
+    the ch4-global starts), which a zero-order hold of ``hold_s`` resolves only while that rate times hold_s
+    stays below 2; beyond, the sampled loop diverges within a few updates. The guard declares the run
+    diverged at the first update whose sample has |omega_B| hold_s > pi (the body turns more than half a
+    revolution between two updates: the samples no longer resolve the attitude) or whose command or
+    signals are not finite; from then on it commands zero thrust and torque (zero rate) and leaves the
+    controller alone. The episode keeps the log before that time and reports the run as diverged."""
+
+    def __init__(self, controller: TorquePathFollower | RatePathFollower, hold_s: float) -> None:
+        self.controller = controller
+        self.rate_hz = controller.rate_hz
+        self.hold_s = float(hold_s)
+        self.limit_rad_s = float(np.pi / self.hold_s)
+        self.diverged_at_s: float | None = None
+        self.reason: str | None = None
+        self._signals: dict[str, Array] = {}
+
+    def update(self, sample: MocapSample) -> Actuation:
+        if self.diverged_at_s is None:
+            spin = float(np.linalg.norm(sample.omega_B))
+            cmd = self.controller.update(sample)
+            self._signals = self.controller.log_signals()
+            values = [v for k, v in self._signals.items() if k != "yaw_error"]  # nan by design on yaw fallback
+            finite = all(np.all(np.isfinite(v)) for v in (cmd.f_B, cmd.n_B, *values)) and (
+                cmd.omega_cmd_B is None or bool(np.all(np.isfinite(cmd.omega_cmd_B))))
+            if np.isfinite(spin) and spin * self.hold_s <= np.pi and finite:
+                return cmd
+            self.diverged_at_s = float(sample.t)
+            self.reason = (
+                f"the sampled loop diverged at t = {sample.t:.3f} s: "
+                + (f"|omega_B| = {spin:.3g} rad/s turns the body {spin * self.hold_s:.3g} rad > pi between two "
+                   f"updates ({1.0 / self.hold_s:g} Hz)" if np.isfinite(spin) and spin * self.hold_s > np.pi
+                   else "the law's command or signals are not finite")
+                + "; the law's fast attitude mode is not resolved by this sampling (docs/chapter4.md, Sampling)")
+        rate = None if self.controller.torque else np.zeros(3)
+        return Actuation(np.zeros(3), np.zeros(3), rate)
+
+    def log_signals(self) -> dict[str, Array]:
+        return self._signals
+
+
+def _before(log: SignalLog, t_end: float) -> SignalLog:
+    """The samples of ``log`` with t < t_end."""
+    out = SignalLog()
+    for name in log.names():
+        t, v = log.get(name)
+        keep = t < t_end
+        if keep.any():
+            out.extend(name, t[keep], v[keep])
+    return out
+
+
+def _first_non_finite_truth(log: SignalLog) -> float | None:
+    """The earliest time [s] at which a logged true state is not finite, or None."""
+    first = None
+    for name in ("truth.p_W", "truth.v_W", "truth.R_WB", "truth.omega_B"):
+        t, v = log.get(name)
+        bad = ~np.isfinite(v.reshape(len(t), -1)).all(axis=1)
+        if bad.any() and (first is None or t[bad][0] < first):
+            first = float(t[bad][0])
+    return first
+
+
+DIVERGED_NA = ("convergence_time_s", "position_error_final_m", "attitude_error_final_deg", "position_error_rms_m",
+               "position_error_max_m", "disturbance_estimate_error", "integral_term_error",
+               "disturbance_estimate_error_b2", "gamma_dot_final", "gamma_dot_error_final", "yaw_error_final",
+               "position_error_peak_after_disturbance_m")
+"""The metrics that are n/a (None) for a diverged run: they describe how a finished run ends."""
+
+
 class PathFollowingEpisode:
-    """Kind ``path-following``: ``Config`` and ``run``."""
+    """Kind ``path-following``: ``Config`` and ``run``.
+
+    A run whose sampled loop diverges (:class:`SampledLoopGuard`) ends as a result, not an error: its log
+    stops where the guard stopped the law, ``diverged`` is true with ``diverged_at_s`` and
+    ``divergence_reason``, and the metrics of :data:`DIVERGED_NA` are n/a."""
 
     Config = Config
 
     @staticmethod
     def run(config: Config, out_dir: Path, progress: bool = True, **options: Any) -> EpisodeResult:
         ctl = build_controller(config)
+        guard = SampledLoopGuard(ctl, max(1.0 / config.controller.rate_hz, 1.0 / config.mocap.rate_hz))
         loop_config = with_thesis_disturbance(config, config.thesis_disturbance)
-        result = run_truth_fed(loop_config, ctl, progress=progress)
-        metrics, summary = _metrics(config, result.log, ctl, result.real_time_factor)
-        figures = _plots(out_dir, result.log, config)
-        return EpisodeResult(metrics, result.log, summary, figures)
+        result = run_truth_fed(loop_config, guard, progress=progress)
+        log = result.log
+        bad = _first_non_finite_truth(log)
+        if bad is not None and (guard.diverged_at_s is None or bad < guard.diverged_at_s):
+            guard.diverged_at_s = bad  # between two updates, before the guard saw it
+            guard.reason = (f"the sampled loop diverged at t = {bad:.3f} s: the true state is not finite from then "
+                            "on; the law's fast attitude mode is not resolved by this sampling (docs/chapter4.md, "
+                            "Sampling)")
+        if guard.diverged_at_s is not None:
+            if guard.diverged_at_s <= 0.0:
+                raise EpisodeError(f"{guard.reason}: the initial state is outside what this sampling resolves")
+            log = _before(log, guard.diverged_at_s)
+        metrics, summary = _metrics(config, log, ctl, result.real_time_factor)
+        metrics["diverged"] = guard.diverged_at_s is not None
+        metrics["diverged_at_s"] = guard.diverged_at_s
+        metrics["divergence_reason"] = guard.reason
+        if guard.diverged_at_s is not None:
+            metrics["position_error_at_divergence_m"] = metrics["position_error_final_m"]
+            metrics.update(dict.fromkeys(DIVERGED_NA))
+            summary = [f"DIVERGED: {guard.reason}",
+                       f"position error {metrics['position_error_at_divergence_m']:.2f} m at the last update before"]
+        figures = _plots(out_dir, log, config)
+        return EpisodeResult(metrics, log, summary, figures)
