@@ -20,7 +20,7 @@ from vision_hover.control.path_following import PathGains, TorquePathFollower
 from vision_hover.control.path_following_timing import TimingLaw
 from vision_hover.control.references import horizontal_lemniscate
 from vision_hover.episode import path_following as path_following_episode
-from vision_hover.episode.path_following import PathFollowingEpisode
+from vision_hover.episode.path_following import PathFollowingEpisode, SampledLoopGuard
 from vision_hover.episode.truth_fed import rotation_from_rpy_deg
 from vision_hover.runner import prepare_scenario
 from vision_hover.world.mocap_types import MocapSample
@@ -180,7 +180,8 @@ def fastest_attitude_mode(ctl: TorquePathFollower, rhs, X: np.ndarray) -> float:
 
 def fly_sampled(start, rate_hz: float, duration: float) -> tuple[np.ndarray, np.ndarray]:
     """The sampled loop (command held over 1 / rate_hz, physics twice as fast, ideal measurements):
-    (t, X[:, :18]) at the updates, stopped where the body turns more than pi between two updates."""
+    (t, X[:, :18]) at the updates, stopped where the episode's guard would stop it (|omega_B| dt above
+    SampledLoopGuard.TURNS revolutions)."""
     p_W, rpy, b = start
     ctl = controller(rate_hz)
     body = NumpyRigidBody(RigidBodyParams(M, J), RigidBodyState(p_W, np.zeros(3), rotation_from_rpy_deg(rpy),
@@ -192,7 +193,7 @@ def fly_sampled(start, rate_hz: float, duration: float) -> tuple[np.ndarray, np.
         if i % 2 == 0:
             t.append(i * dt)
             X.append(np.concatenate([s.p_W, s.v_W, s.R_WB.ravel(), s.omega_B]))
-            if not np.linalg.norm(s.omega_B) * 2 * dt <= np.pi:
+            if not np.linalg.norm(s.omega_B) * 2 * dt <= SampledLoopGuard.TURNS * 2 * np.pi:
                 break
             cmd = ctl.update(MocapSample(i * dt, s.p_W, s.R_WB, s.v_W, s.omega_B))
         body.step(dt, cmd.f_B, cmd.n_B, f_W, None)
@@ -211,7 +212,7 @@ def test_the_fast_mode_sets_the_sampling_rate(continuous: dict) -> None:
     fast = 1000.0
     assert lam / fast < 2.0
     t, X = fly_sampled(continuous["start"], fast, 1.0)
-    assert t[-1] >= 1.0 - 1.5 / fast and np.all(np.isfinite(X))  # ran to the end, below the aliasing bound
+    assert t[-1] >= 1.0 - 1.5 / fast and np.all(np.isfinite(X))  # ran to the end
     # the hold converges to the continuous loop as dt -> 0: at 1 kHz within 1/10 of the distance flown
     common = np.flatnonzero(np.abs(t * 100.0 - np.round(t * 100.0)) < 1e-6)  # the continuous loop's 10 ms grid
     on_c = np.round(t[common] * 100.0).astype(int)
@@ -252,7 +253,7 @@ def test_episode_reports_a_diverging_sampled_loop_as_a_result(name: str, tmp_pat
         assert np.all(np.isfinite(result.log.get(signal)[1]))
     if name.startswith("repro"):
         assert m["diverged"] is True and 0.0 < m["diverged_at_s"] < 0.1
-        assert "pi between two updates" in m["divergence_reason"]
+        assert "revolutions between two updates" in m["divergence_reason"]
         assert m["convergence_time_s"] is None and m["position_error_final_m"] is None
         assert result.log.get("truth.p_W")[0][-1] < m["diverged_at_s"]
     if m["diverged"]:

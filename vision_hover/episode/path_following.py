@@ -254,17 +254,21 @@ class SampledLoopGuard:
     Lemma 17 and Lemma 18 are continuous-time results. Far from the path the laws' attitude loop has a
     closed-loop mode of about k_a |(T_d/m) dV_DI/dz2 + k3 r3d| (up to ~1.4e3 1/s for the printed gains from
     the ch4-global starts), which a zero-order hold of ``hold_s`` resolves only while that rate times hold_s
-    stays below 2; beyond, the sampled loop diverges within a few updates. The guard declares the run
-    diverged at the first update whose sample has |omega_B| hold_s > pi (the body turns more than half a
-    revolution between two updates: the samples no longer resolve the attitude) or whose command or
-    signals are not finite; from then on it commands zero thrust and torque (zero rate) and leaves the
-    controller alone. The episode keeps the log before that time and reports the run as diverged."""
+    stays below 2; beyond, the sampled loop diverges, the body rate growing 5-10 times per update. Near
+    lambda hold_s = 2 the hold can also ring and recover (a ch4-global start peaked at 829 rad/s, 3.3 rad per
+    250 Hz update, and then converged), so the guard waits for a rate no recovering run comes near: it
+    declares the run diverged at the first update whose sample has |omega_B| hold_s > ``TURNS`` x 2 pi
+    (the body turns more than five revolutions between two updates), or whose command or signals are not
+    finite; from then on it commands zero thrust and torque (zero rate) and leaves the controller alone.
+    The episode keeps the log before that time and reports the run as diverged."""
+
+    TURNS = 5.0
 
     def __init__(self, controller: TorquePathFollower | RatePathFollower, hold_s: float) -> None:
         self.controller = controller
         self.rate_hz = controller.rate_hz
         self.hold_s = float(hold_s)
-        self.limit_rad_s = float(np.pi / self.hold_s)
+        self.limit_rad_s = float(self.TURNS * 2.0 * np.pi / self.hold_s)
         self.diverged_at_s: float | None = None
         self.reason: str | None = None
         self._signals: dict[str, Array] = {}
@@ -277,13 +281,13 @@ class SampledLoopGuard:
             values = [v for k, v in self._signals.items() if k != "yaw_error"]  # nan by design on yaw fallback
             finite = all(np.all(np.isfinite(v)) for v in (cmd.f_B, cmd.n_B, *values)) and (
                 cmd.omega_cmd_B is None or bool(np.all(np.isfinite(cmd.omega_cmd_B))))
-            if np.isfinite(spin) and spin * self.hold_s <= np.pi and finite:
+            if spin <= self.limit_rad_s and finite:
                 return cmd
             self.diverged_at_s = float(sample.t)
             self.reason = (
                 f"the sampled loop diverged at t = {sample.t:.3f} s: "
-                + (f"|omega_B| = {spin:.3g} rad/s turns the body {spin * self.hold_s:.3g} rad > pi between two "
-                   f"updates ({1.0 / self.hold_s:g} Hz)" if np.isfinite(spin) and spin * self.hold_s > np.pi
+                + (f"|omega_B| = {spin:.3g} rad/s turns the body {spin * self.hold_s / (2 * np.pi):.3g} revolutions "
+                   f"between two updates ({1.0 / self.hold_s:g} Hz)" if spin > self.limit_rad_s
                    else "the law's command or signals are not finite")
                 + "; the law's fast attitude mode is not resolved by this sampling (docs/chapter4.md, Sampling)")
         rate = None if self.controller.torque else np.zeros(3)
