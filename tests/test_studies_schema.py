@@ -158,7 +158,7 @@ def test_conditions():
     a, b, c, d = s.success
     assert a.holds(0.5) and not a.holds(1.0) and not a.holds(None) and not a.holds(float("nan"))
     assert b.holds(0) and b.holds(0.0) and not b.holds(False) and not b.holds(2)
-    assert c.holds(0.0) and not c.holds(None)
+    assert c.holds(0.0) and not c.holds(None) and not c.holds(float("nan"))  # NaN: never converged
     assert d.holds(False) and not d.holds(0) and not d.holds(True)
 
 

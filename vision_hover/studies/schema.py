@@ -142,12 +142,14 @@ class Condition(ConfigModel):
         return self
 
     def holds(self, value: Any) -> bool:
-        """Whether ``value`` (a metric, None when n/a) meets the condition."""
+        """Whether ``value`` (a metric, None when n/a) meets the condition; a NaN is n/a too (a
+        kind that writes NaN for 'never converged' must not count as having a value)."""
         op = self.op
         ref = getattr(self, op)
+        missing = value is None or (isinstance(value, float) and math.isnan(value))
         if op == "present":
-            return (value is not None) == ref
-        if value is None or (isinstance(value, float) and math.isnan(value)):
+            return (not missing) == ref
+        if missing:
             return False
         if op in ("eq", "ne"):
             equal = (value == ref) and (isinstance(ref, bool) == isinstance(value, bool))
