@@ -22,9 +22,9 @@ from vision_hover.control.references import horizontal_lemniscate
 from vision_hover.episode import path_following as path_following_episode
 from vision_hover.episode.path_following import PathFollowingEpisode, SampledLoopGuard
 from vision_hover.episode.truth_fed import rotation_from_rpy_deg
+from vision_hover.messages import MocapSample, RigidBodyState
 from vision_hover.runner import prepare_scenario
-from vision_hover.world.mocap_types import MocapSample
-from vision_hover.world.rigid_body import NumpyRigidBody, RigidBodyParams, RigidBodyState
+from vision_hover.world.rigid_body import NumpyRigidBody, RigidBodyParams
 
 M, J, G = 0.080, np.eye(3) / 100, 9.81  # the path-following scenarios' vehicle
 F = np.diag([1.0, -1.0, -1.0])  # thesis frame <-> simulator frame

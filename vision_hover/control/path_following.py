@@ -83,7 +83,8 @@ class Chapter4Law:
 
     ``jet``: p_d^(k)(gamma0), k = 0..4, at gamma0 (T frame, unit-speed path); ``dgamma`` = gamma - gamma0."""
 
-    def __init__(self, gains: PathGains, timing: TimingLaw, mass: float, gravity: float) -> None:
+    def __init__(self, gains: PathGains, timing: TimingLaw, mass: Expr, gravity: Expr) -> None:
+        """``mass`` and ``gravity``: numbers, or SX symbols when the law is built as a CasADi function."""
         self.g, self.timing, self.m, self.grav = gains, timing, mass, gravity
 
     # -- (4.5)-(4.7), (4.21)-(4.23), (4.26) --------------------------------------------
@@ -309,7 +310,8 @@ class _PathFollowerBase:
         self._in = layout_in.views(self._call.x)
         self._in["params"][...] = params
         self._in["dt"][...] = self.dt
-        self._state = slice(layout_in.index["z0"].start, layout_in.index["b2"].stop)  # z0, gdot, b1, b2
+        blocks = layout_in.slices()
+        self._state = slice(blocks["z0"].start, blocks["b2"].stop)  # z0, gdot, b1, b2
         self._ix = OUT.index
         logged = [name for name, _ in SIGNALS if name not in ("yaw_ok",) and (self.torque or name != "z4")]
         self._logged = [(k, self._ix[k]) for k in logged]
@@ -322,7 +324,8 @@ class _PathFollowerBase:
     # controller state, stored in the law's input
     @property
     def z0(self) -> Array:
-        return self._in["z0"].copy()
+        value: Array = self._in["z0"].copy()
+        return value
 
     @z0.setter
     def z0(self, value: Array) -> None:
@@ -338,7 +341,8 @@ class _PathFollowerBase:
 
     @property
     def b1(self) -> Array:
-        return self._in["b1"].copy()
+        value: Array = self._in["b1"].copy()
+        return value
 
     @b1.setter
     def b1(self, value: Array) -> None:
@@ -346,7 +350,8 @@ class _PathFollowerBase:
 
     @property
     def b2(self) -> Array:
-        return self._in["b2"].copy()
+        value: Array = self._in["b2"].copy()
+        return value
 
     @b2.setter
     def b2(self, value: Array) -> None:

@@ -25,14 +25,12 @@ import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from vision_hover.config import ConfigModel
-from vision_hover.control.actuation import Actuation
 from vision_hover.control.path_following import PathGains, RatePathFollower, TorquePathFollower
 from vision_hover.control.path_following_timing import Bump, TimingLaw
 from vision_hover.control.references import Curve, StraightLine, horizontal_lemniscate
 from vision_hover.episode import truth_fed_metrics as tm
 from vision_hover.episode import truth_fed_plots as tp
-from vision_hover.episode.base import EpisodeResult
-from vision_hover.episode.signal_log import SignalLog
+from vision_hover.episode.base import EpisodeResult, Report, Simulation, first_non_finite_state, run_stages
 from vision_hover.episode.tracking import (
     SigmoidConfig,
     ThesisDisturbanceConfig,
@@ -43,7 +41,8 @@ from vision_hover.episode.tracking import (
 from vision_hover.episode.truth_fed import TruthFedScenario, run_truth_fed
 from vision_hover.errors import EpisodeError
 from vision_hover.geometry.frames import F_THESIS_FROM_WORLD as F
-from vision_hover.world.mocap_types import MocapSample
+from vision_hover.messages import Actuation, MocapSample
+from vision_hover.signal_log import Channel, SignalLog
 
 Array = np.ndarray
 Vec3 = tuple[float, float, float]
@@ -145,7 +144,8 @@ def _or_none(x: float) -> float | None:
     return x if np.isfinite(x) else None
 
 
-def _metrics(config: Config, log: Any, ctl: Any, rtf: float) -> tuple[dict[str, Any], list[str]]:
+def _metrics(config: Config, log: Any, rtf: float) -> dict[str, Any]:
+    """metrics.json of a path-following run (docs/chapter4.md)."""
     t, z1 = signal(log, "ctrl.z1")
     window = tm.steady_state_window(config.duration, config.metrics.steady_state_start_s)
     _, thrust = signal(log, "ctrl.thrust")
@@ -192,22 +192,30 @@ def _metrics(config: Config, log: Any, ctl: Any, rtf: float) -> tuple[dict[str, 
         metrics["yaw_error_final"] = float(signal(log, "ctrl.yaw_error")[1][-1])
     for key, value in config.thesis_figures.items():
         metrics[f"thesis_{key}"] = value
+    return metrics
+
+
+def _summary(config: Config, metrics: dict[str, Any]) -> list[str]:
+    """The terminal lines of a path-following run, from its metrics."""
+    window = metrics["steady_state_window_s"]
     conv = metrics["convergence_time_s"]
     summary = [
         f"steady state ({window[0]:.0f}-{window[1]:.0f} s): RMS {100 * metrics['position_error_rms_m']:.2f} cm, "
-        f"max {100 * metrics['position_error_max_m']:.2f} cm; final {100 * err[-1]:.2f} cm",
+        f"max {100 * metrics['position_error_max_m']:.2f} cm; final {100 * metrics['position_error_final_m']:.2f} cm",
         f"converged below {100 * config.metrics.converged_position_m:.0f} cm at "
         + (f"{conv:.1f} s" if conv is not None else "never")
         + (f" (thesis: about {config.thesis_figures['convergence_time_s']:.0f} s)"
            if "convergence_time_s" in config.thesis_figures else ""),
-        f"gamma' final {gdot[-1]:.4f} (V = {V}); thrust min {metrics['min_thrust_n']:.3f} N"
+        f"gamma' final {metrics['gamma_dot_final']:.4f} (V = {config.controller.timing.V}); "
+        f"thrust min {metrics['min_thrust_n']:.3f} N"
         + (" (initially negative)" if metrics["thrust_initially_negative"] else "")
         + f"; min |F_d| {metrics['min_T_d_n']:.3f} N",
-        f"sigma(z0) -> {np.round(sz0[-1], 3).tolist()}, b1_hat -> {np.round(b1[-1], 3).tolist()}, "
+        f"sigma(z0) -> {np.round(metrics['sigma_z0_final'], 3).tolist()}, "
+        f"b1_hat -> {np.round(metrics['b1_hat_final'], 3).tolist()}, "
         f"b2_hat -> {np.round(metrics['b2_hat_final'], 3).tolist()} "
-        f"(b = {b_true.tolist()}); real-time factor {rtf:.2f}",
+        f"(b = {metrics['b_true']}); real-time factor {metrics['real_time_factor']:.2f}",
     ]
-    return metrics, summary
+    return summary
 
 
 def _plots(out_dir: Path, log: Any, config: Config) -> list[Path]:
@@ -296,27 +304,21 @@ class SampledLoopGuard:
     def log_signals(self) -> dict[str, Array]:
         return self._signals
 
+    @property
+    def signals(self) -> tuple[Channel, ...]:
+        """The guarded controller's declared signals."""
+        return tuple(self.controller.signals)
+
 
 def _before(log: SignalLog, t_end: float) -> SignalLog:
-    """The samples of ``log`` with t < t_end."""
-    out = SignalLog()
+    """The samples of ``log`` with t < t_end (with its declarations)."""
+    out = SignalLog(log.channels.values())
     for name in log.names():
         t, v = log.get(name)
         keep = t < t_end
         if keep.any():
             out.extend(name, t[keep], v[keep])
     return out
-
-
-def _first_non_finite_truth(log: SignalLog) -> float | None:
-    """The earliest time [s] at which a logged true state is not finite, or None."""
-    first = None
-    for name in ("truth.p_W", "truth.v_W", "truth.R_WB", "truth.omega_B"):
-        t, v = log.get(name)
-        bad = ~np.isfinite(v.reshape(len(t), -1)).all(axis=1)
-        if bad.any() and (first is None or t[bad][0] < first):
-            first = float(t[bad][0])
-    return first
 
 
 DIVERGED_NA = ("convergence_time_s", "position_error_final_m", "attitude_error_final_deg", "position_error_rms_m",
@@ -327,7 +329,7 @@ DIVERGED_NA = ("convergence_time_s", "position_error_final_m", "attitude_error_f
 
 
 class PathFollowingEpisode:
-    """Kind ``path-following``: ``Config`` and ``run``.
+    """Kind ``path-following``: ``Config`` and the three stages (:mod:`vision_hover.episode.base`).
 
     A run whose sampled loop diverges (:class:`SampledLoopGuard`) ends as a result, not an error: its log
     stops where the guard stopped the law, ``diverged`` is true with ``diverged_at_s`` and
@@ -336,30 +338,49 @@ class PathFollowingEpisode:
     Config = Config
 
     @staticmethod
-    def run(config: Config, out_dir: Path, progress: bool = True, **options: Any) -> EpisodeResult:
+    def simulate(config: Config, progress: bool = False) -> Simulation:
+        """The guarded closed loop (:class:`SampledLoopGuard`) with the thesis disturbance; a diverged
+        run's log stops where the guard stopped the law. results: ``diverged_at_s`` (None: it did
+        not diverge) and ``divergence_reason``."""
         ctl = build_controller(config)
         guard = SampledLoopGuard(ctl, max(1.0 / config.controller.rate_hz, 1.0 / config.mocap.rate_hz))
         loop_config = with_thesis_disturbance(config, config.thesis_disturbance)
         result = run_truth_fed(loop_config, guard, progress=progress)
         log = result.log
-        bad = _first_non_finite_truth(log)
-        if bad is not None and (guard.diverged_at_s is None or bad < guard.diverged_at_s):
-            guard.diverged_at_s = bad  # between two updates, before the guard saw it
-            guard.reason = (f"the sampled loop diverged at t = {bad:.3f} s: the true state is not finite from then "
-                            "on; the law's fast attitude mode is not resolved by this sampling (docs/chapter4.md, "
-                            "Sampling)")
+        bad = first_non_finite_state(log)
+        if bad is not None and (guard.diverged_at_s is None or bad[1] < guard.diverged_at_s):
+            guard.diverged_at_s = bad[1]  # between two updates, before the guard saw it
+            guard.reason = (f"the sampled loop diverged at t = {bad[1]:.3f} s: the true state is not finite from "
+                            "then on; the law's fast attitude mode is not resolved by this sampling "
+                            "(docs/chapter4.md, Sampling)")
         if guard.diverged_at_s is not None:
             if guard.diverged_at_s <= 0.0:
                 raise EpisodeError(f"{guard.reason}: the initial state is outside what this sampling resolves")
             log = _before(log, guard.diverged_at_s)
-        metrics, summary = _metrics(config, log, ctl, result.real_time_factor)
-        metrics["diverged"] = guard.diverged_at_s is not None
-        metrics["diverged_at_s"] = guard.diverged_at_s
-        metrics["divergence_reason"] = guard.reason
-        if guard.diverged_at_s is not None:
+        return Simulation(log, {"real_time_factor": result.real_time_factor},
+                          {"diverged_at_s": guard.diverged_at_s, "divergence_reason": guard.reason})
+
+    @staticmethod
+    def score(config: Config, simulation: Simulation) -> dict[str, Any]:
+        metrics = _metrics(config, simulation.log, simulation.timing["real_time_factor"])
+        diverged_at = simulation.results["diverged_at_s"]
+        metrics["diverged"] = diverged_at is not None
+        metrics["diverged_at_s"] = diverged_at
+        metrics["divergence_reason"] = simulation.results["divergence_reason"]
+        if diverged_at is not None:
             metrics["position_error_at_divergence_m"] = metrics["position_error_final_m"]
             metrics.update(dict.fromkeys(DIVERGED_NA))
-            summary = [f"DIVERGED: {guard.reason}",
-                       f"position error {metrics['position_error_at_divergence_m']:.2f} m at the last update before"]
-        figures = _plots(out_dir, log, config)
-        return EpisodeResult(metrics, log, summary, figures)
+        return metrics
+
+    @staticmethod
+    def report(config: Config, simulation: Simulation, metrics: dict[str, Any], out_dir: Path | None) -> Report:
+        figures = [] if out_dir is None else _plots(out_dir, simulation.log, config)
+        if metrics["diverged"]:
+            return Report([f"DIVERGED: {metrics['divergence_reason']}",
+                           f"position error {metrics['position_error_at_divergence_m']:.2f} m at the last update "
+                           "before"], figures)
+        return Report(_summary(config, metrics), figures)
+
+    @staticmethod
+    def run(config: Config, out_dir: Path, progress: bool = True, **options: Any) -> EpisodeResult:
+        return run_stages(PathFollowingEpisode, config, out_dir, progress)
