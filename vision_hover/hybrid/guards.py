@@ -5,8 +5,7 @@ Sign conventions: a guard function is positive on the side where its transition 
 
 from __future__ import annotations
 
-import numpy as np
-
+from vision_hover.hybrid.elementwise import cos, fabs, fmin, sin
 from vision_hover.hybrid.model import ff_accel, normal_force, tl_accel, tls_accel, torque_about_A
 from vision_hover.hybrid.params import Terrain, Vehicle
 
@@ -32,8 +31,8 @@ def friction_required(v: Vehicle, t: Terrain, theta, theta_dot, F1, F2, landed: 
     """
     phi = theta + v.gamma + t.beta
     thdd = 0.0 if landed else tl_accel(v, t, theta, F1, F2)
-    return (v.m * v.ell * (np.sin(phi) * thdd + np.cos(phi) * theta_dot**2)
-            + v.weight * np.sin(t.beta) - (F1 + F2) * np.sin(theta + t.beta))
+    return (v.m * v.ell * (sin(phi) * thdd + cos(phi) * theta_dot**2)
+            + v.weight * sin(t.beta) - (F1 + F2) * sin(theta + t.beta))
 
 
 def F_slide(v: Vehicle, t: Terrain, theta, theta_dot, F1, F2, mu, landed: bool = False):
@@ -43,7 +42,7 @@ def F_slide(v: Vehicle, t: Terrain, theta, theta_dot, F1, F2, mu, landed: bool =
     The general printed form mixes accelerations and forces (docs/chapter5.md).
     """
     ff = friction_required(v, t, theta, theta_dot, F1, F2, landed)
-    return np.abs(ff) - mu * normal_force(v, t, theta, F1 + F2)
+    return fabs(ff) - mu * normal_force(v, t, theta, F1 + F2)
 
 
 def slide_direction(v: Vehicle, t: Terrain, theta, theta_dot, F1, F2, landed: bool = False) -> float:
@@ -69,10 +68,10 @@ def separation(v: Vehicle, t: Terrain, theta, theta_dot, F1, F2):
     """
     phi = theta + v.gamma + t.beta
     thdd = ff_accel(v, theta, F1, F2)[2]
-    return F_perp(v, t, theta, F1, F2) - v.m * v.ell * (np.cos(phi) * thdd - np.sin(phi) * theta_dot**2)
+    return F_perp(v, t, theta, F1, F2) - v.m * v.ell * (cos(phi) * thdd - sin(phi) * theta_dot**2)
 
 
 def lift_off(v: Vehicle, t: Terrain, theta, theta_dot, F1, F2):
     """TLs -> FF guard: min(F_perp, separation) > 0 (the thesis's F_perp > 0, made
     consistent with the unilateral contact so that no instant re-impact follows)."""
-    return np.minimum(F_perp(v, t, theta, F1, F2), separation(v, t, theta, theta_dot, F1, F2))
+    return fmin(F_perp(v, t, theta, F1, F2), separation(v, t, theta, theta_dot, F1, F2))
