@@ -30,7 +30,7 @@ def test_LL_to_TL_located_at_the_analytic_torque_crossing():
     sim = HybridSimulator(V, TER, dt=0.01)
     res = sim.run(constant_rate(3.0, 0.0), landed_at_rest(), 1.6, np.random.default_rng(0))
     t_star = V.weight * V.ell * math.cos(V.gamma - TER.beta) / ((V.r + V.l_g) * 3.0)
-    assert res.transitions[0][1:] == (Mode.LL, Mode.TL)
+    assert res.transitions[0][1:] == (Mode.LL, Mode.TL) and res.guards[0] == "tau"
     assert res.transitions[0][0] == pytest.approx(t_star, abs=1e-7)
     assert abs(t_star / 0.01 - round(t_star / 0.01)) > 1e-3  # not on a tick
 
@@ -41,7 +41,7 @@ def test_LL_to_LLs_located_at_the_analytic_slip_crossing():
     res = sim.run(constant_rate(2.0, 2.0), landed_at_rest(), 2.0, np.random.default_rng(0))
     T_star = V.weight * (math.cos(TER.beta) - math.sin(TER.beta) / TER.mu)
     t, a, b = res.transitions[0]
-    assert (a, b) == (Mode.LL, Mode.LLs)
+    assert (a, b) == (Mode.LL, Mode.LLs) and res.guards[0] == "slide_down"
     assert t == pytest.approx(T_star / 4.0, abs=1e-7)
     k = next(i for i, m in enumerate(res.mode) if m is Mode.LLs and res.t[i] > t + 0.05)
     assert res.y[k][3] < 0  # it slides down the slope
@@ -58,7 +58,7 @@ def test_free_fall_touchdown_time_and_energy_loss():
     res = sim.run(lambda m: Command(np.zeros(2)), x0, 0.5, np.random.default_rng(0))
     t_star = math.sqrt(2 * zeta0 / (V.g * math.cos(TER.beta)))
     t, a, _ = res.transitions[0]
-    assert a is Mode.FF
+    assert a is Mode.FF and res.guards[0] == "touch_A"
     assert t == pytest.approx(t_star, abs=1e-7)
     k = res.t.index(t)  # the samples just before and after the jump share its time
     before = np.array([0.0, 0.5 - 0.5 * V.g * t**2, q0[2], 0.0, -V.g * t, 0.0])
@@ -82,5 +82,7 @@ def test_zero_dwell_excursions_are_dropped_but_real_visits_kept():
 
     tr = [(1.0, Mode.LL, Mode.TL), (2.0, Mode.TL, Mode.TLs), (2.0, Mode.TLs, Mode.TL),
           (3.0, Mode.TL, Mode.TLs), (3.5, Mode.TLs, Mode.TL)]
-    modes, times, removed = dwell_filtered(tr, Mode.LL)
-    assert modes == ["LL", "TL", "TLs", "TL"] and times == [1.0, 3.0, 3.5] and removed == 1
+    guards = ["tau", "slide_up", "stop", "slide_up", "stop"]
+    modes, times, removed = dwell_filtered(tr, Mode.LL, guards)
+    assert modes == ["LL", "TL", "TLs", "TL"] and times == [1.0, 3.0, 3.5]
+    assert removed == [{"t_s": 2.0, "modes": "TL->TLs->TL", "guard": "slide_up", "back": "stop"}]

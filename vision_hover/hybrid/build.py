@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -33,6 +33,7 @@ class Setup:
     x0: HybridState
     maneuvers: dict[Mode, Maneuver]
     expected: list[str] | None
+    plan_failures: dict[str, str] = field(default_factory=dict)  # mode -> solver status
 
 
 def vehicle_of(cfg: SlopeConfig) -> Vehicle:
@@ -46,7 +47,8 @@ def low_level(cfg: SlopeConfig, v: Vehicle, ter0: Terrain) -> dict:
     return {
         Mode.LL: LLController(g.k_LL),
         Mode.TL: TLController(v, g.tl_Kp, g.tl_Kd),
-        Mode.TLs: TLsController(v, ter0, g.tls_Kp_alpha, g.tls_Kd_alpha, g.tls_Kp_theta, g.tls_Kd_theta),
+        Mode.TLs: TLsController(v, ter0, g.tls_Kp_alpha, g.tls_Kd_alpha, g.tls_Kp_theta, g.tls_Kd_theta,
+                                g.tls_contact_floor),
         Mode.FF: FFController(v, g.ff_Kp, g.ff_Kd, g.ff_k1, g.ff_k2, g.ff_K1, g.ff_K2, g.ff_lam1, g.ff_lam2),
     }
 
@@ -67,6 +69,14 @@ class HeuristicController:
         return Command(np.full(2, self.target(meas.t)))
 
 
+class MotorsOff:
+    """What a take-off whose plan failed does: nothing. The motors stay off (zero force
+    rates while landed, zero forces otherwise); the vehicle stays in LL."""
+
+    def __call__(self, meas: Measurement) -> Command:
+        return Command(np.zeros(2), rate=meas.mode.landed)
+
+
 def landing_spec(cfg: SlopeConfig) -> LandingSpec:
     c = cfg.landing
     return LandingSpec(x0=c.x0, z0=c.z0, speed=c.speed, alpha_stop=c.alpha_stop, theta0=c.theta0,
@@ -77,16 +87,21 @@ def landing_spec(cfg: SlopeConfig) -> LandingSpec:
 def takeoff_spec(cfg: SlopeConfig, obstacle: Obstacle | None) -> TakeoffSpec:
     c, t = cfg.takeoff, cfg.terrain
     margins = Margins(force=c.margin_force, torque=c.margin_torque, contact=c.margin_contact,
+                      liftoff=c.margin_liftoff,
                       angle=c.margin_angle, speed=c.margin_speed, distance=c.margin_distance,
-                      actuator=c.margin_actuator)
+                      actuator=c.margin_actuator, actuator_ff=c.margin_actuator_ff)
     return TakeoffSpec(mu0=t.mu0, mu_lo=t.mu_lo, mu_hi=t.mu_hi, margins=margins,
                        hover_offset=(c.hover_dx, c.hover_dz), getaway=c.getaway,
                        tilt_at_slip=c.tilt_at_slip, rate_at_liftoff=c.rate_at_liftoff,
-                       rate_max=c.rate_max, w_u=c.w_u, n_nodes=c.n_nodes, obstacle=obstacle)
+                       rate_max=c.rate_max, w_u=c.w_u, n_nodes=c.n_nodes, solver=c.solver,
+                       obstacle=obstacle)
 
 
 def build(cfg: SlopeConfig, maneuvers: dict[Mode, Maneuver] | None = None) -> Setup:
-    """Build the episode; take-off maneuvers are planned unless given (reuse in sweeps)."""
+    """Build the episode; take-off maneuvers are planned unless given (reuse in sweeps).
+
+    A take-off plan with a maneuver whose solver did not converge is not flown
+    (:class:`MotorsOff`); ``plan_failures`` names the maneuvers and their solver status."""
     v = vehicle_of(cfg)
     if v.F_max * 2 <= v.weight:
         raise ScenarioError(f"vehicle.F_max = {v.F_max} N cannot lift m g = {v.weight:.2f} N with two motors")
@@ -106,7 +121,7 @@ def build(cfg: SlopeConfig, maneuvers: dict[Mode, Maneuver] | None = None) -> Se
             raise ScenarioError("landing.z0 puts gear A below the slope at landing.x0")
         controllers = low_level(cfg, v, ter0)
         controllers[Mode.LLs] = controllers[Mode.LL]  # landed and slipping: motors off too
-        ctrl = Supervisor(controllers, LandingPlanner(v, ter0, landing_spec(cfg)))
+        ctrl = Supervisor(controllers, LandingPlanner(v, ter0, landing_spec(cfg)), v, ter0, cfg.switch_dwell)
         return Setup(v, ter, ter0, sim, ctrl, x0, maneuvers, ["FF", "TLs", "TL", "LL"])
     x0 = HybridState(Mode.LL, 0.0, np.array([0.0, 0.0, -ter.beta, 0.0, 0.0, 0.0, 0.0, 0.0]))
     if cfg.maneuver == "heuristic":
@@ -114,5 +129,7 @@ def build(cfg: SlopeConfig, maneuvers: dict[Mode, Maneuver] | None = None) -> Se
         return Setup(v, ter, ter0, sim, ctrl, x0, {}, None)
     if not maneuvers:
         maneuvers = plan_takeoff(v, ter0, takeoff_spec(cfg, obst))
-    ctrl = Supervisor(low_level(cfg, v, ter0), fixed_plan(maneuvers))
-    return Setup(v, ter, ter0, sim, ctrl, x0, maneuvers, ["LL", "TL", "TLs", "FF"])
+    failed = {mode.value: mv.status for mode, mv in maneuvers.items() if not mv.success}
+    ctrl = MotorsOff() if failed else Supervisor(low_level(cfg, v, ter0), fixed_plan(maneuvers), v, ter0,
+                                                 cfg.switch_dwell)
+    return Setup(v, ter, ter0, sim, ctrl, x0, maneuvers, ["LL", "TL", "TLs", "FF"], failed)

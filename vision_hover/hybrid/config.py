@@ -65,6 +65,8 @@ class GainsConfig(ConfigModel):
     tls_Kd_alpha: float = Field(3.0, gt=0)
     tls_Kp_theta: float = Field(3.0, gt=0)
     tls_Kd_theta: float = Field(3.0, gt=0)
+    tls_contact_floor: float = Field(0.5, ge=0, description="N, commanded normal force kept while the TLs "
+                                     "reference slides (0: (5.14) as printed); docs/chapter5.md")
     ff_Kp: float = Field(70.0, gt=0)
     ff_Kd: float = Field(0.3, gt=0)
     ff_k1: float = Field(4.0, gt=0)
@@ -94,11 +96,13 @@ class TakeoffConfig(ConfigModel):
 
     margin_force: float = Field(0.15, gt=0, description="N")
     margin_torque: float = Field(0.4, gt=0, description="N m")
-    margin_contact: float = Field(1.0, gt=0, description="N")
+    margin_contact: float = Field(1.0, gt=0, description="N, normal force while sliding; F_perp at lift-off")
+    margin_liftoff: float = Field(2.0, gt=0, description="N, separation m zetadd_A of gear A at lift-off")
     margin_angle: float = Field(0.05, gt=0, description="rad")
     margin_speed: float = Field(0.05, gt=0, description="m/s")
     margin_distance: float = Field(0.05, gt=0, description="m")
     margin_actuator: float = Field(0.0, ge=0, description="N below F_max (TL, TLs)")
+    margin_actuator_ff: float = Field(2.0, ge=0, description="N inside [F_min, F_max] in FF (feedback room)")
     getaway: float = Field(0.3, ge=0, description="m slid up-slope before lift-off")
     tilt_at_slip: float = Field(0.3, gt=0, lt=HALF_PI, description="rad")
     rate_at_liftoff: float = Field(0.5, gt=0, description="rad/s")
@@ -106,7 +110,8 @@ class TakeoffConfig(ConfigModel):
     hover_dz: float = Field(1.0, gt=0, description="m")
     rate_max: float = Field(40.0, gt=0, description="|v| bound in LL, N/s")
     w_u: float = Field(1.0, ge=0, description="weight of integral ||u||^2")
-    n_nodes: int = Field(16, ge=5, le=40, description="collocation nodes per maneuver")
+    n_nodes: int = Field(16, ge=5, le=40, description="collocation nodes per maneuver (FF: at least 20)")
+    solver: Literal["ipopt", "slsqp"] = Field("ipopt", description="collocation NLP solver (docs/chapter5.md)")
 
 
 class HeuristicConfig(ConfigModel):
@@ -149,6 +154,8 @@ class SlopeConfig(ScenarioBase):
     terrain: TerrainConfig = TerrainConfig()
     c_E: float = Field(0.5, gt=0, le=1, description="energy-loss coefficient of the impact reset")
     dt: float = Field(0.01, gt=0, le=0.1, description="supervisor period, s")
+    switch_dwell: float = Field(0.01, ge=0, le=1.0, description="a sensed mode change switches the law after "
+                                "persisting this long, s (0: at once, Sec. 5.3.4); docs/chapter5.md")
     noise: NoiseConfig = NoiseConfig()
     gains: GainsConfig = GainsConfig()
     obstacle: ObstacleConfig | None = None

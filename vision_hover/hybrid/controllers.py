@@ -16,6 +16,7 @@ from vision_hover.hybrid.model import (
     Mode,
     motors_from_thrust_torque,
     motors_from_virtual,
+    normal_force,
     thrust_and_torque,
     tl_inertia,
     virtual_inputs,
@@ -57,7 +58,10 @@ class TLController:
 
     F_theta := tau_A(F) / (J + m l^2) (the motors' torque about A over the pivot inertia),
     F_theta* from the reference forces; the total thrust is kept at the reference's,
-    T = T*, and (F1, F2) = M^-1 (T*, (J + m l^2) F_theta).
+    T = T*, and (F1, F2) = M^-1 (T*, (J + m l^2) F_theta). Where a motor would leave
+    [F_min, F_max] the torque is saturated, not the thrust: both motors stay in bounds at
+    T = T*. (Clipping one motor in the plant instead raises T, which unloads gear A and
+    moves the slip guard towards the noise: docs/chapter5.md, "Guard margins and noise".)
     """
 
     v: Vehicle
@@ -66,15 +70,29 @@ class TLController:
 
     def __call__(self, y: Array, s: float, ref: Maneuver, tau: float) -> Command:
         (th_r, thd_r), u_ref, _ = ref(tau)
-        T_ref, tau_ref = thrust_and_torque(self.v, *u_ref)
-        Jp = tl_inertia(self.v)
+        v = self.v
+        T_ref, tau_ref = thrust_and_torque(v, *u_ref)
+        Jp = tl_inertia(v)
         F_theta = -self.Kp * (y[2] - th_r + self.Kd * (y[5] - thd_r)) + tau_ref / Jp
-        return Command(np.array(motors_from_thrust_torque(self.v, T_ref, Jp * F_theta)))
+        F1, F2 = motors_from_thrust_torque(v, T_ref, Jp * F_theta)
+        lo, hi = max(v.F_min, T_ref - v.F_max), min(v.F_max, T_ref - v.F_min)
+        if lo <= hi:
+            F1 = min(max(F1, lo), hi)
+            F2 = T_ref - F1
+        return Command(np.array([F1, F2]))
 
 
 @dataclass(frozen=True)
 class TLsController:
-    """(5.14) with the input transformation (5.3) inverted at the measured theta, mu0."""
+    """(5.14) with the input transformation (5.3) inverted at the measured theta, mu0.
+
+    Contact floor: while the reference keeps a normal force above ``contact_floor`` (the
+    sliding phase, before the planned lift-off) the thrust is capped so that the commanded
+    normal force (5.1), at the measured tilt, stays >= ``contact_floor``; the torque about
+    A is kept. Without it the Sec. 5.4 noise lifts gear A early in some runs: the law's
+    thrust has a std of ~0.3 N against a planned normal force of ~1 N (docs/chapter5.md,
+    "Guard margins and noise"). ``contact_floor`` = 0 leaves (5.14) as printed.
+    """
 
     v: Vehicle
     ter_nominal: Terrain
@@ -82,6 +100,7 @@ class TLsController:
     Kd_alpha: float
     Kp_theta: float
     Kd_theta: float
+    contact_floor: float = 0.0
 
     def __call__(self, y: Array, s: float, ref: Maneuver, tau: float) -> Command:
         (a_r, th_r, ad_r, thd_r), u_ref, _ = ref(tau)
@@ -90,7 +109,14 @@ class TLsController:
         Fa_ref, Ft_ref = virtual_inputs(v, ter, th_r, u_ref[0], u_ref[1], mu0, s)
         Fa = -self.Kp_alpha * (y[0] - a_r + self.Kd_alpha * (y[3] - ad_r)) + Fa_ref
         Ft = -self.Kp_theta * (y[2] - th_r + self.Kd_theta * (y[5] - thd_r)) + Ft_ref
-        return Command(np.array(motors_from_virtual(v, ter, y[2], Fa, Ft, mu0, s)))
+        F1, F2 = motors_from_virtual(v, ter, y[2], Fa, Ft, mu0, s)
+        floor = self.contact_floor
+        if floor > 0.0 and normal_force(v, ter, th_r, u_ref[0] + u_ref[1]) > floor:
+            thrust, tau_A = thrust_and_torque(v, F1, F2)
+            T_max = (v.weight * np.cos(ter.beta) - floor) / np.cos(y[2] + ter.beta)
+            if thrust > T_max:
+                F1, F2 = motors_from_thrust_torque(v, T_max, tau_A)
+        return Command(np.array([F1, F2]))
 
 
 @dataclass(frozen=True)

@@ -21,6 +21,10 @@ MODE_INDEX = {m: k for k, m in enumerate(Mode)}
 THESIS_LANDING_TIMES_S = [8.0, 11.5, 12.0]  # Section 5.5.3: TLs ~8 s, TL 11.5 s, LL ~12 s
 
 
+def _num(x: float | None) -> str:
+    return "n/a" if x is None else f"{x:.2f}"
+
+
 def signal_log(res: SimResult, setup) -> SignalLog:
     """Every sample of the run: truth, mode, forces, reference (NaN-padded to 6 slots)."""
     log = SignalLog()
@@ -36,6 +40,15 @@ def signal_log(res: SimResult, setup) -> SignalLog:
         log.record("ref.xi", t, ref)
         log.record("truth.gear_height", t, [gear_A(v, ter, *q[:3])[1], gear_B(v, ter, *q[:3])[1]])
     return log
+
+
+def maneuver_metrics(setup) -> dict[str, Any]:
+    """Per-maneuver planning figures and the plan's status (``plan_success`` None: no plan)."""
+    mvs = {mode.value: {"t_f_s": mv.t_f, "solve_time_s": mv.solve_time_s, "success": mv.success,
+                        "solver": mv.solver, "status": mv.status, "nodes": len(mv.t)}
+           for mode, mv in setup.maneuvers.items()}
+    return {"maneuvers": mvs, "plan_success": (not setup.plan_failures) if mvs else None,
+            "plan_failures": dict(setup.plan_failures), "flown": not setup.plan_failures}
 
 
 class SlopeEpisode:
@@ -57,9 +70,7 @@ class SlopeEpisode:
                             float(res.t[-1]))
         m["maneuver"] = config.maneuver
         m["planning_time_s"] = planning_s
-        m["maneuvers"] = {mode.value: {"t_f_s": mv.t_f, "solve_time_s": mv.solve_time_s,
-                                       "success": mv.success, "nodes": len(mv.t)}
-                          for mode, mv in setup.maneuvers.items()}
+        m.update(maneuver_metrics(setup))
         if config.maneuver == "landing":
             m["thesis_transition_times_s"] = THESIS_LANDING_TIMES_S
         if config.pybullet_check:
@@ -82,14 +93,17 @@ class SlopeEpisode:
             + ("" if m["sequence_as_designed"] is None else
                f" ({'as designed' if m['sequence_as_designed'] else 'NOT as designed'})"),
             f"collided: {m['collided']}, min clearance: {m['min_clearance_m']}",
-            f"max tracking error / eps: {m['max_tracking_error_over_eps']:.2f}, "
-            f"force bound violations: {m['force_bound_violations']}",
+            f"max tracking error / eps (maneuver horizons): {_num(m['max_tracking_error_over_eps'])}, "
+            f"hover after: {_num(m['hover_error_over_eps'])}, force bound violations: {m['force_bound_violations']}",
             f"planning {planning_s:.2f} s, real-time factor {m['real_time_factor']:.1f}",
         ]
-        failed = [k for k, mv in m["maneuvers"].items() if not mv["success"]]
-        if failed:
-            summary.append(f"WARNING: collocation found no feasible maneuver for {', '.join(failed)} "
-                           "(margins vs friction bounds); flown anyway")
+        if setup.plan_failures:
+            why = "; ".join(f"{k}: {status}" for k, status in setup.plan_failures.items())
+            summary.insert(0, f"PLAN FAILED, take-off not flown (motors kept off): {why}")
+        if m["zero_dwell_excursions"]:
+            summary.append(f"zero-dwell guard crossings: {m['zero_dwell_excursions']} "
+                           f"(first at t = {m['zero_dwell_excursion_list'][0]['t_s']:.3f} s, "
+                           f"{m['zero_dwell_excursion_list'][0]['modes']})")
         if "pybullet" in m:
             summary.append(f"pybullet: {' -> '.join(m['pybullet']['mode_sequence'])} "
                            f"(matches: {m['pybullet']['matches']})")

@@ -22,6 +22,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from tqdm import tqdm
 
+from vision_hover.hybrid.elementwise import fmax
 from vision_hover.hybrid.guards import B_lift_sliding, F_perp, F_slide, F_tau, lift_off, slide_direction
 from vision_hover.hybrid.model import (
     Mode,
@@ -85,6 +86,12 @@ class Obstacle:
             return -min(p[0] - self.x_min, self.x_max - p[0], self.z_max - p[1])
         return float(np.hypot(dx, dz))
 
+    def outside(self, px, pz):
+        """max(x_min - px, px - x_max, pz - z_max), elementwise (floats, arrays or CasADi):
+        a value >= d > 0 puts the point at least d outside the box, so at Euclidean
+        distance >= d (the planner's smooth-enough form of :meth:`signed_distance`)."""
+        return fmax(fmax(self.x_min - px, px - self.x_max), pz - self.z_max)
+
 
 @dataclass(frozen=True)
 class Noise:
@@ -106,6 +113,7 @@ class SimResult:
     y: list[Array] = field(default_factory=list)
     info: list[dict[str, Any]] = field(default_factory=list)
     transitions: list[tuple[float, Mode, Mode]] = field(default_factory=list)
+    guards: list[str] = field(default_factory=list)  # the guard that fired each transition
     end_reason: str = "duration"
     flags: dict[str, float] = field(default_factory=dict)
 
@@ -118,6 +126,14 @@ class SimResult:
     @property
     def transition_times(self) -> list[float]:
         return [t for t, _, _ in self.transitions]
+
+
+def _log_transition(res: SimResult, t: float, old: HybridState, new: HybridState, guard: str) -> None:
+    """Record a mode change and the guard that caused it (slides with their direction)."""
+    if new.mode is old.mode:
+        return
+    res.transitions.append((t, old.mode, new.mode))
+    res.guards.append(f"{guard}_{'up' if new.s > 0 else 'down'}" if guard == "slide" else guard)
 
 
 class HybridSimulator:
@@ -269,8 +285,7 @@ class HybridSimulator:
             if name is None:
                 return st
             new = self._fire(st, name)
-            if new.mode is not st.mode:
-                res.transitions.append((t, st.mode, new.mode))
+            _log_transition(res, t, st, new, name)
             st = new
         return st
 
@@ -369,8 +384,7 @@ class HybridSimulator:
                 # the fired edge only; the input-dependent guards are checked once the
                 # supervisor has reacted to the new contact state at this same instant
                 new = self._fire(st, name)
-                if new.mode is not st.mode:
-                    res.transitions.append((t, st.mode, new.mode))
+                _log_transition(res, t, st, new, name)
                 st, cmd, rate = self._react(t, new, res, controller, rng)
                 self._record(res, t, st, cmd)
             bar.update(1)
