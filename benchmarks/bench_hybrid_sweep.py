@@ -33,7 +33,7 @@ from vision_hover.hybrid.build import build, low_level
 from vision_hover.hybrid.episode import maneuver_metrics
 from vision_hover.hybrid.guards import friction_required
 from vision_hover.hybrid.metrics import episode_metrics
-from vision_hover.hybrid.model import Mode, normal_force
+from vision_hover.hybrid.model import Mode, gear_A, gear_B, normal_force
 from vision_hover.hybrid.noise_margins import guard_noise
 from vision_hover.hybrid.simulator import Noise
 from vision_hover.runner import prepare_scenario
@@ -66,23 +66,37 @@ def run_one(name: str, overrides: list[str], maneuvers=None, seed: int = 0) -> t
 def closed_loop_guards(setup, res, mu_lo: float) -> dict:
     """The planner's guard margins as flown: true state and applied forces at every tick.
 
-    TL: largest down-slope slip value F_f - mu_L F_N [N] (planned <= -margin_force);
-    TLs before its last interval: smallest normal force (5.1) [N] (planned >= margin_contact,
-    the law keeps >= tls_contact_floor commanded); FF: smallest airframe clearance [m]
+    Input-dependent guards [N]: TL, largest down-slope slip value F_f - mu_L F_N (planned
+    <= -margin_force); TLs before its last interval, smallest normal force (5.1) (planned
+    >= margin_contact; the law keeps >= tls_contact_floor commanded). State guards, once
+    the planner's margin ramp is complete: TL, smallest theta + beta [rad] (B touchdown at
+    0; planned >= margin_angle); TLs, smallest slide speed [m/s] (halt at 0; planned >=
+    margin_speed); FF, smallest gear height above the slope and airframe clearance [m]
     (planned >= margin_distance). Same sign conventions as noise_margins.py.
     """
     v, ter, mv = setup.vehicle, setup.terrain, setup.maneuvers
-    slip, normal, clear = [], [], []
+    out: dict[str, list] = {k: [] for k in ("TL_slip_max_N", "TLs_normal_min_N", "TL_tilt_min_rad",
+                                            "TLs_speed_min_mps", "FF_gear_height_min_m", "FF_clearance_min_m")}
     for mode, y, q, info in zip(res.mode, res.y, res.q, res.info, strict=True):
-        F1, F2 = y[6], y[7]
-        if mode is Mode.TL and info.get("ref_mode") is Mode.TL:
-            slip.append(friction_required(v, ter, y[2], y[5], F1, F2) - mu_lo * normal_force(v, ter, y[2], F1 + F2))
-        elif mode is Mode.TLs and info.get("ref_mode") is Mode.TLs and info["tau"] < mv[Mode.TLs].t[-2]:
-            normal.append(normal_force(v, ter, y[2], F1 + F2))
-        elif mode is Mode.FF and setup.simulator.obstacle is not None:
-            clear.append(setup.simulator._clearance(q))
-    return {"TL_slip_max_N": max(slip, default=None), "TLs_normal_min_N": min(normal, default=None),
-            "FF_clearance_min_m": min(clear, default=None)}
+        F1, F2, tau = y[6], y[7], info.get("tau", 0.0)
+        if mode is not info.get("ref_mode"):
+            continue
+        if mode is Mode.TL:
+            out["TL_slip_max_N"].append(friction_required(v, ter, y[2], y[5], F1, F2)
+                                        - mu_lo * normal_force(v, ter, y[2], F1 + F2))
+            if tau >= 0.5:
+                out["TL_tilt_min_rad"].append(y[2] + ter.beta)
+        elif mode is Mode.TLs:
+            if tau < mv[Mode.TLs].t[-2]:
+                out["TLs_normal_min_N"].append(normal_force(v, ter, y[2], F1 + F2))
+            if tau >= 0.15:
+                out["TLs_speed_min_mps"].append(y[3])
+        elif mode is Mode.FF:
+            if tau >= 0.5:
+                out["FF_gear_height_min_m"].append(min(gear_A(v, ter, *q[:3])[1], gear_B(v, ter, *q[:3])[1]))
+            if setup.simulator.obstacle is not None:
+                out["FF_clearance_min_m"].append(setup.simulator._clearance(q))
+    return {k: (max if k.endswith("max_N") else min)(vals, default=None) for k, vals in out.items()}
 
 
 def plan_record(maneuvers) -> dict:
@@ -196,7 +210,7 @@ UNIT = {"x": "position", "z": "position", "alpha": "position", "theta": "angle",
 def _error_span(ms: list[dict], mode: str, comp: str) -> str:
     """Range over runs of a component's largest tracking error, in its own unit (m, m/s, rad, rad/s, N)."""
     return _span([m["tracking_error_over_eps_by_component"][mode][comp] * m["tracking_eps"][UNIT[comp]]
-                  for m in ms], "{:.3f}")
+                  for m in ms if mode in m["tracking_error_over_eps_by_component"]], "{:.3f}")
 
 
 def seed_table(args) -> dict:
@@ -207,7 +221,7 @@ def seed_table(args) -> dict:
         plan = None
         rows[name] = []
         for seed in tqdm(seeds, desc=name):
-            m, plan = run_one(name, [], plan, seed)
+            m, plan = run_one(name, args.set, plan, seed)
             rows[name].append(m)
         ms = rows[name]
         seqs = {" -> ".join(m["mode_sequence"]) for m in ms}
@@ -234,9 +248,7 @@ def seed_table(args) -> dict:
                               for mode in comps))
         if "closed_loop_guards" in ms[0]:
             g = [m["closed_loop_guards"] for m in ms]
-            print(f"  as flown: TL slip value max {_span([x['TL_slip_max_N'] for x in g], '{:+.3f}')} N, "
-                  f"TLs normal force min {_span([x['TLs_normal_min_N'] for x in g], '{:.3f}')} N, "
-                  f"FF clearance min {_span([x['FF_clearance_min_m'] for x in g], '{:.3f}')} m")
+            print("  as flown: " + ", ".join(f"{k} {_span([x[k] for x in g], '{:+.3f}')}" for k in g[0]))
         if ms[0]["maneuvers"]:
             print("  maneuvers: " + ", ".join(f"{k} t_f {v['t_f_s']:.3f} s {v['status'] or '-'}"
                                               for k, v in ms[0]["maneuvers"].items()))
@@ -266,7 +278,7 @@ def plans_only(args) -> dict:
     """Every grid point planned by each solver in turn (same process, same load)."""
     solvers = args.solvers.split(",")
     rows: dict[str, dict] = {f"plans_{sv}": {} for sv in solvers}
-    grid = [(b, mu0) for b in PLAN_BETAS for mu0 in PLAN_MU0S]
+    grid = [(b, mu0) for b in ([0.1, 0.2] if args.quick else PLAN_BETAS) for mu0 in PLAN_MU0S]
     for beta, mu0 in tqdm(grid, desc="plans"):
         o = [f"terrain.beta={beta}", f"terrain.mu0={mu0}", f"terrain.mu_lo={mu0 - 0.06:.2f}",
              f"terrain.mu_hi={mu0 + 0.06:.2f}", f"terrain.mu={mu0}"]
@@ -306,9 +318,10 @@ def compare(a_path: Path, b_path: Path) -> None:
 def _compare_plans(a: dict, b: dict, a_name: str, b_name: str) -> None:
     worst: dict[str, float] = {}
     differ, flips = set(), set()
+    keys = [k for k in a if k in b]  # a --quick run holds part of the grid
     print(f"| plan | maneuver | t_f {a_name} | t_f {b_name} | max node diff | success |")
     print("|---|---|---|---|---|---|")
-    for key in a:
+    for key in keys:
         for mode, ma in a[key].items():
             mb = b[key][mode]
             d = max(np.max(np.abs(np.subtract(ma["x"], mb["x"]))), np.max(np.abs(np.subtract(ma["u"], mb["u"]))))
@@ -320,13 +333,13 @@ def _compare_plans(a: dict, b: dict, a_name: str, b_name: str) -> None:
             print(f"| {key} | {mode} | {ma['t_f_s']:.6f} | {mb['t_f_s']:.6f} | {d:.1e} | "
                   f"{ma['success']}/{mb['success']} |")
     print("max |delta t_f| per maneuver: " + ", ".join(f"{k} {v:.1e} s" for k, v in worst.items()))
-    print(f"plans whose nodes differ by > 1e-6: {len(differ)}/{len(a)}; success differs: {len(flips)}/{len(a)}")
+    print(f"plans whose nodes differ by > 1e-6: {len(differ)}/{len(keys)}; success differs: {len(flips)}/{len(keys)}")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path("bench_hybrid_sweep.json"))
-    ap.add_argument("--quick", action="store_true", help="one slope per maneuver")
+    ap.add_argument("--quick", action="store_true", help="one slope per maneuver; --plans-only: slopes 0.1, 0.2")
     ap.add_argument("--solver", choices=["ipopt", "slsqp"], default="ipopt")
     ap.add_argument("--seeds", type=int, default=3, help="seeds 0..N-1 per cell")
     ap.add_argument("--plans-only", action="store_true", help="plan a grid of slopes / friction intervals")
@@ -337,7 +350,7 @@ def main() -> None:
     ap.add_argument("--noise-figures", action="store_true", help="noise at the commanded inputs vs the margins")
     ap.add_argument("--draws", type=int, default=4000, help="--noise-figures: noise draws per node")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                    help="--noise-figures: scenario override (repeatable)")
+                    help="--noise-figures, --seed-table: scenario override (repeatable)")
     args = ap.parse_args()
     if args.compare:
         compare(*args.compare)
