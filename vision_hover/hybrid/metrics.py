@@ -2,8 +2,8 @@
 
 The tube figure ``max_tracking_error_over_eps`` is max_t max_i |xi_i - xi*_i| / eps_i over
 the samples where a maneuver is tracked within its own horizon (maneuver clock tau in
-[0, t_f]), true state, eps from the scenario's ``tolerance`` (docs/chapter5.md, "The
-epsilon of the tube"). The hover held after the last maneuver is scored apart
+[0, t_f]), true state, eps from the scenario's ``tolerance`` (docs/chapter5.md, "The ε
+of the tube"). The hover held after the last maneuver is scored apart
 (``hover_error_over_eps``); time spent in a mode past its maneuver's t_f (a transition
 overdue) is ``maneuver_overrun_s``.
 """

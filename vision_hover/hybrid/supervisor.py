@@ -16,7 +16,7 @@ follows; its clock starts at the sensed transition). Until then the previous mod
 keeps running on the measurement expressed in its own coordinates. Under the Sec. 5.4
 noise a held command can cross a guard for less than one supervisor period (the next
 command, with a fresh noise draw, crosses back): with ``dwell_s`` = one period such a
-crossing no longer switches the law (docs/chapter5.md, "Guard crossings and the dwell").
+crossing no longer switches the law (docs/chapter5.md, "Guard margins and noise").
 ``dwell_s`` = 0 is the thesis's u(t) = u_q(t)(t).
 """
 
