@@ -20,7 +20,6 @@ from pathlib import Path
 from typing import Any
 
 from vision_hover.episode.base import Report, Simulation, simulate_checked
-from vision_hover.errors import ScenarioError
 from vision_hover.runner import PreparedScenario, prepare_scenario
 
 __all__ = ["PreparedScenario", "Report", "Simulation", "load_scenario", "process", "report", "score",
@@ -34,23 +33,15 @@ def load_scenario(name_or_path: str | Path, overrides: Sequence[str] = (), seed:
     return prepare_scenario(str(name_or_path), list(overrides), seed)
 
 
-def _stages(scenario: PreparedScenario) -> Any:
-    kind = scenario.kind
-    if not hasattr(kind, "simulate"):
-        raise ScenarioError(f"kind '{scenario.config.kind}' has no separate stages yet; use vision_hover.runner."
-                            "run_prepared (what 'vision-hover run' calls)")
-    return kind
-
-
 def simulate(scenario: PreparedScenario, progress: bool = False) -> Simulation:
     """Run the closed loop; raises :class:`~vision_hover.episode.base.DivergedError` when the true
     state stops being finite."""
-    return simulate_checked(_stages(scenario), scenario.config, progress)
+    return simulate_checked(scenario.kind, scenario.config, progress)
 
 
 def score(scenario: PreparedScenario, simulation: Simulation) -> dict[str, Any]:
     """The metrics of a simulation (docs/outputs.md), the same numbers as ``metrics.json``."""
-    metrics: dict[str, Any] = _stages(scenario).score(scenario.config, simulation)
+    metrics: dict[str, Any] = scenario.kind.score(scenario.config, simulation)
     return metrics
 
 
@@ -60,7 +51,7 @@ def report(scenario: PreparedScenario, simulation: Simulation, metrics: dict[str
     folder = None if out_dir is None else Path(out_dir)
     if folder is not None:
         folder.mkdir(parents=True, exist_ok=True)
-    result: Report = _stages(scenario).report(scenario.config, simulation, metrics, folder)
+    result: Report = scenario.kind.report(scenario.config, simulation, metrics, folder)
     return result
 
 

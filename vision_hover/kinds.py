@@ -3,7 +3,9 @@
 Each entry is ``"module:attribute"`` of an object with
 
 - ``Config``: the pydantic scenario model (a :class:`vision_hover.episode.base.ScenarioBase`);
-- ``run(config, out_dir, progress) -> EpisodeResult``.
+- the three stages ``simulate``, ``score``, ``report`` (:mod:`vision_hover.episode.base`);
+- ``run(config, out_dir, progress, **options) -> EpisodeResult``: the stages chained
+  (:func:`vision_hover.episode.base.run_stages`), with the kind's own options (``--video``).
 
 Imports are lazy so that a kind's dependencies load only when it runs.
 """

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from vision_hover.config import apply_override, load_raw_scenario, validate
-from vision_hover.episode.base import DivergedError, EpisodeResult, ScenarioBase, first_non_finite_state
+from vision_hover.episode.base import DivergedError, EpisodeResult, ScenarioBase
 from vision_hover.errors import EpisodeError, ScenarioError
 from vision_hover.kinds import get_kind
 from vision_hover.outputs import ensure_empty_out_dir, removed_on_failure, write_metrics, write_resolved_scenario
@@ -124,9 +124,6 @@ def run_prepared(prepared: PreparedScenario, out_dir: Path, progress: bool = Tru
         write_resolved_scenario(out_dir / "scenario.yaml", prepared.config)
         with episode_failures_as_errors(prepared) as caught:
             result: EpisodeResult = prepared.kind.run(prepared.config, out_dir, progress=progress, **options)
-        diverged = first_non_finite_state(result.log)
-        if diverged is not None:
-            raise EpisodeError(f"the episode diverged: {DivergedError(*diverged)}; {_values_hint(prepared)}")
         for w in caught:
             warnings.showwarning(w.message, w.category, w.filename, w.lineno)
         metrics = {"scenario": prepared.name, "kind": prepared.config.kind, "seed": prepared.config.seed}

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from vision_hover.episode.base import EpisodeResult
+from vision_hover.episode.base import EpisodeResult, Report, Simulation, run_stages
 from vision_hover.hybrid import plots
 from vision_hover.hybrid.build import build
 from vision_hover.hybrid.config import SlopeConfig
@@ -35,6 +35,10 @@ HYBRID_CHANNELS = (
 """What a hybrid-slope episode logs (declared once; docs/log_format.md)."""
 
 
+def _num(x: float | None) -> str:
+    return "n/a" if x is None else f"{x:.2f}"
+
+
 def signal_log(res: SimResult, setup) -> SignalLog:
     """Every sample of the run: truth, mode, forces, reference (NaN-padded to 6 slots)."""
     log = SignalLog(HYBRID_CHANNELS)
@@ -52,13 +56,25 @@ def signal_log(res: SimResult, setup) -> SignalLog:
     return log
 
 
+def maneuver_metrics(setup) -> dict[str, Any]:
+    """Per-maneuver planning figures and the plan's status (``plan_success`` None: no plan)."""
+    mvs = {mode.value: {"t_f_s": mv.t_f, "solve_time_s": mv.solve_time_s, "success": mv.success,
+                        "solver": mv.solver, "status": mv.status, "nodes": len(mv.t)}
+           for mode, mv in setup.maneuvers.items()}
+    return {"maneuvers": mvs, "plan_success": (not setup.plan_failures) if mvs else None,
+            "plan_failures": dict(setup.plan_failures), "flown": not setup.plan_failures}
+
+
 class SlopeEpisode:
-    """Kind ``hybrid-slope``: config :class:`SlopeConfig`."""
+    """Kind ``hybrid-slope``: config :class:`SlopeConfig` and the three stages (:mod:`vision_hover.episode.base`)."""
 
     Config = SlopeConfig
 
     @staticmethod
-    def run(config: SlopeConfig, out_dir: Path, progress: bool = True, **options: Any) -> EpisodeResult:
+    def simulate(config: SlopeConfig, progress: bool = False) -> Simulation:
+        """Plan the maneuvers (collocation), fly the supervisor on the hybrid simulator and, with
+        ``pybullet_check``, the same supervisor in PyBullet. ``results`` hold the simulator's result,
+        the set-up (plans, model, terrain) and the cross-check: Python objects, not files."""
         rng = np.random.default_rng(config.seed)
         t0 = time.perf_counter()
         setup = build(config)
@@ -66,45 +82,69 @@ class SlopeEpisode:
         t1 = time.perf_counter()
         res = setup.simulator.run(setup.controller, setup.x0, config.duration, rng, progress=progress)
         wall = time.perf_counter() - t1
-        v, ter = setup.vehicle, setup.terrain
-        m = episode_metrics(setup.simulator, res, v, ter, config.tolerance, setup.expected, wall,
-                            float(res.t[-1]))
-        m["maneuver"] = config.maneuver
-        m["planning_time_s"] = planning_s
-        m["maneuvers"] = {mode.value: {"t_f_s": mv.t_f, "solve_time_s": mv.solve_time_s,
-                                       "success": mv.success, "nodes": len(mv.t)}
-                          for mode, mv in setup.maneuvers.items()}
-        if config.maneuver == "landing":
-            m["thesis_transition_times_s"] = THESIS_LANDING_TIMES_S
+        results: dict[str, Any] = {"res": res, "setup": setup}
         if config.pybullet_check:
             from vision_hover.hybrid.pybullet_check import cross_check
-            m["pybullet"] = cross_check(config, setup.maneuvers, res)
+
+            results["pybullet"] = cross_check(config, setup.maneuvers, res)
+        return Simulation(signal_log(res, setup), {"planning_time_s": planning_s, "wall_s": wall}, results)
+
+    @staticmethod
+    def score(config: SlopeConfig, simulation: Simulation) -> dict[str, Any]:
+        """metrics.json (docs/chapter5.md)."""
+        res, setup = simulation.results["res"], simulation.results["setup"]
+        m = episode_metrics(setup.simulator, res, setup.vehicle, setup.terrain, config.tolerance, setup.expected,
+                            simulation.timing["wall_s"], float(res.t[-1]))
+        m["maneuver"] = config.maneuver
+        m["planning_time_s"] = simulation.timing["planning_time_s"]
+        m.update(maneuver_metrics(setup))
+        if config.maneuver == "landing":
+            m["thesis_transition_times_s"] = THESIS_LANDING_TIMES_S
+        if "pybullet" in simulation.results:
+            m["pybullet"] = simulation.results["pybullet"]
+        return m
+
+    @staticmethod
+    def report(config: SlopeConfig, simulation: Simulation, m: dict[str, Any], out_dir: Path | None) -> Report:
+        """States, gear distances, trajectory (and the animation) into ``out_dir``; the summary."""
+        res, setup = simulation.results["res"], simulation.results["setup"]
+        v, ter = setup.vehicle, setup.terrain
         title = f"{config.maneuver}: {' -> '.join(m['mode_sequence'])}"
-        figures = [
-            plots.state_figure(res, v, ter, m["mode_sequence"], m["transition_times_s"],
-                               out_dir / "states.png", title),
-            plots.gear_figure(res, v, ter, m["mode_sequence"], m["transition_times_s"],
-                              out_dir / "gear_distance.png"),
-            plots.trajectory_figure(res, v, ter, setup.simulator.obstacle, out_dir / "trajectory.png",
-                                    title),
-        ]
-        if config.animation:
-            figures.append(plots.animation(res, v, ter, setup.simulator.obstacle, out_dir / "animation.gif"))
+        figures: list[Path] = []
+        if out_dir is not None:
+            figures = [
+                plots.state_figure(res, v, ter, m["mode_sequence"], m["transition_times_s"],
+                                   out_dir / "states.png", title),
+                plots.gear_figure(res, v, ter, m["mode_sequence"], m["transition_times_s"],
+                                  out_dir / "gear_distance.png"),
+                plots.trajectory_figure(res, v, ter, setup.simulator.obstacle, out_dir / "trajectory.png",
+                                        title),
+            ]
+            if config.animation:
+                figures.append(plots.animation(res, v, ter, setup.simulator.obstacle, out_dir / "animation.gif"))
+        planning_s = m["planning_time_s"]
         times = ", ".join(f"{t:.2f}" for t in m["transition_times_s"])
         summary = [
             f"mode sequence: {' -> '.join(m['mode_sequence'])} at t = [{times}] s"
             + ("" if m["sequence_as_designed"] is None else
                f" ({'as designed' if m['sequence_as_designed'] else 'NOT as designed'})"),
             f"collided: {m['collided']}, min clearance: {m['min_clearance_m']}",
-            f"max tracking error / eps: {m['max_tracking_error_over_eps']:.2f}, "
-            f"force bound violations: {m['force_bound_violations']}",
+            f"max tracking error / eps (maneuver horizons): {_num(m['max_tracking_error_over_eps'])}, "
+            f"hover after: {_num(m['hover_error_over_eps'])}, force bound violations: {m['force_bound_violations']}",
             f"planning {planning_s:.2f} s, real-time factor {m['real_time_factor']:.1f}",
         ]
-        failed = [k for k, mv in m["maneuvers"].items() if not mv["success"]]
-        if failed:
-            summary.append(f"WARNING: collocation found no feasible maneuver for {', '.join(failed)} "
-                           "(margins vs friction bounds); flown anyway")
+        if setup.plan_failures:
+            why = "; ".join(f"{k}: {status}" for k, status in setup.plan_failures.items())
+            summary.insert(0, f"PLAN FAILED, take-off not flown (motors kept off): {why}")
+        if m["zero_dwell_excursions"]:
+            summary.append(f"zero-dwell guard crossings: {m['zero_dwell_excursions']} "
+                           f"(first at t = {m['zero_dwell_excursion_list'][0]['t_s']:.3f} s, "
+                           f"{m['zero_dwell_excursion_list'][0]['modes']})")
         if "pybullet" in m:
             summary.append(f"pybullet: {' -> '.join(m['pybullet']['mode_sequence'])} "
                            f"(matches: {m['pybullet']['matches']})")
-        return EpisodeResult(metrics=m, log=signal_log(res, setup), summary=summary, figures=figures)
+        return Report(summary, figures)
+
+    @staticmethod
+    def run(config: SlopeConfig, out_dir: Path, progress: bool = True, **options: Any) -> EpisodeResult:
+        return run_stages(SlopeEpisode, config, out_dir, progress)

@@ -1,10 +1,9 @@
 """The one seam between the study machinery and the simulator: run one scenario, get scalars.
 
 A run is ``score(config, simulate(config))`` of its kind (:mod:`vision_hover.episode.base`): no
-files, no plots. The kinds not yet split into stages (path-following, hybrid-slope) go through
-``run(config, out_dir, progress=False)`` (the call ``vision-hover run`` makes) into a temporary
-folder that is deleted. Everything else in :mod:`vision_hover.studies` depends only on
-:func:`execute_run`'s inputs and outputs.
+files, no plots (a scenario given as a mapping is written to a temporary file for the loader).
+Everything else in :mod:`vision_hover.studies` depends only on :func:`execute_run`'s inputs and
+outputs.
 """
 
 from __future__ import annotations
@@ -19,9 +18,6 @@ from typing import Any
 import yaml
 
 Scalar = bool | int | float | str | None
-
-NO_PLOT_KINDS = frozenset({"se3-landmark", "double-integrator"})
-"""Kinds whose ``run`` accepts ``out_dir=None`` (no plots; for kinds without the stages)."""
 
 TIMING_KEYS = frozenset({
     "real_time_factor", "wall_s", "setup_s", "render_ms_per_frame", "perception_ms_per_frame",
@@ -79,17 +75,8 @@ def execute_run(scenario: str | Mapping[str, Any], overrides: Sequence[str], see
             source.write_text(yaml.safe_dump(dict(scenario), sort_keys=False), encoding="utf-8")
             scenario = str(source)
         prepared = prepare_scenario(scenario, list(overrides), seed)
-        kind, config = prepared.kind, prepared.config
-        if hasattr(kind, "simulate"):  # the pure stages: no files, no plots
-            simulation = simulate_checked(kind, config)
-            metrics, log = kind.score(config, simulation), simulation.log
-        else:
-            out_dir: Path | None = None
-            if config.kind not in NO_PLOT_KINDS:
-                out_dir = folder / "run"
-                out_dir.mkdir()
-            result = kind.run(config, out_dir, progress=False)
-            metrics, log = result.metrics, result.log
+        simulation = simulate_checked(prepared.kind, prepared.config)
+        metrics, log = prepared.kind.score(prepared.config, simulation), simulation.log
         log_npz = None
         if keep_log:
             buffer = io.BytesIO()
