@@ -26,7 +26,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-TIMING_KEYS = {"real_time_factor"}
+from vision_hover.episode.base import TIMING_METRICS
 
 
 def truth_fed_scenarios() -> list[str]:
@@ -72,7 +72,7 @@ def compare_metrics(a: dict[str, Any], b: dict[str, Any], atol: float) -> tuple[
     problems = [f"only in one: {k}" for k in sorted(set(fa) ^ set(fb))]
     worst, where = 0.0, "-"
     for key in sorted(set(fa) & set(fb)):
-        if key.split(".")[0].split("[")[0] in TIMING_KEYS:
+        if key.split(".")[0].split("[")[0] in TIMING_METRICS:
             continue
         x, y = fa[key], fb[key]
         numeric = all(isinstance(v, int | float) and not isinstance(v, bool) for v in (x, y))

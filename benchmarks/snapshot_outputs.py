@@ -29,18 +29,13 @@ from typing import Any
 
 import numpy as np
 
+from vision_hover.episode.base import TIMING_METRICS
 from vision_hover.signal_log import CHANNELS_KEY
-
-TIMING_KEYS = frozenset({
-    "real_time_factor", "wall_s", "setup_s", "render_ms_per_frame", "perception_ms_per_frame",
-    "render_share_of_wall", "planning_time_s", "solve_time_s", "frames_per_s",
-})
-"""Metrics that time the machine (dropped from snapshots, at any depth)."""
 
 
 def _strip_timing(value: Any) -> Any:
     if isinstance(value, dict):
-        return {k: _strip_timing(v) for k, v in value.items() if k not in TIMING_KEYS}
+        return {k: _strip_timing(v) for k, v in value.items() if k not in TIMING_METRICS}
     if isinstance(value, list):
         return [_strip_timing(v) for v in value]
     return value

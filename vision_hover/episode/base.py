@@ -47,6 +47,14 @@ in-memory signal log here (measured on the double-integrator and tracking kinds)
 run allowed takes ~20 min and ~2 GB; the built-in scenarios use at most 30 000 steps."""
 
 
+TIMING_METRICS = frozenset({
+    "real_time_factor", "wall_s", "setup_s", "render_ms_per_frame", "perception_ms_per_frame",
+    "render_share_of_wall", "planning_time_s", "solve_time_s", "frames_per_s", "warm_up_s",
+})
+"""Metric names (the last dotted part) that time the machine, not the method: equal runs differ in
+them; snapshots, study tables and comparisons leave them out."""
+
+
 class ScenarioBase(ConfigModel):
     """Keys every scenario has."""
 

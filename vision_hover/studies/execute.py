@@ -17,14 +17,10 @@ from typing import Any
 
 import yaml
 
+from vision_hover.episode.base import TIMING_METRICS
+
 Scalar = bool | int | float | str | None
 
-TIMING_KEYS = frozenset({
-    "real_time_factor", "wall_s", "setup_s", "render_ms_per_frame", "perception_ms_per_frame",
-    "render_share_of_wall", "planning_time_s", "solve_time_s", "frames_per_s",
-})
-"""Metric names (last dotted part) that time the machine, not the method; the same set as
-``benchmarks/snapshot_outputs.py``. Tables compare equal without them."""
 
 
 @dataclass(frozen=True)
@@ -92,4 +88,4 @@ def run_scenario(scenario: str | Mapping[str, Any], overrides: Sequence[str], se
 
 def is_timing(metric: str) -> bool:
     """Whether a flattened metric name times the machine."""
-    return metric.rsplit(".", 1)[-1] in TIMING_KEYS
+    return metric.rsplit(".", 1)[-1] in TIMING_METRICS
