@@ -248,3 +248,25 @@ class BatchCall:
             self.x[...] = x
         self._eval()
         return self.y
+
+
+class InputState:
+    """A controller state kept in its law's flat input ``obj._in[name]`` (the law reads it there
+    without a copy): reading gives a copy, assigning writes into the input. ``scalar``: read as a
+    float."""
+
+    def __init__(self, scalar: bool = False) -> None:
+        self.scalar = scalar
+        self.name = ""
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.name = name
+
+    def __get__(self, obj: Any, objtype: type | None = None) -> Any:
+        if obj is None:
+            return self
+        block = obj._in[self.name]
+        return float(block) if self.scalar else block.copy()
+
+    def __set__(self, obj: Any, value: Any) -> None:
+        obj._in[self.name][...] = value

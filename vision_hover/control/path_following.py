@@ -322,40 +322,10 @@ class _PathFollowerBase:
         self._signals: dict[str, Array] = {}
 
     # controller state, stored in the law's input
-    @property
-    def z0(self) -> Array:
-        value: Array = self._in["z0"].copy()
-        return value
-
-    @z0.setter
-    def z0(self, value: Array) -> None:
-        self._in["z0"][...] = value
-
-    @property
-    def gdot(self) -> float:
-        return float(self._in["gdot"])
-
-    @gdot.setter
-    def gdot(self, value: float) -> None:
-        self._in["gdot"][...] = value
-
-    @property
-    def b1(self) -> Array:
-        value: Array = self._in["b1"].copy()
-        return value
-
-    @b1.setter
-    def b1(self, value: Array) -> None:
-        self._in["b1"][...] = value
-
-    @property
-    def b2(self) -> Array:
-        value: Array = self._in["b2"].copy()
-        return value
-
-    @b2.setter
-    def b2(self, value: Array) -> None:
-        self._in["b2"][...] = value
+    z0 = compiled.InputState()
+    gdot = compiled.InputState(scalar=True)
+    b1 = compiled.InputState()
+    b2 = compiled.InputState()
 
     def update(self, sample: MocapSample) -> Actuation:
         """One update: thrust T [N] along +z_B (may be <= 0) and the body-rate or torque command."""

@@ -292,23 +292,9 @@ class _TrackerBase:
         self.status = TrackerStatus()
         self._signals: dict[str, Array | float] = {}
 
-    @property
-    def b1(self) -> Array:
-        out: Array = self._in["b1"].copy()
-        return out
-
-    @b1.setter
-    def b1(self, value: Array) -> None:
-        self._in["b1"][...] = value
-
-    @property
-    def b2(self) -> Array:
-        out: Array = self._in["b2"].copy()
-        return out
-
-    @b2.setter
-    def b2(self, value: Array) -> None:
-        self._in["b2"][...] = value
+    # controller states, stored in the law's input
+    b1 = compiled.InputState()
+    b2 = compiled.InputState()
 
     def _evaluate(self, sample: MocapSample) -> Array:
         """The law's flat output (:data:`OUT_RATE` / :data:`OUT_TORQUE`, a fresh array) at ``sample`` with the
