@@ -21,7 +21,7 @@ demo: $(STAMP)
 	$(BIN)/vision-hover run hover --set camera.profile=ci
 
 test: $(STAMP)
-	$(BIN)/ruff check vision_hover tests benchmarks
+	$(BIN)/ruff check vision_hover tests benchmarks examples
 	$(BIN)/python -m mypy  # files and strictness: [tool.mypy] in pyproject.toml
 	OPENBLAS_CORETYPE=$(BLAS_A) $(BIN)/python -m pytest -q
 	OPENBLAS_CORETYPE=$(BLAS_B) $(BIN)/python -m pytest -q -m closed_loop
