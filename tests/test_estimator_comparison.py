@@ -1,0 +1,134 @@
+"""The offline estimator comparison of the ``estimators`` study (docs/estimators.md): the observer
+replayed over a run's logged measurements is the online estimate bit for bit (so every other method
+is scored on exactly what the observer read); tuning on training rows and scoring on held-out rows;
+the study's ``evaluate`` key validated with one line."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vision_hover.episode.vision import run_vision_episode
+from vision_hover.errors import ScenarioError
+from vision_hover.evaluation.estimator_comparison import (
+    GAINS,
+    check_grids,
+    compare_log,
+    markdown_table,
+    paired_rates,
+    run_observer,
+    stream_from_log,
+    tune_and_score,
+)
+from vision_hover.runner import prepare_scenario
+from vision_hover.studies.engine import load_study
+from vision_hover.studies.schema import builtin_study_names, parse_study
+
+RUNS = [(seed, False) for seed in range(5)] + [(0, True)]
+"""Seeds 0-4, and seed 0 with the initial position moved by 1e-9 m (docs/testing.md)."""
+
+
+def _episode(seed: int, perturbed: bool, *sets: str):
+    position = "initial.position=[8.000000001, 6, 8]" if perturbed else "initial.position=[8, 6, 8]"
+    config = prepare_scenario("hover", ["camera.profile=ci", "duration=3.0", position, *sets], seed=seed).config
+    log, _ = run_vision_episode(config, progress=False)
+    return log, config
+
+
+@pytest.mark.closed_loop
+@pytest.mark.parametrize("seed, perturbed", RUNS)
+def test_observer_replay_is_the_online_estimate_bit_for_bit(seed, perturbed):
+    """With the run's own (non-default) gains, over the logged gyro samples and frames, and with the
+    camera link delaying every frame by 20 ms and some by 50 ms more (frames met at arrival)."""
+    gains = ("observer.k_omega=0.6", "observer.k_b=0.2")
+    log, config = _episode(seed, perturbed, "camera.renderer=analytic", *gains)
+    s = stream_from_log(log, config)
+    assert s.observer_gains == (0.6, 0.2) and s.frame_arrival is None
+    assert np.array_equal(run_observer(s, *s.observer_gains), s.R_online)
+    log, config = _episode(seed, perturbed, "camera.renderer=analytic", *gains, "faults.frames.latency_s=0.02",
+                           "faults.frames.late_probability=0.3", "faults.frames.late_by_s=0.05")
+    s = stream_from_log(log, config)
+    assert s.frame_arrival is not None and np.all(s.frame_arrival > s.frame_t)
+    assert np.array_equal(run_observer(s, *s.observer_gains), s.R_online)
+
+
+TINY_GRIDS = {"observer": {"k_omega": [0.2, 1.0], "k_b": [0.3]}, "mahony": {"k_P": [2.0], "k_I": [0.6]},
+              "mahony_vectors": {"k_P": [2.0], "k_I": [0.6]},
+              "mekf": {"pixel_sigma": [1.0], "gyro_noise": [2e-4], "bias_walk": [1e-4], "accel_noise": [1.0]}}
+
+
+def test_comparison_over_a_rendered_run():
+    """A rendered (ROI) ci run: every method scored over the second half, the replay exact, the
+    observer grid point at the run's gains equal to the default row."""
+    log, config = _episode(0, False, "camera.renderer=roi")
+    out = compare_log(log, config, TINY_GRIDS)
+    assert out["window_start_s"] == 1.5
+    assert out["online"]["replay_max_abs_diff"] == 0.0
+    assert out["online"]["rms_deg"] == out["observer_default"]["rms_deg"]
+    assert out["observer"][1] == {"k_omega": 1.0, "k_b": 0.3, "rms_deg": out["observer_default"]["rms_deg"]}
+    assert out["pnp"]["frames"] > 40 and out["image_only"]["frames"] == out["pnp"]["frames"]
+    for method in ("pnp", "image_only", "gyro_only"):
+        assert out[method]["rms_deg"] > 0
+    for method in GAINS:
+        assert all(r["rms_deg"] is not None and r["rms_deg"] > 0 for r in out[method])
+    assert out["pnp_over_observer_default"] == out["pnp"]["rms_deg"] / out["observer_default"]["rms_deg"]
+
+
+def _rows(n: int) -> list[dict]:
+    """Study rows: observer grid point 1 best on runs 0-3, point 0 best on the later runs."""
+    p = "metric.estimators."
+    rows = []
+    for run_i in range(n):
+        r = {"run": run_i, "status": "ok"}
+        r.update({p + "pnp.rms_deg": 1.0, p + "image_only.rms_deg": 1.1, p + "gyro_only.rms_deg": 9.0,
+                  p + "observer_default.rms_deg": 0.5, p + "observer_default.k_omega": 1.0,
+                  p + "observer_default.k_b": 0.3})
+        for i, (k_omega, rms) in enumerate([(0.2, 0.4 if run_i >= 4 else 0.6), (1.0, 0.5)]):
+            r.update({p + f"observer.{i}.k_omega": k_omega, p + f"observer.{i}.k_b": 0.3,
+                      p + f"observer.{i}.rms_deg": rms})
+        rows.append(r)
+    return rows
+
+
+def test_tuning_uses_only_the_training_runs():
+    rows = _rows(10)
+    scores = {s.name: s for s in tune_and_score(rows, 4)}
+    tuned = scores["observer (tuned)"]
+    assert tuned.gains == {"k_omega": 1.0, "k_b": 0.3} and tuned.train_mean == 0.5  # runs 0-3 pick point 1
+    assert tuned.n == 6 and tuned.mean == 0.5 and tuned.on_grid_edge == ("k_omega",)
+    assert scores["pnp"].ratio_pnp == 1.0 and scores["observer_default"].ratio_pnp == 2.0
+    assert {s.name: s for s in tune_and_score(rows[::-1], 4)}["observer (tuned)"] == tuned  # by run index
+    lines = markdown_table(list(scores.values()))
+    assert len(lines) == 2 + len(scores) and "grid edge: k_omega" in lines[3]
+    rates = paired_rates(rows, list(scores.values()))
+    assert "| pnp | 6/6 = 100 %" in "\n".join(rates)  # the observer is at least as accurate in all 6
+    assert "| observer_default | — | 6/6 = 100 %" in "\n".join(rates)  # PnP / observer = 2
+    with pytest.raises(ValueError, match="n_train"):
+        tune_and_score(rows, 10)
+
+
+@pytest.mark.parametrize("grids, message", [
+    ({"kalman": {}}, "unknown estimator 'kalman'"),
+    ({"mahony": {"k_P": [1.0], "k_D": [1.0]}}, "has no gain 'k_D'"),
+    ({"mahony": {"k_P": [1.0]}}, "gain 'k_I' needs a non-empty list"),
+    ({"mahony": {"k_P": [1.0], "k_I": [-1.0]}}, "finite numbers >= 0"),
+])
+def test_grids_are_checked(grids, message):
+    with pytest.raises(ValueError, match=message):
+        check_grids(grids)
+
+
+def test_the_estimators_study_is_built_in_and_its_evaluate_key_is_checked():
+    assert "estimators" in builtin_study_names()
+    study = load_study("estimators", samples=4)
+    assert study.config.evaluate == {"estimators": {"train_fraction": 0.3}}
+    base = {"scenario": "hover", "samples": 2}
+    for evaluate, message in [
+        ({"kalman": {}}, "unknown evaluation 'kalman'"),
+        ({"estimators": {"train": 3}}, "estimators has no option 'train'"),
+        ({"estimators": {"train_fraction": 1.0}}, "train_fraction must be in"),
+        ({"estimators": {"grids": {"mekf": {"pixel_sigma": [1.0]}}}}, "gain 'gyro_noise' needs"),
+    ]:
+        with pytest.raises(ScenarioError, match=message) as info:
+            parse_study({**base, "evaluate": evaluate}, "x")
+        assert "\n" not in str(info.value) and "study 'x'" in str(info.value)
