@@ -7,9 +7,10 @@ the worker that started it dies.
 
 Protocol, on the process's stdin and a private copy of its stdout (the run's own prints go to
 stderr): 8-byte big-endian length + pickle. It sends ``("ready", pid)`` once, then per request
-``{"scenario", "overrides", "seed", "keep_log"}`` a reply ``("ok", metrics, log_npz, wall_s)`` or
-``("failed", one line, traceback, wall_s)``; to ``{"preload": kind}`` (sent before a kind's first run,
-outside its timeout: a kind's imports take seconds) ``("ready", kind)`` once the kind is imported.
+``{"scenario", "overrides", "seed", "keep_log"}`` (and ``"evaluate"`` when the study has one) a
+reply ``("ok", metrics, log_npz, wall_s)`` or ``("failed", one line, traceback, wall_s)``; to
+``{"preload": kind}`` (sent before a kind's first run, outside its timeout: a kind's imports take
+seconds) ``("ready", kind)`` once the kind is imported.
 """
 
 from __future__ import annotations
@@ -96,7 +97,8 @@ def main() -> int:
             continue
         t0 = time.perf_counter()
         try:
-            result = execute_run(request["scenario"], request["overrides"], request["seed"], request["keep_log"])
+            result = execute_run(request["scenario"], request["overrides"], request["seed"], request["keep_log"],
+                                 request.get("evaluate"))
             reply = ("ok", result.metrics, result.log_npz, time.perf_counter() - t0)
         except Exception as exc:
             reply = ("failed", one_line(exc), traceback.format_exc(), time.perf_counter() - t0)

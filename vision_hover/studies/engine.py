@@ -307,8 +307,11 @@ def _request(study: Study, spec: RunSpec, payloads: dict[str, Any], token: str =
 
         payloads[spec.scenario] = (scenario_payload(spec.scenario), load_raw_scenario(spec.scenario).get("kind"))
     payload, kind = payloads[spec.scenario]
-    return {"scenario": payload, "overrides": list(spec.overrides), "seed": spec.seed,
-            "keep_log": spec.index < study.config.keep_logs, "kind": kind, "token": token}
+    request = {"scenario": payload, "overrides": list(spec.overrides), "seed": spec.seed,
+               "keep_log": spec.index < study.config.keep_logs, "kind": kind, "token": token}
+    if study.config.evaluate:
+        request["evaluate"] = study.config.evaluate
+    return request
 
 
 def _run_all(study: Study, plan: Plan, todo: list[int], payloads: dict[str, Any], store: RowStore, client: Any,

@@ -66,9 +66,10 @@ def flatten_metrics(value: Any, prefix: str = "") -> dict[str, Scalar]:
 
 
 def execute_run(scenario: str | Mapping[str, Any], overrides: Sequence[str], seed: int,
-                keep_log: bool = False) -> RunOutput:
+                keep_log: bool = False, evaluate: Mapping[str, Any] | None = None) -> RunOutput:
     """Run ``scenario`` (a built-in name, a YAML file, or a scenario mapping) with ``--set`` texts
-    ``overrides`` and ``seed``; raises what the run raises."""
+    ``overrides`` and ``seed``; raises what the run raises. ``evaluate``: a study's evaluations over
+    the run's log (:mod:`.evaluators`), their metrics added under each evaluation's name."""
     from vision_hover.runner import prepare_scenario
 
     with tempfile.TemporaryDirectory(prefix="vision-hover-run-") as tmp:
@@ -88,7 +89,12 @@ def execute_run(scenario: str | Mapping[str, Any], overrides: Sequence[str], see
             buffer = io.BytesIO()
             result.log.save(buffer)
             log_npz = buffer.getvalue()
-        return RunOutput(flatten_metrics(result.metrics), log_npz)
+        metrics = dict(result.metrics)
+        if evaluate:
+            from vision_hover.studies.evaluators import run_evaluations
+
+            metrics.update(run_evaluations(evaluate, result.log, prepared.config))
+        return RunOutput(flatten_metrics(metrics), log_npz)
 
 
 def run_scenario(scenario: str | Mapping[str, Any], overrides: Sequence[str], seed: int) -> dict[str, Scalar]:

@@ -208,6 +208,10 @@ def write_report(out_dir: Path, study: Study | None = None) -> Path:
     lines += _figures_section(study, rows, out_dir)
     lines += _metrics_section(cfg.metrics, ok, out_dir)
     lines += _worst_section(study, rows)
+    if cfg.evaluate:
+        from vision_hover.studies.evaluators import report_sections
+
+        lines += report_sections(cfg.evaluate, ok)
     failed = [r for r in rows if r["status"] != "ok"]
     if failed:
         lines += ["## Failed and timed-out runs", ""]

@@ -11,6 +11,7 @@ dotted key (:class:`vision_hover.errors.ScenarioError`). Keys (docs/studies.md):
 - ``metrics``: the metrics the report summarizes (the table keeps every scalar metric);
 - ``success``: conditions on metrics, all of which a successful run meets;
 - ``derived``: named quantities computed from each run's scenario (:mod:`.derived`);
+- ``evaluate``: evaluations over each run's log, their scalars joining its metrics (:mod:`.evaluators`);
 - ``timeout_s``, ``keep_logs``, ``report``.
 """
 
@@ -197,6 +198,7 @@ class StudyConfig(ConfigModel):
     metrics: list[str] = Field([], max_length=100)
     success: list[Condition] = Field([], max_length=50)
     derived: list[str] = Field([], max_length=20)
+    evaluate: dict[str, Any] = Field({}, description="evaluations over each run's log (.evaluators)")
     timeout_s: float = Field(600.0, gt=0, le=7 * 24 * 3600)
     keep_logs: int = Field(0, ge=0, le=10_000)
     report: Report = Report()
@@ -219,6 +221,14 @@ class StudyConfig(ConfigModel):
         for name in v:
             if name not in DERIVED:
                 raise ValueError(f"unknown derived quantity '{name}'; known: {', '.join(sorted(DERIVED))}")
+        return v
+
+    @field_validator("evaluate")
+    @classmethod
+    def _known_evaluate(cls, v: dict[str, Any]) -> dict[str, Any]:
+        from vision_hover.studies.evaluators import check_evaluate
+
+        check_evaluate(v)
         return v
 
     @model_validator(mode="after")
