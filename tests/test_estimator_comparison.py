@@ -14,6 +14,7 @@ from vision_hover.evaluation.estimator_comparison import (
     GAINS,
     check_grids,
     compare_log,
+    grid_table,
     markdown_table,
     paired_rates,
     run_observer,
@@ -54,18 +55,23 @@ def test_observer_replay_is_the_online_estimate_bit_for_bit(seed, perturbed):
 
 TINY_GRIDS = {"observer": {"k_omega": [0.2, 1.0], "k_b": [0.3]}, "mahony": {"k_P": [2.0], "k_I": [0.6]},
               "mahony_vectors": {"k_P": [2.0], "k_I": [0.6]},
-              "mekf": {"pixel_sigma": [1.0], "gyro_noise": [2e-4], "bias_walk": [1e-4], "accel_noise": [1.0]}}
+              "mekf": {"pixel_sigma": [1.0], "gyro_noise": [2e-4], "bias_walk": [1e-4], "accel_noise": [1.0]},
+              "observer_switched": {"t_switch": [1.0], "k_omega": [0.2, 1.0], "k_b": [0.3]}}
 
 
 def test_comparison_over_a_rendered_run():
     """A rendered (ROI) ci run: every method scored over the second half, the replay exact, the
-    observer grid point at the run's gains equal to the default row."""
+    observer grid point at the run's gains equal to the default row, and so the switched observer
+    that switches to the same gains."""
     log, config = _episode(0, False, "camera.renderer=roi")
     out = compare_log(log, config, TINY_GRIDS)
     assert out["window_start_s"] == 1.5
     assert out["online"]["replay_max_abs_diff"] == 0.0
     assert out["online"]["rms_deg"] == out["observer_default"]["rms_deg"]
     assert out["observer"][1] == {"k_omega": 1.0, "k_b": 0.3, "rms_deg": out["observer_default"]["rms_deg"]}
+    switched = {(r["k_omega"], r["k_b"]): r["rms_deg"] for r in out["observer_switched"]}
+    assert switched[(1.0, 0.3)] == out["observer_default"]["rms_deg"]  # switching to the same gains: no change
+    assert switched[(0.2, 0.3)] != out["observer_default"]["rms_deg"]
     assert out["pnp"]["frames"] > 40 and out["image_only"]["frames"] == out["pnp"]["frames"]
     for method in ("pnp", "image_only", "gyro_only"):
         assert out[method]["rms_deg"] > 0
@@ -105,6 +111,8 @@ def test_tuning_uses_only_the_training_runs():
     assert "| observer_default | — | 6/6 = 100 %" in "\n".join(rates)  # PnP / observer = 2
     with pytest.raises(ValueError, match="n_train"):
         tune_and_score(rows, 10)
+    grid = grid_table(rows[4:], "observer")
+    assert grid[2] == "| 0.2 | 0.3 | 6 | 0.4000 | 0.4000 |" and grid[3] == "| 1 | 0.3 | 6 | 0.5000 | 0.5000 |"
 
 
 @pytest.mark.parametrize("grids, message", [

@@ -11,6 +11,8 @@ offline (so no estimator changes the trajectory), we run
   (:mod:`vision_hover.estimation.complementary`), ``mahony_vectors``: the explicit one fed the four
   Lemma 24 landmark directions;
 - ``mekf``: the multiplicative EKF on the landmark pixels (:mod:`vision_hover.estimation.mekf`);
+- ``observer_switched``: the observer with the run's gains until ``t_switch``, then other gains
+  (a two-phase schedule: fast convergence first, less image noise after);
 - ``pnp`` (per frame, no gyro), ``image_only`` (R_m per frame) and ``gyro_only``
   (:mod:`vision_hover.evaluation.baselines`).
 
@@ -45,6 +47,7 @@ GAINS: dict[str, tuple[str, ...]] = {
     "mahony": ("k_P", "k_I"),
     "mahony_vectors": ("k_P", "k_I"),
     "mekf": ("pixel_sigma", "gyro_noise", "bias_walk", "accel_noise"),
+    "observer_switched": ("t_switch", "k_omega", "k_b"),
 }
 """The tunable methods and the names of their gains (the grid keys)."""
 
@@ -54,6 +57,7 @@ DEFAULT_GRIDS: dict[str, dict[str, list[float]]] = {
     "mahony_vectors": {"k_P": [0.4, 1.0, 2.0], "k_I": [0.06, 0.2, 0.6]},
     "mekf": {"pixel_sigma": [0.3, 1.0, 3.0], "gyro_noise": [2e-4], "bias_walk": [1e-5, 1e-4, 1e-3],
              "accel_noise": [1.0]},
+    "observer_switched": {"t_switch": [10.0], "k_omega": [0.2, 0.3], "k_b": [0.03, 0.1]},
 }
 """Gain grids when a study gives none: around each method's optimum on hand-checked ci runs, small
 enough that the comparison costs about what the run does (docs/estimators.md)."""
@@ -207,8 +211,11 @@ def _events(s: MeasurementStream, frames: Array) -> Iterable[tuple[str, int]]:
 
 # --- the estimators over a stream --------------------------------------------------------------------
 
-def run_observer(s: MeasurementStream, k_omega: float, k_b: float, R_m: tuple[Array, Array] | None = None) -> Array:
-    """The observer (6.3)-(6.8) over the stream: R_hat (N, 3, 3) at the gyro samples."""
+def run_observer(s: MeasurementStream, k_omega: float, k_b: float, R_m: tuple[Array, Array] | None = None,
+                 switch: tuple[float, float, float] | None = None) -> Array:
+    """The observer (6.3)-(6.8) over the stream: R_hat (N, 3, 3) at the gyro samples. ``switch`` =
+    (t_switch, k_omega', k_b'): from the first gyro sample at t >= t_switch on, the gains are
+    (k_omega', k_b') (a two-phase schedule, ``observer_switched``; docs/estimators.md)."""
     from vision_hover.estimation.attitude_observer import AttitudeObserver
 
     idx, R = R_m if R_m is not None else image_attitudes(s)
@@ -218,6 +225,8 @@ def run_observer(s: MeasurementStream, k_omega: float, k_b: float, R_m: tuple[Ar
         if kind == "frame":
             obs.update_image(s.frame_t[idx[i]], R[i])
         else:
+            if switch is not None and s.t[i] >= switch[0]:
+                obs.k_omega, obs.k_b = float(switch[1]), float(switch[2])
             out[i] = obs.update_gyro(s.t[i], s.omega_r[i]).R_WB
     return out
 
@@ -318,6 +327,7 @@ def compare(s: MeasurementStream, grids: Mapping[str, Mapping[str, Sequence[floa
         "mahony": lambda p: run_mahony(s, p["k_P"], p["k_I"], R_m),
         "mahony_vectors": lambda p: run_mahony_vectors(s, p["k_P"], p["k_I"], directions),
         "mekf": lambda p: run_mekf(s, **p),
+        "observer_switched": lambda p: run_observer(s, k_omega, k_b, R_m, (p["t_switch"], p["k_omega"], p["k_b"])),
     }
     for method, grid in g.items():
         rows = []
@@ -477,6 +487,22 @@ def paired_rates(rows: list[dict[str, Any]], scores: list[MethodScore],
     return lines
 
 
+def grid_table(rows: list[dict[str, Any]], method: str, prefix: str = "metric.estimators.") -> list[str]:
+    """Markdown lines: ``method``'s median and mean RMS [deg] at each point of its grid over ``rows``
+    (the gain sensitivity; the shipped observer gains are one point of the default grid)."""
+    if not rows or prefix + f"{method}.0.rms_deg" not in rows[0]:
+        return []
+    names = GAINS[method]
+    lines = [f"| {' | '.join(names)} | runs | median RMS ° | mean RMS ° |", "|" + "---|" * (len(names) + 3)]
+    i = 0
+    while prefix + f"{method}.{i}.rms_deg" in rows[0]:
+        x = np.nan_to_num(_column(rows, prefix + f"{method}.{i}.rms_deg"), nan=np.inf)
+        gains = " | ".join(f"{float(rows[0][prefix + f'{method}.{i}.{k}']):g}" for k in names)
+        lines.append(f"| {gains} | {len(x)} | {np.median(x):.4f} | {np.mean(x):.4f} |")
+        i += 1
+    return lines
+
+
 def report_lines(ok_rows: list[dict[str, Any]], train_fraction: float = 0.3) -> list[str]:
     """The study report's section: gains tuned on the first ``train_fraction`` of the ok runs, the
     held-out table (:func:`markdown_table`) and the paired rates (:func:`paired_rates`)."""
@@ -490,7 +516,9 @@ def report_lines(ok_rows: list[dict[str, Any]], train_fraction: float = 0.3) -> 
     title = (f"Gains tuned on the {n_train} runs with the lowest indices (runs {runs[0]}–{runs[n_train - 1]}), "
              f"scored on the {len(rows) - n_train} held-out runs (runs {runs[n_train]}–{runs[-1]}); steady "
              "state: the second half of each run. RMS intervals: 95 % bootstrap over runs; rates: Wilson 95 %.")
-    return [*head, *markdown_table(scores, title), "", *paired_rates(rows, scores), ""]
+    held_out = sorted(rows, key=lambda r: r["run"])[n_train:]
+    return [*head, *markdown_table(scores, title), "", *paired_rates(rows, scores), "",
+            "The observer over its gain grid, on the held-out runs:", "", *grid_table(held_out, "observer"), ""]
 
 
 def read_study_rows(folder: Path) -> list[dict[str, Any]]:
