@@ -29,9 +29,9 @@ RUNS = [(seed, False) for seed in range(5)] + [(0, True)]
 """Seeds 0-4, and seed 0 with the initial position moved by 1e-9 m (docs/testing.md)."""
 
 
-def _episode(seed: int, perturbed: bool, *sets: str):
+def _episode(seed: int, perturbed: bool, *sets: str, duration: float = 1.0):
     position = "initial.position=[8.000000001, 6, 8]" if perturbed else "initial.position=[8, 6, 8]"
-    config = prepare_scenario("hover", ["camera.profile=ci", "duration=3.0", position, *sets], seed=seed).config
+    config = prepare_scenario("hover", ["camera.profile=ci", f"duration={duration}", position, *sets], seed=seed).config
     log, _ = run_vision_episode(config, progress=False)
     return log, config
 
@@ -63,7 +63,7 @@ def test_comparison_over_a_rendered_run():
     """A rendered (ROI) ci run: every method scored over the second half, the replay exact, the
     observer grid point at the run's gains equal to the default row, and so the switched observer
     that switches to the same gains."""
-    log, config = _episode(0, False, "camera.renderer=roi")
+    log, config = _episode(0, False, "camera.renderer=roi", duration=3.0)
     out = compare_log(log, config, TINY_GRIDS)
     assert out["window_start_s"] == 1.5
     assert out["online"]["replay_max_abs_diff"] == 0.0
