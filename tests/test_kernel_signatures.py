@@ -26,7 +26,7 @@ from vision_hover.perception.board_geometry import homography
 from vision_hover.testing.perception_faults import noisy_image, run_fault_matrix
 from vision_hover.perception.identify import Identifier
 from vision_hover.perception.pipeline import LandmarkPerception
-from vision_hover.perception.types import CameraFrame
+from vision_hover.messages import CameraFrame
 from vision_hover.perception.undistort import Lens
 
 board = syn.example_board()

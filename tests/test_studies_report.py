@@ -9,11 +9,11 @@ import pytest
 import yaml
 from scipy.spatial.transform import Rotation
 
+from vision_hover.evaluation.stats import wilson
 from vision_hover.runner import prepare_scenario
 from vision_hover.studies.derived import observer_condition_6_10
 from vision_hover.studies.engine import load_study, make_row, prepare_out_dir
 from vision_hover.studies.report import write_report
-from vision_hover.studies.stats import wilson
 from vision_hover.studies.table import RowStore
 
 STUDY = {

@@ -11,10 +11,10 @@ import yaml
 from scipy import stats
 
 from vision_hover.errors import ScenarioError
+from vision_hover.evaluation.stats import quantiles, wilson
 from vision_hover.studies.engine import load_study
 from vision_hover.studies.sampling import Plan, run_seed
 from vision_hover.studies.schema import builtin_study_names, parse_study
-from vision_hover.studies.stats import quantiles, wilson
 from vision_hover.studies.table import FIXED_COLUMNS, RowStore, build_table
 from vision_hover.studies.values import as_override, same_bits, yaml_text
 

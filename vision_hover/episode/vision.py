@@ -13,7 +13,6 @@ from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 from tqdm import tqdm
 
 from vision_hover.camera.profile import CameraProfile, load_profile
@@ -24,7 +23,12 @@ from vision_hover.episode.base import EpisodeResult, Report, Simulation, run_sta
 from vision_hover.episode.schedule import RateSchedule
 from vision_hover.episode.video import VideoSink
 from vision_hover.episode.vision_channels import VISION_CHANNELS
-from vision_hover.episode.vision_config import VisionScenario, landmark_board
+from vision_hover.episode.vision_config import (
+    VisionScenario,
+    initial_attitude,
+    initial_observer_attitude,
+    landmark_board,
+)
 from vision_hover.episode.vision_faults import CapturedFrame, FrameLink, build_loop_faults
 from vision_hover.errors import ScenarioError
 from vision_hover.estimation.attitude_observer import AttitudeObserver
@@ -68,17 +72,6 @@ def aim_gimbal(p_W: Array, R_WB: Array) -> tuple[float, float]:
     beta = float(np.arcsin(np.clip(d[0], -1.0, 1.0)))
     alpha = float(np.arctan2(-d[1], d[2]))
     return alpha, beta
-
-
-def initial_attitude(config: VisionScenario) -> Array:
-    """R(0) of the vehicle, from ``initial.attitude_rpy_deg`` (extrinsic x-y-z, degrees)."""
-    return Rotation.from_euler("xyz", config.initial.attitude_rpy_deg, degrees=True).as_matrix()
-
-
-def initial_observer_attitude(config: VisionScenario) -> Array:
-    """R_hat(0) of the observer: R(0) exp(S(initial.observer_attitude_error_deg))."""
-    error = Rotation.from_rotvec(np.deg2rad(config.initial.observer_attitude_error_deg)).as_matrix()
-    return initial_attitude(config) @ error
 
 
 def build_onboard_pipeline(

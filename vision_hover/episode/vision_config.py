@@ -9,11 +9,14 @@ from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import Field, field_validator, model_validator
+from scipy.spatial.transform import Rotation
 
 from vision_hover.config import ConfigModel
 from vision_hover.episode.base import ScenarioBase
 from vision_hover.errors import ScenarioError
 from vision_hover.messages import LandmarkBoard
+
+Array = np.ndarray
 
 Vec3 = tuple[float, float, float]
 
@@ -326,3 +329,14 @@ def landmark_board(config: VisionScenario) -> LandmarkBoard:
     """The scenario's landmarks in W (z = 0) and radii."""
     X = np.column_stack([np.asarray(config.world.landmarks, dtype=float), np.zeros(4)])
     return LandmarkBoard(X, tuple(config.world.landmark_radii))
+
+
+def initial_attitude(config: VisionScenario) -> Array:
+    """R(0) of the vehicle, from ``initial.attitude_rpy_deg`` (extrinsic x-y-z, degrees)."""
+    return Rotation.from_euler("xyz", config.initial.attitude_rpy_deg, degrees=True).as_matrix()
+
+
+def initial_observer_attitude(config: VisionScenario) -> Array:
+    """R_hat(0) of the observer: R(0) exp(S(initial.observer_attitude_error_deg))."""
+    error = Rotation.from_rotvec(np.deg2rad(config.initial.observer_attitude_error_deg)).as_matrix()
+    return initial_attitude(config) @ error

@@ -58,9 +58,10 @@ def flatten_metrics(value: Any, prefix: str = "") -> dict[str, Scalar]:
 
 
 def execute_run(scenario: str | Mapping[str, Any], overrides: Sequence[str], seed: int,
-                keep_log: bool = False) -> RunOutput:
+                keep_log: bool = False, evaluate: Mapping[str, Any] | None = None) -> RunOutput:
     """Run ``scenario`` (a built-in name, a YAML file, or a scenario mapping) with ``--set`` texts
-    ``overrides`` and ``seed``; raises what the run raises."""
+    ``overrides`` and ``seed``; raises what the run raises. ``evaluate``: a study's evaluations over
+    the run's log (:mod:`.evaluators`), their metrics added under each evaluation's name."""
     from vision_hover.episode.base import simulate_checked
     from vision_hover.runner import prepare_scenario
 
@@ -78,6 +79,10 @@ def execute_run(scenario: str | Mapping[str, Any], overrides: Sequence[str], see
             buffer = io.BytesIO()
             log.save(buffer)
             log_npz = buffer.getvalue()
+        if evaluate:
+            from vision_hover.studies.evaluators import run_evaluations
+
+            metrics = {**metrics, **run_evaluations(evaluate, log, prepared.config)}
         return RunOutput(flatten_metrics(metrics), log_npz)
 
 
