@@ -196,7 +196,7 @@ def test_faults_are_drawn_from_the_seed():
 @pytest.mark.parametrize("assignment, words", [
     ("faults.occlusions=[{landmarks: [4], windows: [[1, 2]]}]", "landmark ids"),
     ("faults.occlusions=[{landmarks: [1], windows: [[2, 1]]}]", "0 <= start < end"),
-    ("faults.occlusions=[{landmarks: [1]}]", "faults.occlusions.0.windows"),
+    ("faults.occlusions=[{landmarks: [1]}]", "faults.occlusions[0].windows"),
     ("faults.spurious_blobs.radius_px=[4, 2]", "0 < min <= max"),
     ("faults.frames.drop_probability=1", "less than 1"),
     ("faults.frames.latency_s=.nan", "finite"),

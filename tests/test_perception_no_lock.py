@@ -208,4 +208,4 @@ def test_runs_without_any_lock_fly_to_the_end_with_honest_metrics(overrides, tmp
     assert m["frames"] == 16 and m["swapped_ids"] == 0
     assert m["frames_without_full_set"] == round(m["frames"] * (1 - m["landmarks_visible_fraction"]))
     if m["landmarks_visible_fraction"] == 0.0:
-        assert m["centroid_image_error_final_px"] is None and m["baselines"]["pnp"]["frames"] == 0
+        assert m["centroid_image_error_final_px"] is None and m["baselines"]["pnp"]["samples"] == 0
