@@ -9,10 +9,13 @@ from vision_hover.episode import truth_fed_metrics as tm
 from vision_hover.episode.truth_fed import Controller, TruthFedScenario, run_truth_fed
 from vision_hover.messages import Actuation, MocapSample
 from vision_hover.randomness import rng_for
+from vision_hover.signal_log import Channel
 
 
 class ConstantForce:
     """Holds a constant body force; records how it was called."""
+
+    signals = (Channel("ctrl.n_updates", (), "1", "", "controller", "updates so far"),)
 
     def __init__(self, f_B, rate_hz: float = 50.0) -> None:
         self.rate_hz = rate_hz
