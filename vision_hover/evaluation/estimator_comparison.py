@@ -211,6 +211,19 @@ def _events(s: MeasurementStream, frames: Array) -> Iterable[tuple[str, int]]:
 
 # --- the estimators over a stream --------------------------------------------------------------------
 
+def _fused(s: MeasurementStream, frames: Array, on_frame: Any, on_gyro: Any) -> Array:
+    """Feed a gyro-rate filter the stream in arrival order (:func:`_events`): ``on_frame(j)`` for the
+    j-th given frame, ``on_gyro(k)`` returning the estimate (with ``R_WB``) at gyro sample k;
+    R_hat (N, 3, 3) at the gyro samples."""
+    out = np.empty((len(s.t), 3, 3))
+    for kind, i in _events(s, frames):
+        if kind == "frame":
+            on_frame(i)
+        else:
+            out[i] = on_gyro(i).R_WB
+    return out
+
+
 def run_observer(s: MeasurementStream, k_omega: float, k_b: float, R_m: tuple[Array, Array] | None = None,
                  switch: tuple[float, float, float] | None = None) -> Array:
     """The observer (6.3)-(6.8) over the stream: R_hat (N, 3, 3) at the gyro samples. ``switch`` =
@@ -220,15 +233,13 @@ def run_observer(s: MeasurementStream, k_omega: float, k_b: float, R_m: tuple[Ar
 
     idx, R = R_m if R_m is not None else image_attitudes(s)
     obs = AttitudeObserver(k_omega, k_b, s.R0, np.zeros(3), s.max_measurement_age_s)
-    out = np.empty((len(s.t), 3, 3))
-    for kind, i in _events(s, idx):
-        if kind == "frame":
-            obs.update_image(s.frame_t[idx[i]], R[i])
-        else:
-            if switch is not None and s.t[i] >= switch[0]:
-                obs.k_omega, obs.k_b = float(switch[1]), float(switch[2])
-            out[i] = obs.update_gyro(s.t[i], s.omega_r[i]).R_WB
-    return out
+
+    def on_gyro(k: int) -> Any:
+        if switch is not None and s.t[k] >= switch[0]:
+            obs.k_omega, obs.k_b = float(switch[1]), float(switch[2])
+        return obs.update_gyro(s.t[k], s.omega_r[k])
+
+    return _fused(s, idx, lambda j: obs.update_image(s.frame_t[idx[j]], R[j]), on_gyro)
 
 
 def run_mahony(s: MeasurementStream, k_P: float, k_I: float, R_m: tuple[Array, Array] | None = None) -> Array:
@@ -237,13 +248,8 @@ def run_mahony(s: MeasurementStream, k_P: float, k_I: float, R_m: tuple[Array, A
 
     idx, R = R_m if R_m is not None else image_attitudes(s)
     f = ComplementaryFilter(k_P, k_I, s.R0, np.zeros(3), s.max_measurement_age_s)
-    out = np.empty((len(s.t), 3, 3))
-    for kind, i in _events(s, idx):
-        if kind == "frame":
-            f.update_attitude(s.frame_t[idx[i]], R[i])
-        else:
-            out[i] = f.update_gyro(s.t[i], s.omega_r[i]).R_WB
-    return out
+    return _fused(s, idx, lambda j: f.update_attitude(s.frame_t[idx[j]], R[j]),
+                  lambda k: f.update_gyro(s.t[k], s.omega_r[k]))
 
 
 def run_mahony_vectors(s: MeasurementStream, k_P: float, k_I: float,
@@ -254,13 +260,8 @@ def run_mahony_vectors(s: MeasurementStream, k_P: float, k_I: float,
     idx, v = directions if directions is not None else landmark_directions(s)
     v0 = s.X_W / np.linalg.norm(s.X_W, axis=1, keepdims=True)
     f = ComplementaryFilter(k_P, k_I, s.R0, np.zeros(3), s.max_measurement_age_s)
-    out = np.empty((len(s.t), 3, 3))
-    for kind, i in _events(s, idx):
-        if kind == "frame":
-            f.update_vectors(s.frame_t[idx[i]], v[i], v0)
-        else:
-            out[i] = f.update_gyro(s.t[i], s.omega_r[i]).R_WB
-    return out
+    return _fused(s, idx, lambda j: f.update_vectors(s.frame_t[idx[j]], v[j], v0),
+                  lambda k: f.update_gyro(s.t[k], s.omega_r[k]))
 
 
 def run_mekf(s: MeasurementStream, pixel_sigma: float, gyro_noise: float, bias_walk: float,
@@ -269,14 +270,9 @@ def run_mekf(s: MeasurementStream, pixel_sigma: float, gyro_noise: float, bias_w
     from vision_hover.estimation.mekf import LandmarkMEKF, MEKFNoise
 
     f = LandmarkMEKF(s.K, s.X_W, s.o_B, MEKFNoise(gyro_noise, bias_walk, accel_noise, pixel_sigma), s.R0)
-    frames = np.arange(len(s.frame_t))
-    out = np.empty((len(s.t), 3, 3))
-    for kind, i in _events(s, frames):
-        if kind == "frame":
-            f.update_landmarks(s.frame_t[i], s.uv[i], s.valid[i], s.R_BC[i])
-        else:
-            out[i] = f.update_gyro(s.t[i], s.omega_r[i]).R_WB
-    return out
+    return _fused(s, np.arange(len(s.frame_t)), lambda j: f.update_landmarks(s.frame_t[j], s.uv[j], s.valid[j],
+                                                                            s.R_BC[j]),
+                  lambda k: f.update_gyro(s.t[k], s.omega_r[k]))
 
 
 # --- scoring -----------------------------------------------------------------------------------------

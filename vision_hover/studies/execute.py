@@ -65,25 +65,25 @@ def execute_run(scenario: str | Mapping[str, Any], overrides: Sequence[str], see
     from vision_hover.episode.base import simulate_checked
     from vision_hover.runner import prepare_scenario
 
-    with tempfile.TemporaryDirectory(prefix="vision-hover-run-") as tmp:
-        folder = Path(tmp)
-        if isinstance(scenario, Mapping):
-            source = folder / "scenario.yaml"
+    if isinstance(scenario, Mapping):  # the loader reads files: a mapping goes through one, read at once
+        with tempfile.TemporaryDirectory(prefix="vision-hover-run-") as tmp:
+            source = Path(tmp) / "scenario.yaml"
             source.write_text(yaml.safe_dump(dict(scenario), sort_keys=False), encoding="utf-8")
-            scenario = str(source)
+            prepared = prepare_scenario(str(source), list(overrides), seed)
+    else:
         prepared = prepare_scenario(scenario, list(overrides), seed)
-        simulation = simulate_checked(prepared.kind, prepared.config)
-        metrics, log = prepared.kind.score(prepared.config, simulation), simulation.log
-        log_npz = None
-        if keep_log:
-            buffer = io.BytesIO()
-            log.save(buffer)
-            log_npz = buffer.getvalue()
-        if evaluate:
-            from vision_hover.studies.evaluators import run_evaluations
+    simulation = simulate_checked(prepared.kind, prepared.config)
+    metrics, log = prepared.kind.score(prepared.config, simulation), simulation.log
+    log_npz = None
+    if keep_log:
+        buffer = io.BytesIO()
+        log.save(buffer)
+        log_npz = buffer.getvalue()
+    if evaluate:
+        from vision_hover.studies.evaluators import run_evaluations
 
-            metrics = {**metrics, **run_evaluations(evaluate, log, prepared.config)}
-        return RunOutput(flatten_metrics(metrics), log_npz)
+        metrics = {**metrics, **run_evaluations(evaluate, log, prepared.config)}
+    return RunOutput(flatten_metrics(metrics), log_npz)
 
 
 def run_scenario(scenario: str | Mapping[str, Any], overrides: Sequence[str], seed: int) -> dict[str, Scalar]:
