@@ -48,13 +48,11 @@ from vision_hover.messages import (
 from vision_hover.randomness import rng_for
 from vision_hover.signal_log import SignalLog
 from vision_hover.world.analytic_camera import AnalyticCamera, AnalyticRenderer, disk_samples_W, hidden_landmarks
-from vision_hover.world.pybullet_plant import GimbalSpec, PyBulletPlant
-from vision_hover.world.renderer import PyBulletCamera, load_egl
+from vision_hover.world.gimbal_servo import GimbalSpec
 from vision_hover.world.rigid_body import RigidBodyParams
-from vision_hover.world.roi_render import RoiCamera
-from vision_hover.world.scene import add_ground, add_landmarks
 from vision_hover.world.sensors import Altimeter, CameraSensor, GimbalEncoders, ImageNoise, RateGyro
 from vision_hover.world.vehicle import vehicle_shape
+from vision_hover.world.vision_plant import make_vision_plant
 
 Array = np.ndarray
 
@@ -154,6 +152,9 @@ def make_renderer(kind: str, client: int, profile: CameraProfile, board: Landmar
     """The image source of ``camera.renderer`` (anything with ``render(p_WC, R_WC, R_BC) -> image``)."""
     if kind == "opencv":
         return AnalyticRenderer(profile, board, vehicle=vehicle_shape())
+    from vision_hover.world.renderer import PyBulletCamera, load_egl  # PyBullet only where it renders
+    from vision_hover.world.roi_render import RoiCamera
+
     if kind == "roi":
         return RoiCamera(client, profile, board)
     if kind == "egl":
@@ -174,9 +175,14 @@ class _System:
         alpha0, beta0 = aim_gimbal(p0, R0) if c.initial.aim_camera else c.initial.gimbal
         params = RigidBodyParams(c.vehicle.mass, np.diag(c.vehicle.inertia), c.vehicle.gravity)
         initial = RigidBodyState(p0, np.asarray(c.initial.velocity, dtype=float), R0, np.zeros(3))
-        self.plant = PyBulletPlant(params, initial, c.physics_hz, GimbalSpec(c.gimbal.max_rate, alpha0, beta0))
-        add_ground(self.plant.client)
-        add_landmarks(self.plant.client, self.board)
+        self.plant = make_vision_plant(c.plant.engine, params, initial, c.physics_hz,
+                                       GimbalSpec(c.gimbal.max_rate, alpha0, beta0))
+        client = getattr(self.plant, "client", None)  # None: the numpy plant (no scene, no PyBullet)
+        if client is not None:
+            from vision_hover.world.scene import add_ground, add_landmarks
+
+            add_ground(client)
+            add_landmarks(client, self.board)
         seed = c.seed
         self.faults = build_loop_faults(c, self.profile, self.board)
         self.analytic_camera = None
@@ -189,7 +195,7 @@ class _System:
         else:
             n = c.camera.noise
             self.camera = CameraSensor(
-                make_renderer(c.camera.renderer, self.plant.client, self.profile, self.board),
+                make_renderer(c.camera.renderer, client, self.profile, self.board),
                 ImageNoise(n.read_sigma, n.shot_gain, n.blur_sigma, n.exposure),
                 rng_for(seed, "camera"),
                 self.faults.image,

@@ -166,6 +166,18 @@ class ControlConfig(ConfigModel):
     k_c: float = Field(1.0, gt=0, description="pan-tilt gain of (6.14); the thesis gives none")
 
 
+class VisionPlantConfig(ConfigModel):
+    engine: Literal["pybullet", "numpy"] = Field(
+        "pybullet",
+        description="pybullet: the PyBullet multibody (any renderer); numpy: the compiled rigid body (3.1)-(3.4) "
+        "with a massless gimbal, no PyBullet (camera.renderer analytic or opencv); vision_hover/world/vision_plant.py",
+    )
+
+
+NUMPY_PLANT_RENDERERS = ("analytic", "opencv")
+"""The renderers that need no PyBullet client (plant.engine = numpy)."""
+
+
 class MetricsConfig(ConfigModel):
     convergence_radius_m: float = Field(0.2, gt=0)
 
@@ -301,6 +313,7 @@ class VisionScenario(ScenarioBase):
     kind: Literal["vision"]
     duration: float = Field(40.0, gt=0)
     physics_hz: float = Field(240.0, ge=240.0)
+    plant: VisionPlantConfig = VisionPlantConfig()
     vehicle: VehicleConfig = VehicleConfig()
     initial: InitialConfig = InitialConfig()
     hover: HoverConfig = HoverConfig()
@@ -322,6 +335,14 @@ class VisionScenario(ScenarioBase):
             raise ScenarioError("scenario key 'faults.spurious_blobs.count' is not allowed with camera.renderer = "
                                 "'analytic': it draws blobs into images and the analytic camera renders none "
                                 "(use tiny, egl, roi or opencv)")
+        return self
+
+    @model_validator(mode="after")
+    def _numpy_plant_renders_without_pybullet(self) -> VisionScenario:
+        if self.plant.engine == "numpy" and self.camera.renderer not in NUMPY_PLANT_RENDERERS:
+            raise ScenarioError(f"scenario key 'camera.renderer' = '{self.camera.renderer}' is not allowed with "
+                                f"plant.engine = 'numpy' (no PyBullet scene to render): use "
+                                f"{' or '.join(NUMPY_PLANT_RENDERERS)}")
         return self
 
 

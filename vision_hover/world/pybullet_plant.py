@@ -14,25 +14,16 @@ from the scenario, not the URDF.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import pybullet as pb
 
 from vision_hover.messages import RigidBodyState
 from vision_hover.resources import data_dir
+from vision_hover.world.gimbal_servo import GimbalSpec, clip_rates
 from vision_hover.world.rigid_body import RigidBodyParams
 
 Array = np.ndarray
-
-
-@dataclass(frozen=True)
-class GimbalSpec:
-    """Pan/tilt servo limits: max rate [rad/s] and the initial angles (alpha, beta) [rad]."""
-
-    max_rate: float = 0.3
-    initial_alpha: float = 0.0
-    initial_beta: float = 0.0
+__all__ = ["GimbalSpec", "PyBulletPlant"]
 
 
 def _rotation_from_pb_quat(q_xyzw: tuple[float, ...]) -> Array:
@@ -98,8 +89,7 @@ class PyBulletPlant:
 
     def set_gimbal_rates(self, alpha_dot: float, beta_dot: float) -> tuple[float, float]:
         """Command pan/tilt rates; returns the rates applied after the servo rate limit."""
-        m = self.gimbal.max_rate
-        self._rates = (float(np.clip(alpha_dot, -m, m)), float(np.clip(beta_dot, -m, m)))
+        self._rates = clip_rates(self.gimbal, alpha_dot, beta_dot)
         self._hold_gimbal()
         return self._rates
 
@@ -124,6 +114,15 @@ class PyBulletPlant:
         torque_W = R @ np.asarray(n_B, dtype=float)
         pb.applyExternalTorque(self.body, -1, list(torque_W), pb.WORLD_FRAME, physicsClientId=c)
         pb.stepSimulation(physicsClientId=c)
+
+    def advance(self, i0: int, i1: int, f_B: Array, n_B: Array,
+                gimbal_rates: tuple[float, float] | None = None) -> None:
+        """Physics steps i0..i1-1 with (f_B, n_B) held (stepped from Python); ``gimbal_rates`` (if given) are
+        commanded first (the :class:`vision_hover.world.vision_plant.VisionPlant` protocol)."""
+        if gimbal_rates is not None:
+            self.set_gimbal_rates(*gimbal_rates)
+        for _ in range(int(i1) - int(i0)):
+            self.step(f_B, n_B)
 
     def state(self) -> RigidBodyState:
         """The vehicle's rigid-body state in simulator frames."""
