@@ -1,0 +1,97 @@
+"""The vision hover (ci profile, camera.renderer=analytic) on the two plant engines, and where its time goes.
+
+    python benchmarks/bench_vision_plant.py [--duration 5] [--repeats 3] [--profile-duration 3]
+
+Part 1: the real-time factor on plant.engine=pybullet and =numpy, median of ``--repeats`` episodes each, in
+one run (compiled kernels loaded and one throwaway episode per engine before anything is timed). Part 2:
+one numpy-engine episode under cProfile, its wall time split per gyro update (the controller's rate) into
+the loop's parts: controller, observer (gyro step), frame fusion, camera (analytic observation with the
+vehicle-occlusion test and the evaluation's true pixels), signal logging, plant, sensors, and the rest of
+the loop. cProfile inflates Python-heavy parts; the shares are what to read, next to the unprofiled
+ms per gyro update of part 1. The 200x target of issue 15 leaves 1e3 / (200 gyro_hz) ms per update.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import json
+import pstats
+import statistics
+
+from vision_hover.episode.vision import run_vision_episode
+from vision_hover.runner import prepare_scenario
+
+ENGINES = ("pybullet", "numpy")
+PARTS: dict[str, tuple[tuple[str, str], ...]] = {
+    "controller": (("control/vision_controller.py", "update"),),
+    "observer (gyro)": (("estimation/onboard_pipeline.py", "on_gyro"),),
+    "frame fusion": (("estimation/onboard_pipeline.py", "on_observation"),),
+    "camera + truth pixels": (("episode/vision.py", "capture"),),
+    "logging": (("signal_log.py", "record"),),
+    "plant": tuple((f, m) for f in ("world/vision_plant.py", "world/pybullet_plant.py")
+                   for m in ("state", "step", "gimbal_angles", "set_gimbal_rates")),
+    "sensors": (("world/sensors.py", "sample"),),
+}
+"""Part -> (file suffix, function) whose cumulative time it is (the camera part includes its encoder sample)."""
+
+
+def _config(engine: str, duration: float):
+    sets = ["camera.profile=ci", "camera.renderer=analytic", f"duration={duration}", f"plant.engine={engine}"]
+    return prepare_scenario("hover", sets).config
+
+
+def real_time_factors(duration: float, repeats: int) -> dict[str, dict[str, float]]:
+    """Median real-time factor and wall ms per gyro update per engine."""
+    for engine in ENGINES:  # warm-up, outside the timing: kernels, the first PyBullet client
+        run_vision_episode(_config(engine, 0.2), progress=False)
+    out = {}
+    for engine in ENGINES:
+        config = _config(engine, duration)
+        rtf = statistics.median(run_vision_episode(config, progress=False)[1]["real_time_factor"]
+                                for _ in range(repeats))
+        out[engine] = {"real_time_factor": rtf, "ms_per_gyro_update": 1e3 / (rtf * config.sensors.gyro.rate_hz)}
+    return out
+
+
+def profile(duration: float, engine: str = "numpy") -> dict[str, float]:
+    """ms per gyro update of each part of :data:`PARTS` (and ``total``, ``other``), under cProfile."""
+    config = _config(engine, duration)
+    run_vision_episode(_config(engine, 0.2), progress=False)
+    prof = cProfile.Profile()
+    prof.enable()
+    log, timing = run_vision_episode(config, progress=False)
+    prof.disable()
+    n_gyro = len(log.get("meas.gyro_B")[0])
+    stats = pstats.Stats(prof).stats  # type: ignore[attr-defined]
+    ms = {}
+    for part, functions in PARTS.items():
+        seconds = sum(ct for (file, _, name), (_, _, _, ct, _) in stats.items()
+                      if any(file.endswith(f) and name == m for f, m in functions))
+        ms[part] = 1e3 * seconds / n_gyro
+    ms["total"] = 1e3 * timing["wall_s"] / n_gyro
+    ms["other (loop)"] = ms["total"] - sum(ms[p] for p in PARTS)
+    return ms
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=5.0, help="simulated seconds per timed episode")
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--profile-duration", type=float, default=3.0, help="simulated seconds profiled")
+    args = parser.parse_args()
+    rtf = real_time_factors(args.duration, args.repeats)
+    for engine, r in rtf.items():
+        print(f"{engine:<9} real-time factor {r['real_time_factor']:7.2f}   {r['ms_per_gyro_update']:6.2f} ms per "
+              "gyro update", flush=True)
+    print(f"numpy / pybullet: {rtf['numpy']['real_time_factor'] / rtf['pybullet']['real_time_factor']:.2f}x; "
+          f"200x real time needs {1e3 / (200 * _config('numpy', 1.0).sensors.gyro.rate_hz):.3f} ms per gyro update")
+    parts = profile(args.profile_duration)
+    print("numpy engine under cProfile, ms per gyro update:")
+    for part, value in parts.items():
+        print(f"  {part:<22} {value:7.3f}  {100 * value / parts['total']:5.1f}%")
+    print(json.dumps({"real_time": rtf, "profile_ms_per_gyro_update": parts}))
+
+
+if __name__ == "__main__":
+    main()
