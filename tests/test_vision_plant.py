@@ -200,7 +200,8 @@ def test_numpy_engine_refuses_renderers_that_need_pybullet():
 
 @pytest.mark.parametrize("renderer", ["analytic", "opencv"])
 def test_a_numpy_engine_episode_does_not_import_pybullet(renderer):
-    """A short numpy-engine vision episode, in a fresh interpreter, never loads PyBullet."""
+    """A short numpy-engine vision episode, in a fresh interpreter, never loads PyBullet; the plant's kernel
+    holds the one signature its warm-up compiled (no second compilation inside the loop)."""
     probe = (
         "import sys\n"
         "from vision_hover.episode.vision import run_vision_episode\n"
@@ -209,6 +210,8 @@ def test_a_numpy_engine_episode_does_not_import_pybullet(renderer):
         f"'camera.renderer={renderer}', 'duration=0.2']).config\n"
         "log, timing = run_vision_episode(c, progress=False)\n"
         "assert timing['frames'] > 0\n"
+        "from vision_hover.world.vision_plant import advance_kernel\n"
+        "assert len(advance_kernel.signatures) == 1, advance_kernel.signatures\n"
         "print(repr(sorted(m for m in sys.modules if m.split('.')[0] == 'pybullet')))\n"
     )
     proc = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=600)
