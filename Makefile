@@ -14,7 +14,7 @@ BLAS_B := Prescott
 $(STAMP): pyproject.toml $(LOCK)
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -c $(LOCK) -e '.[test]'
+	$(BIN)/python -m pip install --quiet -c $(LOCK) -e '.[test,ros,rerun]'
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -30,7 +30,7 @@ test: $(STAMP)
 # `make test` on a fresh venv before committing the new constraints.txt.
 lock: $(STAMP)
 	$(BIN)/python -m pip install --quiet uv
-	$(BIN)/uv pip compile pyproject.toml --extra test --universal --python-version 3.10 \
+	$(BIN)/uv pip compile pyproject.toml --extra test --extra ros --extra rerun --universal --python-version 3.10 \
 		--no-header --no-annotate -o $(LOCK)
 
 bench: $(STAMP)

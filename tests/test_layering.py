@@ -45,6 +45,7 @@ ALLOWED_TODAY: dict[tuple[str, str], str] = {
     ("datasets.replay", "episode.vision"): "the onboard pipeline is assembled in episode/vision.py",
     ("datasets.replay", "episode.vision_config"): "the vision scenario schema lives in episode/",
     ("datasets.writer", "episode.vision_config"): "the vision scenario schema lives in episode/",
+    ("datasets.run_export", "episode.vision_config"): "the vision scenario schema lives in episode/",
     ("evaluation.inputs", "episode.vision_config"): "the vision scenario schema lives in episode/",
     ("evaluation.inputs", "runner"): "loading a run's scenario.yaml goes through prepare_scenario",
     ("evaluation.estimator_comparison", "episode.vision_config"): "the vision scenario schema lives in episode/",

@@ -3,7 +3,8 @@
 ``vision-hover run SCENARIO [--set key=value ...] [--seed N] [--out DIR]``
 ``vision-hover scenarios``
 ``vision-hover record SCENARIO --out DIR [--set key=value ...] [--seed N]``
-``vision-hover process DATASET --out DIR [--skip-bad]``
+``vision-hover process DATASET_OR_BAG --out DIR [--skip-bad] [--image-topic T ...]``
+``vision-hover export RUN --format mcap|ros2|ros1|rerun [--out PATH]``
 ``vision-hover evaluate RUN_OR_DATASET [--out DIR]``
 
 Bad input of any kind (a scenario key or value, a command-line argument, a file, a dataset, the
@@ -49,7 +50,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from vision_hover.runner import check_run_options, prepare_scenario, run_prepared
 
     prepared = prepare_scenario(args.scenario, args.set or [], args.seed)
-    options = check_run_options(prepared, video=args.video)
+    exports = tuple(f for f, on in (("mcap", args.mcap), ("ros2", args.ros2), ("rerun", args.rerun)) if on)
+    options = check_run_options(prepared, video=args.video, exports=exports)
     out_dir = Path(args.out) if args.out else default_out_dir(prepared.name, prepared.config.seed)
     result = run_prepared(prepared, out_dir, progress=not args.no_progress, **options)
     for line in result.summary:
@@ -72,16 +74,43 @@ def _cmd_record(args: argparse.Namespace) -> int:
 def _cmd_process(args: argparse.Namespace) -> int:
     from vision_hover.datasets.decode_process import start_decode_process
 
-    start_decode_process()  # first, while this process is small (vision_hover.datasets.decode_process)
-    from vision_hover.datasets.process import process_dataset
+    source = Path(args.dataset)
+    bag = source.suffix in (".bag", ".mcap") or (source / "metadata.yaml").is_file()  # bag_read.is_bag
+    if not bag:  # a bag's images are decoded inline: no helper process
+        start_decode_process()  # first, while this process is small (vision_hover.datasets.decode_process)
+    from vision_hover.datasets.bag_read import BagTopics
+    from vision_hover.datasets.process import process_bag, process_dataset
     from vision_hover.outputs import removed_on_failure
 
     with removed_on_failure():
-        result = process_dataset(Path(args.dataset), Path(args.out), skip_bad=args.skip_bad,
-                                 progress=not args.no_progress)
+        if bag:
+            topics = BagTopics(**{k: v for k, v in (("image", args.image_topic), ("imu", args.imu_topic),
+                                                    ("gimbal", args.gimbal_topic), ("altimeter", args.altimeter_topic))
+                                  if v is not None})
+            result = process_bag(source, Path(args.out), topics, args.calibration, args.landmarks,
+                                 skip_bad=args.skip_bad, progress=not args.no_progress)
+        else:
+            result = process_dataset(source, Path(args.out), skip_bad=args.skip_bad, progress=not args.no_progress)
     for line in result.lines:
         print(line)
     print(f"outputs: {result.out_dir.resolve()}")
+    return 0
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from vision_hover.datasets.run_export import export_run_folder
+    from vision_hover.errors import DataError
+    from vision_hover.outputs import removed_on_failure
+    from vision_hover.runner import prepare_scenario
+
+    run_dir = Path(args.run)
+    if not (run_dir / "scenario.yaml").is_file():
+        raise DataError(f"'{run_dir}' is not a run folder: no scenario.yaml "
+                        "(vision-hover run ... --out DIR writes one)")
+    config = prepare_scenario(str(run_dir / "scenario.yaml")).config
+    with removed_on_failure():
+        path = export_run_folder(run_dir, args.format, config, Path(args.out) if args.out else None)
+    print(f"{args.format}: {path.resolve()}")
     return 0
 
 
@@ -119,12 +148,30 @@ def _add_dataset_commands(sub) -> None:
     p_rec.add_argument("--no-progress", action="store_true", help="no progress bar")
     p_rec.set_defaults(func=_cmd_record)
 
-    p_proc = sub.add_parser("process", help="run perception + observer over a recorded dataset")
-    p_proc.add_argument("dataset", help="dataset folder (holding mav0/)")
+    p_proc = sub.add_parser("process", help="run perception + observer over a recorded dataset or a bag",
+                            epilog=PROCESS_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p_proc.add_argument("dataset", help="dataset folder (holding mav0/), ROS 1 .bag, ROS 2 bag folder or .mcap file")
+    p_proc.add_argument("--image-topic", help="bag: sensor_msgs/Image or CompressedImage (default /camera/image_raw)")
+    p_proc.add_argument("--imu-topic", help="bag: sensor_msgs/Imu, the gyro (default /imu)")
+    p_proc.add_argument("--gimbal-topic", help="bag: sensor_msgs/JointState pan, tilt [rad] (default "
+                        "/gimbal/joint_states; absent: camera fixed at T_BS)")
+    p_proc.add_argument("--altimeter-topic", help="bag: geometry_msgs/PointStamped (z) or std_msgs/Float64 "
+                        "(default /altimeter)")
+    p_proc.add_argument("--calibration", type=Path, metavar="FILE",
+                        help="bag: camera sensor.yaml (default: the bag's /camera/camera_info)")
+    p_proc.add_argument("--landmarks", type=Path, metavar="FILE",
+                        help="bag: landmarks.yaml (default: the bag's /landmarks MarkerArray)")
     p_proc.add_argument("--out", required=True, help="output folder (must be empty or absent)")
     p_proc.add_argument("--skip-bad", action="store_true", help="skip bad items (and report each) instead of stopping")
     p_proc.add_argument("--no-progress", action="store_true", help="no progress bar")
     p_proc.set_defaults(func=_cmd_process)
+
+    p_ex = sub.add_parser("export", help="write a run folder as MCAP, a ROS 2/ROS 1 bag or a Rerun recording")
+    p_ex.add_argument("run", help="a run folder (log.npz, scenario.yaml)")
+    p_ex.add_argument("--format", required=True, choices=("mcap", "ros2", "ros1", "rerun"),
+                      help="mcap: RUN/run.mcap; ros2: RUN/run_ros2/ (sqlite3); ros1: RUN/run.bag; rerun: RUN/run.rrd")
+    p_ex.add_argument("--out", help="the file or folder to write instead (must not exist)")
+    p_ex.set_defaults(func=_cmd_export)
 
     p_ev = sub.add_parser("evaluate", help="score observer estimates against ground truth")
     p_ev.add_argument("path", help="a run folder (log.npz), a recorded dataset, or a process output folder")
@@ -132,6 +179,14 @@ def _add_dataset_commands(sub) -> None:
     p_ev.add_argument("--converged-deg", type=_attitude_threshold_deg, default=1.0, metavar="DEG",
                       help="convergence: attitude error stays below this angle [deg], 0 < DEG <= 180 (default 1)")
     p_ev.set_defaults(func=_cmd_evaluate)
+
+
+PROCESS_EPILOG = """\
+A bag (ROS 1 .bag, ROS 2 bag folder, .mcap file) is read through rosbags: images, gyro, and optionally
+gimbal encoders, altimeter, ground truth (/truth/pose) and the estimator settings (/vision_hover/scenario);
+the camera calibration and the landmark board come from the bag (/camera/camera_info, /landmarks) or
+from --calibration / --landmarks. A bag written by 'vision-hover run --mcap' (or --ros2) processes back
+to the online estimates bit for bit. datasets/README.md lists the topics."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -168,6 +223,10 @@ def build_parser() -> argparse.ArgumentParser:
     p_run.add_argument("--seed", type=int, help="scenario seed (every random draw derives from it)")
     p_run.add_argument("--out", help="output folder (default runs/<scenario>-seed<N>)")
     p_run.add_argument("--video", action="store_true", help="also write camera.mp4 (vision scenarios with images)")
+    p_run.add_argument("--mcap", action="store_true", help="also write run.mcap (ROS 2 schemas; with the camera "
+                       "images when the renderer draws them)")
+    p_run.add_argument("--ros2", action="store_true", help="also write run_ros2/, a ROS 2 bag (sqlite3)")
+    p_run.add_argument("--rerun", action="store_true", help="also write run.rrd, a Rerun recording")
     p_run.add_argument("--no-progress", action="store_true", help="no progress bar")
     p_run.set_defaults(func=_cmd_run)
     _add_dataset_commands(sub)

@@ -76,10 +76,14 @@ def prepare_scenario(name_or_path: str, overrides: list[str] = (), seed: int | N
     return PreparedScenario(Path(name_or_path).stem, kind, config, tuple(overrides))
 
 
-def check_run_options(prepared: PreparedScenario, video: bool = False) -> dict[str, Any]:
-    """The kind's run options, refused with one line where the scenario cannot honour them."""
+def check_run_options(prepared: PreparedScenario, video: bool = False, exports: tuple[str, ...] = ()
+                      ) -> dict[str, Any]:
+    """The kind's run options, refused with one line where the scenario cannot honour them;
+    ``exports``: formats of :data:`~vision_hover.datasets.run_export.EXPORT_FORMATS` to write
+    into the run folder at the end (any kind; images only from a vision run that renders them)."""
+    options: dict[str, Any] = {"exports": tuple(exports)} if exports else {}
     if not video:
-        return {}
+        return options
     config = prepared.config
     if config.kind != "vision":
         raise ScenarioError(f"--video needs a vision scenario (kind: vision); '{prepared.name}' is kind "
@@ -87,7 +91,7 @@ def check_run_options(prepared: PreparedScenario, video: bool = False) -> dict[s
     if config.camera.renderer == "analytic":
         raise ScenarioError("--video needs images: camera.renderer = 'analytic' renders none "
                             "(choose tiny, egl, roi or opencv)")
-    return {"video": True}
+    return {**options, "video": True}
 
 
 NUMERICAL_FAILURES = (ArithmeticError, np.linalg.LinAlgError, ValueError)
@@ -119,6 +123,13 @@ def episode_failures_as_errors(prepared: PreparedScenario) -> Iterator[list[warn
 def run_prepared(prepared: PreparedScenario, out_dir: Path, progress: bool = True, **options: Any) -> EpisodeResult:
     """Run a prepared scenario into ``out_dir`` (must be empty or absent); a run that fails or is
     interrupted leaves no folder behind (:func:`removed_on_failure`)."""
+    exports = options.pop("exports", ())
+    tap = None
+    if exports and prepared.config.kind == "vision":
+        from vision_hover.datasets.bag_write import SensorTap
+
+        tap = SensorTap(keep_images=prepared.config.camera.renderer != "analytic")
+        options["sinks"] = [tap]
     with removed_on_failure():
         ensure_empty_out_dir(out_dir)
         write_resolved_scenario(out_dir / "scenario.yaml", prepared.config)
@@ -131,4 +142,11 @@ def run_prepared(prepared: PreparedScenario, out_dir: Path, progress: bool = Tru
         result.metrics = metrics
         result.log.save(out_dir / "log.npz")
         write_metrics(out_dir / "metrics.json", metrics)
+        if exports:
+            from vision_hover.datasets.bag_write import OUTPUT_NAMES
+            from vision_hover.datasets.run_export import export, run_content
+
+            content = run_content(result.log, prepared.config, metrics, tap)
+            for fmt in exports:
+                export(content, fmt, out_dir / OUTPUT_NAMES[fmt])
     return result

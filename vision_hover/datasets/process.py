@@ -35,11 +35,34 @@ def process_dataset(dataset_dir: Path, out_dir: Path, skip_bad: bool = False, pr
                     parallel: bool = True, evaluate: bool = True) -> ProcessResult:
     """Read ``dataset_dir``, replay it into ``out_dir`` (empty or absent) and evaluate with truth."""
     dataset = read_dataset(dataset_dir, skip_bad=skip_bad)
+    return _process(dataset, out_dir, progress, parallel, evaluate)
+
+
+def process_bag(bag: Path, out_dir: Path, topics: Any = None, calibration: Path | None = None,
+                landmarks: Path | None = None, skip_bad: bool = False, progress: bool = True,
+                evaluate: bool = True) -> ProcessResult:
+    """``vision-hover process BAG``: as :func:`process_dataset`, for a ROS 1/ROS 2 bag or an MCAP
+    file (:func:`~vision_hover.datasets.bag_read.read_bag`); ``process.json`` also keeps the
+    topics and files it was read with (``bag``), so ``evaluate`` can read it again."""
+    from dataclasses import asdict
+
+    from vision_hover.datasets.bag_read import BagTopics, read_bag
+
+    topics = topics or BagTopics()
+    dataset, images = read_bag(bag, topics, calibration, landmarks, skip_bad=skip_bad)
+    bag_info = {"topics": asdict(topics),
+                "calibration": None if calibration is None else str(Path(calibration).resolve()),
+                "landmarks": None if landmarks is None else str(Path(landmarks).resolve())}
+    return _process(dataset, out_dir, progress, False, evaluate, images, bag_info)
+
+
+def _process(dataset: Any, out_dir: Path, progress: bool, parallel: bool, evaluate: bool, images: Any = None,
+             bag_info: dict[str, Any] | None = None) -> ProcessResult:
     ensure_empty_out_dir(out_dir)
-    s = replay(dataset, out_dir, progress=progress, parallel=parallel)
+    s = replay(dataset, out_dir, progress=progress, parallel=parallel, images=images)
     issues = dataset.issues
     summary: dict[str, Any] = {
-        "dataset": str(Path(dataset_dir).resolve()),
+        "dataset": str(Path(dataset.root).resolve()),
         "camera_mount": "fixed at T_BS (no gimbal0)" if dataset.fixed_camera else "pan-tilt (gimbal0 angles)",
         "estimator_settings": "scenario.yaml" if dataset.scenario is not None else "defaults (no scenario.yaml)",
         "frames": s.frames,
@@ -53,6 +76,8 @@ def process_dataset(dataset_dir: Path, out_dir: Path, skip_bad: bool = False, pr
         "notes": list(issues.notes),
         "scored": dataset.truth is not None and len(dataset.truth) > 0,
     }
+    if bag_info is not None:
+        summary["bag"] = bag_info
     lines = [f"processed {s.frames} frames ({s.frames_without_full_set} without the full landmark set), "
              f"{s.gyro_samples} gyro samples in {s.wall_s:.2f} s "
              f"({summary['frames_per_s'] or 0:.0f} frames/s, after {s.setup_s:.2f} s of set-up); "
@@ -61,8 +86,10 @@ def process_dataset(dataset_dir: Path, out_dir: Path, skip_bad: bool = False, pr
     lines += [f"note: {m}" for m in issues.notes]
     result = ProcessResult(out_dir, summary)
     if not summary["scored"]:
-        summary["note"] = NO_TRUTH_NOTE
-        lines.append(NO_TRUTH_NOTE)
+        note = NO_TRUTH_NOTE if bag_info is None else NO_TRUTH_NOTE.replace(
+            layout.TRUTH_CSV, f"topic {bag_info['topics']['truth']}")
+        summary["note"] = note
+        lines.append(note)
     write_metrics(out_dir / "process.json", summary)
     if summary["scored"] and evaluate:
         from vision_hover.evaluation.evaluate import evaluate_folder

@@ -111,11 +111,14 @@ def _to_body(e: AttitudeEstimate, R_BBp: Array | None) -> AttitudeEstimate:
     return AttitudeEstimate(e.t, e.R_WB @ R_BBp.T, R_BBp @ e.bias_B, R_BBp @ e.omega_B, e.corrected)
 
 
-def replay(dataset: Dataset, out_dir: Path, progress: bool = True, parallel: bool = True) -> ReplaySummary:
+def replay(dataset: Dataset, out_dir: Path, progress: bool = True, parallel: bool = True,
+           images=None) -> ReplaySummary:
     """Run perception + observer over ``dataset`` and write the estimates format into ``out_dir``.
     Bad images are bad items of ``dataset.issues`` (raise, or skipped with ``--skip-bad``);
     ``parallel``: decode images in a helper process ahead of the filter
-    (:func:`~vision_hover.datasets.decode.make_decoder`)."""
+    (:func:`~vision_hover.datasets.decode.make_decoder`); ``images``: another decoder of the
+    frames (``next() -> (image, None) | (None, reason)``, ``close()``: a bag's,
+    :class:`~vision_hover.datasets.bag_read.BagImages`)."""
     setup0 = time.perf_counter()
     config = estimator_settings(dataset)
     R_BBp = body_offset(dataset)
@@ -126,7 +129,7 @@ def replay(dataset: Dataset, out_dir: Path, progress: bool = True, parallel: boo
     profile = dataset.camera.profile
     warm_up_once(config, profile, dataset.board)
     wall0 = time.perf_counter()  # from the decoders' start-up to the last row written
-    decoder = make_decoder(dataset.frames, (profile.height, profile.width), parallel)
+    decoder = make_decoder(dataset.frames, (profile.height, profile.width), parallel) if images is None else images
     writer = EstimatesWriter(out_dir, flush=False)
     order_frame, order_gyro = EVENT_ORDER.index("frame"), EVENT_ORDER.index("gyro")
     gyro_values = dataset.imu.values

@@ -414,8 +414,9 @@ class VisionEpisode:
 
     @staticmethod
     def run(config: VisionScenario, out_dir: Path, progress: bool = True, **options: Any) -> EpisodeResult:
-        """The three stages; ``video=True`` also writes ``camera.mp4`` into ``out_dir``."""
-        sinks = []
+        """The three stages; ``video=True`` also writes ``camera.mp4`` into ``out_dir``; ``sinks``:
+        more :class:`EpisodeSink` (the runner's exports)."""
+        sinks = list(options.get("sinks") or [])
         if options.get("video"):
             if config.camera.renderer == "analytic":
                 raise ScenarioError("--video needs images: camera.renderer = 'analytic' renders none")
@@ -424,4 +425,5 @@ class VisionEpisode:
             return run_stages(VisionEpisode, config, out_dir, progress, sinks=sinks)
         finally:
             for sink in sinks:
-                sink.close()
+                if hasattr(sink, "close"):
+                    sink.close()

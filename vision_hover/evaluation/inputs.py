@@ -165,7 +165,13 @@ def load_evaluation_input(path: Path) -> EvaluationInput:
     if (path / "log.npz").is_file():
         return _from_run(path)
     if (path / "process.json").is_file() and (path / ESTIMATES_CSV).is_file():
-        dataset = read_dataset(_processed_dataset(path / "process.json"), skip_bad=True)
+        source = _processed_dataset(path / "process.json")
+        if source.suffix in (".bag", ".mcap") or (source / "metadata.yaml").is_file():
+            from vision_hover.datasets.bag_read import read_processed_bag
+
+            dataset = read_processed_bag(path / "process.json", source)
+        else:
+            dataset = read_dataset(source, skip_bad=True)
         return _from_dataset(dataset, read_estimates(path, str(path)), str(path))
     if (path / layout.MAV).is_dir():
         est_dir = path / layout.ESTIMATES_DIR
