@@ -269,3 +269,27 @@ def test_external_files_replace_the_bag_calibration_and_board(flown, tmp_path):
     assert other.camera.profile == dataset.camera.profile
     assert np.array_equal(other.board.points_W, dataset.board.points_W)
     shutil.rmtree(tmp_path, ignore_errors=True)
+
+
+def test_docs_topic_table_is_generated_from_the_declarations():
+    from vision_hover.episode import topic_table
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "outputs.md").read_text()
+    inside = text.split(topic_table.BEGIN + "\n", 1)[1].split(topic_table.END, 1)[0]
+    assert inside == topic_table.render(), (
+        "docs/outputs.md's topic table is stale: python -m vision_hover.episode.topic_table")
+
+
+def test_a_ros2_bag_with_mcap_storage_processes_back_bit_for_bit(flown, tmp_path):
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    ts = bt.TYPESTORE
+    dst = tmp_path / "mcap_storage"
+    with AnyReader([flown["root"] / "run_ros2"]) as reader, \
+            Writer(dst, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conns = {c.topic: writer.add_connection(c.topic, c.msgtype, typestore=ts) for c in reader.connections}
+        for c, ns, raw in reader.messages():
+            writer.write(conns[c.topic], ns, raw)
+    assert (dst / "metadata.yaml").is_file() and list(dst.glob("*.mcap"))
+    process_bag(dst, tmp_path / "o", progress=False, evaluate=False)
+    assert np.array_equal(read_estimates(tmp_path / "o").R_WB.reshape(-1, 9), flown["log"].get("est.R_WB")[1])

@@ -52,14 +52,15 @@ METRICS_TOPIC = "/vision_hover/metrics"
 CLOCK_TOPIC = "/vision_hover/clock"
 
 SENSOR_TOPICS = {
-    "meas.gyro_B": (IMU_TOPIC, "sensor_msgs/msg/Imu", "angular_velocity: the rate gyro omega_r [rad/s] in body"),
-    "meas.altitude": (ALTIMETER_TOPIC, "geometry_msgs/msg/PointStamped", "point.z: absolute altitude [m]"),
+    "meas.gyro_B": (IMU_TOPIC, "sensor_msgs/msg/Imu", "angular_velocity: the rate gyro omega_r in body "
+                    "(orientation, acceleration: covariance[0] = -1, not measured)"),
+    "meas.altitude": (ALTIMETER_TOPIC, "geometry_msgs/msg/PointStamped", "point.z: absolute altitude"),
 }
 """Channels written with their ROS sensor type: channel -> (topic, type, what the message holds)."""
 
 EXTRA_TOPICS = {
     TF_TOPIC: ("tf2_msgs/msg/TFMessage", "world -> body (truth), world -> body_est (estimated attitude at the true "
-               "position), body -> gimbal_base -> pan -> tilt -> camera (encoders); at every gyro sample"),
+               "position), gimbal_base -> pan -> tilt (true pan, tilt angles); at every gyro sample"),
     TF_STATIC_TOPIC: ("tf2_msgs/msg/TFMessage", "body -> gimbal_base (camera offset, pi about x), tilt -> camera"),
     IMAGE_TOPIC: ("sensor_msgs/msg/Image", "the camera frame as delivered (mono8, lens-distorted), at exposure time"),
     CAMERA_INFO_TOPIC: ("sensor_msgs/msg/CameraInfo", "the camera profile: K, plumb_bob D, resolution; per frame"),
