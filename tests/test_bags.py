@@ -197,6 +197,10 @@ def test_bad_bags_get_one_line(flown, tmp_path, capsys):
     assert "'/truth/pose' has type geometry_msgs/msg/PoseStamped; allowed: sensor_msgs/msg/Imu" in line
     line = _one_line(capsys, str(tmp_path / "nothing.mcap"), "--out", out)
     assert "nothing.mcap" in line and "ROS 1 .bag" in line
+    line = _one_line(capsys, str(tmp_path), "--out", out, "--imu-topic", "/imu0")
+    assert "--imu-topic: for a bag only" in line
+    line = _one_line(capsys, str(root / "run.mcap"), "--out", out, "--landmarks", str(tmp_path / "none.yaml"))
+    assert "none.yaml" in line and "missing" in line
     truncated = tmp_path / "truncated.mcap"
     data = (root / "run.mcap").read_bytes()
     truncated.write_bytes(data[: len(data) // 2])
@@ -293,3 +297,38 @@ def test_a_ros2_bag_with_mcap_storage_processes_back_bit_for_bit(flown, tmp_path
     assert (dst / "metadata.yaml").is_file() and list(dst.glob("*.mcap"))
     process_bag(dst, tmp_path / "o", progress=False, evaluate=False)
     assert np.array_equal(read_estimates(tmp_path / "o").R_WB.reshape(-1, 9), flown["log"].get("est.R_WB")[1])
+
+
+def test_process_channels_are_the_episode_declarations():
+    from vision_hover.datasets.run_export import PROCESS_CHANNELS
+    from vision_hover.episode.vision_channels import VISION_CHANNELS
+
+    declared = {c.name: c for c in VISION_CHANNELS}
+    assert all(declared[c.name] == c for c in PROCESS_CHANNELS)
+
+
+def test_process_outputs_as_mcap_and_rerun(flown, tmp_path):
+    import rerun.chunk as rerun_chunk
+
+    from vision_hover.datasets.estimates import quat_xyzw
+
+    out = tmp_path / "p"
+    result = process_bag(flown["root"] / "run.bag", out, progress=False, evaluate=False, exports=("mcap", "rerun"))
+    assert any(line.startswith("mcap: ") for line in result.lines)
+    log = flown["log"]
+    counts: Counter[str] = Counter()
+    first = {}
+    with open(out / "process.mcap", "rb") as f:
+        for _, channel, _, decoded in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
+            counts[channel.topic] += 1
+            first.setdefault(channel.topic, decoded)
+    n_gyro = len(log.get("est.R_WB")[0])
+    for topic in ("/est/R_WB", bt.TRUTH_POSE_TOPIC, bt.EST_POSE_TOPIC, bt.IMU_TOPIC):
+        assert counts[topic] == n_gyro, topic
+    assert counts[bt.CAMERA_INFO_TOPIC] == len(flown["frames"]) and counts[bt.DETECTIONS_TOPIC] > 0
+    q = first["/est/R_WB"].quaternion
+    assert (q.x, q.y, q.z, q.w) == quat_xyzw(log.get("est.R_WB")[1][0])
+    rows: Counter[str] = Counter()
+    for chunk in rerun_chunk.RrdReader(out / "process.rrd").store().stream():
+        rows[chunk.entity_path] += chunk.num_rows
+    assert rows["/world/estimate/body"] == rows["/plots/attitude_error_deg"] == n_gyro

@@ -76,21 +76,30 @@ def _cmd_process(args: argparse.Namespace) -> int:
 
     source = Path(args.dataset)
     bag = source.suffix in (".bag", ".mcap") or (source / "metadata.yaml").is_file()  # bag_read.is_bag
+    bag_flags = (("--image-topic", args.image_topic), ("--imu-topic", args.imu_topic),
+                 ("--gimbal-topic", args.gimbal_topic), ("--altimeter-topic", args.altimeter_topic),
+                 ("--calibration", args.calibration), ("--landmarks", args.landmarks))
+    given = [flag for flag, value in bag_flags if value is not None]
+    if given and not bag:
+        raise ScenarioError(f"{', '.join(given)}: for a bag only (a ROS 1 .bag, a ROS 2 bag folder or an .mcap file); "
+                            f"'{source}' is read as a dataset folder")
     if not bag:  # a bag's images are decoded inline: no helper process
         start_decode_process()  # first, while this process is small (vision_hover.datasets.decode_process)
     from vision_hover.datasets.bag_read import BagTopics
     from vision_hover.datasets.process import process_bag, process_dataset
     from vision_hover.outputs import removed_on_failure
 
+    exports = tuple(f for f, on in (("mcap", args.mcap), ("ros2", args.ros2), ("rerun", args.rerun)) if on)
     with removed_on_failure():
         if bag:
             topics = BagTopics(**{k: v for k, v in (("image", args.image_topic), ("imu", args.imu_topic),
                                                     ("gimbal", args.gimbal_topic), ("altimeter", args.altimeter_topic))
                                   if v is not None})
             result = process_bag(source, Path(args.out), topics, args.calibration, args.landmarks,
-                                 skip_bad=args.skip_bad, progress=not args.no_progress)
+                                 skip_bad=args.skip_bad, progress=not args.no_progress, exports=exports)
         else:
-            result = process_dataset(source, Path(args.out), skip_bad=args.skip_bad, progress=not args.no_progress)
+            result = process_dataset(source, Path(args.out), skip_bad=args.skip_bad, progress=not args.no_progress,
+                                     exports=exports)
     for line in result.lines:
         print(line)
     print(f"outputs: {result.out_dir.resolve()}")
@@ -163,6 +172,10 @@ def _add_dataset_commands(sub) -> None:
                         help="bag: landmarks.yaml (default: the bag's /landmarks MarkerArray)")
     p_proc.add_argument("--out", required=True, help="output folder (must be empty or absent)")
     p_proc.add_argument("--skip-bad", action="store_true", help="skip bad items (and report each) instead of stopping")
+    p_proc.add_argument("--mcap", action="store_true", help="also write process.mcap (estimates, gyro, truth; "
+                        "docs/outputs.md)")
+    p_proc.add_argument("--ros2", action="store_true", help="also write process_ros2/, the same as a ROS 2 bag")
+    p_proc.add_argument("--rerun", action="store_true", help="also write process.rrd, a Rerun recording")
     p_proc.add_argument("--no-progress", action="store_true", help="no progress bar")
     p_proc.set_defaults(func=_cmd_process)
 

@@ -1,5 +1,7 @@
 """Read a bag as a dataset: ROS 1 ``.bag`` files, ROS 2 bag folders (sqlite3 or mcap storage)
-and bare ``.mcap`` files, through ``rosbags`` (no ROS install), into the
+and bare ``.mcap`` files, through ``rosbags`` (no ROS install; a bare ``.mcap`` file, which
+``rosbags`` opens only inside a bag folder, is read with the ``mcap`` reader and its messages
+decoded by ``rosbags`` from the file's own schemas), into the
 :class:`~vision_hover.datasets.reader.Dataset` that :func:`~vision_hover.datasets.replay.replay`
 runs -- the same perception and observer as the EuRoC path.
 
@@ -28,7 +30,7 @@ bad item (skipped with ``--skip-bad``, :class:`~vision_hover.datasets.csvio.Issu
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -78,9 +80,11 @@ def is_bag(path: Path) -> bool:
     return path.suffix in (".bag", ".mcap") or (path / "metadata.yaml").is_file()
 
 
-def _messages(path: Path, topics: set[str]) -> tuple[dict[str, str], Iterator[tuple[str, int, Any]]]:
+def _messages(path: Path, topics: set[str]
+              ) -> tuple[dict[str, str], Iterator[tuple[str, int, Any]], Callable[[], None]]:
     """(topic -> type of every topic in the bag, an iterator of (topic, bag ns, message) over
-    ``topics``); one DataError for a path that is not a readable bag."""
+    ``topics``, a function that closes the bag); one DataError for a path that is not a readable
+    bag."""
     if not path.exists():
         raise DataError(f"'{path}': no such bag (allowed: {BAG_KINDS})")
     if path.is_file() and path.suffix == ".mcap":
@@ -111,9 +115,13 @@ def _rosbags_messages(path: Path, topics: set[str]):
             raise DataError(f"'{path}': cannot be read to its end ({' '.join(str(exc).split())}); "
                             "the bag is truncated or damaged") from exc
         finally:
+            close()
+
+    def close() -> None:
+        if reader.stack is not None:
             reader.close()
 
-    return types, gen()
+    return types, gen(), close
 
 
 def _mcap_messages(path: Path, topics: set[str]):
@@ -155,7 +163,7 @@ def _mcap_messages(path: Path, topics: set[str]):
         finally:
             f.close()
 
-    return types, gen()
+    return types, gen(), f.close
 
 
 def _stamp_ns(msg: Any, bag_ns: int) -> int:
@@ -202,7 +210,10 @@ class BagImages:
         msg, msgtype = self.messages[self._next]
         self.messages[self._next] = (None, msgtype)  # let the image go
         self._next += 1
-        image, reason = image_of(msg, msgtype)
+        try:
+            image, reason = image_of(msg, msgtype)
+        except Exception as exc:  # reported as this frame's problem, as a dataset's corrupt PNG is
+            return None, f"image cannot be decoded ({' '.join(str(exc).split())})"
         if image is not None and image.shape != self.shape:
             return None, (f"image is {image.shape[1]}x{image.shape[0]}, the calibration says "
                           f"{self.shape[1]}x{self.shape[0]}")
@@ -254,7 +265,15 @@ def read_bag(path: Path | str, topics: BagTopics | None = None, calibration: Pat
     tp = topics or BagTopics()
     wanted = {tp.image, tp.imu, tp.gimbal, tp.altimeter, tp.camera_info, tp.landmarks, tp.truth,
               "/truth/v_W", "/truth/bias_B", bt.SCENARIO_TOPIC, bt.CLOCK_TOPIC}
-    types, stream = _messages(path, wanted)
+    types, stream, close = _messages(path, wanted)
+    try:
+        return _read(path, tp, types, stream, calibration, landmarks, skip_bad)
+    finally:
+        close()
+
+
+def _read(path: Path, tp: BagTopics, types: dict[str, str], stream: Iterator[tuple[str, int, Any]],
+          calibration: Path | None, landmarks: Path | None, skip_bad: bool) -> tuple[Dataset, BagImages]:
     issues = Issues(skip_bad=skip_bad)
     allowed = [
         (tp.image, IMAGE_TYPES), (tp.imu, ("sensor_msgs/msg/Imu",)), (tp.gimbal, ("sensor_msgs/msg/JointState",)),
@@ -341,6 +360,12 @@ def read_bag(path: Path | str, topics: BagTopics | None = None, calibration: Pat
         scenario = yaml.safe_load(scenario_text)
         if not isinstance(scenario, dict):
             raise DataError(f"{path}: topic '{bt.SCENARIO_TOPIC}' does not hold a scenario mapping")
+    if calibration is None and info is None:
+        raise DataError(f"{path}: topic '{tp.camera_info}' has no messages (a sensor_msgs/CameraInfo, or --calibration "
+                        "FILE)")
+    if landmarks is None and board_msg is None:
+        raise DataError(f"{path}: topic '{tp.landmarks}' has no messages (a visualization_msgs/MarkerArray, or "
+                        "--landmarks FILE)")
     if calibration is not None:
         camera = read_camera_yaml(Path(calibration), str(calibration))
     else:

@@ -4,7 +4,7 @@
 Every declared channel of the log (:class:`~vision_hover.signal_log.Channel`) maps to one topic,
 derived from its declaration (:func:`channel_topic`): the dotted name becomes the topic
 (``est.R_WB`` -> ``/est/R_WB``) and the shape and frame choose the type -- a rotation (9 numbers,
-frame ``X<-Y``) a ``geometry_msgs/QuaternionStamped``, a 3-vector in W or B a
+frame ``X<-Y``, or 3 x 3) a ``geometry_msgs/QuaternionStamped``, a 3-vector in W or B a
 ``geometry_msgs/Vector3Stamped``, a scalar a ``std_msgs/Float64``, anything else a
 ``std_msgs/Float64MultiArray`` (the declaration -- units, frame, description -- goes into its
 layout label). The sensor channels the ROS tools know get their ROS type and name instead
@@ -104,7 +104,7 @@ def channel_topic(ch: Channel) -> Topic:
         return Topic(name, msgtype, "body" if msgtype.endswith("Imu") else "world")
     name = "/" + ch.name.replace(".", "/")
     pair = _frame_pair(ch.frame)
-    if ch.shape == (9,) and pair is not None:
+    if ch.shape in ((9,), (3, 3)) and pair is not None:
         return Topic(name, "geometry_msgs/msg/QuaternionStamped", FRAME_IDS.get(pair[0], pair[0]))
     if ch.shape == (3,) and ch.frame in ("W", "B", "T"):
         return Topic(name, "geometry_msgs/msg/Vector3Stamped", FRAME_IDS[ch.frame])

@@ -176,6 +176,7 @@ def run_messages(content: RunContent) -> list[tuple[int, str, str, Any]]:
             out.append((ns, bt.GIMBAL_TOPIC, "sensor_msgs/msg/JointState", bt.T["sensor_msgs/msg/JointState"](
                 header=bt.header(ns, "gimbal_base"), name=["pan", "tilt"], position=np.array([a, b]),
                 velocity=np.zeros(0), effort=np.zeros(0))))
+    if tap is not None and tap.frames:
         for t, _index, image, _enc, output in tap.frames:
             ns = ns_of(t)
             clock.setdefault(ns, t)

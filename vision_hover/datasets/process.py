@@ -32,15 +32,17 @@ class ProcessResult:
 
 
 def process_dataset(dataset_dir: Path, out_dir: Path, skip_bad: bool = False, progress: bool = True,
-                    parallel: bool = True, evaluate: bool = True) -> ProcessResult:
-    """Read ``dataset_dir``, replay it into ``out_dir`` (empty or absent) and evaluate with truth."""
+                    parallel: bool = True, evaluate: bool = True, exports: tuple[str, ...] = ()) -> ProcessResult:
+    """Read ``dataset_dir``, replay it into ``out_dir`` (empty or absent) and evaluate with truth;
+    ``exports``: also write the outputs as these formats (``process.mcap``, ``process_ros2/``,
+    ``process.rrd``: :func:`~vision_hover.datasets.run_export.process_content`)."""
     dataset = read_dataset(dataset_dir, skip_bad=skip_bad)
-    return _process(dataset, out_dir, progress, parallel, evaluate)
+    return _process(dataset, out_dir, progress, parallel, evaluate, exports=exports)
 
 
 def process_bag(bag: Path, out_dir: Path, topics: Any = None, calibration: Path | None = None,
                 landmarks: Path | None = None, skip_bad: bool = False, progress: bool = True,
-                evaluate: bool = True) -> ProcessResult:
+                evaluate: bool = True, exports: tuple[str, ...] = ()) -> ProcessResult:
     """``vision-hover process BAG``: as :func:`process_dataset`, for a ROS 1/ROS 2 bag or an MCAP
     file (:func:`~vision_hover.datasets.bag_read.read_bag`); ``process.json`` also keeps the
     topics and files it was read with (``bag``), so ``evaluate`` can read it again."""
@@ -53,11 +55,14 @@ def process_bag(bag: Path, out_dir: Path, topics: Any = None, calibration: Path 
     bag_info = {"topics": asdict(topics),
                 "calibration": None if calibration is None else str(Path(calibration).resolve()),
                 "landmarks": None if landmarks is None else str(Path(landmarks).resolve())}
-    return _process(dataset, out_dir, progress, False, evaluate, images, bag_info)
+    return _process(dataset, out_dir, progress, False, evaluate, images, bag_info, exports)
+
+
+PROCESS_EXPORT_NAMES = {"mcap": "process.mcap", "ros2": "process_ros2", "ros1": "process.bag", "rerun": "process.rrd"}
 
 
 def _process(dataset: Any, out_dir: Path, progress: bool, parallel: bool, evaluate: bool, images: Any = None,
-             bag_info: dict[str, Any] | None = None) -> ProcessResult:
+             bag_info: dict[str, Any] | None = None, exports: tuple[str, ...] = ()) -> ProcessResult:
     ensure_empty_out_dir(out_dir)
     s = replay(dataset, out_dir, progress=progress, parallel=parallel, images=images)
     issues = dataset.issues
@@ -97,5 +102,11 @@ def _process(dataset: Any, out_dir: Path, progress: bool, parallel: bool, evalua
         ev = evaluate_folder(out_dir, out_dir)
         result.metrics = ev.metrics
         lines += ev.lines
+    if exports:
+        from vision_hover.datasets.run_export import export, process_content
+
+        content = process_content(out_dir, dataset, result.metrics)
+        for fmt in exports:
+            lines.append(f"{fmt}: {export(content, fmt, out_dir / PROCESS_EXPORT_NAMES[fmt])}")
     result.lines = lines
     return result
