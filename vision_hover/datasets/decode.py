@@ -44,29 +44,38 @@ class InlineDecoder:
 
 
 class ThreadDecoder:
-    """Decode ``lookahead`` frames ahead on one thread."""
+    """Decode up to ``ahead`` frames ahead of the consumer on ``threads`` threads (a
+    :class:`~concurrent.futures.ThreadPoolExecutor`; OpenCV releases the GIL while it decodes).
 
-    def __init__(self, frames: list[FrameRef], shape: tuple[int, int], lookahead: int = 8) -> None:
-        self._frames, self._shape, self._lookahead = frames, shape, lookahead
-        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="decode")
+    Frames come back in order, each once: frame k is submitted after frame k - 1, and ``next``
+    waits for the oldest one. A frame that cannot be read or decoded comes back as
+    ``(None, reason)`` like any other (:func:`~vision_hover.datasets.images.decode_frame`); an
+    exception the decode itself raises (none expected) is raised by ``next`` for that frame.
+    :meth:`close` (in the consumer's ``finally``: after the last frame, an error or Ctrl-C) drops
+    the frames not started and waits for the ones being decoded, so no thread outlives it."""
+
+    def __init__(self, frames: list[FrameRef], shape: tuple[int, int], threads: int = 1, ahead: int = 8) -> None:
+        if threads < 1 or ahead < 1:
+            raise ValueError(f"need threads >= 1 and ahead >= 1 (got {threads}, {ahead})")
+        self._frames, self._shape, self._ahead = frames, shape, ahead
+        self._pool = ThreadPoolExecutor(max_workers=threads, thread_name_prefix="vision-hover-decode")
         self._queue: deque[Future] = deque()
         self._next = 0
         self._fill()
 
     def _fill(self) -> None:
-        while self._next < len(self._frames) and len(self._queue) < self._lookahead:
+        while self._next < len(self._frames) and len(self._queue) < self._ahead:
             self._queue.append(self._pool.submit(_decode, self._frames[self._next], self._shape))
             self._next += 1
 
     def next(self) -> tuple[Array | None, str | None]:
-        result = self._queue.popleft().result()
-        self._fill()
-        return result
+        future = self._queue.popleft()
+        self._fill()  # keep the pool busy while this frame finishes
+        return future.result()
 
     def close(self) -> None:
-        for f in self._queue:
-            f.cancel()
-        self._pool.shutdown(wait=True)
+        self._queue.clear()
+        self._pool.shutdown(wait=True, cancel_futures=True)
 
 
 class SharedDecoder:
