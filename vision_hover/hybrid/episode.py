@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -14,7 +15,9 @@ from vision_hover.hybrid.build import build
 from vision_hover.hybrid.config import SlopeConfig
 from vision_hover.hybrid.metrics import episode_metrics
 from vision_hover.hybrid.model import Mode, gear_A, gear_B
-from vision_hover.hybrid.simulator import SimResult
+from vision_hover.hybrid.params import Terrain, Vehicle
+from vision_hover.hybrid.reference import Maneuver
+from vision_hover.hybrid.simulator import HybridSimulator, SimResult
 from vision_hover.signal_log import Channel, SignalLog
 
 MODE_INDEX = {m: k for k, m in enumerate(Mode)}
@@ -56,6 +59,24 @@ def signal_log(res: SimResult, setup) -> SignalLog:
     return log
 
 
+@dataclass(frozen=True)
+class SlopeResults:
+    """What ``score`` and ``report`` read of a flown episode besides its log, as plain data
+    (picklable, like every kind's :class:`~vision_hover.episode.base.Simulation`): the simulator's
+    samples, the vehicle, terrain and simulator parameters, the planned maneuvers (arrays; each
+    rebuilds its spline when unpickled), the plan failures and the PyBullet cross-check. Not the
+    supervisor that flew it: nothing after the flight needs it."""
+
+    res: SimResult
+    vehicle: Vehicle
+    terrain: Terrain
+    simulator: HybridSimulator
+    maneuvers: dict[Mode, Maneuver]
+    expected: list[str] | None
+    plan_failures: dict[str, str]
+    pybullet: dict[str, Any] | None = None
+
+
 def maneuver_metrics(setup) -> dict[str, Any]:
     """Per-maneuver planning figures and the plan's status (``plan_success`` None: no plan)."""
     mvs = {mode.value: {"t_f_s": mv.t_f, "solve_time_s": mv.solve_time_s, "success": mv.success,
@@ -74,7 +95,7 @@ class SlopeEpisode:
     def simulate(config: SlopeConfig, progress: bool = False) -> Simulation:
         """Plan the maneuvers (collocation), fly the supervisor on the hybrid simulator and, with
         ``pybullet_check``, the same supervisor in PyBullet. ``results`` hold the simulator's result,
-        the set-up (plans, model, terrain) and the cross-check: Python objects, not files."""
+        the plans, model and terrain and the cross-check (:class:`SlopeResults`, under ``"flown"``)."""
         rng = np.random.default_rng(config.seed)
         t0 = time.perf_counter()
         setup = build(config)
@@ -82,33 +103,36 @@ class SlopeEpisode:
         t1 = time.perf_counter()
         res = setup.simulator.run(setup.controller, setup.x0, config.duration, rng, progress=progress)
         wall = time.perf_counter() - t1
-        results: dict[str, Any] = {"res": res, "setup": setup}
+        pybullet = None
         if config.pybullet_check:
             from vision_hover.hybrid.pybullet_check import cross_check
 
-            results["pybullet"] = cross_check(config, setup.maneuvers, res)
-        return Simulation(signal_log(res, setup), {"planning_time_s": planning_s, "wall_s": wall}, results)
+            pybullet = cross_check(config, setup.maneuvers, res)
+        flown = SlopeResults(res, setup.vehicle, setup.terrain, setup.simulator, setup.maneuvers, setup.expected,
+                             dict(setup.plan_failures), pybullet)
+        return Simulation(signal_log(res, setup), {"planning_time_s": planning_s, "wall_s": wall}, {"flown": flown})
 
     @staticmethod
     def score(config: SlopeConfig, simulation: Simulation) -> dict[str, Any]:
         """metrics.json (docs/chapter5.md)."""
-        res, setup = simulation.results["res"], simulation.results["setup"]
-        m = episode_metrics(setup.simulator, res, setup.vehicle, setup.terrain, config.tolerance, setup.expected,
+        flown: SlopeResults = simulation.results["flown"]
+        res = flown.res
+        m = episode_metrics(flown.simulator, res, flown.vehicle, flown.terrain, config.tolerance, flown.expected,
                             simulation.timing["wall_s"], float(res.t[-1]))
         m["maneuver"] = config.maneuver
         m["planning_time_s"] = simulation.timing["planning_time_s"]
-        m.update(maneuver_metrics(setup))
+        m.update(maneuver_metrics(flown))
         if config.maneuver == "landing":
             m["thesis_transition_times_s"] = THESIS_LANDING_TIMES_S
-        if "pybullet" in simulation.results:
-            m["pybullet"] = simulation.results["pybullet"]
+        if flown.pybullet is not None:
+            m["pybullet"] = flown.pybullet
         return m
 
     @staticmethod
     def report(config: SlopeConfig, simulation: Simulation, m: dict[str, Any], out_dir: Path | None) -> Report:
         """States, gear distances, trajectory (and the animation) into ``out_dir``; the summary."""
-        res, setup = simulation.results["res"], simulation.results["setup"]
-        v, ter = setup.vehicle, setup.terrain
+        flown: SlopeResults = simulation.results["flown"]
+        res, v, ter = flown.res, flown.vehicle, flown.terrain
         title = f"{config.maneuver}: {' -> '.join(m['mode_sequence'])}"
         figures: list[Path] = []
         if out_dir is not None:
@@ -117,11 +141,11 @@ class SlopeEpisode:
                                    out_dir / "states.png", title),
                 plots.gear_figure(res, v, ter, m["mode_sequence"], m["transition_times_s"],
                                   out_dir / "gear_distance.png"),
-                plots.trajectory_figure(res, v, ter, setup.simulator.obstacle, out_dir / "trajectory.png",
+                plots.trajectory_figure(res, v, ter, flown.simulator.obstacle, out_dir / "trajectory.png",
                                         title),
             ]
             if config.animation:
-                figures.append(plots.animation(res, v, ter, setup.simulator.obstacle, out_dir / "animation.gif"))
+                figures.append(plots.animation(res, v, ter, flown.simulator.obstacle, out_dir / "animation.gif"))
         planning_s = m["planning_time_s"]
         times = ", ".join(f"{t:.2f}" for t in m["transition_times_s"])
         summary = [
@@ -133,8 +157,8 @@ class SlopeEpisode:
             f"hover after: {_num(m['hover_error_over_eps'])}, force bound violations: {m['force_bound_violations']}",
             f"planning {planning_s:.2f} s, real-time factor {m['real_time_factor']:.1f}",
         ]
-        if setup.plan_failures:
-            why = "; ".join(f"{k}: {status}" for k, status in setup.plan_failures.items())
+        if flown.plan_failures:
+            why = "; ".join(f"{k}: {status}" for k, status in flown.plan_failures.items())
             summary.insert(0, f"PLAN FAILED, take-off not flown (motors kept off): {why}")
         if m["zero_dwell_excursions"]:
             summary.append(f"zero-dwell guard crossings: {m['zero_dwell_excursions']} "

@@ -46,6 +46,16 @@ class Maneuver:
     def __post_init__(self) -> None:
         object.__setattr__(self, "_spline", CubicHermiteSpline(self.t, self.x, self.xdot, axis=0))
 
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickled as its fields (arrays and numbers); the spline is rebuilt from them."""
+        state = dict(self.__dict__)
+        state.pop("_spline", None)
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self.__post_init__()
+
     @property
     def t_f(self) -> float:
         return float(self.t[-1])
