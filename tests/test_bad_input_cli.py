@@ -193,6 +193,23 @@ def test_evaluate_of_a_truncated_log(vision_run, tmp_path, capsys, keep):
     assert not (run / "evaluation").exists()
 
 
+def test_evaluate_and_the_estimator_comparison_refuse_what_is_not_a_vision_run(vision_run, tmp_path, capsys):
+    """One reader of a run folder (evaluation/inputs.py read_run) for both, with its one-line errors."""
+    from vision_hover.evaluation.estimator_comparison import main as compare_main
+
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "log.npz").write_bytes((vision_run / "log.npz").read_bytes())
+    _refused(capsys, ["evaluate", str(run)], f"'{run}' is not a run folder (log.npz and scenario.yaml)")
+    from vision_hover.resources import builtin_scenario_path
+
+    (run / "scenario.yaml").write_bytes(builtin_scenario_path("double-integrator").read_bytes())
+    _refused(capsys, ["evaluate", str(run)], f"{run}: not a vision run (scenario kind 'double-integrator')")
+    assert compare_main([str(run), "--run"]) == 2
+    assert "not a vision run (scenario kind 'double-integrator')" in capsys.readouterr().err
+    assert not (run / "evaluation").exists()
+
+
 def test_evaluate_of_a_run_writes_and_second_time_is_refused(vision_run, capsys):
     assert main(["evaluate", str(vision_run)]) == 0
     capsys.readouterr()

@@ -48,7 +48,6 @@ ALLOWED_TODAY: dict[tuple[str, str], str] = {
     ("evaluation.inputs", "episode.vision_config"): "the vision scenario schema lives in episode/",
     ("evaluation.inputs", "runner"): "loading a run's scenario.yaml goes through prepare_scenario",
     ("evaluation.estimator_comparison", "episode.vision_config"): "the vision scenario schema lives in episode/",
-    ("evaluation.estimator_comparison", "runner"): "loading a run's scenario.yaml goes through prepare_scenario",
 }
 """Crossings that remain until the scenario schemas and the pipeline assembly move below the
 episode layer (issue 13, the one config vocabulary). Each must still be in use: when one goes,

@@ -34,11 +34,13 @@ import itertools
 import math
 import sys
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from vision_hover.evaluation.inputs import LoggedMeasurements, logged_measurements, read_run
 
 Array = np.ndarray
 
@@ -92,26 +94,16 @@ def grid_points(grid: Mapping[str, Sequence[float]], names: Sequence[str]) -> li
 # --- the measurement stream ------------------------------------------------------------------------
 
 @dataclass(frozen=True)
-class MeasurementStream:
-    """What the onboard estimator of a run read, and the truth to score against.
+class MeasurementStream(LoggedMeasurements):
+    """What the onboard estimator of a run read (:class:`~vision_hover.evaluation.inputs.LoggedMeasurements`:
+    gyro samples, landmark pixels, mounting, calibration, landmarks), and the truth to score against.
 
-    Gyro samples (N): t [s], omega_r [rad/s] in B, truth R_true (N, 3, 3). Frames (M): t [s],
-    undistorted pixels uv (M, 4, 2) (NaN where untrusted), valid (M, 4), mounting R_BC (M, 3, 3)
-    from the encoders, truth R_true_frames (M, 3, 3). Calibration K, landmarks X_W (4, 3), camera
-    offset o_B (3,), initial estimate R0 (3, 3); the run's observer settings and online estimate
-    R_online (N, 3, 3); ``frame_arrival`` (M,) when each frame reached the estimator, where the
-    camera link delayed frames (``faults.frames``; None: at exposure)."""
+    Besides: the truth at the frames R_true_frames (M, 3, 3) as logged, the camera offset o_B (3,),
+    the initial estimate R0 (3, 3), the run's observer settings and online estimate R_online
+    (N, 3, 3); ``frame_arrival`` (M,) when each frame reached the estimator, where the camera link
+    delayed frames (``faults.frames``; None: at exposure)."""
 
-    t: Array
-    omega_r: Array
-    R_true: Array
-    frame_t: Array
-    uv: Array
-    valid: Array
-    R_BC: Array
     R_true_frames: Array
-    K: Array
-    X_W: Array
     o_B: Array
     R0: Array
     observer_gains: tuple[float, float]
@@ -131,15 +123,10 @@ class MeasurementStream:
 
 def stream_from_log(log: Any, config: Any) -> MeasurementStream:
     """The stream of a vision run from its :class:`SignalLog` and validated scenario."""
-    from vision_hover.camera.gimbal import CAMERA_OFFSET_B, R_BC
-    from vision_hover.camera.profile import load_profile
-    from vision_hover.episode.vision_config import initial_observer_attitude, landmark_board
+    from vision_hover.camera.gimbal import CAMERA_OFFSET_B
+    from vision_hover.episode.vision_config import initial_observer_attitude
 
-    t, gyro = log.get("meas.gyro_B")
-    _, R_true = log.get("truth.R_WB")
-    tf, uv = log.get("meas.uv")
-    _, valid = log.get("meas.valid")
-    _, enc = log.get("meas.encoders")
+    m = logged_measurements(log, config)
     _, R_true_f = log.get("truth.R_WB_frame")
     R_online = log.get("est.R_WB")[1].reshape(-1, 3, 3) if "est.R_WB" in log else None
     arrival = None
@@ -147,31 +134,20 @@ def stream_from_log(log: Any, config: Any) -> MeasurementStream:
         t_lat, latency = log.get("fault.frame_latency_s")
         delay = dict(zip(np.asarray(t_lat, dtype=float).tolist(), np.asarray(latency, dtype=float).reshape(-1).tolist(),
                          strict=True))
-        arrival = np.array([ti + delay.get(ti, 0.0) for ti in np.asarray(tf, dtype=float).tolist()])
+        arrival = np.array([ti + delay.get(ti, 0.0) for ti in m.frame_t.tolist()])
     o = config.observer
     return MeasurementStream(
-        t=np.asarray(t, dtype=float), omega_r=np.asarray(gyro, dtype=float), R_true=R_true.reshape(-1, 3, 3),
-        frame_t=np.asarray(tf, dtype=float), uv=uv.reshape(len(tf), -1, 2), valid=valid.astype(bool),
-        R_BC=np.array([R_BC(a, b) for a, b in enc]).reshape(-1, 3, 3), R_true_frames=R_true_f.reshape(-1, 3, 3),
-        K=np.asarray(load_profile(config.camera.profile).K, dtype=float), X_W=landmark_board(config).points_W,
+        **{f.name: getattr(m, f.name) for f in fields(m)}, R_true_frames=R_true_f.reshape(-1, 3, 3),
         o_B=np.asarray(CAMERA_OFFSET_B, dtype=float), R0=initial_observer_attitude(config),
         observer_gains=(o.k_omega, o.k_b), max_measurement_age_s=o.max_measurement_age_s, R_online=R_online,
         frame_arrival=arrival)
 
 
 def stream_from_run(folder: Path) -> MeasurementStream:
-    """The stream of a run folder (``log.npz`` + ``scenario.yaml``)."""
-    from vision_hover.errors import DataError
-    from vision_hover.runner import prepare_scenario
-    from vision_hover.signal_log import SignalLog
-
-    folder = Path(folder)
-    if not (folder / "log.npz").is_file() or not (folder / "scenario.yaml").is_file():
-        raise DataError(f"'{folder}' is not a run folder (log.npz and scenario.yaml)")
-    log = SignalLog.load(folder / "log.npz")
-    if "meas.gyro_B" not in log or "meas.uv" not in log:
-        raise DataError(f"{folder / 'log.npz'}: not a vision run (no meas.gyro_B / meas.uv)")
-    return stream_from_log(log, prepare_scenario(str(folder / "scenario.yaml")).config)
+    """The stream of a run folder (``log.npz`` + ``scenario.yaml``, read by
+    :func:`~vision_hover.evaluation.inputs.read_run`)."""
+    run = read_run(folder, ("truth.R_WB_frame",))
+    return stream_from_log(run.log, run.config)
 
 
 def image_attitudes(s: MeasurementStream) -> tuple[Array, Array]:

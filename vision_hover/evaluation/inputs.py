@@ -1,5 +1,10 @@
 """What an evaluation needs, loaded from a run folder, a recorded dataset or a process output.
 
+The one reader of a run for evaluation: :func:`read_run` opens a run folder (its ``log.npz`` and
+``scenario.yaml``) and :func:`logged_measurements` takes from a vision run's log what its onboard
+estimator read; ``vision-hover evaluate`` (:func:`load_evaluation_input`) and the estimator
+comparison (:mod:`vision_hover.evaluation.estimator_comparison`) both read runs through them.
+
 All rotations body B -> world W; truth is taken at the estimate and frame stamps: exactly where
 the stamps coincide (recordings: ground truth at every gyro sample), else by slerp between the
 neighbouring truth samples (frames between gyro samples, other datasets); estimates outside the
@@ -11,8 +16,10 @@ from __future__ import annotations
 import json
 import zipfile
 import zlib
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
@@ -109,42 +116,88 @@ def _from_dataset(dataset: Dataset, est: Estimates, source: str) -> EvaluationIn
     return ev
 
 
-def _from_run(folder: Path) -> EvaluationInput:
-    from vision_hover.camera.profile import load_profile
-    from vision_hover.episode.vision_config import landmark_board
+@dataclass(frozen=True)
+class RunFolder:
+    """A vision run folder read back: its signal log and its resolved, validated scenario."""
+
+    folder: Path
+    log: Any
+    config: Any
+
+
+VISION_CHANNELS = ("meas.gyro_B", "truth.R_WB", "meas.uv", "meas.valid", "meas.encoders")
+"""What :func:`logged_measurements` reads of a vision run's log."""
+
+
+def read_run(folder: Path, needed: Sequence[str] = ()) -> RunFolder:
+    """The run in ``folder``; DataError (one line) unless it is a run folder whose ``log.npz`` is
+    readable, whose scenario is a vision scenario and whose log holds :data:`VISION_CHANNELS` and
+    the channels ``needed``."""
     from vision_hover.runner import prepare_scenario
     from vision_hover.signal_log import SignalLog
 
+    folder = Path(folder)
+    if not (folder / "log.npz").is_file() or not (folder / "scenario.yaml").is_file():
+        raise DataError(f"'{folder}' is not a run folder (log.npz and scenario.yaml)")
     try:
         log = SignalLog.load(folder / "log.npz")
     except (zipfile.BadZipFile, zlib.error, EOFError) as exc:  # a truncated or damaged archive
         raise DataError(f"{folder / 'log.npz'}: not a readable .npz signal log (truncated or damaged: "
                         f"{' '.join(str(exc).split())})") from exc
-    needed = ("est.R_WB", "est.bias_B", "truth.R_WB", "truth.bias_B", "meas.gyro_B", "meas.uv", "meas.valid",
-              "meas.encoders")
-    if "est.R_WB" not in log or "truth.R_WB" not in log:
-        raise DataError(f"{folder / 'log.npz'}: not a vision run (no est.R_WB / truth.R_WB)")
-    missing = [name for name in needed if name not in log]
+    config = prepare_scenario(str(folder / "scenario.yaml")).config  # the run's resolved, validated scenario
+    if config.kind != "vision":
+        raise DataError(f"{folder}: not a vision run (scenario kind '{config.kind}')")
+    missing = [name for name in (*VISION_CHANNELS, *needed) if name not in log]
     if missing:
         raise DataError(f"{folder / 'log.npz'}: a vision run log lacks {', '.join(missing)}")
-    config = prepare_scenario(str(folder / "scenario.yaml")).config  # the run's resolved, validated scenario
-    X = landmark_board(config).points_W
-    profile = load_profile(config.camera.profile)
-    t, R_est = log.get("est.R_WB")
-    _, b_est = log.get("est.bias_B")
+    return RunFolder(folder, log, config)
+
+
+@dataclass(frozen=True)
+class LoggedMeasurements:
+    """What the onboard estimator of a vision run read, as its log holds it. Gyro samples (N):
+    t [s], omega_r [rad/s] in B, the truth R_true (N, 3, 3) at them; frames (M): t [s], the
+    undistorted landmark pixels uv (M, L, 2) (NaN where untrusted), valid (M, L), the mounting
+    R_BC (M, 3, 3) from the encoders; the calibration K and the landmarks X_W (L, 3)."""
+
+    t: Array
+    omega_r: Array
+    R_true: Array
+    frame_t: Array
+    uv: Array
+    valid: Array
+    R_BC: Array
+    K: Array
+    X_W: Array
+
+
+def logged_measurements(log: Any, config: Any) -> LoggedMeasurements:
+    """:class:`LoggedMeasurements` of a vision run from its signal log and validated scenario."""
+    from vision_hover.camera.profile import load_profile
+    from vision_hover.episode.vision_config import landmark_board
+
+    t, gyro = log.get("meas.gyro_B")
     _, R_true = log.get("truth.R_WB")
-    _, b_true = log.get("truth.bias_B")
-    _, gyro = log.get("meas.gyro_B")
     tf, uv = log.get("meas.uv")
     _, valid = log.get("meas.valid")
     _, enc = log.get("meas.encoders")
+    return LoggedMeasurements(
+        t=np.asarray(t, dtype=float), omega_r=np.asarray(gyro, dtype=float), R_true=R_true.reshape(-1, 3, 3),
+        frame_t=np.asarray(tf, dtype=float), uv=uv.reshape(len(tf), -1, 2), valid=valid.astype(bool),
+        R_BC=np.array([R_BC(a, b) for a, b in enc]).reshape(-1, 3, 3),
+        K=np.asarray(load_profile(config.camera.profile).K, dtype=float), X_W=landmark_board(config).points_W)
+
+
+def _from_run(folder: Path) -> EvaluationInput:
+    run = read_run(folder, ("est.R_WB", "est.bias_B", "truth.bias_B"))
+    m = logged_measurements(run.log, run.config)
+    t, R_est = run.log.get("est.R_WB")
+    _, b_est = run.log.get("est.bias_B")
+    _, b_true = run.log.get("truth.bias_B")
     ns = np.round(t * 1e9).astype(np.int64)
-    fns = np.round(tf * 1e9).astype(np.int64)
-    Rt = R_true.reshape(-1, 3, 3)
-    Rf, inside = _truth_at(ns, Rt, fns)
-    R_BCs = np.array([R_BC(a, b) for a, b in enc[inside]]).reshape(-1, 3, 3)
-    return EvaluationInput(str(folder), ns, t, R_est.reshape(-1, 3, 3), b_est, Rt, b_true, gyro, tf[inside],
-                           uv[inside].reshape(-1, 4, 2), valid[inside].astype(bool), R_BCs, Rf, profile.K, X)
+    Rf, inside = _truth_at(ns, m.R_true, np.round(m.frame_t * 1e9).astype(np.int64))
+    return EvaluationInput(str(folder), ns, t, R_est.reshape(-1, 3, 3), b_est, m.R_true, b_true, m.omega_r,
+                           m.frame_t[inside], m.uv[inside], m.valid[inside], m.R_BC[inside], Rf, m.K, m.X_W)
 
 
 def _processed_dataset(info_path: Path) -> Path:
