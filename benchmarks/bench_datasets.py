@@ -7,40 +7,33 @@ here first), all in one run on the same machine, files warm in the page cache:
 
 - decode: frames/s of a bare single-threaded ``np.fromfile`` + ``cv2.imdecode`` loop;
 - pipeline: frames/s of the onboard pipeline alone on pre-decoded images (all events);
-- process: frames/s of ``replay`` (what ``vision-hover process`` runs: images decoded by the
-  decoding process and by the filter's process, see ``decode.SharedDecoder``, estimates written;
-  timed from the job's start, after the set-up, see ``replay.warm_up``), and serial (decode
-  inline, one core). As in ``vision-hover process``, the decoding process is started first thing,
-  before the heavy imports (``decode_process``);
+- process: frames/s of ``replay`` (what ``vision-hover process`` runs: images decoded ahead of
+  the filter by ``decode.DECODE_THREADS`` threads, estimates written; timed from the decoder's
+  start, after the set-up, see ``replay.warm_up``), and serial (decode inline, one core);
 - ratio: process / decode, wall clock (the target is >= 0.9);
-- CPU split of ``process``: CPU seconds per frame of the filter's process (its own decodes
-  included) and of the helper, and the bound they set on two free cores, bare decode CPU over
-  max(pipeline alone, (filter + helper) / 2) CPU (``cpu_bound_ratio``): what the wall-clock
-  ratio becomes when no other load competes for the two cores.
+- CPU of ``process``: CPU seconds per frame of the whole process (filter and decoding threads),
+  and the bound it sets on two free cores, bare decode CPU over max(pipeline alone, process / 2)
+  CPU (``cpu_bound_ratio``): what the wall-clock ratio becomes when no other load competes for
+  the two cores. ``benchmarks/bench_decoders.py`` compares the decoders themselves.
 
 Medians over repeats; ratios are the figures to compare across machines.
 """
 
 from __future__ import annotations
 
-from vision_hover.datasets import decode_process
+import argparse
+import json
+import shutil
+import statistics
+import tempfile
+import time
+from pathlib import Path
 
-decode_process.start_decode_process()  # first thing, as `vision-hover process` does
+import cv2
+import numpy as np
 
-import argparse  # noqa: E402
-import json  # noqa: E402
-import resource  # noqa: E402
-import shutil  # noqa: E402
-import statistics  # noqa: E402
-import tempfile  # noqa: E402
-import time  # noqa: E402
-from pathlib import Path  # noqa: E402
-
-import cv2  # noqa: E402
-import numpy as np  # noqa: E402
-
-from vision_hover.datasets.reader import read_dataset  # noqa: E402
-from vision_hover.datasets.replay import replay  # noqa: E402
+from vision_hover.datasets.reader import read_dataset
+from vision_hover.datasets.replay import replay
 
 SAMPLE = Path(__file__).resolve().parents[1] / "datasets" / "sample"
 
@@ -54,37 +47,27 @@ def decode_rate(root: Path, cpu: bool = False) -> float:
     return len(frames) / ((time.process_time() - c0) if cpu else (time.perf_counter() - t0))
 
 
-def _cpu(who: int) -> float:
-    r = resource.getrusage(who)
-    return r.ru_utime + r.ru_stime
-
-
-def process_cpu_split(root: Path) -> tuple[float, float]:
-    """CPU seconds per frame of the filter process (from the job's start) and of the decoding
-    process in ``process``."""
+def process_cpu(root: Path) -> float:
+    """CPU seconds per frame of ``process`` (the filter and the decoding threads), from the
+    decoder's start (where the replay's wall time starts)."""
     import vision_hover.datasets.replay as rp
 
     ds = read_dataset(root)
-    start: dict[str, object] = {}
+    start: dict[str, float] = {}
     original = rp.make_decoder
 
     def make_decoder(*args, **kw):
-        start["cpu"] = _cpu(resource.RUSAGE_SELF)
-        decoder = original(*args, **kw)
-        start["helper"] = decoder.helper  # submitted: its CPU time is that at the end of its last job
-        start["helper_cpu"] = decoder.helper.cpu_s
-        return decoder
+        start["cpu"] = time.process_time()
+        return original(*args, **kw)
 
     rp.make_decoder = make_decoder
     try:
         with tempfile.TemporaryDirectory() as tmp:
             s = replay(ds, Path(tmp) / "out", progress=False, parallel=True)
-            filter_cpu = _cpu(resource.RUSAGE_SELF) - start["cpu"]
+            cpu = time.process_time() - start["cpu"]
     finally:
         rp.make_decoder = original
-    helper = start["helper"]
-    helper.wait_idle()
-    return filter_cpu / s.frames, (helper.cpu_s - start["helper_cpu"]) / s.frames
+    return cpu / s.frames
 
 
 def process_rate(root: Path, parallel: bool) -> float:
@@ -135,13 +118,10 @@ def measure(root: Path, repeats: int) -> dict[str, float]:
         "process_serial_fps": statistics.median(process_rate(root, False) for _ in range(repeats)),
     }
     r["ratio_process_over_decode"] = r["process_fps"] / r["decode_fps"]
-    splits = [process_cpu_split(root) for _ in range(repeats)]
-    r["filter_cpu_ms_per_frame"] = 1e3 * statistics.median(a for a, _ in splits)
-    r["helper_cpu_ms_per_frame"] = 1e3 * statistics.median(b for _, b in splits)
+    r["process_cpu_ms_per_frame"] = 1e3 * statistics.median(process_cpu(root) for _ in range(repeats))
     r["decode_cpu_ms_per_frame"] = 1e3 / statistics.median(decode_rate(root, cpu=True) for _ in range(repeats))
     r["pipeline_cpu_ms_per_frame"] = 1e3 / statistics.median(pipeline_rate(root, cpu=True) for _ in range(repeats))
-    f, h = r["filter_cpu_ms_per_frame"], r["helper_cpu_ms_per_frame"]
-    slowest = max(r["pipeline_cpu_ms_per_frame"], (f + h) / 2)  # the filter is sequential; decoding is shared
+    slowest = max(r["pipeline_cpu_ms_per_frame"], r["process_cpu_ms_per_frame"] / 2)  # the filter is sequential
     r["cpu_bound_ratio"] = r["decode_cpu_ms_per_frame"] / slowest
     loadavg = Path("/proc/loadavg")
     r["load_average_1min"] = float(loadavg.read_text().split()[0]) if loadavg.exists() else None
@@ -168,12 +148,12 @@ def main() -> None:
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     print(f"{'dataset':<22} {'frames':>6} {'decode/s':>9} {'filter/s':>9} {'process/s':>10} {'serial/s':>9} "
-          f"{'ratio':>6} | CPU ms/frame: {'decode':>6} {'filter':>6} {'helper':>6} {'bound':>6}")
+          f"{'ratio':>6} | CPU ms/frame: {'decode':>6} {'filter':>6} {'process':>7} {'bound':>6}")
     for name, r in results.items():
         print(f"{name:<22} {r['frames']:6d} {r['decode_fps']:9.0f} {r['pipeline_fps']:9.0f} {r['process_fps']:10.0f} "
               f"{r['process_serial_fps']:9.0f} {r['ratio_process_over_decode']:6.2f} | {'':13} "
-              f"{r['decode_cpu_ms_per_frame']:6.2f} {r['filter_cpu_ms_per_frame']:6.2f} "
-              f"{r['helper_cpu_ms_per_frame']:6.2f} {r['cpu_bound_ratio']:6.2f}")
+              f"{r['decode_cpu_ms_per_frame']:6.2f} {r['pipeline_cpu_ms_per_frame']:6.2f} "
+              f"{r['process_cpu_ms_per_frame']:7.2f} {r['cpu_bound_ratio']:6.2f}")
     print(f"load average during the run: {results[next(iter(results))]['load_average_1min']} on "
           f"{len(__import__('os').sched_getaffinity(0))} cores")
     print(json.dumps(results))

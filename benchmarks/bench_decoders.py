@@ -38,7 +38,7 @@ def _decoders() -> dict[str, object]:
         "threads=1": lambda f, s: decode.ThreadDecoder(f, s, threads=1),
         "threads=2": lambda f, s: decode.ThreadDecoder(f, s, threads=2),
     }
-    if hasattr(decode, "SharedDecoder"):
+    if hasattr(decode, "SharedDecoder"):  # the forked decoding process, up to 0b0ef54
         out["shared process"] = lambda f, s: decode.make_decoder(f, s, True)
     return out
 
@@ -91,8 +91,6 @@ def main() -> None:
     parser.add_argument("--ci-seconds", type=float, default=20.0, help="0: skip the ci recording")
     parser.add_argument("--pelican-seconds", type=float, default=6.0, help="0: skip the pelican recording")
     args = parser.parse_args()
-    if hasattr(decode, "dp"):
-        decode.dp.start_decode_process()  # as `vision-hover process` did, before the heavy imports
     from vision_hover.datasets.record import record
     from vision_hover.runner import prepare_scenario
 

@@ -70,9 +70,6 @@ def _cmd_record(args: argparse.Namespace) -> int:
 
 
 def _cmd_process(args: argparse.Namespace) -> int:
-    from vision_hover.datasets.decode_process import start_decode_process
-
-    start_decode_process()  # first, while this process is small (vision_hover.datasets.decode_process)
     from vision_hover.datasets.process import process_dataset
     from vision_hover.outputs import removed_on_failure
 

@@ -1,13 +1,11 @@
 """Decoding a dataset's images ahead of the sequential filter.
 
-:class:`SharedDecoder` hands the decoding to a long-lived helper process
-(:mod:`vision_hover.datasets.decode_process`), into a ring of shared-memory slots. Nothing
-crosses a pipe and nothing is pickled: a lock-guarded counter hands out frames, and the filter's
-process takes any frame the helper has not claimed yet when it needs it -- so the helper decodes
-on the second core while the filter is the slower part, and both cores decode when decoding is.
-:class:`ThreadDecoder` (one thread) is the fallback where the helper cannot run (no ``fork`` or
-``memfd``); :class:`InlineDecoder` decodes on demand. All three yield ``(image, None)`` or
-``(None, reason)`` per frame, in order (:func:`vision_hover.datasets.images.image_problem`).
+OpenCV releases the GIL while it decodes an image (and numpy while it reads the file), so a thread
+pool decodes on the other core while the filter runs: :class:`ThreadDecoder`, a bounded read-ahead
+on a :class:`~concurrent.futures.ThreadPoolExecutor`. :class:`InlineDecoder` decodes on demand
+(``process`` serial, tiny datasets). Both yield ``(image, None)`` or ``(None, reason)`` per frame,
+in order (:func:`vision_hover.datasets.images.image_problem`). docs/datasets.md ("Throughput") has
+the benchmark against the forked decoding process this replaced.
 """
 
 from __future__ import annotations
@@ -17,7 +15,6 @@ from concurrent.futures import Future, ThreadPoolExecutor
 
 import numpy as np
 
-from vision_hover.datasets import decode_process as dp
 from vision_hover.datasets.images import decode_frame
 from vision_hover.datasets.reader import FrameRef
 
@@ -78,94 +75,18 @@ class ThreadDecoder:
         self._pool.shutdown(wait=True, cancel_futures=True)
 
 
-class SharedDecoder:
-    """Decode up to ``ahead`` frames ahead in the decoding process, into shared memory (module
-    docstring). Frames are claimed in order from a shared counter, by the helper or by this
-    process: the frame needed next if the helper has not claimed it, and one further frame while
-    waiting for the helper (at most ``ahead`` held here), so neither core idles. Claimed frames
-    not yet taken lie within 2 ``ahead`` of the next one, so frame k uses ring slot k mod 2 ``ahead``."""
-
-    def __init__(self, frames: list[FrameRef], shape: tuple[int, int], ahead: int = 8) -> None:
-        self._frames, self._shape, self._ahead = frames, shape, ahead
-        self._slots = 2 * ahead
-        paths = [str(f.path) for f in frames]
-        self._helper = dp.decode_process()
-        try:
-            self._block = self._helper.submit(paths, shape, self._slots, ahead)
-        except RuntimeError:  # that process was stuck and is stopped: a fresh one
-            self._helper = dp.decode_process()
-            self._block = self._helper.submit(paths, shape, self._slots, ahead)
-        self._next = 0
-        self._here: dict[int, tuple[Array | None, str | None]] = {}  # decoded here ahead of need
-        self.decoded_here = 0
-        """Frames this process decoded itself."""
-
-    @property
-    def helper(self) -> dp.DecodeProcess:
-        """The decoding process of this decoder's job."""
-        return self._helper
-
-    def _wait(self, sem) -> None:
-        """Acquire ``sem`` (the lock, or a published frame); an error if the helper has died."""
-        while not sem.acquire(timeout=1.0):
-            if not self._helper.alive():
-                raise RuntimeError("the image decoding process ended unexpectedly")
-
-    def _claim(self, k: int | None = None) -> int | None:
-        """Claim frame ``k`` (None: the next unclaimed frame) if nobody has; the frame or None."""
-        c = self._block.counters
-        self._wait(self._helper.lock)
-        try:
-            j = int(c[dp.NEXT])
-            if j >= len(self._frames) or (k is not None and j != k):
-                return None
-            c[dp.NEXT] = j + 1
-        finally:
-            self._helper.lock.release()
-        return j
-
-    def _decode_here(self, k: int) -> tuple[Array | None, str | None]:
-        self.decoded_here += 1
-        return _decode(self._frames[k], self._shape)
-
-    def next(self) -> tuple[Array | None, str | None]:
-        k = self._next
-        self._next = k + 1
-        if k in self._here:
-            return self._here.pop(k)
-        if self._claim(k) is not None:
-            return self._decode_here(k)
-        # the helper has claimed frame k: it is the next one it publishes
-        published = self._helper.published
-        while not published.acquire(block=False):
-            j = self._claim() if len(self._here) < self._ahead else None
-            if j is not None:
-                self._here[j] = self._decode_here(j)
-                continue
-            self._wait(published)
-            break
-        result = self._block.load(k % self._slots)
-        self._helper.free.release()  # the helper may decode one more
-        return result
-
-    def close(self) -> None:
-        """End the job and free this side's shared block. After the last frame the helper has
-        nothing left to decode and answers by itself (the next job waits for that); closed
-        early, the helper is waited for until it has stopped."""
-        self._helper.finish(self._block, wait=self._next < len(self._frames))
-
-
 AHEAD_BYTES = 8 << 20
-"""How far the helper may decode ahead, in image bytes (8 to 64 frames; the ring holds twice
-that): where the helper is the faster side, far enough that it is done before the filter's
-last frames."""
+"""How far the pool may decode ahead of the filter, in image bytes (8 to 64 frames: 23 at 752x480)."""
+
+DECODE_THREADS = 2
+"""Decoding threads of :func:`make_decoder`: at 752x480 decoding costs ~10x the filter per frame, so
+both cores decode (docs/datasets.md, "Throughput")."""
 
 
-def make_decoder(frames: list[FrameRef], shape: tuple[int, int], parallel: bool = True):
-    """A decoder for ``frames``: the decoding process where the platform has it (else a thread),
-    or inline decoding when ``parallel`` is False or there is next to nothing to decode."""
+def make_decoder(frames: list[FrameRef], shape: tuple[int, int], parallel: bool = True,
+                 threads: int = DECODE_THREADS):
+    """A decoder for ``frames``: a pool of ``threads`` decoding ahead, or inline decoding when
+    ``parallel`` is False or there is next to nothing to decode."""
     if not parallel or len(frames) < 2:
         return InlineDecoder(frames, shape)
-    if dp.supported():
-        return SharedDecoder(frames, shape, ahead=max(8, min(64, AHEAD_BYTES // (shape[0] * shape[1]))))
-    return ThreadDecoder(frames, shape)
+    return ThreadDecoder(frames, shape, threads, ahead=max(8, min(64, AHEAD_BYTES // (shape[0] * shape[1]))))

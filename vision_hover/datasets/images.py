@@ -1,6 +1,6 @@
 """Reading one dataset image: 8-bit grayscale PNG (or any format OpenCV decodes), checked
-against the sensor's resolution. Only numpy and OpenCV, so the decoding process
-(:mod:`vision_hover.datasets.decode_process`) imports next to nothing else."""
+against the sensor's resolution (the decoding threads of :mod:`vision_hover.datasets.decode` call
+:func:`decode_frame`)."""
 
 from __future__ import annotations
 

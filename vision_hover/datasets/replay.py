@@ -4,8 +4,7 @@
 
 Events are fed in time order, equal stamps in :data:`EVENT_ORDER` (altimeter, frame, gyro), with
 the exact float seconds of the clock file, so a recorded episode replays bit for bit. Images are
-decoded ahead of the (sequential) filter by a helper process, and by the filter's process when it
-would otherwise wait (:mod:`vision_hover.datasets.decode`).
+decoded ahead of the (sequential) filter by a pool of threads (:mod:`vision_hover.datasets.decode`).
 
 Fixed camera (no gimbal file): the pipeline models the pan-tilt mounting R_BC(alpha, beta) of
 (6.1). A camera fixed at R_BS is the gimbal at zero in a body frame B' = B R_BB' rigidly attached
@@ -114,7 +113,7 @@ def _to_body(e: AttitudeEstimate, R_BBp: Array | None) -> AttitudeEstimate:
 def replay(dataset: Dataset, out_dir: Path, progress: bool = True, parallel: bool = True) -> ReplaySummary:
     """Run perception + observer over ``dataset`` and write the estimates format into ``out_dir``.
     Bad images are bad items of ``dataset.issues`` (raise, or skipped with ``--skip-bad``);
-    ``parallel``: decode images in a helper process ahead of the filter
+    ``parallel``: decode images on threads ahead of the filter
     (:func:`~vision_hover.datasets.decode.make_decoder`)."""
     setup0 = time.perf_counter()
     config = estimator_settings(dataset)
