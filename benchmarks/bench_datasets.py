@@ -128,16 +128,23 @@ def measure(root: Path, repeats: int) -> dict[str, float]:
     return r
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def dataset_arguments(description: str, pelican_seconds: float) -> argparse.Namespace:
+    """``--repeats``, ``--ci-seconds``, ``--pelican-seconds`` (the recordings of :func:`over_datasets`)."""
+    parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--ci-seconds", type=float, default=20.0, help="0: skip the ci recording")
-    parser.add_argument("--pelican-seconds", type=float, default=3.0, help="0: skip the pelican recording")
-    args = parser.parse_args()
-    results = {"ci (datasets/sample)": measure(SAMPLE, args.repeats)}
+    parser.add_argument("--pelican-seconds", type=float, default=pelican_seconds,
+                        help="0: skip the pelican recording")
+    return parser.parse_args()
+
+
+def over_datasets(measure, args: argparse.Namespace, sample_name: str) -> dict[str, dict]:
+    """``measure(root, repeats)`` of the ci sample and of a ci and a pelican recording made here
+    first (of ``args.ci_seconds`` and ``args.pelican_seconds``; 0: none), by dataset name."""
     from vision_hover.datasets.record import record
     from vision_hover.runner import prepare_scenario
 
+    results = {sample_name: measure(SAMPLE, args.repeats)}
     tmp = Path(tempfile.mkdtemp())
     try:
         for profile, seconds in (("ci", args.ci_seconds), ("pelican", args.pelican_seconds)):
@@ -147,6 +154,12 @@ def main() -> None:
                 results[f"{profile} ({seconds:g} s)"] = measure(tmp / profile, args.repeats)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+    return results
+
+
+def main() -> None:
+    args = dataset_arguments(__doc__.splitlines()[0], pelican_seconds=3.0)
+    results = over_datasets(measure, args, "ci (datasets/sample)")
     print(f"{'dataset':<22} {'frames':>6} {'decode/s':>9} {'filter/s':>9} {'process/s':>10} {'serial/s':>9} "
           f"{'ratio':>6} | CPU ms/frame: {'decode':>6} {'filter':>6} {'process':>7} {'bound':>6}")
     for name, r in results.items():

@@ -13,13 +13,11 @@ over repeats, and its ratio to the bare single-threaded decode rate (``np.fromfi
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
-import shutil
 import statistics
+import sys
 import tempfile
-import time
 from pathlib import Path
 
 import cv2
@@ -28,7 +26,8 @@ import numpy as np
 from vision_hover.datasets import decode
 from vision_hover.datasets.reader import read_dataset
 
-SAMPLE = Path(__file__).resolve().parents[1] / "datasets" / "sample"
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_datasets import dataset_arguments, decode_rate, over_datasets
 
 
 def _decoders() -> dict[str, object]:
@@ -41,14 +40,6 @@ def _decoders() -> dict[str, object]:
     if hasattr(decode, "SharedDecoder"):  # the forked decoding process, up to 0b0ef54
         out["shared process"] = lambda f, s: decode.make_decoder(f, s, True)
     return out
-
-
-def decode_rate(root: Path) -> float:
-    frames = read_dataset(root).frames
-    t0 = time.perf_counter()
-    for f in frames:
-        cv2.imdecode(np.fromfile(f.path, dtype=np.uint8), cv2.IMREAD_UNCHANGED)
-    return len(frames) / (time.perf_counter() - t0)
 
 
 def process_rate(root: Path, factory) -> float:
@@ -86,24 +77,8 @@ def measure(root: Path, repeats: int) -> dict[str, object]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--ci-seconds", type=float, default=20.0, help="0: skip the ci recording")
-    parser.add_argument("--pelican-seconds", type=float, default=6.0, help="0: skip the pelican recording")
-    args = parser.parse_args()
-    from vision_hover.datasets.record import record
-    from vision_hover.runner import prepare_scenario
-
-    results = {"ci sample": measure(SAMPLE, args.repeats)}
-    tmp = Path(tempfile.mkdtemp())
-    try:
-        for profile, seconds in (("ci", args.ci_seconds), ("pelican", args.pelican_seconds)):
-            if seconds > 0:
-                prep = prepare_scenario("hover", [f"camera.profile={profile}", f"duration={seconds}"])
-                record(prep, tmp / profile, progress=False)
-                results[f"{profile} ({seconds:g} s)"] = measure(tmp / profile, args.repeats)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+    args = dataset_arguments(__doc__.splitlines()[0], pelican_seconds=6.0)
+    results = over_datasets(measure, args, "ci sample")
     names = list(_decoders())
     print(f"{'dataset':<16} {'size':>8} {'frames':>6} {'decode/s':>9} " + " ".join(f"{n:>16}" for n in names))
     for key, r in results.items():
