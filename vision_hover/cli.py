@@ -72,8 +72,6 @@ def _cmd_record(args: argparse.Namespace) -> int:
 
 
 def _cmd_process(args: argparse.Namespace) -> int:
-    from vision_hover.datasets.decode_process import start_decode_process
-
     source = Path(args.dataset)
     bag = source.suffix in (".bag", ".mcap") or (source / "metadata.yaml").is_file()  # bag_read.is_bag
     bag_flags = (("--image-topic", args.image_topic), ("--imu-topic", args.imu_topic),
@@ -83,8 +81,6 @@ def _cmd_process(args: argparse.Namespace) -> int:
     if given and not bag:
         raise ScenarioError(f"{', '.join(given)}: for a bag only (a ROS 1 .bag, a ROS 2 bag folder or an .mcap file); "
                             f"'{source}' is read as a dataset folder")
-    if not bag:  # a bag's images are decoded inline: no helper process
-        start_decode_process()  # first, while this process is small (vision_hover.datasets.decode_process)
     from vision_hover.datasets.bag_read import BagTopics
     from vision_hover.datasets.process import process_bag, process_dataset
     from vision_hover.outputs import removed_on_failure
