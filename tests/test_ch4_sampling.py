@@ -21,7 +21,7 @@ from vision_hover.control.path_following_timing import TimingLaw
 from vision_hover.control.references import horizontal_lemniscate
 from vision_hover.episode import path_following as path_following_episode
 from vision_hover.episode.path_following import PathFollowingEpisode, SampledLoopGuard
-from vision_hover.episode.truth_fed import rotation_from_rpy_deg
+from vision_hover.geometry.rotations import rotation_from_rpy_deg
 from vision_hover.messages import MocapSample, RigidBodyState
 from vision_hover.runner import prepare_scenario
 from vision_hover.world.rigid_body import NumpyRigidBody, RigidBodyParams

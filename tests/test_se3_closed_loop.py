@@ -10,10 +10,9 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from vision_hover.episode import se3_landmark as se3
-from vision_hover.episode.truth_fed import rotation_from_rpy_deg
 from vision_hover.geometry.frames import F_THESIS_FROM_WORLD as F
 from vision_hover.geometry.frames import world_to_thesis_rotation
-from vision_hover.geometry.rotations import skew
+from vision_hover.geometry.rotations import rotation_from_rpy_deg, skew
 from vision_hover.messages import RigidBodyState
 from vision_hover.runner import prepare_scenario, run_prepared
 

@@ -26,10 +26,10 @@ from vision_hover.control.signals import SE3_LANDMARK_SIGNALS
 from vision_hover.episode import truth_fed_metrics as tm
 from vision_hover.episode import truth_fed_plots as tp
 from vision_hover.episode.base import EpisodeResult, Report, Simulation, run_stages
-from vision_hover.episode.truth_fed import TruthFedScenario, rotation_from_rpy_deg, run_truth_fed
+from vision_hover.episode.truth_fed import TruthFedScenario, run_truth_fed
 from vision_hover.geometry.frames import F_THESIS_FROM_WORLD as F
 from vision_hover.geometry.frames import world_to_thesis_rotation
-from vision_hover.geometry.rotations import angle_between
+from vision_hover.geometry.rotations import angle_between, rotation_from_rpy_deg
 from vision_hover.messages import Actuation, MocapSample, RigidBodyState
 from vision_hover.randomness import rng_for
 

@@ -57,7 +57,7 @@ from vision_hover.config import ConfigModel
 from vision_hover.episode.base import ScenarioBase
 from vision_hover.episode.truth_fed_channels import EVAL_CHANNELS, LOOP_CHANNELS
 from vision_hover.errors import ScenarioError
-from vision_hover.geometry.rotations import Rx, Ry, Rz
+from vision_hover.geometry.rotations import rotation_from_rpy_deg
 from vision_hover.messages import Actuation, MocapSample, RigidBodyState
 from vision_hover.randomness import rng_for
 from vision_hover.signal_log import Channel, SignalLog
@@ -84,12 +84,6 @@ class Controller(Protocol):
 
 
 # --------------------------------------------------------------------------- configuration
-
-
-def rotation_from_rpy_deg(rpy_deg: Vec3) -> Array:
-    """R = Rz(yaw) Ry(pitch) Rx(roll) from (roll, pitch, yaw) in degrees (ZYX)."""
-    r, p, y = np.radians(rpy_deg)
-    return Rz(y) @ Ry(p) @ Rx(r)
 
 
 class InitialStateConfig(ConfigModel):

@@ -14,6 +14,7 @@ from scipy.spatial.transform import Rotation
 from vision_hover.config import ConfigModel
 from vision_hover.episode.base import ScenarioBase
 from vision_hover.errors import ScenarioError
+from vision_hover.geometry.rotations import rotation_from_rpy_deg
 from vision_hover.messages import LandmarkBoard
 
 Array = np.ndarray
@@ -332,8 +333,8 @@ def landmark_board(config: VisionScenario) -> LandmarkBoard:
 
 
 def initial_attitude(config: VisionScenario) -> Array:
-    """R(0) of the vehicle, from ``initial.attitude_rpy_deg`` (extrinsic x-y-z, degrees)."""
-    return Rotation.from_euler("xyz", config.initial.attitude_rpy_deg, degrees=True).as_matrix()
+    """R(0) of the vehicle, from ``initial.attitude_rpy_deg`` (:func:`rotation_from_rpy_deg`)."""
+    return rotation_from_rpy_deg(config.initial.attitude_rpy_deg)
 
 
 def initial_observer_attitude(config: VisionScenario) -> Array:

@@ -8,9 +8,9 @@ centre of mass, and the camera hangs :data:`~vision_hover.camera.gimbal.CAMERA_O
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from vision_hover.camera.gimbal import CAMERA_OFFSET_B
+from vision_hover.geometry.rotations import rotation_from_rpy_deg
 
 BODY_HALF_EXTENTS_M = (0.25, 0.25, 0.03)
 """Half extents of the base's collision box in rendering/quadrotor.urdf (0.5 x 0.5 x 0.06 m)."""
@@ -19,8 +19,8 @@ BODY_HALF_EXTENTS_M = (0.25, 0.25, 0.03)
 def lowest_point_of_vehicle(position: tuple[float, float, float],
                             attitude_rpy_deg: tuple[float, float, float]) -> tuple[str, float]:
     """(``'camera'`` or ``'body'``, z [m]) of the lowest of the camera centre and the body's
-    collision box at the pose of ``initial`` (attitude as the episode builds it: extrinsic x-y-z)."""
-    R = Rotation.from_euler("xyz", attitude_rpy_deg, degrees=True).as_matrix()
+    collision box at the pose of ``initial`` (attitude as the episode builds it: :func:`rotation_from_rpy_deg`)."""
+    R = rotation_from_rpy_deg(attitude_rpy_deg)
     p = np.asarray(position, dtype=float)
     camera_z = float(p[2] + R[2] @ CAMERA_OFFSET_B)
     body_z = float(p[2] - np.abs(R[2]) @ np.asarray(BODY_HALF_EXTENTS_M))

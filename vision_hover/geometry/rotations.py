@@ -46,6 +46,15 @@ def Rz(angle: float) -> Array:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+def rotation_from_rpy_deg(rpy_deg: Array | tuple[float, float, float]) -> Array:
+    """R_WB = Rz(yaw) Ry(pitch) Rx(roll) from (roll, pitch, yaw) in degrees: the roll-pitch-yaw of
+    every scenario's ``initial.rpy_deg`` (and the truth-fed ``target.rpy_deg``). Rotations about the
+    fixed axes x, then y, then z (extrinsic x-y-z, scipy's ``Rotation.from_euler("xyz", ...)``; the
+    two agree to a few 1e-16, tests/test_geometry.py)."""
+    r, p, y = np.radians(np.asarray(rpy_deg, dtype=float))
+    return Rz(y) @ Ry(p) @ Rx(r)
+
+
 def project_to_so3(M: Array) -> Array:
     """Closest rotation to ``M`` in the Frobenius norm (SVD, det fixed to +1)."""
     U, _, Vt = np.linalg.svd(np.asarray(M, dtype=float))
