@@ -158,6 +158,8 @@ import sys, numba
 from vision_hover.camera.profile import load_profile
 from vision_hover.episode import vision
 from vision_hover.runner import prepare_scenario
+from vision_hover.scenarios import vision_assembly
+from vision_hover.scenarios.vision import landmark_board
 
 def compiled():
     return {f"{name}.{attr}": len(obj.signatures) for name, mod in list(sys.modules.items())
@@ -165,13 +167,13 @@ def compiled():
             if isinstance(obj, numba.core.registry.CPUDispatcher)}
 
 cfg = prepare_scenario("hover", ["camera.profile=ci", "duration=1.0"]).config
-print("warm-up s", vision.warm_up_once(cfg, load_profile("ci"), vision.landmark_board(cfg)))
+print("warm-up s", vision_assembly.warm_up_once(cfg, load_profile("ci"), landmark_board(cfg)))
 before = compiled()
 vision.run_vision_episode(cfg, progress=False)
 after = compiled()
 print("kernels", len(after), "signatures", sum(after.values()))
 print("new", {k: (before.get(k, 0), n) for k, n in after.items() if before.get(k, 0) != n})
-vision._warm = False  # as in a fresh process: the episode warms up by itself, before its timed loop
+vision_assembly._warm = False  # as in a fresh process: the episode warms up by itself, before its timed loop
 print("episode-warm-up-s", vision.run_vision_episode(cfg, progress=False)[1]["warm_up_s"])
 """
 

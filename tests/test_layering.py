@@ -19,13 +19,17 @@ PACKAGE = Path(__file__).resolve().parents[1] / "vision_hover"
 
 # Stages that consume messages: they never reach down into the simulator or up into the drivers.
 _DRIVERS = ("episode", "datasets", "evaluation", "studies", "hybrid", "runner", "cli", "kinds", "testing")
+# The scenarios (schemas, loader, the vision assembly) sit above the world and the stages and
+# below every driver: datasets and evaluation read scenarios through them, not through episodes.
+_ABOVE_WORLD = ("scenarios", *_DRIVERS)
 FORBIDDEN: dict[str, tuple[str, ...]] = {
     "messages": ("*",),  # numpy only
-    "geometry": ("world", "perception", "estimation", "control", *_DRIVERS),
-    "perception": ("world", *_DRIVERS),
-    "estimation": ("world", *_DRIVERS),
-    "control": ("world", "perception", *_DRIVERS),
-    "world": ("perception", "estimation", "control", *_DRIVERS),
+    "geometry": ("world", "perception", "estimation", "control", *_ABOVE_WORLD),
+    "perception": ("world", *_ABOVE_WORLD),
+    "estimation": ("world", *_ABOVE_WORLD),
+    "control": ("world", "perception", *_ABOVE_WORLD),
+    "world": ("perception", "estimation", "control", "config", *_ABOVE_WORLD),
+    "scenarios": _DRIVERS,
     "datasets": ("episode", "studies", "runner", "cli", "hybrid", "testing"),
     "evaluation": ("episode", "studies", "runner", "cli", "hybrid", "testing"),
 }
@@ -42,17 +46,9 @@ FORBIDDEN_THIRD_PARTY: dict[str, tuple[str, ...]] = {
 ALLOWED_TODAY: dict[tuple[str, str], str] = {
     ("datasets.record", "runner"): "record drives an episode: it is a command",
     ("datasets.record", "episode.vision"): "record drives an episode: it is a command",
-    ("datasets.replay", "episode.vision"): "the onboard pipeline is assembled in episode/vision.py",
-    ("datasets.replay", "episode.vision_config"): "the vision scenario schema lives in episode/",
-    ("datasets.writer", "episode.vision_config"): "the vision scenario schema lives in episode/",
-    ("evaluation.inputs", "episode.vision_config"): "the vision scenario schema lives in episode/",
-    ("evaluation.inputs", "runner"): "loading a run's scenario.yaml goes through prepare_scenario",
-    ("evaluation.estimator_comparison", "episode.vision_config"): "the vision scenario schema lives in episode/",
-    ("evaluation.estimator_comparison", "runner"): "loading a run's scenario.yaml goes through prepare_scenario",
 }
-"""Crossings that remain until the scenario schemas and the pipeline assembly move below the
-episode layer (issue 13, the one config vocabulary). Each must still be in use: when one goes,
-delete its line."""
+"""Crossings that remain, each with its reason. Each must still be in use: when one goes, delete
+its line."""
 
 STDLIB = set(sys.stdlib_module_names) | {"__future__"}
 
@@ -189,8 +185,8 @@ def test_the_lower_layers_load_without_the_simulator(layers):
         "import importlib, sys\n"
         f"for n in {names!r}: importlib.import_module(n)\n"
         "bad = sorted(m for m in sys.modules if m == 'pybullet' or m.split('.')[:2] in "
-        "[['vision_hover', l] for l in ('world', 'episode', 'datasets', 'evaluation', 'studies', "
-        "'testing', 'runner')])\n"
+        "[['vision_hover', l] for l in ('world', 'scenarios', 'episode', 'datasets', 'evaluation', "
+        "'studies', 'testing', 'runner')])\n"
         "print(repr(bad))\n"
     )
     proc = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=300)

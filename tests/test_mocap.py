@@ -8,7 +8,8 @@ from pydantic import ValidationError
 
 from vision_hover.geometry.rotations import Rz, angle_between
 from vision_hover.messages import RigidBodyState
-from vision_hover.world.mocap import MocapConfig, MocapSensor
+from vision_hover.scenarios.truth_fed import MocapConfig
+from vision_hover.world.mocap import MocapSensor
 
 
 def _state(p, R=None, w=(0.0, 0.0, 0.0)) -> RigidBodyState:

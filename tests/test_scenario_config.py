@@ -103,8 +103,8 @@ def test_vehicle_geometry_of_the_start_check_is_the_urdf():
     import numpy as np
 
     from vision_hover.camera.gimbal import CAMERA_OFFSET_B
-    from vision_hover.episode.vision_limits import BODY_HALF_EXTENTS_M
     from vision_hover.resources import data_dir
+    from vision_hover.scenarios.vision_limits import BODY_HALF_EXTENTS_M
 
     robot = ET.parse(data_dir("rendering") / "quadrotor.urdf").getroot()
     boxes = [b.get("size") for b in robot.findall("./link[@name='base']/collision/geometry/box")]
@@ -121,3 +121,28 @@ def test_a_record_whose_episode_fails_leaves_no_folder(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "the episode failed" in err[0] and "(6.21)" in err[0], err
     assert not out.exists()
+
+
+def test_the_schema_registry_names_each_kinds_config():
+    """Loading a scenario goes through scenarios.loader.SCHEMAS (no episode imported for a vision
+    scenario); the class it names is the kind's own ``Config``, for every kind."""
+    from vision_hover.kinds import KINDS, get_kind
+    from vision_hover.scenarios.loader import SCHEMAS, schema_for
+
+    assert set(SCHEMAS) == set(KINDS)
+    for kind in KINDS:
+        assert schema_for(kind) is get_kind(kind).Config, kind
+
+
+def test_loading_a_vision_scenario_imports_no_episode():
+    import subprocess
+    import sys
+
+    probe = ("import sys\nfrom vision_hover.scenarios.loader import load_scenario\n"
+             "load_scenario('hover')\n"
+             "print(sorted(m for m in sys.modules if m.split('.')[:2] in "
+             "[['vision_hover', l] for l in ('episode', 'runner', 'kinds', 'datasets', 'evaluation')] "
+             "or m == 'pybullet'))\n")
+    proc = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "[]", proc.stdout

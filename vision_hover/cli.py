@@ -158,7 +158,7 @@ def build_parser() -> argparse.ArgumentParser:
     p_list = sub.add_parser("scenarios", help="list the built-in scenarios")
     p_list.set_defaults(func=_cmd_scenarios)
 
-    from vision_hover.episode.vision_config import faults_help
+    from vision_hover.scenarios.vision import faults_help
 
     p_run = sub.add_parser("run", help="run a scenario and write metrics, log and plots",
                            epilog=RUN_EPILOG + "\n\n" + faults_help(),

@@ -2,7 +2,7 @@
 
 Each entry is ``"module:attribute"`` of an object with
 
-- ``Config``: the pydantic scenario model (a :class:`vision_hover.episode.base.ScenarioBase`);
+- ``Config``: the pydantic scenario model (a :class:`vision_hover.scenarios.base.ScenarioBase`);
 - the three stages ``simulate``, ``score``, ``report`` (:mod:`vision_hover.episode.base`);
 - ``run(config, out_dir, progress, **options) -> EpisodeResult``: the stages chained
   (:func:`vision_hover.episode.base.run_stages`), with the kind's own options (``--video``).

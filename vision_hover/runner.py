@@ -22,11 +22,12 @@ from typing import Any
 
 import numpy as np
 
-from vision_hover.config import apply_override, load_raw_scenario, validate
-from vision_hover.episode.base import DivergedError, EpisodeResult, ScenarioBase
+from vision_hover.episode.base import DivergedError, EpisodeResult
 from vision_hover.errors import EpisodeError, ScenarioError
 from vision_hover.kinds import get_kind
 from vision_hover.outputs import ensure_empty_out_dir, removed_on_failure, write_metrics, write_resolved_scenario
+from vision_hover.scenarios.base import ScenarioBase
+from vision_hover.scenarios.loader import load_scenario
 
 
 @contextlib.contextmanager
@@ -64,16 +65,12 @@ class PreparedScenario:
 
 
 def prepare_scenario(name_or_path: str, overrides: list[str] = (), seed: int | None = None) -> PreparedScenario:
-    """Load ``name_or_path``, apply ``--set`` overrides and ``--seed``, validate."""
-    raw = load_raw_scenario(name_or_path)
-    for assignment in overrides:
-        apply_override(raw, assignment)
-    if seed is not None:
-        raw["seed"] = seed
+    """Load ``name_or_path``, apply ``--set`` overrides and ``--seed``, validate
+    (:func:`vision_hover.scenarios.loader.load_scenario`); with the kind that runs it."""
+    loaded = load_scenario(name_or_path, overrides, seed)
     with _native_stderr_silenced():  # PyBullet prints a build-time banner on import
-        kind = get_kind(raw.get("kind"))
-    config = validate(kind.Config, raw)
-    return PreparedScenario(Path(name_or_path).stem, kind, config, tuple(overrides))
+        kind = get_kind(loaded.config.kind)
+    return PreparedScenario(loaded.name, kind, loaded.config, loaded.overrides)
 
 
 def check_run_options(prepared: PreparedScenario, video: bool = False) -> dict[str, Any]:

@@ -1,6 +1,6 @@
 """Offline processing: replay a dataset's events through the onboard pipeline
 (:class:`~vision_hover.estimation.onboard_pipeline.OnboardPipeline`, built by
-:func:`~vision_hover.episode.vision.build_onboard_pipeline` exactly as the episode builds it).
+:func:`~vision_hover.scenarios.vision_assembly.build_onboard_pipeline` exactly as the episode builds it).
 
 Events are fed in time order, equal stamps in :data:`EVENT_ORDER` (altimeter, frame, gyro), with
 the exact float seconds of the clock file, so a recorded episode replays bit for bit. Images are
@@ -27,16 +27,15 @@ from vision_hover.camera.gimbal import R_BC
 from vision_hover.datasets.decode import make_decoder
 from vision_hover.datasets.estimates import EstimatesWriter
 from vision_hover.datasets.reader import Dataset
-from vision_hover.episode.vision import (  # noqa: F401  (warm_up: the name tests and benchmarks use)
-    build_onboard_pipeline,
-    initial_observer_attitude,
-    warm_up,
-    warm_up_once,
-)
-from vision_hover.episode.vision_config import VisionScenario
 from vision_hover.errors import DataError, ScenarioError
 from vision_hover.estimation.onboard_pipeline import EVENT_ORDER
 from vision_hover.messages import AltimeterSample, AttitudeEstimate, CameraFrame, EncoderSample, GyroSample
+from vision_hover.scenarios.vision import VisionScenario, initial_observer_attitude
+from vision_hover.scenarios.vision_assembly import (  # noqa: F401  (warm_up: the name tests and benchmarks use)
+    build_onboard_pipeline,
+    warm_up,
+    warm_up_once,
+)
 
 Array = np.ndarray
 
@@ -46,7 +45,7 @@ class ReplaySummary:
     """Counts of processed events and of processed frames without the full landmark set, the
     wall time of the replay [s] (decoder start-up, every event, the estimates written and closed)
     and of its set-up before that [s] (the pipeline built, its compiled kernels loaded once per
-    process: :func:`~vision_hover.episode.vision.warm_up_once`)."""
+    process: :func:`~vision_hover.scenarios.vision_assembly.warm_up_once`)."""
 
     frames: int
     gyro_samples: int

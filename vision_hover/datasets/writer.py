@@ -24,7 +24,6 @@ from vision_hover.datasets import layout
 from vision_hover.datasets.calibration import write_camera_yaml, write_imu_yaml, write_landmarks_yaml
 from vision_hover.datasets.csvio import CsvAppender
 from vision_hover.datasets.estimates import EstimatesWriter
-from vision_hover.episode.vision_config import VisionScenario, landmark_board
 from vision_hover.geometry.rotations import quat_from_rotation
 from vision_hover.messages import (
     AltimeterSample,
@@ -36,6 +35,7 @@ from vision_hover.messages import (
     RigidBodyState,
 )
 from vision_hover.randomness import rng_for
+from vision_hover.scenarios.vision import VisionScenario, landmark_board
 
 Array = np.ndarray
 

@@ -47,23 +47,25 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Literal, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
-from pydantic import Field, field_validator, model_validator
 from tqdm import tqdm
 
-from vision_hover.config import ConfigModel
-from vision_hover.episode.base import ScenarioBase
 from vision_hover.episode.truth_fed_channels import EVAL_CHANNELS, LOOP_CHANNELS
-from vision_hover.errors import ScenarioError
-from vision_hover.geometry.rotations import rotation_from_rpy_deg
 from vision_hover.messages import Actuation, MocapSample, RigidBodyState
 from vision_hover.randomness import rng_for
+from vision_hover.scenarios.truth_fed import (  # noqa: F401  (the sections, by their old import path too)
+    ActuatorConfig,
+    DisturbanceConfig,
+    DragConfig,
+    LogConfig,
+    PlantConfig,
+    TruthFedScenario,
+)
 from vision_hover.signal_log import Channel, SignalLog
-from vision_hover.world.mocap import MocapConfig, MocapSensor
+from vision_hover.world.mocap import MocapSensor
 from vision_hover.world.numpy_plant import LOG_COLUMNS, NumpyPlant, Surroundings, warm_up, wrench
-from vision_hover.world.rigid_body import GRAVITY, RigidBodyParams
 
 if TYPE_CHECKING:
     from vision_hover.world.pybullet_plant import PyBulletPlant
@@ -81,111 +83,6 @@ class Controller(Protocol):
     def update(self, sample: MocapSample) -> Actuation:
         """One control update from the latest mocap sample; the command is held until the next one."""
         ...
-
-
-# --------------------------------------------------------------------------- configuration
-
-
-class InitialStateConfig(ConfigModel):
-    """Initial state in simulator frames; attitude R_WB = Rz(yaw) Ry(pitch) Rx(roll)."""
-
-    p_W: Vec3 = Field((0.0, 0.0, 0.0), description="position, m")
-    rpy_deg: Vec3 = Field((0.0, 0.0, 0.0), description="roll, pitch, yaw (ZYX), degrees")
-    v_W: Vec3 = Field((0.0, 0.0, 0.0), description="linear velocity, m/s")
-    omega_B: Vec3 = Field((0.0, 0.0, 0.0), description="body angular velocity, rad/s")
-
-    def state(self) -> RigidBodyState:
-        """The :class:`RigidBodyState` this section describes."""
-        R = rotation_from_rpy_deg(self.rpy_deg)
-        return RigidBodyState(np.array(self.p_W, float), np.array(self.v_W, float), R, np.array(self.omega_B, float))
-
-
-class PlantConfig(ConfigModel):
-    """Which plant, its physics rate and the vehicle's rigid-body parameters."""
-
-    engine: Literal["pybullet", "numpy"] = Field("pybullet", description="PyBullet plant or the numpy model")
-    physics_hz: float = Field(240.0, ge=240.0, description="physics step rate, Hz")
-    mass_kg: float = Field(..., gt=0, description="vehicle mass, kg")
-    inertia_diag: Vec3 = Field(..., description="principal inertia diag(J), kg m^2")
-    gravity: float = Field(GRAVITY, ge=0, description="gravitational acceleration, m/s^2")
-    initial: InitialStateConfig = InitialStateConfig()
-
-    @field_validator("inertia_diag")
-    @classmethod
-    def _positive_inertia(cls, v: Vec3) -> Vec3:
-        if min(v) <= 0:
-            raise ValueError("the principal moments of inertia must be three numbers > 0 (kg m^2)")
-        return v
-
-    def params(self) -> RigidBodyParams:
-        """The plant's :class:`RigidBodyParams`."""
-        return RigidBodyParams(self.mass_kg, np.diag(np.array(self.inertia_diag, float)), self.gravity)
-
-
-class ActuatorConfig(ConfigModel):
-    """First-order lag between controller and plant (Section 3.6.1), run at the physics rate; None = ideal.
-
-    ``channels`` picks what lags: ``all`` (f_B and n_B), ``force`` (f_B only: a quadrotor's thrust)
-    or ``torque`` (n_B only). A body-rate command omega_cmd_B is never lagged.
-    """
-
-    lag_pole_hz: float | None = Field(None, gt=0, description="pole of the first-order actuator lag, Hz")
-    channels: Literal["all", "force", "torque"] = Field("all", description="which commands the lag acts on")
-
-    def mask(self) -> Array:
-        """(6,) 1 where the lag acts on (f_B, n_B)."""
-        on = {"all": (1, 1), "force": (1, 0), "torque": (0, 1)}[self.channels]
-        return np.repeat(np.array(on, dtype=float), 3)
-
-
-class DisturbanceConfig(ConfigModel):
-    """Constant world force switched on at ``start_s`` (a fan or gust)."""
-
-    force_W: Vec3 = Field((0.0, 0.0, 0.0), description="constant force in W, N")
-    start_s: float = Field(0.0, ge=0, description="time the force switches on, s")
-
-
-class DragConfig(ConfigModel):
-    """Quadratic drag of Section 2.7: F = -linear ||v|| v [N], n = -angular ||w|| w [N m]."""
-
-    linear: float = Field(0.0, ge=0, description="c_v in N s^2/m^2")
-    angular: float = Field(0.0, ge=0, description="c_w in N m s^2/rad^2")
-
-
-class LogConfig(ConfigModel):
-    """How densely truth is logged."""
-
-    truth_every: int = Field(1, ge=1, description="log truth every N physics steps")
-
-
-class TruthFedScenario(ScenarioBase):
-    """Scenario sections every truth-fed kind shares; a kind subclasses this and adds its controller."""
-
-    plant: PlantConfig
-    mocap: MocapConfig = MocapConfig()
-    actuators: ActuatorConfig = ActuatorConfig()
-    disturbance: DisturbanceConfig = DisturbanceConfig()
-    drag: DragConfig = DragConfig()
-    log: LogConfig = LogConfig()
-
-    def clock_rates(self) -> tuple[tuple[str, float], list[tuple[str, float]]]:
-        """The plant's physics rate; the mocap's and the controller's rates (event rates)."""
-        events = [("mocap.rate_hz", self.mocap.rate_hz)]
-        controller_hz = getattr(getattr(self, "controller", None), "rate_hz", None)
-        if controller_hz is not None:
-            events.append(("controller.rate_hz", controller_hz))
-        return ("plant.physics_hz", self.plant.physics_hz), events
-
-    @model_validator(mode="after")
-    def _steady_state_window_inside_run(self) -> TruthFedScenario:
-        """A kind's ``metrics.steady_state_start_s`` (where it has one) must lie inside the run."""
-        start = getattr(getattr(self, "metrics", None), "steady_state_start_s", None)
-        if start is not None and start >= self.duration:
-            raise ScenarioError(
-                f"metrics.steady_state_start_s = {start} must be below duration = {self.duration} "
-                "(set both, e.g. --set metrics.steady_state_start_s=...)"
-            )
-        return self
 
 
 # --------------------------------------------------------------------------- plants

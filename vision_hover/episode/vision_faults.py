@@ -16,9 +16,9 @@ from typing import Any
 import numpy as np
 
 from vision_hover.camera.profile import CameraProfile
-from vision_hover.episode.vision_config import VisionScenario
 from vision_hover.messages import EncoderSample, LandmarkBoard
 from vision_hover.randomness import rng_for
+from vision_hover.scenarios.vision import VisionScenario
 from vision_hover.world.faults import (
     AltimeterFaults,
     FrameFaults,

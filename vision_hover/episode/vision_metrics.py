@@ -6,9 +6,9 @@ from typing import Any
 
 import numpy as np
 
-from vision_hover.episode.vision_config import VisionScenario, landmark_board
 from vision_hover.evaluation.metrics import attitude_error_summary, second_half_start, settling_time
 from vision_hover.geometry.rotations import angle_between
+from vision_hover.scenarios.vision import VisionScenario, landmark_board
 from vision_hover.signal_log import SignalLog
 
 Array = np.ndarray

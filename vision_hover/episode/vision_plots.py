@@ -10,10 +10,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from vision_hover.episode.vision_config import VisionScenario
 from vision_hover.episode.vision_metrics import attitude_errors_deg
 from vision_hover.geometry.frames import world_to_thesis_vector
 from vision_hover.geometry.rotations import project_to_so3
+from vision_hover.scenarios.vision import VisionScenario
 from vision_hover.signal_log import SignalLog
 
 

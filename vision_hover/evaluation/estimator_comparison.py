@@ -133,7 +133,7 @@ def stream_from_log(log: Any, config: Any) -> MeasurementStream:
     """The stream of a vision run from its :class:`SignalLog` and validated scenario."""
     from vision_hover.camera.gimbal import CAMERA_OFFSET_B, R_BC
     from vision_hover.camera.profile import load_profile
-    from vision_hover.episode.vision_config import initial_observer_attitude, landmark_board
+    from vision_hover.scenarios.vision import initial_observer_attitude, landmark_board
 
     t, gyro = log.get("meas.gyro_B")
     _, R_true = log.get("truth.R_WB")
@@ -162,7 +162,7 @@ def stream_from_log(log: Any, config: Any) -> MeasurementStream:
 def stream_from_run(folder: Path) -> MeasurementStream:
     """The stream of a run folder (``log.npz`` + ``scenario.yaml``)."""
     from vision_hover.errors import DataError
-    from vision_hover.runner import prepare_scenario
+    from vision_hover.scenarios.loader import load_scenario
     from vision_hover.signal_log import SignalLog
 
     folder = Path(folder)
@@ -171,7 +171,7 @@ def stream_from_run(folder: Path) -> MeasurementStream:
     log = SignalLog.load(folder / "log.npz")
     if "meas.gyro_B" not in log or "meas.uv" not in log:
         raise DataError(f"{folder / 'log.npz'}: not a vision run (no meas.gyro_B / meas.uv)")
-    return stream_from_log(log, prepare_scenario(str(folder / "scenario.yaml")).config)
+    return stream_from_log(log, load_scenario(str(folder / "scenario.yaml")).config)
 
 
 def image_attitudes(s: MeasurementStream) -> tuple[Array, Array]:

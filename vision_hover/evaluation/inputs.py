@@ -111,8 +111,8 @@ def _from_dataset(dataset: Dataset, est: Estimates, source: str) -> EvaluationIn
 
 def _from_run(folder: Path) -> EvaluationInput:
     from vision_hover.camera.profile import load_profile
-    from vision_hover.episode.vision_config import landmark_board
-    from vision_hover.runner import prepare_scenario
+    from vision_hover.scenarios.loader import load_scenario
+    from vision_hover.scenarios.vision import landmark_board
     from vision_hover.signal_log import SignalLog
 
     try:
@@ -127,7 +127,7 @@ def _from_run(folder: Path) -> EvaluationInput:
     missing = [name for name in needed if name not in log]
     if missing:
         raise DataError(f"{folder / 'log.npz'}: a vision run log lacks {', '.join(missing)}")
-    config = prepare_scenario(str(folder / "scenario.yaml")).config  # the run's resolved, validated scenario
+    config = load_scenario(str(folder / "scenario.yaml")).config  # the run's resolved, validated scenario
     X = landmark_board(config).points_W
     profile = load_profile(config.camera.profile)
     t, R_est = log.get("est.R_WB")

@@ -7,7 +7,7 @@ from typing import Literal
 from pydantic import Field, model_validator
 
 from vision_hover.config import ConfigModel
-from vision_hover.episode.base import ScenarioBase
+from vision_hover.scenarios.base import ScenarioBase
 
 HALF_PI = 1.5707963267948966
 

@@ -18,34 +18,41 @@ Every draw comes from the numpy Generator handed in (derive it from the scenario
 
 from __future__ import annotations
 
-from typing import Literal
+from collections.abc import Sequence
+from typing import Protocol
 
 import numpy as np
-from pydantic import Field
 from scipy.spatial.transform import Rotation
 
-from vision_hover.config import ConfigModel
 from vision_hover.messages import MocapSample, RigidBodyState
 
 Array = np.ndarray
-Vec3 = tuple[float, float, float]
 
 
-class GyroConfig(ConfigModel):
-    """Rate-gyro model used when ``angular_velocity: gyro``."""
+class GyroSettings(Protocol):
+    """The rate-gyro model of ``angular_velocity: gyro`` (scenario section ``mocap.gyro``,
+    :class:`vision_hover.scenarios.truth_fed.GyroConfig`)."""
 
-    bias_rad_s: Vec3 = Field((0.0, 0.0, 0.0), description="constant gyro bias in B, rad/s")
-    noise_sigma_rad_s: float = Field(0.0, ge=0, description="white-noise standard deviation per axis, rad/s")
+    @property
+    def bias_rad_s(self) -> Sequence[float]: ...
+    @property
+    def noise_sigma_rad_s(self) -> float: ...
 
 
-class MocapConfig(ConfigModel):
-    """Mocap sensor settings (scenario section ``mocap``)."""
+class MocapSettings(Protocol):
+    """What the sensor reads of its settings (scenario section ``mocap``,
+    :class:`vision_hover.scenarios.truth_fed.MocapConfig`)."""
 
-    rate_hz: float = Field(100.0, ge=50.0, le=250.0, description="sample rate, Hz (the thesis's OMCS: up to 250)")
-    position_sigma_m: float = Field(0.0, ge=0, description="position noise standard deviation per axis, m")
-    attitude_sigma_rad: float = Field(0.0, ge=0, description="attitude noise: std of the small rotation vector, rad")
-    angular_velocity: Literal["truth", "gyro"] = Field("truth", description="source of omega_B")
-    gyro: GyroConfig = GyroConfig()
+    @property
+    def rate_hz(self) -> float: ...
+    @property
+    def position_sigma_m(self) -> float: ...
+    @property
+    def attitude_sigma_rad(self) -> float: ...
+    @property
+    def angular_velocity(self) -> str: ...
+    @property
+    def gyro(self) -> GyroSettings: ...
 
 
 class MocapSensor:
@@ -55,7 +62,7 @@ class MocapSensor:
     measured position for the backward difference.
     """
 
-    def __init__(self, config: MocapConfig, rng: np.random.Generator) -> None:
+    def __init__(self, config: MocapSettings, rng: np.random.Generator) -> None:
         self.config = config
         self.rng = rng
         self.period_s = 1.0 / config.rate_hz

@@ -12,10 +12,10 @@ from pydantic import Field, field_validator, model_validator
 from scipy.spatial.transform import Rotation
 
 from vision_hover.config import ConfigModel
-from vision_hover.episode.base import ScenarioBase
 from vision_hover.errors import ScenarioError
 from vision_hover.geometry.rotations import rotation_from_rpy_deg
 from vision_hover.messages import LandmarkBoard
+from vision_hover.scenarios.base import ScenarioBase
 
 Array = np.ndarray
 
@@ -46,7 +46,7 @@ class InitialConfig(ConfigModel):
     @model_validator(mode="after")
     def _above_the_landmark_plane(self) -> InitialConfig:
         """The vehicle (its collision box) and its camera start above the landmark plane z = 0."""
-        from vision_hover.episode.vision_limits import lowest_point_of_vehicle
+        from vision_hover.scenarios.vision_limits import lowest_point_of_vehicle
 
         what, z = lowest_point_of_vehicle(self.position, self.attitude_rpy_deg)
         if z <= 0.0:
@@ -341,3 +341,18 @@ def initial_observer_attitude(config: VisionScenario) -> Array:
     """R_hat(0) of the observer: R(0) exp(S(initial.observer_attitude_error_deg))."""
     error = Rotation.from_rotvec(np.deg2rad(config.initial.observer_attitude_error_deg)).as_matrix()
     return initial_attitude(config) @ error
+
+
+def aim_gimbal(p_W: Array, R_WB: Array) -> tuple[float, float]:
+    """Pan/tilt angles pointing the optical axis at the inertial origin (the landmarks'
+    centroid) from pose (p_W, R_WB): solves R_x(alpha) R_y(beta) e3 = d for the thesis-body
+    direction d. Scenario set-up only (the camera is aimed before the run starts)."""
+    from vision_hover.camera.gimbal import CAMERA_OFFSET_B
+    from vision_hover.geometry.frames import world_to_thesis_vector
+
+    p_C = p_W + R_WB @ CAMERA_OFFSET_B
+    d = world_to_thesis_vector(R_WB.T @ (-p_C))
+    d = d / np.linalg.norm(d)
+    beta = float(np.arcsin(np.clip(d[0], -1.0, 1.0)))
+    alpha = float(np.arctan2(-d[1], d[2]))
+    return alpha, beta
