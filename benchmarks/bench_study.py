@@ -38,7 +38,7 @@ BENCH_STUDY = {
     "set": {"plant.engine": "numpy", "duration": 12.0, "metrics.steady_state_start_s": 6.0},
     "seed": 1,
     "samples": 24,
-    "axes": {"plant.initial.p_W": {"direction": {"magnitude": {"uniform": [0.5, 3.0]}, "center": [0.0, 0.0, 1.0]}}},
+    "axes": {"initial.p_W": {"direction": {"magnitude": {"uniform": [0.5, 3.0]}, "center": [0.0, 0.0, 1.0]}}},
     "metrics": ["position_error_final_m"],
     "success": [{"metric": "bound_violations", "eq": 0}],
     "timeout_s": 600.0,

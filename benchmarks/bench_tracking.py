@@ -109,9 +109,9 @@ def run_one(name: str, controller: str, lag: bool, disturbed: bool, duration: fl
     if controller == "chapter3":
         ctl = build_controller(cfg)
     else:
-        J_T = np.diag(cfg.plant.inertia_diag)
-        ctl = LeeGeometricTracker(inclined_lemniscate(cfg.reference.speed_m_s), cfg.plant.mass_kg, J_T,
-                                  cfg.controller.rate_hz, cfg.plant.gravity)
+        J_T = np.diag(cfg.vehicle.inertia_diag_kg_m2)
+        ctl = LeeGeometricTracker(inclined_lemniscate(cfg.reference.speed_m_s), cfg.vehicle.mass_kg, J_T,
+                                  cfg.controller.rate_hz, cfg.vehicle.gravity_m_s2)
     loop_cfg = with_thesis_disturbance(cfg, cfg.thesis_disturbance)
     t0 = time.perf_counter()
     res = run_truth_fed(loop_cfg, ctl)

@@ -37,17 +37,17 @@ def _refused(capsys, argv: list[str], *fragments: str) -> str:
 @pytest.mark.parametrize(
     "scenario,override,key",
     [
-        ("hover", "initial.position=[.nan, 0, 5]", "initial.position[0]"),
-        ("hover", "sensors.gyro.bias=[0, .inf, 0]", "sensors.gyro.bias[1]"),
-        ("hover", "initial.attitude_rpy_deg=[0, 0, -.inf]", "initial.attitude_rpy_deg[2]"),
-        ("hover", "vehicle.inertia=[.nan, 1, 1]", "vehicle.inertia[0]"),
+        ("hover", "initial.p_W=[.nan, 0, 5]", "initial.p_W[0]"),
+        ("hover", "sensors.gyro.bias_B=[0, .inf, 0]", "sensors.gyro.bias_B[1]"),
+        ("hover", "initial.rpy_deg=[0, 0, -.inf]", "initial.rpy_deg[2]"),
+        ("hover", "vehicle.inertia_diag_kg_m2=[.nan, 1, 1]", "vehicle.inertia_diag_kg_m2[0]"),
         ("hover", "duration=.inf", "duration"),
         ("hover", "camera.rate_hz=.nan", "camera.rate_hz"),
         ("hover", "world.landmarks=[[2, 1.2], [-1.6, .nan], [-2, -1.4], [1.6, -1.4]]", "world.landmarks[1][1]"),
         ("tracking-rate", "controller.sigma.M=.nan", "controller.sigma.M"),
         ("tracking-rate", "thesis_figures.position_error_rms_m=.inf", "thesis_figures.position_error_rms_m"),
         ("se3-landmark", "landmarks_W=[[5, 0, 0], [0, 2, 0], [0, 0, .nan], [-5, 0, 0]]", "landmarks_W[2][2]"),
-        ("double-integrator", "plant.initial.p_W=[nan, 0, 0]", "plant.initial.p_W[0]"),
+        ("double-integrator", "initial.p_W=[nan, 0, 0]", "initial.p_W[0]"),
         ("path-following", "controller.timing.M=-.inf", "controller.timing.M"),
         ("takeoff-slope", "vehicle.m=.inf", "vehicle.m"),  # hybrid-slope: its schema inherits the check
         ("landing-slope", "landing.x0=.nan", "landing.x0"),
@@ -73,8 +73,8 @@ def test_every_kind_refuses_nan_duration(capsys):
 @pytest.mark.parametrize("position,what", [("[0, 0, -5]", "camera"), ("[3, 1, 0.05]", "camera"),
                                            ("[0, 0, 0.08]", "camera")])
 def test_vision_start_below_the_landmark_plane_is_refused(tmp_path, capsys, position, what):
-    line = _refused(capsys, ["run", "hover", *QUICK_VISION, "--set", f"initial.position={position}",
-                             "--out", str(tmp_path / "o")], "initial.position", f"vehicle's {what}",
+    line = _refused(capsys, ["run", "hover", *QUICK_VISION, "--set", f"initial.p_W={position}",
+                             "--out", str(tmp_path / "o")], "initial.p_W", f"vehicle's {what}",
                     "above the landmark plane z = 0")
     assert "(6.21)" in line
     assert not (tmp_path / "o").exists()
@@ -83,9 +83,9 @@ def test_vision_start_below_the_landmark_plane_is_refused(tmp_path, capsys, posi
 def test_a_tilted_start_counts_the_body_box(capsys):
     # level at 0.2 m the camera (8 cm below the centre of mass) and the body clear the plane; rolled by
     # 90 deg the 0.5 m wide body reaches 5 cm below it
-    assert prepare_scenario("hover", ["initial.position=[1, 1, 0.2]"]).config.initial.position[2] == 0.2
-    _refused(capsys, ["run", "hover", *QUICK_VISION, "--set", "initial.position=[1, 1, 0.2]",
-                      "--set", "initial.attitude_rpy_deg=[90, 0, 0]"], "vehicle's body at z = -0.050 m")
+    assert prepare_scenario("hover", ["initial.p_W=[1, 1, 0.2]"]).config.initial.p_W[2] == 0.2
+    _refused(capsys, ["run", "hover", *QUICK_VISION, "--set", "initial.p_W=[1, 1, 0.2]",
+                      "--set", "initial.rpy_deg=[90, 0, 0]"], "vehicle's body at z = -0.050 m")
 
 
 @pytest.mark.parametrize(
@@ -213,9 +213,9 @@ def test_a_run_that_fails_numerically_is_one_line_and_leaves_its_folder_as_it_wa
     the vertical law (6.21) is undefined there. The user's empty --out stays, empty."""
     out = tmp_path / "mine"
     out.mkdir()
-    _refused(capsys, ["run", "hover", *QUICK_VISION, "--set", "sensors.altimeter.noise_sigma=1.0e9",
+    _refused(capsys, ["run", "hover", *QUICK_VISION, "--set", "sensors.altimeter.noise_sigma_m=1.0e9",
                       "--out", str(out)], "the episode failed", "(6.21) needs z > 0",
-             "--set sensors.altimeter.noise_sigma=1.0e9")
+             "--set sensors.altimeter.noise_sigma_m=1.0e9")
     assert out.is_dir() and not any(out.iterdir())
 
 
@@ -307,7 +307,7 @@ def test_run_help_reads_well(capsys):
 
 def test_a_refusal_in_a_fresh_process_is_exactly_one_stderr_line():
     """Nothing else reaches stderr (PyBullet prints a banner when the vision kind loads it)."""
-    proc = _cli("run", "hover", "--set", "initial.position=[0, 0, -5]", "--no-progress")
+    proc = _cli("run", "hover", "--set", "initial.p_W=[0, 0, -5]", "--no-progress")
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 2 and out == "", out
-    assert err.count("\n") == 1 and err.startswith("vision-hover: error: scenario key 'initial.position'"), err
+    assert err.count("\n") == 1 and err.startswith("vision-hover: error: scenario key 'initial.p_W'"), err

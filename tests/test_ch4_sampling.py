@@ -228,7 +228,7 @@ def episode(start, tmp_path: Path, rate_hz: float = SHIPPED_HZ, duration: float 
     p_W, rpy, b = start
     fmt = lambda v: "[" + ", ".join(repr(float(x)) for x in v) + "]"  # noqa: E731
     cfg = prepare_scenario("path-following", [
-        "plant.engine=numpy", f"plant.initial.p_W={fmt(p_W)}", f"plant.initial.rpy_deg={fmt(rpy)}",
+        "plant.engine=numpy", f"initial.p_W={fmt(p_W)}", f"initial.rpy_deg={fmt(rpy)}",
         f"thesis_disturbance.b={fmt(b)}", f"duration={duration}", "metrics.steady_state_start_s=0.5",
         f"controller.rate_hz={rate_hz}"], 3166742020).config
     return PathFollowingEpisode.run(cfg, tmp_path, progress=False)

@@ -28,7 +28,7 @@ RUNS = [(seed, False) for seed in range(5)] + [(0, True)]
 
 
 def _position(perturbed: bool) -> str:
-    return "initial.position=[8.000000001, 6, 8]" if perturbed else "initial.position=[8, 6, 8]"
+    return "initial.p_W=[8.000000001, 6, 8]" if perturbed else "initial.p_W=[8, 6, 8]"
 
 
 @pytest.fixture(scope="module")

@@ -30,7 +30,7 @@ RUNS = [(seed, False) for seed in range(5)] + [(0, True)]
 
 
 def _episode(seed: int, perturbed: bool, *sets: str, duration: float = 1.0):
-    position = "initial.position=[8.000000001, 6, 8]" if perturbed else "initial.position=[8, 6, 8]"
+    position = "initial.p_W=[8.000000001, 6, 8]" if perturbed else "initial.p_W=[8, 6, 8]"
     config = prepare_scenario("hover", ["camera.profile=ci", f"duration={duration}", position, *sets], seed=seed).config
     log, _ = run_vision_episode(config, progress=False)
     return log, config

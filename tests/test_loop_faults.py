@@ -30,7 +30,7 @@ initial bias error (0.027 rad/s) is 1.4 deg, a spike clipped at 1.5 rad/s per ax
 
 
 def _fly(seed: int, perturbed: bool, *sets: str):
-    position = "initial.position=[8.000000001, 6, 8]" if perturbed else "initial.position=[8, 6, 8]"
+    position = "initial.p_W=[8.000000001, 6, 8]" if perturbed else "initial.p_W=[8, 6, 8]"
     config = prepare_scenario("hover", ["camera.profile=ci", f"duration={DURATION}", position, *sets],
                               seed=seed).config
     log, timing = run_vision_episode(config, progress=False)

@@ -58,7 +58,7 @@ def test_noise_statistics() -> None:
 
 
 def test_gyro_model_bias_and_noise() -> None:
-    cfg = MocapConfig(angular_velocity="gyro", gyro={"bias_rad_s": (0.01, -0.02, 0.03), "noise_sigma_rad_s": 0.005})
+    cfg = MocapConfig(angular_velocity="gyro", gyro={"bias_B": (0.01, -0.02, 0.03), "noise_sigma_rad_s": 0.005})
     sensor = MocapSensor(cfg, np.random.default_rng(3))
     w = np.array([[*sensor.sample(k * 0.01, _state([0, 0, 0], w=(1.0, 0.0, 0.0))).omega_B] for k in range(3000)])
     assert np.allclose(w.mean(axis=0), [1.01, -0.02, 0.03], atol=0.001)

@@ -97,16 +97,16 @@ def _out_of_view(seed: int, perturb: float = 0.0, duration: float = 1.6) -> list
     """ci, ROI rendering; the vehicle yawed 100 deg with the gimbal at the angles that aim at the
     board once it is level: the board is out of view until the attitude loop levels the vehicle."""
     base = prepare_scenario("hover", ["camera.profile=ci"], seed=seed).config
-    p0 = [float(x) + perturb for x in base.initial.position]
+    p0 = [float(x) + perturb for x in base.initial.p_W]
     alpha, beta = aim_gimbal(np.array(p0), np.eye(3))
     return [
         "camera.profile=ci",
         "camera.renderer=roi",
         f"duration={duration}",
-        f"initial.position=[{p0[0]!r}, {p0[1]!r}, {p0[2]!r}]",
+        f"initial.p_W=[{p0[0]!r}, {p0[1]!r}, {p0[2]!r}]",
         "initial.aim_camera=false",
         f"initial.gimbal=[{alpha!r}, {beta!r}]",
-        "initial.attitude_rpy_deg=[0, 0, 100]",
+        "initial.rpy_deg=[0, 0, 100]",
     ]
 
 

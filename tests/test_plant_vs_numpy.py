@@ -30,13 +30,9 @@ def _run(engine: str):
         {
             "kind": "plant-check",
             "duration": 4.0,
-            "plant": {
-                "engine": engine,
-                "physics_hz": HZ,
-                "mass_kg": 2.0,
-                "inertia_diag": (1.0, 2.0, 3.0),
-                "initial": {"p_W": (0.0, 0.0, 1.0), "omega_B": (0.3, -0.2, 0.5), "v_W": (0.2, 0.0, 0.1)},
-            },
+            "vehicle": {"mass_kg": 2.0, "inertia_diag_kg_m2": (1.0, 2.0, 3.0)},
+            "initial": {"p_W": (0.0, 0.0, 1.0), "omega_B": (0.3, -0.2, 0.5), "v_W": (0.2, 0.0, 0.1)},
+            "plant": {"engine": engine, "physics_hz": HZ},
             "mocap": {"rate_hz": 120.0},
             "drag": {"linear": 0.01, "angular": 0.01},
         }

@@ -12,13 +12,13 @@ from vision_hover.runner import prepare_scenario
 def test_overrides_reach_the_validated_scenario():
     prep = prepare_scenario(
         "hover",
-        ["camera.profile=ci", "initial.position=[1, 2, 3]", "sensors.gyro.bias=[0.1, 0, 0]", "duration=2.5",
+        ["camera.profile=ci", "initial.p_W=[1, 2, 3]", "sensors.gyro.bias_B=[0.1, 0, 0]", "duration=2.5",
          "world.landmarks=[[1, 1], [-1, 1], [-1.5, -1], [1.5, -1]]"],
         seed=7,
     )
     c = prep.config
-    assert c.camera.profile == "ci" and c.initial.position == (1.0, 2.0, 3.0)
-    assert c.sensors.gyro.bias == (0.1, 0.0, 0.0) and c.duration == 2.5 and c.seed == 7
+    assert c.camera.profile == "ci" and c.initial.p_W == (1.0, 2.0, 3.0)
+    assert c.sensors.gyro.bias_B == (0.1, 0.0, 0.0) and c.duration == 2.5 and c.seed == 7
     assert c.world.landmarks[2] == (-1.5, -1.0)
 
 
@@ -27,7 +27,7 @@ def test_overrides_reach_the_validated_scenario():
     [
         ("camera.profil=ci", ["camera.profil", "allowed under camera", "profile"]),
         ("duration=-1", ["duration", "greater than 0"]),
-        ("sensors.gyro.bias=[1, 2]", ["sensors.gyro.bias"]),
+        ("sensors.gyro.bias_B=[1, 2]", ["sensors.gyro.bias_B"]),
         ("world.landmarks=[[1, 1], [-1, 1], [-1, -1], [2, -1]]", ["centroid"]),
         ("world.landmarks=[[0, 0], [1, 0], [2, 0], [-3, 0]]", ["collinear"]),
         ("camera.renderer=vulkan", ["camera.renderer", "tiny", "egl"]),
@@ -117,7 +117,7 @@ def test_vehicle_geometry_of_the_start_check_is_the_urdf():
 def test_a_record_whose_episode_fails_leaves_no_folder(tmp_path, capsys):
     out = tmp_path / "ds"
     code = main(["record", "hover", "--set", "camera.profile=ci", "--set", "duration=0.2",
-                 "--set", "sensors.altimeter.noise_sigma=1.0e9", "--out", str(out), "--no-progress"])
+                 "--set", "sensors.altimeter.noise_sigma_m=1.0e9", "--out", str(out), "--no-progress"])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "the episode failed" in err[0] and "(6.21)" in err[0], err
     assert not out.exists()

@@ -43,7 +43,7 @@ def test_noise_free_run_converges_within_bounds_and_energy_decreases() -> None:
     _, v_W = res.log.get("truth.v_W")
     _, R_WB = res.log.get("truth.R_WB")
     _, w_B = res.log.get("truth.omega_B")
-    J = np.diag(config.plant.inertia_diag)
+    J = np.diag(config.vehicle.inertia_diag_kg_m2)
     W = []
     for p, v, R, w in zip(p_W, v_W, R_WB, w_B, strict=True):
         R_T = F @ R @ F

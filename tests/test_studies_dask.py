@@ -38,7 +38,7 @@ FAULTY = {
     "axes": {
         "duration": {"values": [1.0, 1.0, 1.0, 1.0, 1.0, 400.0]},
         "controller.prop13.sigma_max": {"normal": [0.5, 1.0]},
-        "plant.initial.p_W": {"direction": {"magnitude": {"uniform": [0.5, 2.0]}, "center": [0.0, 0.0, 1.0]}},
+        "initial.p_W": {"direction": {"magnitude": {"uniform": [0.5, 2.0]}, "center": [0.0, 0.0, 1.0]}},
     },
     "metrics": ["position_error_final_m", "max_abs_u"],
     "success": [{"metric": "bound_violations", "eq": 0}, {"metric": "position_error_final_m", "lt": 1.0}],
@@ -52,7 +52,7 @@ SE3 = {
     "set": {"plant.engine": "numpy", "duration": 3.0, "metrics.steady_state_start_s": 1.5},
     "seed": 5,
     "samples": 6,
-    "axes": {"plant.initial.rpy_deg": {"so3": {"as": "rpy_deg"}}},
+    "axes": {"initial.rpy_deg": {"so3": {"as": "rpy_deg"}}},
     "metrics": ["position_error_final_m"],
     "success": [{"metric": "bound_violations", "eq": 0}],
     "timeout_s": 120.0,
@@ -213,7 +213,7 @@ def test_interrupted_study_keeps_its_rows_and_resume_runs_only_the_missing(clien
     assert sorted(rows) == list(range(10))
     for run, r in kept.items():
         assert rows[run]["wall_s"] == r["wall_s"]  # not run again
-    other = load_study(write_study(tmp_path / "s.yaml", raw), samples=10, overrides=["plant.mass_kg=2.0"])
+    other = load_study(write_study(tmp_path / "s.yaml", raw), samples=10, overrides=["vehicle.mass_kg=2.0"])
     with pytest.raises(Exception, match="holds another study"):
         run_study(other, out, client=client, progress=False, resume=True)
 
@@ -236,9 +236,9 @@ def test_cli_lists_studies_and_refuses_bad_input_with_one_line(tmp_path, capsys)
     assert main(["studies"]) == 0
     listed = capsys.readouterr().out
     assert "ch2-almost-global" in listed and "ch6-observer-domain" in listed
-    bad = write_study(tmp_path / "bad.yaml", {**SE3, "axes": {"plant.initial.rpy_deg": {"so3": {"as": "x"}}}})
+    bad = write_study(tmp_path / "bad.yaml", {**SE3, "axes": {"initial.rpy_deg": {"so3": {"as": "x"}}}})
     assert main(["study", bad, "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip()
-    assert err.count("\n") == 0 and "axes.plant.initial.rpy_deg.so3.as" in err
+    assert err.count("\n") == 0 and "axes.initial.rpy_deg.so3.as" in err
     assert main(["study-report", str(tmp_path)]) == 2
     assert "not a study folder" in capsys.readouterr().err

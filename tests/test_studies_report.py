@@ -21,7 +21,7 @@ STUDY = {
     "scenario": "double-integrator", "set": {"plant.engine": "numpy", "duration": 1.0,
                                              "metrics.steady_state_start_s": 0.5},
     "samples": 24,
-    "axes": {"plant.mass_kg": {"values": [1.0, 2.0, 3.0]}, "plant.initial.p_W": {"components": [
+    "axes": {"vehicle.mass_kg": {"values": [1.0, 2.0, 3.0]}, "initial.p_W": {"components": [
         {"values": [-1.0, 1.0]}, 0.0, 1.0]}, "controller.prop13.rho_max": {"uniform": [0.5, 1.5]}},
     "metrics": ["position_error_final_m"],
     "success": [{"metric": "position_error_final_m", "lt": 0.5}],
@@ -39,7 +39,7 @@ def test_report_rates_heatmap_and_worst_runs_from_a_table(tmp_path):
     plan = study.plan
     for i in range(24):  # error grows with the mass; run 7 fails, run 8 times out
         spec = plan.spec(i)
-        err = 0.2 * spec.params["plant.mass_kg"] + 0.01 * i
+        err = 0.2 * spec.params["vehicle.mass_kg"] + 0.01 * i
         status = "failed" if i == 7 else "timed out" if i == 8 else "ok"
         result = {"status": status, "error": None if status == "ok" else "boom", "wall_s": 1.0,
                   "metrics": {"position_error_final_m": err, "real_time_factor": 3.0} if status == "ok" else None}
@@ -69,7 +69,7 @@ def test_condition_6_10_from_the_scenario(angle_deg, bias):
     rotvec = (angle_deg * axis).tolist()
     b = (bias * axis[::-1]).tolist()
     config = prepare_scenario("hover", [f"initial.observer_attitude_error_deg={rotvec}",
-                                        f"sensors.gyro.bias={b}"]).config
+                                        f"sensors.gyro.bias_B={b}"]).config
     R_tilde = Rotation.from_rotvec(np.radians(rotvec)).as_matrix()
     frobenius = np.linalg.norm(R_tilde - np.eye(3)) ** 2
     expected = bias**2 / (8.0 - frobenius) / config.observer.k_b

@@ -92,15 +92,15 @@ def test_run_seeds_are_spawned_children_and_runs_are_pure_functions_of_the_index
         assert run_seed(7, i) == int(child.generate_state(1, np.uint32)[0])
     s = study(seed=7, samples=30, axes={
         "controller.prop13.sigma_max": {"values": [1.0, 1.5, 2.0]},
-        "plant.initial.p_W": {"direction": {"magnitude": {"uniform": [0.5, 2.0]}, "center": [0, 0, 1]}},
-        "plant.initial.rpy_deg": {"so3": {"as": "rpy_deg"}}})
+        "initial.p_W": {"direction": {"magnitude": {"uniform": [0.5, 2.0]}, "center": [0, 0, 1]}},
+        "initial.rpy_deg": {"so3": {"as": "rpy_deg"}}})
     forward = [Plan(s, "double-integrator").spec(i) for i in range(30)]
     backward = [Plan(s, "double-integrator").spec(i) for i in reversed(range(30))][::-1]
     assert forward == backward
     assert [sp.cell for sp in forward[:6]] == [0, 1, 2, 0, 1, 2]
     assert len({sp.seed for sp in forward}) == 30
     # adding an axis changes no other axis's draws
-    s2 = study(seed=7, samples=30, axes={**s.model_dump(by_alias=True)["axes"], "plant.mass_kg": {"uniform": [1, 2]}})
+    s2 = study(seed=7, samples=30, axes={**s.model_dump(by_alias=True)["axes"], "vehicle.mass_kg": {"uniform": [1, 2]}})
     for a, b in zip(forward, (Plan(s2, "double-integrator").spec(i) for i in range(30)), strict=True):
         assert all(same_bits(a.params[k], b.params[k]) for k in a.params)
 
@@ -108,36 +108,36 @@ def test_run_seeds_are_spawned_children_and_runs_are_pure_functions_of_the_index
 def test_random_axes_have_their_distributions():
     n = 1200
     s = study(seed=3, samples=n, axes={
-        "plant.initial.rpy_deg": {"so3": {"as": "rpy_deg"}},
-        "plant.initial.p_W": {"direction": {"magnitude": {"uniform_ball": 2.0}}},
-        "plant.mass_kg": {"log_uniform": [0.1, 10.0]}})
+        "initial.rpy_deg": {"so3": {"as": "rpy_deg"}},
+        "initial.p_W": {"direction": {"magnitude": {"uniform_ball": 2.0}}},
+        "vehicle.mass_kg": {"log_uniform": [0.1, 10.0]}})
     plan = Plan(s, "double-integrator")
     specs = [plan.spec(i) for i in range(n)]
     # Haar measure on SO(3): the rotation angle has CDF (t - sin t) / pi
-    angles = np.radians([sp.params["plant.initial.rpy_deg.angle_deg"] for sp in specs])
+    angles = np.radians([sp.params["initial.rpy_deg.angle_deg"] for sp in specs])
     assert stats.kstest(angles, lambda t: (t - np.sin(t)) / np.pi).pvalue > 1e-3
     # uniform in a ball of radius 2: |p| has CDF (r / 2)^3; directions have zero mean
-    p = np.array([sp.params["plant.initial.p_W"] for sp in specs])
+    p = np.array([sp.params["initial.p_W"] for sp in specs])
     r = np.linalg.norm(p, axis=1)
-    np.testing.assert_allclose(r, [sp.params["plant.initial.p_W.magnitude"] for sp in specs], rtol=1e-12)
+    np.testing.assert_allclose(r, [sp.params["initial.p_W.magnitude"] for sp in specs], rtol=1e-12)
     assert stats.kstest(r, lambda x: np.clip(x / 2.0, 0, 1) ** 3).pvalue > 1e-3
     assert np.all(np.abs((p / r[:, None]).mean(axis=0)) < 4 / math.sqrt(3 * n))
-    logm = np.log([sp.params["plant.mass_kg"] for sp in specs])
+    logm = np.log([sp.params["vehicle.mass_kg"] for sp in specs])
     assert stats.kstest(logm, stats.uniform(np.log(0.1), np.log(100.0)).cdf).pvalue > 1e-3
 
 
 def test_grids_cover_their_cells():
-    s = study(samples=12, axes={"plant.mass_kg": {"linspace": [1.0, 2.0, 3]},
-                                "plant.initial.p_W": {"components": [{"range": [0.0, 1.0, 0.5]}, 0.0, 3.0]},
+    s = study(samples=12, axes={"vehicle.mass_kg": {"linspace": [1.0, 2.0, 3]},
+                                "initial.p_W": {"components": [{"range": [0.0, 1.0, 0.5]}, 0.0, 3.0]},
                                 "controller.prop13.rho_max": {"logspace": [0.1, 10.0, 2]}})
     plan = Plan(s, "double-integrator")
-    assert [d.name for d in plan.dims] == ["plant.mass_kg", "plant.initial.p_W.0", "controller.prop13.rho_max"]
+    assert [d.name for d in plan.dims] == ["vehicle.mass_kg", "initial.p_W.0", "controller.prop13.rho_max"]
     assert plan.dims[1].values == (0.0, 0.5, 1.0) and plan.n_cells == 18
     cells = {tuple(plan.cell_values(c).values()) for c in range(18)}
     assert len(cells) == 18
     spec = plan.spec(5)
-    assert plan.cell_values(5) == {"plant.mass_kg": spec.params["plant.mass_kg"],
-                                   "plant.initial.p_W.0": spec.params["plant.initial.p_W.0"],
+    assert plan.cell_values(5) == {"vehicle.mass_kg": spec.params["vehicle.mass_kg"],
+                                   "initial.p_W.0": spec.params["initial.p_W.0"],
                                    "controller.prop13.rho_max": spec.params["controller.prop13.rho_max"]}
 
 

@@ -34,7 +34,8 @@ def _scenario(**over) -> TruthFedScenario:
     raw = {
         "kind": "test",
         "duration": 1.0,
-        "plant": {"engine": "numpy", "mass_kg": 2.0, "inertia_diag": (1.0, 2.0, 3.0), "gravity": 0.0},
+        "vehicle": {"mass_kg": 2.0, "inertia_diag_kg_m2": (1.0, 2.0, 3.0), "gravity_m_s2": 0.0},
+        "plant": {"engine": "numpy"},
     }
     for key, value in over.items():
         node = raw
@@ -71,7 +72,7 @@ def test_constant_force_gives_uniform_acceleration() -> None:
 
 
 def test_gravity_and_hover() -> None:
-    sc = _scenario(plant__gravity=9.81)
+    sc = _scenario(vehicle__gravity_m_s2=9.81)
     res = run_truth_fed(sc, ConstantForce([0.0, 0.0, 2.0 * 9.81]))
     assert np.allclose(res.final_state.p_W, 0.0, atol=1e-9)
     res = run_truth_fed(sc, ConstantForce([0.0, 0.0, 0.0]))
@@ -113,7 +114,7 @@ def test_body_rate_command_turns_the_body_at_that_rate() -> None:
 
 
 def test_gyro_model_feeds_the_controller() -> None:
-    sc = _scenario(mocap__angular_velocity="gyro", mocap__gyro={"bias_rad_s": (0.1, 0.0, -0.1)})
+    sc = _scenario(mocap__angular_velocity="gyro", mocap__gyro={"bias_B": (0.1, 0.0, -0.1)})
     ctrl = ConstantForce([0, 0, 0])
     res = run_truth_fed(sc, ctrl)
     _, w = res.log.get("meas.omega_B")
@@ -134,7 +135,7 @@ def test_disturbance_switches_on_at_start_time() -> None:
 def test_quadratic_drag_matches_the_analytic_decay() -> None:
     # m v' = -c |v| v  =>  v(t) = v0 / (1 + c v0 t / m)
     c, v0, m = 0.5, 3.0, 2.0
-    sc = _scenario(drag__linear=c, plant__initial={"v_W": (v0, 0.0, 0.0)})
+    sc = _scenario(drag__linear=c, initial={"v_W": (v0, 0.0, 0.0)})
     res = run_truth_fed(sc, ConstantForce([0, 0, 0]))
     t, v = res.log.get("truth.v_W")
     # drag is sampled at the start of each physics step and held (first order in dt)
@@ -144,7 +145,7 @@ def test_quadratic_drag_matches_the_analytic_decay() -> None:
 def test_angular_drag_slows_the_spin() -> None:
     # J w' = -c |w| w - w x J w, about a principal axis: w(t) = w0 / (1 + c w0 t / J)
     c, w0, J = 0.2, 2.0, 3.0
-    sc = _scenario(drag__angular=c, plant__initial={"omega_B": (0.0, 0.0, w0)})
+    sc = _scenario(drag__angular=c, initial={"omega_B": (0.0, 0.0, w0)})
     res = run_truth_fed(sc, ConstantForce([0, 0, 0]))
     t, w = res.log.get("truth.omega_B")
     assert np.allclose(w[:, 2], w0 / (1 + c * w0 * t / J), rtol=1e-3)
@@ -202,7 +203,7 @@ def test_event_schedule_is_the_step_by_step_rule(physics_hz: float) -> None:
 def test_step_hook_sees_every_step_and_changes_nothing() -> None:
     """With on_step the plant advances one step per call; the log is the same as without it."""
     seen: list[float] = []
-    sc = _scenario(drag__linear=0.3, actuators__lag_pole_hz=2.0, plant__initial={"v_W": (1.0, 0.0, 0.0)})
+    sc = _scenario(drag__linear=0.3, actuators__lag_pole_hz=2.0, initial={"v_W": (1.0, 0.0, 0.0)})
     a = run_truth_fed(sc, ConstantForce([1.0, 0.5, 0.0], rate_hz=40.0), on_step=lambda t, s: seen.append(t))
     b = run_truth_fed(sc, ConstantForce([1.0, 0.5, 0.0], rate_hz=40.0))
     assert len(seen) == 240

@@ -94,7 +94,7 @@ def test_the_vehicle_pybullet_draws_is_the_occluder_model(gimbal):
 def test_landmarks_hidden_by_a_landing_gear_leg():
     """Far out and low, the board seen past a leg: the leg covers landmark 0 in the PyBullet image,
     the model says so, the analytic camera drops that landmark, and the episode counts it."""
-    s = _system("initial.position=[11,0.3,4]")
+    s = _system("initial.p_W=[11,0.3,4]")
     try:
         p_WC, R_WC, R_BC = _pose(s)
         hidden = s.hidden_by_vehicle(p_WC, R_WC, R_BC)

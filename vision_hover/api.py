@@ -28,7 +28,7 @@ __all__ = ["PreparedScenario", "Report", "Simulation", "load_scenario", "process
 
 def load_scenario(name_or_path: str | Path, overrides: Sequence[str] = (), seed: int | None = None) -> PreparedScenario:
     """A built-in scenario (``vision-hover scenarios``) or a YAML file, with ``--set``-style
-    overrides (``"camera.profile=ci"``, ``"initial.position=[1, 2, 6]"``) and a seed (None: the
+    overrides (``"camera.profile=ci"``, ``"initial.p_W=[1, 2, 6]"``) and a seed (None: the
     scenario's own)."""
     return prepare_scenario(str(name_or_path), list(overrides), seed)
 

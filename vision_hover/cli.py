@@ -143,7 +143,7 @@ class _Parser(argparse.ArgumentParser):
 
 RUN_EPILOG = """\
 SCENARIO is a built-in name (vision-hover scenarios) or a YAML file. --set takes a dotted key and a
-YAML value, e.g. --set camera.profile=ci --set 'initial.position=[1, 2, 6]'. A bad key or value is
+YAML value, e.g. --set camera.profile=ci --set 'initial.p_W=[1, 2, 6]'. A bad key or value is
 refused with one line naming the key and what is allowed; every number must be finite, a vision
 vehicle must start above the landmark plane z = 0, every sensor and controller rate is at most the
 physics rate (at most 10 kHz), and duration x physics rate at most 1,000,000 steps.

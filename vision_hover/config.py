@@ -101,7 +101,7 @@ def apply_override(raw: dict[str, Any], assignment: str) -> None:
     node[parts[-1]] = value
 
 
-def _fields_at(model_cls: type[BaseModel], loc: tuple[Any, ...]) -> list[str] | None:
+def fields_at(model_cls: type[BaseModel], loc: tuple[Any, ...]) -> list[str] | None:
     """Names of the fields of the (sub)model found by following ``loc``."""
     cls: Any = model_cls
     for part in loc:
@@ -114,7 +114,7 @@ def _fields_at(model_cls: type[BaseModel], loc: tuple[Any, ...]) -> list[str] | 
 
 
 def dotted_key(loc: tuple[Any, ...], prefix: str = "") -> str:
-    """``('initial', 'position', 0)`` -> ``initial.position[0]``."""
+    """``('initial', 'p_W', 0)`` -> ``initial.p_W[0]``."""
     key = prefix
     for part in loc:
         key += f"[{part}]" if isinstance(part, int) else (f".{part}" if key else str(part))
@@ -132,7 +132,7 @@ def format_validation_error(exc: ValidationError, model_cls: type[BaseModel], pr
     loc = tuple(p for p in err["loc"] if not isinstance(p, int))
     key = printable(dotted_key(tuple(err["loc"]), prefix))
     if err["type"] == "extra_forbidden":
-        allowed = _fields_at(model_cls, loc[:-1]) or []
+        allowed = fields_at(model_cls, loc[:-1]) or []
         where = printable(".".join(str(p) for p in loc[:-1])) or "the top level"
         return f"unknown scenario key '{key}'; allowed under {where}: {', '.join(allowed)}"
     msg = err["msg"]

@@ -5,22 +5,26 @@ seed: 0
 duration: 3.0
 physics_hz: 240.0
 vehicle:
-  mass: 1.0
-  inertia:
+  mass_kg: 1.0
+  inertia_diag_kg_m2:
   - 0.5
   - 0.5
   - 0.5
-  gravity: 9.81
+  gravity_m_s2: 9.81
 initial:
-  position:
+  p_W:
   - 8.0
   - 6.0
   - 8.0
-  velocity:
+  v_W:
   - 0.0
   - 0.0
   - 0.0
-  attitude_rpy_deg:
+  rpy_deg:
+  - 0.0
+  - 0.0
+  - 0.0
+  omega_B:
   - 0.0
   - 0.0
   - 0.0
@@ -65,14 +69,14 @@ gimbal:
 sensors:
   gyro:
     rate_hz: 100.0
-    bias:
+    bias_B:
     - 0.02
     - -0.015
     - 0.01
-    noise_sigma: 0.002
+    noise_sigma_rad_s: 0.002
   altimeter:
     rate_hz: 50.0
-    noise_sigma: 0.02
+    noise_sigma_m: 0.02
 observer:
   k_omega: 1.0
   k_b: 0.3

@@ -62,7 +62,7 @@ class DatasetRecorder:
         write_camera_yaml(root / layout.CAM_YAML, profile, rate, camera_T_BS(), comment)
         g = config.sensors.gyro
         (root / layout.IMU_DIR).mkdir(parents=True, exist_ok=True)
-        write_imu_yaml(root / layout.IMU_YAML, g.rate_hz, g.noise_sigma, layout.ACCEL_NOISE_SIGMA)
+        write_imu_yaml(root / layout.IMU_YAML, g.rate_hz, g.noise_sigma_rad_s, layout.ACCEL_NOISE_SIGMA)
         write_landmarks_yaml(root / layout.LANDMARKS_YAML, landmark_board(config))
         self._clock = CsvAppender(root / layout.CLOCK_CSV, layout.CLOCK_HEADER)
         self._gimbal = CsvAppender(root / layout.GIMBAL_CSV, layout.GIMBAL_HEADER)
@@ -73,8 +73,8 @@ class DatasetRecorder:
         self.estimates = EstimatesWriter(root / layout.ESTIMATES_DIR)
         self._png = [cv2.IMWRITE_PNG_COMPRESSION, int(png_compression)]
         self._accel_rng = rng_for(config.seed, "accelerometer")
-        self._g = config.vehicle.gravity
-        self._bias = np.asarray(g.bias, dtype=float)
+        self._g = config.vehicle.gravity_m_s2
+        self._bias = np.asarray(g.bias_B, dtype=float)
         self._last_clock = self._last_gimbal = -1
         self._gyro: GyroSample | None = None
         self._prev: tuple[int, GyroSample, RigidBodyState] | None = None  # last IMU sample and its truth

@@ -133,7 +133,7 @@ def simulate(config: Config, progress: bool = False, initial: RigidBodyState | N
     """The closed loop, then the Lyapunov function along the true state (``eval.V``)."""
     c = config.controller
     law = build_law(c)
-    agent = DoubleIntegratorAgent(law, c, config.plant.mass_kg, config.plant.gravity)
+    agent = DoubleIntegratorAgent(law, c, config.vehicle.mass_kg, config.vehicle.gravity_m_s2)
     res = run_truth_fed(config, agent, progress=progress, initial=initial)
     log = res.log
     t, p = log.get("truth.p_W")

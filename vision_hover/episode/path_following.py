@@ -132,11 +132,11 @@ class Config(TruthFedScenario):
 
 
 def build_controller(config: Config) -> TorquePathFollower | RatePathFollower:
-    c, pl = config.controller, config.plant
+    c, vehicle = config.controller, config.vehicle
     gains = PathGains(c.k2, c.k3, c.k4, c.ka, c.kb1, c.kb2, c.l1, c.l2, c.sigma.build())
-    J_T = F @ np.diag(pl.inertia_diag) @ F
+    J_T = F @ np.diag(vehicle.inertia_diag_kg_m2) @ F
     cls = TorquePathFollower if c.actuation == "torque" else RatePathFollower
-    return cls(config.path.build(), gains, c.timing.build(), pl.mass_kg, J_T, c.rate_hz, pl.gravity,
+    return cls(config.path.build(), gains, c.timing.build(), vehicle.mass_kg, J_T, c.rate_hz, vehicle.gravity_m_s2,
                c.timing.gamma0, c.timing.gamma_dot0)
 
 

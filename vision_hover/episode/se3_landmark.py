@@ -86,11 +86,11 @@ class Config(TruthFedScenario):
     @field_validator("controller")
     @classmethod
     def _force_exceeds_weight(cls, v: Any, info: ValidationInfo) -> Any:
-        plant = info.data.get("plant")
-        if plant is not None and v.max_force_n <= plant.mass_kg * plant.gravity:
+        vehicle = info.data.get("vehicle")
+        if vehicle is not None and v.max_force_n <= vehicle.mass_kg * vehicle.gravity_m_s2:
             raise ValueError(
                 f"max_force_n = {v.max_force_n} N must exceed the weight m g = "
-                f"{plant.mass_kg * plant.gravity:.3f} N, (2.12)"
+                f"{vehicle.mass_kg * vehicle.gravity_m_s2:.3f} N, (2.12)"
             )
         return v
 
@@ -101,12 +101,12 @@ def build_law(config: Config) -> tuple[SE3LandmarkLaw, Array]:
     R_star_T = world_to_thesis_rotation(rotation_from_rpy_deg(config.target.rpy_deg))
     p_star_T = F @ np.array(config.target.p_W, dtype=float)
     Q_star = R_star_T.T @ (X_T - p_star_T[:, None])
-    c, pl = config.controller, config.plant
+    c, vehicle = config.controller, config.vehicle
     law = SE3LandmarkLaw(
         Q_star=Q_star,
         down_D=R_star_T.T @ np.array([0.0, 0.0, 1.0]),
-        mass=pl.mass_kg,
-        gravity=pl.gravity,
+        mass=vehicle.mass_kg,
+        gravity=vehicle.gravity_m_s2,
         M_tau=c.max_torque_nm,
         M_f=c.max_force_n,
         k_tau=c.k_tau,

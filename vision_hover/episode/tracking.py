@@ -5,7 +5,7 @@ The controller (:mod:`vision_hover.control.tracking`, rate law (3.19) or torque 
 (:mod:`vision_hover.episode.truth_fed`), PyBullet or the numpy model. It reads only the
 mocap sample and converts to the thesis's z-down frames at its boundary.
 
-Scenario values: the plant section is in simulator frames (W z up); the disturbance ``b``
+Scenario values: the vehicle and initial sections are in simulator frames (W z up); the disturbance ``b``
 and the reference are the thesis's (frame T, z down, m/s^2): the world force is m F b.
 Motor lag (Section 3.6.1, pole 1.5 Hz, unknown to the controller) is the loop's
 ``actuators`` section: ``channels: force`` lags the thrust only (our reading of Section
@@ -68,7 +68,7 @@ def with_thesis_disturbance(config: TruthFedScenario, dist: ThesisDisturbanceCon
         return config
     if np.any(config.disturbance.force_W) and config.disturbance.start_s != dist.start_s:
         raise VisionHoverError("scenario keys 'disturbance' and 'thesis_disturbance' must switch on at the same time")
-    force = np.asarray(config.disturbance.force_W) + disturbance_force_W(config.plant.mass_kg, np.array(dist.b))
+    force = np.asarray(config.disturbance.force_W) + disturbance_force_W(config.vehicle.mass_kg, np.array(dist.b))
     section = DisturbanceConfig(force_W=tuple(float(x) for x in force), start_s=dist.start_s)
     return config.model_copy(update={"disturbance": section})
 
@@ -167,10 +167,10 @@ class StopOnThrustFloor:
 
 def build_controller(config: Config) -> TorqueTracker | RateTracker:
     """The Chapter 3 controller the scenario describes."""
-    c, pl = config.controller, config.plant
+    c, vehicle = config.controller, config.vehicle
     gains = TrackingGains(c.k3, c.k4, c.kb1, c.kb2, c.sigma.build(), c.rho.build())
-    J_T = F @ np.diag(pl.inertia_diag) @ F
-    model = TrackingModel(pl.mass_kg, pl.gravity, J_T)
+    J_T = F @ np.diag(vehicle.inertia_diag_kg_m2) @ F
+    model = TrackingModel(vehicle.mass_kg, vehicle.gravity_m_s2, J_T)
     proj = SmoothProjection(c.B, c.eps, c.delta, c.n)
     cls = TorqueTracker if c.actuation == "torque" else RateTracker
     return cls(
@@ -195,7 +195,7 @@ def _metrics(config: Config, log: Any, rtf: float) -> dict[str, Any]:
     tt, R_W = signal(log, "truth.R_WB")
     R_T_last = F @ R_W[-1] @ F
     a_d = inclined_lemniscate(config.reference.speed_m_s).derivatives(float(tt[-1]), 2)[2]
-    r3_eq = config.plant.gravity * np.array([0, 0, 1.0]) - a_d + b_true
+    r3_eq = config.vehicle.gravity_m_s2 * np.array([0, 0, 1.0]) - a_d + b_true
     cosang = float(R_T_last[:, 2] @ r3_eq / np.linalg.norm(r3_eq))
     metrics: dict[str, Any] = {
         "steady_state_window_s": list(window),

@@ -130,14 +130,16 @@ class SteppedPlant:
         self.plant.close()
 
 
-def make_plant(config: PlantConfig, initial: RigidBodyState | None = None) -> Plant:
-    """Build the plant ``config.engine`` names, starting at ``initial`` (default: ``config.initial``)."""
+def make_plant(config: TruthFedScenario, initial: RigidBodyState | None = None) -> Plant:
+    """Build the plant ``config.plant.engine`` names for ``config.vehicle``, starting at ``initial``
+    (default: ``config.initial``)."""
     state = config.initial.state() if initial is None else initial
-    if config.engine == "numpy":
-        return NumpyPlant(config.params(), state, config.physics_hz)
+    params, physics_hz = config.vehicle.params(), config.plant.physics_hz
+    if config.plant.engine == "numpy":
+        return NumpyPlant(params, state, physics_hz)
     from vision_hover.world.pybullet_plant import PyBulletPlant
 
-    return SteppedPlant(PyBulletPlant(config.params(), state, physics_hz=config.physics_hz))
+    return SteppedPlant(PyBulletPlant(params, state, physics_hz=physics_hz))
 
 
 def make_surroundings(config: TruthFedScenario, dt: float) -> Surroundings:
@@ -234,11 +236,11 @@ def run_truth_fed(
 ) -> TruthFedResult:
     """Run ``controller`` on the plant of ``config`` for ``config.duration`` seconds.
 
-    ``initial`` overrides ``config.plant.initial`` (tests sample initial states this way);
+    ``initial`` overrides ``config.initial`` (tests sample initial states this way);
     ``on_step(t, truth)`` is called each physics step before the plant advances (optional hook; it makes
     the plant advance one step per call).
     """
-    plant = make_plant(config.plant, initial)
+    plant = make_plant(config, initial)
     mocap = MocapSensor(config.mocap, rng_for(config.seed, "mocap"))
     dt = plant.dt
     n_steps = round(config.duration / dt)

@@ -45,7 +45,6 @@ from vision_hover.signal_log import SignalLog
 from vision_hover.world.analytic_camera import AnalyticCamera, AnalyticRenderer, disk_samples_W, hidden_landmarks
 from vision_hover.world.pybullet_plant import GimbalSpec, PyBulletPlant
 from vision_hover.world.renderer import PyBulletCamera, load_egl
-from vision_hover.world.rigid_body import RigidBodyParams
 from vision_hover.world.roi_render import RoiCamera
 from vision_hover.world.scene import add_ground, add_landmarks
 from vision_hover.world.sensors import Altimeter, CameraSensor, GimbalEncoders, ImageNoise, RateGyro
@@ -74,10 +73,11 @@ class _System:
         self.profile = load_profile(c.camera.profile)
         self.board = landmark_board(c)
         R0 = initial_attitude(c)
-        p0 = np.asarray(c.initial.position, dtype=float)
+        p0 = np.asarray(c.initial.p_W, dtype=float)
         alpha0, beta0 = aim_gimbal(p0, R0) if c.initial.aim_camera else c.initial.gimbal
-        params = RigidBodyParams(c.vehicle.mass, np.diag(c.vehicle.inertia), c.vehicle.gravity)
-        initial = RigidBodyState(p0, np.asarray(c.initial.velocity, dtype=float), R0, np.zeros(3))
+        params = c.vehicle.params()
+        initial = RigidBodyState(p0, np.asarray(c.initial.v_W, dtype=float), R0,
+                                 np.asarray(c.initial.omega_B, dtype=float))
         self.plant = PyBulletPlant(params, initial, c.physics_hz, GimbalSpec(c.gimbal.max_rate, alpha0, beta0))
         add_ground(self.plant.client)
         add_landmarks(self.plant.client, self.board)
@@ -99,8 +99,8 @@ class _System:
                 self.faults.image,
             )
         g = c.sensors.gyro
-        self.gyro = RateGyro(g.bias, g.noise_sigma, rng_for(seed, "gyro"))
-        self.altimeter = Altimeter(c.sensors.altimeter.noise_sigma, rng_for(seed, "altimeter"))
+        self.gyro = RateGyro(g.bias_B, g.noise_sigma_rad_s, rng_for(seed, "gyro"))
+        self.altimeter = Altimeter(c.sensors.altimeter.noise_sigma_m, rng_for(seed, "altimeter"))
         self.encoders = GimbalEncoders(c.gimbal.encoder_resolution)
         self.onboard = build_onboard_pipeline(c, self.profile, self.board, initial_observer_attitude(c))
         self.controller = build_controller(c, self.profile)
@@ -200,7 +200,7 @@ def run_vision_episode(
     height = None
     render_s = perception_s = 0.0
     n_frames = 0
-    b_true = np.asarray(c.sensors.gyro.bias, dtype=float)
+    b_true = np.asarray(c.sensors.gyro.bias_B, dtype=float)
     bar = tqdm(total=round(c.duration, 2), unit="sim s", disable=not progress, desc="vision episode",
                bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}]")
     wall0 = time.perf_counter()

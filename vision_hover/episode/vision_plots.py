@@ -61,7 +61,7 @@ def plot_vision_run(log: SignalLog, config: VisionScenario, out_dir: Path) -> li
     _, n = log.get("cmd.torque_B")
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
     a1.plot(tc, T)
-    a1.axhline(config.vehicle.mass * config.vehicle.gravity, color="k", lw=0.8, ls="--", label="m g")
+    a1.axhline(config.vehicle.mass_kg * config.vehicle.gravity_m_s2, color="k", lw=0.8, ls="--", label="m g")
     a1.set(ylabel="thrust T [N]", title="Actuation (cf. Fig. 6.5)")
     a1.legend()
     a1.grid(True, alpha=0.3)

@@ -2,15 +2,16 @@ kind: double-integrator
 description: "Appendix A / Proposition 13: bounded double-integrator law (3.8) per axis flies the fully actuated vehicle to a point (PyBullet)"
 seed: 0
 duration: 40.0
+vehicle:
+  mass_kg: 1.0
+  inertia_diag_kg_m2: [0.1, 0.1, 0.2]
+  gravity_m_s2: 9.81
+initial:
+  p_W: [4.0, -3.0, 3.0]
+  rpy_deg: [0.0, 0.0, 0.0]
 plant:
   engine: pybullet
   physics_hz: 240.0
-  mass_kg: 1.0
-  inertia_diag: [0.1, 0.1, 0.2]
-  gravity: 9.81
-  initial:
-    p_W: [4.0, -3.0, 3.0]
-    rpy_deg: [0.0, 0.0, 0.0]
 mocap:
   rate_hz: 100.0                # position and attitude; velocity by backward difference (Section 3.5)
 controller:

@@ -3,7 +3,7 @@ description: "Chapter 6 (Sec. 6.5): hover over four landmarks from an (8, -6, -3
 seed: 0
 duration: 40.0
 initial:
-  position: [8.0, 6.0, 8.0]    # hover point (0, 0, 5) + the thesis's error (8, -6, -3) m in its z-down frame
+  p_W: [8.0, 6.0, 8.0]         # hover point (0, 0, 5) + the thesis's error (8, -6, -3) m in its z-down frame
 hover:
   height: 5.0
 camera:

@@ -2,13 +2,14 @@ kind: path-following
 description: "Section 4.4.2: rate-actuated hover (V = 0 on a line) with a constant lateral force (fan) switched on at 10 s; the integral action returns the error to zero"
 seed: 0
 duration: 60.0
+vehicle:
+  mass_kg: 0.080
+  inertia_diag_kg_m2: [0.01, 0.01, 0.01]
+initial:
+  p_W: [0.0, 0.0, 1.0]
 plant:
   engine: numpy
   physics_hz: 250.0
-  mass_kg: 0.080
-  inertia_diag: [0.01, 0.01, 0.01]
-  initial:
-    p_W: [0.0, 0.0, 1.0]
 mocap:
   rate_hz: 125.0
 path:

@@ -2,14 +2,15 @@ kind: path-following
 description: "Section 4.4.3: from rest upside down at p(0) = (10, -5, -3) m (thesis frame), r3(0) = (0, 0, -1); thrust starts negative, converges in about 15 s"
 seed: 0
 duration: 30.0
+vehicle:
+  mass_kg: 0.080
+  inertia_diag_kg_m2: [0.01, 0.01, 0.01]
+initial:
+  p_W: [10.0, 5.0, 3.0]
+  rpy_deg: [180.0, 0.0, 0.0]
 plant:
   engine: numpy
   physics_hz: 500.0
-  mass_kg: 0.080
-  inertia_diag: [0.01, 0.01, 0.01]
-  initial:
-    p_W: [10.0, 5.0, 3.0]
-    rpy_deg: [180.0, 0.0, 0.0]
 mocap:
   rate_hz: 250.0
 path:

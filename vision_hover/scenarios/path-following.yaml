@@ -2,13 +2,14 @@ kind: path-following
 description: "Section 4.4.1: torque-actuated global path following (4.12) of the unit-speed lemniscate at V = 1, printed gains, b = (0.3, -0.2, 0.1)"
 seed: 0
 duration: 30.0
+vehicle:
+  mass_kg: 0.080
+  inertia_diag_kg_m2: [0.01, 0.01, 0.01]
+initial:
+  p_W: [0.0, 0.0, 0.0]
 plant:
   engine: numpy
   physics_hz: 500.0
-  mass_kg: 0.080
-  inertia_diag: [0.01, 0.01, 0.01]
-  initial:
-    p_W: [0.0, 0.0, 0.0]
 mocap:
   rate_hz: 250.0
 path:

@@ -2,15 +2,16 @@ kind: se3-landmark
 description: "Chapter 2, Section 2.7 with landmark noise: sigma = 0.3 m on each landmark coordinate (PyBullet)"
 seed: 0
 duration: 40.0
+vehicle:
+  mass_kg: 2.0                          # Section 2.7
+  inertia_diag_kg_m2: [1.0, 2.0, 3.0]   # J = diag(1, 2, 3) kg m^2
+  gravity_m_s2: 9.81
+initial:                                # at rest, 4.7 m and 120 deg from the target (the thesis does not print it)
+  p_W: [-3.0, 2.0, -1.0]
+  rpy_deg: [60.0, -30.0, 120.0]
 plant:
   engine: pybullet
   physics_hz: 480.0
-  mass_kg: 2.0                    # Section 2.7
-  inertia_diag: [1.0, 2.0, 3.0]   # J = diag(1, 2, 3) kg m^2
-  gravity: 9.81
-  initial:                        # at rest, 4.7 m and 120 deg from the target (the thesis does not print it)
-    p_W: [-3.0, 2.0, -1.0]
-    rpy_deg: [60.0, -30.0, 120.0]
 mocap:
   rate_hz: 240.0
 drag:                             # F_drag = (-0.01 w ||w||, -0.01 v ||v||), Section 2.7

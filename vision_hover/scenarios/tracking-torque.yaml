@@ -2,13 +2,14 @@ kind: tracking
 description: "Section 3.6.1: torque-actuated adaptive backstepping (3.23) on the inclined lemniscate at 1 m/s, 1.5 Hz motor lag unknown to the controller, b = (0.3, 0.2, 0.1)"
 seed: 0
 duration: 30.0
+vehicle:
+  mass_kg: 0.080
+  inertia_diag_kg_m2: [4.5e-4, 4.5e-4, 9.0e-4]
+initial:
+  p_W: [0.0, 0.0, 0.0]
 plant:
   engine: numpy
   physics_hz: 1000.0
-  mass_kg: 0.080
-  inertia_diag: [4.5e-4, 4.5e-4, 9.0e-4]
-  initial:
-    p_W: [0.0, 0.0, 0.0]
 mocap:
   rate_hz: 200.0
 reference:

@@ -1,60 +1,29 @@
-"""The sections every truth-fed kind shares (Chapters 2-4, Appendix A): the plant and its initial
-state, the mocap sensor, the actuator lag, the world forces and the log density; a kind subclasses
-:class:`TruthFedScenario` and adds its controller. The loop that reads them:
-:mod:`vision_hover.episode.truth_fed`."""
+"""The sections every truth-fed kind shares (Chapters 2-4, Appendix A): the vehicle and its initial
+state (:mod:`vision_hover.scenarios.sections`, as for every kind), the plant, the mocap sensor, the
+actuator lag, the world forces and the log density; a kind subclasses :class:`TruthFedScenario`
+and adds its controller. The loop that reads them: :mod:`vision_hover.episode.truth_fed`."""
 
 from __future__ import annotations
 
 from typing import Literal
 
 import numpy as np
-from pydantic import Field, field_validator, model_validator
+from pydantic import Field, model_validator
 
 from vision_hover.config import ConfigModel
 from vision_hover.errors import ScenarioError
-from vision_hover.geometry.rotations import rotation_from_rpy_deg
-from vision_hover.messages import RigidBodyState
 from vision_hover.scenarios.base import ScenarioBase
-from vision_hover.world.rigid_body import GRAVITY, RigidBodyParams
+from vision_hover.scenarios.sections import GyroNoiseConfig, InitialStateConfig, VehicleConfig
 
 Array = np.ndarray
 Vec3 = tuple[float, float, float]
 
 
-class InitialStateConfig(ConfigModel):
-    """Initial state in simulator frames; attitude R_WB = Rz(yaw) Ry(pitch) Rx(roll)."""
-
-    p_W: Vec3 = Field((0.0, 0.0, 0.0), description="position, m")
-    rpy_deg: Vec3 = Field((0.0, 0.0, 0.0), description="roll, pitch, yaw (ZYX), degrees")
-    v_W: Vec3 = Field((0.0, 0.0, 0.0), description="linear velocity, m/s")
-    omega_B: Vec3 = Field((0.0, 0.0, 0.0), description="body angular velocity, rad/s")
-
-    def state(self) -> RigidBodyState:
-        """The :class:`RigidBodyState` this section describes."""
-        R = rotation_from_rpy_deg(self.rpy_deg)
-        return RigidBodyState(np.array(self.p_W, float), np.array(self.v_W, float), R, np.array(self.omega_B, float))
-
-
 class PlantConfig(ConfigModel):
-    """Which plant, its physics rate and the vehicle's rigid-body parameters."""
+    """Which plant and its physics rate (the vehicle it simulates: section ``vehicle``)."""
 
     engine: Literal["pybullet", "numpy"] = Field("pybullet", description="PyBullet plant or the numpy model")
     physics_hz: float = Field(240.0, ge=240.0, description="physics step rate, Hz")
-    mass_kg: float = Field(..., gt=0, description="vehicle mass, kg")
-    inertia_diag: Vec3 = Field(..., description="principal inertia diag(J), kg m^2")
-    gravity: float = Field(GRAVITY, ge=0, description="gravitational acceleration, m/s^2")
-    initial: InitialStateConfig = InitialStateConfig()
-
-    @field_validator("inertia_diag")
-    @classmethod
-    def _positive_inertia(cls, v: Vec3) -> Vec3:
-        if min(v) <= 0:
-            raise ValueError("the principal moments of inertia must be three numbers > 0 (kg m^2)")
-        return v
-
-    def params(self) -> RigidBodyParams:
-        """The plant's :class:`RigidBodyParams`."""
-        return RigidBodyParams(self.mass_kg, np.diag(np.array(self.inertia_diag, float)), self.gravity)
 
 
 class ActuatorConfig(ConfigModel):
@@ -93,13 +62,6 @@ class LogConfig(ConfigModel):
     truth_every: int = Field(1, ge=1, description="log truth every N physics steps")
 
 
-class GyroConfig(ConfigModel):
-    """Rate-gyro model used when ``angular_velocity: gyro``."""
-
-    bias_rad_s: Vec3 = Field((0.0, 0.0, 0.0), description="constant gyro bias in B, rad/s")
-    noise_sigma_rad_s: float = Field(0.0, ge=0, description="white-noise standard deviation per axis, rad/s")
-
-
 class MocapConfig(ConfigModel):
     """Mocap sensor settings (scenario section ``mocap``)."""
 
@@ -107,13 +69,15 @@ class MocapConfig(ConfigModel):
     position_sigma_m: float = Field(0.0, ge=0, description="position noise standard deviation per axis, m")
     attitude_sigma_rad: float = Field(0.0, ge=0, description="attitude noise: std of the small rotation vector, rad")
     angular_velocity: Literal["truth", "gyro"] = Field("truth", description="source of omega_B")
-    gyro: GyroConfig = GyroConfig()
+    gyro: GyroNoiseConfig = GyroNoiseConfig()
 
 
 class TruthFedScenario(ScenarioBase):
     """Scenario sections every truth-fed kind shares; a kind subclasses this and adds its controller."""
 
-    plant: PlantConfig
+    vehicle: VehicleConfig
+    initial: InitialStateConfig = InitialStateConfig()
+    plant: PlantConfig = PlantConfig()
     mocap: MocapConfig = MocapConfig()
     actuators: ActuatorConfig = ActuatorConfig()
     disturbance: DisturbanceConfig = DisturbanceConfig()

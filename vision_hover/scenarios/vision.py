@@ -13,32 +13,28 @@ from scipy.spatial.transform import Rotation
 
 from vision_hover.config import ConfigModel
 from vision_hover.errors import ScenarioError
-from vision_hover.geometry.rotations import rotation_from_rpy_deg
 from vision_hover.messages import LandmarkBoard
 from vision_hover.scenarios.base import ScenarioBase
+from vision_hover.scenarios.sections import GyroNoiseConfig, InitialStateConfig, VehicleConfig
 
 Array = np.ndarray
 
 Vec3 = tuple[float, float, float]
 
 
-class VehicleConfig(ConfigModel):
-    mass: float = Field(1.0, gt=0, description="kg")
-    inertia: Vec3 = Field((0.5, 0.5, 0.5), description="principal moments of inertia, kg m^2")
-    gravity: float = Field(9.81, gt=0, description="m/s^2")
+class VisionVehicleConfig(VehicleConfig):
+    """The vehicle of the vision scenarios (section ``vehicle``, :class:`VehicleConfig` with defaults)."""
 
-    @field_validator("inertia")
-    @classmethod
-    def _positive(cls, v: Vec3) -> Vec3:
-        if min(v) <= 0:
-            raise ValueError("inertia must be three positive numbers")
-        return v
+    mass_kg: float = Field(1.0, gt=0, description="vehicle mass, kg")
+    inertia_diag_kg_m2: Vec3 = Field((0.5, 0.5, 0.5), description="principal moments of inertia diag(J) in B, kg m^2")
+    gravity_m_s2: float = Field(9.81, gt=0, description="gravitational acceleration along -z of W, m/s^2")
 
 
-class InitialConfig(ConfigModel):
-    position: Vec3 = Field((8.0, 6.0, 8.0), description="p_W at t = 0, m (world z up)")
-    velocity: Vec3 = (0.0, 0.0, 0.0)
-    attitude_rpy_deg: Vec3 = Field((0.0, 0.0, 0.0), description="roll, pitch, yaw of R_WB, deg")
+class InitialConfig(InitialStateConfig):
+    """The state at t = 0 (section ``initial``, :class:`InitialStateConfig`), and where the camera
+    and the observer start."""
+
+    p_W: Vec3 = Field((8.0, 6.0, 8.0), description="position in W at t = 0, m (world z up)")
     aim_camera: bool = Field(True, description="point the camera at the landmarks' centroid at t = 0")
     gimbal: tuple[float, float] = Field((0.0, 0.0), description="(alpha, beta) rad, when aim_camera is false")
     observer_attitude_error_deg: Vec3 = Field((0.0, 0.0, 0.0), description="R_hat(0) = R(0) exp(this), rotvec deg")
@@ -48,10 +44,10 @@ class InitialConfig(ConfigModel):
         """The vehicle (its collision box) and its camera start above the landmark plane z = 0."""
         from vision_hover.scenarios.vision_limits import lowest_point_of_vehicle
 
-        what, z = lowest_point_of_vehicle(self.position, self.attitude_rpy_deg)
+        what, z = lowest_point_of_vehicle(self.p_W, self.rpy_deg)
         if z <= 0.0:
             raise ScenarioError(
-                f"scenario key 'initial.position' = {list(self.position)} is not allowed: it puts the vehicle's "
+                f"scenario key 'initial.p_W' = {list(self.p_W)} is not allowed: it puts the vehicle's "
                 f"{what} at z = {z:.3f} m; the vehicle and its camera must start above the landmark plane z = 0 "
                 "(the ground: the camera looks down at the landmarks and the height law (6.21) needs z > 0)"
             )
@@ -127,15 +123,17 @@ class GimbalConfig(ConfigModel):
     encoder_resolution: float = Field(0.0, ge=0, description="rad")
 
 
-class GyroConfig(ConfigModel):
+class GyroConfig(GyroNoiseConfig):
+    """The onboard rate gyros (:class:`GyroNoiseConfig` at their own rate)."""
+
     rate_hz: float = Field(100.0, gt=0)
-    bias: Vec3 = Field((0.02, -0.015, 0.01), description="constant unknown bias b, rad/s (body frame)")
-    noise_sigma: float = Field(0.002, ge=0, description="white noise per sample, rad/s")
+    bias_B: Vec3 = Field((0.02, -0.015, 0.01), description="constant unknown bias b in B, rad/s")
+    noise_sigma_rad_s: float = Field(0.002, ge=0, description="white noise per axis and sample (std), rad/s")
 
 
 class AltimeterConfig(ConfigModel):
     rate_hz: float = Field(50.0, gt=0)
-    noise_sigma: float = Field(0.02, ge=0, description="m")
+    noise_sigma_m: float = Field(0.02, ge=0, description="white-noise standard deviation per sample, m")
 
 
 class SensorsConfig(ConfigModel):
@@ -302,7 +300,7 @@ class VisionScenario(ScenarioBase):
     kind: Literal["vision"]
     duration: float = Field(40.0, gt=0)
     physics_hz: float = Field(240.0, ge=240.0)
-    vehicle: VehicleConfig = VehicleConfig()
+    vehicle: VisionVehicleConfig = VisionVehicleConfig()
     initial: InitialConfig = InitialConfig()
     hover: HoverConfig = HoverConfig()
     world: WorldConfig = WorldConfig()
@@ -333,8 +331,8 @@ def landmark_board(config: VisionScenario) -> LandmarkBoard:
 
 
 def initial_attitude(config: VisionScenario) -> Array:
-    """R(0) of the vehicle, from ``initial.attitude_rpy_deg`` (:func:`rotation_from_rpy_deg`)."""
-    return rotation_from_rpy_deg(config.initial.attitude_rpy_deg)
+    """R(0) of the vehicle, from ``initial.rpy_deg`` (:func:`rotation_from_rpy_deg`)."""
+    return config.initial.R_WB()
 
 
 def initial_observer_attitude(config: VisionScenario) -> Array:

@@ -39,7 +39,7 @@ def build_onboard_pipeline(
         board.points_W,
         observer,
         ConstantVelocityKF(8, rf.image_accel_var, rf.image_meas_sigma),
-        ConstantVelocityKF(1, rf.altitude_accel_var, max(c.sensors.altimeter.noise_sigma, 1e-3)),
+        ConstantVelocityKF(1, rf.altitude_accel_var, max(c.sensors.altimeter.noise_sigma_m, 1e-3)),
     )
     return OnboardPipeline(LandmarkPerception(profile, board), estimator)
 
@@ -48,7 +48,7 @@ def build_controller(config: VisionScenario, profile: CameraProfile) -> VisionCo
     """The Chapter 6 controllers, (6.14), (6.21), (6.27), (6.31), with the scenario's gains."""
     c, k = config, config.control
     return VisionController(
-        profile.K, c.vehicle.mass, c.vehicle.gravity,
+        profile.K, c.vehicle.mass_kg, c.vehicle.gravity_m_s2,
         VerticalGains(k.k1, k.k2, c.hover.height),
         NestedSaturationGains(k.lambda1, k.lambda2, k.K1, k.K2), k.K_P, k.K_D, k.k_c,
     )

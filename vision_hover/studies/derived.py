@@ -23,7 +23,7 @@ def observer_condition_6_10(config: Any) -> float | None:
         return None
     theta = np.deg2rad(np.linalg.norm(np.asarray(config.initial.observer_attitude_error_deg, dtype=float)))
     frobenius_sq = 4.0 * (1.0 - np.cos(theta))
-    bias_sq = float(np.sum(np.asarray(config.sensors.gyro.bias, dtype=float) ** 2))
+    bias_sq = float(np.sum(np.asarray(config.sensors.gyro.bias_B, dtype=float) ** 2))
     return float(bias_sq / (8.0 - frobenius_sq) / config.observer.k_b)
 
 

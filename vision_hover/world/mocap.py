@@ -11,7 +11,8 @@ experiments use 50 Hz) the sensor reports, in simulator frames:
   a mocap system that was already tracking: the first sample's predecessor is the measurement
   one period earlier of the body moving at its initial velocity, p(0) - v(0) / rate (+ noise);
 - angular velocity omega_B [rad/s] from truth, or from a rate-gyro model
-  omega_true + bias + N(0, sigma^2 I3) (configurable).
+  omega_true + bias_B + N(0, sigma^2 I3) (configurable; the onboard gyro's model,
+  :class:`vision_hover.world.sensors.RateGyro`).
 
 Every draw comes from the numpy Generator handed in (derive it from the scenario seed).
 """
@@ -25,16 +26,17 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from vision_hover.messages import MocapSample, RigidBodyState
+from vision_hover.world.sensors import RateGyro
 
 Array = np.ndarray
 
 
 class GyroSettings(Protocol):
     """The rate-gyro model of ``angular_velocity: gyro`` (scenario section ``mocap.gyro``,
-    :class:`vision_hover.scenarios.truth_fed.GyroConfig`)."""
+    :class:`vision_hover.scenarios.sections.GyroNoiseConfig`)."""
 
     @property
-    def bias_rad_s(self) -> Sequence[float]: ...
+    def bias_B(self) -> Sequence[float]: ...
     @property
     def noise_sigma_rad_s(self) -> float: ...
 
@@ -66,6 +68,7 @@ class MocapSensor:
         self.config = config
         self.rng = rng
         self.period_s = 1.0 / config.rate_hz
+        self._gyro = RateGyro(config.gyro.bias_B, config.gyro.noise_sigma_rad_s, rng)
         self._prev: tuple[float, Array] | None = None
 
     def sample(self, t: float, truth: RigidBodyState) -> MocapSample:
@@ -87,8 +90,6 @@ class MocapSensor:
         v = (p - self._prev[1]) / (t - self._prev[0])
         self._prev = (float(t), p)
         w = np.asarray(truth.omega_B, dtype=float)
-        if c.angular_velocity == "gyro":
-            w = w + np.asarray(c.gyro.bias_rad_s, dtype=float)
-            if c.gyro.noise_sigma_rad_s > 0:
-                w = w + rng.normal(0.0, c.gyro.noise_sigma_rad_s, 3)
+        if c.angular_velocity == "gyro":  # drawn from this sensor's generator, after the pose noise
+            w = self._gyro.sample(t, w).omega_B
         return MocapSample(t=float(t), p_W=p, R_WB=R, v_W=v, omega_B=w.copy())

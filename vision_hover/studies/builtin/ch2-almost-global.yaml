@@ -7,8 +7,8 @@ set:
 seed: 2
 samples: 1000
 axes:
-  plant.initial.rpy_deg: {so3: {as: rpy_deg}}
-  plant.initial.p_W: {direction: {magnitude: {uniform_ball: 5.0}, center: [0.5, -0.5, 1.0]}}   # a ball about the target
+  initial.rpy_deg: {so3: {as: rpy_deg}}
+  initial.p_W: {direction: {magnitude: {uniform_ball: 5.0}, center: [0.5, -0.5, 1.0]}}   # a ball about the target
 metrics: [convergence_time_s, position_error_final_m, attitude_error_final_deg, bound_violations, max_force_norm_n, max_torque_norm_nm]
 success:
   - {metric: convergence_time_s, present: true}   # within 5 cm and 2 deg from then on (metrics.converged_*)
@@ -17,6 +17,6 @@ timeout_s: 600
 keep_logs: 3
 report:
   scatter:
-    - [param.plant.initial.rpy_deg.angle_deg, metric.convergence_time_s]
-    - [param.plant.initial.p_W.magnitude, metric.convergence_time_s]
+    - [param.initial.rpy_deg.angle_deg, metric.convergence_time_s]
+    - [param.initial.p_W.magnitude, metric.convergence_time_s]
   worst: {metric: convergence_time_s, order: max, n: 5}

@@ -7,8 +7,8 @@ set:
 seed: 4
 samples: 400
 axes:
-  plant.initial.p_W: {direction: {magnitude: {uniform_ball: 10.0}}}
-  plant.initial.rpy_deg: {so3: {as: rpy_deg}}
+  initial.p_W: {direction: {magnitude: {uniform_ball: 10.0}}}
+  initial.rpy_deg: {so3: {as: rpy_deg}}
   # |b| within 1.5 m/s^2 < M = 2 of sigma (the integral term sigma(z0) must be able to equal b, (4.3)-(4.6))
   thesis_disturbance.b: {direction: {magnitude: {uniform: [0.0, 1.5]}}}
 metrics: [convergence_time_s, position_error_final_m, attitude_error_final_deg, disturbance_estimate_error, bound_violations, gamma_dot_error_final]
@@ -19,6 +19,6 @@ timeout_s: 1800
 keep_logs: 3
 report:
   scatter:
-    - [param.plant.initial.rpy_deg.angle_deg, metric.convergence_time_s]
+    - [param.initial.rpy_deg.angle_deg, metric.convergence_time_s]
     - [param.thesis_disturbance.b.magnitude, metric.convergence_time_s]
   worst: {metric: convergence_time_s, order: max, n: 5}

@@ -8,12 +8,12 @@ set:
 seed: 7
 samples: 180
 axes:
-  initial.position: {components: [{linspace: [-16.0, 16.0, 9]}, 0.0, {values: [2.0, 5.0, 8.0, 12.0, 16.0]}]}
+  initial.p_W: {components: [{linspace: [-16.0, 16.0, 9]}, 0.0, {values: [2.0, 5.0, 8.0, 12.0, 16.0]}]}
 metrics: [position_error_final_m, position_settling_time_s, attitude_error_rms_deg, landmarks_visible_fraction, height_min_m]
 success:
   - {metric: converged, eq: true}
 timeout_s: 900
 keep_logs: 2
 report:
-  heatmap: [initial.position.0, initial.position.2]
+  heatmap: [initial.p_W.0, initial.p_W.2]
   worst: {metric: position_error_final_m, order: max, n: 5}

@@ -10,7 +10,7 @@ seed: 6
 samples: 210
 axes:
   initial.observer_attitude_error_deg: {direction: {magnitude: {values: [0.0, 30.0, 60.0, 90.0, 120.0, 150.0, 179.0]}}}
-  sensors.gyro.bias: {direction: {magnitude: {values: [0.0, 0.02, 0.1, 0.5, 1.0, 1.5]}}}
+  sensors.gyro.bias_B: {direction: {magnitude: {values: [0.0, 0.02, 0.1, 0.5, 1.0, 1.5]}}}
 derived: [observer_condition_6_10]
 metrics: [attitude_error_final_deg, bias_error_final_rad_s, attitude_error_rms_deg, position_error_final_m]
 success:
@@ -19,7 +19,7 @@ success:
 timeout_s: 600
 keep_logs: 2
 report:
-  heatmap: [initial.observer_attitude_error_deg.magnitude, sensors.gyro.bias.magnitude]
+  heatmap: [initial.observer_attitude_error_deg.magnitude, sensors.gyro.bias_B.magnitude]
   scatter:
     - [derived.observer_condition_6_10, metric.attitude_error_final_deg]
   worst: {metric: attitude_error_final_deg, order: max, n: 5}
