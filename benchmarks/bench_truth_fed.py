@@ -33,10 +33,10 @@ import time
 from pathlib import Path
 from typing import Any
 
-from vision_hover.episode.truth_fed import TruthFedScenario
 from vision_hover.errors import ScenarioError
 from vision_hover.resources import builtin_scenario_names
 from vision_hover.runner import PreparedScenario, prepare_scenario, run_prepared
+from vision_hover.scenarios.truth_fed import TruthFedScenario
 
 ENGINES = ("numpy", "pybullet")
 EPISODE_MODULES = ("tracking", "path_following", "se3_landmark", "double_integrator")

@@ -5,9 +5,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from vision_hover.episode.truth_fed import TruthFedScenario, run_truth_fed
+from vision_hover.episode.truth_fed import run_truth_fed
 from vision_hover.geometry.rotations import angle_between
 from vision_hover.messages import Actuation, MocapSample
+from vision_hover.scenarios.truth_fed import TruthFedScenario
 
 
 class OpenLoop:

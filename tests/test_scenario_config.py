@@ -134,15 +134,40 @@ def test_the_schema_registry_names_each_kinds_config():
         assert schema_for(kind) is get_kind(kind).Config, kind
 
 
-def test_loading_a_vision_scenario_imports_no_episode():
+def test_loading_a_scenario_imports_no_episode():
+    """Every built-in scenario but the hybrid kind's (whose schema lives in hybrid/) loads without
+    importing an episode, the runner or PyBullet."""
     import subprocess
     import sys
 
     probe = ("import sys\nfrom vision_hover.scenarios.loader import load_scenario\n"
-             "load_scenario('hover')\n"
+             "for n in ['hover', 'tracking-torque', 'path-following', 'se3-landmark', 'double-integrator']:\n"
+             "    load_scenario(n)\n"
              "print(sorted(m for m in sys.modules if m.split('.')[:2] in "
              "[['vision_hover', l] for l in ('episode', 'runner', 'kinds', 'datasets', 'evaluation')] "
              "or m == 'pybullet'))\n")
     proc = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == "[]", proc.stdout
+
+
+@pytest.mark.parametrize(("scenario", "old", "new"), [
+    ("hover", "initial.position=[1, 2, 6]", "initial.p_W"),
+    ("hover", "initial.attitude_rpy_deg=[0, 0, 10]", "initial.rpy_deg"),
+    ("hover", "vehicle.mass=2", "vehicle.mass_kg"),
+    ("hover", "sensors.gyro.bias=[0, 0, 0]", "sensors.gyro.bias_B"),
+    ("hover", "sensors.altimeter.noise_sigma=0.1", "sensors.altimeter.noise_sigma_m"),
+    ("se3-landmark", "plant.mass_kg=2", "vehicle.mass_kg"),
+    ("double-integrator", "plant.initial.p_W=[1, 0, 0]", "initial"),
+    ("tracking-rate", "mocap.gyro.bias_rad_s=[0, 0, 0]", "mocap.gyro.bias_B"),
+])
+def test_an_old_key_is_refused_with_its_new_name(scenario, old, new):
+    """Issue 13 renamed the vehicle, initial-state and gyro keys: the old one is an unknown key,
+    refused in one line that lists what is allowed and names the new key."""
+    with pytest.raises(ScenarioError) as err:
+        prepare_scenario(scenario, [old])
+    msg = str(err.value)
+    key = old.split("=")[0]
+    if key.startswith("plant.initial"):
+        key = "plant.initial"
+    assert "\n" not in msg and f"unknown scenario key '{key}'" in msg and f"it is '{new}' now" in msg, msg

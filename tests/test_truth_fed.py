@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 
 from vision_hover.episode import truth_fed_metrics as tm
-from vision_hover.episode.truth_fed import Controller, TruthFedScenario, run_truth_fed
+from vision_hover.episode.truth_fed import Controller, run_truth_fed
 from vision_hover.messages import Actuation, MocapSample
 from vision_hover.randomness import rng_for
+from vision_hover.scenarios.truth_fed import TruthFedScenario
 from vision_hover.signal_log import Channel
 
 

@@ -55,14 +55,7 @@ from tqdm import tqdm
 from vision_hover.episode.truth_fed_channels import EVAL_CHANNELS, LOOP_CHANNELS
 from vision_hover.messages import Actuation, MocapSample, RigidBodyState
 from vision_hover.randomness import rng_for
-from vision_hover.scenarios.truth_fed import (  # noqa: F401  (the sections, by their old import path too)
-    ActuatorConfig,
-    DisturbanceConfig,
-    DragConfig,
-    LogConfig,
-    PlantConfig,
-    TruthFedScenario,
-)
+from vision_hover.scenarios.truth_fed import DragConfig, TruthFedScenario
 from vision_hover.signal_log import Channel, SignalLog
 from vision_hover.world.mocap import MocapSensor
 from vision_hover.world.numpy_plant import LOG_COLUMNS, NumpyPlant, Surroundings, warm_up, wrench

@@ -21,10 +21,10 @@ from vision_hover.scenarios.base import ScenarioBase
 SCHEMAS: dict[str, str] = {
     "vision": "vision_hover.scenarios.vision:VisionScenario",
     "hybrid-slope": "vision_hover.hybrid.config:SlopeConfig",
-    "tracking": "vision_hover.episode.tracking:Config",
-    "path-following": "vision_hover.episode.path_following:Config",
-    "se3-landmark": "vision_hover.episode.se3_landmark:Config",
-    "double-integrator": "vision_hover.episode.double_integrator:Config",
+    "tracking": "vision_hover.scenarios.tracking:Config",
+    "path-following": "vision_hover.scenarios.path_following:Config",
+    "se3-landmark": "vision_hover.scenarios.se3_landmark:Config",
+    "double-integrator": "vision_hover.scenarios.double_integrator:Config",
 }
 """Kind -> its scenario schema (a :class:`~vision_hover.scenarios.base.ScenarioBase`)."""
 
