@@ -155,7 +155,7 @@ def main() -> None:
     parser.add_argument("--pelican-seconds", type=float, default=3.0, help="0: skip the pelican recording")
     args = parser.parse_args()
     results = {"ci (datasets/sample)": measure(SAMPLE, args.repeats)}
-    from vision_hover.datasets.record import record
+    from vision_hover.record import record
     from vision_hover.runner import prepare_scenario
 
     tmp = Path(tempfile.mkdtemp())

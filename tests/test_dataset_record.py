@@ -22,10 +22,10 @@ from vision_hover.camera.profile import load_profile
 from vision_hover.datasets import layout
 from vision_hover.datasets.estimates import ESTIMATES_CSV, ESTIMATES_TUM, FRAMES_CSV, read_estimates
 from vision_hover.datasets.reader import decode_image, read_dataset
-from vision_hover.datasets.record import record
 from vision_hover.datasets.replay import estimator_settings, replay, warm_up
 from vision_hover.episode.vision import run_vision_episode
 from vision_hover.geometry.rotations import rotation_from_quat
+from vision_hover.record import record
 from vision_hover.runner import prepare_scenario
 
 OVERRIDES = ["camera.profile=ci", "duration=1.5", "initial.observer_attitude_error_deg=[3, -2, 4]"]

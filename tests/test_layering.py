@@ -18,7 +18,7 @@ import pytest
 PACKAGE = Path(__file__).resolve().parents[1] / "vision_hover"
 
 # Stages that consume messages: they never reach down into the simulator or up into the drivers.
-_DRIVERS = ("episode", "datasets", "evaluation", "studies", "hybrid", "runner", "cli", "kinds", "testing")
+_DRIVERS = ("episode", "datasets", "evaluation", "studies", "hybrid", "runner", "record", "cli", "kinds", "testing")
 # The scenarios (schemas, loader, the vision assembly) sit above the world and the stages and
 # below every driver: datasets and evaluation read scenarios through them, not through episodes.
 _ABOVE_WORLD = ("scenarios", *_DRIVERS)
@@ -30,8 +30,8 @@ FORBIDDEN: dict[str, tuple[str, ...]] = {
     "control": ("world", "perception", *_ABOVE_WORLD),
     "world": ("perception", "estimation", "control", "config", *_ABOVE_WORLD),
     "scenarios": _DRIVERS,
-    "datasets": ("episode", "studies", "runner", "cli", "hybrid", "testing"),
-    "evaluation": ("episode", "studies", "runner", "cli", "hybrid", "testing"),
+    "datasets": ("episode", "studies", "runner", "record", "cli", "kinds", "hybrid", "testing"),
+    "evaluation": ("episode", "studies", "runner", "record", "cli", "kinds", "hybrid", "testing"),
 }
 """Layer (first component under vision_hover) -> the layers it must not import."""
 
@@ -43,12 +43,10 @@ FORBIDDEN_THIRD_PARTY: dict[str, tuple[str, ...]] = {
     "control": ("pybullet",),
 }
 
-ALLOWED_TODAY: dict[tuple[str, str], str] = {
-    ("datasets.record", "runner"): "record drives an episode: it is a command",
-    ("datasets.record", "episode.vision"): "record drives an episode: it is a command",
-}
-"""Crossings that remain, each with its reason. Each must still be in use: when one goes, delete
-its line."""
+ALLOWED_TODAY: dict[tuple[str, str], str] = {}
+"""Crossings that remain, ``(module, imported module) -> reason``; none today (the scenario schemas
+and the onboard assembly live in scenarios/, the record command in record.py). Each must still be
+in use: when one goes, delete its line."""
 
 STDLIB = set(sys.stdlib_module_names) | {"__future__"}
 

@@ -17,11 +17,11 @@ from vision_hover.camera.profile import load_profile
 from vision_hover.cli import main
 from vision_hover.datasets import layout
 from vision_hover.datasets.estimates import ESTIMATES_CSV, ESTIMATES_TUM, FRAMES_CSV
-from vision_hover.datasets.record import record
 from vision_hover.episode.vision import run_vision_episode
 from vision_hover.episode.vision_metrics import landmark_id_metrics
 from vision_hover.messages import CameraFrame
 from vision_hover.perception.pipeline import LandmarkPerception
+from vision_hover.record import record
 from vision_hover.runner import prepare_scenario
 from vision_hover.scenarios.vision import aim_gimbal
 from vision_hover.testing import synthetic as syn

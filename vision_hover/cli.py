@@ -59,7 +59,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_record(args: argparse.Namespace) -> int:
-    from vision_hover.datasets.record import record
+    from vision_hover.record import record
     from vision_hover.runner import prepare_scenario
 
     prepared = prepare_scenario(args.scenario, args.set or [], args.seed)
