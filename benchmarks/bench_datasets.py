@@ -141,7 +141,7 @@ def dataset_arguments(description: str, pelican_seconds: float) -> argparse.Name
 def over_datasets(measure, args: argparse.Namespace, sample_name: str) -> dict[str, dict]:
     """``measure(root, repeats)`` of the ci sample and of a ci and a pelican recording made here
     first (of ``args.ci_seconds`` and ``args.pelican_seconds``; 0: none), by dataset name."""
-    from vision_hover.datasets.record import record
+    from vision_hover.record import record
     from vision_hover.runner import prepare_scenario
 
     results = {sample_name: measure(SAMPLE, args.repeats)}

@@ -260,7 +260,7 @@ def test_external_files_replace_the_bag_calibration_and_board(flown, tmp_path):
     """--calibration / --landmarks: a bag without CameraInfo and MarkerArray, with the EuRoC files."""
     from vision_hover.datasets.calibration import write_camera_yaml, write_landmarks_yaml
     from vision_hover.datasets.writer import camera_T_BS
-    from vision_hover.episode.vision_config import landmark_board
+    from vision_hover.scenarios.vision import landmark_board
 
     src = flown["root"] / "run.mcap"
     dataset, _ = read_bag(src)

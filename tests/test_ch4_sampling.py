@@ -21,7 +21,7 @@ from vision_hover.control.path_following_timing import TimingLaw
 from vision_hover.control.references import horizontal_lemniscate
 from vision_hover.episode import path_following as path_following_episode
 from vision_hover.episode.path_following import PathFollowingEpisode, SampledLoopGuard
-from vision_hover.episode.truth_fed import rotation_from_rpy_deg
+from vision_hover.geometry.rotations import rotation_from_rpy_deg
 from vision_hover.messages import MocapSample, RigidBodyState
 from vision_hover.runner import prepare_scenario
 from vision_hover.world.rigid_body import NumpyRigidBody, RigidBodyParams
@@ -228,7 +228,7 @@ def episode(start, tmp_path: Path, rate_hz: float = SHIPPED_HZ, duration: float 
     p_W, rpy, b = start
     fmt = lambda v: "[" + ", ".join(repr(float(x)) for x in v) + "]"  # noqa: E731
     cfg = prepare_scenario("path-following", [
-        "plant.engine=numpy", f"plant.initial.p_W={fmt(p_W)}", f"plant.initial.rpy_deg={fmt(rpy)}",
+        "plant.engine=numpy", f"initial.p_W={fmt(p_W)}", f"initial.rpy_deg={fmt(rpy)}",
         f"thesis_disturbance.b={fmt(b)}", f"duration={duration}", "metrics.steady_state_start_s=0.5",
         f"controller.rate_hz={rate_hz}"], 3166742020).config
     return PathFollowingEpisode.run(cfg, tmp_path, progress=False)

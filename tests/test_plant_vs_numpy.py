@@ -5,9 +5,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from vision_hover.episode.truth_fed import TruthFedScenario, run_truth_fed
+from vision_hover.episode.truth_fed import run_truth_fed
 from vision_hover.geometry.rotations import angle_between
 from vision_hover.messages import Actuation, MocapSample
+from vision_hover.scenarios.truth_fed import TruthFedScenario
 
 
 class OpenLoop:
@@ -30,13 +31,9 @@ def _run(engine: str):
         {
             "kind": "plant-check",
             "duration": 4.0,
-            "plant": {
-                "engine": engine,
-                "physics_hz": HZ,
-                "mass_kg": 2.0,
-                "inertia_diag": (1.0, 2.0, 3.0),
-                "initial": {"p_W": (0.0, 0.0, 1.0), "omega_B": (0.3, -0.2, 0.5), "v_W": (0.2, 0.0, 0.1)},
-            },
+            "vehicle": {"mass_kg": 2.0, "inertia_diag_kg_m2": (1.0, 2.0, 3.0)},
+            "initial": {"p_W": (0.0, 0.0, 1.0), "omega_B": (0.3, -0.2, 0.5), "v_W": (0.2, 0.0, 0.1)},
+            "plant": {"engine": engine, "physics_hz": HZ},
             "mocap": {"rate_hz": 120.0},
             "drag": {"linear": 0.01, "angular": 0.01},
         }

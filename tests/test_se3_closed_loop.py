@@ -10,10 +10,9 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from vision_hover.episode import se3_landmark as se3
-from vision_hover.episode.truth_fed import rotation_from_rpy_deg
 from vision_hover.geometry.frames import F_THESIS_FROM_WORLD as F
 from vision_hover.geometry.frames import world_to_thesis_rotation
-from vision_hover.geometry.rotations import skew
+from vision_hover.geometry.rotations import rotation_from_rpy_deg, skew
 from vision_hover.messages import RigidBodyState
 from vision_hover.runner import prepare_scenario, run_prepared
 
@@ -44,7 +43,7 @@ def test_noise_free_run_converges_within_bounds_and_energy_decreases() -> None:
     _, v_W = res.log.get("truth.v_W")
     _, R_WB = res.log.get("truth.R_WB")
     _, w_B = res.log.get("truth.omega_B")
-    J = np.diag(config.plant.inertia_diag)
+    J = np.diag(config.vehicle.inertia_diag_kg_m2)
     W = []
     for p, v, R, w in zip(p_W, v_W, R_WB, w_B, strict=True):
         R_T = F @ R @ F

@@ -231,10 +231,10 @@ def _hover(engine: str, hz: int, seed: int, perturbed: bool):
     from vision_hover.runner import prepare_scenario
 
     sets = ["camera.profile=ci", "camera.renderer=analytic", f"duration={CLOSED_LOOP_S}", f"plant.engine={engine}",
-            f"physics_hz={hz}", "initial.position=[8.000000001, 6, 8]" if perturbed else "initial.position=[8, 6, 8]"]
+            f"physics_hz={hz}", "initial.p_W=[8.000000001, 6, 8]" if perturbed else "initial.p_W=[8, 6, 8]"]
     config = prepare_scenario("hover", sets, seed=seed).config
     log, timing = run_vision_episode(config, progress=False)
-    return log, {**vision_metrics(log, config, timing), "mass": config.vehicle.mass}
+    return log, {**vision_metrics(log, config, timing), "mass": config.vehicle.mass_kg}
 
 
 def _angles_deg(A: np.ndarray, B: np.ndarray) -> np.ndarray:

@@ -61,7 +61,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_record(args: argparse.Namespace) -> int:
-    from vision_hover.datasets.record import record
+    from vision_hover.record import record
     from vision_hover.runner import prepare_scenario
 
     prepared = prepare_scenario(args.scenario, args.set or [], args.seed)
@@ -207,7 +207,7 @@ class _Parser(argparse.ArgumentParser):
 
 RUN_EPILOG = """\
 SCENARIO is a built-in name (vision-hover scenarios) or a YAML file. --set takes a dotted key and a
-YAML value, e.g. --set camera.profile=ci --set 'initial.position=[1, 2, 6]'. A bad key or value is
+YAML value, e.g. --set camera.profile=ci --set 'initial.p_W=[1, 2, 6]'. A bad key or value is
 refused with one line naming the key and what is allowed; every number must be finite, a vision
 vehicle must start above the landmark plane z = 0, every sensor and controller rate is at most the
 physics rate (at most 10 kHz), and duration x physics rate at most 1,000,000 steps.
@@ -222,7 +222,7 @@ def build_parser() -> argparse.ArgumentParser:
     p_list = sub.add_parser("scenarios", help="list the built-in scenarios")
     p_list.set_defaults(func=_cmd_scenarios)
 
-    from vision_hover.episode.vision_config import faults_help
+    from vision_hover.scenarios.vision import faults_help
 
     p_run = sub.add_parser("run", help="run a scenario and write metrics, log and plots",
                            epilog=RUN_EPILOG + "\n\n" + faults_help(),

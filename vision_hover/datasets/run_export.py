@@ -30,7 +30,7 @@ def run_content(log: SignalLog, config: Any, metrics: dict[str, Any] | None, tap
     profile = board = None
     if getattr(config, "kind", None) == "vision":
         from vision_hover.camera.profile import load_profile
-        from vision_hover.episode.vision_config import landmark_board
+        from vision_hover.scenarios.vision import landmark_board
 
         profile, board = load_profile(config.camera.profile), landmark_board(config)
     return RunContent(log, scenario_yaml, metrics, profile, board, tap)

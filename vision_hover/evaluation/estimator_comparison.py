@@ -124,7 +124,7 @@ class MeasurementStream(LoggedMeasurements):
 def stream_from_log(log: Any, config: Any) -> MeasurementStream:
     """The stream of a vision run from its :class:`SignalLog` and validated scenario."""
     from vision_hover.camera.gimbal import CAMERA_OFFSET_B
-    from vision_hover.episode.vision_config import initial_observer_attitude
+    from vision_hover.scenarios.vision import initial_observer_attitude
 
     m = logged_measurements(log, config)
     _, R_true_f = log.get("truth.R_WB_frame")

@@ -133,7 +133,7 @@ def read_run(folder: Path, needed: Sequence[str] = ()) -> RunFolder:
     """The run in ``folder``; DataError (one line) unless it is a run folder whose ``log.npz`` is
     readable, whose scenario is a vision scenario and whose log holds :data:`VISION_CHANNELS` and
     the channels ``needed``."""
-    from vision_hover.runner import prepare_scenario
+    from vision_hover.scenarios.loader import load_scenario
     from vision_hover.signal_log import SignalLog
 
     folder = Path(folder)
@@ -144,7 +144,7 @@ def read_run(folder: Path, needed: Sequence[str] = ()) -> RunFolder:
     except (zipfile.BadZipFile, zlib.error, EOFError) as exc:  # a truncated or damaged archive
         raise DataError(f"{folder / 'log.npz'}: not a readable .npz signal log (truncated or damaged: "
                         f"{' '.join(str(exc).split())})") from exc
-    config = prepare_scenario(str(folder / "scenario.yaml")).config  # the run's resolved, validated scenario
+    config = load_scenario(str(folder / "scenario.yaml")).config  # the run's resolved, validated scenario
     if config.kind != "vision":
         raise DataError(f"{folder}: not a vision run (scenario kind '{config.kind}')")
     missing = [name for name in (*VISION_CHANNELS, *needed) if name not in log]
@@ -174,7 +174,7 @@ class LoggedMeasurements:
 def logged_measurements(log: Any, config: Any) -> LoggedMeasurements:
     """:class:`LoggedMeasurements` of a vision run from its signal log and validated scenario."""
     from vision_hover.camera.profile import load_profile
-    from vision_hover.episode.vision_config import landmark_board
+    from vision_hover.scenarios.vision import landmark_board
 
     t, gyro = log.get("meas.gyro_B")
     _, R_true = log.get("truth.R_WB")

@@ -11,41 +11,50 @@ experiments use 50 Hz) the sensor reports, in simulator frames:
   a mocap system that was already tracking: the first sample's predecessor is the measurement
   one period earlier of the body moving at its initial velocity, p(0) - v(0) / rate (+ noise);
 - angular velocity omega_B [rad/s] from truth, or from a rate-gyro model
-  omega_true + bias + N(0, sigma^2 I3) (configurable).
+  omega_true + bias_B + N(0, sigma^2 I3) (configurable; the onboard gyro's model,
+  :class:`vision_hover.world.sensors.RateGyro`).
 
 Every draw comes from the numpy Generator handed in (derive it from the scenario seed).
 """
 
 from __future__ import annotations
 
-from typing import Literal
+from collections.abc import Sequence
+from typing import Protocol
 
 import numpy as np
-from pydantic import Field
 from scipy.spatial.transform import Rotation
 
-from vision_hover.config import ConfigModel
 from vision_hover.messages import MocapSample, RigidBodyState
+from vision_hover.world.sensors import RateGyro
 
 Array = np.ndarray
-Vec3 = tuple[float, float, float]
 
 
-class GyroConfig(ConfigModel):
-    """Rate-gyro model used when ``angular_velocity: gyro``."""
+class GyroSettings(Protocol):
+    """The rate-gyro model of ``angular_velocity: gyro`` (scenario section ``mocap.gyro``,
+    :class:`vision_hover.scenarios.sections.GyroNoiseConfig`)."""
 
-    bias_rad_s: Vec3 = Field((0.0, 0.0, 0.0), description="constant gyro bias in B, rad/s")
-    noise_sigma_rad_s: float = Field(0.0, ge=0, description="white-noise standard deviation per axis, rad/s")
+    @property
+    def bias_B(self) -> Sequence[float]: ...
+    @property
+    def noise_sigma_rad_s(self) -> float: ...
 
 
-class MocapConfig(ConfigModel):
-    """Mocap sensor settings (scenario section ``mocap``)."""
+class MocapSettings(Protocol):
+    """What the sensor reads of its settings (scenario section ``mocap``,
+    :class:`vision_hover.scenarios.truth_fed.MocapConfig`)."""
 
-    rate_hz: float = Field(100.0, ge=50.0, le=250.0, description="sample rate, Hz (the thesis's OMCS: up to 250)")
-    position_sigma_m: float = Field(0.0, ge=0, description="position noise standard deviation per axis, m")
-    attitude_sigma_rad: float = Field(0.0, ge=0, description="attitude noise: std of the small rotation vector, rad")
-    angular_velocity: Literal["truth", "gyro"] = Field("truth", description="source of omega_B")
-    gyro: GyroConfig = GyroConfig()
+    @property
+    def rate_hz(self) -> float: ...
+    @property
+    def position_sigma_m(self) -> float: ...
+    @property
+    def attitude_sigma_rad(self) -> float: ...
+    @property
+    def angular_velocity(self) -> str: ...
+    @property
+    def gyro(self) -> GyroSettings: ...
 
 
 class MocapSensor:
@@ -55,10 +64,11 @@ class MocapSensor:
     measured position for the backward difference.
     """
 
-    def __init__(self, config: MocapConfig, rng: np.random.Generator) -> None:
+    def __init__(self, config: MocapSettings, rng: np.random.Generator) -> None:
         self.config = config
         self.rng = rng
         self.period_s = 1.0 / config.rate_hz
+        self._gyro = RateGyro(config.gyro.bias_B, config.gyro.noise_sigma_rad_s, rng)
         self._prev: tuple[float, Array] | None = None
 
     def sample(self, t: float, truth: RigidBodyState) -> MocapSample:
@@ -80,8 +90,6 @@ class MocapSensor:
         v = (p - self._prev[1]) / (t - self._prev[0])
         self._prev = (float(t), p)
         w = np.asarray(truth.omega_B, dtype=float)
-        if c.angular_velocity == "gyro":
-            w = w + np.asarray(c.gyro.bias_rad_s, dtype=float)
-            if c.gyro.noise_sigma_rad_s > 0:
-                w = w + rng.normal(0.0, c.gyro.noise_sigma_rad_s, 3)
+        if c.angular_velocity == "gyro":  # drawn from this sensor's generator, after the pose noise
+            w = self._gyro.sample(t, w).omega_B
         return MocapSample(t=float(t), p_W=p, R_WB=R, v_W=v, omega_B=w.copy())
