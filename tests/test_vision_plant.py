@@ -104,7 +104,7 @@ def test_camera_pose_equals_pybullets_at_random_angles(seed):
     to 1e-9 (measured: 3e-16). The frame is read at the link's centre of mass (getLinkState [0], [1]: the URDF
     puts the inertial frame at the link frame). PyBulletPlant.camera_pose reads the "URDF link frame"
     ([4], [5]), which PyBullet derives from that one through a local inertial transform it keeps with ~1e-7
-    rounding (single precision): the plants' camera_pose() agree to 2e-7."""
+    rounding (single precision): the plants' camera_pose() agree to a few float32 epsilons."""
     rng = np.random.default_rng(seed)
     R = Rotation.random(random_state=rng).as_matrix()
     p = rng.uniform(-5.0, 5.0, 3)
@@ -122,7 +122,12 @@ def test_camera_pose_equals_pybullets_at_random_angles(seed):
         p_ref, R_ref = camera_pose_of(s.p_W, s.R_WB, alpha, beta)
         assert np.allclose(p_ref, p_pb, rtol=0, atol=1e-9) and np.allclose(R_ref, R_pb, rtol=0, atol=1e-9)
         p_plant, R_plant = pl.camera_pose()
-        assert np.allclose(p_np, p_plant, rtol=0, atol=2e-7) and np.allclose(R_np, R_plant, rtol=0, atol=2e-7)
+        # that frame passes through single precision: a float32 quaternion per transform (each entry of R is
+        # quadratic in q, so |dR_ij| <= 4 eps32 per transform; two transforms in the link chain) and float32
+        # positions (relative eps32 of |p|); measured over 300 poses: 3.4 eps32 in R, 0.5 eps32 |p| in p
+        eps32 = float(np.finfo(np.float32).eps)
+        atol_p = 8 * eps32 * max(1.0, float(np.linalg.norm(p)))
+        assert np.allclose(p_np, p_plant, rtol=0, atol=atol_p) and np.allclose(R_np, R_plant, rtol=0, atol=8 * eps32)
     finally:
         pl.close()
 
