@@ -120,8 +120,10 @@ class DatasetRecorder:
         with open(part, "wb") as f:
             f.write(png.tobytes())
         os.replace(part, final)
-        self._cam.text_row([str(ns), layout.image_name(ns)])
+        # the online estimate first: an interrupt between the two rows leaves the online estimates one
+        # frame ahead of the dataset (a replay reproduces a prefix of them), never a frame without its estimate
         self.estimates.frame(ns, frame.t, frame.index, (encoders.alpha, encoders.beta), output)
+        self._cam.text_row([str(ns), layout.image_name(ns)])
         self.frames += 1
 
     def on_gyro(self, sample: GyroSample, encoders: EncoderSample, estimate: AttitudeEstimate) -> None:
