@@ -8,6 +8,9 @@ LOCK := constraints.txt
 # rounding of one BLAS (docs/testing.md). Haswell needs AVX2; without it both runs use Prescott.
 BLAS_A := $(shell grep -qs avx2 /proc/cpuinfo && echo Haswell || echo Prescott)
 BLAS_B := Prescott
+# Test files spread over one process per core (pytest-xdist); a file stays in one process, so its
+# module fixtures (a set of closed-loop runs) are computed once. PYTEST_WORKERS= runs them serially.
+PYTEST_WORKERS ?= -n auto --dist loadfile
 
 .PHONY: demo test lint lock bench clean
 
@@ -23,8 +26,8 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/ruff check vision_hover tests benchmarks examples
 	$(BIN)/python -m mypy  # files and strictness: [tool.mypy] in pyproject.toml
-	OPENBLAS_CORETYPE=$(BLAS_A) $(BIN)/python -m pytest -q
-	OPENBLAS_CORETYPE=$(BLAS_B) $(BIN)/python -m pytest -q -m closed_loop
+	OPENBLAS_CORETYPE=$(BLAS_A) $(BIN)/python -m pytest -q $(PYTEST_WORKERS)
+	OPENBLAS_CORETYPE=$(BLAS_B) $(BIN)/python -m pytest -q $(PYTEST_WORKERS) -m closed_loop
 
 # Re-resolve the pinned versions from pyproject's ranges (all Pythons >= 3.10); then run
 # `make test` on a fresh venv before committing the new constraints.txt.
