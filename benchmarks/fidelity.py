@@ -1,0 +1,286 @@
+"""Generate docs/fidelity.md: every headline result of the thesis beside ours, over seeds.
+
+    .venv/bin/python benchmarks/fidelity.py                    # seeds 0-4, a LocalCluster (one worker per core)
+    .venv/bin/python benchmarks/fidelity.py --seeds 3 --workers 1 --out /tmp/fidelity.md
+    .venv/bin/python benchmarks/fidelity.py --only ch6       # rows whose id starts with ch6 (a dry look)
+
+Each row names a thesis result, where it is printed, the printed value, the scenario (and ``--set``
+overrides) that reproduces it, and whether it compares a simulation with the thesis's simulation or
+our model of an experiment with the experiment. Every distinct (scenario, overrides) runs once per
+seed through ``api.simulate``/``api.score`` on Dask workers; a row's measure reads that run's
+metrics (and, where the thesis figure needs a signal, its log). The verdict of a numeric row is
+"within 25 %" when the median over the seeds is within 25 % of the printed value, else the
+relative difference with the found cause (docs/deviations.md) or "cause not found"; a claim row
+(a convergence, a mode sequence) says in how many seeds it holds. A run that fails is counted as
+failing its row, with its one-line error. Rows for experiments that have no scenario yet say so.
+
+The file is generated: change the rows here, never the table by hand.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+Measure = Callable[[dict[str, Any], Any], "float | bool | None"]
+"""(metrics, simulation) -> the row's figure for one run (None: n/a in that run)."""
+
+TOLERANCE = 0.25
+"""A numeric row matches when |median - thesis| <= TOLERANCE * |thesis| (issue 16)."""
+
+
+@dataclass(frozen=True)
+class Row:
+    id: str
+    result: str
+    where: str
+    thesis: float | str
+    unit: str
+    scenario: str | None
+    sets: tuple[str, ...] = ()
+    compares: str = "simulation vs thesis simulation"
+    measure: Measure | None = None
+    claim: bool = False
+    """True: ``measure`` returns whether the claim holds in a run; the verdict counts the seeds."""
+    cause: str = ""
+    """Where the cause of a difference is found (docs/deviations.md, docs/chapterN.md), if it is."""
+    scale: float = 1.0
+    """Display factor (100: m shown as cm)."""
+    notes: str = ""
+
+
+def metric(key: str) -> Measure:
+    """The metrics.json value under ``key`` (dots descend into sections)."""
+    def get(m: dict[str, Any], _sim: Any) -> Any:
+        value: Any = m
+        for part in key.split("."):
+            value = value.get(part) if isinstance(value, dict) else None
+        return value
+    get.__qualname__ = f"metric({key!r})"
+    return get
+
+
+def all_of(*tests: Callable[[dict[str, Any]], bool]) -> Measure:
+    return lambda m, _sim: all(bool(test(m)) for test in tests)
+
+
+def hover_error_after(t0: float) -> Measure:
+    """max over t >= t0 of the true position error from the hover point (Fig. 6.3's claim)."""
+    def get(m: dict[str, Any], sim: Any) -> float:
+        t, p = sim.log.get("truth.p_W")
+        height = m["_config"]["hover_height"]
+        error = np.linalg.norm(p - np.array([0.0, 0.0, height]), axis=1)
+        return float(np.max(error[t >= t0]))
+    return get
+
+
+def transition_time(index: int) -> Measure:
+    """The time of mode transition ``index`` (s); None when the run has fewer transitions."""
+    def get(m: dict[str, Any], _sim: Any) -> float | None:
+        times = m.get("transition_times_s") or []
+        return float(times[index]) if index < len(times) else None
+    return get
+
+
+EXPERIMENT = "our model of the experiment vs the experiment"
+NO_SCENARIO = "no scenario models this experiment yet (issue 16)"
+
+ROWS: tuple[Row, ...] = (
+    Row("ch2-bounds", "landmark-based SE(3) stabilization: both errors converge with ||u_f|| < 25 N, ||u_tau|| < 5 N m",
+        "Sec. 2.7, Prop. 6", "converges, bounds hold", "", "se3-landmark-noisy",
+        measure=all_of(lambda m: m["convergence_time_s"] is not None, lambda m: m["bound_violations"] == 0),
+        claim=True),
+    Row("appA-di", "bounded double-integrator law (3.8) flies to the point with |u| within its bound",
+        "App. A, Prop. 13", "converges, bound holds", "", "double-integrator",
+        measure=all_of(lambda m: m["convergence_time_s"] is not None, lambda m: m["bound_violations"] == 0),
+        claim=True),
+    Row("ch3-torque-rms", "torque-actuated tracking (3.23) with 1.5 Hz motors: steady-state RMS error",
+        "Sec. 3.6.1", 0.034, "cm", "tracking-torque", measure=metric("position_error_rms_m"), scale=100.0,
+        notes="the lag on the thrust channel only (actuators.channels=force): the reading issue 16 questions"),
+    Row("ch3-torque-rms-all", "the same with the 1.5 Hz lag on all four motor channels",
+        "Sec. 3.6.1", 0.034, "cm", "tracking-torque", ("actuators.channels=all",),
+        measure=metric("position_error_rms_m"), scale=100.0),
+    Row("ch3-torque-max", "torque-actuated tracking (3.23) with 1.5 Hz motors: steady-state max error",
+        "Sec. 3.6.1", 0.070, "cm", "tracking-torque", measure=metric("position_error_max_m"), scale=100.0),
+    Row("ch3-rate-exp-rms", "rate-actuated tracking (3.19), Blade mQX experiment: RMS error",
+        "Sec. 3.6, Fig. 3.7", 0.085, "cm", None, compares=EXPERIMENT, scale=100.0, notes=NO_SCENARIO),
+    Row("ch4-lemniscate-exp", "path following (4.12) of the lemniscate, experiment: max / mean error 8 / 4 cm",
+        "Sec. 4.4.1", 0.08, "cm", None, compares=EXPERIMENT, scale=100.0, notes=NO_SCENARIO),
+    Row("ch4-lemniscate-sim", "path following (4.12) of the lemniscate in simulation: converges, bounds hold",
+        "Sec. 4.4.1", "converges", "", "path-following",
+        measure=all_of(lambda m: m["convergence_time_s"] is not None, lambda m: m["bound_violations"] == 0),
+        claim=True),
+    Row("ch4-gust-peak", "rate-actuated hover in a fan's slipstream: the gust moves the vehicle about 15 cm",
+        "Sec. 4.4.2", 0.15, "cm", "path-following-gust", compares=EXPERIMENT,
+        measure=metric("position_error_peak_after_disturbance_m"), scale=100.0,
+        notes="our scenario is an ideal simulation with a constant force, not a model of the fan experiment"),
+    Row("ch4-upside-down", "from rest upside down: converges (thrust starts negative) in about 15 s",
+        "Sec. 4.4.3", 15.0, "s", "path-following-upside-down", measure=metric("convergence_time_s"),
+        notes="our convergence time is to 5 cm (metrics.converged_position_m); the thesis reads it off a plot"),
+    Row("ch5-takeoff", "robust take-off on the slope: LL -> TL -> TLs -> FF, no collision",
+        "Sec. 5.4, Figs. 5.6-5.9", "sequence as designed", "", "takeoff-slope",
+        measure=lambda m, _s: bool(m.get("sequence_as_designed")) and not m.get("collided"), claim=True),
+    Row("ch5-takeoff-tube", "robust take-off: every tracking error inside its tube (max error / eps < 1)",
+        "Sec. 5.4, Prop. 22", "inside the tube", "", "takeoff-slope",
+        measure=lambda m, _s: m["max_tracking_error_over_eps"] < 1.0, claim=True,
+        notes="eps: the planner's per-guard margins (docs/chapter5.md)"),
+    Row("ch5-heuristic", "heuristic open-loop take-off slides into the obstacle",
+        "Sec. 5.4, Figs. 5.1, 5.5", "collision", "", "takeoff-heuristic",
+        measure=lambda m, _s: bool(m.get("collided")), claim=True),
+    Row("ch5-landing", "landing on the 20 deg slope: FF -> TLs -> TL -> LL",
+        "Sec. 5.5", "sequence as designed", "", "landing-slope",
+        measure=lambda m, _s: bool(m.get("sequence_as_designed")), claim=True),
+    Row("ch5-landing-tube", "landing: every tracking error inside its tube (max error / eps < 1)",
+        "Sec. 5.5", "inside the tube", "", "landing-slope",
+        measure=lambda m, _s: m["max_tracking_error_over_eps"] < 1.0, claim=True),
+    Row("ch5-landing-tls", "landing: time of the FF -> TLs transition", "Sec. 5.5", 8.0, "s", "landing-slope",
+        measure=transition_time(0)),
+    Row("ch5-landing-tl", "landing: time of the TLs -> TL transition", "Sec. 5.5", 11.5, "s", "landing-slope",
+        measure=transition_time(1)),
+    Row("ch5-landing-ll", "landing: time of the TL -> LL transition", "Sec. 5.5", 12.0, "s", "landing-slope",
+        measure=transition_time(2)),
+    Row("ch6-negligible", "vision hover at the printed gains: the error is negligible after about 20 s",
+        "Sec. 6.5, Fig. 6.3", "negligible after 20 s", "", "hover-thesis", ("duration=25",),
+        measure=lambda m, s: hover_error_after(20.0)(m, s) < 0.2, claim=True,
+        notes="negligible: within the scenario's 0.2 m convergence radius at every t >= 20 s"),
+    Row("ch6-error-at-20", "vision hover at the printed gains: largest error after 20 s",
+        "Sec. 6.5, Fig. 6.3", "about 0", "cm", "hover-thesis", ("duration=25",),
+        measure=hover_error_after(20.0), scale=100.0),
+    Row("ch6-pelican-exp", "Asctec Pelican experiment: attitude error at most about 0.05 rad, hover error below 20 cm",
+        "Sec. 6.6, Figs. 6.13, 6.15", 0.20, "cm", None, compares=EXPERIMENT, scale=100.0, notes=NO_SCENARIO),
+)
+
+
+@dataclass
+class RunResult:
+    values: dict[str, Any] = field(default_factory=dict)
+    error: str | None = None
+
+
+def run_one(scenario: str, sets: tuple[str, ...], seed: int, row_ids: tuple[str, ...]) -> RunResult:
+    """One run (in a worker): simulate, score, and each listed row's measure."""
+    from vision_hover import api
+    from vision_hover.studies.child import one_line
+
+    by_id = {row.id: row for row in ROWS}
+    try:
+        prepared = api.load_scenario(scenario, list(sets), seed=seed)
+        simulation = api.simulate(prepared)
+        metrics = api.score(prepared, simulation)
+        hover = getattr(prepared.config, "hover", None)
+        metrics["_config"] = {"hover_height": getattr(hover, "height", None)}
+        values = {}
+        for row_id in row_ids:
+            measure = by_id[row_id].measure
+            assert measure is not None
+            value = measure(metrics, simulation)
+            values[row_id] = None if value is None else (bool(value) if by_id[row_id].claim else float(value))
+        return RunResult(values)
+    except Exception as exc:  # a failed run fails its rows; the table says why
+        return RunResult({}, one_line(exc))
+
+
+def _format(value: float, scale: float) -> str:
+    v = value * scale
+    return f"{v:.3g}" if abs(v) < 1000 else f"{v:.0f}"
+
+
+def verdict(row: Row, results: list[RunResult]) -> tuple[str, str]:
+    """(ours, verdict) cells of a row from its runs."""
+    n = len(results)
+    failed = [r.error for r in results if r.error is not None]
+    values = [r.values.get(row.id) for r in results if r.error is None]
+    present = [v for v in values if v is not None]
+    fail_note = f"; {len(failed)} of {n} runs failed: {failed[0]}" if failed else ""
+    if row.claim:
+        k = sum(1 for v in present if v)
+        word = "reproduced" if k == n else f"not reproduced ({n - k} of {n} seeds)"
+        return f"holds in {k}/{n} seeds{fail_note}", word
+    if not present:
+        return f"n/a in every run{fail_note}", "no figure"
+    arr = np.array(present, dtype=float)
+    med = float(np.median(arr))
+    low, high = _format(arr.min(), row.scale), _format(arr.max(), row.scale)
+    spread = "same in every seed" if np.ptp(arr) == 0 else f"range {low}-{high}"
+    ours = f"median {_format(med, row.scale)} {row.unit} ({spread}, {len(present)}/{n} seeds){fail_note}"
+    if not isinstance(row.thesis, float):
+        return ours, "compare by eye (the thesis prints no number)"
+    if row.thesis == 0 or not math.isfinite(med):
+        return ours, "no relative comparison"
+    rel = (med - row.thesis) / abs(row.thesis)
+    if abs(rel) <= TOLERANCE:
+        return ours, f"within 25 % ({rel:+.0%})"
+    cause = row.cause or "cause not found (issue 16)"
+    return ours, f"off by {rel:+.0%}: {cause}"
+
+
+def _command(row: Row, seeds: Sequence[int]) -> str:
+    sets = "".join(f" --set {s}" for s in row.sets)
+    return f"`vision-hover run {row.scenario}{sets} --seed S`, S = {seeds[0]}-{seeds[-1]}"
+
+
+def render(results: dict[tuple[str, tuple[str, ...]], list[RunResult]], seeds: Sequence[int], argv: list[str]) -> str:
+    lines = [
+        "# Fidelity: the thesis's results beside ours",
+        "",
+        "Generated by `.venv/bin/python benchmarks/fidelity.py"
+        + ("" if not argv else " " + " ".join(argv)) + "` (do not edit by hand: change the rows in the",
+        "script and run it again). Numeric rows give the median over the seeds and its range; a row",
+        f"matches when the median is within {TOLERANCE:.0%} of the printed value. \"Compares\" says whether",
+        "the row sets a simulation beside the thesis's simulation or our model of an experiment beside",
+        "the experiment.",
+        "",
+        "| result | where | thesis | ours (command, seeds) | verdict | compares |",
+        "|---|---|---|---|---|---|",
+    ]
+    for row in ROWS:
+        thesis = f"{_format(row.thesis, row.scale)} {row.unit}" if isinstance(row.thesis, float) else row.thesis
+        if row.scenario is None:
+            ours, word, command = "—", row.notes, ""
+        else:
+            ours, word = verdict(row, results[(row.scenario, row.sets)])
+            command = "<br>" + _command(row, seeds)
+            if row.notes:
+                word += f" — {row.notes}"
+        lines.append(f"| {row.result} | {row.where} | {thesis} | {ours}{command} | {word} | {row.compares} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=5, help="seeds 0..N-1 per row (default 5)")
+    parser.add_argument("--workers", type=int, default=None, help="LocalCluster workers (default: one per core)")
+    parser.add_argument("--only", default="", help="only rows whose id starts with this")
+    parser.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[1] / "docs" / "fidelity.md")
+    args = parser.parse_args(argv)
+    global ROWS
+    if args.only:
+        ROWS = tuple(r for r in ROWS if r.id.startswith(args.only))
+    seeds = list(range(args.seeds))
+    groups: dict[tuple[str, tuple[str, ...]], tuple[str, ...]] = {}
+    for row in ROWS:
+        if row.scenario is not None:
+            key = (row.scenario, row.sets)
+            groups[key] = (*groups.get(key, ()), row.id)
+    from vision_hover.studies.engine import dask_client
+
+    with dask_client(args.workers) as client:
+        futures = {key: [client.submit(run_one, key[0], key[1], seed, ids, pure=False) for seed in seeds]
+                   for key, ids in groups.items()}
+        results = {key: [f.result() for f in fs] for key, fs in futures.items()}
+    text = render(results, seeds, argv)
+    args.out.write_text(text, encoding="utf-8")
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
