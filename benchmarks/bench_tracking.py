@@ -103,6 +103,8 @@ def run_one(name: str, controller: str, lag: bool, disturbed: bool, duration: fl
     overrides = [f"duration={duration}", f"plant.engine={engine}"]
     if not lag:
         overrides.append("actuators.lag_pole_hz=null")
+    else:  # the table's "1.5 Hz thrust" rows: the lag on the thrust only (docs/chapter3.md, D7)
+        overrides.append("actuators.channels=force")
     if not disturbed:
         overrides.append("thesis_disturbance.b=[0,0,0]")
     cfg = prepare_scenario(name, overrides).config

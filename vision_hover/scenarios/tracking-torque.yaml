@@ -1,5 +1,5 @@
 kind: tracking
-description: "Section 3.6.1: torque-actuated adaptive backstepping (3.23) on the inclined lemniscate at 1 m/s, 1.5 Hz motor lag unknown to the controller, b = (0.3, 0.2, 0.1)"
+description: "Section 3.6.1: torque-actuated adaptive backstepping (3.23) on the inclined lemniscate at 1 m/s, 1.5 Hz motor lag (thrust and torque) unknown to the controller, b = (0.3, 0.2, 0.1)"
 seed: 0
 duration: 30.0
 plant:
@@ -17,7 +17,7 @@ thesis_disturbance:
   b: [0.3, 0.2, 0.1]
 actuators:
   lag_pole_hz: 1.5
-  channels: force
+  channels: all        # "motors with a pole at 1.5 Hz": every motor lags, so thrust and torque do (docs/chapter3.md, D7)
 controller:
   actuation: torque
   rate_hz: 200.0
