@@ -25,7 +25,7 @@ def test_the_chosen_height_lets_the_printed_vertical_gains_settle_by_20_s():
     config = api.load_scenario("hover-thesis").config
     c = config.control
     assert (c.k1, c.k2, config.observer.k_omega, config.observer.k_b) == (0.1, 6.0, 0.01, 0.001)
-    assert np.exp(-20.0 * _slow_pole(c.k1, c.k2, config.vehicle.mass, config.hover.height)) < 0.05
+    assert np.exp(-20.0 * _slow_pole(c.k1, c.k2, config.vehicle.mass_kg, config.hover.height)) < 0.05
     assert np.exp(-20.0 * _slow_pole(c.k1, c.k2, 1.0, 5.0)) > 0.15
 
 
@@ -34,7 +34,7 @@ def test_the_chosen_height_lets_the_printed_vertical_gains_settle_by_20_s():
 def test_printed_gains_make_the_error_negligible_after_20_s(seed, dx):
     """Fig. 6.3's claim at the thesis's setting: from the 10.4 m initial error, within the scenario's
     convergence radius (0.2 m, 2 % of it) at every instant of [20, 21] s; z > 0 throughout (Lemma 29)."""
-    scenario = api.load_scenario("hover-thesis", ["duration=21", f"initial.position=[{8.0 + dx!r}, 6.0, 11.0]"],
+    scenario = api.load_scenario("hover-thesis", ["duration=21", f"initial.p_W=[{8.0 + dx!r}, 6.0, 11.0]"],
                                  seed=seed)
     config = scenario.config
     t, p = api.simulate(scenario).log.get("truth.p_W")

@@ -9,7 +9,7 @@ description: "Chapter 6 (Sec. 6.5) as printed: the thesis's gains (k_omega 0.01,
 seed: 0
 duration: 40.0
 initial:
-  position: [8.0, 6.0, 11.0]   # hover point (0, 0, 8) + the thesis's error (8, -6, -3) m in its z-down frame
+  p_W: [8.0, 6.0, 11.0]       # hover point (0, 0, 8) + the thesis's error (8, -6, -3) m in its z-down frame
 hover:
   height: 8.0
 camera:
@@ -17,7 +17,7 @@ camera:
   renderer: analytic
 sensors:
   gyro:
-    bias: [0.0, 0.0, 0.0]
+    bias_B: [0.0, 0.0, 0.0]
 observer:
   k_omega: 0.01
   k_b: 0.001
