@@ -21,11 +21,13 @@ PACKAGE = Path(__file__).resolve().parents[1] / "vision_hover"
 _DRIVERS = ("episode", "datasets", "evaluation", "studies", "hybrid", "runner", "cli", "kinds", "testing")
 FORBIDDEN: dict[str, tuple[str, ...]] = {
     "messages": ("*",),  # numpy only
-    "geometry": ("world", "perception", "estimation", "control", *_DRIVERS),
-    "perception": ("world", *_DRIVERS),
-    "estimation": ("world", *_DRIVERS),
-    "control": ("world", "perception", *_DRIVERS),
-    "world": ("perception", "estimation", "control", *_DRIVERS),
+    "geometry": ("world", "perception", "estimation", "control", "systems", *_DRIVERS),
+    "perception": ("world", "systems", *_DRIVERS),
+    "estimation": ("world", "systems", *_DRIVERS),
+    "control": ("world", "perception", "systems", *_DRIVERS),
+    "world": ("perception", "estimation", "control", "systems", *_DRIVERS),
+    # the runner wires world, perception, estimation and control together; the episodes drive it
+    "systems": _DRIVERS,
     "datasets": ("episode", "studies", "runner", "cli", "hybrid", "testing"),
     "evaluation": ("episode", "studies", "runner", "cli", "hybrid", "testing"),
 }
@@ -189,7 +191,7 @@ def test_the_lower_layers_load_without_the_simulator(layers):
         "import importlib, sys\n"
         f"for n in {names!r}: importlib.import_module(n)\n"
         "bad = sorted(m for m in sys.modules if m == 'pybullet' or m.split('.')[:2] in "
-        "[['vision_hover', l] for l in ('world', 'episode', 'datasets', 'evaluation', 'studies', "
+        "[['vision_hover', l] for l in ('world', 'systems', 'episode', 'datasets', 'evaluation', 'studies', "
         "'testing', 'runner')])\n"
         "print(repr(bad))\n"
     )

@@ -186,7 +186,8 @@ def test_metrics_helpers() -> None:
 def test_event_schedule_is_the_step_by_step_rule(physics_hz: float) -> None:
     """The loop advances from event to event: the schedule it computes up front is the one the per-step rule
     (_due, one event per step at most) gives, also for clocks faster than the physics."""
-    from vision_hover.episode.truth_fed import _due, event_steps
+    from vision_hover.systems.runner import due as _due
+    from vision_hover.systems.runner import event_steps
 
     dt = 1.0 / physics_hz
     n = round(5.3 / dt)

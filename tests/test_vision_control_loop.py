@@ -12,7 +12,7 @@ from vision_hover.control.nested_saturation import NestedSaturationGains, attitu
 from vision_hover.control.vertical import VerticalGains
 from vision_hover.control.vision_controller import VisionController
 from vision_hover.geometry.frames import world_to_thesis_rotation, world_to_thesis_vector
-from vision_hover.messages import AttitudeEstimate, ImageState, RigidBodyState
+from vision_hover.messages import AttitudeEstimate, ImageState, OnboardEstimates, RigidBodyState
 from vision_hover.world.rigid_body import NumpyRigidBody, RigidBodyParams
 
 GAINS = NestedSaturationGains(lambda1=10.0, lambda2=0.3, K1=0.3, K2=0.3)
@@ -60,7 +60,7 @@ def test_chapter6_laws_hover_the_numpy_model(p0):
         t, s = k * dt, plant.state
         att = AttitudeEstimate(t, s.R_WB, np.zeros(3), s.omega_B, True)
         img = exact_image_state(t, s, alpha, beta, K)
-        cmd = ctrl.update(att, img, (s.p_W[2], s.v_W[2]), (alpha, beta))
+        cmd = ctrl.update(OnboardEstimates(att, img, (s.p_W[2], s.v_W[2]), (alpha, beta)))
         q_star_max = max(q_star_max, np.max(np.abs(cmd.q_star)))
         rates = np.clip(cmd.gimbal_rates, -0.3, 0.3)
         alpha, beta = alpha + rates[0] * dt, beta + rates[1] * dt

@@ -18,7 +18,7 @@ for image quantities, radians for angles).
   :class:`LandmarkBoard` (the known landmark positions);
 - plant state: :class:`RigidBodyState`;
 - estimates: :class:`AttitudeEstimate`, :class:`ImageState`, :class:`FrameResult`,
-  :class:`FrameOutput`;
+  :class:`FrameOutput`, :class:`OnboardEstimates` (the vision controller's input);
 - commands: :class:`Actuation`, :class:`VisionCommand`.
 """
 
@@ -174,6 +174,18 @@ class FrameOutput:
     observation: LandmarkObservation
     result: FrameResult
     prediction: Array | None
+
+
+@dataclass(frozen=True)
+class OnboardEstimates:
+    """What the onboard estimator hands the vision controller at one gyro sample: the attitude
+    estimate, the latest image state (None before the first full frame), the height estimate
+    (z [m], z_dot [m/s]) and the measured gimbal angles (alpha, beta) [rad]."""
+
+    attitude: AttitudeEstimate
+    image: ImageState | None
+    height: tuple[float, float]
+    gimbal: tuple[float, float]
 
 
 @dataclass(frozen=True)

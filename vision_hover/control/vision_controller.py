@@ -21,29 +21,30 @@ from vision_hover.control.vertical import VerticalGains, vertical_thrust
 from vision_hover.estimation.image_geometry import normalized
 from vision_hover.geometry.frames import world_to_thesis_rotation, world_to_thesis_vector
 from vision_hover.geometry.rotations import quat_from_rotation
-from vision_hover.messages import Actuation, AttitudeEstimate, ImageState, VisionCommand
+from vision_hover.messages import Actuation, OnboardEstimates, VisionCommand
 
 Array = np.ndarray
 
 
 class VisionController:
-    """Thrust, torque and pan/tilt rates from estimates and image quantities."""
+    """Thrust, torque and pan/tilt rates from estimates and image quantities: an
+    :class:`~vision_hover.control.contract.OnboardController` updated at ``rate_hz`` (the
+    gyro's rate: the loop updates it at every gyro sample)."""
 
     def __init__(
         self, K: Array, mass: float, gravity: float, vertical: VerticalGains, lateral: NestedSaturationGains,
-        K_P: float, K_D: float, k_c: float,
+        K_P: float, K_D: float, k_c: float, rate_hz: float = 100.0,
     ) -> None:
         self.K = np.asarray(K, dtype=float)
         self.mass, self.gravity = mass, gravity
         self.vertical, self.lateral = vertical, lateral
         self.K_P, self.K_D, self.k_c = K_P, K_D, k_c
+        self.rate_hz = float(rate_hz)
 
-    def update(
-        self, attitude: AttitudeEstimate, image: ImageState | None, height: tuple[float, float],
-        gimbal: tuple[float, float],
-    ) -> VisionCommand:
+    def update(self, inputs: OnboardEstimates, /) -> VisionCommand:
         """Controls from the attitude estimate, the latest image state (None before the first
         full frame: hold level), height (z, z_dot) and measured gimbal angles (alpha, beta)."""
+        attitude, image, height, gimbal = inputs.attitude, inputs.image, inputs.height, inputs.gimbal
         R_T = world_to_thesis_rotation(attitude.R_WB)
         omega_T = world_to_thesis_vector(attitude.omega_B)
         q_hat = quat_from_rotation(R_T)[1:]

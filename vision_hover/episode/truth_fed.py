@@ -1,33 +1,30 @@
 """The generic truth-fed episode loop: plant + mocap sensor + controller, each at its rate.
 
-One loop serves every truth-fed controller (Chapters 2-4, Appendix A). Per physics
-step of length dt = 1 / ``plant.physics_hz`` (>= 240 Hz), at t = i dt:
+One loop serves every truth-fed controller (Chapters 2-4, Appendix A), as two blocks on the one
+multi-rate runner (:mod:`vision_hover.systems.runner`: its scheduling rule, event steps computed
+up front). Per physics step of length dt = 1 / ``plant.physics_hz`` (>= 240 Hz), at t = i dt:
 
-1. read the true state of the plant;
-2. if a mocap sample is due (rate ``mocap.rate_hz``), sample it (:mod:`vision_hover.world.mocap`);
-3. if a controller update is due (rate ``controller.rate_hz``), call
+1. if a mocap sample is due (rate ``mocap.rate_hz``), sample the true state (:mod:`vision_hover.world.mocap`);
+2. if a controller update is due (rate ``controller.rate_hz``), call
    ``controller.update(latest_sample)``; the command is held (zero-order hold) until the next update;
-4. pass the held command through the optional first-order actuator lag (unknown to the controller);
-5. add the world forces the scenario asks for: a constant disturbance force switched on at
+3. pass the held command through the optional first-order actuator lag (unknown to the controller);
+4. add the world forces the scenario asks for: a constant disturbance force switched on at
    ``disturbance.start_s`` and the quadratic drag of Section 2.7, F = -c_v ||v|| v, n = -c_w ||w|| w
    (in body frame at the identity: a left-invariant covector field; ||v_B|| = ||v_W||);
-6. advance the plant by dt.
+5. advance the plant by dt.
 
-Steps 4-6 belong to the plant (:mod:`vision_hover.world.numpy_plant`): between two events (a mocap
-sample, a controller update) the loop asks it to advance over the whole hold interval, which the
+Steps 3-5 belong to the plant (:mod:`vision_hover.world.numpy_plant`): between two events (a mocap
+sample, a controller update) the runner asks it to advance over the whole hold interval, which the
 numpy plant does in one compiled call; PyBullet is stepped from Python with the same lag and drag
 code. What the loop records is kept in arrays and lists and becomes the signal log at the end.
 
-The **controller protocol** (:class:`Controller`): an object with
-
-- ``rate_hz: float`` -- its update rate [Hz];
-- ``update(sample: MocapSample) -> Actuation`` -- the command in simulator frames
-  (body force f_B [N], body torque n_B [N m], or body-rate command omega_cmd_B [rad/s]);
-- optionally ``log_signals() -> dict[str, array]`` -- controller-internal signals (estimates,
-  bounds, errors) that the loop records after every update as ``ctrl.<name>``. The loop keeps the
-  arrays it is given (no copy): return arrays the controller does not change afterwards. Such a
-  controller declares them in ``signals: tuple[Channel, ...]`` (name ``ctrl.<name>``, shape,
-  units, frame: :mod:`vision_hover.episode.truth_fed_channels`); the log refuses an undeclared one.
+The **controller** is a :class:`~vision_hover.control.contract.TruthFedController`
+(:mod:`vision_hover.control.contract`, one contract for every loop): ``rate_hz`` [Hz] and
+``update(sample: MocapSample) -> Actuation`` (body force f_B [N], body torque n_B [N m], or body-rate
+command omega_cmd_B [rad/s]); optionally ``log_signals()`` recorded after every update as
+``ctrl.<name>`` and declared in ``signals`` (name ``ctrl.<name>``, shape, units, frame:
+:mod:`vision_hover.episode.truth_fed_channels`); the log refuses an undeclared one. The loop keeps
+the arrays it is given (no copy): return arrays the controller does not change afterwards.
 
 A controller written in thesis frames converts at its own boundary with
 :mod:`vision_hover.geometry.frames`; the loop knows only simulator frames
@@ -42,18 +39,17 @@ every ``log_every`` physics steps; ``meas.p_W, meas.v_W, meas.R_WB, meas.omega_B
 
 from __future__ import annotations
 
-import itertools
-import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, Literal, Protocol, runtime_checkable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Literal, Protocol
 
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 from tqdm import tqdm
 
 from vision_hover.config import ConfigModel
+from vision_hover.control.contract import TruthFedController
 from vision_hover.episode.base import ScenarioBase
 from vision_hover.episode.truth_fed_channels import EVAL_CHANNELS, LOOP_CHANNELS
 from vision_hover.errors import ScenarioError
@@ -61,6 +57,7 @@ from vision_hover.geometry.rotations import Rx, Ry, Rz
 from vision_hover.messages import Actuation, MocapSample, RigidBodyState
 from vision_hover.randomness import rng_for
 from vision_hover.signal_log import Channel, SignalLog
+from vision_hover.systems.runner import Block, run_blocks
 from vision_hover.world.mocap import MocapConfig, MocapSensor
 from vision_hover.world.numpy_plant import LOG_COLUMNS, NumpyPlant, Surroundings, warm_up, wrench
 from vision_hover.world.rigid_body import GRAVITY, RigidBodyParams
@@ -72,15 +69,8 @@ Array = np.ndarray
 Vec3 = tuple[float, float, float]
 
 
-@runtime_checkable
-class Controller(Protocol):
-    """What the truth-fed loop drives (see the module docstring)."""
-
-    rate_hz: float
-
-    def update(self, sample: MocapSample) -> Actuation:
-        """One control update from the latest mocap sample; the command is held until the next one."""
-        ...
+Controller = TruthFedController
+"""What the truth-fed loop drives (:mod:`vision_hover.control.contract`, module docstring)."""
 
 
 # --------------------------------------------------------------------------- configuration
@@ -275,24 +265,6 @@ class TruthFedResult:
         return self.sim_time_s / self.wall_time_s if self.wall_time_s > 0 else float("inf")
 
 
-def _due(step: int, count: int, dt: float, rate_hz: float) -> bool:
-    """Whether the ``count``-th event of a ``rate_hz`` clock falls at or before physics step ``step``."""
-    return step * dt * rate_hz + 1e-9 >= count
-
-
-def event_steps(n_steps: int, dt: float, rate_hz: float) -> list[int]:
-    """The physics steps below ``n_steps`` at which a ``rate_hz`` clock fires: its ``k``-th event at the first
-    step where it is due (:func:`_due`), and at most one event per step (a late event moves to the next)."""
-    k = np.arange(math.ceil(n_steps * dt * rate_hz + 1e-9) + 2, dtype=float)
-    s = np.maximum(0.0, np.ceil((k - 1e-9) / (dt * rate_hz)))
-    for _ in range(2):  # settle rounding: the first step s with s dt rate + 1e-9 >= k, exactly as _due
-        s = np.where((s > 0) & ((s - 1) * dt * rate_hz + 1e-9 >= k), s - 1, s)
-        s = np.where(s * dt * rate_hz + 1e-9 < k, s + 1, s)
-    offsets = np.arange(len(s))
-    steps = np.maximum.accumulate(s - offsets) + offsets  # e_k = max(s_k, e_(k-1) + 1)
-    return [int(x) for x in steps if x < n_steps]
-
-
 def drag_wrench(drag: DragConfig, state: RigidBodyState) -> tuple[Array, Array]:
     """Quadratic drag of Section 2.7: world force [N] and body torque [N m]."""
     v, w = np.asarray(state.v_W), np.asarray(state.omega_B)
@@ -334,6 +306,17 @@ def _assemble(truth: Array, samples: list[MocapSample], commands: list[tuple[flo
     return log
 
 
+@dataclass
+class _Held:
+    """What the truth-fed blocks share between events: the latest mocap sample, the held command
+    (f_B, n_B) and body-rate command, the number of controller updates."""
+
+    sample: MocapSample | None = None
+    raw: Array = field(default_factory=lambda: np.zeros(6))
+    omega_cmd: Array | None = None
+    n_updates: int = 0
+
+
 def run_truth_fed(
     config: TruthFedScenario,
     controller: Controller,
@@ -360,38 +343,38 @@ def run_truth_fed(
     signals: list[tuple[float, dict[str, Array]]] = []
     bar = tqdm(total=n_steps, disable=not progress, desc=config.kind or "truth-fed", unit="step", leave=False)
     wall0 = time.perf_counter()
-    mocap_steps = event_steps(n_steps, dt, config.mocap.rate_hz)
-    ctrl_steps = event_steps(n_steps, dt, controller.rate_hz)
-    # the plant advances from event to event, holding the command (step by step for the hook)
-    events = sorted(set(mocap_steps) | set(ctrl_steps) | {n_steps}) if on_step is None else list(range(n_steps + 1))
-    is_mocap, is_ctrl = set(mocap_steps), set(ctrl_steps)
-    n_ctrl = 0
-    sample: MocapSample | None = None
-    raw, omega_cmd = np.zeros(6), None
+    loop = _Held()
+
+    def sample_mocap(i: int) -> None:
+        loop.sample = mocap.sample(i * dt, plant.state())
+        samples.append(loop.sample)
+
+    def update_controller(i: int) -> None:
+        t = i * dt
+        assert loop.sample is not None  # the first mocap sample is taken at step 0
+        cmd = controller.update(loop.sample)
+        loop.n_updates += 1
+        loop.raw = np.concatenate([cmd.f_B, cmd.n_B]).astype(float)
+        loop.omega_cmd = None if cmd.omega_cmd_B is None else np.asarray(cmd.omega_cmd_B, dtype=float)
+        commands.append((t, cmd))
+        if log_signals is not None:
+            signals.append((t, log_signals()))
+
+    def advance(i: int, j: int) -> None:
+        plant.advance(i, j, loop.raw, loop.omega_cmd, surroundings, truth, every)
+
+    blocks = [Block("mocap", config.mocap.rate_hz, sample_mocap),
+              Block("controller", controller.rate_hz, update_controller)]
+    if on_step is not None:  # the hook makes the plant advance one step per call
+        hook = on_step
+        blocks.append(Block("on_step", None, lambda i: hook(i * dt, plant.state())))
     try:
-        for i, j in itertools.pairwise(events):
-            t = i * dt
-            if i in is_mocap:
-                sample = mocap.sample(t, plant.state())
-                samples.append(sample)
-            if i in is_ctrl:
-                assert sample is not None  # the first mocap sample is taken at step 0
-                cmd = controller.update(sample)
-                n_ctrl += 1
-                raw = np.concatenate([cmd.f_B, cmd.n_B]).astype(float)
-                omega_cmd = None if cmd.omega_cmd_B is None else np.asarray(cmd.omega_cmd_B, dtype=float)
-                commands.append((t, cmd))
-                if log_signals is not None:
-                    signals.append((t, log_signals()))
-            if on_step is not None:
-                on_step(t, plant.state())
-            plant.advance(i, j, raw, omega_cmd, surroundings, truth, every)
-            if progress:
-                bar.update(j - i)
+        run_blocks(blocks, n_steps, dt, advance,
+                   on_advanced=(lambda j: bar.update(j - bar.n)) if progress else None)
         state = plant.state()
         log = _assemble(truth, samples, commands, signals, tuple(getattr(controller, "signals", ())))
     finally:
         bar.close()
         plant.close()
     wall = time.perf_counter() - wall0
-    return TruthFedResult(log, state, n_steps * dt, wall, n_ctrl)
+    return TruthFedResult(log, state, n_steps * dt, wall, loop.n_updates)

@@ -1,14 +1,17 @@
 """The vision-in-the-loop hover episode (kind ``vision``), thesis Sections 6.1-6.5.
 
-Data flow per physics step (docs/architecture.md): the PyBullet plant steps at
-``physics_hz``; each sensor samples at its own rate (gyro, altimeter, encoders, camera);
-the onboard estimator fuses them; the controller runs on each gyro sample and its
-command is held until the next. Ground truth goes to the log and to the evaluator only.
+Data flow (docs/architecture.md, "One runner"): the plant (:func:`build_plant`) steps at
+``physics_hz``; each sensor samples at its own rate (gyro, altimeter, encoders, camera), as
+blocks on the one multi-rate runner (:mod:`vision_hover.systems.runner`); the onboard estimator
+fuses them; the controller (an :class:`~vision_hover.control.contract.OnboardController`) runs
+on each gyro sample and its command is held until the next, the plant advanced from event to
+event. Ground truth goes to the log and to the evaluator only.
 """
 
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -20,7 +23,6 @@ from vision_hover.control.nested_saturation import NestedSaturationGains
 from vision_hover.control.vertical import VerticalGains
 from vision_hover.control.vision_controller import VisionController
 from vision_hover.episode.base import EpisodeResult, Report, Simulation, run_stages
-from vision_hover.episode.schedule import RateSchedule
 from vision_hover.episode.video import VideoSink
 from vision_hover.episode.vision_channels import VISION_CHANNELS
 from vision_hover.episode.vision_config import (
@@ -43,10 +45,13 @@ from vision_hover.messages import (
     FrameOutput,
     GyroSample,
     LandmarkBoard,
+    OnboardEstimates,
     RigidBodyState,
+    VisionCommand,
 )
 from vision_hover.randomness import rng_for
 from vision_hover.signal_log import SignalLog
+from vision_hover.systems.runner import Block, SteppedAdvance, run_blocks
 from vision_hover.world.analytic_camera import AnalyticCamera, AnalyticRenderer, disk_samples_W, hidden_landmarks
 from vision_hover.world.pybullet_plant import GimbalSpec, PyBulletPlant
 from vision_hover.world.renderer import PyBulletCamera, load_egl
@@ -102,6 +107,7 @@ def build_controller(config: VisionScenario, profile: CameraProfile) -> VisionCo
         profile.K, c.vehicle.mass, c.vehicle.gravity,
         VerticalGains(k.k1, k.k2, c.hover.height),
         NestedSaturationGains(k.lambda1, k.lambda2, k.K1, k.K2), k.K_P, k.K_D, k.k_c,
+        rate_hz=c.sensors.gyro.rate_hz,
     )
 
 
@@ -130,7 +136,8 @@ def warm_up(config: VisionScenario, profile: CameraProfile, board: LandmarkBoard
         outputs.append(pipeline.on_frame(CameraFrame(t, k, image), encoders))
     attitude = pipeline.on_gyro(GyroSample(0.03, np.zeros(3)), EncoderSample(0.03, 0.0, 0.0))
     height_estimate = pipeline.on_altimeter(AltimeterSample(0.03, height))
-    build_controller(config, profile).update(attitude, pipeline.estimator.image, height_estimate, (0.0, 0.0))
+    build_controller(config, profile).update(
+        OnboardEstimates(attitude, pipeline.estimator.image, height_estimate, (0.0, 0.0)))
     return outputs
 
 
@@ -161,6 +168,38 @@ def make_renderer(kind: str, client: int, profile: CameraProfile, board: Landmar
     return PyBulletCamera(client, profile, kind)
 
 
+class VisionPlant(Protocol):
+    """What the vision loop drives: the vehicle with its pan-tilt camera, in simulator frames
+    (:class:`~vision_hover.world.pybullet_plant.PyBulletPlant`'s surface, plus ``advance``)."""
+
+    dt: float
+
+    def state(self) -> RigidBodyState: ...
+    def gimbal_angles(self) -> tuple[float, float]: ...
+    def set_gimbal_rates(self, alpha_dot: float, beta_dot: float) -> tuple[float, float]: ...
+    def camera_pose(self) -> tuple[Array, Array]: ...
+    def step(self, f_B: Array, n_B: Array) -> None: ...
+    def advance(self, i0: int, i1: int, f_B: Array, n_B: Array) -> None:
+        """Physics steps i0..i1-1 with the held body force f_B [N] and torque n_B [N m]."""
+        ...
+    def close(self) -> None: ...
+
+
+def build_plant(
+    config: VisionScenario, board: LandmarkBoard, initial: RigidBodyState, gimbal: tuple[float, float]
+) -> VisionPlant:
+    """The plant of a vision episode, starting at ``initial`` with the gimbal at (alpha, beta)
+    [rad]: PyBullet with the ground and the landmarks in its scene (the renderers draw them),
+    stepped from Python over a hold interval (:class:`~vision_hover.systems.runner.SteppedAdvance`).
+    The one place the vehicle and plant sections are read."""
+    c = config
+    params = RigidBodyParams(c.vehicle.mass, np.diag(c.vehicle.inertia), c.vehicle.gravity)
+    plant = PyBulletPlant(params, initial, c.physics_hz, GimbalSpec(c.gimbal.max_rate, *gimbal))
+    add_ground(plant.client)
+    add_landmarks(plant.client, board)
+    return SteppedAdvance(plant)  # type: ignore[return-value]  # PyBulletPlant's surface + advance
+
+
 class _System:
     """Everything one episode wires together."""
 
@@ -172,11 +211,8 @@ class _System:
         R0 = initial_attitude(c)
         p0 = np.asarray(c.initial.position, dtype=float)
         alpha0, beta0 = aim_gimbal(p0, R0) if c.initial.aim_camera else c.initial.gimbal
-        params = RigidBodyParams(c.vehicle.mass, np.diag(c.vehicle.inertia), c.vehicle.gravity)
         initial = RigidBodyState(p0, np.asarray(c.initial.velocity, dtype=float), R0, np.zeros(3))
-        self.plant = PyBulletPlant(params, initial, c.physics_hz, GimbalSpec(c.gimbal.max_rate, alpha0, beta0))
-        add_ground(self.plant.client)
-        add_landmarks(self.plant.client, self.board)
+        self.plant = build_plant(c, self.board, initial, (alpha0, beta0))
         seed = c.seed
         self.faults = build_loop_faults(c, self.profile, self.board)
         self.analytic_camera = None
@@ -279,7 +315,13 @@ def run_vision_episode(
     config: VisionScenario, progress: bool = True, sinks: list[Any] | None = None
 ) -> tuple[SignalLog, dict]:
     """Run the closed loop; returns the signal log and timing figures. ``sinks`` (optional,
-    see :class:`EpisodeSink`) receive every sensor event (datasets, video)."""
+    see :class:`EpisodeSink`) receive every sensor event (datasets, video).
+
+    The loop is four blocks on the runner (:func:`vision_hover.systems.runner.run_blocks`), fired
+    in this order at a step where they are due: altimeter, camera capture, frame delivery, gyro
+    (observer and controller, then the gimbal rates); the plant then advances to the next event
+    step with the command held. Frame delivery runs with the camera, or at every step when frame
+    faults give frames random latencies."""
     # compiled kernels loaded before anything is timed: compilation is never per-frame cost
     warm_up_s = warm_up_once(config, load_profile(config.camera.profile), landmark_board(config))
     sys_ = _System(config)
@@ -288,100 +330,140 @@ def run_vision_episode(
     onboard = sys_.onboard
     dt = plant.dt
     n_steps = round(c.duration / dt)
-    gyro_s = RateSchedule(c.sensors.gyro.rate_hz)
-    alt_s = RateSchedule(c.sensors.altimeter.rate_hz)
-    cam_s = RateSchedule(sys_.camera_rate)
     faults, link = sys_.faults, FrameLink()
-    command = None
-    height = None
-    render_s = perception_s = 0.0
-    n_frames = 0
     b_true = np.asarray(c.sensors.gyro.bias, dtype=float)
+    loop = _LoopState()
+
+    def read(k: int) -> tuple[RigidBodyState, float, float]:
+        """The truth and gimbal angles at the start of step k (read once per step)."""
+        if loop.k != k:
+            loop.k, loop.truth = k, plant.state()
+            loop.alpha, loop.beta = plant.gimbal_angles()
+        assert loop.truth is not None
+        return loop.truth, loop.alpha, loop.beta
+
+    def altimeter(k: int) -> None:
+        t = k * dt
+        truth, _, _ = read(k)
+        a = sys_.altimeter.sample(t, truth.p_W[2])
+        # the first sample always arrives: the height law (6.21) needs a height to start from
+        if faults.altimeter is not None and loop.height is not None and faults.altimeter.dropped(t):
+            log.record("fault.altimeter_dropout", t, 1.0)
+        else:
+            loop.height = onboard.on_altimeter(a)
+            log.record("meas.altitude", t, a.altitude)
+            _notify(sinks, "on_altimeter", a, loop.height)
+
+    def camera(k: int) -> None:
+        t = k * dt
+        truth, alpha, beta = read(k)
+        delay = 0.0 if faults.frames is None else faults.frames.draw(t)
+        if delay is None:
+            log.record("fault.frame_dropped", t, 1.0)
+        else:
+            captured, seconds = sys_.capture(t, truth, alpha, beta, delay)
+            link.push(captured)
+            loop.render_s += seconds
+
+    def deliver(k: int) -> None:
+        t = k * dt
+        for captured in link.ready(t + 1e-9):
+            tf, enc = captured.t, captured.encoders
+            if sys_.analytic_camera is not None:
+                out = onboard.on_observation(captured.payload, enc)
+            else:
+                out = onboard.on_frame(captured.payload, enc)
+                _notify(sinks, "on_frame", captured.payload, enc, out)
+            loop.perception_s += onboard.last_perception_s
+            loop.n_frames += 1
+            _record_frame(log, captured, out)
+            if faults.frames is not None:
+                log.record("fault.frame_latency_s", tf, t - tf)
+
+    def gyro(k: int) -> None:
+        t = k * dt
+        truth, alpha, beta = read(k)
+        height = loop.height
+        assert height is not None  # the altimeter fires first at step 0
+        g = sys_.gyro.sample(t, truth.omega_B)
+        if faults.gyro is not None:
+            g, spiked = faults.gyro.apply(g)
+            if spiked:
+                log.record("fault.gyro_spike", t, 1.0)
+        enc = sys_.encoders.sample(t, alpha, beta)
+        att = onboard.on_gyro(g, enc)
+        command = sys_.controller.update(
+            OnboardEstimates(att, onboard.estimator.image, height, (enc.alpha, enc.beta)))
+        loop.command = command
+        plant.set_gimbal_rates(*command.gimbal_rates)
+        _notify(sinks, "on_gyro", g, enc, att)
+        _notify(sinks, "on_truth", t, truth, (alpha, beta))
+        log.record("meas.gyro_B", t, g.omega_B)
+        log.record("est.R_WB", t, att.R_WB.reshape(-1))
+        log.record("est.bias_B", t, att.bias_B)
+        log.record("est.corrected", t, float(att.corrected))
+        log.record("est.height", t, list(height))
+        log.record("truth.p_W", t, truth.p_W)
+        log.record("truth.v_W", t, truth.v_W)
+        log.record("truth.R_WB", t, truth.R_WB.reshape(-1))
+        log.record("truth.omega_B", t, truth.omega_B)
+        log.record("truth.gimbal", t, [alpha, beta])
+        log.record("truth.bias_B", t, b_true)
+        log.record("cmd.thrust", t, command.actuation.f_B[2])
+        log.record("cmd.torque_B", t, command.actuation.n_B)
+        log.record("cmd.gimbal_rates", t, list(command.gimbal_rates))
+        log.record("cmd.q_star", t, command.q_star)
+        log.record("est.zeta", t, np.concatenate([command.zeta1, command.zeta2]))
+
+    def advance(i: int, j: int) -> None:
+        assert loop.command is not None  # the gyro fires at step 0
+        actuation = loop.command.actuation
+        plant.advance(i, j, actuation.f_B, actuation.n_B)
+
+    blocks = [
+        Block("altimeter", c.sensors.altimeter.rate_hz, altimeter),
+        Block("camera", sys_.camera_rate, camera),
+        Block("frames", None if faults.frames is not None else sys_.camera_rate, deliver),
+        Block("gyro", sys_.controller.rate_hz, gyro),
+    ]
     bar = tqdm(total=round(c.duration, 2), unit="sim s", disable=not progress, desc="vision episode",
                bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}]")
     wall0 = time.perf_counter()
     try:
-        for k in range(n_steps + 1):
-            t = k * dt
-            truth = plant.state()
-            alpha, beta = plant.gimbal_angles()
-            if alt_s.due(t):
-                a = sys_.altimeter.sample(t, truth.p_W[2])
-                # the first sample always arrives: the height law (6.21) needs a height to start from
-                if faults.altimeter is not None and height is not None and faults.altimeter.dropped(t):
-                    log.record("fault.altimeter_dropout", t, 1.0)
-                else:
-                    height = onboard.on_altimeter(a)
-                    log.record("meas.altitude", t, a.altitude)
-                    _notify(sinks, "on_altimeter", a, height)
-            if cam_s.due(t):
-                delay = 0.0 if faults.frames is None else faults.frames.draw(t)
-                if delay is None:
-                    log.record("fault.frame_dropped", t, 1.0)
-                else:
-                    captured, seconds = sys_.capture(t, truth, alpha, beta, delay)
-                    link.push(captured)
-                    render_s += seconds
-            for captured in link.ready(t + 1e-9):
-                tf, enc = captured.t, captured.encoders
-                if sys_.analytic_camera is not None:
-                    out = onboard.on_observation(captured.payload, enc)
-                else:
-                    out = onboard.on_frame(captured.payload, enc)
-                    _notify(sinks, "on_frame", captured.payload, enc, out)
-                perception_s += onboard.last_perception_s
-                n_frames += 1
-                _record_frame(log, captured, out)
-                if faults.frames is not None:
-                    log.record("fault.frame_latency_s", tf, t - tf)
-            if gyro_s.due(t):
-                g = sys_.gyro.sample(t, truth.omega_B)
-                if faults.gyro is not None:
-                    g, spiked = faults.gyro.apply(g)
-                    if spiked:
-                        log.record("fault.gyro_spike", t, 1.0)
-                enc = sys_.encoders.sample(t, alpha, beta)
-                att = onboard.on_gyro(g, enc)
-                command = sys_.controller.update(att, onboard.estimator.image, height, (enc.alpha, enc.beta))
-                plant.set_gimbal_rates(*command.gimbal_rates)
-                _notify(sinks, "on_gyro", g, enc, att)
-                _notify(sinks, "on_truth", t, truth, (alpha, beta))
-                log.record("meas.gyro_B", t, g.omega_B)
-                log.record("est.R_WB", t, att.R_WB.reshape(-1))
-                log.record("est.bias_B", t, att.bias_B)
-                log.record("est.corrected", t, float(att.corrected))
-                log.record("est.height", t, list(height))
-                log.record("truth.p_W", t, truth.p_W)
-                log.record("truth.v_W", t, truth.v_W)
-                log.record("truth.R_WB", t, truth.R_WB.reshape(-1))
-                log.record("truth.omega_B", t, truth.omega_B)
-                log.record("truth.gimbal", t, [alpha, beta])
-                log.record("truth.bias_B", t, b_true)
-                log.record("cmd.thrust", t, command.actuation.f_B[2])
-                log.record("cmd.torque_B", t, command.actuation.n_B)
-                log.record("cmd.gimbal_rates", t, list(command.gimbal_rates))
-                log.record("cmd.q_star", t, command.q_star)
-                log.record("est.zeta", t, np.concatenate([command.zeta1, command.zeta2]))
-            if k == n_steps:
-                break
-            plant.step(command.actuation.f_B, command.actuation.n_B)
-            if progress and k % round(0.1 / dt) == 0:
-                bar.update(round(t, 2) - bar.n)  # tqdm throttles the redraws
+        run_blocks(blocks, n_steps, dt, advance, final_events=True,
+                   on_advanced=(lambda j: bar.update(round(j * dt, 2) - bar.n)) if progress else None)
     finally:
         bar.n = round(c.duration, 2)
         bar.close()
         plant.close()
     wall = time.perf_counter() - wall0
+    n_frames = loop.n_frames
     timing = {
         "wall_s": wall,
         "real_time_factor": c.duration / wall,
-        "render_ms_per_frame": 1e3 * render_s / max(n_frames, 1),
-        "perception_ms_per_frame": 1e3 * perception_s / max(n_frames, 1),
-        "render_share_of_wall": render_s / wall,
+        "render_ms_per_frame": 1e3 * loop.render_s / max(n_frames, 1),
+        "perception_ms_per_frame": 1e3 * loop.perception_s / max(n_frames, 1),
+        "render_share_of_wall": loop.render_s / wall,
         "frames": n_frames,
         "warm_up_s": warm_up_s,
     }
     return log, timing
+
+
+@dataclass
+class _LoopState:
+    """What the vision loop's blocks share between events: the step whose truth was read last,
+    that truth, the latest height estimate and command, and the timing sums."""
+
+    k: int = -1
+    truth: RigidBodyState | None = None
+    alpha: float = 0.0
+    beta: float = 0.0
+    height: tuple[float, float] | None = None
+    command: VisionCommand | None = None
+    render_s: float = 0.0
+    perception_s: float = 0.0
+    n_frames: int = 0
 
 
 class VisionEpisode:
