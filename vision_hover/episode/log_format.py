@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 
 from vision_hover.control import signals as ctrl
+from vision_hover.control.registry import CONTROLLERS, get_factory
 from vision_hover.episode.truth_fed_channels import EVAL_CHANNELS, LOOP_CHANNELS
 from vision_hover.episode.vision_channels import VISION_CHANNELS
 from vision_hover.hybrid.episode import HYBRID_CHANNELS
@@ -45,7 +46,7 @@ def table(channels: Iterable[Channel]) -> str:
 SECTIONS: list[tuple[str, str, tuple[Channel, ...]]] = [
     ("Vision episode (kind `vision`)", "Every signal a vision run may log; `fault.*` only with `faults` on.",
      VISION_CHANNELS),
-    ("Truth-fed loop (kinds `se3-landmark`, `double-integrator`, `tracking`, `path-following`)",
+    ("Truth-fed loop (kinds `se3-landmark`, `double-integrator`, `tracking`, `path-following`, the registered)",
      "Logged for every truth-fed controller; `cmd.omega_B` with angular-velocity actuation only.", LOOP_CHANNELS),
     ("Truth-derived scores (`se3-landmark`: position and attitude error; `double-integrator`: V)", "",
      EVAL_CHANNELS),
@@ -56,6 +57,10 @@ SECTIONS: list[tuple[str, str, tuple[Channel, ...]]] = [
     ("Controller signals: `path-following`, rate law (4.13)", "", ctrl.RATE_PATH_SIGNALS),
     ("Controller signals: `path-following`, torque law (4.12)", "", ctrl.TORQUE_PATH_SIGNALS),
     ("Hybrid slope episode (kind `hybrid-slope`, Chapter 5)", "One sample per supervisor call.", HYBRID_CHANNELS),
+]
+SECTIONS[2:2] = [  # one per registered controller (vision_hover/control/registry.py), after the loop's
+    (f"Controller signals: `{name}` (registered)", "", tuple(getattr(get_factory(name), "signals", ())))
+    for name in sorted(CONTROLLERS)
 ]
 
 
