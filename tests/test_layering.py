@@ -19,9 +19,9 @@ PACKAGE = Path(__file__).resolve().parents[1] / "vision_hover"
 
 # Stages that consume messages: they never reach down into the simulator or up into the drivers.
 _DRIVERS = ("episode", "datasets", "evaluation", "studies", "hybrid", "runner", "record", "cli", "kinds", "testing")
-# The scenarios (schemas, loader, the vision assembly) sit above the world and the stages and
-# below every driver: datasets and evaluation read scenarios through them, not through episodes.
-_ABOVE_WORLD = ("scenarios", *_DRIVERS)
+# The runner (systems) and the scenarios (schemas, loader, the vision assembly) sit above the world
+# and the stages and below every driver: datasets and evaluation read scenarios through them, not through episodes.
+_ABOVE_WORLD = ("systems", "scenarios", *_DRIVERS)
 FORBIDDEN: dict[str, tuple[str, ...]] = {
     "messages": ("*",),  # numpy only
     "geometry": ("world", "perception", "estimation", "control", *_ABOVE_WORLD),
@@ -29,6 +29,8 @@ FORBIDDEN: dict[str, tuple[str, ...]] = {
     "estimation": ("world", *_ABOVE_WORLD),
     "control": ("world", "perception", *_ABOVE_WORLD),
     "world": ("perception", "estimation", "control", "config", *_ABOVE_WORLD),
+    # the runner wires world, perception, estimation and control together; the episodes drive it
+    "systems": ("scenarios", *_DRIVERS),
     "scenarios": _DRIVERS,
     "datasets": ("episode", "studies", "runner", "record", "cli", "kinds", "hybrid", "testing"),
     "evaluation": ("episode", "studies", "runner", "record", "cli", "kinds", "hybrid", "testing"),
@@ -183,8 +185,8 @@ def test_the_lower_layers_load_without_the_simulator(layers):
         "import importlib, sys\n"
         f"for n in {names!r}: importlib.import_module(n)\n"
         "bad = sorted(m for m in sys.modules if m == 'pybullet' or m.split('.')[:2] in "
-        "[['vision_hover', l] for l in ('world', 'scenarios', 'episode', 'datasets', 'evaluation', "
-        "'studies', 'testing', 'runner')])\n"
+        "[['vision_hover', l] for l in ('world', 'systems', 'scenarios', 'episode', 'datasets', "
+        "'evaluation', 'studies', 'testing', 'runner')])\n"
         "print(repr(bad))\n"
     )
     proc = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=300)

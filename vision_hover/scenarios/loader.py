@@ -72,8 +72,15 @@ def _renamed_key(raw: dict[str, Any], kind: str, schema: type[ScenarioBase]) -> 
 
 def schema_for(kind: Any) -> type[ScenarioBase]:
     """The scenario schema of ``kind``; one line naming the kinds for an unknown one."""
+    from vision_hover.control.registry import CONTROLLERS
+
+    if isinstance(kind, str) and kind not in SCHEMAS and kind in CONTROLLERS:
+        from vision_hover.scenarios.registered import registered_schema
+
+        return registered_schema(kind)
     if not isinstance(kind, str) or kind not in SCHEMAS:
-        raise ScenarioError(f"scenario key 'kind' = {kind!r} is not allowed; kinds: {', '.join(sorted(SCHEMAS))}")
+        kinds = sorted({*SCHEMAS, *CONTROLLERS})
+        raise ScenarioError(f"scenario key 'kind' = {kind!r} is not allowed; kinds: {', '.join(kinds)}")
     module_name, _, attr = SCHEMAS[kind].partition(":")
     schema: type[ScenarioBase] = getattr(importlib.import_module(module_name), attr)
     return schema
