@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import pytest
 
-from vision_hover.episode.base import ScenarioBase
 from vision_hover.errors import ScenarioError
 from vision_hover.resources import builtin_scenario_names
 from vision_hover.runner import prepare_scenario
+from vision_hover.scenarios.base import ScenarioBase
 from vision_hover.systems.runner import Block, event_steps, run_blocks
 
 

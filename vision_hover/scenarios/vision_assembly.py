@@ -17,7 +17,15 @@ from vision_hover.estimation.attitude_observer import AttitudeObserver
 from vision_hover.estimation.onboard import OnboardEstimator
 from vision_hover.estimation.onboard_pipeline import OnboardPipeline
 from vision_hover.estimation.rate_filters import ConstantVelocityKF
-from vision_hover.messages import AltimeterSample, CameraFrame, EncoderSample, FrameOutput, GyroSample, LandmarkBoard
+from vision_hover.messages import (
+    AltimeterSample,
+    CameraFrame,
+    EncoderSample,
+    FrameOutput,
+    GyroSample,
+    LandmarkBoard,
+    OnboardEstimates,
+)
 from vision_hover.scenarios.vision import VisionScenario
 
 Array = np.ndarray
@@ -51,6 +59,7 @@ def build_controller(config: VisionScenario, profile: CameraProfile) -> VisionCo
         profile.K, c.vehicle.mass_kg, c.vehicle.gravity_m_s2,
         VerticalGains(k.k1, k.k2, c.hover.height),
         NestedSaturationGains(k.lambda1, k.lambda2, k.K1, k.K2), k.K_P, k.K_D, k.k_c,
+        rate_hz=c.sensors.gyro.rate_hz,
     )
 
 
@@ -79,7 +88,8 @@ def warm_up(config: VisionScenario, profile: CameraProfile, board: LandmarkBoard
         outputs.append(pipeline.on_frame(CameraFrame(t, k, image), encoders))
     attitude = pipeline.on_gyro(GyroSample(0.03, np.zeros(3)), EncoderSample(0.03, 0.0, 0.0))
     height_estimate = pipeline.on_altimeter(AltimeterSample(0.03, height))
-    build_controller(config, profile).update(attitude, pipeline.estimator.image, height_estimate, (0.0, 0.0))
+    build_controller(config, profile).update(
+        OnboardEstimates(attitude, pipeline.estimator.image, height_estimate, (0.0, 0.0)))
     return outputs
 
 
