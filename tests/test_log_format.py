@@ -39,6 +39,21 @@ def test_a_declared_log_refuses_an_undeclared_signal_or_a_wrong_shape():
         log.declare(Channel("meas.a", (3,), "m/s", "W", "gyro", "another meaning"))
 
 
+def test_a_shape_validated_once_is_still_checked_on_every_change_and_after_a_declaration():
+    log = SignalLog((A,))
+    for k in range(3):
+        log.record("meas.a", 0.1 * k, [1.0, 2.0, 3.0])
+    with pytest.raises(ValueError, match=r"shape \(2,\), declared \(3,\)"):
+        log.record("meas.a", 0.3, [1.0, 2.0])
+    log.record("meas.a", 0.4, [1.0, 2.0, 3.0])
+    assert log.get("meas.a")[1].shape == (4, 3)  # the refused sample was not appended
+    late = SignalLog()
+    late.record("meas.a", 0.0, [1.0, 2.0])  # undeclared: anything goes
+    late.declare(A)
+    with pytest.raises(ValueError, match=r"shape \(2,\), declared \(3,\)"):
+        late.record("meas.a", 0.1, [1.0, 2.0])
+
+
 def test_an_undeclared_log_takes_anything_as_before():
     log = SignalLog()
     log.record("x", 0.0, [1.0, 2.0])

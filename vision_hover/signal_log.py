@@ -64,6 +64,7 @@ class SignalLog:
         self._v: dict[str, list[Array]] = defaultdict(list)
         self._frozen: dict[str, tuple[Array, Array]] | None = None
         self._channels: dict[str, Channel] = {}
+        self._accepted: dict[str, tuple[int, ...]] = {}  # name -> the sample shape it last passed _check with
         self.declare(*channels)
 
     def declare(self, *channels: Channel) -> None:
@@ -73,6 +74,7 @@ class SignalLog:
             if known is not None and known != ch:
                 raise ValueError(f"signal '{ch.name}' declared twice, differently: {known} and {ch}")
             self._channels[ch.name] = ch
+        self._accepted.clear()  # a first declaration makes an unchecked log checked
 
     @property
     def channels(self) -> dict[str, Channel]:
@@ -91,7 +93,9 @@ class SignalLog:
     def record(self, name: str, t: float, value: Array | float) -> None:
         """Append one sample of signal ``name`` at time ``t``."""
         sample = np.array(value, dtype=float)
-        self._check(name, sample.shape)
+        if self._accepted.get(name) != sample.shape:  # each channel's shape is validated once, then appended
+            self._check(name, sample.shape)
+            self._accepted[name] = sample.shape
         self._t[name].append(float(t))
         self._v[name].append(sample)
         self._frozen = None

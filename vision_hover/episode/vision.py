@@ -238,7 +238,8 @@ class _System:
             render_s = time.perf_counter() - r0
         contact = None if self.faults.image is None else self.faults.image.last_blob_contact.copy()
         captured = CapturedFrame(t, t + delay, enc, payload, truth.R_WB, self.true_landmark_pixels(),
-                                 self.hidden_by_vehicle(p_WC, R_WC, R_BC), contact)
+                                 self.analytic_camera.last_hidden if self.analytic_camera is not None
+                                 else self.hidden_by_vehicle(p_WC, R_WC, R_BC), contact)
         return captured, render_s
 
 

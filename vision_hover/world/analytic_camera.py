@@ -181,29 +181,30 @@ class AnalyticCamera:
             [circle_points_W(x, r, boundary_points) for x, r in zip(self._X, board.radii, strict=True)]
         )
         self._samples = disk_samples_W(board, boundary_points)
+        self.last_hidden: Array | None = None
 
     def visible(self, p_WC: Array, R_WC: Array) -> Array:
         """(N,) bool: disk i entirely in front of the camera and inside the image."""
         prof, m = self.profile, self.margin_px
         n, k = self._rings.shape[:2]
         r_C = to_camera(self._rings.reshape(-1, 3), R_WC, p_WC).reshape(n, k, 3)
-        front = (r_C[..., 2] > 1e-3).all(axis=1)
+        front = np.flatnonzero((r_C[..., 2] > 1e-3).all(axis=1))
         out = np.zeros(n, bool)
-        for i in np.flatnonzero(front):
-            uv = prof.project(r_C[i], distort=True)
-            out[i] = (
-                (uv.min(axis=0) >= m).all()
-                and uv[:, 0].max() <= prof.width - 1 - m
-                and (uv[:, 1].max() <= prof.height - 1 - m)
-            )
+        if len(front):  # all rings in one projection (elementwise: the same numbers as one ring at a time)
+            uv = prof.project(r_C[front].reshape(-1, 3), distort=True).reshape(len(front), k, 2)
+            lo, hi = uv.min(axis=1), uv.max(axis=1)
+            out[front] = (lo >= m).all(axis=1) & (hi[:, 0] <= prof.width - 1 - m) & (hi[:, 1] <= prof.height - 1 - m)
         return out
 
     def observe(self, t: float, p_WC: Array, R_WC: Array, R_BC: Array | None = None) -> LandmarkObservation:
         """The observation at time t [s] from the true pose; with the mounting R_BC, a landmark the
-        vehicle hides in part is not valid."""
+        vehicle hides in part is not valid (:attr:`last_hidden` keeps that mask, (N,) bool, for the
+        evaluation's truth; None without R_BC or a vehicle)."""
         valid = self.visible(p_WC, R_WC)
-        if self.vehicle is not None and R_BC is not None and valid.any():
-            valid &= ~hidden_landmarks(self.profile, self._samples, self.vehicle, R_WC, p_WC, R_BC)
+        self.last_hidden = None
+        if self.vehicle is not None and R_BC is not None:
+            self.last_hidden = hidden_landmarks(self.profile, self._samples, self.vehicle, R_WC, p_WC, R_BC)
+            valid &= ~self.last_hidden
         if self.dropout > 0:
             valid &= self.rng.random(len(valid)) >= self.dropout
         uv = np.full((len(valid), 2), np.nan)
