@@ -61,11 +61,41 @@ def angle_between(R_a: Array, R_b: Array) -> float | Array:
     return np.arccos(np.clip(cos, -1.0, 1.0))
 
 
+_ORTHOGONAL_ATOL = 5e-13
+"""Largest |R R^T - I| entry for which :func:`quat_from_rotation` uses its closed form; SciPy
+orthogonalizes (SVD) from about 1e-12, so below half that both give the same bits."""
+
+
 def quat_from_rotation(R: Array) -> Array:
-    """Unit quaternion ``(q0, q1, q2, q3)``, scalar first, with q0 >= 0."""
-    x, y, z, w = Rotation.from_matrix(R).as_quat()  # scipy: scalar last
-    q = np.array([w, x, y, z])
-    return q if w >= 0 else -q
+    """Unit quaternion ``(q0, q1, q2, q3)``, scalar first, with q0 >= 0.
+
+    SciPy's ``Rotation.from_matrix`` bit for bit, without its per-call overhead (~0.7 ms): the
+    same branch choice (the largest of R00, R11, R22 and the trace, the first on ties; Shepperd's
+    method), the same arithmetic in the same order, then the same normalization. A matrix further
+    than :data:`_ORTHOGONAL_ATOL` from orthogonal (SciPy orthogonalizes it first), or not a rotation
+    (SciPy raises), goes to SciPy."""
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = np.asarray(R, dtype=float).tolist()
+    g = (
+        m00 * m00 + m01 * m01 + m02 * m02 - 1.0, m10 * m10 + m11 * m11 + m12 * m12 - 1.0,
+        m20 * m20 + m21 * m21 + m22 * m22 - 1.0, m00 * m10 + m01 * m11 + m02 * m12,
+        m00 * m20 + m01 * m21 + m02 * m22, m10 * m20 + m11 * m21 + m12 * m22,
+    )
+    det = m00 * (m11 * m22 - m12 * m21) - m01 * (m10 * m22 - m12 * m20) + m02 * (m10 * m21 - m11 * m20)
+    if not det > 0.0 or not max(abs(e) for e in g) <= _ORTHOGONAL_ATOL:  # also NaN: SciPy's checks and errors
+        x, y, z, w = Rotation.from_matrix(R).as_quat()  # scipy: scalar last
+    else:
+        tr = m00 + m11 + m22
+        if m00 >= m11 and m00 >= m22 and m00 >= tr:
+            x, y, z, w = 1.0 - tr + 2.0 * m00, m10 + m01, m20 + m02, m21 - m12
+        elif m11 >= m22 and m11 >= tr:
+            x, y, z, w = m10 + m01, 1.0 - tr + 2.0 * m11, m21 + m12, m02 - m20
+        elif m22 >= tr:
+            x, y, z, w = m20 + m02, m21 + m12, 1.0 - tr + 2.0 * m22, m10 - m01
+        else:
+            x, y, z, w = m21 - m12, m02 - m20, m10 - m01, 1.0 + tr
+        n = math.sqrt(x * x + y * y + z * z + w * w)
+        x, y, z, w = x / n, y / n, z / n, w / n
+    return np.array([w, x, y, z]) if w >= 0 else np.array([-w, -x, -y, -z])
 
 
 def rotation_from_quat(q: Array) -> Array:
