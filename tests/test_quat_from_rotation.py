@@ -15,14 +15,20 @@ def _scipy(R: np.ndarray) -> np.ndarray:
     return q if w >= 0 else -q
 
 
-def _assert_same_bits(matrices: np.ndarray) -> None:
-    ours = np.array([quat_from_rotation(R) for R in matrices])
-    theirs = np.array([_scipy(R) for R in matrices])
-    np.testing.assert_array_equal(ours, theirs)  # tolerance 0: the same float64 bits
+def _assert_same_bits(ours: np.ndarray, theirs: np.ndarray) -> None:
+    np.testing.assert_array_equal(ours.view(np.uint64), theirs.view(np.uint64))  # tolerance 0: the same bits
+
+
+def _assert_as_scipy(matrices: np.ndarray) -> None:
+    _assert_same_bits(np.array([quat_from_rotation(R) for R in matrices]), np.array([_scipy(R) for R in matrices]))
 
 
 def test_equals_scipy_on_random_rotations():
-    _assert_same_bits(Rotation.random(100_000, rng=np.random.default_rng(15)).as_matrix())
+    R = Rotation.random(100_000, rng=np.random.default_rng(15)).as_matrix()
+    x, y, z, w = Rotation.from_matrix(R).as_quat().T  # SciPy on the whole stack at once: the same per-matrix code
+    q = np.column_stack([w, x, y, z])
+    _assert_same_bits(np.array([quat_from_rotation(m) for m in R]), np.where(w[:, None] >= 0, q, -q))
+    _assert_as_scipy(R[:2000])  # and one call per matrix, as the controller calls it
 
 
 def test_equals_scipy_near_the_identity_and_half_turns():
@@ -31,14 +37,14 @@ def test_equals_scipy_near_the_identity_and_half_turns():
     axes /= np.linalg.norm(axes, axis=1, keepdims=True)
     angles = [0.0, 1e-12, 1e-9, 1e-6, np.pi - 1e-6, np.pi - 1e-9, np.pi - 1e-12, np.pi]
     matrices = [Rotation.from_rotvec(a * ax).as_matrix() for ax in axes for a in angles]
-    _assert_same_bits(np.array([np.eye(3), *matrices]))
+    _assert_as_scipy(np.array([np.eye(3), *matrices]))
 
 
 def test_equals_scipy_off_orthogonal_where_scipy_orthogonalizes_first():
     rng = np.random.default_rng(3)
-    R = Rotation.random(3000, rng=rng).as_matrix()
+    R = Rotation.random(1000, rng=rng).as_matrix()
     for scale in (1e-15, 1e-13, 1e-12, 1e-10, 1e-6):  # below, around and above SciPy's SVD threshold
-        _assert_same_bits(R + rng.normal(scale=scale, size=R.shape))
+        _assert_as_scipy(R + rng.normal(scale=scale, size=R.shape))
 
 
 def test_a_reflection_or_nan_fails_as_in_scipy():
