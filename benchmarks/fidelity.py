@@ -234,7 +234,7 @@ def _table_args(argv: list[str]) -> str:
     """The arguments that change the table (--seeds, --only), as the header quotes them."""
     keep, it = [], iter(argv)
     for arg in it:
-        flag, eq, value = arg.partition("=")
+        flag, eq, _ = arg.partition("=")
         if flag in ("--seeds", "--only"):
             keep.append(arg if eq else f"{arg} {next(it, '')}")
         elif flag in ("--workers", "--out") and not eq:

@@ -134,6 +134,13 @@ def _cli(*args: str) -> list[str]:
     return [sys.executable, "-c", "import sys; from vision_hover.cli import main; sys.exit(main())", *args]
 
 
+def _default_sigint() -> None:
+    """In the recorder's process before it starts: Ctrl-C as a terminal delivers it. A process started
+    with SIGINT ignored (a background job of a non-interactive shell, some CI runners) keeps it ignored,
+    and Python then installs no KeyboardInterrupt handler: the recorder would not see the signal."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _wait_for_frames(root: Path, n: int, proc: subprocess.Popen, timeout: float = 60.0) -> None:
     csv = root / layout.CAM_CSV
     t0 = time.monotonic()
@@ -150,7 +157,8 @@ def test_interrupted_recording_reads_back_whole(tmp_path, sig):
     root = tmp_path / "ds"
     proc = subprocess.Popen(_cli("record", "hover", "--set", "camera.profile=ci", "--set", "duration=60",
                                  "--out", str(root), "--no-progress"),
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env={**os.environ})
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env={**os.environ},
+                            preexec_fn=_default_sigint)
     try:
         _wait_for_frames(root, 12, proc)
     finally:
