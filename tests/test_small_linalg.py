@@ -9,12 +9,13 @@ from filterpy.kalman import KalmanFilter
 from scipy.spatial.transform import Rotation
 
 from vision_hover.camera.gimbal import R_BC, R_BC_thesis
-from vision_hover.estimation.attitude_observer import AttitudeObserver
+from vision_hover.estimation.attitude_observer import AttitudeObserver, observer_step_reference
 from vision_hover.estimation.image_geometry import normalized, velocity_over_height
 from vision_hover.estimation.landmark_attitude import camera_attitude, camera_landmark_directions
 from vision_hover.estimation.rate_filters import ConstantVelocityKF
+from vision_hover.estimation.small_linalg import observer_step
 from vision_hover.geometry.frames import F_THESIS_FROM_WORLD
-from vision_hover.geometry.rotations import Rx, Ry, exp_so3, skew, vee
+from vision_hover.geometry.rotations import Rx, Ry, exp_so3, skew
 
 K = np.array([[410.0, 0.0, 322.5], [0.0, 405.0, 241.0], [0.0, 0.0, 1.0]])
 X_W = np.array([[-0.3, -0.2, 0.0], [0.3, -0.22, 0.0], [0.35, 0.25, 0.0], [-0.35, 0.17, 0.0]])
@@ -69,6 +70,8 @@ def test_camera_attitude_matches_svd_pinv(noise_px: float) -> None:
 
 
 def test_observer_step_matches_numpy_formulation() -> None:
+    """The compiled observer step and the observer built on it equal the package's readable
+    (6.3)-(6.8) (:func:`observer_step_reference`), whose exponential is checked against Rodrigues."""
     def exp_ref(w):
         w = np.asarray(w, dtype=float)
         theta = float(np.sqrt(w @ w))
@@ -80,6 +83,19 @@ def test_observer_step_matches_numpy_formulation() -> None:
     rng = np.random.default_rng(3)
     for w in [*rng.normal(0.0, 1.0, (200, 3)), *rng.normal(0.0, 1e-9, (20, 3)), np.zeros(3)]:
         np.testing.assert_allclose(exp_so3(w), exp_ref(w), atol=1e-15)
+    R_out, b_out, Rm_out = np.empty((3, 3)), np.empty(3), np.empty((3, 3))
+    for _ in range(500):  # the kernel alone, at random inputs, with and without a measurement
+        R_hat, R_meas = (Rotation.random(random_state=rng).as_matrix() for _ in range(2))
+        b_hat, omega = rng.normal(0.0, 0.1, 3), rng.normal(0.0, 1.0, 3)
+        dt, dt_meas, k_omega, k_b = rng.uniform(1e-4, 0.05), rng.uniform(-0.01, 0.05), *rng.uniform(0.0, 3.0, 2)
+        corrected = bool(rng.random() < 0.8)
+        observer_step(R_hat, b_hat, R_meas, omega, dt, dt_meas, k_omega, k_b, corrected, True, R_out, b_out, Rm_out)
+        R_ref, b_ref, Rm_ref = observer_step_reference(R_hat, b_hat, R_meas if corrected else None, omega, dt,
+                                                      dt_meas, k_omega, k_b)
+        np.testing.assert_allclose(R_out, R_ref, atol=1e-12)
+        np.testing.assert_allclose(b_out, b_ref, atol=1e-12)
+        if corrected:
+            np.testing.assert_allclose(Rm_out, Rm_ref, atol=1e-12)
     k_omega, k_b, max_age = 2.0, 0.3, 0.1
     R0 = Rotation.from_rotvec([0.2, -0.1, 0.3]).as_matrix()
     obs = AttitudeObserver(k_omega, k_b, R0, np.zeros(3), max_age)
@@ -95,11 +111,10 @@ def test_observer_step_matches_numpy_formulation() -> None:
         corrected = R_m is not None and (t - t_m) <= max_age
         if t_prev is not None:
             dt = t - t_prev
-            s = vee(R_m.T @ R_hat - R_hat.T @ R_m) if corrected else np.zeros(3)
-            R_hat = R_hat @ exp_ref((omega - b_hat - k_omega * s) * dt)
-            b_hat = b_hat + k_b * s * dt
+            R_hat, b_hat, R_carried = observer_step_reference(R_hat, b_hat, R_m if corrected else None, omega, dt,
+                                                             min(dt, t - t_m), k_omega, k_b)
             if R_m is not None:
-                R_m = R_m @ exp_ref((omega - b_hat) * max(min(dt, t - t_m), 0.0))
+                R_m = R_carried if corrected else R_m @ exp_ref((omega - b_hat) * max(min(dt, t - t_m), 0.0))
         t_prev = t
         assert est.corrected == corrected
         np.testing.assert_allclose(est.R_WB, R_hat, atol=1e-12)

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from vision_hover.estimation.small_linalg import observer_step
-from vision_hover.geometry.rotations import vee
+from vision_hover.geometry.rotations import exp_so3, vee
 from vision_hover.messages import AttitudeEstimate
 
 Array = np.ndarray
@@ -30,6 +30,26 @@ Array = np.ndarray
 def s_omega(R_meas: Array, R_hat: Array) -> Array:
     """The feedback term s_omega = S^-1(R_m^T R_hat - R_hat^T R_m), with R_m measuring R."""
     return vee(R_meas.T @ R_hat - R_hat.T @ R_meas)
+
+
+def observer_step_reference(R_hat: Array, b_hat: Array, R_meas: Array | None, omega_r: Array, dt: float,
+                            dt_meas: float, k_omega: float, k_b: float) -> tuple[Array, Array, Array | None]:
+    """One gyro step of the observer as the thesis writes it, in plain numpy: the readable reference of
+    the compiled :func:`~vision_hover.estimation.small_linalg.observer_step` (tested equal to 1e-12,
+    tests/test_small_linalg.py). With a measurement R_m (None: coasting, s_omega = 0):
+
+        s_omega   = S^-1(R_m^T R_hat - R_hat^T R_m)              (Section 6.2.1)
+        omega_hat = omega_r - b_hat - k_omega s_omega             (6.7)
+        R_hat    <- R_hat exp(S(omega_hat) dt)                    (6.3), exact for omega_hat held over dt
+        b_hat    <- b_hat + k_b s_omega dt                        (6.8), Euler
+        R_m      <- R_m exp(S(omega_r - b_hat) dt_meas)           the measurement carried with the gyros
+
+    Returns (R_hat, b_hat, R_m) after the step."""
+    s = np.zeros(3) if R_meas is None else s_omega(R_meas, R_hat)
+    R_next = R_hat @ exp_so3((omega_r - b_hat - k_omega * s) * dt)
+    b_next = b_hat + k_b * s * dt
+    R_m_next = None if R_meas is None else R_meas @ exp_so3((omega_r - b_next) * max(dt_meas, 0.0))
+    return R_next, b_next, R_m_next
 
 
 def lyapunov_V_R(R_true: Array, R_hat: Array, b_true: Array, b_hat: Array, k_b: float) -> float:
