@@ -6,7 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from vision_hover.control.contract import TruthFedController
+from vision_hover.control.double_integrator import DoubleIntegratorAgent
 from vision_hover.episode import double_integrator as di
+from vision_hover.messages import MocapSample
 from vision_hover.runner import prepare_scenario, run_prepared
 
 
@@ -40,3 +43,16 @@ def test_cli_run_writes_outputs(tmp_path) -> None:
     run_prepared(prepared, tmp_path / "o", progress=False)
     for name in ("metrics.json", "log.npz", "scenario.yaml", "u.png", "lyapunov.png", "trajectory.png"):
         assert (tmp_path / "o" / name).exists()
+
+
+@pytest.mark.parametrize("law", ["prop13", "appendix-a"])
+def test_the_agent_is_a_truth_fed_controller_that_hovers_at_the_target(law: str) -> None:
+    """At the target, at rest and level, u = 0: the command is the hover force m g e3 and no torque."""
+    c = prepare_scenario("double-integrator", [f"controller.law={law}"]).config
+    agent = DoubleIntegratorAgent(di.build_law(c.controller), c.controller, c.vehicle.mass_kg, c.vehicle.gravity_m_s2)
+    assert isinstance(agent, TruthFedController) and agent.rate_hz == c.controller.rate_hz
+    target = np.array(c.controller.target_p_W)
+    cmd = agent.update(MocapSample(0.0, target, np.eye(3), np.zeros(3), np.zeros(3)))
+    assert np.array_equal(cmd.f_B, [0.0, 0.0, c.vehicle.mass_kg * c.vehicle.gravity_m_s2])
+    assert np.array_equal(cmd.n_B, np.zeros(3))
+    assert np.array_equal(agent.log_signals()["u"], np.zeros(3))

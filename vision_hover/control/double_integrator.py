@@ -19,6 +19,13 @@ Two reusable pieces, both elementwise on numpy arrays (one double integrator per
 Saturations are objects with ``__call__``, ``d1`` (derivative), ``integral`` (int_0^s) and bound
 ``M``, e.g. :class:`vision_hover.control.tracking_sigmoid.AlgebraicSigmoid`
 (M r s / sqrt(1 + r^2 s^2): sigma_max = M, sigma'_max = M r).
+
+:class:`DoubleIntegratorAgent` flies the fully actuated rigid body with one of these laws per
+world axis (the :class:`~vision_hover.control.contract.TruthFedController` of kind
+``double-integrator``): x1 = p_i - p*_i, x2 = v_i from the mocap sample, the world force
+m (u + g e3) (simulator world W, z up) sent as the body force R^T m (u + g e3), and a bounded
+attitude PD that holds R_WB at the identity. The laws are frame-free, so no thesis-frame
+conversion is needed.
 """
 
 from __future__ import annotations
@@ -28,9 +35,13 @@ from typing import Protocol
 
 import numpy as np
 
+from vision_hover.control.signals import DOUBLE_INTEGRATOR_SIGNALS
 from vision_hover.control.tracking_sigmoid import AlgebraicSigmoid
+from vision_hover.geometry.rotations import vee
+from vision_hover.messages import Actuation, MocapSample
 
 Array = np.ndarray
+Vec3 = tuple[float, float, float]
 
 
 class Saturation(Protocol):
@@ -212,3 +223,65 @@ class NestedDI:
         z = x2 + sx1
         out: Array = -(sx1**2) - z * self.rho(z)
         return out
+
+
+# --------------------------------------------------------------------------- the controller
+
+
+def input_bound(law: SaturatedPD | NestedDI, x2: Array) -> Array:
+    """The proven bound on |u| at velocity x2: sigma_max (A.1) or Proposition 13's bound."""
+    if isinstance(law, SaturatedPD):
+        return np.full(np.shape(x2), law.bound)
+    return law.bound(x2)
+
+
+class DIControllerSettings(Protocol):
+    """What :class:`DoubleIntegratorAgent` reads of its settings (the scenario's ``controller``
+    section of kind ``double-integrator`` is one): rate [Hz], target p* in W [m], attitude-hold
+    gains [N m per unit vee(R - R^T)/2] and [N m s]."""
+
+    @property
+    def rate_hz(self) -> float: ...
+
+    @property
+    def target_p_W(self) -> Vec3: ...
+
+    @property
+    def attitude_kp(self) -> float: ...
+
+    @property
+    def attitude_kd(self) -> float: ...
+
+
+class DoubleIntegratorAgent:
+    """A :class:`~vision_hover.control.contract.TruthFedController`: mocap sample -> per-axis
+    bounded law -> body force and torque.
+
+    Output: f_B = R^T m (u + g e3) [N], n_B = attitude hold [N m] (simulator frames).
+    """
+
+    signals = DOUBLE_INTEGRATOR_SIGNALS
+
+    def __init__(self, law: SaturatedPD | NestedDI, c: DIControllerSettings, mass: float, gravity: float) -> None:
+        self.law, self.c, self.rate_hz = law, c, c.rate_hz
+        self.mass, self.gravity = mass, gravity
+        self.target = np.array(c.target_p_W, dtype=float)
+        self._signals: dict[str, Array] = {}
+
+    def update(self, sample: MocapSample) -> Actuation:
+        """One update: u per axis, gravity compensation, attitude hold."""
+        x1, x2 = sample.p_W - self.target, sample.v_W
+        u = self.law.u(x1, x2)
+        f_W = self.mass * (u + np.array([0.0, 0.0, self.gravity]))
+        R = sample.R_WB
+        n_B = -self.c.attitude_kp * vee(R - R.T) / 2.0 - self.c.attitude_kd * sample.omega_B
+        self._signals = {
+            "u": u,
+            "u_bound": input_bound(self.law, x2),
+            "V": np.array(float(np.sum(self.law.V(x1, x2)))),
+        }
+        return Actuation(R.T @ f_W, n_B)
+
+    def log_signals(self) -> dict[str, Array]:
+        """u [m/s^2], its proven bound per axis, V summed over the axes (from the measured state)."""
+        return self._signals

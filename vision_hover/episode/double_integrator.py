@@ -5,7 +5,8 @@ world axis i, x1 = p_i - p*_i, x2 = v_i (mocap: measured position, backward-diff
 velocity) and u_i = the chosen bounded law (:mod:`vision_hover.control.double_integrator`).
 The commanded world force is m (u + g e3) (simulator world W, z up), sent as the body force
 R^T m (u + g e3); a bounded attitude PD holds R_WB at the identity. The laws are frame-free, so
-no thesis-frame conversion is needed.
+no thesis-frame conversion is needed. The controller is
+:class:`vision_hover.control.double_integrator.DoubleIntegratorAgent`.
 """
 
 from __future__ import annotations
@@ -15,15 +16,13 @@ from typing import Any
 
 import numpy as np
 
-from vision_hover.control.double_integrator import NestedDI, QuadraticTail, SaturatedPD
-from vision_hover.control.signals import DOUBLE_INTEGRATOR_SIGNALS
+from vision_hover.control.double_integrator import DoubleIntegratorAgent, NestedDI, QuadraticTail, SaturatedPD
 from vision_hover.control.tracking_sigmoid import AlgebraicSigmoid
 from vision_hover.episode import truth_fed_metrics as tm
 from vision_hover.episode import truth_fed_plots as tp
 from vision_hover.episode.base import EpisodeResult, Report, Simulation, run_stages
 from vision_hover.episode.truth_fed import run_truth_fed
-from vision_hover.geometry.rotations import vee
-from vision_hover.messages import Actuation, MocapSample, RigidBodyState
+from vision_hover.messages import RigidBodyState
 from vision_hover.scenarios.double_integrator import Config, DIControllerConfig
 
 Array = np.ndarray
@@ -41,46 +40,6 @@ def build_law(c: DIControllerConfig) -> SaturatedPD | NestedDI:
         AlgebraicSigmoid(n.rho_max, n.rho_slope),
         QuadraticTail(2.0 * n.sigma_max, n.omega_k),
     )
-
-
-def input_bound(law: SaturatedPD | NestedDI, x2: Array) -> Array:
-    """The proven bound on |u| at velocity x2: sigma_max (A.1) or Proposition 13's bound."""
-    if isinstance(law, SaturatedPD):
-        return np.full(np.shape(x2), law.bound)
-    return law.bound(x2)
-
-
-class DoubleIntegratorAgent:
-    """Controller protocol object: mocap sample -> per-axis bounded law -> body force and torque.
-
-    Output: f_B = R^T m (u + g e3) [N], n_B = attitude hold [N m] (simulator frames).
-    """
-
-    signals = DOUBLE_INTEGRATOR_SIGNALS
-
-    def __init__(self, law: SaturatedPD | NestedDI, c: DIControllerConfig, mass: float, gravity: float) -> None:
-        self.law, self.c, self.rate_hz = law, c, c.rate_hz
-        self.mass, self.gravity = mass, gravity
-        self.target = np.array(c.target_p_W, dtype=float)
-        self._signals: dict[str, Array] = {}
-
-    def update(self, sample: MocapSample) -> Actuation:
-        """One update: u per axis, gravity compensation, attitude hold."""
-        x1, x2 = sample.p_W - self.target, sample.v_W
-        u = self.law.u(x1, x2)
-        f_W = self.mass * (u + np.array([0.0, 0.0, self.gravity]))
-        R = sample.R_WB
-        n_B = -self.c.attitude_kp * vee(R - R.T) / 2.0 - self.c.attitude_kd * sample.omega_B
-        self._signals = {
-            "u": u,
-            "u_bound": input_bound(self.law, x2),
-            "V": np.array(float(np.sum(self.law.V(x1, x2)))),
-        }
-        return Actuation(R.T @ f_W, n_B)
-
-    def log_signals(self) -> dict[str, Array]:
-        """u [m/s^2], its proven bound per axis, V summed over the axes (from the measured state)."""
-        return self._signals
 
 
 def simulate(config: Config, progress: bool = False, initial: RigidBodyState | None = None) -> Simulation:
