@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from vision_hover.control.contract import TruthFedController
 from vision_hover.control.se3_landmark import (
+    SE3LandmarkAgent,
     SE3LandmarkLaw,
     critical_attitudes,
     differential,
@@ -15,7 +17,9 @@ from vision_hover.control.se3_landmark import (
     landmark_outputs,
     landmark_vectors,
 )
+from vision_hover.geometry.frames import F_THESIS_FROM_WORLD, world_to_thesis_rotation
 from vision_hover.geometry.rotations import skew, vee
+from vision_hover.messages import MocapSample
 
 X = np.array([[5, 0, 0, -5, 0, 0], [0, 2, 0, 0, -2, 0], [0, 0, 3, 0, 0, -3]], dtype=float)  # Section 2.7
 E3 = np.array([0.0, 0.0, 1.0])
@@ -160,3 +164,22 @@ def test_remark_10_critical_points() -> None:
         assert np.allclose(d_tau, 0.0, atol=1e-9) and np.allclose(d_f, 0.0)
     values = sorted(error_function(R, np.zeros(3), M, 6) for R in Rc)
     assert values[0] == pytest.approx(0.0, abs=1e-9) and len(set(np.round(values, 6))) == 4
+
+
+def test_the_agent_is_a_truth_fed_controller_that_converts_at_its_boundary() -> None:
+    """At the target pose (given in the simulator world) and at rest, the noise-free agent sees
+    Q = Q*, so its command is (2.15) at zero error: no torque, the hover force R*^T m g e3 (thesis
+    frames), sent as F u_f in simulator frames."""
+    R_star_T, p_star_T, Q_star = _target(3)
+    law = _law(Q_star, R_star_T)
+    agent = SE3LandmarkAgent(law, X, 200.0, 0.0, np.random.default_rng(0))
+    assert isinstance(agent, TruthFedController) and agent.rate_hz == 200.0
+    F = F_THESIS_FROM_WORLD
+    R_WB = F @ R_star_T @ F  # world_to_thesis_rotation is an involution
+    assert np.allclose(world_to_thesis_rotation(R_WB), R_star_T, atol=1e-15)
+    sample = MocapSample(0.0, F @ p_star_T, R_WB, np.zeros(3), np.zeros(3))
+    assert np.allclose(agent.measure_landmarks(sample), Q_star, atol=1e-12)
+    cmd = agent.update(sample)
+    assert np.allclose(cmd.n_B, 0.0, atol=1e-9)
+    assert np.allclose(cmd.f_B, F @ (-law.mass * law.gravity * R_star_T.T @ E3), atol=1e-9)
+    assert agent.log_signals()["guard_active"] == 0.0

@@ -25,6 +25,11 @@ delta_f = M_f - m g, m_tau = lambda_1 + lambda_2 of Q*Q*^T (Proposition 4) and m
 the force part of (2.7) is n (2 + r) r / (2 (1 + r)^2) = (n/2)(1 - 1/(1+r)^2) < n/2 for
 r = ||p_e||, so n/2 is its exact supremum (Proposition 4's n is a factor 2 loose, see
 docs/chapter2.md).
+
+:class:`SE3LandmarkAgent` is the :class:`~vision_hover.control.contract.TruthFedController` of
+kind ``se3-landmark``: it takes the simulator-frame mocap sample, derives the landmark sensor
+from it and converts to and from the thesis frames at its boundary
+(:mod:`vision_hover.geometry.frames`).
 """
 
 from __future__ import annotations
@@ -33,7 +38,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from vision_hover.control.signals import SE3_LANDMARK_SIGNALS
+from vision_hover.geometry.frames import F_THESIS_FROM_WORLD as F
+from vision_hover.geometry.frames import world_to_thesis_rotation
 from vision_hover.geometry.rotations import skew, vee
+from vision_hover.messages import Actuation, MocapSample
 
 Array = np.ndarray
 E3 = np.array([0.0, 0.0, 1.0])
@@ -218,3 +227,51 @@ def critical_attitudes(M_star: Array) -> list[Array]:
     """The attitude errors R_c of the critical points of (2.6) (Remark 10): I and I + 2 S(v_i)^2."""
     _, V = np.linalg.eigh(M_star)
     return [np.eye(3)] + [np.eye(3) + 2.0 * skew(V[:, i]) @ skew(V[:, i]) for i in range(3)]
+
+
+class SE3LandmarkAgent:
+    """A :class:`~vision_hover.control.contract.TruthFedController`: mocap sample -> landmark
+    sensor -> (2.15) -> simulator command.
+
+    Inputs (simulator frames): the :class:`MocapSample`; ``X_T`` (3, n): the landmarks in the
+    thesis inertial frame. Output: :class:`Actuation` with body force f_B = F u_f [N] and torque
+    n_B = F u_tau [N m]. The landmark noise (``noise_sigma_m`` [m] per coordinate) draws from ``rng``.
+    """
+
+    signals = SE3_LANDMARK_SIGNALS
+
+    def __init__(
+        self, law: SE3LandmarkLaw, X_T: Array, rate_hz: float, noise_sigma_m: float, rng: np.random.Generator
+    ) -> None:
+        self.law, self.X_T, self.rate_hz = law, X_T, rate_hz
+        self.noise_sigma_m, self.rng = noise_sigma_m, rng
+        self._signals: dict[str, Array] = {}
+
+    def measure_landmarks(self, sample: MocapSample) -> Array:
+        """Q (3, n): landmark coordinates in the thesis body frame, with the sensor noise."""
+        R_T = world_to_thesis_rotation(sample.R_WB)
+        Q: Array = R_T.T @ (self.X_T - (F @ sample.p_W)[:, None])
+        if self.noise_sigma_m > 0:
+            Q = Q + self.rng.normal(0.0, self.noise_sigma_m, Q.shape)
+        return Q
+
+    def update(self, sample: MocapSample) -> Actuation:
+        """One update of (2.15)."""
+        Q = self.measure_landmarks(sample)
+        omega = F @ sample.omega_B
+        v = F @ (sample.R_WB.T @ sample.v_W)  # body velocity, thesis body frame
+        u_tau, u_f, guarded = self.law.control_with_guard(Q, omega, v)
+        p_e, _, _ = landmark_outputs(Q, self.law.Q_star, self.law.a, self.law.b)
+        self._signals = {
+            "u_tau": u_tau,
+            "u_f": u_f,
+            "u_tau_norm": np.array(np.linalg.norm(u_tau)),
+            "u_f_norm": np.array(np.linalg.norm(u_f)),
+            "p_e_landmarks": p_e,
+            "guard_active": np.array(float(guarded)),
+        }
+        return Actuation(F @ u_f, F @ u_tau)
+
+    def log_signals(self) -> dict[str, Array]:
+        """Per update: u_tau, u_f (thesis body frame) and their norms, p_e from (2.16), guard_active (0/1)."""
+        return self._signals

@@ -7,7 +7,8 @@ and a landmark sensor derived from it: Q = R^T (X - p 1^T) + N(0, sigma^2) per c
 (sigma = 0.3 m in the noisy variant of Section 2.7).
 
 Frames: scenario values are in the simulator world W (z up); the law runs in Chapter 2's
-frames (z down) and :class:`SE3LandmarkAgent` converts at its boundary with
+frames (z down) and the controller,
+:class:`vision_hover.control.se3_landmark.SE3LandmarkAgent`, converts at its boundary with
 :mod:`vision_hover.geometry.frames`. The printed landmark set X of Section 2.7 is symmetric
 under F = diag(1, -1, -1), so it reads the same in W and in the thesis frame.
 """
@@ -19,8 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from vision_hover.control.se3_landmark import SE3LandmarkLaw, landmark_outputs
-from vision_hover.control.signals import SE3_LANDMARK_SIGNALS
+from vision_hover.control.se3_landmark import SE3LandmarkAgent, SE3LandmarkLaw
 from vision_hover.episode import truth_fed_metrics as tm
 from vision_hover.episode import truth_fed_plots as tp
 from vision_hover.episode.base import EpisodeResult, Report, Simulation, run_stages
@@ -28,7 +28,7 @@ from vision_hover.episode.truth_fed import run_truth_fed
 from vision_hover.geometry.frames import F_THESIS_FROM_WORLD as F
 from vision_hover.geometry.frames import world_to_thesis_rotation
 from vision_hover.geometry.rotations import angle_between, rotation_from_rpy_deg
-from vision_hover.messages import Actuation, MocapSample, RigidBodyState
+from vision_hover.messages import RigidBodyState
 from vision_hover.randomness import rng_for
 from vision_hover.scenarios.se3_landmark import Config
 
@@ -55,50 +55,6 @@ def build_law(config: Config) -> tuple[SE3LandmarkLaw, Array]:
         Kd_f=np.diag(c.kd_f),
     )
     return law, X_T
-
-
-class SE3LandmarkAgent:
-    """Controller protocol object: mocap sample -> landmark sensor -> (2.15) -> simulator command.
-
-    Inputs (simulator frames): the :class:`MocapSample`. Output: :class:`Actuation` with body
-    force f_B = F u_f [N] and torque n_B = F u_tau [N m]. The landmark noise draws from ``rng``.
-    """
-
-    signals = SE3_LANDMARK_SIGNALS
-
-    def __init__(self, law: SE3LandmarkLaw, X_T: Array, rate_hz: float, noise_sigma_m: float, rng: np.random.Generator):
-        self.law, self.X_T, self.rate_hz = law, X_T, rate_hz
-        self.noise_sigma_m, self.rng = noise_sigma_m, rng
-        self._signals: dict[str, Array] = {}
-
-    def measure_landmarks(self, sample: MocapSample) -> Array:
-        """Q (3, n): landmark coordinates in the thesis body frame, with the sensor noise."""
-        R_T = world_to_thesis_rotation(sample.R_WB)
-        Q = R_T.T @ (self.X_T - (F @ sample.p_W)[:, None])
-        if self.noise_sigma_m > 0:
-            Q = Q + self.rng.normal(0.0, self.noise_sigma_m, Q.shape)
-        return Q
-
-    def update(self, sample: MocapSample) -> Actuation:
-        """One update of (2.15)."""
-        Q = self.measure_landmarks(sample)
-        omega = F @ sample.omega_B
-        v = F @ (sample.R_WB.T @ sample.v_W)  # body velocity, thesis body frame
-        u_tau, u_f, guarded = self.law.control_with_guard(Q, omega, v)
-        p_e, _, _ = landmark_outputs(Q, self.law.Q_star, self.law.a, self.law.b)
-        self._signals = {
-            "u_tau": u_tau,
-            "u_f": u_f,
-            "u_tau_norm": np.array(np.linalg.norm(u_tau)),
-            "u_f_norm": np.array(np.linalg.norm(u_f)),
-            "p_e_landmarks": p_e,
-            "guard_active": np.array(float(guarded)),
-        }
-        return Actuation(F @ u_f, F @ u_tau)
-
-    def log_signals(self) -> dict[str, Array]:
-        """Per update: u_tau, u_f (thesis body frame) and their norms, p_e from (2.16), guard_active (0/1)."""
-        return self._signals
 
 
 def truth_errors(config: Config, t: Array, p_W: Array, R_WB: Array) -> tuple[Array, Array]:
