@@ -4,7 +4,7 @@ Baseline: Lee, Leok & McClamroch, "Geometric tracking control of a quadrotor UAV
 CDC 2010 -- implemented here from the paper's equations (rotorpy ships a variant but pulls in
 gymnasium, pandas and cvxopt, so it is not a dependency). Lee et al. write the vehicle in the same
 z-down convention as the thesis (m v' = m g e3 - f R e3), so both controllers share the boundary
-:mod:`vision_hover.control.tracking_boundary`:
+:mod:`vision_hover.control.thesis_frames`:
 
     e_x = p - p_d, e_v = v - v_d,  A = -k_x e_x - k_v e_v - m g e3 + m p_d'',
     f = -A . R e3,  b3d = -A / |A|,  b2d = b3d x b1d / |.|,  R_d = [b2d x b3d, b2d, b3d],
@@ -32,7 +32,7 @@ import numpy as np
 from vision_hover.control import compiled
 from vision_hover.control import symbolic as sym
 from vision_hover.control.references import Curve, inclined_lemniscate
-from vision_hover.control.tracking_boundary import to_simulator, to_thesis
+from vision_hover.control.thesis_frames import to_simulator, to_thesis
 from vision_hover.episode import truth_fed_metrics as tm
 from vision_hover.episode.tracking import build_controller, with_thesis_disturbance
 from vision_hover.episode.truth_fed import run_truth_fed

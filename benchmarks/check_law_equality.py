@@ -63,8 +63,8 @@ def _controllers() -> dict[str, Any]:
     from vision_hover.control.path_following_timing import TimingLaw
     from vision_hover.control.projection import SmoothProjection
     from vision_hover.control.references import horizontal_lemniscate, inclined_lemniscate
+    from vision_hover.control.sigmoid import AlgebraicSigmoid
     from vision_hover.control.tracking import RateTracker, TorqueTracker, TrackingGains, TrackingModel
-    from vision_hover.control.tracking_sigmoid import AlgebraicSigmoid
 
     proj = SmoothProjection(1.0, 0.2, 0.1, 2)
     model = TrackingModel(0.08, 9.81, np.diag([4.5e-4, 4.5e-4, 9e-4]))

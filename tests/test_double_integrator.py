@@ -11,7 +11,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from vision_hover.control.double_integrator import NestedDI, QuadraticTail, SaturatedPD
-from vision_hover.control.tracking_sigmoid import AlgebraicSigmoid
+from vision_hover.control.sigmoid import AlgebraicSigmoid
 
 RNG = np.random.default_rng(11)
 

@@ -9,8 +9,8 @@ import pytest
 
 from vision_hover.control.projection import SmoothProjection
 from vision_hover.control.references import Lemniscate, inclined_lemniscate
+from vision_hover.control.sigmoid import AlgebraicSigmoid
 from vision_hover.control.tracking import RateTracker, TorqueTracker, TrackingGains, TrackingModel
-from vision_hover.control.tracking_sigmoid import AlgebraicSigmoid
 from vision_hover.geometry.rotations import Rx, Rz, skew
 from vision_hover.messages import MocapSample, RigidBodyState
 from vision_hover.world.rigid_body import NumpyRigidBody, RigidBodyParams

@@ -17,7 +17,7 @@ Two reusable pieces, both elementwise on numpy arrays (one double integrator per
   |u| <= (rho_max + sigma_max + sigma'_max |x2|) / Omega'(x2), the bound of Proposition 13.
 
 Saturations are objects with ``__call__``, ``d1`` (derivative), ``integral`` (int_0^s) and bound
-``M``, e.g. :class:`vision_hover.control.tracking_sigmoid.AlgebraicSigmoid`
+``M``, e.g. :class:`vision_hover.control.sigmoid.AlgebraicSigmoid`
 (M r s / sqrt(1 + r^2 s^2): sigma_max = M, sigma'_max = M r).
 
 :class:`DoubleIntegratorAgent` flies the fully actuated rigid body with one of these laws per
@@ -35,8 +35,8 @@ from typing import Protocol
 
 import numpy as np
 
+from vision_hover.control.sigmoid import AlgebraicSigmoid
 from vision_hover.control.signals import DOUBLE_INTEGRATOR_SIGNALS
-from vision_hover.control.tracking_sigmoid import AlgebraicSigmoid
 from vision_hover.geometry.rotations import vee
 from vision_hover.messages import Actuation, MocapSample
 

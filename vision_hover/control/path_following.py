@@ -1,6 +1,6 @@
 """Chapter 4: global path following with integral action (Lemmas 17-19, Section 4.3.2).
 
-Thesis frame throughout (z down; :mod:`vision_hover.control.tracking_boundary` converts).
+Thesis frame throughout (z down; :mod:`vision_hover.control.thesis_frames` converts).
 States and virtual control ((4.1)-(4.7), Section 4.4.1), elementwise where vector:
 
     z1 = p - p_d(gamma),  z2 = pdot - gamma' p_d'(gamma),  z0' = dV_DI/dz2 = z2 + sigma(z1),
@@ -46,10 +46,10 @@ from vision_hover.control import compiled
 from vision_hover.control import symbolic as sym
 from vision_hover.control.path_following_timing import TimingLaw
 from vision_hover.control.references import Curve
+from vision_hover.control.sigmoid import AlgebraicSigmoid
 from vision_hover.control.signals import RATE_PATH_SIGNALS, TORQUE_PATH_SIGNALS
 from vision_hover.control.symbolic import SX, Expr
-from vision_hover.control.tracking_boundary import simulator_command, simulator_inputs
-from vision_hover.control.tracking_sigmoid import AlgebraicSigmoid
+from vision_hover.control.thesis_frames import simulator_command, simulator_inputs
 from vision_hover.messages import Actuation, MocapSample
 
 Array = np.ndarray
@@ -246,7 +246,7 @@ def torque_outputs(law: Chapter4Law, s: _Symbols, J: SX) -> dict[str, Expr]:
 
 def build_law(gains: PathGains, timing: TimingLaw, torque: bool) -> ca.Function:
     """The flat function of :func:`input_layout` to :data:`OUT`: the sample converted to thesis frames
-    (:mod:`tracking_boundary`), the errors z1 = p - p_d, z2 = pdot - gamma' p_d', the law at dgamma = 0,
+    (:mod:`thesis_frames`), the errors z1 = p - p_d, z2 = pdot - gamma' p_d', the law at dgamma = 0,
     the state integrated over dt (Euler, as the controller holds its command) and the command converted
     back. ``gains`` and ``timing`` give the structure only (the trigger); every number is an input."""
     g_sym, p_gains = compiled.symbolic_copy(gains, "gains")

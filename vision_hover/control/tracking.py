@@ -1,6 +1,6 @@
 """Chapter 3: trajectory tracking by adaptive backstepping (Theorems 15 and 16).
 
-Thesis frame throughout (z down, :mod:`vision_hover.control.tracking_boundary`
+Thesis frame throughout (z down, :mod:`vision_hover.control.thesis_frames`
 converts). Error states and virtual control ((3.9)-(3.14)), elementwise:
 
     z1 = p - p_d,   z1' = pdot - p_d',   z2 = z1' + sigma(z1),
@@ -47,10 +47,10 @@ from vision_hover.control import compiled
 from vision_hover.control import symbolic as sym
 from vision_hover.control.projection import SmoothProjection
 from vision_hover.control.references import Curve
+from vision_hover.control.sigmoid import AlgebraicSigmoid
 from vision_hover.control.signals import RATE_TRACKING_SIGNALS, TORQUE_TRACKING_SIGNALS
 from vision_hover.control.symbolic import SX, Expr
-from vision_hover.control.tracking_boundary import simulator_command, simulator_inputs
-from vision_hover.control.tracking_sigmoid import AlgebraicSigmoid
+from vision_hover.control.thesis_frames import simulator_command, simulator_inputs
 from vision_hover.geometry.frames import world_to_thesis_rotation
 from vision_hover.messages import Actuation, MocapSample
 
@@ -224,7 +224,7 @@ def torque_outputs(law: Chapter3Law, s: _Symbols) -> dict[str, Expr]:
 
 def build_law(projection: SmoothProjection, torque: bool) -> ca.Function:
     """The flat function of :func:`input_layout` to :data:`OUT_TORQUE` (``torque``) or :data:`OUT_RATE`:
-    the sample converted to thesis frames (:mod:`tracking_boundary`), the errors z1 = p - p_d,
+    the sample converted to thesis frames (:mod:`thesis_frames`), the errors z1 = p - p_d,
     z2 = z1' + sigma(z1), and the law. ``projection`` gives the structure only (its order n); every
     number is an input (:func:`parameter_values`)."""
     g_sym, p_gains = compiled.symbolic_copy(TrackingGains(), "gains")

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from vision_hover.control.double_integrator import DoubleIntegratorAgent, NestedDI, QuadraticTail, SaturatedPD
-from vision_hover.control.tracking_sigmoid import AlgebraicSigmoid
+from vision_hover.control.sigmoid import AlgebraicSigmoid
 from vision_hover.episode import truth_fed_metrics as tm
 from vision_hover.episode import truth_fed_plots as tp
 from vision_hover.episode.base import EpisodeResult, Report, Simulation, run_stages

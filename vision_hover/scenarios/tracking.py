@@ -11,8 +11,8 @@ import numpy as np
 from pydantic import Field
 
 from vision_hover.config import ConfigModel
-from vision_hover.control.tracking_boundary import disturbance_force_W
-from vision_hover.control.tracking_sigmoid import AlgebraicSigmoid
+from vision_hover.control.sigmoid import AlgebraicSigmoid
+from vision_hover.control.thesis_frames import disturbance_force_W
 from vision_hover.errors import VisionHoverError
 from vision_hover.scenarios.truth_fed import DisturbanceConfig, TruthFedScenario
 
