@@ -175,9 +175,11 @@ def test_open_loop_engines_differ_by_pybullets_first_order_error():
         fine = NumpyVisionPlant(RigidBodyParams(MASS, J), MOVING, 4 * hz, GimbalSpec(0.3, 0.1, -0.2))
         try:
             n = round(t_end * hz)
-            pl.advance(0, n, F_B, N_B, (0.2, -0.1))
-            npl.advance(0, n, F_B, N_B, (0.2, -0.1))
-            fine.advance(0, 4 * n, F_B, N_B, (0.2, -0.1))
+            for plant in (pl, npl, fine):
+                plant.set_gimbal_rates(0.2, -0.1)
+            pl.advance(0, n, F_B, N_B)
+            npl.advance(0, n, F_B, N_B)
+            fine.advance(0, 4 * n, F_B, N_B)
             assert np.all(_rel(npl.state(), fine.state()) < 1e-6)
             assert pl.gimbal_angles() == pytest.approx(npl.gimbal_angles(), abs=1e-12)
             errors[hz] = pl.state().vector() - npl.state().vector()

@@ -42,7 +42,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING
 
 import numpy as np
 from tqdm import tqdm
@@ -55,10 +55,11 @@ from vision_hover.scenarios.truth_fed import DragConfig, TruthFedScenario
 from vision_hover.signal_log import Channel, SignalLog
 from vision_hover.systems.runner import Block, run_blocks
 from vision_hover.world.mocap import MocapSensor
-from vision_hover.world.numpy_plant import LOG_COLUMNS, NumpyPlant, Surroundings, warm_up, wrench
+from vision_hover.world.numpy_plant import LOG_COLUMNS, NumpyPlant, SteppedPlant, Surroundings, TruthLog
+from vision_hover.world.plant import Plant
 
 if TYPE_CHECKING:
-    from vision_hover.world.pybullet_plant import PyBulletPlant
+    pass
 
 Array = np.ndarray
 Vec3 = tuple[float, float, float]
@@ -71,58 +72,19 @@ Controller = TruthFedController
 # --------------------------------------------------------------------------- plants
 
 
-class Plant(Protocol):
-    """Common face of the two plants, used by the loop: ``advance`` runs physics steps i0..i1-1 with a held
-    command ``raw`` = (f_B, n_B) (6,) [and a body-rate command], the surroundings of
-    :mod:`vision_hover.world.numpy_plant` (lag, drag, switched force), writing truth rows into ``log``."""
-
-    dt: float
-
-    def advance(self, i0: int, i1: int, raw: Array, omega_cmd: Array | None, surroundings: Surroundings,
-                log: Array, log_every: int) -> None: ...
-
-    def state(self) -> RigidBodyState: ...
-
-    def close(self) -> None: ...
-
-
-class SteppedPlant:
-    """A plant stepped one physics step at a time from Python (PyBullet) in the same surroundings as the
-    compiled numpy plant (:func:`vision_hover.world.numpy_plant.wrench`: the same lag and drag code)."""
-
-    def __init__(self, plant: PyBulletPlant) -> None:
-        self.plant = plant
-        self.dt = plant.dt
-        warm_up()
-
-    def advance(self, i0: int, i1: int, raw: Array, omega_cmd: Array | None, surroundings: Surroundings,
-                log: Array, log_every: int) -> None:
-        w = np.empty(12)
-        for i in range(i0, i1):
-            t = i * self.dt
-            x = self.plant.state().vector()
-            wrench(x, raw, t, surroundings.values, surroundings.lag_state, w)
-            if i % log_every == 0:
-                log[i // log_every] = np.concatenate([[t], x, w[:9]])
-            self.plant.step(w[0:3], w[3:6] + w[9:12], w[6:9], omega_cmd)
-
-    def state(self) -> RigidBodyState:
-        return self.plant.state()
-
-    def close(self) -> None:
-        self.plant.close()
-
-
-def make_plant(config: TruthFedScenario, initial: RigidBodyState | None = None) -> Plant:
-    """Build the plant ``config.plant.engine`` names for ``config.vehicle``, starting at ``initial``
-    (default: ``config.initial``)."""
+def make_plant(config: TruthFedScenario, initial: RigidBodyState | None = None,
+               truth: TruthLog | None = None) -> Plant:
+    """The plant ``config.plant.engine`` names for ``config.vehicle`` in the scenario's surroundings
+    (:func:`make_surroundings`), starting at ``initial`` (default: ``config.initial``), writing its truth
+    into ``truth``."""
     state = config.initial.state() if initial is None else initial
     params, physics_hz = config.vehicle.params(), config.plant.physics_hz
+    surroundings = make_surroundings(config, 1.0 / physics_hz)
     if config.plant.engine == "numpy":
-        return NumpyPlant(params, state, physics_hz)
+        return NumpyPlant(params, state, physics_hz, surroundings, truth)
     from vision_hover.world.pybullet_plant import PyBulletPlant
 
-    return SteppedPlant(PyBulletPlant(params, state, physics_hz=physics_hz))
+    return SteppedPlant(PyBulletPlant(params, state, physics_hz=physics_hz), surroundings, truth)
 
 
 def make_surroundings(config: TruthFedScenario, dt: float) -> Surroundings:
@@ -216,13 +178,13 @@ def run_truth_fed(
     ``on_step(t, truth)`` is called each physics step before the plant advances (optional hook; it makes
     the plant advance one step per call).
     """
-    plant = make_plant(config, initial)
-    mocap = MocapSensor(config.mocap, rng_for(config.seed, "mocap"))
-    dt = plant.dt
+    dt = 1.0 / config.plant.physics_hz
     n_steps = round(config.duration / dt)
-    surroundings = make_surroundings(config, dt)
     every = config.log.truth_every
     truth = np.empty((-(-n_steps // every), LOG_COLUMNS))
+    plant = make_plant(config, initial, TruthLog(truth, every))
+    assert plant.dt == dt
+    mocap = MocapSensor(config.mocap, rng_for(config.seed, "mocap"))
     log_signals = getattr(controller, "log_signals", None)
     samples: list[MocapSample] = []
     commands: list[tuple[float, Actuation]] = []
@@ -247,7 +209,7 @@ def run_truth_fed(
             signals.append((t, log_signals()))
 
     def advance(i: int, j: int) -> None:
-        plant.advance(i, j, loop.raw, loop.omega_cmd, surroundings, truth, every)
+        plant.advance(i, j, loop.raw[0:3], loop.raw[3:6], loop.omega_cmd)
 
     blocks = [Block("mocap", config.mocap.rate_hz, sample_mocap),
               Block("controller", controller.rate_hz, update_controller)]

@@ -19,12 +19,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numba
 import numpy as np
 
 from vision_hover.messages import RigidBodyState
 from vision_hover.world.rigid_body import STATE_SIZE, RigidBodyParams, step_kernel
+
+if TYPE_CHECKING:
+    from vision_hover.world.pybullet_plant import PyBulletPlant
 
 Array = np.ndarray
 LOG_COLUMNS = 1 + STATE_SIZE + 9  # t, state (18), f_B, n_B, f_W
@@ -100,26 +104,77 @@ def warm_up() -> None:
     wrench(x, np.zeros(6), 0.0, surroundings.values, surroundings.lag_state, np.empty(12))
 
 
-class NumpyPlant:
-    """The numpy rigid body at a fixed step ``dt``, advanced over hold intervals by :func:`advance`."""
+class TruthLog:
+    """Where a truth-fed plant writes its truth: row i // ``every`` of ``rows`` (:data:`LOG_COLUMNS`: t, state,
+    applied f_B and n_B before drag, world force) at every physics step i with i % every == 0."""
 
-    def __init__(self, params: RigidBodyParams, initial: RigidBodyState, physics_hz: float) -> None:
+    def __init__(self, rows: Array, every: int) -> None:
+        self.rows, self.every = rows, int(every)
+
+    @staticmethod
+    def none() -> TruthLog:
+        """A log that keeps nothing (one scratch row, written at step 0 only)."""
+        return TruthLog(np.empty((1, LOG_COLUMNS)), 2**62)
+
+
+class NumpyPlant:
+    """The numpy rigid body at a fixed step ``dt`` in its surroundings (module docstring), advanced over hold
+    intervals in one compiled call; serves :class:`vision_hover.world.plant.Plant`."""
+
+    def __init__(self, params: RigidBodyParams, initial: RigidBodyState, physics_hz: float,
+                 surroundings: Surroundings | None = None, truth: TruthLog | None = None) -> None:
         self.dt = 1.0 / physics_hz
         self.params = params
         self._body = params.vector()
         self.x = initial.vector()
+        self.surroundings = surroundings or Surroundings.make(self.dt, None, np.zeros(6), 0.0, 0.0, np.zeros(3), 0.0)
+        self.truth = truth or TruthLog.none()
+        self._raw = np.zeros(6)
         warm_up()
 
     def state(self) -> RigidBodyState:
         """The current state (a copy)."""
         return RigidBodyState.from_vector(self.x)
 
-    def advance(self, i0: int, i1: int, raw: Array, omega_cmd: Array | None, surroundings: Surroundings,
-                log: Array, log_every: int) -> None:
-        """Steps i0..i1-1 with the held command ``raw`` = (f_B, n_B) (6,) [and ``omega_cmd``]."""
-        rate = omega_cmd is not None
-        advance(self.x, i0, i1, self.dt, raw, omega_cmd if rate else raw[3:6], rate, surroundings.values,
-                surroundings.lag_state, self._body, log, log_every)
+    def advance(self, i0: int, i1: int, f_B: Array, n_B: Array, omega_cmd_B: Array | None = None) -> None:
+        """Steps i0..i1-1 with the held command (f_B, n_B) [and ``omega_cmd_B``]."""
+        raw = self._raw
+        raw[0:3], raw[3:6] = f_B, n_B
+        rate = omega_cmd_B is not None
+        s = self.surroundings
+        advance(self.x, i0, i1, self.dt, raw, omega_cmd_B if rate else raw[3:6], rate, s.values,
+                s.lag_state, self._body, self.truth.rows, self.truth.every)
 
     def close(self) -> None:
         """Nothing to release."""
+
+
+class SteppedPlant:
+    """A PyBullet plant stepped one physics step at a time from Python in the same surroundings as
+    :class:`NumpyPlant` (:func:`wrench`: the same lag and drag code), writing the same truth rows;
+    serves :class:`vision_hover.world.plant.Plant`."""
+
+    def __init__(self, plant: PyBulletPlant, surroundings: Surroundings, truth: TruthLog | None = None) -> None:
+        self.plant = plant
+        self.dt = plant.dt
+        self.surroundings = surroundings
+        self.truth = truth or TruthLog.none()
+        warm_up()
+
+    def advance(self, i0: int, i1: int, f_B: Array, n_B: Array, omega_cmd_B: Array | None = None) -> None:
+        raw = np.concatenate([np.asarray(f_B, dtype=float), np.asarray(n_B, dtype=float)])
+        s, log, every = self.surroundings, self.truth.rows, self.truth.every
+        w = np.empty(12)
+        for i in range(i0, i1):
+            t = i * self.dt
+            x = self.plant.state().vector()
+            wrench(x, raw, t, s.values, s.lag_state, w)
+            if i % every == 0:
+                log[i // every] = np.concatenate([[t], x, w[:9]])
+            self.plant.step(w[0:3], w[3:6] + w[9:12], w[6:9], omega_cmd_B)
+
+    def state(self) -> RigidBodyState:
+        return self.plant.state()
+
+    def close(self) -> None:
+        self.plant.close()

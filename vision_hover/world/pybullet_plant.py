@@ -115,14 +115,11 @@ class PyBulletPlant:
         pb.applyExternalTorque(self.body, -1, list(torque_W), pb.WORLD_FRAME, physicsClientId=c)
         pb.stepSimulation(physicsClientId=c)
 
-    def advance(self, i0: int, i1: int, f_B: Array, n_B: Array,
-                gimbal_rates: tuple[float, float] | None = None) -> None:
-        """Physics steps i0..i1-1 with (f_B, n_B) held (stepped from Python); ``gimbal_rates`` (if given) are
-        commanded first (the :class:`vision_hover.world.vision_plant.VisionPlant` protocol)."""
-        if gimbal_rates is not None:
-            self.set_gimbal_rates(*gimbal_rates)
+    def advance(self, i0: int, i1: int, f_B: Array, n_B: Array, omega_cmd_B: Array | None = None) -> None:
+        """Physics steps i0..i1-1 with (f_B, n_B) [and omega_cmd_B] held, stepped from Python (the
+        :class:`vision_hover.world.plant.Plant` protocol; the gimbal keeps its commanded rates)."""
         for _ in range(int(i1) - int(i0)):
-            self.step(f_B, n_B)
+            self.step(f_B, n_B, None, omega_cmd_B)
 
     def state(self) -> RigidBodyState:
         """The vehicle's rigid-body state in simulator frames."""

@@ -2,8 +2,8 @@
 
 :class:`VisionPlant` is what the vision loop reads and drives: the rigid-body state, the pan-tilt
 angles and their rate commands, the camera pose, one physics step under a held body wrench, or
-a whole hold interval (:meth:`VisionPlant.advance`). :func:`make_vision_plant` builds the one
-``plant.engine`` names:
+a whole hold interval (``advance``, the :class:`~vision_hover.world.plant.Plant` protocol).
+:func:`make_vision_plant` builds the one ``plant.engine`` names:
 
 - ``pybullet``: :class:`vision_hover.world.pybullet_plant.PyBulletPlant`, a multibody stepped from
   Python (semi-implicit Euler, first order in dt), which can also hold a rendered scene;
@@ -34,6 +34,7 @@ import numpy as np
 from vision_hover.camera.gimbal import CAMERA_OFFSET_B, R_BC
 from vision_hover.messages import RigidBodyState
 from vision_hover.world.gimbal_servo import JOINT_LIMIT_RAD, GimbalSpec, clip_rates
+from vision_hover.world.plant import Plant
 from vision_hover.world.rigid_body import RigidBodyParams, step_kernel
 
 Array = np.ndarray
@@ -41,14 +42,9 @@ Engine = Literal["pybullet", "numpy"]
 ENGINES: tuple[str, ...] = ("pybullet", "numpy")
 
 
-class VisionPlant(Protocol):
-    """The vehicle with its pan-tilt camera, as the vision episode drives it (simulator frames)."""
-
-    dt: float
-
-    def state(self) -> RigidBodyState:
-        """The rigid-body state (a copy)."""
-        ...
+class VisionPlant(Plant, Protocol):
+    """The vehicle with its pan-tilt camera, as the vision episode drives it (simulator frames): a
+    :class:`~vision_hover.world.plant.Plant` with the gimbal and the camera pose."""
 
     def gimbal_angles(self) -> tuple[float, float]:
         """True pan and tilt angles (alpha, beta) [rad]."""
@@ -66,14 +62,6 @@ class VisionPlant(Protocol):
         """One physics step with body force f_B [N] and body torque n_B [N m] held over it."""
         ...
 
-    def advance(self, i0: int, i1: int, f_B: Array, n_B: Array,
-                gimbal_rates: tuple[float, float] | None = None) -> None:
-        """Physics steps i0..i1-1 with (f_B, n_B) held; ``gimbal_rates`` (if given) are commanded first."""
-        ...
-
-    def close(self) -> None:
-        """Release what the plant holds."""
-        ...
 
 
 _ZERO3 = np.zeros(3)
@@ -149,12 +137,11 @@ class NumpyVisionPlant:
         advance_kernel(self.x, self._angles, 1, self.dt, np.asarray(f_B, dtype=float), np.asarray(n_B, dtype=float),
                        self._rates, JOINT_LIMIT_RAD, self._body)
 
-    def advance(self, i0: int, i1: int, f_B: Array, n_B: Array,
-                gimbal_rates: tuple[float, float] | None = None) -> None:
-        """Physics steps i0..i1-1 with (f_B, n_B) held, in one compiled call; ``gimbal_rates`` (if given) are
-        commanded first (rate limit applied) and stay held afterwards."""
-        if gimbal_rates is not None:
-            self.set_gimbal_rates(*gimbal_rates)
+    def advance(self, i0: int, i1: int, f_B: Array, n_B: Array, omega_cmd_B: Array | None = None) -> None:
+        """Physics steps i0..i1-1 with (f_B, n_B) held and the gimbal at its commanded rates, in one compiled
+        call. Torque actuated only: a body-rate command is refused."""
+        if omega_cmd_B is not None:
+            raise ValueError("the numpy vision plant is torque actuated: omega_cmd_B must be None")
         advance_kernel(self.x, self._angles, int(i1) - int(i0), self.dt, np.asarray(f_B, dtype=float),
                        np.asarray(n_B, dtype=float), self._rates, JOINT_LIMIT_RAD, self._body)
 
