@@ -260,9 +260,15 @@ def test_metrics_are_written_whole_or_not_at_all(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["blocked.json", "metrics.json"]
 
 
+def _default_sigint() -> None:
+    """In the child before it starts: Ctrl-C as a terminal delivers it (a test runner started with SIGINT
+    ignored, as a background job of a non-interactive shell is, would pass that on to the CLI)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _cli(*argv: str, text: bool = True) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "vision_hover.cli", *argv], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=text)
+                            stderr=subprocess.PIPE, text=text, preexec_fn=_default_sigint)
 
 
 def _interrupt_when_flying(proc: subprocess.Popen, sig: int, timeout: float = 180.0) -> str:

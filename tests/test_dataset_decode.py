@@ -103,6 +103,7 @@ def test_make_decoder():
 
 _INTERRUPTED = """
 import os, signal, sys, threading
+signal.signal(signal.SIGINT, signal.default_int_handler)  # Ctrl-C raises, even if started with SIGINT ignored
 from pathlib import Path
 from vision_hover.datasets.decode import ThreadDecoder
 from vision_hover.datasets.reader import read_dataset
