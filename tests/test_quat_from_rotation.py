@@ -49,7 +49,8 @@ def test_equals_scipy_off_orthogonal_where_scipy_orthogonalizes_first():
 
 def test_a_reflection_or_nan_fails_as_in_scipy():
     for bad in (np.diag([1.0, 1.0, -1.0]), np.full((3, 3), np.nan)):
-        with pytest.raises(Exception) as theirs:
-            Rotation.from_matrix(bad)
-        with pytest.raises(theirs.type):
-            quat_from_rotation(bad)
+        with np.errstate(invalid="ignore"):  # SciPy's determinant of the NaN matrix, on purpose
+            with pytest.raises(Exception) as theirs:
+                Rotation.from_matrix(bad)
+            with pytest.raises(theirs.type):
+                quat_from_rotation(bad)
