@@ -147,3 +147,47 @@ def test_vectorised_use_three_axes(nested: NestedDI) -> None:
     x1, x2 = np.array([1.0, -2.0, 3.0]), np.array([0.5, 0.0, -1.0])
     u = nested.u(x1, x2)
     assert u.shape == (3,) and np.allclose(u, [float(nested.u(a, b)) for a, b in zip(x1, x2, strict=True)])
+
+
+
+@pytest.mark.parametrize("law", [SaturatedPD(1.0, 2.0, AlgebraicSigmoid(2.0, 1.0)),
+                                 NestedDI(AlgebraicSigmoid(1.5, 3.0), AlgebraicSigmoid(1.0, 2.0), QuadraticTail(3.0))])
+def test_the_compiled_agent_equals_the_numpy_law_on_random_states(law: SaturatedPD | NestedDI) -> None:
+    """The agent's compiled function (over all states at once) against the law's numpy methods and the agent's
+    numpy update on 10^4 random samples, from 1e-13 to 10^3 away from the target (Omega's quadratic tail, the
+    quotient's limit at z = 0), each output to 1e-9 of its range; and agent.update = agent.update_numpy."""
+    from scipy.spatial.transform import Rotation
+
+    from vision_hover.control.compiled import BatchCall
+    from vision_hover.control.double_integrator import AGENT_OUT, DoubleIntegratorAgent, input_bound
+    from vision_hover.geometry.rotations import vee
+    from vision_hover.messages import MocapSample
+    from vision_hover.scenarios.double_integrator import DIControllerConfig
+
+    c = DIControllerConfig(target_p_W=(0.5, -1.0, 2.0), attitude_kp=1.5, attitude_kd=0.7)
+    mass, g, n = 1.3, 9.81, 10_000
+    agent = DoubleIntegratorAgent(law, c, mass, g)
+    assert agent._call is not None  # compiled
+    rng = np.random.default_rng(5)
+    target = np.array(c.target_p_W)
+    scale = np.array([1e-13, 0.01, 1.0, 10.0, 1e3])[np.arange(n) % 5, None]
+    x1 = rng.normal(0, 1, (n, 3)) * scale
+    x2 = np.where((np.arange(n) % 7 == 0)[:, None], -law.sigma(x1), rng.normal(0, 1, (n, 3)) * scale)
+    R = Rotation.from_rotvec(rng.normal(0, 1.0, (n, 3))).as_matrix()
+    w = rng.normal(0, 2.0, (n, 3))
+    batch = BatchCall(agent._call.fn, n)
+    batch.x[:] = agent._call.x
+    batch.x[:, 0:3], batch.x[:, 3:6], batch.x[:, 6:15], batch.x[:, 15:18] = target + x1, x2, R.reshape(n, 9), w
+    out = batch()
+    u = law.u(x1, x2)
+    f_W = mass * (u + np.array([0.0, 0.0, g]))
+    ref = {"f_B": np.einsum("nji,nj->ni", R, f_W), "u": u, "u_bound": input_bound(law, x2),
+           "V": np.sum(law.V(x1, x2), axis=1)[:, None],
+           "n_B": np.array([-c.attitude_kp * vee(Rk - Rk.T) / 2.0 for Rk in R]) - c.attitude_kd * w}
+    for key, r in ref.items():
+        d = out[:, AGENT_OUT.slices()[key]] - r
+        assert np.max(np.abs(d)) <= 1e-9 * np.max(np.abs(r)), key
+    for i in range(0, n, 50):  # the agent's own update fills the same inputs
+        sample = MocapSample(0.0, target + x1[i], R[i], x2[i], w[i])
+        a, b = agent.update(sample), agent.update_numpy(sample)
+        assert np.allclose(a.f_B, b.f_B, rtol=1e-12, atol=1e-12) and np.allclose(a.n_B, b.n_B, rtol=1e-12, atol=1e-12)

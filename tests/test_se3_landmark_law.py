@@ -6,10 +6,13 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from vision_hover.control.compiled import BatchCall
 from vision_hover.control.contract import TruthFedController
 from vision_hover.control.se3_landmark import (
+    AGENT_OUT,
     SE3LandmarkAgent,
     SE3LandmarkLaw,
+    agent_input_layout,
     critical_attitudes,
     differential,
     error_from_landmarks,
@@ -183,3 +186,60 @@ def test_the_agent_is_a_truth_fed_controller_that_converts_at_its_boundary() -> 
     assert np.allclose(cmd.n_B, 0.0, atol=1e-9)
     assert np.allclose(cmd.f_B, F @ (-law.mass * law.gravity * R_star_T.T @ E3), atol=1e-9)
     assert agent.log_signals()["guard_active"] == 0.0
+
+
+
+def test_the_compiled_agent_equals_the_numpy_law_on_random_states() -> None:
+    """The agent's compiled function (:func:`build_agent_law`, evaluated over all states at once) against the
+    numpy sensor and law (Q = R^T (X - p 1^T) + noise, :meth:`SE3LandmarkLaw.control_with_guard`) on 10^4
+    random samples -- near and far from the target, slow and fast, exact and noisy landmarks (sigma 0.3 m
+    and 1 m: the guard acts on some) -- each output to 1e-9 of its range, the guard flag exactly."""
+    R_star_T, _, Q_star = _target(9)
+    law = SE3LandmarkLaw(Q_star, R_star_T.T @ E3, 2.0, 9.81, 5.0, 25.0, 0.5, 0.5)
+    agent = SE3LandmarkAgent(law, X, 240.0, 0.3, np.random.default_rng(3))
+    n_states, rng, F = 10_000, np.random.default_rng(4), F_THESIS_FROM_WORLD
+    batch = BatchCall(agent._call.fn, n_states)
+    batch.x[:] = agent._call.x  # the parameters
+    views = agent_input_layout(6).slices()
+    ref: dict[str, list] = {k: [] for k in AGENT_OUT.index}
+    i = np.arange(n_states)
+    pvw = rng.normal(0, 1, (n_states, 3, 3)) * np.array([0.01, 1.0, 10.0])[i % 3, None, None]
+    rotations = Rotation.from_rotvec(rng.normal(0, 1, (n_states, 3)) * np.array([0.1, 3.0])[i % 2, None]).as_matrix()
+    noises = rng.normal(0, 1, (n_states, 3, 6)) * np.array([0.0, 0.3, 1.0])[i % 3, None, None]
+    for key, values in (("p_W", pvw[:, 0]), ("R_WB", rotations), ("v_W", pvw[:, 1]), ("omega_B", pvw[:, 2]),
+                        ("noise", noises)):
+        batch.x[:, views[key]] = values.reshape(n_states, -1)
+    for (p, v, w), R, noise in zip(pvw, rotations, noises, strict=True):
+        Q = world_to_thesis_rotation(R).T @ (X - (F @ p)[:, None]) + noise
+        u_tau, u_f, guarded = law.control_with_guard(Q, F @ w, F @ (R.T @ v))
+        for key, value in (("f_B", F @ u_f), ("n_B", F @ u_tau), ("u_tau", u_tau), ("u_f", u_f),
+                           ("u_tau_norm", np.linalg.norm(u_tau)), ("u_f_norm", np.linalg.norm(u_f)),
+                           ("p_e_landmarks", -Q @ law.a),  # (2.16)
+                           ("guard_active", float(guarded))):
+            ref[key].append(value)
+    out = batch()
+    got = {k: out[:, s] for k, s in AGENT_OUT.slices().items()}
+    assert np.array_equal(got["guard_active"][:, 0], ref["guard_active"])
+    assert 0 < sum(ref["guard_active"]) < n_states / 3  # the noisy states exercise the guard, the exact ones not
+    for key, values in ref.items():
+        r = np.asarray(values, dtype=float).reshape(n_states, -1)
+        assert np.max(np.abs(got[key] - r)) <= 1e-9 * np.max(np.abs(r)), key
+
+
+def test_the_agent_update_is_its_compiled_function_with_the_sensor_noise_drawn_as_before() -> None:
+    """agent.update = the numpy sensor (same draws from the agent's generator) and law, to rounding."""
+    R_star_T, _, Q_star = _target(10)
+    law = SE3LandmarkLaw(Q_star, R_star_T.T @ E3, 2.0, 9.81, 5.0, 25.0, 0.5, 0.5)
+    agent = SE3LandmarkAgent(law, X, 240.0, 0.3, np.random.default_rng(3))
+    rng, F = np.random.default_rng(5), F_THESIS_FROM_WORLD
+    for _ in range(200):
+        R = Rotation.from_rotvec(rng.normal(0, 1.0, 3)).as_matrix()
+        sample = MocapSample(0.0, rng.normal(0, 2, 3), R, rng.normal(0, 2, 3), rng.normal(0, 2, 3))
+        state = agent.rng.bit_generator.state
+        cmd = agent.update(sample)
+        agent.rng.bit_generator.state = state
+        u_tau, u_f, guarded = law.control_with_guard(agent.measure_landmarks(sample), F @ sample.omega_B,
+                                                     F @ (R.T @ sample.v_W))
+        assert np.allclose(cmd.f_B, F @ u_f, rtol=1e-12, atol=1e-12)
+        assert np.allclose(cmd.n_B, F @ u_tau, rtol=1e-12, atol=1e-12)
+        assert agent.log_signals()["guard_active"] == float(guarded)

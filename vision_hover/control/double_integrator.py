@@ -31,10 +31,13 @@ conversion is needed.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
+import casadi as ca
 import numpy as np
 
+from vision_hover.control import compiled
+from vision_hover.control import symbolic as sym
 from vision_hover.control.sigmoid import AlgebraicSigmoid
 from vision_hover.control.signals import DOUBLE_INTEGRATOR_SIGNALS
 from vision_hover.geometry.rotations import vee
@@ -253,23 +256,118 @@ class DIControllerSettings(Protocol):
     def attitude_kd(self) -> float: ...
 
 
+# --------------------------------------------------------------------------- the compiled agent law
+
+AGENT_IN = compiled.Layout.of(("p_W", (3,)), ("v_W", (3,)), ("R_WB", (3, 3)), ("omega_B", (3,)), ("target", (3,)),
+                              ("hold", (4,)))
+"""The compiled agent's flat input before the law's parameters: the mocap sample, the target p* [m] and
+(m [kg], g [m/s^2], attitude_kp, attitude_kd); then the float fields of the law (:func:`compiled.parameters`)."""
+AGENT_OUT = compiled.Layout.of(("f_B", (3,)), ("n_B", (3,)), ("u", (3,)), ("u_bound", (3,)), ("V", ()))
+"""The compiled agent's flat output: the command (simulator frames), then the logged signals."""
+
+
+def _omega_sym(om: Any, s: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """:class:`QuadraticTail` (Omega, Omega') on SX (``om``: its symbolic copy)."""
+    r = ca.fmax(ca.fabs(s) - om.c, 0.0)
+    return s + ca.sign(s) * om.k * r**4 / (1.0 + r**2), 1.0 + om.k * (4 * r**3 + 2 * r**5) / (1.0 + r**2) ** 2
+
+
+def _law_sym(law: Any, x1: ca.SX, x2: ca.SX) -> tuple[Any, Any, Any]:
+    """(u, its proven bound, V) per axis on SX, as :meth:`SaturatedPD.u` / :meth:`NestedDI.u`, :func:`input_bound`
+    and ``V`` compute them (``law``: a symbolic copy, :func:`compiled.symbolic_copy`)."""
+    if isinstance(law, SaturatedPD):
+        a, k1, k2 = law.a, law.k1, law.k2
+        sigma: Any = law.sigma
+        s = k1 * x1 + k2 * x2
+        y1 = sigma(s)
+        V = 0.5 * (a * y1**2 - 2 * a * k1 / k2 * y1 * x2 + k1 * x2**2) + sigma.integral(s)
+        return -y1, sigma.M * ca.DM.ones(3), V
+    sigma, rho = law.sigma, law.rho
+    sx1 = sigma(x1)
+    z = x2 + sx1
+    om2, dO = _omega_sym(law.omega, x2)
+    om1 = _omega_sym(law.omega, sx1)[0]
+    small = ca.fabs(z) < 1e-12
+    quotient = ca.if_else(small, 1.0 / dO, z / sym.safe(ca.logic_not(small), om2 + om1, 1.0))
+    u = -quotient * (rho(z) + sx1) / dO - sigma.d1(x1) * x2 / dO
+    bound = (rho.M + sigma.M + sigma.d1(0.0) * ca.fabs(x2)) / dO
+    V = sigma.integral(x1) + 0.5 * (om2 + om1) ** 2
+    return u, bound, V
+
+
+def compilable(law: SaturatedPD | NestedDI) -> bool:
+    """Whether the agent can compile ``law``: its saturations are the algebraic sigmoid (and Omega the
+    :class:`QuadraticTail`), whose formulas :func:`_law_sym` knows."""
+    sats = [law.sigma] if isinstance(law, SaturatedPD) else [law.sigma, law.rho]
+    tail_ok = isinstance(law, SaturatedPD) or type(law.omega) is QuadraticTail
+    return tail_ok and all(type(s) is AlgebraicSigmoid for s in sats)
+
+
+def build_agent_law(law: SaturatedPD | NestedDI) -> ca.Function:
+    """The agent's update as one function of :data:`AGENT_IN` + the law's parameters to :data:`AGENT_OUT`:
+    x1 = p - p*, x2 = v per world axis, the law, f_B = R^T m (u + g e3) and the attitude hold. ``law`` gives
+    the structure only; its numbers are inputs."""
+    law_sym, p_law = compiled.symbolic_copy(law, "law")
+    layout = compiled.Layout.of(*AGENT_IN.blocks, ("law", (len(p_law),)))
+    flat, v = layout.symbols({"law": ca.vertcat(*p_law)})
+    mass, grav, kp, kd = (v["hold"][i] for i in range(4))
+    x1, x2, R = v["p_W"] - v["target"], v["v_W"], v["R_WB"]
+    u, bound, V = _law_sym(law_sym, x1, x2)
+    f_W = mass * (u + ca.vertcat(0.0, 0.0, grav))
+    A = R - R.T
+    n_B = -kp * 0.5 * ca.vertcat(A[2, 1] - A[1, 2], A[0, 2] - A[2, 0], A[1, 0] - A[0, 1]) / 2.0 - kd * v["omega_B"]
+    out = {"f_B": R.T @ f_W, "n_B": n_B, "u": u, "u_bound": bound, "V": ca.sum1(V)}
+    return ca.Function(f"double_integrator_{type(law).__name__.lower()}", [flat], [AGENT_OUT.pack_symbolic(out)],
+                       {"cse": True})
+
+
 class DoubleIntegratorAgent:
     """A :class:`~vision_hover.control.contract.TruthFedController`: mocap sample -> per-axis
     bounded law -> body force and torque.
 
     Output: f_B = R^T m (u + g e3) [N], n_B = attitude hold [N m] (simulator frames).
+
+    Each update is one call of a compiled function (:func:`build_agent_law`; built once per process and law
+    structure, every number an input) where the law is :func:`compilable`, else the numpy methods of the
+    law (:meth:`update_numpy`); the two agree to rounding (tests/test_double_integrator.py).
     """
 
     signals = DOUBLE_INTEGRATOR_SIGNALS
 
-    def __init__(self, law: SaturatedPD | NestedDI, c: DIControllerSettings, mass: float, gravity: float) -> None:
+    def __init__(self, law: SaturatedPD | NestedDI, c: DIControllerSettings, mass: float, gravity: float,
+                 compiled_law: bool = True) -> None:
         self.law, self.c, self.rate_hz = law, c, c.rate_hz
         self.mass, self.gravity = mass, gravity
         self.target = np.array(c.target_p_W, dtype=float)
         self._signals: dict[str, Array] = {}
+        self._call: compiled.FlatCall | None = None
+        if compiled_law and compilable(law):
+            values, structure = compiled.parameters(law)
+            self._call = compiled.FlatCall(compiled.cached(("double-integrator", structure),
+                                                           lambda: build_agent_law(law)))
+            layout = compiled.Layout.of(*AGENT_IN.blocks, ("law", (len(values),)))
+            self._in = layout.views(self._call.x)
+            self._in["target"][...] = self.target
+            self._in["hold"][...] = [mass, gravity, c.attitude_kp, c.attitude_kd]
+            self._in["law"][...] = values
+            self._out = AGENT_OUT.index
 
     def update(self, sample: MocapSample) -> Actuation:
         """One update: u per axis, gravity compensation, attitude hold."""
+        if self._call is None:
+            return self.update_numpy(sample)
+        x = self._in
+        x["p_W"][...] = sample.p_W
+        x["v_W"][...] = sample.v_W
+        x["R_WB"][...] = sample.R_WB
+        x["omega_B"][...] = sample.omega_B
+        y = self._call().copy()
+        ix = self._out
+        self._signals = {"u": y[ix["u"]], "u_bound": y[ix["u_bound"]], "V": y[ix["V"]]}
+        return Actuation(y[ix["f_B"]], y[ix["n_B"]])
+
+    def update_numpy(self, sample: MocapSample) -> Actuation:
+        """:meth:`update` by the law's numpy methods (the reference of the compiled update)."""
         x1, x2 = sample.p_W - self.target, sample.v_W
         u = self.law.u(x1, x2)
         f_W = self.mass * (u + np.array([0.0, 0.0, self.gravity]))

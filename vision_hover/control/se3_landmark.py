@@ -36,8 +36,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import casadi as ca
 import numpy as np
 
+from vision_hover.control import compiled
+from vision_hover.control import symbolic as sym
 from vision_hover.control.signals import SE3_LANDMARK_SIGNALS
 from vision_hover.geometry.frames import F_THESIS_FROM_WORLD as F
 from vision_hover.geometry.frames import world_to_thesis_rotation
@@ -229,6 +232,73 @@ def critical_attitudes(M_star: Array) -> list[Array]:
     return [np.eye(3)] + [np.eye(3) + 2.0 * skew(V[:, i]) @ skew(V[:, i]) for i in range(3)]
 
 
+# --------------------------------------------------------------------------- the compiled agent law
+
+AGENT_OUT = compiled.Layout.of(("f_B", (3,)), ("n_B", (3,)), ("u_tau", (3,)), ("u_f", (3,)), ("u_tau_norm", ()),
+                               ("u_f_norm", ()), ("p_e_landmarks", (3,)), ("guard_active", ()))
+"""The compiled agent's flat output: the simulator command, then the logged signals (thesis body frame)."""
+
+AGENT_GAINS = ("c_tau", "d_tau", "c_f", "mg", "d_f", "M_tau", "M_f")
+"""The law's scalars as the compiled agent reads them: c_tau = k_tau delta_tau / m_tau, d_tau = (1 - k_tau)
+delta_tau, c_f = n k_f delta_f / m_f, m g, d_f = (1 - k_f) delta_f, and the bounds M_tau, M_f of (2.11)."""
+
+
+def agent_input_layout(n: int) -> compiled.Layout:
+    """The compiled agent's flat input: the mocap sample (simulator frames), the landmark noise (3, n) added to
+    Q, the landmarks X_T (thesis inertial frame), Q*, a of Proposition 3, (I_n - a 1^T) b of (2.18), the damping
+    matrices and the scalars of :data:`AGENT_GAINS`."""
+    return compiled.Layout.of(("p_W", (3,)), ("R_WB", (3, 3)), ("v_W", (3,)), ("omega_B", (3,)), ("noise", (3, n)),
+                              ("X_T", (3, n)), ("Q_star", (3, n)), ("a", (n,)), ("Pb", (n,)), ("Kd_tau", (3, 3)),
+                              ("Kd_f", (3, 3)), ("gains", (len(AGENT_GAINS),)))
+
+
+def _vee_sym(M: ca.SX) -> ca.SX:
+    return 0.5 * ca.vertcat(M[2, 1] - M[1, 2], M[0, 2] - M[2, 0], M[1, 0] - M[0, 1])
+
+
+def _clip_sym(u: ca.SX, bound: ca.SX, margin: float = 1e-6) -> tuple[ca.SX, ca.SX]:
+    """:func:`clip_inside` on SX: (u or u scaled to norm bound (1 - margin), 1 where clipped else 0)."""
+    nu = sym.norm(u)
+    clipped = nu >= bound
+    return ca.if_else(clipped, u * (bound * (1.0 - margin) / sym.safe(clipped, nu, 1.0)), u), clipped
+
+
+def build_agent_law(n: int, guard: bool) -> ca.Function:
+    """The agent's update as one function of :func:`agent_input_layout` to :data:`AGENT_OUT`: the landmark
+    sensor Q = R^T (X - p 1^T) + noise (thesis frames, :meth:`SE3LandmarkAgent.measure_landmarks`), the outputs
+    (2.16)-(2.18), the law (2.15) with the noise guard when ``guard`` (:meth:`SE3LandmarkLaw.control_with_guard`)
+    and the command converted back to simulator frames."""
+    flat, v = agent_input_layout(n).symbols()
+    Fs = ca.DM(F)
+    R_T = Fs @ v["R_WB"] @ Fs
+    Q = R_T.T @ (v["X_T"] - ca.repmat(Fs @ v["p_W"], 1, n)) + v["noise"]
+    omega, vel = Fs @ v["omega_B"], Fs @ (v["R_WB"].T @ v["v_W"])
+    Q_star, a = v["Q_star"], v["a"]
+    c_tau, d_tau, c_f, mg, d_f, M_tau, M_f = (v["gains"][i] for i in range(len(AGENT_GAINS)))
+    Qa = Q @ a
+    p_e = -Qa  # (2.16)
+    s_rot = _vee_sym(Q @ Q_star.T - Q_star @ Q.T) - ca.skew(ca.sum2(Q_star)) @ Qa  # (2.17)
+    down_B = Q @ v["Pb"]  # (2.18) without -m g
+    r = sym.norm(p_e)
+
+    def psi_sym(K: ca.SX, x: ca.SX) -> ca.SX:
+        y = K @ x
+        out: ca.SX = y / (1.0 + sym.norm(y))
+        return out
+
+    u_tau = c_tau * s_rot - d_tau * psi_sym(v["Kd_tau"], omega)
+    u_f = -c_f * ((2.0 + r) / (2.0 * (1.0 + r) ** 2)) * p_e - mg * down_B - d_f * psi_sym(v["Kd_f"], vel)
+    active: ca.SX = ca.SX(0.0)
+    if guard:
+        u_tau, hit_tau = _clip_sym(u_tau, M_tau)
+        u_f, hit_f = _clip_sym(u_f, M_f)
+        active = ca.if_else(ca.logic_or(hit_tau, hit_f), 1.0, 0.0)
+    out = {"f_B": Fs @ u_f, "n_B": Fs @ u_tau, "u_tau": u_tau, "u_f": u_f, "u_tau_norm": sym.norm(u_tau),
+           "u_f_norm": sym.norm(u_f), "p_e_landmarks": p_e, "guard_active": active}
+    return ca.Function(f"se3_landmark_{n}{'_guarded' if guard else ''}", [flat], [AGENT_OUT.pack_symbolic(out)],
+                       {"cse": True})
+
+
 class SE3LandmarkAgent:
     """A :class:`~vision_hover.control.contract.TruthFedController`: mocap sample -> landmark
     sensor -> (2.15) -> simulator command.
@@ -236,6 +306,11 @@ class SE3LandmarkAgent:
     Inputs (simulator frames): the :class:`MocapSample`; ``X_T`` (3, n): the landmarks in the
     thesis inertial frame. Output: :class:`Actuation` with body force f_B = F u_f [N] and torque
     n_B = F u_tau [N m]. The landmark noise (``noise_sigma_m`` [m] per coordinate) draws from ``rng``.
+
+    Each update is one call of a compiled function (:func:`build_agent_law`, :mod:`vision_hover.control.compiled`:
+    built once per process and landmark count, every number an input); it equals the numpy functions of this
+    module (:meth:`measure_landmarks`, :meth:`SE3LandmarkLaw.control_with_guard`) to rounding
+    (tests/test_se3_landmark_law.py, benchmarks/check_law_equality.py).
     """
 
     signals = SE3_LANDMARK_SIGNALS
@@ -246,9 +321,25 @@ class SE3LandmarkAgent:
         self.law, self.X_T, self.rate_hz = law, X_T, rate_hz
         self.noise_sigma_m, self.rng = noise_sigma_m, rng
         self._signals: dict[str, Array] = {}
+        n, guard = law.n, bool(law.guard_noisy_outputs)
+        self._call = compiled.FlatCall(compiled.cached(("se3-landmark", n, guard), lambda: build_agent_law(n, guard)))
+        self._in = agent_input_layout(n).views(self._call.x)
+        x = self._in
+        x["X_T"][...] = X_T
+        x["Q_star"][...] = law.Q_star
+        x["a"][...] = law.a
+        x["Pb"][...] = (np.eye(n) - np.outer(law.a, np.ones(n))) @ law.b
+        x["Kd_tau"][...] = law.Kd_tau
+        x["Kd_f"][...] = law.Kd_f
+        x["gains"][...] = [law.k_tau * law.delta_tau / law.m_tau, (1.0 - law.k_tau) * law.delta_tau,
+                           law.n * law.k_f * law.delta_f / law.m_f, law.mass * law.gravity,
+                           (1.0 - law.k_f) * law.delta_f, law.M_tau, law.M_f]
+        self._noise_shape = (3, n)
+        self._out = AGENT_OUT.index
 
     def measure_landmarks(self, sample: MocapSample) -> Array:
-        """Q (3, n): landmark coordinates in the thesis body frame, with the sensor noise."""
+        """Q (3, n): landmark coordinates in the thesis body frame, with the sensor noise (numpy; the compiled
+        update computes the same from the noise it draws)."""
         R_T = world_to_thesis_rotation(sample.R_WB)
         Q: Array = R_T.T @ (self.X_T - (F @ sample.p_W)[:, None])
         if self.noise_sigma_m > 0:
@@ -257,20 +348,18 @@ class SE3LandmarkAgent:
 
     def update(self, sample: MocapSample) -> Actuation:
         """One update of (2.15)."""
-        Q = self.measure_landmarks(sample)
-        omega = F @ sample.omega_B
-        v = F @ (sample.R_WB.T @ sample.v_W)  # body velocity, thesis body frame
-        u_tau, u_f, guarded = self.law.control_with_guard(Q, omega, v)
-        p_e, _, _ = landmark_outputs(Q, self.law.Q_star, self.law.a, self.law.b)
-        self._signals = {
-            "u_tau": u_tau,
-            "u_f": u_f,
-            "u_tau_norm": np.array(np.linalg.norm(u_tau)),
-            "u_f_norm": np.array(np.linalg.norm(u_f)),
-            "p_e_landmarks": p_e,
-            "guard_active": np.array(float(guarded)),
-        }
-        return Actuation(F @ u_f, F @ u_tau)
+        x = self._in
+        x["p_W"][...] = sample.p_W
+        x["R_WB"][...] = sample.R_WB
+        x["v_W"][...] = sample.v_W
+        x["omega_B"][...] = sample.omega_B
+        if self.noise_sigma_m > 0:  # the same draws, in the same order, as measure_landmarks
+            x["noise"][...] = self.rng.normal(0.0, self.noise_sigma_m, self._noise_shape)
+        y = self._call().copy()
+        ix = self._out
+        self._signals = {k: y[ix[k]] for k in ("u_tau", "u_f", "u_tau_norm", "u_f_norm", "p_e_landmarks",
+                                               "guard_active")}
+        return Actuation(y[ix["f_B"]], y[ix["n_B"]])
 
     def log_signals(self) -> dict[str, Array]:
         """Per update: u_tau, u_f (thesis body frame) and their norms, p_e from (2.16), guard_active (0/1)."""
