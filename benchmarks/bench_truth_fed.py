@@ -4,9 +4,10 @@ Reports, per scenario and engine, the loop's real-time factor (simulated time / 
 truth-fed loop, ``metrics.json``'s ``real_time_factor``; also per CPU second of the process, which a
 shared machine's preemptions inflate less), the median wall time of one controller
 update (``update`` as the loop calls it: frames, reference, law, bookkeeping; the median over the
-run's updates, robust to the preemptions of a shared machine) and, on PyBullet, the
-share of the loop spent in the PyBullet plant's own ``step`` and ``state``. Each figure is the
-median of ``--repeats`` runs (3), measured in the same process on the same machine.
+run's updates, robust to the preemptions of a shared machine; also the median in CPU time of the
+process) and, on PyBullet, the share of the loop spent in the PyBullet plant's own ``step`` and
+``state``. Each figure is the median of ``--repeats`` runs (3), measured in the same process on the same
+machine.
 
 ``--baseline`` runs the same scenarios, in the same invocation, on the tree of a git revision whose
 laws are still the dual-number ones (default: the last such revision, found by
@@ -74,6 +75,7 @@ class _Probe:
 
         self.modules = [importlib.import_module(f"vision_hover.episode.{m}") for m in EPISODE_MODULES]
         self.update_times: list[float] = []
+        self.update_cpu_times: list[float] = []
         self.plant_s = self.loop_cpu_s = 0.0
 
     def __enter__(self) -> _Probe:
@@ -84,9 +86,10 @@ class _Probe:
             inner = controller.update
 
             def update(sample: Any) -> Any:
-                t0 = time.perf_counter()
+                c0, t0 = time.process_time(), time.perf_counter()
                 out = inner(sample)
                 probe.update_times.append(time.perf_counter() - t0)
+                probe.update_cpu_times.append(time.process_time() - c0)
                 return out
 
             controller.update = update
@@ -125,7 +128,7 @@ class _Probe:
 def bench(name: str, engine: str, duration: float | None, repeats: int = 3) -> dict[str, Any]:
     """Run one scenario on one engine ``repeats`` times; the medians of its timing figures."""
     prepared = _prepare(name, engine, duration)
-    rtf, cpu_rtf, update_us, share, walls = [], [], [], [], []
+    rtf, cpu_rtf, update_us, update_cpu_us, share, walls = [], [], [], [], [], []
     for _ in range(repeats):
         with tempfile.TemporaryDirectory() as tmp, _Probe() as probe:
             t0 = time.perf_counter()
@@ -135,6 +138,7 @@ def bench(name: str, engine: str, duration: float | None, repeats: int = 3) -> d
         rtf.append(r)
         cpu_rtf.append(prepared.config.duration / probe.loop_cpu_s)
         update_us.append(1e6 * statistics.median(probe.update_times))
+        update_cpu_us.append(1e6 * statistics.median(probe.update_cpu_times))
         loop_s = prepared.config.duration / r
         share.append(probe.plant_s / loop_s if engine == "pybullet" else float("nan"))
     return {
@@ -144,6 +148,7 @@ def bench(name: str, engine: str, duration: float | None, repeats: int = 3) -> d
         "real_time_factor": statistics.median(rtf),
         "cpu_real_time_factor": statistics.median(cpu_rtf),
         "update_us": statistics.median(update_us),
+        "update_cpu_us": statistics.median(update_cpu_us),
         "pybullet_share": statistics.median(share),
         "run_wall_s": statistics.median(walls),
         "repeats": repeats,
@@ -192,7 +197,7 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     head = f"{'scenario':28s} {'sim s':>6s}"
     if old:
         head += f" {'RTF numpy (dual)':>17s} {'(cpu)':>6s} {'update us (dual)':>17s}"
-    head += f" {'RTF numpy':>10s} {'(cpu)':>6s} {'update us':>10s}"
+    head += f" {'RTF numpy':>10s} {'(cpu)':>6s} {'update us':>10s} {'(cpu)':>6s}"
     if old:
         head += f" {'x dual':>7s}"
     if "pybullet" in args.engines:
@@ -208,7 +213,8 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
             line += f" {o['real_time_factor']:17.1f} {o['cpu_real_time_factor']:6.1f} {o['update_us']:17.0f}"
         if "numpy" in by_engine:
             n = by_engine["numpy"]
-            line += f" {n['real_time_factor']:10.1f} {n['cpu_real_time_factor']:6.0f} {n['update_us']:10.1f}"
+            line += (f" {n['real_time_factor']:10.1f} {n['cpu_real_time_factor']:6.0f} {n['update_us']:10.1f}"
+                     f" {n.get('update_cpu_us', float('nan')):6.1f}")
             if old:
                 line += f" {n['real_time_factor'] / old[name]['real_time_factor']:7.1f}"
         if "pybullet" in by_engine:

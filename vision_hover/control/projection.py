@@ -65,17 +65,30 @@ class SmoothProjection:
         sub-steps small enough that one sub-step moves b by at most eps / 50, so the
         discrete estimate keeps P1 up to rounding). While the whole step stays inside |b| <= B,
         where Proj is the identity, the sub-steps add up to one Euler step, taken at once.
-        Compiled (:func:`_euler_steps`: :meth:`__call__` written out for floats, tested equal)."""
-        b = np.asarray(b, dtype=float)
-        xi = np.asarray(xi, dtype=float)
-        if math.sqrt(float(b @ b)) + gain * dt * math.sqrt(float(xi @ xi)) < self.B:
-            return b + dt * gain * xi
-        rate_bound = gain * (
-            float(np.linalg.norm(xi)) * (1.0 + (self.bound / self.B) ** 2)
-            + self.bound * self.delta / (2.0 * self.B**2)
-        )  # P3 (corrected form)
-        n_sub = min(10_000, max(1, math.ceil(rate_bound * dt / (self.eps / 50.0))))
-        return _euler_steps(b.copy(), xi, gain * dt / n_sub, n_sub, self.B, self.eps, self.delta, self.n)
+        Compiled, the choice of branch included (:func:`_step`, :func:`_euler_steps`: :meth:`__call__` written
+        out for floats, tested equal)."""
+        out: Array = _step(np.asarray(b, dtype=float), np.asarray(xi, dtype=float), float(gain), float(dt),
+                           float(self.B), float(self.eps), float(self.delta), int(self.n))
+        return out
+
+
+@numba.njit(cache=True)
+def _step(b: Array, xi: Array, gain: float, dt: float, B: float, eps: float, delta: float, n: int) -> Array:
+    """:meth:`SmoothProjection.step` (a new array): one Euler step where the whole step stays inside
+    |b| <= B, else the sub-steps of :func:`_euler_steps`."""
+    bb = b[0] * b[0] + b[1] * b[1] + b[2] * b[2]
+    xx = xi[0] * xi[0] + xi[1] * xi[1] + xi[2] * xi[2]
+    out: Array = b.copy()
+    if math.sqrt(bb) + gain * dt * math.sqrt(xx) < B:
+        h = dt * gain
+        for i in range(3):
+            out[i] = b[i] + h * xi[i]
+        return out
+    bound = B + eps
+    rate_bound = gain * (math.sqrt(xx) * (1.0 + (bound / B) ** 2) + bound * delta / (2.0 * B**2))  # P3 (corrected)
+    n_sub = min(10_000, max(1, math.ceil(rate_bound * dt / (eps / 50.0))))
+    stepped: Array = _euler_steps(out, xi, gain * dt / n_sub, n_sub, B, eps, delta, n)
+    return stepped
 
 
 @numba.njit(cache=True)

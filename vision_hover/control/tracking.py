@@ -37,6 +37,7 @@ built once per process and law structure, with every gain and model number an in
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -282,9 +283,15 @@ class _TrackerBase:
         params = parameter_values(gains, model, projection)
         key = ("chapter3", self.torque, compiled.parameters(projection)[1])
         self._call = compiled.FlatCall(compiled.cached(key, lambda: build_law(projection, self.torque)))
-        self._in = input_layout(len(params)).views(self._call.x)
+        layout = input_layout(len(params))
+        self._in = layout.views(self._call.x)
         self._in["params"][...] = params
         self._ix = (OUT_TORQUE if self.torque else OUT_RATE).index
+        blocks = layout.slices()
+        self._estimates = slice(blocks["b1"].start, blocks["b2"].stop)  # b1, b2: adjacent in the input
+        x = self._in
+        self._fill = (x["p_W"], x["v_W"], x["R_WB"], x["omega_B"])  # views of the input, written per update
+        self._logged_ix = [(k, self._ix[k]) for k in self._logged]
         self.T: float | None = initial_thrust
         self.Tdot = 0.0
         self._in["jet"][...] = reference.derivatives(0.0, JET_ORDER)  # loads a compiled curve's kernel
@@ -300,12 +307,14 @@ class _TrackerBase:
         """The law's flat output (:data:`OUT_RATE` / :data:`OUT_TORQUE`, a fresh array) at ``sample`` with the
         current states, T floored at T_min (Assumption 14). Sets T(0) on the first call."""
         x, t = self._in, float(sample.t)
-        x["p_W"][...] = sample.p_W
-        x["v_W"][...] = sample.v_W
-        x["R_WB"][...] = sample.R_WB
-        x["omega_B"][...] = sample.omega_B
+        p, v, R, w = self._fill
+        p[...] = sample.p_W
+        v[...] = sample.v_W
+        R[...] = sample.R_WB
+        w[...] = sample.omega_B
         x["Tdot"][...] = self.Tdot
-        x["jet"][...] = self.reference.derivatives(t, JET_ORDER)
+        self._jet = jet = self.reference.derivatives(t, JET_ORDER)
+        x["jet"][...] = jet
         if self.T is None:  # T(0) minimizing |z3(0)|: T = m r3^T (g e3 + b1 - p_d'' - u*) = m r3^T z3 at T = 0
             x["T"][...] = 0.0
             z3 = self._call()[self._ix["z3"]]
@@ -326,20 +335,22 @@ class _TrackerBase:
 
     def _record_signals(self, y: Array) -> None:
         assert self.T is not None
-        sig: dict[str, Array | float] = {k: y[self._ix[k]] for k in self._logged}
-        sig["b1_hat"] = self._in["b1"].copy()
+        sig: dict[str, Array | float] = {k: y[i] for k, i in self._logged_ix}
+        b = self._call.x[self._estimates].copy()  # b1_hat, b2_hat before the update
+        sig["b1_hat"] = b[0:3]
         if self.torque:
-            sig["b2_hat"] = self._in["b2"].copy()
+            sig["b2_hat"] = b[3:6]
         sig["thrust"] = self.T
-        sig["p_d"] = self._in["jet"][0].copy()
+        sig["p_d"] = self._jet[0].copy()
         sig["thrust_floor_hit"] = float(self.thrust_floor > self.T)
         self._signals = sig
 
-    def _record_b(self) -> None:
-        b1, b2 = self._in["b1"], self._in["b2"]
-        self.status.max_b1_norm = max(self.status.max_b1_norm, float(np.sqrt(b1 @ b1)))
-        if self.torque:
-            self.status.max_b2_norm = max(self.status.max_b2_norm, float(np.sqrt(b2 @ b2)))
+    def _record_b(self, b1: Array, b2: Array | None = None) -> None:
+        """The largest |b1_hat| (and |b2_hat|) so far, from the estimates after the update."""
+        st = self.status
+        st.max_b1_norm = max(st.max_b1_norm, math.sqrt(b1.dot(b1)))
+        if b2 is not None:
+            st.max_b2_norm = max(st.max_b2_norm, math.sqrt(b2.dot(b2)))
 
     def log_signals(self) -> dict[str, Array | float]:
         """Controller signals after the last update (thesis frame): z1..z4, b1_hat, b2_hat, p_d (arrays),
@@ -366,8 +377,9 @@ class RateTracker(_TrackerBase):
         cmd = Actuation(np.array([0.0, 0.0, self.T]), np.zeros(3), y[ix["omega_B"]])
         # integrate the controller states over the hold interval
         self.T = float(self.T + float(y[ix["Tdot"]]) * self.dt)
-        self.b1 = self.proj.step(self._in["b1"], y[ix["xi1"]], self.gains.kb1, self.dt)
-        self._record_b()
+        b1 = self.proj.step(self._in["b1"], y[ix["xi1"]], self.gains.kb1, self.dt)
+        self._in["b1"][...] = b1
+        self._record_b(b1)
         return cmd
 
 
@@ -403,7 +415,8 @@ class TorqueTracker(_TrackerBase):
         dt, Tddot = self.dt, float(y[ix["Tddot"]])
         self.T = float(self.T + self.Tdot * dt + 0.5 * Tddot * dt * dt)
         self.Tdot = float(self.Tdot + Tddot * dt)
-        self.b1 = self.proj.step(self._in["b1"], y[ix["xi1"]], self.gains.kb1, dt)
-        self.b2 = self.proj.step(self._in["b2"], y[ix["xi2"]], self.gains.kb2, dt)
-        self._record_b()
+        b1 = self.proj.step(self._in["b1"], y[ix["xi1"]], self.gains.kb1, dt)
+        b2 = self.proj.step(self._in["b2"], y[ix["xi2"]], self.gains.kb2, dt)
+        self._in["b1"][...], self._in["b2"][...] = b1, b2
+        self._record_b(b1, b2)
         return cmd

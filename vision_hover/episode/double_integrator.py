@@ -52,8 +52,7 @@ def simulate(config: Config, progress: bool = False, initial: RigidBodyState | N
     t, p = log.get("truth.p_W")
     _, v = log.get("truth.v_W")
     V_truth = np.sum(law.V(p - np.array(c.target_p_W), v), axis=1)
-    for i, ti in enumerate(t):
-        log.record("eval.V", ti, V_truth[i])
+    log.extend("eval.V", t, V_truth)
     return Simulation(log, {"real_time_factor": res.real_time_factor})
 
 

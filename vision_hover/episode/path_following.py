@@ -18,6 +18,7 @@ Such a run is a result, not an error: ``diverged`` true, ``diverged_at_s``, ``di
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -164,6 +165,19 @@ def _plots(out_dir: Path, log: Any, config: Config) -> list[Path]:
     return figs
 
 
+def _all_finite(values: list[Any]) -> bool:
+    """Whether every entry of every value (numbers, arrays of any shape) is finite: the numbers one by one,
+    the arrays in one ``isfinite``."""
+    arrays = []
+    for v in values:
+        if isinstance(v, float):  # Python floats and numpy float64 scalars
+            if not math.isfinite(v):
+                return False
+        else:
+            arrays.append(np.ravel(v))
+    return not arrays or bool(np.isfinite(np.concatenate(arrays)).all())
+
+
 class SampledLoopGuard:
     """The controller protocol around a Chapter 4 controller, ending the run where the sampled loop has left
     the region in which the law can be sampled (docs/chapter4.md, "Sampling").
@@ -196,8 +210,7 @@ class SampledLoopGuard:
             cmd = self.controller.update(sample)
             self._signals = self.controller.log_signals()
             values = [v for k, v in self._signals.items() if k != "yaw_error"]  # nan by design on yaw fallback
-            finite = all(np.all(np.isfinite(v)) for v in (cmd.f_B, cmd.n_B, *values)) and (
-                cmd.omega_cmd_B is None or bool(np.all(np.isfinite(cmd.omega_cmd_B))))
+            finite = _all_finite([cmd.f_B, cmd.n_B, *values, *(() if cmd.omega_cmd_B is None else (cmd.omega_cmd_B,))])
             if spin <= self.limit_rad_s and finite:
                 return cmd
             self.diverged_at_s = float(sample.t)

@@ -76,9 +76,8 @@ def simulate(config: Config, progress: bool = False, initial: RigidBodyState | N
     t, p = log.get("truth.p_W")
     _, R = log.get("truth.R_WB")
     e_p, e_R = truth_errors(config, t, p, R)
-    for i, ti in enumerate(t):
-        log.record("eval.position_error_m", ti, e_p[i])
-        log.record("eval.attitude_error_deg", ti, e_R[i])
+    log.extend("eval.position_error_m", t, e_p)
+    log.extend("eval.attitude_error_deg", t, e_R)
     return Simulation(log, {"real_time_factor": res.real_time_factor})
 
 

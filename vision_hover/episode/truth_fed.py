@@ -41,7 +41,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -53,7 +53,7 @@ from vision_hover.messages import Actuation, MocapSample, RigidBodyState
 from vision_hover.randomness import rng_for
 from vision_hover.scenarios.truth_fed import DragConfig, TruthFedScenario
 from vision_hover.signal_log import Channel, SignalLog
-from vision_hover.systems.runner import Block, run_blocks
+from vision_hover.systems.runner import Block, event_steps, run_blocks
 from vision_hover.world.mocap import MocapSensor
 from vision_hover.world.numpy_plant import LOG_COLUMNS, NumpyPlant, SteppedPlant, Surroundings, TruthLog
 from vision_hover.world.plant import Plant
@@ -119,20 +119,23 @@ def drag_wrench(drag: DragConfig, state: RigidBodyState) -> tuple[Array, Array]:
     return -drag.linear * np.linalg.norm(v) * v, -drag.angular * np.linalg.norm(w) * w
 
 
-def _assemble(truth: Array, samples: list[MocapSample], commands: list[tuple[float, Actuation]],
+def _assemble(truth: Array, meas: Array, commands: list[tuple[float, Actuation]],
               signals: list[tuple[float, dict[str, Array]]], declared: tuple[Channel, ...]) -> SignalLog:
-    """The signal log of a run from what the loop collected (module docstring); ``declared``: the
-    controller's ``ctrl.*`` channels."""
+    """The signal log of a run from what the loop collected (module docstring): the truth rows, the mocap
+    samples as rows (t, p_W, v_W, R_WB row-major, omega_B), the commands and the controller's signals;
+    ``declared``: the controller's ``ctrl.*`` channels."""
     log = SignalLog((*LOOP_CHANNELS, *declared, *EVAL_CHANNELS))
     t = truth[:, 0]
     for name, cols in (("p_W", slice(1, 4)), ("v_W", slice(4, 7)), ("R_WB", slice(7, 16)), ("omega_B", slice(16, 19)),
                        ("f_B", slice(19, 22)), ("n_B", slice(22, 25)), ("f_W", slice(25, 28))):
         values = truth[:, cols]
         log.extend(f"truth.{name}", t, values.reshape(-1, 3, 3) if name == "R_WB" else values)
-    if samples:
-        ts = np.array([s.t for s in samples])
-        for name in ("p_W", "v_W", "R_WB", "omega_B"):
-            log.extend(f"meas.{name}", ts, np.array([getattr(s, name) for s in samples], dtype=float))
+    if len(meas):
+        ts = meas[:, 0]
+        for name, cols in (("p_W", slice(1, 4)), ("v_W", slice(4, 7)), ("R_WB", slice(7, 16)),
+                           ("omega_B", slice(16, 19))):
+            values = meas[:, cols]
+            log.extend(f"meas.{name}", ts, values.reshape(-1, 3, 3) if name == "R_WB" else values)
     if commands:
         tc = np.array([c[0] for c in commands])
         log.extend("cmd.f_B", tc, np.array([c[1].f_B for c in commands], dtype=float))
@@ -154,14 +157,17 @@ def _assemble(truth: Array, samples: list[MocapSample], commands: list[tuple[flo
     return log
 
 
+_ZERO_COMMAND = Actuation(np.zeros(3), np.zeros(3))
+
+
 @dataclass
 class _Held:
     """What the truth-fed blocks share between events: the latest mocap sample, the held command
-    (f_B, n_B) and body-rate command, the number of controller updates."""
+    (f_B, n_B [, omega_cmd_B]; zero before the first update), the numbers of samples and controller updates."""
 
     sample: MocapSample | None = None
-    raw: Array = field(default_factory=lambda: np.zeros(6))
-    omega_cmd: Array | None = None
+    command: Actuation = _ZERO_COMMAND
+    n_samples: int = 0
     n_updates: int = 0
 
 
@@ -186,7 +192,9 @@ def run_truth_fed(
     assert plant.dt == dt
     mocap = MocapSensor(config.mocap, rng_for(config.seed, "mocap"))
     log_signals = getattr(controller, "log_signals", None)
-    samples: list[MocapSample] = []
+    meas = np.empty((len(event_steps(n_steps, dt, config.mocap.rate_hz)), 19))  # one row per mocap sample
+    state_vector = plant.state_vector if isinstance(plant, NumpyPlant | SteppedPlant) else (
+        lambda: plant.state().vector())
     commands: list[tuple[float, Actuation]] = []
     signals: list[tuple[float, dict[str, Array]]] = []
     bar = tqdm(total=n_steps, disable=not progress, desc=config.kind or "truth-fed", unit="step", leave=False)
@@ -194,22 +202,23 @@ def run_truth_fed(
     loop = _Held()
 
     def sample_mocap(i: int) -> None:
-        loop.sample = mocap.sample(i * dt, plant.state())
-        samples.append(loop.sample)
+        row = meas[loop.n_samples]
+        row[0] = t = i * dt
+        loop.sample = mocap.sample_vector(t, state_vector(), row[1:])
+        loop.n_samples += 1
 
     def update_controller(i: int) -> None:
         t = i * dt
         assert loop.sample is not None  # the first mocap sample is taken at step 0
-        cmd = controller.update(loop.sample)
+        loop.command = cmd = controller.update(loop.sample)
         loop.n_updates += 1
-        loop.raw = np.concatenate([cmd.f_B, cmd.n_B]).astype(float)
-        loop.omega_cmd = None if cmd.omega_cmd_B is None else np.asarray(cmd.omega_cmd_B, dtype=float)
         commands.append((t, cmd))
         if log_signals is not None:
             signals.append((t, log_signals()))
 
     def advance(i: int, j: int) -> None:
-        plant.advance(i, j, loop.raw[0:3], loop.raw[3:6], loop.omega_cmd)
+        cmd = loop.command
+        plant.advance(i, j, cmd.f_B, cmd.n_B, cmd.omega_cmd_B)
 
     blocks = [Block("mocap", config.mocap.rate_hz, sample_mocap),
               Block("controller", controller.rate_hz, update_controller)]
@@ -220,7 +229,7 @@ def run_truth_fed(
         run_blocks(blocks, n_steps, dt, advance,
                    on_advanced=(lambda j: bar.update(j - bar.n)) if progress else None)
         state = plant.state()
-        log = _assemble(truth, samples, commands, signals, tuple(getattr(controller, "signals", ())))
+        log = _assemble(truth, meas[:loop.n_samples], commands, signals, tuple(getattr(controller, "signals", ())))
     finally:
         bar.close()
         plant.close()

@@ -73,23 +73,36 @@ class MocapSensor:
 
     def sample(self, t: float, truth: RigidBodyState) -> MocapSample:
         """Measure ``truth`` at time ``t`` [s]."""
+        return self.sample_vector(t, truth.vector())
+
+    def sample_vector(self, t: float, x: Array, out: Array | None = None) -> MocapSample:
+        """Measure the flat state ``x`` (18,: :meth:`RigidBodyState.vector`) at time ``t`` [s], as :meth:`sample`.
+
+        The sample is written into ``out`` (18,: p_W, v_W, R_WB row-major, omega_B; a new array if None) and
+        its arrays are views of it: the truth-fed loop keeps its samples as rows of one array."""
         c, rng = self.config, self.rng
-        p = np.asarray(truth.p_W, dtype=float)
+        row = np.empty(18) if out is None else out
+        p, v, R, w = row[0:3], row[3:6], row[6:15].reshape(3, 3), row[15:18]
         if c.position_sigma_m > 0:
-            p = p + rng.normal(0.0, c.position_sigma_m, 3)
-        R = np.asarray(truth.R_WB, dtype=float)
+            p[...] = x[0:3] + rng.normal(0.0, c.position_sigma_m, 3)
+        else:
+            p[...] = x[0:3]
         if c.attitude_sigma_rad > 0:
-            R = R @ Rotation.from_rotvec(rng.normal(0.0, c.attitude_sigma_rad, 3)).as_matrix()
+            R[...] = x[6:15].reshape(3, 3) @ Rotation.from_rotvec(rng.normal(0.0, c.attitude_sigma_rad, 3)).as_matrix()
+        else:
+            R[...] = x[6:15].reshape(3, 3)
         if self._prev is None:  # warm start: the sample one period before, on the initial velocity
-            p_prev = np.asarray(truth.p_W, dtype=float) - np.asarray(truth.v_W, dtype=float) * self.period_s
+            p_prev = x[0:3] - x[3:6] * self.period_s
             if c.position_sigma_m > 0:
                 p_prev = p_prev + rng.normal(0.0, c.position_sigma_m, 3)
             self._prev = (float(t) - self.period_s, p_prev)
-        if t <= self._prev[0]:
-            raise ValueError(f"mocap samples must advance in time: t = {t} s after {self._prev[0]} s")
-        v = (p - self._prev[1]) / (t - self._prev[0])
+        t_prev, p_last = self._prev
+        if t <= t_prev:
+            raise ValueError(f"mocap samples must advance in time: t = {t} s after {t_prev} s")
+        v[...] = (p - p_last) / (t - t_prev)
         self._prev = (float(t), p)
-        w = np.asarray(truth.omega_B, dtype=float)
         if c.angular_velocity == "gyro":  # drawn from this sensor's generator, after the pose noise
-            w = self._gyro.sample(t, w).omega_B
-        return MocapSample(t=float(t), p_W=p, R_WB=R, v_W=v, omega_B=w.copy())
+            w[...] = self._gyro.sample(t, x[15:18]).omega_B
+        else:
+            w[...] = x[15:18]
+        return MocapSample(float(t), p, R, v, w)

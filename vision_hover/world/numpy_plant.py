@@ -75,10 +75,14 @@ def wrench(x: Array, raw: Array, t: float, surroundings: Array, lag_state: Array
 
 
 @numba.njit(cache=True)
-def advance(x: Array, i0: int, i1: int, dt: float, raw: Array, omega_cmd: Array, rate_actuated: bool,
-            surroundings: Array, lag_state: Array, body: Array, log: Array, log_every: int) -> None:
+def advance(x: Array, i0: int, i1: int, dt: float, f_B: Array, n_B_cmd: Array, omega_cmd: Array,
+            rate_actuated: bool, surroundings: Array, lag_state: Array, body: Array, log: Array,
+            log_every: int) -> None:
     """Physics steps i0..i1-1 (t = i dt) of the plant from ``x`` (in place) with the held command
-    ``raw`` = (f_B, n_B) [and ``omega_cmd``]; row i // log_every of ``log`` for each i % log_every == 0."""
+    (f_B, n_B) [and ``omega_cmd``]; row i // log_every of ``log`` for each i % log_every == 0."""
+    raw = np.empty(6)
+    for j in range(3):
+        raw[j], raw[3 + j] = f_B[j], n_B_cmd[j]
     w = np.empty(12)
     n_B = np.empty(3)
     for i in range(i0, i1):
@@ -99,9 +103,17 @@ def warm_up() -> None:
     x = RigidBodyState.at_rest((0.0, 0.0, 0.0)).vector()
     body = RigidBodyParams(1.0).vector()
     surroundings = Surroundings.make(1e-3, None, np.zeros(6), 0.0, 0.0, np.zeros(3), 0.0)
-    advance(x, 0, 1, 1e-3, np.zeros(6), np.zeros(3), False, surroundings.values, surroundings.lag_state, body,
-            np.empty((1, LOG_COLUMNS)), 1)
+    advance(x, 0, 1, 1e-3, np.zeros(3), np.zeros(3), np.zeros(3), False, surroundings.values, surroundings.lag_state,
+            body, np.empty((1, LOG_COLUMNS)), 1)
     wrench(x, np.zeros(6), 0.0, surroundings.values, surroundings.lag_state, np.empty(12))
+
+
+def _float_vector(v: Array) -> Array:
+    """``v`` as the float64 (3,) array the kernels take (no copy when it is one)."""
+    a = np.asarray(v, dtype=np.float64)
+    if a.shape != (3,) or not a.flags.c_contiguous:
+        a = np.ascontiguousarray(a.reshape(3))
+    return a
 
 
 class TruthLog:
@@ -129,20 +141,22 @@ class NumpyPlant:
         self.x = initial.vector()
         self.surroundings = surroundings or Surroundings.make(self.dt, None, np.zeros(6), 0.0, 0.0, np.zeros(3), 0.0)
         self.truth = truth or TruthLog.none()
-        self._raw = np.zeros(6)
         warm_up()
 
     def state(self) -> RigidBodyState:
         """The current state (a copy)."""
         return RigidBodyState.from_vector(self.x)
 
+    def state_vector(self) -> Array:
+        """The current flat state (18,: :meth:`RigidBodyState.vector`), a copy."""
+        return self.x.copy()
+
     def advance(self, i0: int, i1: int, f_B: Array, n_B: Array, omega_cmd_B: Array | None = None) -> None:
         """Steps i0..i1-1 with the held command (f_B, n_B) [and ``omega_cmd_B``]."""
-        raw = self._raw
-        raw[0:3], raw[3:6] = f_B, n_B
+        f, n = _float_vector(f_B), _float_vector(n_B)
         rate = omega_cmd_B is not None
         s = self.surroundings
-        advance(self.x, i0, i1, self.dt, raw, omega_cmd_B if rate else raw[3:6], rate, s.values,
+        advance(self.x, i0, i1, self.dt, f, n, _float_vector(omega_cmd_B) if rate else n, rate, s.values,
                 s.lag_state, self._body, self.truth.rows, self.truth.every)
 
     def close(self) -> None:
@@ -175,6 +189,10 @@ class SteppedPlant:
 
     def state(self) -> RigidBodyState:
         return self.plant.state()
+
+    def state_vector(self) -> Array:
+        """The current flat state (18,: :meth:`RigidBodyState.vector`)."""
+        return self.plant.state().vector()
 
     def close(self) -> None:
         self.plant.close()
