@@ -1,4 +1,6 @@
-"""The compiled laws of Chapters 3 and 4 against the dual-number laws they replaced, on random states.
+"""The compiled laws against the implementations they replaced, on random states.
+
+Chapters 3 and 4 (the compiled laws against the dual-number laws they replaced):
 
 For each of the four controllers (Chapter 3 rate / torque tracker, Chapter 4 rate / torque path
 follower) this draws N random situations -- a mocap sample near and far from the reference, a
@@ -12,8 +14,15 @@ It prints, per controller, the largest difference relative to each output's rang
 situations (and the stricter difference relative to the value itself), and exits 1 when the first
 exceeds ``--tol``.
 
+Chapter 2 and Appendix A (``se3-landmark``, ``double-integrator-prop13``, ``double-integrator-appendix-a``):
+the compiled agents against the numpy agents of the last revision that has them
+(:func:`numpy_agent_revision`), on N random mocap samples (near and far from the target, slow and fast;
+the landmark agent with sigma = 0.3 m landmark noise and its guard, drawn from the same generator in both
+trees), comparing the command and every logged signal the same way.
+
     .venv/bin/python -m benchmarks.check_law_equality            # N = 10000 (minutes: the old laws are slow)
     .venv/bin/python -m benchmarks.check_law_equality -n 500 --rev <commit>
+    .venv/bin/python -m benchmarks.check_law_equality --controllers se3-landmark double-integrator-prop13
 """
 
 from __future__ import annotations
@@ -33,6 +42,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 DUAL_IMPORT = "tracking_autodiff"
 CONTROLLERS = ("tracking-rate", "tracking-torque", "path-following-rate", "path-following-torque")
+AGENTS = ("se3-landmark", "double-integrator-prop13", "double-integrator-appendix-a")
+"""The Chapter 2 / Appendix A agents, compared with the numpy agents of :func:`numpy_agent_revision`."""
+COMPILED_AGENT = "build_agent_law"
 
 
 def _git(*args: str) -> str:
@@ -49,6 +61,16 @@ def dual_revision() -> str:
     if not changed:
         raise SystemExit(f"no revision of this repository has a {law} importing the dual-number module")
     return f"{changed[0]}^"
+
+
+def numpy_agent_revision() -> str:
+    """The newest revision whose Chapter 2 agent is still numpy: the parent of the oldest commit that
+    brought the compiled agent (``build_agent_law``) into it."""
+    agent = "vision_hover/control/se3_landmark.py"
+    if COMPILED_AGENT not in _git("show", f"HEAD:{agent}"):
+        return "HEAD"
+    changed = _git("log", "--format=%H", "-G", COMPILED_AGENT, "--", agent).split()
+    return f"{changed[-1]}^"
 
 
 def export_tree(rev: str, dest: Path) -> None:
@@ -104,6 +126,58 @@ def situations(n: int, seed: int) -> list[dict[str, Any]]:
     return out
 
 
+def _agents() -> dict[str, Any]:
+    """Factories of the three Chapter 2 / Appendix A agents with their built-in scenarios' parameters."""
+    from vision_hover.control.double_integrator import DoubleIntegratorAgent
+    from vision_hover.control.se3_landmark import SE3LandmarkAgent
+    from vision_hover.episode import double_integrator as di
+    from vision_hover.episode import se3_landmark as se3
+    from vision_hover.runner import prepare_scenario
+
+    def landmark() -> Any:
+        config = prepare_scenario("se3-landmark-noisy").config
+        law, X_T = se3.build_law(config)
+        return SE3LandmarkAgent(law, X_T, 240.0, 0.3, np.random.default_rng(0))
+
+    def double_integrator(law: str) -> Any:
+        c = prepare_scenario("double-integrator", [f"controller.law={law}"]).config
+        vehicle = c.vehicle
+        return DoubleIntegratorAgent(di.build_law(c.controller), c.controller, vehicle.mass_kg, vehicle.gravity_m_s2)
+
+    return {"se3-landmark": landmark, "double-integrator-prop13": lambda: double_integrator("prop13"),
+            "double-integrator-appendix-a": lambda: double_integrator("appendix-a")}
+
+
+def evaluate_agents(n: int, seed: int, names: list[str]) -> dict[str, list[dict[str, Any]]]:
+    """The Chapter 2 / Appendix A agents' commands and signals on N random samples, one agent per name
+    updated in sequence (the landmark noise drawn from its generator as the run would)."""
+    from scipy.spatial.transform import Rotation
+
+    from vision_hover.messages import MocapSample
+
+    rng = np.random.default_rng(seed)
+    cases = []
+    for i in range(n):
+        scale = (1e-6, 0.05, 1.0, 5.0, 50.0)[i % 5]
+        R = Rotation.from_rotvec(rng.normal(size=3) * (0.2 if i % 3 else 2.5)).as_matrix()
+        cases.append((rng.normal(size=3) * scale, R, rng.normal(size=3) * scale, rng.normal(size=3) * min(scale, 5.0)))
+    results: dict[str, list[dict[str, Any]]] = {}
+    for name, make in _agents().items():
+        if name not in names:
+            continue
+        agent, rows = make(), []
+        target = np.array([0.0, 0.0, 1.0]) if name.startswith("double") else np.array([0.5, -0.5, 1.0])
+        t0 = time.perf_counter()
+        for k, (dp, R, v, w) in enumerate(cases):
+            cmd = agent.update(MocapSample(0.01 * k, target + dp, R, v, w))
+            row = {"f_B": cmd.f_B, "n_B": cmd.n_B, "omega_cmd_B": cmd.omega_cmd_B}
+            row.update({f"signal.{key}": np.asarray(val, dtype=float) for key, val in agent.log_signals().items()})
+            rows.append(row)
+        print(f"  {name}: {1e6 * (time.perf_counter() - t0) / n:.1f} us per update", file=sys.stderr, flush=True)
+        results[name] = rows
+    return results
+
+
 def evaluate(n: int, seed: int, names: list[str] | None = None) -> dict[str, list[dict[str, Any]]]:
     """The controllers' outputs on the situations (run in the tree on the path: the old tree has
     the mocap sample in world/mocap_types.py, the new one in messages.py)."""
@@ -112,7 +186,10 @@ def evaluate(n: int, seed: int, names: list[str] | None = None) -> dict[str, lis
     except ImportError:  # a tree from before the messages floor
         from vision_hover.world.mocap_types import MocapSample
 
-    results: dict[str, list[dict[str, Any]]] = {}
+    agents = [a for a in AGENTS if names and a in names]
+    results: dict[str, list[dict[str, Any]]] = evaluate_agents(n, seed, agents) if agents else {}
+    if names and not set(names) - set(AGENTS):
+        return results
     cases = situations(n, seed)
     for name, make in _controllers().items():
         if names and name not in names:
@@ -188,27 +265,33 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("-n", type=int, default=10_000, help="random situations per controller")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--rev", default=None, help="revision with the dual-number laws (default: the last one)")
+    parser.add_argument("--rev", default=None, help="revision with the old laws (default: the last one with the "
+                        "dual-number laws for Chapters 3-4, with the numpy agents for Chapter 2 / App. A)")
     parser.add_argument("--tol", type=float, default=1e-9, help="largest relative difference allowed")
-    parser.add_argument("--controllers", nargs="+", default=None, choices=list(CONTROLLERS),
-                        help="only these (default: all four)")
+    parser.add_argument("--controllers", nargs="+", default=None, choices=[*CONTROLLERS, *AGENTS],
+                        help="only these (default: all seven)")
     parser.add_argument("--dump", type=Path, default=None, help=argparse.SUPPRESS)  # the subprocess's output
     args = parser.parse_args(argv)
     if args.dump is not None:
         args.dump.write_bytes(pickle.dumps(evaluate(args.n, args.seed, args.controllers)))
         return 0
-    rev = args.rev or dual_revision()
-    with tempfile.TemporaryDirectory() as tmp:
-        export_tree(rev, Path(tmp))
-        dump = Path(tmp) / "old.pkl"
-        print(f"dual-number laws at {rev[:12]} ({args.n} situations):", file=sys.stderr)
-        # run this file by path from the old tree's folder: its vision_hover comes first on the path
-        only = ["--controllers", *args.controllers] if args.controllers else []
-        subprocess.run([sys.executable, str(Path(__file__).resolve()), "-n", str(args.n), "--seed", str(args.seed),
-                        "--dump", str(dump), *only], cwd=tmp, env={**os.environ, "PYTHONPATH": tmp}, check=True)
-        old = pickle.loads(dump.read_bytes())
+    chosen = args.controllers or [*CONTROLLERS, *AGENTS]
+    families = (([c for c in chosen if c in CONTROLLERS], dual_revision),
+                ([c for c in chosen if c in AGENTS], numpy_agent_revision))
+    groups = [(names, args.rev or find()) for names, find in families if names]
+    old: dict[str, list[dict[str, Any]]] = {}
+    for names, rev in groups:
+        with tempfile.TemporaryDirectory() as tmp:
+            export_tree(rev, Path(tmp))
+            dump = Path(tmp) / "old.pkl"
+            print(f"old laws at {rev[:12]} ({args.n} situations): {', '.join(names)}", file=sys.stderr)
+            # run this file by path from the old tree's folder: its vision_hover comes first on the path
+            subprocess.run([sys.executable, str(Path(__file__).resolve()), "-n", str(args.n), "--seed", str(args.seed),
+                            "--dump", str(dump), "--controllers", *names], cwd=tmp,
+                           env={**os.environ, "PYTHONPATH": tmp}, check=True)
+            old.update(pickle.loads(dump.read_bytes()))
     print("compiled laws (this tree):", file=sys.stderr)
-    new = evaluate(args.n, args.seed, args.controllers)
+    new = evaluate(args.n, args.seed, chosen)
     table = compare(old, new)
     ok = True
     for name, worst in table.items():
