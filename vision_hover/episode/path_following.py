@@ -173,6 +173,8 @@ def _all_finite(values: list[Any]) -> bool:
         if isinstance(v, float):  # Python floats and numpy float64 scalars
             if not math.isfinite(v):
                 return False
+        elif isinstance(v, np.ndarray):
+            arrays.append(v if v.ndim == 1 else v.reshape(-1))
         else:
             arrays.append(np.ravel(v))
     return not arrays or bool(np.isfinite(np.concatenate(arrays)).all())
@@ -206,7 +208,8 @@ class SampledLoopGuard:
 
     def update(self, sample: MocapSample) -> Actuation:
         if self.diverged_at_s is None:
-            spin = float(np.linalg.norm(sample.omega_B))
+            w = np.asarray(sample.omega_B, dtype=float).reshape(-1)
+            spin = math.sqrt(w.dot(w))  # = np.linalg.norm, bit for bit
             cmd = self.controller.update(sample)
             self._signals = self.controller.log_signals()
             values = [v for k, v in self._signals.items() if k != "yaw_error"]  # nan by design on yaw fallback

@@ -110,10 +110,9 @@ def warm_up() -> None:
 
 def _float_vector(v: Array) -> Array:
     """``v`` as the float64 (3,) array the kernels take (no copy when it is one)."""
-    a = np.asarray(v, dtype=np.float64)
-    if a.shape != (3,) or not a.flags.c_contiguous:
-        a = np.ascontiguousarray(a.reshape(3))
-    return a
+    if type(v) is np.ndarray and v.dtype == np.float64 and v.shape == (3,) and v.flags.c_contiguous:
+        return v
+    return np.ascontiguousarray(v, dtype=np.float64).reshape(3)
 
 
 class TruthLog:
