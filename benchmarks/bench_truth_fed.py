@@ -9,12 +9,13 @@ process) and, on PyBullet, the share of the loop spent in the PyBullet plant's o
 ``state``. Each figure is the median of ``--repeats`` runs (3), measured in the same process on the same
 machine.
 
-``--baseline`` runs the same scenarios, in the same invocation, on the tree of a git revision whose
-laws are still the dual-number ones (default: the last such revision, found by
+``--baseline [REV]`` runs the same scenarios, in the same invocation, on the numpy model on the tree of
+the git revision REV (default: the last revision whose laws are still the dual-number ones, found by
 :func:`benchmarks.check_law_equality.dual_revision`; ``git archive`` into a temporary folder, this
 file run from there in a subprocess), and prints old and new side by side with their ratio.
 
-    .venv/bin/python -m benchmarks.bench_truth_fed --duration 5 --baseline     # the README table
+    .venv/bin/python -m benchmarks.bench_truth_fed --duration 5 --baseline 3b48501   # the README table
+    .venv/bin/python -m benchmarks.bench_truth_fed --duration 5 --baseline           # vs the dual-number laws
     .venv/bin/python -m benchmarks.bench_truth_fed se3-landmark --duration 10 --json out.json
 
 Speed is never asserted (no timed tests); the numbers go into the README.
@@ -156,7 +157,8 @@ def bench(name: str, engine: str, duration: float | None, repeats: int = 3) -> d
 
 
 def baseline_rows(names: list[str], duration: float | None, repeats: int, rev: str | None) -> list[dict[str, Any]]:
-    """The numpy rows of ``names`` measured on the dual-number revision (subprocess, its own tree first)."""
+    """The numpy rows of ``names`` measured on the tree of ``rev`` (default: the dual-number revision; a
+    subprocess, its own tree first)."""
     from benchmarks.check_law_equality import dual_revision, export_tree
 
     rev = rev or dual_revision()
@@ -181,7 +183,8 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     parser.add_argument("--repeats", type=int, default=3, help="runs per scenario and engine (medians)")
     parser.add_argument("--engines", nargs="+", default=list(ENGINES), choices=ENGINES)
     parser.add_argument("--baseline", nargs="?", const="", default=None, metavar="REV",
-                        help="also run the dual-number laws (default: the last revision that has them)")
+                        help="also run the numpy rows on the tree of REV (default: the last revision with the "
+                        "dual-number laws)")
     parser.add_argument("--json", type=Path, default=None, help="also write the rows as JSON here")
     parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)  # print rows as JSON only
     args = parser.parse_args(argv)
@@ -191,15 +194,16 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
         return []
     old: dict[str, dict[str, Any]] = {}
     if args.baseline is not None:
-        print("measuring the dual-number laws ...", file=sys.stderr, flush=True)
+        print(f"measuring the baseline revision {args.baseline or '(the dual-number laws)'} ...", file=sys.stderr,
+              flush=True)
         old = {r["scenario"]: r for r in baseline_rows(names, args.duration, args.repeats, args.baseline or None)}
     rows: list[dict[str, Any]] = []
     head = f"{'scenario':28s} {'sim s':>6s}"
     if old:
-        head += f" {'RTF numpy (dual)':>17s} {'(cpu)':>6s} {'update us (dual)':>17s}"
+        head += f" {'RTF numpy (base)':>17s} {'(cpu)':>6s} {'update us (base)':>17s}"
     head += f" {'RTF numpy':>10s} {'(cpu)':>6s} {'update us':>10s} {'(cpu)':>6s}"
     if old:
-        head += f" {'x dual':>7s}"
+        head += f" {'x base':>7s}"
     if "pybullet" in args.engines:
         head += f" {'RTF pybullet':>13s} {'pybullet share':>15s}"
     print(head)
@@ -208,7 +212,7 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
         rows.extend(by_engine.values())
         line = f"{name:28s} {next(iter(by_engine.values()))['sim_time_s']:6.1f}"
         if old:
-            rows.append({**old[name], "engine": "numpy (dual-number laws)"})
+            rows.append({**old[name], "engine": f"numpy (baseline {old[name]['revision']})"})
             o = old[name]
             line += f" {o['real_time_factor']:17.1f} {o['cpu_real_time_factor']:6.1f} {o['update_us']:17.0f}"
         if "numpy" in by_engine:

@@ -37,6 +37,7 @@ second derivatives the torque law takes), evaluated at dgamma = 0.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -315,6 +316,10 @@ class _PathFollowerBase:
         self._ix = OUT.index
         logged = [name for name, _ in SIGNALS if name not in ("yaw_ok",) and (self.torque or name != "z4")]
         self._logged = [(k, self._ix[k]) for k in logged]
+        checked = ["f_B", "n_B", *([] if self.torque else ["omega_B"]), *(k for k in logged if k != "yaw_error")]
+        where = np.arange(OUT.size)
+        self._checked = np.concatenate([np.atleast_1d(where[OUT.index[k]]) for k in checked])
+        self._last: tuple[Array, Array, float] | None = None
         self.gamma = float(gamma0)
         self.gdot = float(gamma_dot0)
         self._in["jet"][...] = path.derivatives(self.gamma, JET_ORDER)  # also loads a compiled curve's kernel
@@ -344,6 +349,7 @@ class _PathFollowerBase:
             st.yaw_fallback_steps += 1
         sig = {k: y[i] for k, i in self._logged}
         sig.update(z0=before[0:3], b1_hat=before[4:7], b2_hat=before[7:10], gamma=self.gamma, gamma_dot=before[3])
+        self._last = (y, before, self.gamma)
         if not yaw_ok:
             sig["yaw_error"] = np.nan
         self._signals = sig
@@ -352,6 +358,14 @@ class _PathFollowerBase:
         self.gamma += float(before[3]) * dt + 0.5 * gdd * dt * dt
         self._call.x[self._state] = y[ix["next"]]
         return Actuation(y[ix["f_B"]], y[ix["n_B"]], None if self.torque else y[ix["omega_B"]])
+
+    def last_update_finite(self) -> bool:
+        """Whether the last update's command and logged signals (the yaw error aside: NaN by design on the yaw
+        fallback) are all finite -- what :class:`vision_hover.episode.path_following.SampledLoopGuard` checks,
+        here in one ``isfinite`` over the law's output."""
+        assert self._last is not None, "no update yet"
+        y, before, gamma = self._last
+        return math.isfinite(gamma) and bool(np.isfinite(before).all()) and bool(np.isfinite(y[self._checked]).all())
 
     def evaluate(self, sample: MocapSample, state: Array, gamma: float) -> dict[str, Array]:
         """The law at one situation, the controller left as it was: ``sample`` (simulator frames),

@@ -212,8 +212,13 @@ class SampledLoopGuard:
             spin = math.sqrt(w.dot(w))  # = np.linalg.norm, bit for bit
             cmd = self.controller.update(sample)
             self._signals = self.controller.log_signals()
-            values = [v for k, v in self._signals.items() if k != "yaw_error"]  # nan by design on yaw fallback
-            finite = _all_finite([cmd.f_B, cmd.n_B, *values, *(() if cmd.omega_cmd_B is None else (cmd.omega_cmd_B,))])
+            fast = getattr(self.controller, "last_update_finite", None)  # the same check, on the law's output
+            if fast is not None:
+                finite = bool(fast())
+            else:
+                values = [v for k, v in self._signals.items() if k != "yaw_error"]  # nan by design on yaw fallback
+                finite = _all_finite([cmd.f_B, cmd.n_B, *values,
+                                      *(() if cmd.omega_cmd_B is None else (cmd.omega_cmd_B,))])
             if spin <= self.limit_rad_s and finite:
                 return cmd
             self.diverged_at_s = float(sample.t)
