@@ -79,18 +79,16 @@ class MocapSensor:
         """Measure the flat state ``x`` (18,: :meth:`RigidBodyState.vector`) at time ``t`` [s], as :meth:`sample`.
 
         The sample is written into ``out`` (18,: p_W, v_W, R_WB row-major, omega_B; a new array if None) and
-        its arrays are views of it: the truth-fed loop keeps its samples as rows of one array."""
+        its arrays are views of it: the truth-fed loop keeps its samples as rows of one array. Give each
+        sample its own ``out`` (the next sample's velocity differences this one's position)."""
         c, rng = self.config, self.rng
         row = np.empty(18) if out is None else out
+        row[...] = x  # truth, then the noise, the differenced velocity and the gyro in place
         p, v, R, w = row[0:3], row[3:6], row[6:15].reshape(3, 3), row[15:18]
         if c.position_sigma_m > 0:
-            p[...] = x[0:3] + rng.normal(0.0, c.position_sigma_m, 3)
-        else:
-            p[...] = x[0:3]
+            p += rng.normal(0.0, c.position_sigma_m, 3)
         if c.attitude_sigma_rad > 0:
             R[...] = x[6:15].reshape(3, 3) @ Rotation.from_rotvec(rng.normal(0.0, c.attitude_sigma_rad, 3)).as_matrix()
-        else:
-            R[...] = x[6:15].reshape(3, 3)
         if self._prev is None:  # warm start: the sample one period before, on the initial velocity
             p_prev = x[0:3] - x[3:6] * self.period_s
             if c.position_sigma_m > 0:
@@ -103,6 +101,4 @@ class MocapSensor:
         self._prev = (float(t), p)
         if c.angular_velocity == "gyro":  # drawn from this sensor's generator, after the pose noise
             w[...] = self._gyro.sample(t, x[15:18]).omega_B
-        else:
-            w[...] = x[15:18]
         return MocapSample(float(t), p, R, v, w)

@@ -154,9 +154,9 @@ class NumpyPlant:
         """Steps i0..i1-1 with the held command (f_B, n_B) [and ``omega_cmd_B``]."""
         f, n = _float_vector(f_B), _float_vector(n_B)
         rate = omega_cmd_B is not None
-        s = self.surroundings
+        s, truth = self.surroundings, self.truth
         advance(self.x, i0, i1, self.dt, f, n, _float_vector(omega_cmd_B) if rate else n, rate, s.values,
-                s.lag_state, self._body, self.truth.rows, self.truth.every)
+                s.lag_state, self._body, truth.rows, truth.every)
 
     def close(self) -> None:
         """Nothing to release."""
