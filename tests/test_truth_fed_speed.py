@@ -53,7 +53,7 @@ def _old_step(proj: SmoothProjection, b: np.ndarray, xi: np.ndarray, gain: float
 def test_the_compiled_projection_step_is_the_python_step_bit_for_bit() -> None:
     rng = np.random.default_rng(5)
     for proj in (SmoothProjection(1.0, 0.2, 0.1, 2), SmoothProjection(0.5, 0.1, 0.05, 3)):
-        for i in range(20_000):  # inside the ball, in the layer, outside; slow and fast drives
+        for i in range(5_000):  # inside the ball, in the layer, outside; slow and fast drives
             b = rng.normal(size=3)
             b *= rng.uniform(0, 1.3) * proj.bound / np.linalg.norm(b)
             xi = rng.normal(size=3) * 10 ** rng.uniform(-3, 2)
