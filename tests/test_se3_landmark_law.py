@@ -221,6 +221,7 @@ def test_the_compiled_agent_equals_the_numpy_law_on_random_states() -> None:
     got = {k: out[:, s] for k, s in AGENT_OUT.slices().items()}
     assert np.array_equal(got["guard_active"][:, 0], ref["guard_active"])
     assert 0 < sum(ref["guard_active"]) < n_states / 3  # the noisy states exercise the guard, the exact ones not
+    assert np.all(got["u_tau_norm"] < law.M_tau) and np.all(got["u_f_norm"] < law.M_f)  # Proposition 6 (+ guard)
     for key, values in ref.items():
         r = np.asarray(values, dtype=float).reshape(n_states, -1)
         assert np.max(np.abs(got[key] - r)) <= 1e-9 * np.max(np.abs(r)), key
