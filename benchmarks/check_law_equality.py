@@ -85,7 +85,10 @@ def _controllers() -> dict[str, Any]:
     from vision_hover.control.path_following_timing import TimingLaw
     from vision_hover.control.projection import SmoothProjection
     from vision_hover.control.references import horizontal_lemniscate, inclined_lemniscate
-    from vision_hover.control.sigmoid import AlgebraicSigmoid
+    try:
+        from vision_hover.control.sigmoid import AlgebraicSigmoid
+    except ImportError:  # the dual-number tree has it in tracking_sigmoid.py
+        from vision_hover.control.tracking_sigmoid import AlgebraicSigmoid  # type: ignore[no-redef]
     from vision_hover.control.tracking import RateTracker, TorqueTracker, TrackingGains, TrackingModel
 
     proj = SmoothProjection(1.0, 0.2, 0.1, 2)
