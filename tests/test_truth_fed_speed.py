@@ -50,7 +50,7 @@ def _old_step(proj: SmoothProjection, b: np.ndarray, xi: np.ndarray, gain: float
     return out
 
 
-def test_the_compiled_projection_step_and_pair_are_the_python_step_bit_for_bit() -> None:
+def test_the_compiled_projection_step_is_the_python_step_bit_for_bit() -> None:
     rng = np.random.default_rng(5)
     for proj in (SmoothProjection(1.0, 0.2, 0.1, 2), SmoothProjection(0.5, 0.1, 0.05, 3)):
         for i in range(5_000):  # inside the ball, in the layer, outside; slow and fast drives
@@ -59,9 +59,6 @@ def test_the_compiled_projection_step_and_pair_are_the_python_step_bit_for_bit()
             xi = rng.normal(size=3) * 10 ** rng.uniform(-3, 2)
             gain, dt = rng.uniform(0.1, 3.0), (0.004, 0.005, 0.01)[i % 3]
             assert np.array_equal(proj.step(b, xi, gain, dt), _old_step(proj, b, xi, gain, dt))
-            pair = proj.step_pair(np.concatenate([b, -b]), xi, gain, 0.5 * xi, 2.0 * gain, dt)
-            assert np.array_equal(pair, np.concatenate([_old_step(proj, b, xi, gain, dt),
-                                                        _old_step(proj, -b, 0.5 * xi, 2.0 * gain, dt)]))
 
 
 @pytest.mark.parametrize("torque", [False, True])

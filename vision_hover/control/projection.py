@@ -72,24 +72,6 @@ class SmoothProjection:
         return out
 
 
-    def step_pair(self, b: Array, xi1: Array, gain1: float, xi2: Array, gain2: float, dt: float) -> Array:
-        """:meth:`step` of two estimates at once: ``b`` (6,) = (b1, b2), each with its drive and gain; (6,) out."""
-        out: Array = _step_pair(np.asarray(b, dtype=float), np.asarray(xi1, dtype=float), float(gain1),
-                                np.asarray(xi2, dtype=float), float(gain2), float(dt), float(self.B), float(self.eps),
-                                float(self.delta), int(self.n))
-        return out
-
-
-@numba.njit(cache=True)
-def _step_pair(b: Array, xi1: Array, gain1: float, xi2: Array, gain2: float, dt: float, B: float, eps: float,
-               delta: float, n: int) -> Array:
-    """:func:`_step` of b[0:3] with (xi1, gain1) and of b[3:6] with (xi2, gain2)."""
-    out = np.empty(6)
-    out[0:3] = _step(b[0:3], xi1, gain1, dt, B, eps, delta, n)
-    out[3:6] = _step(b[3:6], xi2, gain2, dt, B, eps, delta, n)
-    return out
-
-
 @numba.njit(cache=True)
 def _step(b: Array, xi: Array, gain: float, dt: float, B: float, eps: float, delta: float, n: int) -> Array:
     """:meth:`SmoothProjection.step` (a new array): one Euler step where the whole step stays inside

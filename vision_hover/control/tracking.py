@@ -289,7 +289,6 @@ class _TrackerBase:
         self._ix = (OUT_TORQUE if self.torque else OUT_RATE).index
         blocks = layout.slices()
         self._estimates = slice(blocks["b1"].start, blocks["b2"].stop)  # b1, b2: adjacent in the input
-        self._iT, self._iTdot = blocks["T"].start, blocks["Tdot"].start  # the scalar inputs T, T'
         x = self._in
         self._fill = (x["p_W"], x["v_W"], x["R_WB"], x["omega_B"])  # views of the input, written per update
         self._logged_ix = [(k, self._ix[k]) for k in self._logged]
@@ -313,14 +312,14 @@ class _TrackerBase:
         v[...] = sample.v_W
         R[...] = sample.R_WB
         w[...] = sample.omega_B
-        self._call.x[self._iTdot] = self.Tdot
+        x["Tdot"][...] = self.Tdot
         self._jet = jet = self.reference.derivatives(t, JET_ORDER)
         x["jet"][...] = jet
         if self.T is None:  # T(0) minimizing |z3(0)|: T = m r3^T (g e3 + b1 - p_d'' - u*) = m r3^T z3 at T = 0
             x["T"][...] = 0.0
             z3 = self._call()[self._ix["z3"]]
             self.T = float(self.model.mass * world_to_thesis_rotation(sample.R_WB)[:, 2] @ z3)
-        self._call.x[self._iT] = self._safe_thrust(t)
+        x["T"][...] = self._safe_thrust(t)
         out: Array = self._call().copy()
         return out
 
@@ -416,8 +415,8 @@ class TorqueTracker(_TrackerBase):
         dt, Tddot = self.dt, float(y[ix["Tddot"]])
         self.T = float(self.T + self.Tdot * dt + 0.5 * Tddot * dt * dt)
         self.Tdot = float(self.Tdot + Tddot * dt)
-        b = self.proj.step_pair(self._call.x[self._estimates], y[ix["xi1"]], self.gains.kb1, y[ix["xi2"]],
-                                self.gains.kb2, dt)
-        self._call.x[self._estimates] = b
-        self._record_b(b[0:3], b[3:6])
+        b1 = self.proj.step(self._in["b1"], y[ix["xi1"]], self.gains.kb1, dt)
+        b2 = self.proj.step(self._in["b2"], y[ix["xi2"]], self.gains.kb2, dt)
+        self._in["b1"][...], self._in["b2"][...] = b1, b2
+        self._record_b(b1, b2)
         return cmd
