@@ -147,9 +147,27 @@ def _metrics(config: Config, log: Any, rtf: float) -> dict[str, Any]:
         "actuation": c.actuation,
         "actuators": config.actuators.model_dump(),
     }
+    if config.command_link.active:
+        metrics["command_link"] = _link_metrics(config, log)
     for key, value in config.thesis_figures.items():
         metrics[f"thesis_{key}"] = value
     return metrics
+
+
+def _link_metrics(config: Config, log: Any) -> dict[str, Any]:
+    """How often the controller's command left the link's ranges, and the thrust the vehicle produced."""
+    link = config.command_link
+    _, f_cmd = signal(log, "cmd.f_B")
+    _, f_applied = signal(log, "truth.f_B")
+    out: dict[str, Any] = {"min_applied_thrust_n": float(np.min(f_applied[:, 2])),
+                           "max_applied_thrust_n": float(np.max(f_applied[:, 2]))}
+    if link.thrust_max_n is not None:
+        u = f_cmd[:, 2] / link.thrust_max_n
+        out["thrust_clipped_fraction"] = float(np.mean((u < 0.0) | (u > 1.0)))
+    if link.rate_max_deg_s is not None and "cmd.omega_B" in log:
+        u = signal(log, "cmd.omega_B")[1] / np.radians(np.array(link.rate_max_deg_s))
+        out["rate_clipped_fraction"] = float(np.mean(np.any(np.abs(u) > 1.0, axis=1)))
+    return out
 
 
 def _summary(config: Config, metrics: dict[str, Any], first_floor_hit_t: float | None) -> list[str]:

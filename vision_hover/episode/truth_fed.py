@@ -54,6 +54,7 @@ from vision_hover.randomness import rng_for
 from vision_hover.scenarios.truth_fed import DragConfig, TruthFedScenario
 from vision_hover.signal_log import Channel, SignalLog
 from vision_hover.systems.runner import Block, run_blocks
+from vision_hover.world.command_link import with_command_link
 from vision_hover.world.mocap import MocapSensor
 from vision_hover.world.numpy_plant import LOG_COLUMNS, NumpyPlant, SteppedPlant, Surroundings, TruthLog
 from vision_hover.world.plant import Plant
@@ -80,11 +81,14 @@ def make_plant(config: TruthFedScenario, initial: RigidBodyState | None = None,
     state = config.initial.state() if initial is None else initial
     params, physics_hz = config.vehicle.params(), config.plant.physics_hz
     surroundings = make_surroundings(config, 1.0 / physics_hz)
+    plant: Plant
     if config.plant.engine == "numpy":
-        return NumpyPlant(params, state, physics_hz, surroundings, truth)
-    from vision_hover.world.pybullet_plant import PyBulletPlant
+        plant = NumpyPlant(params, state, physics_hz, surroundings, truth)
+    else:
+        from vision_hover.world.pybullet_plant import PyBulletPlant
 
-    return SteppedPlant(PyBulletPlant(params, state, physics_hz=physics_hz), surroundings, truth)
+        plant = SteppedPlant(PyBulletPlant(params, state, physics_hz=physics_hz), surroundings, truth)
+    return with_command_link(plant, getattr(config, "command_link", None))  # kind tracking's radio link
 
 
 def make_surroundings(config: TruthFedScenario, dt: float) -> Surroundings:

@@ -8,7 +8,7 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from vision_hover.config import ConfigModel
 from vision_hover.control.sigmoid import AlgebraicSigmoid
@@ -74,6 +74,30 @@ class TrackingControllerConfig(ConfigModel):
     on_thrust_floor: Literal["warn", "stop"] = "warn"
 
 
+class CommandLinkConfig(ConfigModel):
+    """The radio link between controller and vehicle (Sec. 3.5; :mod:`vision_hover.world.command_link`).
+    Every field None (the default): no link, the vehicle receives the controller's command as it is held."""
+
+    period_s: float | None = Field(None, gt=0, description="transmission period, s (Sec. 3.5: 22.5 ms)")
+    thrust_max_n: float | None = Field(None, gt=0, description="thrust of command 1; commands clipped to [0, 1], N")
+    rate_max_deg_s: Vec3 | None = Field(None, description="body rate of command +-1 per axis, deg/s; clipped")
+    levels: int | None = Field(None, ge=2, description="resolution: values per command range (None: continuous)")
+    rate_pole_hz: float | None = Field(None, gt=0, description="first-order lag of the body-rate response, Hz")
+
+    @field_validator("rate_max_deg_s")
+    @classmethod
+    def _positive_rates(cls, v: Vec3 | None) -> Vec3 | None:
+        if v is not None and min(v) <= 0:
+            raise ValueError("the full-scale body rates must be three numbers > 0 (deg/s)")
+        return v
+
+    @property
+    def active(self) -> bool:
+        """Whether any part of the link is switched on."""
+        return any(v is not None for v in (self.period_s, self.thrust_max_n, self.rate_max_deg_s, self.levels,
+                                           self.rate_pole_hz))
+
+
 class TrackingMetricsConfig(ConfigModel):
     steady_state_start_s: float = Field(10.0, ge=0, description="start of the steady-state window, s")
     converged_position_m: float = Field(0.1, gt=0, description="error that counts as converged, m")
@@ -84,6 +108,7 @@ class Config(TruthFedScenario):
 
     reference: ReferenceConfig = ReferenceConfig()
     thesis_disturbance: ThesisDisturbanceConfig = ThesisDisturbanceConfig()
+    command_link: CommandLinkConfig = CommandLinkConfig()
     controller: TrackingControllerConfig = TrackingControllerConfig()
     metrics: TrackingMetricsConfig = TrackingMetricsConfig()
     thesis_figures: dict[str, float] = Field(default_factory=dict, description="the thesis's quoted numbers")

@@ -30,7 +30,8 @@ class ActuatorConfig(ConfigModel):
     """First-order lag between controller and plant (Section 3.6.1), run at the physics rate; None = ideal.
 
     ``channels`` picks what lags: ``all`` (f_B and n_B), ``force`` (f_B only: a quadrotor's thrust)
-    or ``torque`` (n_B only). A body-rate command omega_cmd_B is never lagged.
+    or ``torque`` (n_B only). A body-rate command omega_cmd_B is never lagged here (kind ``tracking``
+    lags it in its ``command_link`` section, :mod:`vision_hover.world.command_link`).
     """
 
     lag_pole_hz: float | None = Field(None, gt=0, description="pole of the first-order actuator lag, Hz")
