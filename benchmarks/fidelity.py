@@ -162,6 +162,43 @@ ROWS: tuple[Row, ...] = (
 )
 
 
+# ---- Sec. 3.5-3.6: our model of the Blade mQX experiment (scenario tracking-blade-mqx; docs/chapter3.md,
+# "The Blade mQX experiment"). They take the place of the placeholder row ch3-rate-exp-rms.
+BLADE = "tracking-blade-mqx"
+BLADE_CAUSE = "the 1.5 Hz response lag makes the printed gains' loop unstable; the projection bound holds the " \
+              "oscillation (docs/chapter3.md, \"The Blade mQX experiment\")"
+BLADE_ROWS: tuple[Row, ...] = (
+    Row("ch3-blade-rms", "rate-actuated tracking (3.19), Blade mQX experiment: steady-state RMS error",
+        "Sec. 3.6, Fig. 3.7", 0.085, "cm", BLADE, compares=EXPERIMENT, measure=metric("position_error_rms_m"),
+        scale=100.0, cause=BLADE_CAUSE,
+        notes="on a limit cycle held by the projection bound, not the thesis's converged flight (next rows)"),
+    Row("ch3-blade-max", "the same, steady-state max error", "Sec. 3.6, Fig. 3.7", 0.168, "cm", BLADE,
+        compares=EXPERIMENT, measure=metric("position_error_max_m"), scale=100.0, cause=BLADE_CAUSE),
+    Row("ch3-blade-converges", "the same: converges in about 5 s, only small corrections after",
+        "Sec. 3.6", "below 10 cm for good by 6.25 s", "", BLADE, compares=EXPERIMENT, claim=True,
+        measure=lambda m, _s: m["convergence_time_s"] is not None and m["convergence_time_s"] <= 6.25,
+        notes=f"6.25 s: 5 s + 25 %; cause: {BLADE_CAUSE}"),
+    Row("ch3-blade-thrust", "the same: thrust always well above zero, Assumption 14 holds",
+        "Sec. 3.6, Fig. 3.9", "well above zero", "", BLADE, compares=EXPERIMENT, claim=True,
+        measure=lambda m, _s: m["min_thrust_n"] > 0.5 * 0.080 * 9.81 and not m["assumption_14_violated"],
+        notes="well above zero: the thrust state above half of hover (0.39 N) throughout"),
+    Row("ch3-blade-limits", "the same: actuation commands kept within their performance limits",
+        "Sec. 3.6, Fig. 3.9", "within limits", "", BLADE, compares=EXPERIMENT, claim=True,
+        measure=lambda m, _s: m["command_link"].get("rate_clipped_fraction", 0.0) == 0.0
+        and m["command_link"].get("thrust_clipped_fraction", 0.0) == 0.0,
+        notes=f"limits: thrust [0, 1.37 N], rates 200/200/300 deg/s (Sec. 3.5); cause: {BLADE_CAUSE}"),
+    Row("ch3-blade-rms-thrust-lag", "the same, RMS, with the lag on the thrust only (rates followed at once)",
+        "Sec. 3.6, Fig. 3.7", 0.085, "cm", BLADE, ("command_link.rate_pole_hz=null",), compares=EXPERIMENT,
+        measure=metric("position_error_rms_m"), scale=100.0, cause=BLADE_CAUSE,
+        notes="a vertical limit cycle at 0.85 Hz held by the projection bound, thrust state down to T_min"),
+    Row("ch3-blade-max-thrust-lag", "the same, max, with the lag on the thrust only",
+        "Sec. 3.6, Fig. 3.7", 0.168, "cm", BLADE, ("command_link.rate_pole_hz=null",), compares=EXPERIMENT,
+        measure=metric("position_error_max_m"), scale=100.0, cause=BLADE_CAUSE),
+)
+_at = next(k for k, row in enumerate(ROWS) if row.id == "ch3-rate-exp-rms")
+ROWS = (*ROWS[:_at], *BLADE_ROWS, *ROWS[_at + 1:])
+
+
 @dataclass
 class RunResult:
     values: dict[str, Any] = field(default_factory=dict)
