@@ -49,6 +49,25 @@ def vertical_loop(kb1: float, lag_pole_hz: float | None, sigma_slope: float = 4.
     return M
 
 
+def tilt_loop(kb1: float, lag_pole_hz: float, sigma_slope: float = 4.5, rho_slope: float = 2.0,
+              k3: float = 4.0) -> np.ndarray:
+    """The same for one horizontal axis with the body rate lagging the rate command: the acceleration a = g theta
+    is measured (the attitude comes from the mocap), its rate q = g omega follows g omega_cmd through the pole,
+    and (3.19) picks omega_cmd so that the model's a' = g omega_cmd equals -k3 z3 - z2 - b_hat' + u*'.
+    State (e, e', a, q, b_hat)."""
+    s1, r2 = sigma_slope, rho_slope
+    M = np.zeros((5, 5))
+    for j in range(5):
+        e, ed, a, q, bh = np.eye(5)[j]
+        z2 = ed + s1 * e
+        ustar = -r2 * z2 - s1 * e - s1 * (z2 - s1 * e)
+        z3 = a + bh - ustar
+        bhd = kb1 * (z2 + (r2 + s1) * z3)
+        command = -k3 * z3 - z2 - bhd + (s1 * s1 - s1) * ed + (-r2 - s1) * (a + bh + s1 * ed)
+        M[:, j] = [ed, a, q, 2.0 * np.pi * lag_pole_hz * (command - q), bhd]
+    return M
+
+
 def _growth(M: np.ndarray) -> float:
     return float(np.max(np.linalg.eigvals(M).real))
 
@@ -65,6 +84,19 @@ def test_the_lag_makes_the_printed_loop_unstable_in_its_linearisation():
     assert _growth(vertical_loop(0.4, 1.5)) < 0 < _growth(vertical_loop(0.5, 1.5))
     assert _growth(vertical_loop(1.0, 2.8)) < 0 < _growth(vertical_loop(1.0, 2.5))
     assert _growth(vertical_loop(1.0, 1.5, sigma_slope=3.0)) > 0
+
+
+def test_the_rate_lag_makes_the_tilt_loop_unstable_near_the_oscillation_seen():
+    """The horizontal axes with the 1.5 Hz rate lag: a pair at about 1.6 Hz (the scenario's x-y oscillation is at
+    1.65-1.7 Hz) grows at 2.6 /s at kb1 = 1; stable without the estimator, for kb1 below about 0.42, or with a
+    pole of 3 Hz."""
+    ev = np.linalg.eigvals(tilt_loop(1.0, 1.5))
+    worst = ev[np.argmax(ev.real)]
+    assert worst.real > 2.0 and 1.4 < abs(worst.imag) / (2 * np.pi) < 1.8
+    assert _growth(tilt_loop(0.4, 1.5)) < 0 < _growth(tilt_loop(0.45, 1.5))
+    assert _growth(tilt_loop(1.0, 3.0)) < 0
+    ev = np.linalg.eigvals(tilt_loop(0.0, 1.5))
+    assert np.max(ev[np.abs(ev) > 1e-9].real) < -2.0  # kb1 = 0: the estimator's mode is the zero one
 
 
 @pytest.mark.closed_loop

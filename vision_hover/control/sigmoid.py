@@ -1,6 +1,7 @@
 """The saturation functions of Sections 3.6 and 4.4.1, for numbers, numpy arrays or CasADi expressions.
 
-``sigma(s) = M r s / sqrt(1 + r^2 s^2)``: odd, |sigma| < M, sigma'(0) = r. The
+``sigma(s) = M r s / sqrt(1 + r^2 s^2)``: odd, |sigma| < M, sigma'(0) = M r (Section 3.6 says r:
+the same only for M = 1; docs/chapter3.md, "The Blade mQX experiment"). The
 thesis uses it for sigma and rho of Proposition 13 (Section 3.6: M = 1.5, r = 3;
 Section 3.6.1: sigma with M = r = 1, rho with M = 1, r = 2; Section 4.4.1:
 ``2 s / sqrt(1 + s^2)``, i.e. M = 2, r = 1). Its first and second derivatives are
@@ -18,7 +19,7 @@ from vision_hover.control.symbolic import Expr as Num
 
 @dataclass(frozen=True)
 class AlgebraicSigmoid:
-    """sigma(s) = M r s / sqrt(1 + r^2 s^2), elementwise; bound M, slope r at 0."""
+    """sigma(s) = M r s / sqrt(1 + r^2 s^2), elementwise; bound M, slope M r at 0."""
 
     M: float
     r: float
