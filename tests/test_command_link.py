@@ -123,7 +123,7 @@ def test_blade_scenario_has_the_link_of_sec_3_5() -> None:
         api.load_scenario("tracking-blade-mqx", ["command_link.rate_max_deg_s=[200, 0, 300]"])
 
 
-@pytest.mark.parametrize("period", [1e-9, 1e12])
+@pytest.mark.parametrize("period", [1e-9, 1e12, 1e308])
 def test_extreme_periods_neither_hang_nor_skip_steps(period: float) -> None:
     rec = Recorder()
     link = CommandLink(rec, period_s=period)
@@ -131,3 +131,11 @@ def test_extreme_periods_neither_hang_nor_skip_steps(period: float) -> None:
     link.advance(500, 1000, np.array([0.0, 0.0, 2.0]), np.zeros(3), None)
     assert sorted(rec.steps) == list(range(1000))
     assert rec.steps[999][0][2] == (2.0 if period < DT else 1.0)
+
+
+def test_a_link_faster_than_the_physics_step_is_refused_in_one_line() -> None:
+    from vision_hover.errors import VisionHoverError
+
+    with pytest.raises(VisionHoverError, match=r"command_link\.period_s") as info:
+        api.load_scenario("tracking-blade-mqx", ["command_link.period_s=1e-5"])
+    assert "\n" not in str(info.value)

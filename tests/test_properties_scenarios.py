@@ -92,6 +92,7 @@ QUICK = {
     "hover": ["camera.profile=ci", "camera.renderer=analytic", "duration=0.1"],
     "double-integrator": ["duration=0.05", "metrics.steady_state_start_s=0", "plant.engine=numpy"],
     "tracking-rate": ["duration=0.05", "metrics.steady_state_start_s=0"],
+    "tracking-blade-mqx": ["duration=0.05", "metrics.steady_state_start_s=0"],
     "path-following-gust": ["duration=0.05", "metrics.steady_state_start_s=0"],
     "se3-landmark": ["duration=0.05", "metrics.steady_state_start_s=0", "plant.engine=numpy"],
 }

@@ -112,3 +112,10 @@ class Config(TruthFedScenario):
     controller: TrackingControllerConfig = TrackingControllerConfig()
     metrics: TrackingMetricsConfig = TrackingMetricsConfig()
     thesis_figures: dict[str, float] = Field(default_factory=dict, description="the thesis's quoted numbers")
+
+    def clock_rates(self) -> tuple[tuple[str, float], list[tuple[str, float]]]:
+        """The truth-fed clocks and the command link's transmission rate (one more event clock)."""
+        physics, events = super().clock_rates()
+        if self.command_link.period_s is not None:
+            events.append(("1 / command_link.period_s", 1.0 / self.command_link.period_s))
+        return physics, events

@@ -127,10 +127,13 @@ class CommandLink:
         if self.period_s is None:
             return i + 1
         rate = 1.0 / self.period_s
-        j = max(i + 1, math.ceil((self._ticks - EVENT_EPS) / (self.dt * rate)) - 1)
+        guess = (self._ticks - EVENT_EPS) * self.period_s / self.dt  # the next event's instant, in steps
+        if not guess < i1:  # also inf for a period beyond any run
+            return i1
+        j = max(i + 1, math.ceil(guess) - 1)
         while j < i1 and not due(j, self._ticks, self.dt, rate):
             j += 1
-        return min(j, i1)
+        return j
 
     def advance(self, i0: int, i1: int, f_B: Array, n_B: Array, omega_cmd_B: Array | None = None) -> None:
         """Steps i0..i1-1; the command (f_B, n_B, omega_cmd_B) is what the controller holds over them."""
