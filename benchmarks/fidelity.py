@@ -195,8 +195,13 @@ BLADE_ROWS: tuple[Row, ...] = (
         "Sec. 3.6, Fig. 3.7", 0.168, "cm", BLADE, ("command_link.rate_pole_hz=null",), compares=EXPERIMENT,
         measure=metric("position_error_max_m"), scale=100.0, cause=BLADE_CAUSE),
 )
-_at = next(k for k, row in enumerate(ROWS) if row.id == "ch3-rate-exp-rms")
-ROWS = (*ROWS[:_at], *BLADE_ROWS, *ROWS[_at + 1:])
+_ids = [row.id for row in ROWS]
+if "ch3-rate-exp-rms" in _ids:  # the placeholder row: these take its place
+    _at = _ids.index("ch3-rate-exp-rms")
+    ROWS = (*ROWS[:_at], *BLADE_ROWS, *ROWS[_at + 1:])
+else:  # after the last Chapter 3 row
+    _at = max((k for k, i in enumerate(_ids) if i.startswith("ch3")), default=len(ROWS) - 1) + 1
+    ROWS = (*ROWS[:_at], *BLADE_ROWS, *ROWS[_at:])
 
 
 @dataclass
