@@ -115,8 +115,6 @@ ROWS: tuple[Row, ...] = (
         measure=metric("position_error_max_m"), scale=100.0),
     Row("ch3-rate-exp-rms", "rate-actuated tracking (3.19), Blade mQX experiment: RMS error",
         "Sec. 3.6, Fig. 3.7", 0.085, "cm", None, compares=EXPERIMENT, scale=100.0, notes=NO_SCENARIO),
-    Row("ch4-lemniscate-exp", "path following (4.12) of the lemniscate, experiment: max / mean error 8 / 4 cm",
-        "Sec. 4.4.1", 0.08, "cm", None, compares=EXPERIMENT, scale=100.0, notes=NO_SCENARIO),
     Row("ch4-lemniscate-sim", "path following (4.12) of the lemniscate in simulation: converges, bounds hold",
         "Sec. 4.4.1", "converges", "", "path-following",
         measure=all_of(lambda m: m["convergence_time_s"] is not None, lambda m: m["bound_violations"] == 0),
@@ -124,7 +122,9 @@ ROWS: tuple[Row, ...] = (
     Row("ch4-gust-peak", "rate-actuated hover in a fan's slipstream: the gust moves the vehicle about 15 cm",
         "Sec. 4.4.2", 0.15, "cm", "path-following-gust", compares=EXPERIMENT,
         measure=metric("position_error_peak_after_disturbance_m"), scale=100.0,
-        notes="our scenario is an ideal simulation with a constant force, not a model of the fan experiment"),
+        cause="with ideal rate actuation at 125 Hz the attitude error takes the gust (docs/chapter4.md, \"The "
+              "experiments\", cause (b))",
+        notes="an ideal simulation with a constant force; the modelled experiment: path-following-fan-experiment"),
     Row("ch4-upside-down", "from rest upside down: converges (thrust starts negative) in about 15 s",
         "Sec. 4.4.3", 15.0, "s", "path-following-upside-down", measure=metric("convergence_time_s"),
         notes="our convergence time is to 5 cm (metrics.converged_position_m); the thesis reads it off a plot"),
@@ -160,6 +160,43 @@ ROWS: tuple[Row, ...] = (
     Row("ch6-pelican-exp", "Asctec Pelican experiment: attitude error at most about 0.05 rad, hover error below 20 cm",
         "Sec. 6.6, Figs. 6.13, 6.15", 0.20, "cm", None, compares=EXPERIMENT, scale=100.0, notes=NO_SCENARIO),
 )
+
+
+# ---- Sec. 4.4.1-4.4.2: our model of the Blade mQX experiments (helper "fan"; docs/chapter4.md, "The experiments")
+_CH4_LINK = "docs/chapter4.md, \"The experiments\""
+CH4_EXPERIMENT_ROWS: tuple[Row, ...] = (
+    Row("ch4-exp-lemniscate-max", "path following of the lemniscate, experiment (rate law, 50 Hz VICON, 22.5 ms "
+        "radio, 1.5 Hz thrust lag, k_a = 0.5): max error", "Sec. 4.4.1", 0.08, "cm",
+        "path-following-lemniscate-experiment", compares=EXPERIMENT, measure=metric("experiment.position_error_max_m"),
+        scale=100.0, cause="the thesis puts its error on dynamics our model leaves out (Sec. 4.4.1: cross-couplings, "
+        "commands not followed, non-constant wind); " + _CH4_LINK),
+    Row("ch4-exp-lemniscate-mean", "the same, mean error", "Sec. 4.4.1", 0.04, "cm",
+        "path-following-lemniscate-experiment", compares=EXPERIMENT,
+        measure=metric("experiment.position_error_mean_m"), scale=100.0,
+        cause="the thesis puts its error on dynamics our model leaves out (Sec. 4.4.1); " + _CH4_LINK),
+    Row("ch4-exp-lemniscate-printed-ka", "the same with the printed k_a = 20: mean error", "Sec. 4.4.1", 0.04, "cm",
+        "path-following-lemniscate-experiment", ("controller.ka=20",), compares=EXPERIMENT,
+        measure=metric("experiment.position_error_mean_m"), scale=100.0,
+        cause="the printed k_a's attitude-position mode (g sqrt(k_a) = 44 rad/s) is not stable at the experiment's "
+        "50 Hz hold and 22.5 ms radio; the link saturates (" + _CH4_LINK + ")"),
+    Row("ch4-exp-fan-peak", "hover in a fan's slipstream, experiment modelled (gust m g (tan 7 deg - tan(-1.5 deg)), "
+        "0.5 s rise, 20 % turbulence): the gust moves the vehicle about 15 cm", "Sec. 4.4.2, Fig. 4.7", 0.15, "cm",
+        "path-following-fan-experiment", compares=EXPERIMENT, measure=metric("experiment.gust_peak_m"), scale=100.0,
+        cause="the attitude error takes part of the gust (cause (b)); " + _CH4_LINK),
+    Row("ch4-exp-fan-tilt-before", "the same: tilt towards the fan's axis without the fan", "Sec. 4.4.2, Fig. 4.8",
+        -1.5, "deg", "path-following-fan-experiment", compares=EXPERIMENT,
+        measure=metric("experiment.tilt_before_gust_deg"),
+        notes="the windless force is chosen to give this tilt: a check of the model, not a prediction"),
+    Row("ch4-exp-fan-tilt-with", "the same: tilt towards the fan's axis with the fan", "Sec. 4.4.2, Fig. 4.8", 7.0,
+        "deg", "path-following-fan-experiment", compares=EXPERIMENT, measure=metric("experiment.tilt_with_gust_deg"),
+        notes="the gust's mean force is chosen to give this tilt: a check of the model, not a prediction"),
+    Row("ch4-exp-fan-return", "the same: the error quickly returns (below half its peak within 5 s of the onset)",
+        "Sec. 4.4.2, Fig. 4.7", "quickly back to zero", "", "path-following-fan-experiment", compares=EXPERIMENT,
+        measure=lambda m, _s: (m["experiment"]["gust_half_return_s"] or float("inf")) < 5.0, claim=True,
+        notes="5 s is our reading of \"quickly\"; the slow return is the integrator fed through k3 (cause (b), "
+        + _CH4_LINK + ")"),
+)
+ROWS = ROWS + CH4_EXPERIMENT_ROWS
 
 
 @dataclass

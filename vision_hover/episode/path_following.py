@@ -32,6 +32,7 @@ from vision_hover.episode.truth_fed import run_truth_fed
 from vision_hover.errors import EpisodeError
 from vision_hover.geometry.frames import F_THESIS_FROM_WORLD as F
 from vision_hover.messages import Actuation, MocapSample
+from vision_hover.scenarios.command_link import plant_wrapper
 from vision_hover.scenarios.path_following import Config
 from vision_hover.scenarios.tracking import with_thesis_disturbance
 from vision_hover.signal_log import Channel, SignalLog
@@ -102,6 +103,52 @@ def _metrics(config: Config, log: Any, rtf: float) -> dict[str, Any]:
     for key, value in config.thesis_figures.items():
         metrics[f"thesis_{key}"] = value
     return metrics
+
+
+def flow_tilt_deg(log: SignalLog, axis_T: Array) -> tuple[Array, Array]:
+    """(t, tilt) of the thrust axis towards ``axis_T`` (a horizontal unit vector of T), degrees: the angle of the
+    thesis's r3 (body z, down) from the vertical in the plane of ``axis_T``; positive where the vehicle leans so
+    that its thrust pushes against a force along ``axis_T`` (Fig. 4.8's pitch, for the fan's axis)."""
+    t, R_W = signal(log, "truth.R_WB")
+    r3_T = np.einsum("ij,njk,k->ni", F, R_W, np.array([0.0, 0.0, -1.0]))
+    return t, np.degrees(np.arctan2(r3_T @ axis_T, r3_T[:, 2]))
+
+
+def _experiment_metrics(config: Config, log: SignalLog, results: dict[str, Any]) -> dict[str, Any]:
+    """metrics.json ``experiment`` of a run with a command link or a gust (Sec. 4.4): the mean and max error over
+    the steady-state window (Sec. 4.4.1's figures) and, with a gust, its peak, half-return time and the tilt
+    towards the fan's axis before and with the fan (Sec. 4.4.2, Figs. 4.7, 4.8)."""
+    t, z1 = signal(log, "ctrl.z1")
+    err = np.linalg.norm(z1, axis=1)
+    lo, hi = tm.steady_state_window(config.duration, config.metrics.steady_state_start_s)
+    inside = (t >= lo) & (t <= hi)
+    out: dict[str, Any] = {
+        "position_error_mean_m": float(err[inside].mean()) if inside.any() else None,
+        "position_error_max_m": float(err[inside].max()) if inside.any() else None,
+        "link_saturated_fraction": results.get("link_saturated_fraction"),
+    }
+    gust = config.gust
+    if gust is not None and np.any(gust.b) and t[-1] > gust.start_s:
+        b = np.array(gust.b, dtype=float)
+        axis = np.array([b[0], b[1], 0.0]) / max(float(np.hypot(b[0], b[1])), 1e-300)
+        on = t >= gust.start_s
+        ip = int(np.argmax(np.where(on, err, -np.inf)))
+        peak = float(err[ip])
+        back = np.nonzero((t > t[ip]) & (err < 0.5 * peak))[0]
+        tt, tilt = flow_tilt_deg(log, axis)
+        before = (tt >= gust.start_s - 5.0) & (tt < gust.start_s)
+        last = tt >= max(gust.start_s, tt[-1] - 10.0)
+        out.update({
+            "gust_peak_m": peak,
+            "gust_time_to_peak_s": float(t[ip] - gust.start_s),
+            "gust_half_return_s": float(t[back[0]] - gust.start_s) if len(back) else None,
+            "gust_error_10s_after_m": float(err[np.searchsorted(t, gust.start_s + 10.0) - 1])
+            if t[-1] >= gust.start_s + 10.0 else None,
+            "tilt_before_gust_deg": float(tilt[before].mean()) if before.any() else None,
+            "tilt_with_gust_deg": float(tilt[last].mean()),
+            "tilt_with_gust_std_deg": float(tilt[last].std()),
+        })
+    return out
 
 
 def _summary(config: Config, metrics: dict[str, Any]) -> list[str]:
@@ -254,7 +301,8 @@ class PathFollowingEpisode:
         ctl = build_controller(config)
         guard = SampledLoopGuard(ctl, max(1.0 / config.controller.rate_hz, 1.0 / config.mocap.rate_hz))
         loop_config = with_thesis_disturbance(config, config.thesis_disturbance)
-        result = run_truth_fed(loop_config, guard, progress=progress)
+        wrap, linked = plant_wrapper(loop_config, config.command_link, config.gust)
+        result = run_truth_fed(loop_config, guard, progress=progress, wrap_plant=wrap)
         log = result.log
         bad = first_non_finite_state(log)
         if bad is not None and (guard.diverged_at_s is None or bad[1] < guard.diverged_at_s):
@@ -266,8 +314,10 @@ class PathFollowingEpisode:
             if guard.diverged_at_s <= 0.0:
                 raise EpisodeError(f"{guard.reason}: the initial state is outside what this sampling resolves")
             log = _before(log, guard.diverged_at_s)
-        return Simulation(log, {"real_time_factor": result.real_time_factor},
-                          {"diverged_at_s": guard.diverged_at_s, "divergence_reason": guard.reason})
+        results: dict[str, Any] = {"diverged_at_s": guard.diverged_at_s, "divergence_reason": guard.reason}
+        if linked:
+            results["link_saturated_fraction"] = linked[0].saturated_steps / max(linked[0].steps, 1)
+        return Simulation(log, {"real_time_factor": result.real_time_factor}, results)
 
     @staticmethod
     def score(config: Config, simulation: Simulation) -> dict[str, Any]:
@@ -276,6 +326,11 @@ class PathFollowingEpisode:
         metrics["diverged"] = diverged_at is not None
         metrics["diverged_at_s"] = diverged_at
         metrics["divergence_reason"] = simulation.results["divergence_reason"]
+        if config.command_link is not None or config.gust is not None:
+            x = _experiment_metrics(config, simulation.log, simulation.results)
+            if diverged_at is not None:  # figures of how a finished run behaves: n/a
+                x = {k: (v if k == "link_saturated_fraction" else None) for k, v in x.items()}
+            metrics["experiment"] = x
         if diverged_at is not None:
             metrics["position_error_at_divergence_m"] = metrics["position_error_final_m"]
             metrics.update(dict.fromkeys(DIVERGED_NA))
@@ -288,7 +343,20 @@ class PathFollowingEpisode:
             return Report([f"DIVERGED: {metrics['divergence_reason']}",
                            f"position error {metrics['position_error_at_divergence_m']:.2f} m at the last update "
                            "before"], figures)
-        return Report(_summary(config, metrics), figures)
+        lines = _summary(config, metrics)
+        x = metrics.get("experiment")
+        if x is not None:
+            lines.append(f"experiment figures: steady-state mean {100 * x['position_error_mean_m']:.2f} cm, max "
+                         f"{100 * x['position_error_max_m']:.2f} cm"
+                         + ("" if x["link_saturated_fraction"] is None
+                            else f"; link saturated {100 * x['link_saturated_fraction']:.1f} % of the steps"))
+            if "gust_peak_m" in x:
+                half = x["gust_half_return_s"]
+                lines.append(f"gust: peak {100 * x['gust_peak_m']:.2f} cm at +{x['gust_time_to_peak_s']:.2f} s, "
+                             "half-way back " + ("never" if half is None else f"at +{half:.2f} s")
+                             + f"; tilt towards the fan {x['tilt_before_gust_deg'] or float('nan'):.2f} -> "
+                             f"{x['tilt_with_gust_deg']:.2f} deg (std {x['tilt_with_gust_std_deg']:.2f})")
+        return Report(lines, figures)
 
     @staticmethod
     def run(config: Config, out_dir: Path, progress: bool = True, **options: Any) -> EpisodeResult:

@@ -171,18 +171,22 @@ def run_truth_fed(
     progress: bool = False,
     initial: RigidBodyState | None = None,
     on_step: Callable[[float, RigidBodyState], None] | None = None,
+    wrap_plant: Callable[[Plant], Plant] | None = None,
 ) -> TruthFedResult:
     """Run ``controller`` on the plant of ``config`` for ``config.duration`` seconds.
 
     ``initial`` overrides ``config.initial`` (tests sample initial states this way);
     ``on_step(t, truth)`` is called each physics step before the plant advances (optional hook; it makes
-    the plant advance one step per call).
+    the plant advance one step per call); ``wrap_plant(plant)`` puts something between the loop and the plant
+    (the command link of the Blade mQX experiments, :mod:`vision_hover.world.command_link`).
     """
     dt = 1.0 / config.plant.physics_hz
     n_steps = round(config.duration / dt)
     every = config.log.truth_every
     truth = np.empty((-(-n_steps // every), LOG_COLUMNS))
     plant = make_plant(config, initial, TruthLog(truth, every))
+    if wrap_plant is not None:
+        plant = wrap_plant(plant)
     assert plant.dt == dt
     mocap = MocapSensor(config.mocap, rng_for(config.seed, "mocap"))
     log_signals = getattr(controller, "log_signals", None)

@@ -12,6 +12,7 @@ from pydantic import Field, field_validator, model_validator
 from vision_hover.config import ConfigModel
 from vision_hover.control.path_following_timing import Bump, TimingLaw
 from vision_hover.control.references import Curve, StraightLine, horizontal_lemniscate
+from vision_hover.scenarios.command_link import CommandLinkConfig, GustConfig
 from vision_hover.scenarios.tracking import SigmoidConfig, ThesisDisturbanceConfig
 from vision_hover.scenarios.truth_fed import TruthFedScenario
 
@@ -98,4 +99,7 @@ class Config(TruthFedScenario):
     thesis_disturbance: ThesisDisturbanceConfig = ThesisDisturbanceConfig()
     controller: PathControllerConfig = PathControllerConfig()
     metrics: PathMetricsConfig = PathMetricsConfig()
+    command_link: CommandLinkConfig | None = Field(None, description="radio, saturation and motor lag of the Blade "
+                                                   "mQX experiments (Sec. 3.5); None: ideal actuation")
+    gust: GustConfig | None = Field(None, description="a fan's gust with onset, rise and turbulence (Sec. 4.4.2)")
     thesis_figures: dict[str, float] = Field(default_factory=dict, description="the thesis's quoted numbers")

@@ -52,6 +52,12 @@ class Surroundings:
                                  [drag_linear, drag_angular], np.asarray(force_W, dtype=float), [start_s]])
         return Surroundings(values, np.zeros(6))
 
+    def set_constant_force(self, force_W: Array, start_s: float) -> None:
+        """Replace the switched constant world force and its switch-on time (a wrapper that shapes the force in
+        time sets it before each step: :class:`vision_hover.world.command_link.LinkedPlant`)."""
+        self.values[10:13] = force_W
+        self.values[13] = start_s
+
 
 @numba.njit(cache=True)
 def wrench(x: Array, raw: Array, t: float, surroundings: Array, lag_state: Array, out: Array) -> None:
