@@ -182,7 +182,16 @@ CH4_EXPERIMENT_ROWS: tuple[Row, ...] = (
     Row("ch4-exp-fan-peak", "hover in a fan's slipstream, experiment modelled (gust m g (tan 7 deg - tan(-1.5 deg)), "
         "0.5 s rise, 20 % turbulence): the gust moves the vehicle about 15 cm", "Sec. 4.4.2, Fig. 4.7", 0.15, "cm",
         "path-following-fan-experiment", compares=EXPERIMENT, measure=metric("experiment.gust_peak_m"), scale=100.0,
-        cause="the attitude error takes part of the gust (cause (b)); " + _CH4_LINK),
+        cause="the attitude error takes part of the gust, more the larger k_a: the peak scales as 1/k_a (cause (b), "
+        + _CH4_LINK + "; k_a = 0.25: the next rows)"),
+    Row("ch4-exp-fan-ka-peak", "the same at k_a = 0.25 (sensitivity, not a fit we adopt): gust peak",
+        "Sec. 4.4.2, Fig. 4.7", 0.15, "cm", "path-following-fan-experiment", ("controller.ka=0.25",),
+        compares=EXPERIMENT, measure=metric("experiment.gust_peak_m"), scale=100.0,
+        cause="k_a sets the peak (cause (b), " + _CH4_LINK + ")"),
+    Row("ch4-exp-fan-ka-return", "the same at k_a = 0.25: below half its peak within 5 s of the onset",
+        "Sec. 4.4.2, Fig. 4.7", "quickly back to zero", "", "path-following-fan-experiment", ("controller.ka=0.25",),
+        compares=EXPERIMENT, measure=lambda m, _s: (m["experiment"]["gust_half_return_s"] or float("inf")) < 5.0,
+        claim=True, notes="5 s is our reading of \"quickly\""),
     Row("ch4-exp-fan-tilt-before", "the same: tilt towards the fan's axis without the fan", "Sec. 4.4.2, Fig. 4.8",
         -1.5, "deg", "path-following-fan-experiment", compares=EXPERIMENT,
         measure=metric("experiment.tilt_before_gust_deg"),
