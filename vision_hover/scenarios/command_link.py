@@ -9,7 +9,7 @@ import math
 from collections.abc import Callable
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from vision_hover.config import ConfigModel
 from vision_hover.control.thesis_frames import disturbance_force_W
@@ -32,6 +32,13 @@ class CommandLinkConfig(ConfigModel):
     lag_pole_hz: float | None = Field(None, gt=0, description="first-order motor lag, Hz (Sec. 3.5: 1.5)")
     lag_rates: bool = Field(True, description="the lag acts on the body rates too, not on the thrust alone")
     start_in_hover: bool = Field(True, description="the thrust lag starts at m g (a hovering vehicle); else at 0")
+
+    @field_validator("rate_max_deg_s")
+    @classmethod
+    def _positive_bounds(cls, v: Vec3 | None) -> Vec3 | None:
+        if v is not None and min(v) <= 0:
+            raise ValueError("the body-rate bounds must be three numbers > 0 (deg/s)")
+        return v
 
     def settings(self, mass_kg: float, gravity: float) -> LinkSettings:
         rates = None if self.rate_max_deg_s is None else tuple(math.radians(x) for x in self.rate_max_deg_s)
