@@ -1,4 +1,6 @@
-"""The radio command link of the Blade mQX setup (Sec. 3.5) between a controller's held command and the vehicle.
+"""(Merge of branches blade and fan: CommandLink (blade) and LinkedPlant (fan), unified in the next commits.)
+
+The radio command link of the Blade mQX setup (Sec. 3.5) between a controller's held command and the vehicle.
 
 A :class:`CommandLink` wraps any :class:`~vision_hover.world.plant.Plant` and serves the same protocol.
 What it models, each part optional (the settings' ``None`` switches it off):
@@ -28,6 +30,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
@@ -154,8 +157,141 @@ class CommandLink:
 
 def with_command_link(plant: Plant, settings: CommandLinkSettings | None) -> Plant:
     """``plant`` behind the link ``settings`` describe; ``plant`` itself when there are none or all are off."""
-    if settings is None or not settings.active:
+    if settings is None or not getattr(settings, "active", False):  # (merge: kind path-following wraps its own)
         return plant
     rate_max = None if settings.rate_max_deg_s is None else np.radians(np.asarray(settings.rate_max_deg_s, float))
     return CommandLink(plant, settings.period_s, settings.thrust_max_n, rate_max, settings.levels,
                        settings.rate_pole_hz)
+
+
+# ---- branch fan's model (Sec. 4.4), see the module docstring of that branch
+
+@dataclass(frozen=True)
+class LinkSettings:
+    """The radio and motors between the controller and the vehicle (module docstring, steps 1-3)."""
+
+    period_s: float | None = None
+    thrust_max_n: float | None = None
+    rate_max_rad_s: tuple[float, float, float] | None = None
+    lag_pole_hz: float | None = None
+    lag_rates: bool = True
+    start_thrust_n: float = 0.0
+
+
+@dataclass(frozen=True)
+class GustSettings:
+    """The fan's world force (module docstring, step 4)."""
+
+    force_W: tuple[float, float, float]
+    start_s: float
+    rise_s: float = 0.0
+    duration_s: float | None = None
+    fall_s: float = 0.0
+    turbulence_fraction: float = 0.0
+    turbulence_time_s: float = 0.1
+
+
+def gust_factor(t: float, gust: GustSettings) -> float:
+    """The gust's mean profile in [0, 1] at time t: 0 before ``start_s``, a linear rise over ``rise_s``, 1 while it
+    holds (``duration_s`` after the rise ends; None: for ever), a linear fall over ``fall_s``, 0 after."""
+    s = t - gust.start_s
+    if s < 0.0:
+        return 0.0
+    if s < gust.rise_s:
+        return s / gust.rise_s
+    if gust.duration_s is None:
+        return 1.0
+    s -= gust.rise_s + gust.duration_s
+    if s < 0.0:
+        return 1.0
+    if s < gust.fall_s:
+        return 1.0 - s / gust.fall_s
+    return 0.0
+
+
+class LinkedPlant:
+    """``plant`` behind the command link and in the gust (module docstring); serves
+    :class:`vision_hover.world.plant.Plant`. ``base_force_W``/``base_start_s``: the scenario's own switched constant
+    force (it stays; the gust adds to it); ``rng``: the turbulence's draws."""
+
+    def __init__(self, plant: Plant, link: LinkSettings | None, gust: GustSettings | None,
+                 base_force_W: Array, base_start_s: float, rng: np.random.Generator | None = None) -> None:
+        self.plant = plant
+        self.dt = plant.dt
+        self.link = link or LinkSettings()
+        self.gust = gust
+        self._base = np.asarray(base_force_W, dtype=float).copy()
+        self._base_start = float(base_start_s)
+        self._rng = rng if rng is not None else np.random.default_rng(0)
+        lag = self.link.lag_pole_hz
+        self._a = 0.0 if lag is None else math.exp(-2.0 * math.pi * lag * self.dt)
+        self._ticks = 0
+        self._sent_f = np.zeros(3)
+        self._sent_w = np.zeros(3)
+        self._y_f = np.array([0.0, 0.0, float(self.link.start_thrust_n)])
+        self._y_w = np.asarray(plant.state().omega_B, dtype=float).copy()
+        self._turb = np.zeros(3)
+        self._force = np.zeros(3)
+        self._clipped = False
+        self.saturated_steps = 0
+        """Steps at which the link clipped the thrust or a rate (a figure for the metrics)."""
+        self.steps = 0
+
+    def state(self) -> RigidBodyState:
+        return self.plant.state()
+
+    def close(self) -> None:
+        self.plant.close()
+
+    def _radio(self, i: int, f_B: Array, omega: Array | None) -> None:
+        period = self.link.period_s
+        if period is not None and not i * self.dt / period + EVENT_EPS >= self._ticks:
+            return
+        if period is not None:
+            self._ticks += 1
+        f = np.asarray(f_B, dtype=float).copy()
+        clipped = False
+        if self.link.thrust_max_n is not None:
+            thrust = min(max(f[2], 0.0), self.link.thrust_max_n)
+            clipped = thrust != f[2]
+            f[2] = thrust
+        self._sent_f = f
+        if omega is not None:
+            w = np.asarray(omega, dtype=float).copy()
+            if self.link.rate_max_rad_s is not None:
+                bound = np.asarray(self.link.rate_max_rad_s, dtype=float)
+                clipped = clipped or bool(np.any(np.abs(w) > bound))
+                w = np.clip(w, -bound, bound)
+            self._sent_w = w
+        self._clipped = clipped
+
+    def _world_force(self, t: float) -> Array:
+        force = self._base if t >= self._base_start else np.zeros(3)
+        g = self.gust
+        if g is None:
+            return force
+        mean = np.asarray(g.force_W, dtype=float)
+        if g.turbulence_fraction > 0.0:  # exact discretisation of a first-order Gauss-Markov process
+            phi = math.exp(-self.dt / g.turbulence_time_s)
+            sigma = g.turbulence_fraction * float(np.linalg.norm(mean))
+            self._turb = phi * self._turb + sigma * math.sqrt(1.0 - phi * phi) * self._rng.standard_normal(3)
+        k = gust_factor(t, g)
+        return force + k * (mean + self._turb)
+
+    def advance(self, i0: int, i1: int, f_B: Array, n_B: Array, omega_cmd_B: Array | None = None) -> None:
+        a = self._a
+        surroundings = getattr(self.plant, "surroundings", None)
+        for i in range(i0, i1):
+            t = i * self.dt
+            self._radio(i, f_B, omega_cmd_B)
+            self._y_f = a * self._y_f + (1.0 - a) * self._sent_f
+            if omega_cmd_B is not None:
+                lag_w = a if self.link.lag_rates else 0.0
+                self._y_w = lag_w * self._y_w + (1.0 - lag_w) * self._sent_w
+            if self.gust is not None:
+                assert surroundings is not None, "the gust needs a plant with surroundings"
+                self._force = self._world_force(t)
+                surroundings.set_constant_force(self._force, 0.0)
+            self.steps += 1
+            self.saturated_steps += int(self._clipped)
+            self.plant.advance(i, i + 1, self._y_f, n_B, None if omega_cmd_B is None else self._y_w)
