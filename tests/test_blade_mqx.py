@@ -121,7 +121,7 @@ def test_the_projection_bound_holds_the_lag_driven_oscillation(seed, dx):
     sets = ["duration=20"]
     m1, sim1 = _fly(seed, dx, sets)
     m2, _ = _fly(seed, dx, [*sets, "controller.B=2"])
-    m0, _ = _fly(seed, dx, [*sets, "actuators.lag_pole_hz=null", "command_link.rate_pole_hz=null"])
+    m0, _ = _fly(seed, dx, [*sets, "command_link.thrust_pole_hz=null", "command_link.rate_pole_hz=null"])
     t, b1 = sim1.log.get("ctrl.b1_hat")
     steady = t >= 10.0
     assert np.mean(np.linalg.norm(b1[steady], axis=1) > 0.9 * m1["projection_bound"]) > 0.8

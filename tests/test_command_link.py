@@ -1,6 +1,7 @@
 """The radio command link of Sec. 3.5 (:mod:`vision_hover.world.command_link`): the 22.5 ms hold, the
-command ranges, the resolution and the rate response, each on a recording plant; and that a scenario
-without the section gets its plant unwrapped."""
+command ranges, the resolution and the thrust and rate responses, each on a recording plant; and that a scenario
+without the section gets its plant unwrapped. The Chapter 4 uses of the same link and the gust:
+tests/test_lemniscate_experiment.py."""
 
 from __future__ import annotations
 
@@ -11,8 +12,9 @@ import pytest
 
 from vision_hover import api
 from vision_hover.messages import RigidBodyState
-from vision_hover.scenarios.tracking import CommandLinkConfig
-from vision_hover.world.command_link import CommandLink, quantise, with_command_link
+from vision_hover.scenarios.command_link import CommandLinkConfig, with_link_and_gust
+from vision_hover.world.command_link import CommandLink, quantise
+from vision_hover.world.numpy_plant import Surroundings
 
 DT = 1.0 / 2000.0
 
@@ -77,7 +79,7 @@ def test_thrust_and_rate_commands_are_clipped_to_the_identified_ranges() -> None
     f, _, w = link.send(np.array([0.0, 0.0, -0.1]), np.zeros(3), np.array([0.1, 0.2, -0.3]))
     assert f[2] == 0.0
     np.testing.assert_allclose(w, [0.1, 0.2, -0.3])
-    assert (link.n_sent, link.n_thrust_clipped, link.n_rate_clipped) == (2, 2, 1)
+    assert (link.counts.sent, link.counts.thrust_clipped, link.counts.rate_clipped) == (2, 2, 1)
 
 
 def test_resolution_rounds_each_command_to_its_levels() -> None:
@@ -104,20 +106,40 @@ def test_rate_response_is_the_exact_first_order_lag_from_the_initial_rate() -> N
     assert rec.steps[100][2] is None
 
 
+@pytest.mark.parametrize("start", [0.0, 0.08 * 9.81])
+def test_thrust_response_is_its_own_lag_from_its_start_and_leaves_rate_and_torque(start: float) -> None:
+    """The thrust lag has its own pole and starts at ``thrust_start_n`` (0: landed; m g: hovering); without a rate
+    pole the body rate is the received command; the torque passes unchanged."""
+    rec = Recorder()
+    link = CommandLink(rec, thrust_pole_hz=3.0, thrust_start_n=start)
+    u, w, n = 0.5, np.array([0.1, -0.2, 0.3]), np.array([1e-3, 0.0, -2e-3])
+    link.advance(0, 50, np.array([0.0, 0.0, u]), n, w)
+    a = math.exp(-2.0 * math.pi * 3.0 * DT)
+    for i in (0, 1, 49):
+        f, n_i, w_i = rec.steps[i]
+        assert f[2] == pytest.approx(u + (start - u) * a ** (i + 1), rel=1e-12)
+        assert f[0] == f[1] == 0.0
+        assert w_i is not None
+        np.testing.assert_array_equal(w_i, w)
+        np.testing.assert_array_equal(n_i, n)
+
+
 def test_no_section_no_link() -> None:
     plant = Recorder()
-    assert with_command_link(plant, CommandLinkConfig()) is plant
-    assert with_command_link(plant, None) is plant
+    surroundings = Surroundings.make(DT, None, np.zeros(6), 0.0, 0.0, np.zeros(3), 0.0)
     config = api.load_scenario("tracking-rate").config
-    assert not config.command_link.active
-    assert isinstance(with_command_link(plant, CommandLinkConfig(period_s=0.0225)), CommandLink)
+    assert config.command_link is None
+    assert with_link_and_gust(plant, surroundings, config) is plant
+    linked = config.model_copy(update={"command_link": CommandLinkConfig(period_s=0.0225)})
+    assert isinstance(with_link_and_gust(plant, surroundings, linked), CommandLink)
 
 
 def test_blade_scenario_has_the_link_of_sec_3_5() -> None:
     c = api.load_scenario("tracking-blade-mqx").config
     assert c.command_link.period_s == 0.0225 and c.command_link.thrust_max_n == 1.37
     assert c.command_link.rate_max_deg_s == (200.0, 200.0, 300.0)
-    assert c.command_link.rate_pole_hz == 1.5 and c.actuators.lag_pole_hz == 1.5 and c.actuators.channels == "force"
+    assert c.command_link.rate_pole_hz == 1.5 and c.command_link.thrust_pole_hz == 1.5
+    assert c.command_link.thrust_lag_start == "zero" and c.actuators.lag_pole_hz is None  # landed, motors off
     assert c.mocap.rate_hz == 50.0 and c.vehicle.mass_kg == 0.080
     with pytest.raises(Exception, match="full-scale"):
         api.load_scenario("tracking-blade-mqx", ["command_link.rate_max_deg_s=[200, 0, 300]"])

@@ -1,5 +1,6 @@
 """The Sec. 4.4.1-4.4.2 experiments as scenarios (``path-following-lemniscate-experiment``,
-``path-following-fan-experiment``): the command link and the gust model (:mod:`vision_hover.world.command_link`),
+``path-following-fan-experiment``): the command link (:mod:`vision_hover.world.command_link`) and the gust
+(:mod:`vision_hover.world.gust`) as they serve them,
 the experiments' figures over five seeds and a 1e-9 perturbation, and the runs behind the causes in
 docs/chapter4.md ("The experiments")."""
 
@@ -12,14 +13,16 @@ import pytest
 
 from vision_hover import api
 from vision_hover.messages import RigidBodyState
-from vision_hover.scenarios.command_link import plant_wrapper
-from vision_hover.world.command_link import GustSettings, LinkedPlant, LinkSettings, gust_factor
+from vision_hover.scenarios.command_link import with_link_and_gust
+from vision_hover.world.command_link import CommandLink
+from vision_hover.world.gust import GustPlant, GustSettings, gust_factor
 
 RUNS = [(seed, 0.0) for seed in range(5)] + [(0, 1e-9)]
 
 
 class _Recorder:
-    """A plant that records what reaches it, one row per step, and the world force set before each step."""
+    """A plant that records what reaches it, one row per step, and the world force set before each step (its
+    ``surroundings`` stand for :class:`vision_hover.world.numpy_plant.Surroundings`)."""
 
     class _Surroundings:
         def __init__(self) -> None:
@@ -60,9 +63,8 @@ def test_radio_resamples_every_period_saturates_and_lags():
     holds it; thrust and rates are clipped; the thrust lag starts at hover and follows a held step exactly."""
     dt, m_g = 1.0 / 400.0, 0.08 * 9.81
     inner = _Recorder(dt)
-    link = LinkSettings(period_s=0.0225, thrust_max_n=1.37, rate_max_rad_s=(1.0, 1.0, 2.0), lag_pole_hz=1.5,
-                        lag_rates=False, start_thrust_n=m_g)
-    plant = LinkedPlant(inner, link, None, np.zeros(3), 0.0)
+    plant = CommandLink(inner, period_s=0.0225, thrust_max_n=1.37, rate_max_rad_s=np.array([1.0, 1.0, 2.0]),
+                        thrust_pole_hz=1.5, thrust_start_n=m_g)
     a = math.exp(-2 * math.pi * 1.5 * dt)
     plant.advance(0, 5, np.array([0.0, 0.0, 2.0]), np.zeros(3), np.array([3.0, -3.0, 0.5]))  # thrust, roll clipped
     plant.advance(5, 20, np.array([0.0, 0.0, 0.5]), np.zeros(3), np.array([0.1, 0.2, 0.3]))  # reaches the radio at 9
@@ -74,16 +76,17 @@ def test_radio_resamples_every_period_saturates_and_lags():
         y = a * y + (1 - a) * u
         expect.append(y)
     np.testing.assert_allclose(thrusts, expect, rtol=0, atol=1e-15)
-    np.testing.assert_array_equal(rates[:9], np.tile([1.0, -1.0, 0.5], (9, 1)))  # not lagged: lag_rates false
+    np.testing.assert_array_equal(rates[:9], np.tile([1.0, -1.0, 0.5], (9, 1)))  # not lagged: no rate pole
     np.testing.assert_array_equal(rates[9:], np.tile([0.1, 0.2, 0.3], (11, 1)))
-    assert plant.saturated_steps == 9 and plant.steps == 20
+    assert plant.counts.saturated_steps == 9 and plant.counts.steps == 20
 
 
 def test_gust_is_written_into_the_surroundings_each_step():
     dt = 0.01
     inner = _Recorder(dt)
     gust = GustSettings((0.0, 2.0, 0.0), start_s=0.1, rise_s=0.1)
-    plant = LinkedPlant(inner, None, gust, np.array([0.5, 0.0, 0.0]), 0.05)
+    plant = GustPlant(inner, inner.surroundings, gust, np.array([0.5, 0.0, 0.0]), 0.05,  # type: ignore[arg-type]
+                      np.random.default_rng(0))
     plant.advance(0, 30, np.zeros(3), np.zeros(3), None)
     forces = np.array([r[3] for r in inner.rows])
     t = np.arange(30) * dt
@@ -97,7 +100,8 @@ def test_without_the_sections_nothing_is_wrapped():
     for name in ("path-following", "path-following-gust", "path-following-upside-down"):
         config = api.load_scenario(name).config
         assert config.command_link is None and config.gust is None
-        assert plant_wrapper(config, None, None)[0] is None
+        inner = _Recorder(1.0 / config.plant.physics_hz)
+        assert with_link_and_gust(inner, inner.surroundings, config) is inner  # type: ignore[arg-type]
 
 
 def test_the_gust_reaches_the_truth_log():
@@ -168,11 +172,11 @@ def test_printed_ka_is_not_sampled_by_the_experiment_link():
 @pytest.mark.parametrize("in_hover", [False, True])
 def test_rate_law_with_thrust_lag_diverges_only_from_a_zero_thrust_start(in_hover):
     """Cause (a): path-following with the rate law and a 1.5 Hz thrust lag diverges when the lag starts at zero
-    thrust (the vehicle is released in free fall, as with actuators.lag_pole_hz) and converges when it starts at
-    hover thrust (250 Hz, ideal measurements)."""
+    thrust (``thrust_lag_start: zero``: the vehicle is released in free fall, as with actuators.lag_pole_hz) and
+    converges when it starts at hover thrust (250 Hz, ideal measurements)."""
     scenario = api.load_scenario("path-following", [
         "controller.actuation=rate", "duration=15", "metrics.steady_state_start_s=10",
-        f"command_link={{lag_pole_hz: 1.5, lag_rates: false, start_in_hover: {str(in_hover).lower()}}}"])
+        f"command_link={{thrust_pole_hz: 1.5, thrust_lag_start: {'hover' if in_hover else 'zero'}}}"])
     metrics = api.score(scenario, api.simulate(scenario))
     if in_hover:
         assert not metrics["diverged"] and metrics["position_error_final_m"] < 0.01

@@ -32,7 +32,6 @@ from vision_hover.episode.truth_fed import run_truth_fed
 from vision_hover.errors import EpisodeError
 from vision_hover.geometry.frames import F_THESIS_FROM_WORLD as F
 from vision_hover.messages import Actuation, MocapSample
-from vision_hover.scenarios.command_link import plant_wrapper
 from vision_hover.scenarios.path_following import Config
 from vision_hover.scenarios.tracking import with_thesis_disturbance
 from vision_hover.signal_log import Channel, SignalLog
@@ -301,8 +300,7 @@ class PathFollowingEpisode:
         ctl = build_controller(config)
         guard = SampledLoopGuard(ctl, max(1.0 / config.controller.rate_hz, 1.0 / config.mocap.rate_hz))
         loop_config = with_thesis_disturbance(config, config.thesis_disturbance)
-        wrap, linked = plant_wrapper(loop_config, config.command_link, config.gust)
-        result = run_truth_fed(loop_config, guard, progress=progress, wrap_plant=wrap)
+        result = run_truth_fed(loop_config, guard, progress=progress)
         log = result.log
         bad = first_non_finite_state(log)
         if bad is not None and (guard.diverged_at_s is None or bad[1] < guard.diverged_at_s):
@@ -315,8 +313,9 @@ class PathFollowingEpisode:
                 raise EpisodeError(f"{guard.reason}: the initial state is outside what this sampling resolves")
             log = _before(log, guard.diverged_at_s)
         results: dict[str, Any] = {"diverged_at_s": guard.diverged_at_s, "divergence_reason": guard.reason}
-        if linked:
-            results["link_saturated_fraction"] = linked[0].saturated_steps / max(linked[0].steps, 1)
+        counts = result.link_counts
+        if counts is not None:
+            results["link_saturated_fraction"] = counts.saturated_steps / max(counts.steps, 1)
         return Simulation(log, {"real_time_factor": result.real_time_factor}, results)
 
     @staticmethod

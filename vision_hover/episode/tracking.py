@@ -33,6 +33,7 @@ from vision_hover.episode.truth_fed import run_truth_fed
 from vision_hover.errors import VisionHoverError
 from vision_hover.geometry.frames import F_THESIS_FROM_WORLD as F
 from vision_hover.messages import Actuation, MocapSample
+from vision_hover.scenarios.command_link import CommandLinkConfig
 from vision_hover.scenarios.tracking import Config, with_thesis_disturbance
 from vision_hover.signal_log import Channel
 
@@ -147,16 +148,15 @@ def _metrics(config: Config, log: Any, rtf: float) -> dict[str, Any]:
         "actuation": c.actuation,
         "actuators": config.actuators.model_dump(),
     }
-    if config.command_link.active:
-        metrics["command_link"] = _link_metrics(config, log)
+    if config.command_link is not None:
+        metrics["command_link"] = _link_metrics(config.command_link, log)
     for key, value in config.thesis_figures.items():
         metrics[f"thesis_{key}"] = value
     return metrics
 
 
-def _link_metrics(config: Config, log: Any) -> dict[str, Any]:
+def _link_metrics(link: CommandLinkConfig, log: Any) -> dict[str, Any]:
     """How often the controller's command left the link's ranges, and the thrust the vehicle produced."""
-    link = config.command_link
     _, f_cmd = signal(log, "cmd.f_B")
     _, f_applied = signal(log, "truth.f_B")
     out: dict[str, Any] = {"min_applied_thrust_n": float(np.min(f_applied[:, 2])),

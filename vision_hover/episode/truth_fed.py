@@ -51,10 +51,11 @@ from vision_hover.control.contract import TruthFedController
 from vision_hover.episode.truth_fed_channels import EVAL_CHANNELS, LOOP_CHANNELS
 from vision_hover.messages import Actuation, MocapSample, RigidBodyState
 from vision_hover.randomness import rng_for
+from vision_hover.scenarios.command_link import with_link_and_gust
 from vision_hover.scenarios.truth_fed import DragConfig, TruthFedScenario
 from vision_hover.signal_log import Channel, SignalLog
 from vision_hover.systems.runner import Block, run_blocks
-from vision_hover.world.command_link import with_command_link
+from vision_hover.world.command_link import CommandLink, LinkCounts
 from vision_hover.world.mocap import MocapSensor
 from vision_hover.world.numpy_plant import LOG_COLUMNS, NumpyPlant, SteppedPlant, Surroundings, TruthLog
 from vision_hover.world.plant import Plant
@@ -88,7 +89,7 @@ def make_plant(config: TruthFedScenario, initial: RigidBodyState | None = None,
         from vision_hover.world.pybullet_plant import PyBulletPlant
 
         plant = SteppedPlant(PyBulletPlant(params, state, physics_hz=physics_hz), surroundings, truth)
-    return with_command_link(plant, getattr(config, "command_link", None))  # kind tracking's radio link
+    return with_link_and_gust(plant, surroundings, config)  # sections command_link and gust, where present
 
 
 def make_surroundings(config: TruthFedScenario, dt: float) -> Surroundings:
@@ -110,6 +111,8 @@ class TruthFedResult:
     sim_time_s: float
     wall_time_s: float
     n_controller_updates: int
+    link_counts: LinkCounts | None = None
+    """What the command link counted (section ``command_link``; None without one)."""
 
     @property
     def real_time_factor(self) -> float:
@@ -175,22 +178,18 @@ def run_truth_fed(
     progress: bool = False,
     initial: RigidBodyState | None = None,
     on_step: Callable[[float, RigidBodyState], None] | None = None,
-    wrap_plant: Callable[[Plant], Plant] | None = None,
 ) -> TruthFedResult:
     """Run ``controller`` on the plant of ``config`` for ``config.duration`` seconds.
 
     ``initial`` overrides ``config.initial`` (tests sample initial states this way);
     ``on_step(t, truth)`` is called each physics step before the plant advances (optional hook; it makes
-    the plant advance one step per call); ``wrap_plant(plant)`` puts something between the loop and the plant
-    (the command link of the Blade mQX experiments, :mod:`vision_hover.world.command_link`).
+    the plant advance one step per call).
     """
     dt = 1.0 / config.plant.physics_hz
     n_steps = round(config.duration / dt)
     every = config.log.truth_every
     truth = np.empty((-(-n_steps // every), LOG_COLUMNS))
     plant = make_plant(config, initial, TruthLog(truth, every))
-    if wrap_plant is not None:
-        plant = wrap_plant(plant)
     assert plant.dt == dt
     mocap = MocapSensor(config.mocap, rng_for(config.seed, "mocap"))
     log_signals = getattr(controller, "log_signals", None)
@@ -233,4 +232,5 @@ def run_truth_fed(
         bar.close()
         plant.close()
     wall = time.perf_counter() - wall0
-    return TruthFedResult(log, state, n_steps * dt, wall, loop.n_updates)
+    return TruthFedResult(log, state, n_steps * dt, wall, loop.n_updates,
+                          plant.counts if isinstance(plant, CommandLink) else None)

@@ -1,12 +1,13 @@
-"""Scenario sections ``command_link`` and ``gust`` (the Blade mQX experiments of Sections 3.5 and 4.4): the radio
-period, command saturation and motor lag between controller and vehicle, and a fan's gust with onset, rise,
-duration and turbulence. Absent (the default), nothing changes. The model:
-:mod:`vision_hover.world.command_link`."""
+"""Scenario sections ``command_link`` and ``gust`` (the Blade mQX experiments of Sections 3.5-3.6 and 4.4; kinds
+``tracking`` and ``path-following``): the radio link between controller and vehicle (transmission period, command
+ranges, resolution, thrust and body-rate response lags) and a fan's gust (onset, rise, hold, fall, turbulence).
+Absent (the default), the plant is not wrapped and nothing changes. The models: :mod:`vision_hover.world.command_link`,
+:mod:`vision_hover.world.gust`; :func:`with_link_and_gust` builds them for the truth-fed loop
+(:func:`vision_hover.episode.truth_fed.make_plant`)."""
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable
+from typing import Literal
 
 import numpy as np
 from pydantic import Field, field_validator
@@ -15,40 +16,50 @@ from vision_hover.config import ConfigModel
 from vision_hover.control.thesis_frames import disturbance_force_W
 from vision_hover.randomness import rng_for
 from vision_hover.scenarios.truth_fed import TruthFedScenario
-from vision_hover.world.command_link import GustSettings, LinkedPlant, LinkSettings
+from vision_hover.world.command_link import CommandLink
+from vision_hover.world.gust import GustPlant, GustSettings
+from vision_hover.world.numpy_plant import Surroundings
 from vision_hover.world.plant import Plant
 
 Vec3 = tuple[float, float, float]
 
 
 class CommandLinkConfig(ConfigModel):
-    """Radio, saturation and motors of a rate-actuated vehicle (:mod:`vision_hover.world.command_link`)."""
+    """The radio link between controller and vehicle (Sec. 3.5; :mod:`vision_hover.world.command_link`); each field
+    None: that part off."""
 
-    period_s: float | None = Field(None, gt=0, description="radio period: the command is resampled and held, s "
-                                   "(Sec. 3.5: 0.0225); None: every controller command goes through")
-    thrust_max_n: float | None = Field(None, gt=0, description="thrust saturation [0, max], N (Sec. 3.5: 1.37)")
-    rate_max_deg_s: Vec3 | None = Field(None, description="body-rate saturation per axis, deg/s "
+    period_s: float | None = Field(None, gt=0, description="transmission period: the command is latched and held, "
+                                   "s (Sec. 3.5: 0.0225); None: every controller command goes through")
+    thrust_max_n: float | None = Field(None, gt=0, description="thrust of command 1: thrust clipped to [0, max], N "
+                                       "(Sec. 3.5: 1.37)")
+    rate_max_deg_s: Vec3 | None = Field(None, description="body rate of command +-1 per axis: rates clipped, deg/s "
                                         "(Sec. 3.5: 200, 200, 300)")
-    lag_pole_hz: float | None = Field(None, gt=0, description="first-order motor lag, Hz (Sec. 3.5: 1.5)")
-    lag_rates: bool = Field(True, description="the lag acts on the body rates too, not on the thrust alone")
-    start_in_hover: bool = Field(True, description="the thrust lag starts at m g (a hovering vehicle); else at 0")
+    levels: int | None = Field(None, ge=2, description="resolution: values per command range (None: continuous)")
+    thrust_pole_hz: float | None = Field(None, gt=0, description="first-order lag of the thrust response, Hz "
+                                         "(Sec. 3.5: 1.5)")
+    rate_pole_hz: float | None = Field(None, gt=0, description="first-order lag of the body-rate response, Hz "
+                                       "(Sec. 3.5: 1.5)")
+    thrust_lag_start: Literal["hover", "zero"] = Field("hover", description="the thrust lag's start: m g (a vehicle "
+                                                       "hovering when the run starts) or 0 (landed, motors off)")
 
     @field_validator("rate_max_deg_s")
     @classmethod
-    def _positive_bounds(cls, v: Vec3 | None) -> Vec3 | None:
+    def _positive_rates(cls, v: Vec3 | None) -> Vec3 | None:
         if v is not None and min(v) <= 0:
-            raise ValueError("the body-rate bounds must be three numbers > 0 (deg/s)")
+            raise ValueError("the full-scale body rates must be three numbers > 0 (deg/s)")
         return v
 
-    def settings(self, mass_kg: float, gravity: float) -> LinkSettings:
-        rates = None if self.rate_max_deg_s is None else tuple(math.radians(x) for x in self.rate_max_deg_s)
-        return LinkSettings(self.period_s, self.thrust_max_n, rates, self.lag_pole_hz,  # type: ignore[arg-type]
-                            self.lag_rates, mass_kg * gravity if self.start_in_hover else 0.0)
+    def around(self, plant: Plant, mass_kg: float, gravity_m_s2: float) -> CommandLink:
+        """``plant`` behind this link (the vehicle's m g for the hover start of the thrust lag)."""
+        rate_max = None if self.rate_max_deg_s is None else np.radians(np.asarray(self.rate_max_deg_s, dtype=float))
+        start = mass_kg * gravity_m_s2 if self.thrust_lag_start == "hover" else 0.0
+        return CommandLink(plant, self.period_s, self.thrust_max_n, rate_max, self.levels, self.thrust_pole_hz,
+                           self.rate_pole_hz, start)
 
 
 class GustConfig(ConfigModel):
     """A fan's gust as an acceleration b in the thesis frame T (z down), m/s^2 (world force m F b), with its time
-    profile and turbulence (:func:`vision_hover.world.command_link.gust_factor`)."""
+    profile and turbulence (:mod:`vision_hover.world.gust`)."""
 
     b: Vec3 = Field(..., description="mean gust acceleration in T once risen, m/s^2")
     start_s: float = Field(..., ge=0, description="fan switched on, s")
@@ -61,24 +72,19 @@ class GustConfig(ConfigModel):
 
     def settings(self, mass_kg: float) -> GustSettings:
         force = disturbance_force_W(mass_kg, np.array(self.b, dtype=float))
-        return GustSettings(tuple(float(x) for x in force), self.start_s, self.rise_s,  # type: ignore[arg-type]
+        return GustSettings((float(force[0]), float(force[1]), float(force[2])), self.start_s, self.rise_s,
                             self.duration_s, self.fall_s, self.turbulence_fraction, self.turbulence_time_s)
 
 
-def plant_wrapper(config: TruthFedScenario, link: CommandLinkConfig | None, gust: GustConfig | None,
-                  ) -> tuple[Callable[[Plant], Plant] | None, list[LinkedPlant]]:
-    """The ``wrap_plant`` of :func:`vision_hover.episode.truth_fed.run_truth_fed` for these sections (None where both
-    are absent) and a list that holds the wrapped plant once the loop made it (for its counts)."""
-    made: list[LinkedPlant] = []
-    if link is None and gust is None:
-        return None, made
+def with_link_and_gust(plant: Plant, surroundings: Surroundings, config: TruthFedScenario) -> Plant:
+    """``plant`` (flying in ``surroundings``) in the gust of section ``gust`` and behind the link of section
+    ``command_link``, where the kind of ``config`` has them and they are present; ``plant`` itself otherwise."""
+    link: CommandLinkConfig | None = getattr(config, "command_link", None)
+    gust: GustConfig | None = getattr(config, "gust", None)
     v, d = config.vehicle, config.disturbance
-
-    def wrap(plant: Plant) -> Plant:
-        linked = LinkedPlant(plant, None if link is None else link.settings(v.mass_kg, v.gravity_m_s2),
-                             None if gust is None else gust.settings(v.mass_kg),
-                             np.asarray(d.force_W, dtype=float), d.start_s, rng_for(config.seed, "gust"))
-        made.append(linked)
-        return linked
-
-    return wrap, made
+    if gust is not None:
+        plant = GustPlant(plant, surroundings, gust.settings(v.mass_kg), np.asarray(d.force_W, dtype=float),
+                          d.start_s, rng_for(config.seed, "gust"))
+    if link is not None:
+        plant = link.around(plant, v.mass_kg, v.gravity_m_s2)
+    return plant

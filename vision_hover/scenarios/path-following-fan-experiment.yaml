@@ -15,7 +15,7 @@ description: "Section 4.4.2 experiment modelled: the rate-actuated Blade mQX hov
 # - command_link: the radio resends the latest command every 22.5 ms (Sec. 3.5); thrust command [0, 1] <-> up to
 #   1.37 N, rates [-1, 1] <-> 200/200/300 deg/s (Sec. 3.5, Fig. 3.5); the commands follow a first-order lag with a
 #   pole at 1.5 Hz (Sec. 3.5), on the thrust only: on the body rates too (the sentence's other reading,
-#   --set command_link.lag_rates=true) no k_a of those tried flies (docs/chapter4.md, "The experiments"); the
+#   --set command_link.rate_pole_hz=1.5) no k_a of those tried flies (docs/chapter4.md, "The experiments"); the
 #   vehicle hovers when the run starts (Sec. 4.4.2: "we initially
 #   hover the vehicle").
 # - windless tilt -1.5 deg (Fig. 4.8): a constant force of m g tan(-1.5 deg) along the fan's axis (b = -0.257 m/s^2,
@@ -54,8 +54,8 @@ command_link:
   period_s: 0.0225
   thrust_max_n: 1.37
   rate_max_deg_s: [200.0, 200.0, 300.0]
-  lag_pole_hz: 1.5
-  lag_rates: false
+  thrust_pole_hz: 1.5
+  thrust_lag_start: hover
 controller:
   actuation: rate
   rate_hz: 50.0

@@ -28,8 +28,8 @@ command_link:
   period_s: 0.0225
   thrust_max_n: 1.37
   rate_max_deg_s: [200.0, 200.0, 300.0]
-  lag_pole_hz: 1.5
-  lag_rates: false
+  thrust_pole_hz: 1.5
+  thrust_lag_start: hover
 controller:
   actuation: rate
   rate_hz: 50.0

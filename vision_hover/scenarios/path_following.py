@@ -99,7 +99,7 @@ class Config(TruthFedScenario):
     thesis_disturbance: ThesisDisturbanceConfig = ThesisDisturbanceConfig()
     controller: PathControllerConfig = PathControllerConfig()
     metrics: PathMetricsConfig = PathMetricsConfig()
-    command_link: CommandLinkConfig | None = Field(None, description="radio, saturation and motor lag of the Blade "
-                                                   "mQX experiments (Sec. 3.5); None: ideal actuation")
+    command_link: CommandLinkConfig | None = Field(None, description="the radio link of the Blade mQX experiments "
+                                                   "(Sec. 3.5); None: the vehicle receives the held command")
     gust: GustConfig | None = Field(None, description="a fan's gust with onset, rise and turbulence (Sec. 4.4.2)")
     thesis_figures: dict[str, float] = Field(default_factory=dict, description="the thesis's quoted numbers")

@@ -12,8 +12,10 @@ description: "Sections 3.5-3.6: our model of the rate-actuated Blade mQX experim
 #   command_link.period_s    22.5 ms          Sec. 3.5 (the RF module sends "once every 22.5 ms")
 #   command_link.thrust_max_n 1.37 N          Sec. 3.5, Fig. 3.5 (thrust command [0, 1], "approximately 1.37 N")
 #   command_link.rate_max_deg_s 200/200/300   Sec. 3.5, Fig. 3.5 (rate commands [-1, 1])
-#   actuators (thrust lag), command_link.rate_pole_hz  1.5 Hz   Sec. 3.5 ("the commands issued to the quadrotor are not
+#   command_link.thrust_pole_hz, rate_pole_hz  1.5 Hz   Sec. 3.5 ("the commands issued to the quadrotor are not
 #                                             instantaneously followed ... first order dynamic systems with a pole at 1.5 Hz")
+#   command_link.thrust_lag_start zero        our choice: the vehicle starts landed, motors off (Sec. 3.6); the plant has
+#                                             no ground, so it sinks 0.30 m before the thrust catches up (docs/chapter3.md)
 #   command resolution       continuous       the thesis gives none
 #   thesis_disturbance.b     (0.3, 0.2, 0.1)  our choice: Sec. 3.6.1's simulated b (the experiment's is unknown)
 #   gains                    k3 = 4, kb = 1, sigma M = 1.5, r = 3: Sec. 3.6; rho M = 1, r = 2: our choice (not printed, D4)
@@ -36,14 +38,13 @@ reference:
   speed_m_s: 1.0
 thesis_disturbance:
   b: [0.3, 0.2, 0.1]
-actuators:
-  lag_pole_hz: 1.5
-  channels: force
 command_link:
   period_s: 0.0225
   thrust_max_n: 1.37
   rate_max_deg_s: [200.0, 200.0, 300.0]
+  thrust_pole_hz: 1.5
   rate_pole_hz: 1.5
+  thrust_lag_start: zero
 controller:
   actuation: rate
   rate_hz: 50.0

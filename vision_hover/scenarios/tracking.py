@@ -8,12 +8,13 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
-from pydantic import Field, field_validator
+from pydantic import Field
 
 from vision_hover.config import ConfigModel
 from vision_hover.control.sigmoid import AlgebraicSigmoid
 from vision_hover.control.thesis_frames import disturbance_force_W
 from vision_hover.errors import VisionHoverError
+from vision_hover.scenarios.command_link import CommandLinkConfig
 from vision_hover.scenarios.truth_fed import DisturbanceConfig, TruthFedScenario
 
 Vec3 = tuple[float, float, float]
@@ -74,30 +75,6 @@ class TrackingControllerConfig(ConfigModel):
     on_thrust_floor: Literal["warn", "stop"] = "warn"
 
 
-class CommandLinkConfig(ConfigModel):
-    """The radio link between controller and vehicle (Sec. 3.5; :mod:`vision_hover.world.command_link`).
-    Every field None (the default): no link, the vehicle receives the controller's command as it is held."""
-
-    period_s: float | None = Field(None, gt=0, description="transmission period, s (Sec. 3.5: 22.5 ms)")
-    thrust_max_n: float | None = Field(None, gt=0, description="thrust of command 1; commands clipped to [0, 1], N")
-    rate_max_deg_s: Vec3 | None = Field(None, description="body rate of command +-1 per axis, deg/s; clipped")
-    levels: int | None = Field(None, ge=2, description="resolution: values per command range (None: continuous)")
-    rate_pole_hz: float | None = Field(None, gt=0, description="first-order lag of the body-rate response, Hz")
-
-    @field_validator("rate_max_deg_s")
-    @classmethod
-    def _positive_rates(cls, v: Vec3 | None) -> Vec3 | None:
-        if v is not None and min(v) <= 0:
-            raise ValueError("the full-scale body rates must be three numbers > 0 (deg/s)")
-        return v
-
-    @property
-    def active(self) -> bool:
-        """Whether any part of the link is switched on."""
-        return any(v is not None for v in (self.period_s, self.thrust_max_n, self.rate_max_deg_s, self.levels,
-                                           self.rate_pole_hz))
-
-
 class TrackingMetricsConfig(ConfigModel):
     steady_state_start_s: float = Field(10.0, ge=0, description="start of the steady-state window, s")
     converged_position_m: float = Field(0.1, gt=0, description="error that counts as converged, m")
@@ -108,14 +85,8 @@ class Config(TruthFedScenario):
 
     reference: ReferenceConfig = ReferenceConfig()
     thesis_disturbance: ThesisDisturbanceConfig = ThesisDisturbanceConfig()
-    command_link: CommandLinkConfig = CommandLinkConfig()
+    command_link: CommandLinkConfig | None = Field(None, description="the radio link of the Blade mQX experiment "
+                                                   "(Sec. 3.5); None: the vehicle receives the held command")
     controller: TrackingControllerConfig = TrackingControllerConfig()
     metrics: TrackingMetricsConfig = TrackingMetricsConfig()
     thesis_figures: dict[str, float] = Field(default_factory=dict, description="the thesis's quoted numbers")
-
-    def clock_rates(self) -> tuple[tuple[str, float], list[tuple[str, float]]]:
-        """The truth-fed clocks and the command link's transmission rate (one more event clock)."""
-        physics, events = super().clock_rates()
-        if self.command_link.period_s is not None:
-            events.append(("1 / command_link.period_s", 1.0 / self.command_link.period_s))
-        return physics, events

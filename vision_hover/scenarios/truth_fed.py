@@ -30,8 +30,8 @@ class ActuatorConfig(ConfigModel):
     """First-order lag between controller and plant (Section 3.6.1), run at the physics rate; None = ideal.
 
     ``channels`` picks what lags: ``all`` (f_B and n_B), ``force`` (f_B only: a quadrotor's thrust)
-    or ``torque`` (n_B only). A body-rate command omega_cmd_B is never lagged here (kind ``tracking``
-    lags it in its ``command_link`` section, :mod:`vision_hover.world.command_link`).
+    or ``torque`` (n_B only). A body-rate command omega_cmd_B is never lagged here (section ``command_link``
+    of kinds ``tracking`` and ``path-following`` lags thrust and body rate, :mod:`vision_hover.world.command_link`).
     """
 
     lag_pole_hz: float | None = Field(None, gt=0, description="pole of the first-order actuator lag, Hz")
@@ -86,11 +86,15 @@ class TruthFedScenario(ScenarioBase):
     log: LogConfig = LogConfig()
 
     def clock_rates(self) -> tuple[tuple[str, float], list[tuple[str, float]]]:
-        """The plant's physics rate; the mocap's and the controller's rates (event rates)."""
+        """The plant's physics rate; the mocap's, the controller's and a command link's transmission rates (event
+        rates)."""
         events = [("mocap.rate_hz", self.mocap.rate_hz)]
         controller_hz = getattr(getattr(self, "controller", None), "rate_hz", None)
         if controller_hz is not None:
             events.append(("controller.rate_hz", controller_hz))
+        period = getattr(getattr(self, "command_link", None), "period_s", None)
+        if period is not None:
+            events.append(("1 / command_link.period_s", 1.0 / period))
         return ("plant.physics_hz", self.plant.physics_hz), events
 
     @model_validator(mode="after")

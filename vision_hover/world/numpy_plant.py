@@ -54,7 +54,7 @@ class Surroundings:
 
     def set_constant_force(self, force_W: Array, start_s: float) -> None:
         """Replace the switched constant world force and its switch-on time (a wrapper that shapes the force in
-        time sets it before each step: :class:`vision_hover.world.command_link.LinkedPlant`)."""
+        time sets it before each step: :class:`vision_hover.world.gust.GustPlant`)."""
         self.values[10:13] = force_W
         self.values[13] = start_s
 

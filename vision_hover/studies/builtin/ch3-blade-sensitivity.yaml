@@ -5,7 +5,7 @@ scenario: tracking-blade-mqx
 seed: 3
 samples: 36
 axes:
-  actuators.lag_pole_hz: {values: [1.5, 3.0, 6.0]}
+  command_link.thrust_pole_hz: {values: [1.5, 3.0, 6.0]}
   command_link.rate_pole_hz: {values: [1.5, 3.0, 6.0]}
   command_link.period_s: {values: [0.0225, 0.01]}
 metrics: [position_error_rms_m, position_error_max_m, convergence_time_s, max_b1_hat_norm, min_thrust_n, command_link.rate_clipped_fraction]
@@ -16,7 +16,7 @@ success:
 timeout_s: 300
 keep_logs: 2
 report:
-  heatmap: [actuators.lag_pole_hz, command_link.rate_pole_hz]
+  heatmap: [command_link.thrust_pole_hz, command_link.rate_pole_hz]
   scatter:
     - [param.command_link.rate_pole_hz, metric.position_error_rms_m]
   worst: {metric: position_error_rms_m, order: max, n: 5}
