@@ -203,7 +203,8 @@ else:  # after the last Chapter 3 row
     _at = max((k for k, i in enumerate(_ids) if i.startswith("ch3")), default=len(ROWS) - 1) + 1
     ROWS = (*ROWS[:_at], *BLADE_ROWS, *ROWS[_at:])
 
-# ---- Sec. 4.4.1-4.4.2: our model of the Blade mQX experiments (helper "fan"; docs/chapter4.md, "The experiments")
+# ---- Sec. 4.4.1-4.4.2: our model of the Blade mQX experiments (the same command link as BLADE_ROWS; docs/chapter4.md,
+# "The experiments")
 _CH4_LINK = "docs/chapter4.md, \"The experiments\""
 CH4_EXPERIMENT_ROWS: tuple[Row, ...] = (
     Row("ch4-exp-lemniscate-max", "path following of the lemniscate, experiment (rate law, 50 Hz VICON, 22.5 ms "

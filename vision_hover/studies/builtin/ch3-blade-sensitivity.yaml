@@ -1,6 +1,6 @@
 description: "Ch. 3: the Blade mQX experiment model (tracking-blade-mqx) over the thrust and rate response poles and the command period"
 claim: "Sec. 3.6 (experiment): converges to the lemniscate in about 5 s, steady-state RMS 8.5 cm and max 16.8 cm, thrust well above zero, commands within their limits; our model (docs/chapter3.md, 'The Blade mQX experiment') reaches it only where the response lag leaves the printed gains' loop stable"
-needs: "cheap: the numpy plant flies 30 s at 50 Hz in about 3 s of one core (the rate lag steps the plant from Python)"
+needs: "cheap: the numpy plant flies 30 s at 50 Hz in about 3 s of one core (the command link's lags step the plant from Python)"
 scenario: tracking-blade-mqx
 seed: 3
 samples: 36
