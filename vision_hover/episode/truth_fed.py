@@ -78,7 +78,8 @@ def make_plant(config: TruthFedScenario, initial: RigidBodyState | None = None,
                truth: TruthLog | None = None) -> Plant:
     """The plant ``config.plant.engine`` names for ``config.vehicle`` in the scenario's surroundings
     (:func:`make_surroundings`), starting at ``initial`` (default: ``config.initial``), writing its truth
-    into ``truth``."""
+    into ``truth``; in the gust and behind the command link where the scenario has those sections
+    (:func:`vision_hover.scenarios.command_link.with_link_and_gust`)."""
     state = config.initial.state() if initial is None else initial
     params, physics_hz = config.vehicle.params(), config.plant.physics_hz
     surroundings = make_surroundings(config, 1.0 / physics_hz)
