@@ -115,8 +115,6 @@ ROWS: tuple[Row, ...] = (
         measure=metric("position_error_max_m"), scale=100.0),
     Row("ch3-rate-exp-rms", "rate-actuated tracking (3.19), Blade mQX experiment: RMS error",
         "Sec. 3.6, Fig. 3.7", 0.085, "cm", None, compares=EXPERIMENT, scale=100.0, notes=NO_SCENARIO),
-    Row("ch4-lemniscate-exp", "path following (4.12) of the lemniscate, experiment: max / mean error 8 / 4 cm",
-        "Sec. 4.4.1", 0.08, "cm", None, compares=EXPERIMENT, scale=100.0, notes=NO_SCENARIO),
     Row("ch4-lemniscate-sim", "path following (4.12) of the lemniscate in simulation: converges, bounds hold",
         "Sec. 4.4.1", "converges", "", "path-following",
         measure=all_of(lambda m: m["convergence_time_s"] is not None, lambda m: m["bound_violations"] == 0),
@@ -124,7 +122,9 @@ ROWS: tuple[Row, ...] = (
     Row("ch4-gust-peak", "rate-actuated hover in a fan's slipstream: the gust moves the vehicle about 15 cm",
         "Sec. 4.4.2", 0.15, "cm", "path-following-gust", compares=EXPERIMENT,
         measure=metric("position_error_peak_after_disturbance_m"), scale=100.0,
-        notes="our scenario is an ideal simulation with a constant force, not a model of the fan experiment"),
+        cause="with ideal rate actuation at 125 Hz the attitude error takes the gust (docs/chapter4.md, \"The "
+              "experiments\", cause (b))",
+        notes="an ideal simulation with a constant force; the modelled experiment: path-following-fan-experiment"),
     Row("ch4-upside-down", "from rest upside down: converges (thrust starts negative) in about 15 s",
         "Sec. 4.4.3", 15.0, "s", "path-following-upside-down", measure=metric("convergence_time_s"),
         notes="our convergence time is to 5 cm (metrics.converged_position_m); the thesis reads it off a plot"),
@@ -160,6 +160,94 @@ ROWS: tuple[Row, ...] = (
     Row("ch6-pelican-exp", "Asctec Pelican experiment: attitude error at most about 0.05 rad, hover error below 20 cm",
         "Sec. 6.6, Figs. 6.13, 6.15", 0.20, "cm", None, compares=EXPERIMENT, scale=100.0, notes=NO_SCENARIO),
 )
+
+
+# ---- Sec. 3.5-3.6: our model of the Blade mQX experiment (scenario tracking-blade-mqx; docs/chapter3.md,
+# "The Blade mQX experiment"). They take the place of the placeholder row ch3-rate-exp-rms.
+BLADE = "tracking-blade-mqx"
+BLADE_CAUSE = "the 1.5 Hz response lag makes the printed gains' loop unstable; the projection bound holds the " \
+              "oscillation (docs/chapter3.md, \"The Blade mQX experiment\")"
+BLADE_ROWS: tuple[Row, ...] = (
+    Row("ch3-blade-rms", "rate-actuated tracking (3.19), Blade mQX experiment: steady-state RMS error",
+        "Sec. 3.6, Fig. 3.7", 0.085, "cm", BLADE, compares=EXPERIMENT, measure=metric("position_error_rms_m"),
+        scale=100.0, cause=BLADE_CAUSE,
+        notes="on a limit cycle held by the projection bound, not the thesis's converged flight (next rows)"),
+    Row("ch3-blade-max", "the same, steady-state max error", "Sec. 3.6, Fig. 3.7", 0.168, "cm", BLADE,
+        compares=EXPERIMENT, measure=metric("position_error_max_m"), scale=100.0, cause=BLADE_CAUSE),
+    Row("ch3-blade-converges", "the same: converges in about 5 s, only small corrections after",
+        "Sec. 3.6", "below 10 cm for good by 6.25 s", "", BLADE, compares=EXPERIMENT, claim=True,
+        measure=lambda m, _s: m["convergence_time_s"] is not None and m["convergence_time_s"] <= 6.25,
+        notes=f"6.25 s: 5 s + 25 %; cause: {BLADE_CAUSE}"),
+    Row("ch3-blade-thrust", "the same: thrust always well above zero, Assumption 14 holds",
+        "Sec. 3.6, Fig. 3.9", "well above zero", "", BLADE, compares=EXPERIMENT, claim=True,
+        measure=lambda m, _s: m["min_thrust_n"] > 0.5 * 0.080 * 9.81 and not m["assumption_14_violated"],
+        notes="well above zero: the thrust state above half of hover (0.39 N) throughout"),
+    Row("ch3-blade-limits", "the same: actuation commands kept within their performance limits",
+        "Sec. 3.6, Fig. 3.9", "within limits", "", BLADE, compares=EXPERIMENT, claim=True,
+        measure=lambda m, _s: m["command_link"].get("rate_clipped_fraction", 0.0) == 0.0
+        and m["command_link"].get("thrust_clipped_fraction", 0.0) == 0.0,
+        notes=f"limits: thrust [0, 1.37 N], rates 200/200/300 deg/s (Sec. 3.5); cause: {BLADE_CAUSE}"),
+    Row("ch3-blade-rms-thrust-lag", "the same, RMS, with the lag on the thrust only (rates followed at once)",
+        "Sec. 3.6, Fig. 3.7", 0.085, "cm", BLADE, ("command_link.rate_pole_hz=null",), compares=EXPERIMENT,
+        measure=metric("position_error_rms_m"), scale=100.0, cause=BLADE_CAUSE,
+        notes="a vertical limit cycle at 0.85 Hz held by the projection bound, thrust state down to T_min"),
+    Row("ch3-blade-max-thrust-lag", "the same, max, with the lag on the thrust only",
+        "Sec. 3.6, Fig. 3.7", 0.168, "cm", BLADE, ("command_link.rate_pole_hz=null",), compares=EXPERIMENT,
+        measure=metric("position_error_max_m"), scale=100.0, cause=BLADE_CAUSE),
+)
+_ids = [row.id for row in ROWS]
+if "ch3-rate-exp-rms" in _ids:  # the placeholder row: these take its place
+    _at = _ids.index("ch3-rate-exp-rms")
+    ROWS = (*ROWS[:_at], *BLADE_ROWS, *ROWS[_at + 1:])
+else:  # after the last Chapter 3 row
+    _at = max((k for k, i in enumerate(_ids) if i.startswith("ch3")), default=len(ROWS) - 1) + 1
+    ROWS = (*ROWS[:_at], *BLADE_ROWS, *ROWS[_at:])
+
+# ---- Sec. 4.4.1-4.4.2: our model of the Blade mQX experiments (the same command link as BLADE_ROWS; docs/chapter4.md,
+# "The experiments")
+_CH4_LINK = "docs/chapter4.md, \"The experiments\""
+CH4_EXPERIMENT_ROWS: tuple[Row, ...] = (
+    Row("ch4-exp-lemniscate-max", "path following of the lemniscate, experiment (rate law, 50 Hz VICON, 22.5 ms "
+        "radio, 1.5 Hz thrust lag, k_a = 0.5): max error", "Sec. 4.4.1", 0.08, "cm",
+        "path-following-lemniscate-experiment", compares=EXPERIMENT, measure=metric("experiment.position_error_max_m"),
+        scale=100.0, cause="the thesis puts its error on dynamics our model leaves out (Sec. 4.4.1: cross-couplings, "
+        "commands not followed, non-constant wind); " + _CH4_LINK),
+    Row("ch4-exp-lemniscate-mean", "the same, mean error", "Sec. 4.4.1", 0.04, "cm",
+        "path-following-lemniscate-experiment", compares=EXPERIMENT,
+        measure=metric("experiment.position_error_mean_m"), scale=100.0,
+        cause="the thesis puts its error on dynamics our model leaves out (Sec. 4.4.1); " + _CH4_LINK),
+    Row("ch4-exp-lemniscate-printed-ka", "the same with the printed k_a = 20: mean error", "Sec. 4.4.1", 0.04, "cm",
+        "path-following-lemniscate-experiment", ("controller.ka=20",), compares=EXPERIMENT,
+        measure=metric("experiment.position_error_mean_m"), scale=100.0,
+        cause="the printed k_a's attitude-position mode (g sqrt(k_a) = 44 rad/s) is not stable at the experiment's "
+        "50 Hz hold and 22.5 ms radio; the link saturates (" + _CH4_LINK + ")"),
+    Row("ch4-exp-fan-peak", "hover in a fan's slipstream, experiment modelled (gust m g (tan 7 deg - tan(-1.5 deg)), "
+        "0.5 s rise, 20 % turbulence): the gust moves the vehicle about 15 cm", "Sec. 4.4.2, Fig. 4.7", 0.15, "cm",
+        "path-following-fan-experiment", compares=EXPERIMENT, measure=metric("experiment.gust_peak_m"), scale=100.0,
+        cause="the attitude error takes part of the gust, more the larger k_a: the peak scales as 1/k_a (cause (b), "
+        + _CH4_LINK + "; k_a = 0.25: the next rows)"),
+    Row("ch4-exp-fan-ka-peak", "the same at k_a = 0.25 (sensitivity, not a fit we adopt): gust peak",
+        "Sec. 4.4.2, Fig. 4.7", 0.15, "cm", "path-following-fan-experiment", ("controller.ka=0.25",),
+        compares=EXPERIMENT, measure=metric("experiment.gust_peak_m"), scale=100.0,
+        cause="k_a sets the peak (cause (b), " + _CH4_LINK + ")"),
+    Row("ch4-exp-fan-ka-return", "the same at k_a = 0.25: below half its peak within 5 s of the onset",
+        "Sec. 4.4.2, Fig. 4.7", "quickly back to zero", "", "path-following-fan-experiment", ("controller.ka=0.25",),
+        compares=EXPERIMENT, measure=lambda m, _s: (m["experiment"]["gust_half_return_s"] or float("inf")) < 5.0,
+        claim=True, notes="5 s is our reading of \"quickly\""),
+    Row("ch4-exp-fan-tilt-before", "the same: tilt towards the fan's axis without the fan", "Sec. 4.4.2, Fig. 4.8",
+        -1.5, "deg", "path-following-fan-experiment", compares=EXPERIMENT,
+        measure=metric("experiment.tilt_before_gust_deg"),
+        notes="the windless force is chosen to give this tilt: a check of the model, not a prediction"),
+    Row("ch4-exp-fan-tilt-with", "the same: tilt towards the fan's axis with the fan", "Sec. 4.4.2, Fig. 4.8", 7.0,
+        "deg", "path-following-fan-experiment", compares=EXPERIMENT, measure=metric("experiment.tilt_with_gust_deg"),
+        notes="the gust's mean force is chosen to give this tilt: a check of the model, not a prediction"),
+    Row("ch4-exp-fan-return", "the same: the error quickly returns (below half its peak within 5 s of the onset)",
+        "Sec. 4.4.2, Fig. 4.7", "quickly back to zero", "", "path-following-fan-experiment", compares=EXPERIMENT,
+        measure=lambda m, _s: (m["experiment"]["gust_half_return_s"] or float("inf")) < 5.0, claim=True,
+        notes="5 s is our reading of \"quickly\"; the slow return is the integrator fed through k3 (cause (b), "
+        + _CH4_LINK + ")"),
+)
+ROWS = ROWS + CH4_EXPERIMENT_ROWS
 
 
 @dataclass

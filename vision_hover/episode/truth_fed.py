@@ -51,9 +51,11 @@ from vision_hover.control.contract import TruthFedController
 from vision_hover.episode.truth_fed_channels import EVAL_CHANNELS, LOOP_CHANNELS
 from vision_hover.messages import Actuation, MocapSample, RigidBodyState
 from vision_hover.randomness import rng_for
+from vision_hover.scenarios.command_link import with_link_and_gust
 from vision_hover.scenarios.truth_fed import DragConfig, TruthFedScenario
 from vision_hover.signal_log import Channel, SignalLog
 from vision_hover.systems.runner import Block, event_steps, run_blocks
+from vision_hover.world.command_link import CommandLink, LinkCounts
 from vision_hover.world.mocap import MocapSensor
 from vision_hover.world.numpy_plant import LOG_COLUMNS, NumpyPlant, SteppedPlant, Surroundings, TruthLog
 from vision_hover.world.plant import Plant
@@ -76,15 +78,19 @@ def make_plant(config: TruthFedScenario, initial: RigidBodyState | None = None,
                truth: TruthLog | None = None) -> Plant:
     """The plant ``config.plant.engine`` names for ``config.vehicle`` in the scenario's surroundings
     (:func:`make_surroundings`), starting at ``initial`` (default: ``config.initial``), writing its truth
-    into ``truth``."""
+    into ``truth``; in the gust and behind the command link where the scenario has those sections
+    (:func:`vision_hover.scenarios.command_link.with_link_and_gust`)."""
     state = config.initial.state() if initial is None else initial
     params, physics_hz = config.vehicle.params(), config.plant.physics_hz
     surroundings = make_surroundings(config, 1.0 / physics_hz)
+    plant: Plant
     if config.plant.engine == "numpy":
-        return NumpyPlant(params, state, physics_hz, surroundings, truth)
-    from vision_hover.world.pybullet_plant import PyBulletPlant
+        plant = NumpyPlant(params, state, physics_hz, surroundings, truth)
+    else:
+        from vision_hover.world.pybullet_plant import PyBulletPlant
 
-    return SteppedPlant(PyBulletPlant(params, state, physics_hz=physics_hz), surroundings, truth)
+        plant = SteppedPlant(PyBulletPlant(params, state, physics_hz=physics_hz), surroundings, truth)
+    return with_link_and_gust(plant, surroundings, config)  # sections command_link and gust, where present
 
 
 def make_surroundings(config: TruthFedScenario, dt: float) -> Surroundings:
@@ -106,6 +112,8 @@ class TruthFedResult:
     sim_time_s: float
     wall_time_s: float
     n_controller_updates: int
+    link_counts: LinkCounts | None = None
+    """What the command link counted (section ``command_link``; None without one)."""
 
     @property
     def real_time_factor(self) -> float:
@@ -234,4 +242,5 @@ def run_truth_fed(
         bar.close()
         plant.close()
     wall = time.perf_counter() - wall0
-    return TruthFedResult(log, state, n_steps * dt, wall, loop.n_updates)
+    return TruthFedResult(log, state, n_steps * dt, wall, loop.n_updates,
+                          plant.counts if isinstance(plant, CommandLink) else None)

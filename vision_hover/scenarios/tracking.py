@@ -14,6 +14,7 @@ from vision_hover.config import ConfigModel
 from vision_hover.control.sigmoid import AlgebraicSigmoid
 from vision_hover.control.thesis_frames import disturbance_force_W
 from vision_hover.errors import VisionHoverError
+from vision_hover.scenarios.command_link import CommandLinkConfig
 from vision_hover.scenarios.truth_fed import DisturbanceConfig, TruthFedScenario
 
 Vec3 = tuple[float, float, float]
@@ -84,6 +85,8 @@ class Config(TruthFedScenario):
 
     reference: ReferenceConfig = ReferenceConfig()
     thesis_disturbance: ThesisDisturbanceConfig = ThesisDisturbanceConfig()
+    command_link: CommandLinkConfig | None = Field(None, description="the radio link of the Blade mQX experiment "
+                                                   "(Sec. 3.5); None: the vehicle receives the held command")
     controller: TrackingControllerConfig = TrackingControllerConfig()
     metrics: TrackingMetricsConfig = TrackingMetricsConfig()
     thesis_figures: dict[str, float] = Field(default_factory=dict, description="the thesis's quoted numbers")
