@@ -65,6 +65,8 @@ class SignalLog:
         self._frozen: dict[str, tuple[Array, Array]] | None = None
         self._channels: dict[str, Channel] = {}
         self._accepted: dict[str, tuple[int, ...]] = {}  # name -> the sample shape it last passed _check with
+        self._tables: list[LogTable] = []
+        self._table_names: dict[str, LogTable] = {}
         self.declare(*channels)
 
     def declare(self, *channels: Channel) -> None:
@@ -82,6 +84,8 @@ class SignalLog:
         return dict(self._channels)
 
     def _check(self, name: str, sample_shape: tuple[int, ...]) -> None:
+        if name in self._table_names:
+            raise ValueError(f"signal '{name}' is written through a LogTable (SignalLog.table), not record/extend")
         if not self._channels:
             return
         ch = self._channels.get(name)
@@ -110,11 +114,41 @@ class SignalLog:
         self._v[name].extend(values)
         self._frozen = None
 
+    def table(self, names: Iterable[str], capacity: int = 1024) -> LogTable:
+        """A :class:`LogTable` for the declared channels ``names`` (fixed shapes), sampled at the same
+        instants: rows written in place, no per-sample check or allocation. The declarations are checked
+        here, once; afterwards the names can be written only through the table."""
+        names = list(names)
+        shapes = []
+        for name in names:
+            ch = self._channels.get(name)
+            if ch is None:
+                raise ValueError(f"signal '{name}' is not declared: a LogTable needs declared channels")
+            if -1 in ch.shape:
+                raise ValueError(f"signal '{name}' has a scenario-dependent shape {ch.shape}: not for a LogTable")
+            if name in self._table_names or self._t.get(name):
+                raise ValueError(f"signal '{name}' already has samples or a table")
+            shapes.append(ch.shape)
+        table = LogTable(self, names, shapes, capacity)
+        self._tables.append(table)
+        for name in names:
+            self._table_names[name] = table
+            self._accepted.pop(name, None)
+        return table
+
+    def _flush_tables(self) -> None:
+        for table in self._tables:
+            if table.n:
+                table._flush_into(self._t, self._v)
+                self._frozen = None
+
     def names(self) -> list[str]:
         """Signal names, sorted."""
+        self._flush_tables()
         return sorted(self._t)
 
     def _arrays(self) -> dict[str, tuple[Array, Array]]:
+        self._flush_tables()
         if self._frozen is None:
             self._frozen = {
                 n: (np.asarray(self._t[n]), np.stack(self._v[n])) for n in self._t if self._t[n]
@@ -129,6 +163,7 @@ class SignalLog:
         return arrays[name]
 
     def __contains__(self, name: str) -> bool:
+        self._flush_tables()
         return name in self._t
 
     def save(self, path: Path | IO[bytes]) -> Path | IO[bytes]:
@@ -162,6 +197,47 @@ class SignalLog:
         except (OSError, ValueError) as exc:
             raise DataError(f"log '{path}' is not a readable .npz signal log: {exc}") from exc
         return log
+
+
+class LogTable:
+    """Preallocated rows for several channels of a :class:`SignalLog` sampled at the same instants (made
+    by :meth:`SignalLog.table`): :meth:`append` returns the next row, a float64 vector holding the channels
+    side by side, flattened row-major, at :attr:`columns`; the log takes the rows when it is read. A
+    writer fills every column of every row it appends (a row starts as the previous contents)."""
+
+    def __init__(self, log: SignalLog, names: list[str], shapes: list[tuple[int, ...]], capacity: int) -> None:
+        self._log = log
+        self.names = tuple(names)
+        self.shapes = tuple(shapes)
+        self.columns: dict[str, slice] = {}
+        start = 0
+        for name, shape in zip(names, shapes, strict=True):
+            width = int(np.prod(shape, dtype=int))
+            self.columns[name] = slice(start, start + width)
+            start += width
+        self.width = start
+        self.data = np.zeros((max(int(capacity), 1), start))
+        self.t = np.zeros(len(self.data))
+        self.n = 0
+
+    def append(self, t: float) -> Array:
+        """The row (a view, width :attr:`width`) of a new sample at time ``t`` [s]."""
+        n = self.n
+        if n == len(self.data):
+            self.data = np.concatenate([self.data, np.zeros_like(self.data)])
+            self.t = np.concatenate([self.t, np.zeros_like(self.t)])
+        self.t[n] = t
+        self.n = n + 1
+        return self.data[n]
+
+    def _flush_into(self, t_lists: dict[str, list[float]], v_lists: dict[str, list[Array]]) -> None:
+        n = self.n
+        times = self.t[:n].tolist()
+        for name, shape in zip(self.names, self.shapes, strict=True):
+            values = self.data[:n, self.columns[name]].reshape((n, *shape)).copy()
+            t_lists[name].extend(times)
+            v_lists[name].extend(values)
+        self.n = 0
 
 
 def _channels_from_json(text: str, path: Path) -> list[Channel]:

@@ -4,12 +4,17 @@ pan-tilt (6.14), vertical (6.21), nested saturation (6.31) and attitude PD (6.27
 The laws are written in the thesis frame (z down); this module is their boundary:
 it converts the estimator's simulator-frame attitude and rates in, and the torque out,
 with :mod:`vision_hover.geometry.frames` -- no sign is flipped inside a law.
+
+:meth:`VisionController.update` runs the compiled form (:mod:`vision_hover.control.vision_kernel`,
+one numba call on flat arrays); :meth:`VisionController.update_reference` is the readable form
+with the laws' own functions, which the kernel is tested against (tests/test_vision_kernel.py).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from vision_hover.control import vision_kernel as vk
 from vision_hover.control.nested_saturation import (
     NestedSaturationGains,
     attitude_pd_torque,
@@ -21,7 +26,7 @@ from vision_hover.control.vertical import VerticalGains, vertical_thrust
 from vision_hover.estimation.image_geometry import normalized
 from vision_hover.geometry.frames import world_to_thesis_rotation, world_to_thesis_vector
 from vision_hover.geometry.rotations import quat_from_rotation
-from vision_hover.messages import Actuation, OnboardEstimates, VisionCommand
+from vision_hover.messages import Actuation, ImageState, OnboardEstimates, VisionCommand
 
 Array = np.ndarray
 
@@ -40,10 +45,49 @@ class VisionController:
         self.vertical, self.lateral = vertical, lateral
         self.K_P, self.K_D, self.k_c = K_P, K_D, k_c
         self.rate_hz = float(rate_hz)
+        v, lat = vertical, lateral
+        self._params = vk.pack_params(self.K, mass, gravity, v.k1, v.k2, v.z_star, lat.lambda1, lat.lambda2,
+                                      lat.K1, lat.K2, K_P, K_D, k_c)
+        self._image = np.zeros(9)
+        self._image_of: ImageState | None = None
+        self._out = np.zeros(vk.N_OUT)
 
     def update(self, inputs: OnboardEstimates, /) -> VisionCommand:
         """Controls from the attitude estimate, the latest image state (None before the first
         full frame: hold level), height (z, z_dot) and measured gimbal angles (alpha, beta)."""
+        attitude, out = inputs.attitude, self._out
+        if not self.update_flat(attitude.R_WB, attitude.omega_B, inputs.image, inputs.height, inputs.gimbal, out):
+            return self.update_reference(inputs)
+        return VisionCommand(Actuation(np.array([0.0, 0.0, out[0]]), out[1:4].copy()),
+                             (float(out[4]), float(out[5])), out[6:9].copy(), out[9:11].copy(), out[11:13].copy())
+
+    def update_flat(self, R_WB: Array, omega_B: Array, image: ImageState | None, height: tuple[float, float],
+                    gimbal: tuple[float, float], out: Array) -> bool:
+        """:meth:`update` from the estimates' arrays, into ``out`` (13,) laid out as :data:`vision_kernel.OUT`
+        (one compiled call; :meth:`image_block` once per new image state). False: the attitude estimate is
+        not a rotation to within 5e-13, ``out`` is not written and :meth:`update_reference` must be used.
+        Raises ValueError for a height z <= 0, as (6.21) does."""
+        if image is not None and image is not self._image_of:
+            self.image_block(image, self._image)
+            self._image_of = image
+        status = vk.vision_control(R_WB, omega_B, image is not None, self._image, float(height[0]),
+                                   float(height[1]), float(gimbal[0]), float(gimbal[1]), self._params, out)
+        if status == vk.HEIGHT_NOT_POSITIVE:
+            raise ValueError(f"vertical law (6.21) needs z > 0, got z = {height[0]:.3f} m")
+        return status == vk.OK
+
+    def image_block(self, image: ImageState, out: Array) -> None:
+        """What an image state gives the laws, into ``out`` (9,): zeta_1, zeta_2 (6.28)-(6.31), q* (6.31) and
+        the normalized centroid image, with the laws' numpy functions (as :meth:`update_reference`)."""
+        zeta1, zeta2 = zeta_states(
+            image.pos_over_height, image.vel_over_height[:2], -image.vel_over_height[2], self.lateral
+        )
+        out[0:2], out[2:4] = zeta1, zeta2
+        out[4:7] = attitude_reference(zeta2, self.lateral)
+        out[7:9] = normalized(image.y_bar_px, self.K)[0, :2]
+
+    def update_reference(self, inputs: OnboardEstimates, /) -> VisionCommand:
+        """:meth:`update` with the laws' numpy functions (the reference of the compiled kernel)."""
         attitude, image, height, gimbal = inputs.attitude, inputs.image, inputs.height, inputs.gimbal
         R_T = world_to_thesis_rotation(attitude.R_WB)
         omega_T = world_to_thesis_vector(attitude.omega_B)

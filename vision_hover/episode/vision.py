@@ -272,6 +272,19 @@ def run_vision_episode(
             if faults.frames is not None:
                 log.record("fault.frame_latency_s", tf, t - tf)
 
+    # the gyro-rate channels: one preallocated row per gyro update (SignalLog.table), the controller
+    # kernel writing its outputs straight into its columns (vision_kernel.OUT order)
+    table = log.table(_GYRO_COLUMNS, capacity=int(c.duration * sys_.controller.rate_hz) + 4)
+    col = table.columns
+    c_cmd = slice(col["cmd.thrust"].start, col["est.zeta"].stop)
+    c_truth = (col["truth.p_W"], col["truth.v_W"], col["truth.R_WB"], col["truth.omega_B"])
+    c_gyro, c_R, c_b = col["meas.gyro_B"], col["est.R_WB"], col["est.bias_B"]
+    c_corr, c_h, c_gim, c_btrue = (col["est.corrected"].start, col["est.height"], col["truth.gimbal"],
+                                   col["truth.bias_B"])
+    controller = sys_.controller
+    update_flat = getattr(controller, "update_flat", None)
+    f_B, n_B = np.zeros(3), np.zeros(3)
+
     def gyro(k: int) -> None:
         t = k * dt
         truth, alpha, beta = read(k)
@@ -284,33 +297,35 @@ def run_vision_episode(
                 log.record("fault.gyro_spike", t, 1.0)
         enc = sys_.encoders.sample(t, alpha, beta)
         att = onboard.on_gyro(g, enc)
-        command = sys_.controller.update(
-            OnboardEstimates(att, onboard.estimator.image, height, (enc.alpha, enc.beta)))
-        loop.command = command
-        plant.set_gimbal_rates(*command.gimbal_rates)
-        _notify(sinks, "on_gyro", g, enc, att)
-        _notify(sinks, "on_truth", t, truth, (alpha, beta))
-        log.record("meas.gyro_B", t, g.omega_B)
-        log.record("est.R_WB", t, att.R_WB.reshape(-1))
-        log.record("est.bias_B", t, att.bias_B)
-        log.record("est.corrected", t, float(att.corrected))
-        log.record("est.height", t, list(height))
-        log.record("truth.p_W", t, truth.p_W)
-        log.record("truth.v_W", t, truth.v_W)
-        log.record("truth.R_WB", t, truth.R_WB.reshape(-1))
-        log.record("truth.omega_B", t, truth.omega_B)
-        log.record("truth.gimbal", t, [alpha, beta])
-        log.record("truth.bias_B", t, b_true)
-        log.record("cmd.thrust", t, command.actuation.f_B[2])
-        log.record("cmd.torque_B", t, command.actuation.n_B)
-        log.record("cmd.gimbal_rates", t, list(command.gimbal_rates))
-        log.record("cmd.q_star", t, command.q_star)
-        log.record("est.zeta", t, np.concatenate([command.zeta1, command.zeta2]))
+        row = table.append(t)
+        out = row[c_cmd]
+        image = onboard.estimator.image
+        if update_flat is None or not update_flat(att.R_WB, att.omega_B, image, height, (enc.alpha, enc.beta), out):
+            estimates = OnboardEstimates(att, image, height, (enc.alpha, enc.beta))
+            command = (controller.update if update_flat is None else controller.update_reference)(estimates)
+            _command_into(command, out)
+        f_B[2] = out[0]
+        n_B[:] = out[1:4]
+        plant.set_gimbal_rates(out[4], out[5])
+        if sinks:
+            _notify(sinks, "on_gyro", g, enc, att)
+            _notify(sinks, "on_truth", t, truth, (alpha, beta))
+        row[c_gyro] = g.omega_B
+        row[c_R] = att.R_WB.reshape(-1)
+        row[c_b] = att.bias_B
+        row[c_corr] = att.corrected
+        row[c_h] = height
+        row[c_truth[0]] = truth.p_W
+        row[c_truth[1]] = truth.v_W
+        row[c_truth[2]] = truth.R_WB.reshape(-1)
+        row[c_truth[3]] = truth.omega_B
+        row[c_gim] = alpha, beta
+        row[c_btrue] = b_true
+        loop.commanded = True
 
     def advance(i: int, j: int) -> None:
-        assert loop.command is not None  # the gyro fires at step 0
-        actuation = loop.command.actuation
-        plant.advance(i, j, actuation.f_B, actuation.n_B)
+        assert loop.commanded  # the gyro fires at step 0
+        plant.advance(i, j, f_B, n_B)
 
     blocks = [
         Block("altimeter", c.sensors.altimeter.rate_hz, altimeter),
@@ -342,6 +357,24 @@ def run_vision_episode(
     return log, timing
 
 
+_GYRO_COLUMNS = ("cmd.thrust", "cmd.torque_B", "cmd.gimbal_rates", "cmd.q_star", "est.zeta",  # vision_kernel.OUT
+                 "truth.p_W", "truth.v_W", "truth.R_WB", "truth.omega_B",
+                 "meas.gyro_B", "est.R_WB", "est.bias_B", "est.corrected", "est.height", "truth.gimbal",
+                 "truth.bias_B")
+"""The channels logged at every gyro update, in the order of their columns (the first five: the
+controller kernel's output vector, :data:`vision_hover.control.vision_kernel.OUT`)."""
+
+
+def _command_into(command: VisionCommand, out: Array) -> None:
+    """A controller's command in the kernel's output layout (13,)."""
+    out[0] = command.actuation.f_B[2]
+    out[1:4] = command.actuation.n_B
+    out[4:6] = command.gimbal_rates
+    out[6:9] = command.q_star
+    out[9:11] = command.zeta1
+    out[11:13] = command.zeta2
+
+
 @dataclass
 class _LoopState:
     """What the vision loop's blocks share between events: the step whose truth was read last,
@@ -352,7 +385,7 @@ class _LoopState:
     alpha: float = 0.0
     beta: float = 0.0
     height: tuple[float, float] | None = None
-    command: VisionCommand | None = None
+    commanded: bool = False
     render_s: float = 0.0
     perception_s: float = 0.0
     n_frames: int = 0

@@ -33,6 +33,7 @@ import numpy as np
 
 from vision_hover.camera.profile import CameraProfile
 from vision_hover.messages import LandmarkBoard, LandmarkObservation
+from vision_hover.world.analytic_kernels import VehicleArrays, lens_params, masks
 from vision_hover.world.vehicle import VehicleShape
 
 Array = np.ndarray
@@ -158,6 +159,9 @@ def hidden_landmarks(
     return hidden.reshape(n, k).any(axis=1)
 
 
+_NO_VEHICLE = VehicleArrays.none()
+
+
 class AnalyticCamera:
     """Noisy exact projections of the landmark centres as a LandmarkObservation."""
 
@@ -181,6 +185,8 @@ class AnalyticCamera:
             [circle_points_W(x, r, boundary_points) for x, r in zip(self._X, board.radii, strict=True)]
         )
         self._samples = disk_samples_W(board, boundary_points)
+        self._lens = lens_params(profile)
+        self._vehicle_arrays = VehicleArrays.of(vehicle) if vehicle is not None else VehicleArrays.none()
         self.last_hidden: Array | None = None
 
     def visible(self, p_WC: Array, R_WC: Array) -> Array:
@@ -200,11 +206,16 @@ class AnalyticCamera:
         """The observation at time t [s] from the true pose; with the mounting R_BC, a landmark the
         vehicle hides in part is not valid (:attr:`last_hidden` keeps that mask, (N,) bool, for the
         evaluation's truth; None without R_BC or a vehicle)."""
-        valid = self.visible(p_WC, R_WC)
+        with_vehicle = self.vehicle is not None and R_BC is not None
+        # one compiled call for both masks (analytic_kernels.frame_masks; visible() and hidden_landmarks()
+        # are its numpy references)
+        valid, hidden = masks(self._rings, self._samples, p_WC, R_WC, R_BC if with_vehicle else np.eye(3),
+                              self._lens, self.margin_px,
+                              self._vehicle_arrays if with_vehicle else _NO_VEHICLE)
         self.last_hidden = None
-        if self.vehicle is not None and R_BC is not None:
-            self.last_hidden = hidden_landmarks(self.profile, self._samples, self.vehicle, R_WC, p_WC, R_BC)
-            valid &= ~self.last_hidden
+        if with_vehicle:
+            self.last_hidden = hidden
+            valid &= ~hidden
         if self.dropout > 0:
             valid &= self.rng.random(len(valid)) >= self.dropout
         uv = np.full((len(valid), 2), np.nan)

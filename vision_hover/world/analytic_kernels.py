@@ -1,0 +1,221 @@
+"""Compiled (numba) form of the analytic camera's per-frame tests: which landmark disks are wholly
+in view (:meth:`~vision_hover.world.analytic_camera.AnalyticCamera.visible`) and which the vehicle
+hides in part (:func:`~vision_hover.world.analytic_camera.hidden_landmarks` with
+:meth:`~vision_hover.world.vehicle.VehicleShape.hides`), in one call per frame.
+
+The numpy functions stay the readable references; :func:`frame_masks` does the same arithmetic
+point by point (same operation order, no fast-math), so its masks equal theirs except where a
+sample lies within rounding of a test's boundary (tests/test_analytic_kernels.py checks equality
+over random poses, and the masks of the hover episode are unchanged, docs/rendering.md).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from vision_hover.camera.profile import CameraProfile
+from vision_hover.world.vehicle import VehicleShape
+
+Array = np.ndarray
+
+BOX, CYLINDER = 0, 1
+
+
+@dataclass(frozen=True)
+class VehicleArrays:
+    """A :class:`VehicleShape` as flat arrays for the kernel: kind (P,) (BOX or CYLINDER), centre
+    (P, 3), R_BL (P, 3, 3), half extents (P, 3), bounding-cone direction (P, 3) and angular radius
+    (P,), the camera centre camera_B (3,)."""
+
+    kind: Array
+    centre: Array
+    R_BL: Array
+    half: Array
+    cone_dir: Array
+    cone_rad: Array
+    camera_B: Array
+
+    @classmethod
+    def of(cls, vehicle: VehicleShape) -> VehicleArrays:
+        direction, radius = vehicle._primitive_cones
+        prims = vehicle.primitives
+        return cls(
+            np.array([BOX if p.kind == "box" else CYLINDER for p in prims], dtype=np.int64),
+            np.ascontiguousarray([p.centre_B for p in prims], dtype=float),
+            np.ascontiguousarray([p.R_BL for p in prims], dtype=float),
+            np.ascontiguousarray([p.half for p in prims], dtype=float),
+            np.ascontiguousarray(direction, dtype=float),
+            np.ascontiguousarray(radius, dtype=float),
+            np.ascontiguousarray(vehicle.camera_B, dtype=float),
+        )
+
+    @classmethod
+    def none(cls) -> VehicleArrays:
+        """No vehicle: nothing hides anything."""
+        z = np.zeros((0, 3))
+        return cls(np.zeros(0, np.int64), z, np.zeros((0, 3, 3)), z, z, np.zeros(0), np.zeros(3))
+
+
+def lens_params(profile: CameraProfile) -> Array:
+    """(11,): fx, fy, cx, cy, k1, k2, p1, p2, k3, width, height (the kernel's lens)."""
+    k1, k2, p1, p2, k3 = (list(profile.distortion) + [0.0] * 5)[:5]
+    return np.array([profile.fx, profile.fy, profile.cx, profile.cy, k1, k2, p1, p2, k3,
+                     profile.width, profile.height], dtype=float)
+
+
+@njit(cache=True, error_model="numpy")
+def _to_camera(P: Array, p: Array, R: Array, out: Array) -> None:  # pragma: no cover - compiled
+    """out (3,) = (P - p) @ R for one point P (3,)."""
+    d0, d1, d2 = P[0] - p[0], P[1] - p[1], P[2] - p[2]
+    for j in range(3):
+        out[j] = d0 * R[0, j] + d1 * R[1, j] + d2 * R[2, j]
+
+
+@njit(cache=True, error_model="numpy")
+def _distorted_px(r0: float, r1: float, r2: float, lens: Array) -> tuple[float, float]:  # pragma: no cover
+    """CameraProfile.project(r, distort=True) of one point, the same operations in the same order."""
+    x, y = r0 / r2, r1 / r2
+    k1, k2, p1, p2, k3 = lens[4], lens[5], lens[6], lens[7], lens[8]
+    rr = x * x + y * y
+    radial = 1 + k1 * rr + k2 * (rr * rr) + k3 * math.pow(rr, 3.0)
+    xd = x * radial + 2 * p1 * x * y + p2 * (rr + 2 * x * x)
+    yd = y * radial + p1 * (rr + 2 * y * y) + 2 * p2 * x * y
+    return lens[0] * xd + lens[2], lens[1] * yd + lens[3]
+
+
+@njit(cache=True, error_model="numpy")
+def _hides(r: Array, R_BC: Array, veh_kind: Array, veh_centre: Array, veh_R: Array, veh_half: Array,
+           cone_dir: Array, cone_rad: Array, camera_B: Array) -> bool:  # pragma: no cover - compiled
+    """VehicleShape.hides for one camera-frame point r (3,)."""
+    d = np.empty(3)
+    for i in range(3):
+        d[i] = r[0] * R_BC[i, 0] + r[1] * R_BC[i, 1] + r[2] * R_BC[i, 2]
+    norm = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+    u0, u1, u2 = d[0] / norm, d[1] / norm, d[2] / norm
+    for k in range(len(veh_kind)):
+        c = u0 * cone_dir[k, 0] + u1 * cone_dir[k, 1] + u2 * cone_dir[k, 2]
+        c = min(max(c, -1.0), 1.0)
+        if not math.acos(c) <= cone_rad[k]:
+            continue
+        R = veh_R[k]
+        e0 = camera_B[0] - veh_centre[k, 0]
+        e1 = camera_B[1] - veh_centre[k, 1]
+        e2 = camera_B[2] - veh_centre[k, 2]
+        o = np.empty(3)
+        dl = np.empty(3)
+        for j in range(3):
+            o[j] = e0 * R[0, j] + e1 * R[1, j] + e2 * R[2, j]
+            dl[j] = d[0] * R[0, j] + d[1] * R[1, j] + d[2] * R[2, j]
+        s_in, s_out = -np.inf, np.inf
+        half = veh_half[k]
+        for j in range(3):
+            if veh_kind[k] == CYLINDER and j < 2:
+                continue
+            if dl[j] == 0:
+                lo, hi = -np.inf, np.inf
+                if abs(o[j]) > half[j]:
+                    hi = -np.inf
+            else:
+                a = (-half[j] - o[j]) / dl[j]
+                b = (half[j] - o[j]) / dl[j]
+                lo, hi = min(a, b), max(a, b)
+            s_in, s_out = max(s_in, lo), min(s_out, hi)
+        if veh_kind[k] == CYLINDER:
+            rad = half[0]
+            qa = dl[0] ** 2 + dl[1] ** 2
+            qb = 2.0 * (o[0] * dl[0] + o[1] * dl[1])
+            qc = o[0] ** 2 + o[1] ** 2 - rad * rad
+            disc = qb * qb - 4.0 * qa * qc
+            root = math.sqrt(max(disc, 0.0))
+            if qa == 0:
+                lo = -np.inf if qc <= 0 else np.inf
+                hi = np.inf if qc <= 0 else -np.inf
+            elif disc < 0:
+                lo, hi = np.inf, -np.inf
+            else:
+                lo, hi = (-qb - root) / (2.0 * qa), (-qb + root) / (2.0 * qa)
+            s_in, s_out = max(s_in, lo), min(s_out, hi)
+        if s_out >= max(s_in, 0.0) and s_in <= 1.0:
+            return True
+    return False
+
+
+@njit(cache=True, error_model="numpy")
+def frame_masks(
+    rings_W: Array, samples_W: Array, p_WC: Array, R_WC: Array, R_BC: Array, lens: Array, margin: float,
+    veh_kind: Array, veh_centre: Array, veh_R: Array, veh_half: Array, cone_dir: Array, cone_rad: Array,
+    camera_B: Array, visible: Array, hidden: Array,
+) -> None:  # pragma: no cover - compiled
+    """One frame's masks, written into ``visible`` and ``hidden`` (N,) bool:
+
+    visible[i]: every point of ring i (``rings_W`` (N, k, 3)) lies in front of the camera
+    (z > 1e-3) and its distorted pixel at least ``margin`` px inside the image (AnalyticCamera.visible);
+    hidden[i]: some sample of disk i (``samples_W`` (N, m, 3)) lies in front, projects inside the
+    image, and behind the vehicle (hidden_landmarks). No vehicle primitives: hidden is all False."""
+    width, height = lens[9], lens[10]
+    r = np.empty(3)
+    n, k = rings_W.shape[0], rings_W.shape[1]
+    for i in range(n):
+        front = True
+        for j in range(k):
+            _to_camera(rings_W[i, j], p_WC, R_WC, r)
+            if not r[2] > 1e-3:
+                front = False
+                break
+        ok = front
+        if front:
+            ulo, vlo, uhi, vhi = np.inf, np.inf, -np.inf, -np.inf
+            for j in range(k):
+                _to_camera(rings_W[i, j], p_WC, R_WC, r)
+                u, v = _distorted_px(r[0], r[1], r[2], lens)
+                ulo, vlo, uhi, vhi = min(ulo, u), min(vlo, v), max(uhi, u), max(vhi, v)
+            ok = ulo >= margin and vlo >= margin and uhi <= width - 1 - margin and vhi <= height - 1 - margin
+        visible[i] = ok
+    m = samples_W.shape[1]
+    for i in range(samples_W.shape[0]):
+        hit = False
+        if len(veh_kind):
+            for j in range(m):
+                _to_camera(samples_W[i, j], p_WC, R_WC, r)
+                if not r[2] > 1e-3:
+                    continue
+                u, v = _distorted_px(r[0], r[1], r[2], lens)
+                if not (u >= 0 and v >= 0 and u <= width - 1 and v <= height - 1):
+                    continue
+                if _hides(r, R_BC, veh_kind, veh_centre, veh_R, veh_half, cone_dir, cone_rad, camera_B):
+                    hit = True
+                    break
+        hidden[i] = hit
+
+
+def masks(rings_W: Array, samples_W: Array, p_WC: Array, R_WC: Array, R_BC: Array, lens: Array, margin: float,
+          vehicle: VehicleArrays) -> tuple[Array, Array]:
+    """:func:`frame_masks` with new output arrays: (visible, hidden), (N,) bool each."""
+    visible = np.empty(len(rings_W), np.bool_)
+    hidden = np.empty(len(samples_W), np.bool_)
+    v = vehicle
+    frame_masks(rings_W, samples_W, np.ascontiguousarray(p_WC, dtype=float), np.ascontiguousarray(R_WC, dtype=float),
+                np.ascontiguousarray(R_BC, dtype=float), lens, float(margin), v.kind, v.centre, v.R_BL, v.half,
+                v.cone_dir, v.cone_rad, v.camera_B, visible, hidden)
+    return visible, hidden
+
+
+@njit(cache=True, error_model="numpy")
+def hides_into(r_C: Array, R_BC: Array, veh_kind: Array, veh_centre: Array, veh_R: Array, veh_half: Array,
+               cone_dir: Array, cone_rad: Array, camera_B: Array, out: Array) -> None:  # pragma: no cover
+    """out (M,) bool: VehicleShape.hides of each camera-frame point r_C (M, 3), point by point."""
+    for i in range(r_C.shape[0]):
+        out[i] = _hides(r_C[i], R_BC, veh_kind, veh_centre, veh_R, veh_half, cone_dir, cone_rad, camera_B)
+
+
+def hides(r_C: Array, R_BC: Array, vehicle: VehicleArrays) -> Array:
+    """:func:`hides_into` with a new output: the compiled :meth:`VehicleShape.hides`."""
+    out = np.empty(len(r_C), np.bool_)
+    v = vehicle
+    hides_into(np.ascontiguousarray(r_C, dtype=float), np.ascontiguousarray(R_BC, dtype=float), v.kind, v.centre,
+               v.R_BL, v.half, v.cone_dir, v.cone_rad, v.camera_B, out)
+    return out
