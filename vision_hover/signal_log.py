@@ -114,22 +114,26 @@ class SignalLog:
         self._v[name].extend(values)
         self._frozen = None
 
-    def table(self, names: Iterable[str], capacity: int = 1024) -> LogTable:
-        """A :class:`LogTable` for the declared channels ``names`` (fixed shapes), sampled at the same
-        instants: rows written in place, no per-sample check or allocation. The declarations are checked
-        here, once; afterwards the names can be written only through the table."""
+    def table(self, names: Iterable[str], capacity: int = 1024,
+              shapes: dict[str, tuple[int, ...]] | None = None) -> LogTable:
+        """A :class:`LogTable` for the declared channels ``names`` sampled at the same instants: rows
+        written in place, no per-sample check or allocation. ``shapes``: the per-sample shape of a channel
+        declared with a scenario-dependent length (-1). The declarations are checked here, once;
+        afterwards the names can be written only through the table."""
         names = list(names)
-        shapes = []
+        shapes = dict(shapes or {})
+        table_shapes = []
         for name in names:
             ch = self._channels.get(name)
             if ch is None:
                 raise ValueError(f"signal '{name}' is not declared: a LogTable needs declared channels")
-            if -1 in ch.shape:
-                raise ValueError(f"signal '{name}' has a scenario-dependent shape {ch.shape}: not for a LogTable")
+            shape = tuple(shapes.get(name, ch.shape))
+            if -1 in shape or not ch.accepts(shape):
+                raise ValueError(f"signal '{name}': a LogTable of sample shape {shape}, declared {ch.shape}")
             if name in self._table_names or self._t.get(name):
                 raise ValueError(f"signal '{name}' already has samples or a table")
-            shapes.append(ch.shape)
-        table = LogTable(self, names, shapes, capacity)
+            table_shapes.append(shape)
+        table = LogTable(self, names, table_shapes, capacity)
         self._tables.append(table)
         for name in names:
             self._table_names[name] = table

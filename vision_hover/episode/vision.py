@@ -151,14 +151,16 @@ class _System:
         r0 = time.perf_counter()
         if self.analytic_camera is not None:
             payload = self.analytic_camera.observe(t, p_WC, R_WC, R_BC)
+            true_uv = self.analytic_camera.last_true_uv  # = true_landmark_pixels() at this pose
             if self.faults.image is not None:
                 payload = self.faults.image.occlude(payload)
             render_s = 0.0
         else:
             payload = self.camera.capture(t, p_WC, R_WC, R_BC)
             render_s = time.perf_counter() - r0
+            true_uv = self.true_landmark_pixels()
         contact = None if self.faults.image is None else self.faults.image.last_blob_contact.copy()
-        captured = CapturedFrame(t, t + delay, enc, payload, truth.R_WB, self.true_landmark_pixels(),
+        captured = CapturedFrame(t, t + delay, enc, payload, truth.R_WB, true_uv,
                                  self.analytic_camera.last_hidden if self.analytic_camera is not None
                                  else self.hidden_by_vehicle(p_WC, R_WC, R_BC), contact)
         return captured, render_s
@@ -181,26 +183,48 @@ def _notify(sinks: list[Any], method: str, *args: Any) -> None:
             handler(*args)
 
 
-def _record_frame(log: SignalLog, captured: CapturedFrame, out: FrameOutput) -> None:
-    """Log one delivered frame under its exposure time: what it showed, the truth of that instant,
-    and what the estimator made of it."""
-    t, enc = captured.t, captured.encoders
-    obs, result = out.observation, out.result
-    log.record("truth.R_WB_frame", t, captured.R_WB.reshape(-1))
-    log.record("truth.hidden_by_vehicle", t, captured.hidden_by_vehicle.astype(float))
-    if captured.blob_contact is not None:
-        log.record("fault.blob_on_landmark", t, captured.blob_contact.astype(float))
-    log.record("meas.uv", t, obs.uv.reshape(-1))
-    log.record("meas.valid", t, obs.valid.astype(float))
-    log.record("meas.n_blobs", t, [obs.n_blobs, obs.n_rejected])
-    log.record("truth.uv", t, captured.true_uv.reshape(-1))
-    log.record("meas.encoders", t, [enc.alpha, enc.beta])
-    if result.R_meas_WB is not None:
-        log.record("meas.R_WB_image", t, result.R_meas_WB.reshape(-1))
-    if result.image is not None:
-        log.record("est.y_bar_px", t, result.image.y_bar_px)
-        log.record("est.pos_over_height", t, result.image.pos_over_height)
-        log.record("est.vel_over_height", t, result.image.vel_over_height)
+_FRAME_COLUMNS = ("truth.R_WB_frame", "truth.hidden_by_vehicle", "meas.uv", "meas.valid", "meas.n_blobs",
+                  "truth.uv", "meas.encoders")
+"""The channels logged at every delivered frame (:class:`_FrameLog`)."""
+_IMAGE_COLUMNS = ("est.y_bar_px", "est.pos_over_height", "est.vel_over_height")
+
+
+class _FrameLog:
+    """Logs one delivered frame under its exposure time: what it showed, the truth of that instant,
+    and what the estimator made of it, into preallocated tables (:meth:`SignalLog.table`)."""
+
+    def __init__(self, log: SignalLog, n_landmarks: int, capacity: int) -> None:
+        n = n_landmarks
+        self.log = log
+        self.frames = log.table(_FRAME_COLUMNS, capacity, {
+            "truth.hidden_by_vehicle": (n,), "meas.uv": (2 * n,), "meas.valid": (n,), "truth.uv": (2 * n,)})
+        self.attitude = log.table(("meas.R_WB_image",), capacity)
+        self.image = log.table(_IMAGE_COLUMNS, capacity)
+        col = self.frames.columns
+        self.c = [col[name] for name in _FRAME_COLUMNS]
+        self.ci = [self.image.columns[name] for name in _IMAGE_COLUMNS]
+
+    def record(self, captured: CapturedFrame, out: FrameOutput) -> None:
+        t, enc = captured.t, captured.encoders
+        obs, result = out.observation, out.result
+        c = self.c
+        row = self.frames.append(t)
+        row[c[0]] = captured.R_WB.reshape(-1)
+        row[c[1]] = captured.hidden_by_vehicle
+        row[c[2]] = obs.uv.reshape(-1)
+        row[c[3]] = obs.valid
+        row[c[4]] = obs.n_blobs, obs.n_rejected
+        row[c[5]] = captured.true_uv.reshape(-1)
+        row[c[6]] = enc.alpha, enc.beta
+        if captured.blob_contact is not None:
+            self.log.record("fault.blob_on_landmark", t, captured.blob_contact.astype(float))
+        if result.R_meas_WB is not None:
+            self.attitude.append(t)[:] = result.R_meas_WB.reshape(-1)
+        if result.image is not None:
+            row, ci = self.image.append(t), self.ci
+            row[ci[0]] = result.image.y_bar_px
+            row[ci[1]] = result.image.pos_over_height
+            row[ci[2]] = result.image.vel_over_height
 
 
 def run_vision_episode(
@@ -225,6 +249,8 @@ def run_vision_episode(
     faults, link = sys_.faults, FrameLink()
     b_true = np.asarray(c.sensors.gyro.bias_B, dtype=float)
     loop = _LoopState()
+    frame_log = _FrameLog(log, len(sys_.board.points_W), int(c.duration * sys_.camera_rate) + 4)
+    altitude = log.table(("meas.altitude",), int(c.duration * c.sensors.altimeter.rate_hz) + 4)
 
     def read(k: int) -> tuple[RigidBodyState, float, float]:
         """The truth and gimbal angles at the start of step k (read once per step)."""
@@ -243,7 +269,7 @@ def run_vision_episode(
             log.record("fault.altimeter_dropout", t, 1.0)
         else:
             loop.height = onboard.on_altimeter(a)
-            log.record("meas.altitude", t, a.altitude)
+            altitude.append(t)[0] = a.altitude
             _notify(sinks, "on_altimeter", a, loop.height)
 
     def camera(k: int) -> None:
@@ -268,7 +294,7 @@ def run_vision_episode(
                 _notify(sinks, "on_frame", captured.payload, enc, out)
             loop.perception_s += onboard.last_perception_s
             loop.n_frames += 1
-            _record_frame(log, captured, out)
+            frame_log.record(captured, out)
             if faults.frames is not None:
                 log.record("fault.frame_latency_s", tf, t - tf)
 

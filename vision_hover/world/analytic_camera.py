@@ -188,6 +188,9 @@ class AnalyticCamera:
         self._lens = lens_params(profile)
         self._vehicle_arrays = VehicleArrays.of(vehicle) if vehicle is not None else VehicleArrays.none()
         self.last_hidden: Array | None = None
+        self.last_true_uv: Array | None = None
+        """(N, 2): the true undistorted pixels of the landmark centres at the last observation (all of them)."""
+        self._f, self._c = np.array([profile.fx, profile.fy]), np.array([profile.cx, profile.cy])
 
     def visible(self, p_WC: Array, R_WC: Array) -> Array:
         """(N,) bool: disk i entirely in front of the camera and inside the image."""
@@ -218,11 +221,15 @@ class AnalyticCamera:
             valid &= ~hidden
         if self.dropout > 0:
             valid &= self.rng.random(len(valid)) >= self.dropout
+        # the true undistorted pixels of every centre: profile.project(to_camera(X), distort=False), the same
+        # operations (a row of X @ R_WC does not depend on the other rows)
+        r_C = (self._X - p_WC) @ R_WC
+        self.last_true_uv = truth_all = r_C[:, :2] / r_C[:, 2:3] * self._f + self._c
         uv = np.full((len(valid), 2), np.nan)
-        if valid.any():
-            truth = self.profile.project(to_camera(self._X[valid], R_WC, p_WC), distort=False)
+        n = int(np.count_nonzero(valid))
+        if n:
+            truth = truth_all[valid]
             uv[valid] = truth + (self.rng.normal(0.0, self.noise_px, truth.shape) if self.noise_px > 0 else 0.0)
-        n = int(valid.sum())
         return LandmarkObservation(t, uv, valid, n_blobs=n, n_rejected=0)
 
 

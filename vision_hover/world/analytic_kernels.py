@@ -28,8 +28,8 @@ BOX, CYLINDER = 0, 1
 @dataclass(frozen=True)
 class VehicleArrays:
     """A :class:`VehicleShape` as flat arrays for the kernel: kind (P,) (BOX or CYLINDER), centre
-    (P, 3), R_BL (P, 3, 3), half extents (P, 3), bounding-cone direction (P, 3) and angular radius
-    (P,), the camera centre camera_B (3,)."""
+    (P, 3), R_BL (P, 3, 3), half extents (P, 3), bounding-cone direction (P, 3), angular radius (P,)
+    and its cosine, the camera centre camera_B (3,)."""
 
     kind: Array
     centre: Array
@@ -37,6 +37,7 @@ class VehicleArrays:
     half: Array
     cone_dir: Array
     cone_rad: Array
+    cone_cos: Array
     camera_B: Array
 
     @classmethod
@@ -50,6 +51,7 @@ class VehicleArrays:
             np.ascontiguousarray([p.half for p in prims], dtype=float),
             np.ascontiguousarray(direction, dtype=float),
             np.ascontiguousarray(radius, dtype=float),
+            np.cos(np.asarray(radius, dtype=float)),
             np.ascontiguousarray(vehicle.camera_B, dtype=float),
         )
 
@@ -57,7 +59,7 @@ class VehicleArrays:
     def none(cls) -> VehicleArrays:
         """No vehicle: nothing hides anything."""
         z = np.zeros((0, 3))
-        return cls(np.zeros(0, np.int64), z, np.zeros((0, 3, 3)), z, z, np.zeros(0), np.zeros(3))
+        return cls(np.zeros(0, np.int64), z, np.zeros((0, 3, 3)), z, z, np.zeros(0), np.zeros(0), np.zeros(3))
 
 
 def lens_params(profile: CameraProfile) -> Array:
@@ -89,46 +91,51 @@ def _distorted_px(r0: float, r1: float, r2: float, lens: Array) -> tuple[float, 
 
 @njit(cache=True, error_model="numpy")
 def _hides(r: Array, R_BC: Array, veh_kind: Array, veh_centre: Array, veh_R: Array, veh_half: Array,
-           cone_dir: Array, cone_rad: Array, camera_B: Array) -> bool:  # pragma: no cover - compiled
+           cone_dir: Array, cone_rad: Array, cone_cos: Array, camera_B: Array) -> bool:  # pragma: no cover
     """VehicleShape.hides for one camera-frame point r (3,)."""
-    d = np.empty(3)
-    for i in range(3):
-        d[i] = r[0] * R_BC[i, 0] + r[1] * R_BC[i, 1] + r[2] * R_BC[i, 2]
-    norm = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
-    u0, u1, u2 = d[0] / norm, d[1] / norm, d[2] / norm
+    d0 = r[0] * R_BC[0, 0] + r[1] * R_BC[0, 1] + r[2] * R_BC[0, 2]
+    d1 = r[0] * R_BC[1, 0] + r[1] * R_BC[1, 1] + r[2] * R_BC[1, 2]
+    d2 = r[0] * R_BC[2, 0] + r[1] * R_BC[2, 1] + r[2] * R_BC[2, 2]
+    norm = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    u0, u1, u2 = d0 / norm, d1 / norm, d2 / norm
     for k in range(len(veh_kind)):
         c = u0 * cone_dir[k, 0] + u1 * cone_dir[k, 1] + u2 * cone_dir[k, 2]
         c = min(max(c, -1.0), 1.0)
-        if not math.acos(c) <= cone_rad[k]:
+        # the bounding cone, angle = acos(c) <= radius; acos only near the cone's edge (cos is monotonic there)
+        cos_rad = cone_cos[k]
+        if c < cos_rad - 1e-9 or (c <= cos_rad + 1e-9 and not math.acos(c) <= cone_rad[k]):
             continue
         R = veh_R[k]
         e0 = camera_B[0] - veh_centre[k, 0]
         e1 = camera_B[1] - veh_centre[k, 1]
         e2 = camera_B[2] - veh_centre[k, 2]
-        o = np.empty(3)
-        dl = np.empty(3)
-        for j in range(3):
-            o[j] = e0 * R[0, j] + e1 * R[1, j] + e2 * R[2, j]
-            dl[j] = d[0] * R[0, j] + d[1] * R[1, j] + d[2] * R[2, j]
         s_in, s_out = -np.inf, np.inf
         half = veh_half[k]
+        cylinder = veh_kind[k] == CYLINDER
+        o0 = o1 = dl0 = dl1 = 0.0
         for j in range(3):
-            if veh_kind[k] == CYLINDER and j < 2:
+            oj = e0 * R[0, j] + e1 * R[1, j] + e2 * R[2, j]
+            dj = d0 * R[0, j] + d1 * R[1, j] + d2 * R[2, j]
+            if j == 0:
+                o0, dl0 = oj, dj
+            elif j == 1:
+                o1, dl1 = oj, dj
+            if cylinder and j < 2:
                 continue
-            if dl[j] == 0:
+            if dj == 0:
                 lo, hi = -np.inf, np.inf
-                if abs(o[j]) > half[j]:
+                if abs(oj) > half[j]:
                     hi = -np.inf
             else:
-                a = (-half[j] - o[j]) / dl[j]
-                b = (half[j] - o[j]) / dl[j]
+                a = (-half[j] - oj) / dj
+                b = (half[j] - oj) / dj
                 lo, hi = min(a, b), max(a, b)
             s_in, s_out = max(s_in, lo), min(s_out, hi)
-        if veh_kind[k] == CYLINDER:
+        if cylinder:
             rad = half[0]
-            qa = dl[0] ** 2 + dl[1] ** 2
-            qb = 2.0 * (o[0] * dl[0] + o[1] * dl[1])
-            qc = o[0] ** 2 + o[1] ** 2 - rad * rad
+            qa = dl0 ** 2 + dl1 ** 2
+            qb = 2.0 * (o0 * dl0 + o1 * dl1)
+            qc = o0 ** 2 + o1 ** 2 - rad * rad
             disc = qb * qb - 4.0 * qa * qc
             root = math.sqrt(max(disc, 0.0))
             if qa == 0:
@@ -148,7 +155,7 @@ def _hides(r: Array, R_BC: Array, veh_kind: Array, veh_centre: Array, veh_R: Arr
 def frame_masks(
     rings_W: Array, samples_W: Array, p_WC: Array, R_WC: Array, R_BC: Array, lens: Array, margin: float,
     veh_kind: Array, veh_centre: Array, veh_R: Array, veh_half: Array, cone_dir: Array, cone_rad: Array,
-    camera_B: Array, visible: Array, hidden: Array,
+    cone_cos: Array, camera_B: Array, visible: Array, hidden: Array,
 ) -> None:  # pragma: no cover - compiled
     """One frame's masks, written into ``visible`` and ``hidden`` (N,) bool:
 
@@ -186,7 +193,7 @@ def frame_masks(
                 u, v = _distorted_px(r[0], r[1], r[2], lens)
                 if not (u >= 0 and v >= 0 and u <= width - 1 and v <= height - 1):
                     continue
-                if _hides(r, R_BC, veh_kind, veh_centre, veh_R, veh_half, cone_dir, cone_rad, camera_B):
+                if _hides(r, R_BC, veh_kind, veh_centre, veh_R, veh_half, cone_dir, cone_rad, cone_cos, camera_B):
                     hit = True
                     break
         hidden[i] = hit
@@ -200,16 +207,17 @@ def masks(rings_W: Array, samples_W: Array, p_WC: Array, R_WC: Array, R_BC: Arra
     v = vehicle
     frame_masks(rings_W, samples_W, np.ascontiguousarray(p_WC, dtype=float), np.ascontiguousarray(R_WC, dtype=float),
                 np.ascontiguousarray(R_BC, dtype=float), lens, float(margin), v.kind, v.centre, v.R_BL, v.half,
-                v.cone_dir, v.cone_rad, v.camera_B, visible, hidden)
+                v.cone_dir, v.cone_rad, v.cone_cos, v.camera_B, visible, hidden)
     return visible, hidden
 
 
 @njit(cache=True, error_model="numpy")
 def hides_into(r_C: Array, R_BC: Array, veh_kind: Array, veh_centre: Array, veh_R: Array, veh_half: Array,
-               cone_dir: Array, cone_rad: Array, camera_B: Array, out: Array) -> None:  # pragma: no cover
+               cone_dir: Array, cone_rad: Array, cone_cos: Array, camera_B: Array, out: Array) -> None:  # pragma: no cover
     """out (M,) bool: VehicleShape.hides of each camera-frame point r_C (M, 3), point by point."""
     for i in range(r_C.shape[0]):
-        out[i] = _hides(r_C[i], R_BC, veh_kind, veh_centre, veh_R, veh_half, cone_dir, cone_rad, camera_B)
+        out[i] = _hides(r_C[i], R_BC, veh_kind, veh_centre, veh_R, veh_half, cone_dir, cone_rad, cone_cos,
+                        camera_B)
 
 
 def hides(r_C: Array, R_BC: Array, vehicle: VehicleArrays) -> Array:
@@ -217,5 +225,5 @@ def hides(r_C: Array, R_BC: Array, vehicle: VehicleArrays) -> Array:
     out = np.empty(len(r_C), np.bool_)
     v = vehicle
     hides_into(np.ascontiguousarray(r_C, dtype=float), np.ascontiguousarray(R_BC, dtype=float), v.kind, v.centre,
-               v.R_BL, v.half, v.cone_dir, v.cone_rad, v.camera_B, out)
+               v.R_BL, v.half, v.cone_dir, v.cone_rad, v.cone_cos, v.camera_B, out)
     return out
