@@ -192,6 +192,11 @@ class AnalyticCamera:
         """(N, 2): the true undistorted pixels of the landmark centres at the last observation (all of them)."""
         self._f, self._c = np.array([profile.fx, profile.fy]), np.array([profile.cx, profile.cy])
 
+    def load_kernels(self) -> None:
+        """Compile or load the compiled masks (numba) on a view from above, drawing no noise: before a timed loop."""
+        masks(self._rings, self._samples, np.array([0.0, 0.0, 1.0]), np.diag([1.0, -1.0, -1.0]),
+              np.diag([1.0, -1.0, -1.0]), self._lens, self.margin_px, self._vehicle_arrays)
+
     def visible(self, p_WC: Array, R_WC: Array) -> Array:
         """(N,) bool: disk i entirely in front of the camera and inside the image."""
         prof, m = self.profile, self.margin_px

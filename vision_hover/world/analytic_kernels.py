@@ -213,7 +213,8 @@ def masks(rings_W: Array, samples_W: Array, p_WC: Array, R_WC: Array, R_BC: Arra
 
 @njit(cache=True, error_model="numpy")
 def hides_into(r_C: Array, R_BC: Array, veh_kind: Array, veh_centre: Array, veh_R: Array, veh_half: Array,
-               cone_dir: Array, cone_rad: Array, cone_cos: Array, camera_B: Array, out: Array) -> None:  # pragma: no cover
+               cone_dir: Array, cone_rad: Array, cone_cos: Array, camera_B: Array,
+               out: Array) -> None:  # pragma: no cover - compiled
     """out (M,) bool: VehicleShape.hides of each camera-frame point r_C (M, 3), point by point."""
     for i in range(r_C.shape[0]):
         out[i] = _hides(r_C[i], R_BC, veh_kind, veh_centre, veh_R, veh_half, cone_dir, cone_rad, cone_cos,
