@@ -14,7 +14,10 @@ frame], (alpha_dot, beta_dot) [rad/s], q* (3), zeta_1 (2), zeta_2 (2) (thesis fr
 from __future__ import annotations
 
 import math
+from fractions import Fraction
+from typing import Any
 
+import numba
 import numpy as np
 from llvmlite import ir  # type: ignore[import-untyped]
 from numba import njit, types
@@ -36,7 +39,7 @@ hands it to SciPy as :func:`~vision_hover.geometry.rotations.quat_from_rotation`
 
 
 @intrinsic
-def fma(typingctx, a, b, c):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+def _fma_llvm(typingctx, a, b, c):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
     """a b + c with one rounding (LLVM's fma: the instruction where the CPU has it, libm's otherwise)."""
     sig = types.float64(types.float64, types.float64, types.float64)
 
@@ -46,6 +49,14 @@ def fma(typingctx, a, b, c):  # type: ignore[no-untyped-def]  # pragma: no cover
         return builder.call(fn, args)
 
     return sig, codegen
+
+
+def _fma_exact(a: float, b: float, c: float) -> float:
+    """a b + c rounded once, in Python (for the kernels run as Python, NUMBA_DISABLE_JIT=1)."""
+    return float(Fraction(a) * Fraction(b) + Fraction(c))
+
+
+fma: Any = _fma_exact if getattr(numba.config, "DISABLE_JIT", 0) else _fma_llvm
 
 
 def pack_params(K: Array, mass: float, gravity: float, k1: float, k2: float, z_star: float, lambda1: float,
@@ -121,7 +132,7 @@ def vision_control(R_WB: Array, omega_B: Array, has_image: bool, image: Array, z
         v2 = -sa * w1 + ca * w2
         # [[1, 0, -tan(beta)], [0, 1, 0]] v as numpy's matrix-vector product computes it: one fused multiply-add
         tb = -math.tan(beta)
-        rate_a = k_c * (-1.0 / cb) * y1 - (fma(tb, v2, w0) if params[22] != 0.0 else w0 + tb * v2)  # type: ignore[call-arg]
+        rate_a = k_c * (-1.0 / cb) * y1 - (fma(tb, v2, w0) if params[22] != 0.0 else w0 + tb * v2)
         rate_b = k_c * y0 - v1
     else:
         zeta1_0 = zeta1_1 = zeta2_0 = zeta2_1 = 0.0
