@@ -24,16 +24,17 @@ from vision_hover.runner import prepare_scenario
 
 ENGINES = ("pybullet", "numpy")
 PARTS: dict[str, tuple[tuple[str, str], ...]] = {
-    "controller": (("control/vision_controller.py", "update"),),
+    "controller": (("control/vision_controller.py", "update"), ("control/vision_controller.py", "update_flat")),
     "observer (gyro)": (("estimation/onboard_pipeline.py", "on_gyro"),),
     "frame fusion": (("estimation/onboard_pipeline.py", "on_observation"),),
     "camera + truth pixels": (("episode/vision.py", "capture"),),
-    "logging": (("signal_log.py", "record"),),
+    "logging": (("signal_log.py", "record"), ("signal_log.py", "append"), ("episode/vision.py", "record")),
     "plant": tuple((f, m) for f in ("world/vision_plant.py", "world/pybullet_plant.py")
-                   for m in ("state", "step", "gimbal_angles", "set_gimbal_rates")),
+                   for m in ("state", "step", "advance", "gimbal_angles", "set_gimbal_rates")),
     "sensors": (("world/sensors.py", "sample"),),
 }
-"""Part -> (file suffix, function) whose cumulative time it is (the camera part includes its encoder sample)."""
+"""Part -> (file suffix, function) whose cumulative time it is (the camera part includes its encoder sample;
+logging: ``SignalLog.record``, ``LogTable.append`` and the frame log, the compiled gyro row is in the loop's part)."""
 
 
 def _config(engine: str, duration: float):
