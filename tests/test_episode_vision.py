@@ -166,7 +166,7 @@ def compiled():
             if name.startswith("vision_hover") for attr, obj in vars(mod).items()
             if isinstance(obj, numba.core.registry.CPUDispatcher)}
 
-cfg = prepare_scenario("hover", ["camera.profile=ci", "duration=1.0"]).config
+cfg = prepare_scenario("hover", ["camera.profile=ci", "duration=1.0", *sys.argv[1:]]).config
 print("warm-up s", vision_assembly.warm_up_once(cfg, load_profile("ci"), landmark_board(cfg)))
 before = compiled()
 vision.run_vision_episode(cfg, progress=False)
@@ -178,7 +178,8 @@ print("episode-warm-up-s", vision.run_vision_episode(cfg, progress=False)[1]["wa
 """
 
 
-def test_no_kernel_is_compiled_inside_the_timed_loop():
+@pytest.mark.parametrize("sets", [[], ["camera.renderer=analytic", "plant.engine=numpy"]])
+def test_no_kernel_is_compiled_inside_the_timed_loop(sets):
     """Numba compiles (or loads from its cache) each kernel signature on its first call: the
     episode's warm-up must have made every call the loop makes, so that no compilation is ever
     counted as per-frame perception time or real-time factor (issue 12, section 7). Run in a
@@ -186,7 +187,8 @@ def test_no_kernel_is_compiled_inside_the_timed_loop():
     import subprocess
     import sys
 
-    proc = subprocess.run([sys.executable, "-c", _COMPILE_PROBE], capture_output=True, text=True, timeout=600)
+    proc = subprocess.run([sys.executable, "-c", _COMPILE_PROBE, *sets], capture_output=True, text=True,
+                          timeout=600)
     assert proc.returncode == 0, proc.stderr
     lines = dict(line.split(" ", 1) for line in proc.stdout.splitlines() if " " in line)
     assert int(lines["kernels"].split()[0]) >= 10  # the probe sees the compiled kernels

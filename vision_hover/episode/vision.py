@@ -16,7 +16,6 @@ from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
-from numba import njit
 from tqdm import tqdm
 
 from vision_hover.camera.profile import CameraProfile, load_profile
@@ -48,6 +47,7 @@ from vision_hover.scenarios.vision import (
 from vision_hover.scenarios.vision_assembly import build_controller, build_onboard_pipeline, warm_up_once
 from vision_hover.signal_log import SignalLog
 from vision_hover.systems.runner import Block, run_blocks
+from vision_hover.systems.vision_rows import GYRO_COLUMNS, GYRO_OFFSETS, gyro_row_into
 from vision_hover.world.analytic_camera import AnalyticCamera, AnalyticRenderer, disk_samples_W, hidden_landmarks
 from vision_hover.world.gimbal_servo import GimbalSpec
 from vision_hover.world.sensors import Altimeter, CameraSensor, GimbalEncoders, ImageNoise, RateGyro
@@ -301,10 +301,10 @@ def run_vision_episode(
 
     # the gyro-rate channels: one preallocated row per gyro update (SignalLog.table), the controller
     # kernel writing its outputs straight into its columns (vision_kernel.OUT order)
-    table = log.table(_GYRO_COLUMNS, capacity=int(c.duration * sys_.controller.rate_hz) + 4)
+    table = log.table(GYRO_COLUMNS, capacity=int(c.duration * sys_.controller.rate_hz) + 4)
     col = table.columns
     c_cmd = slice(col["cmd.thrust"].start, col["est.zeta"].stop)
-    assert [col[name].start for name in _GYRO_COLUMNS[5:]] == [13, 16, 19, 28, 31, 34, 43, 46, 47, 49, 51]
+    assert [col[name].start for name in GYRO_COLUMNS[5:]] + [table.width] == list(GYRO_OFFSETS)
     controller = sys_.controller
     update_flat = getattr(controller, "update_flat", None)
     f_B, n_B = np.zeros(3), np.zeros(3)
@@ -348,14 +348,6 @@ def run_vision_episode(
         Block("frames", None if faults.frames is not None else sys_.camera_rate, deliver),
         Block("gyro", sys_.controller.rate_hz, gyro),
     ]
-    # the loop's own compiled kernels, loaded with the argument types of this plant before anything is timed
-    w0 = time.perf_counter()
-    if sys_.analytic_camera is not None:
-        sys_.analytic_camera.load_kernels()
-    s0 = plant.state()
-    gyro_row_into(np.zeros(table.width), s0.p_W, s0.v_W, s0.R_WB, s0.omega_B, s0.omega_B, s0.R_WB, s0.omega_B,
-                  0.0, 1.0, 0.0, 0.0, 0.0, b_true)
-    warm_up_s += time.perf_counter() - w0
     bar = tqdm(total=round(c.duration, 2), unit="sim s", disable=not progress, desc="vision episode",
                bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}]")
     wall0 = time.perf_counter()
@@ -378,35 +370,6 @@ def run_vision_episode(
         "warm_up_s": warm_up_s,
     }
     return log, timing
-
-
-_GYRO_COLUMNS = ("cmd.thrust", "cmd.torque_B", "cmd.gimbal_rates", "cmd.q_star", "est.zeta",  # vision_kernel.OUT
-                 "truth.p_W", "truth.v_W", "truth.R_WB", "truth.omega_B",
-                 "meas.gyro_B", "est.R_WB", "est.bias_B", "est.corrected", "est.height", "truth.gimbal",
-                 "truth.bias_B")
-"""The channels logged at every gyro update, in the order of their columns (the first five: the
-controller kernel's output vector, :data:`vision_hover.control.vision_kernel.OUT`)."""
-
-
-@njit(cache=True, error_model="numpy")
-def gyro_row_into(row: Array, p_W: Array, v_W: Array, R_WB: Array, omega_B: Array, gyro_B: Array, R_hat: Array,
-                  b_hat: Array, corrected: float, z: float, z_dot: float, alpha: float, beta: float,
-                  b_true: Array) -> None:  # pragma: no cover - compiled
-    """The columns 13.. of a gyro row (:data:`_GYRO_COLUMNS` after the controller's 13): truth p, v, R (row
-    major), omega; the gyro sample; the observer's R_hat, b_hat and flag; the height; the gimbal; the true bias."""
-    for i in range(3):
-        row[13 + i] = p_W[i]
-        row[16 + i] = v_W[i]
-        row[28 + i] = omega_B[i]
-        row[31 + i] = gyro_B[i]
-        row[43 + i] = b_hat[i]
-        row[51 + i] = b_true[i]
-        for j in range(3):
-            row[19 + 3 * i + j] = R_WB[i, j]
-            row[34 + 3 * i + j] = R_hat[i, j]
-    row[46] = corrected
-    row[47], row[48] = z, z_dot
-    row[49], row[50] = alpha, beta
 
 
 def _command_into(command: VisionCommand, out: Array) -> None:

@@ -25,8 +25,14 @@ from vision_hover.messages import (
     GyroSample,
     LandmarkBoard,
     OnboardEstimates,
+    RigidBodyState,
 )
 from vision_hover.scenarios.vision import VisionScenario
+from vision_hover.systems.vision_rows import load_kernel as load_row_kernel
+from vision_hover.world.analytic_camera import AnalyticCamera
+from vision_hover.world.gimbal_servo import GimbalSpec
+from vision_hover.world.vehicle import vehicle_shape
+from vision_hover.world.vision_plant import make_vision_plant
 
 Array = np.ndarray
 
@@ -68,7 +74,8 @@ def warm_up(config: VisionScenario, profile: CameraProfile, board: LandmarkBoard
     seconds; loaded from the on-disk cache in about 0.2 s after that) by running a throwaway
     pipeline over synthetic frames of the board seen from above, so that no timed figure (an
     episode's per-frame perception time and real-time factor, a replay's wall time) counts
-    compilation; the controller is run once on the result (it has compiled kernels too).
+    compilation; the controller is run on the result (it has compiled kernels too), and the loop's
+    own kernels are loaded (the gyro log row, the analytic camera's masks, the numpy plant's step).
     Returns the throwaway pipeline's frame outputs (a full landmark set in each, tracked after
     the first)."""
     from vision_hover.camera.gimbal import R_BC
@@ -88,8 +95,19 @@ def warm_up(config: VisionScenario, profile: CameraProfile, board: LandmarkBoard
         outputs.append(pipeline.on_frame(CameraFrame(t, k, image), encoders))
     attitude = pipeline.on_gyro(GyroSample(0.03, np.zeros(3)), EncoderSample(0.03, 0.0, 0.0))
     height_estimate = pipeline.on_altimeter(AltimeterSample(0.03, height))
-    build_controller(config, profile).update(
-        OnboardEstimates(attitude, pipeline.estimator.image, height_estimate, (0.0, 0.0)))
+    controller = build_controller(config, profile)
+    controller.update(OnboardEstimates(attitude, pipeline.estimator.image, height_estimate, (0.0, 0.0)))
+    controller.update(OnboardEstimates(attitude, None, height_estimate, (0.0, 0.0)))
+    # the loop's own kernels: the gyro log row, the analytic camera's masks (no noise drawn)
+    load_row_kernel()
+    AnalyticCamera(profile, board, np.random.default_rng(0), vehicle=vehicle_shape()).load_kernels()
+    if config.plant.engine == "numpy":  # the numpy plant's step kernel, one step of a throwaway plant
+        state = RigidBodyState(np.array([0.0, 0.0, 1.0]), np.zeros(3), np.eye(3), np.zeros(3))
+        plant = make_vision_plant("numpy", config.vehicle.params(), state, config.physics_hz,
+                                  GimbalSpec(config.gimbal.max_rate, 0.0, 0.0))
+        plant.set_gimbal_rates(0.0, 0.0)
+        plant.advance(0, 1, np.zeros(3), np.zeros(3))
+        plant.close()
     return outputs
 
 

@@ -1,0 +1,49 @@
+"""The vision loop's gyro-rate log row (:meth:`vision_hover.signal_log.SignalLog.table`): its column
+layout and the compiled call that fills every column the controller kernel does not, one call per gyro
+update instead of a dozen numpy assignments. Loaded by the vision warm-up
+(:func:`vision_hover.scenarios.vision_assembly.warm_up`) before anything is timed."""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+Array = np.ndarray
+
+GYRO_COLUMNS = ("cmd.thrust", "cmd.torque_B", "cmd.gimbal_rates", "cmd.q_star", "est.zeta",  # vision_kernel.OUT
+               "truth.p_W", "truth.v_W", "truth.R_WB", "truth.omega_B",
+               "meas.gyro_B", "est.R_WB", "est.bias_B", "est.corrected", "est.height", "truth.gimbal",
+               "truth.bias_B")
+"""The channels logged at every gyro update, in the order of their columns (the first five: the
+controller kernel's output vector, :data:`vision_hover.control.vision_kernel.OUT`)."""
+
+
+GYRO_OFFSETS = (13, 16, 19, 28, 31, 34, 43, 46, 47, 49, 51, 54)
+"""Where the columns of GYRO_COLUMNS[5:] start in the row, and the row's width (what gyro_row_into writes)."""
+
+
+@njit(cache=True, error_model="numpy")
+def gyro_row_into(row: Array, p_W: Array, v_W: Array, R_WB: Array, omega_B: Array, gyro_B: Array, R_hat: Array,
+                  b_hat: Array, corrected: float, z: float, z_dot: float, alpha: float, beta: float,
+                  b_true: Array) -> None:  # pragma: no cover - compiled
+    """The columns 13.. of a gyro row (:data:`GYRO_COLUMNS` after the controller's 13): truth p, v, R (row
+    major), omega; the gyro sample; the observer's R_hat, b_hat and flag; the height; the gimbal; the true bias."""
+    for i in range(3):
+        row[13 + i] = p_W[i]
+        row[16 + i] = v_W[i]
+        row[28 + i] = omega_B[i]
+        row[31 + i] = gyro_B[i]
+        row[43 + i] = b_hat[i]
+        row[51 + i] = b_true[i]
+        for j in range(3):
+            row[19 + 3 * i + j] = R_WB[i, j]
+            row[34 + 3 * i + j] = R_hat[i, j]
+    row[46] = corrected
+    row[47], row[48] = z, z_dot
+    row[49], row[50] = alpha, beta
+
+
+def load_kernel() -> None:
+    """Compile or load :func:`gyro_row_into` with the argument types of the loop (C-ordered float64 arrays)."""
+    v, R = np.zeros(3), np.eye(3)
+    gyro_row_into(np.zeros(GYRO_OFFSETS[-1]), v, v, R, v, v, R, v, 0.0, 1.0, 0.0, 0.0, 0.0, v)
