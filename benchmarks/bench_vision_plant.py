@@ -8,7 +8,8 @@ one numpy-engine episode under cProfile, its wall time split per gyro update (th
 the loop's parts: controller, observer (gyro step), frame fusion, camera (analytic observation with the
 vehicle-occlusion test and the evaluation's true pixels), signal logging, plant, sensors, and the rest of
 the loop. cProfile inflates Python-heavy parts; the shares are what to read, next to the unprofiled
-ms per gyro update of part 1. The 200x target of issue 15 leaves 1e3 / (200 gyro_hz) ms per update.
+ms per gyro update of part 1. Part 3: the CPU time of each block of the loop per gyro update, unprofiled
+(:func:`block_split`). The 200x target of issue 15 leaves 1e3 / (200 gyro_hz) ms per update.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import cProfile
 import json
 import pstats
 import statistics
+import time
 
 from vision_hover.episode.vision import run_vision_episode
 from vision_hover.runner import prepare_scenario
@@ -75,6 +77,48 @@ def profile(duration: float, engine: str = "numpy") -> dict[str, float]:
     return ms
 
 
+def block_split(duration: float, repeats: int, engine: str = "numpy") -> dict[str, float]:
+    """CPU ms (``time.process_time``, so other jobs on the machine count less) per gyro update of each block of
+    the loop (altimeter, camera, frames, gyro: :func:`run_vision_episode`'s blocks, each with what it calls),
+    the plant's advance between events, and the runner itself, over ``repeats`` episodes, unprofiled (the
+    timer's own cost, ~1 us per block call, included)."""
+    from vision_hover.episode import vision
+
+    spent: dict[str, float] = {}
+    clock = time.process_time
+    block, run = vision.Block, vision.run_blocks
+
+    def timed_block(name, rate, fire):  # type: ignore[no-untyped-def]
+        def f(k: int) -> None:
+            t0 = clock()
+            fire(k)
+            spent[name] = spent.get(name, 0.0) + clock() - t0
+        return block(name, rate, f)
+
+    def timed_run(blocks, n_steps, dt, advance, **kw):  # type: ignore[no-untyped-def]
+        def adv(i: int, j: int) -> None:
+            t0 = clock()
+            advance(i, j)
+            spent["advance"] = spent.get("advance", 0.0) + clock() - t0
+        t0 = clock()
+        run(blocks, n_steps, dt, adv, **kw)
+        spent["total"] = spent.get("total", 0.0) + clock() - t0
+
+    config = _config(engine, duration)
+    run_vision_episode(_config(engine, 0.2), progress=False)
+    vision.Block, vision.run_blocks = timed_block, timed_run  # type: ignore[assignment]
+    try:
+        n_gyro = 0
+        for _ in range(repeats):
+            log, _ = run_vision_episode(config, progress=False)
+            n_gyro += len(log.get("meas.gyro_B")[0])
+    finally:
+        vision.Block, vision.run_blocks = block, run  # type: ignore[assignment]
+    ms = {k: 1e3 * v / n_gyro for k, v in spent.items()}
+    ms["runner"] = ms["total"] - sum(v for k, v in ms.items() if k != "total")
+    return ms
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=5.0, help="simulated seconds per timed episode")
@@ -91,7 +135,11 @@ def main() -> None:
     print("numpy engine under cProfile, ms per gyro update:")
     for part, value in parts.items():
         print(f"  {part:<22} {value:7.3f}  {100 * value / parts['total']:5.1f}%")
-    print(json.dumps({"real_time": rtf, "profile_ms_per_gyro_update": parts}))
+    split = block_split(args.duration, args.repeats)
+    print("numpy engine, CPU ms per gyro update by block (unprofiled):")
+    for part, value in sorted(split.items(), key=lambda kv: -kv[1]):
+        print(f"  {part:<22} {value:7.3f}")
+    print(json.dumps({"real_time": rtf, "profile_ms_per_gyro_update": parts, "cpu_ms_per_gyro_update": split}))
 
 
 if __name__ == "__main__":
