@@ -10,6 +10,11 @@ A block that records signals declares them once (:class:`Channel`); a log made w
 declarations refuses a signal that was not declared, or a sample whose shape is not the
 declared one, so the declarations, the files and docs/log_format.md (generated from them) cannot
 drift apart.
+
+A loop that records the same channels at every event asks for a :class:`LogTable`
+(:meth:`SignalLog.table`): the declarations are checked once, when the table is made, and each
+event writes one preallocated row in place (no per-sample check, array or list entry); the log
+takes the rows whenever it is read, so the result is the log that ``record`` would have made.
 """
 
 from __future__ import annotations
