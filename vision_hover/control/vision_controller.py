@@ -16,6 +16,7 @@ import numpy as np
 
 from vision_hover.control import vision_kernel as vk
 from vision_hover.control.nested_saturation import (
+    P2,
     NestedSaturationGains,
     attitude_pd_torque,
     attitude_reference,
@@ -24,6 +25,7 @@ from vision_hover.control.nested_saturation import (
 from vision_hover.control.pan_tilt import pan_tilt_rates
 from vision_hover.control.vertical import VerticalGains, vertical_thrust
 from vision_hover.estimation.image_geometry import normalized
+from vision_hover.estimation.small_linalg import solve3_into
 from vision_hover.geometry.frames import world_to_thesis_rotation, world_to_thesis_vector
 from vision_hover.geometry.rotations import quat_from_rotation
 from vision_hover.messages import Actuation, ImageState, OnboardEstimates, VisionCommand
@@ -50,6 +52,7 @@ class VisionController:
                                       lat.K1, lat.K2, K_P, K_D, k_c)
         self._image = np.zeros(9)
         self._image_of: ImageState | None = None
+        self._Y, self._y_n = np.ones((3, 1)), np.zeros((3, 1))
         self._out = np.zeros(vk.N_OUT)
 
     def update(self, inputs: OnboardEstimates, /) -> VisionCommand:
@@ -79,12 +82,18 @@ class VisionController:
     def image_block(self, image: ImageState, out: Array) -> None:
         """What an image state gives the laws, into ``out`` (9,): zeta_1, zeta_2 (6.28)-(6.31), q* (6.31) and
         the normalized centroid image, with the laws' numpy functions (as :meth:`update_reference`)."""
-        zeta1, zeta2 = zeta_states(
-            image.pos_over_height, image.vel_over_height[:2], -image.vel_over_height[2], self.lateral
-        )
+        # zeta_states, attitude_reference and normalized inlined: the same numpy operations on the same
+        # arrays (np.tanh is sigma), without their argument conversions
+        xy, v, lat = image.pos_over_height, image.vel_over_height, self.lateral
+        lam1, lam2 = lat.lambda1, lat.lambda2
+        zeta1 = np.array([xy[1], xy[0]])
+        zeta2 = np.array([v[1], v[0]]) + lam1 * np.tanh(lat.K1 / lam1 * zeta1) - (-v[2]) * zeta1
         out[0:2], out[2:4] = zeta1, zeta2
-        out[4:7] = attitude_reference(zeta2, self.lateral)
-        out[7:9] = normalized(image.y_bar_px, self.K)[0, :2]
+        out[4:7] = -P2 @ (lam2 * np.tanh(lat.K2 / lam2 * zeta2))
+        Y, y_n = self._Y, self._y_n
+        Y[0, 0], Y[1, 0] = image.y_bar_px
+        solve3_into(self.K, Y, y_n)
+        out[7], out[8] = y_n[0, 0], y_n[1, 0]
 
     def update_reference(self, inputs: OnboardEstimates, /) -> VisionCommand:
         """:meth:`update` with the laws' numpy functions (the reference of the compiled kernel)."""
