@@ -71,3 +71,29 @@ def test_not_a_rotation_takes_the_reference_path_and_bad_height_is_refused():
     for method in (ctl.update, ctl.update_reference):
         with pytest.raises(ValueError, match="needs z > 0"):
             method(low)
+
+
+def test_episode_with_a_contract_only_controller_logs_the_same(monkeypatch):
+    """The loop drives any OnboardController (update only, no update_flat) through the same log row:
+    a wrapper around the Chapter 6 controller that hides its flat interface flies the same episode."""
+    from vision_hover.episode import vision
+    from vision_hover.runner import prepare_scenario
+
+    cfg = prepare_scenario("hover", ["camera.profile=ci", "camera.renderer=analytic", "plant.engine=numpy",
+                                     "duration=1.0"]).config
+
+    class ContractOnly:
+        def __init__(self, inner: VisionController) -> None:
+            self.inner, self.rate_hz = inner, inner.rate_hz
+
+        def update(self, inputs: OnboardEstimates):
+            return self.inner.update_reference(inputs)
+
+    flat_log, _ = vision.run_vision_episode(cfg, progress=False)
+    build = vision.build_controller
+    monkeypatch.setattr(vision, "build_controller", lambda c, p: ContractOnly(build(c, p)))
+    contract_log, _ = vision.run_vision_episode(cfg, progress=False)
+    assert flat_log.names() == contract_log.names()
+    for name in flat_log.names():
+        (t0, v0), (t1, v1) = flat_log.get(name), contract_log.get(name)
+        assert np.array_equal(t0, t1) and np.array_equal(v0, v1, equal_nan=True), name

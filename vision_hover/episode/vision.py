@@ -328,7 +328,9 @@ def run_vision_episode(
             estimates = OnboardEstimates(att, image, height, (enc.alpha, enc.beta))
             command = (controller.update if update_flat is None else controller.update_reference)(estimates)
             _command_into(command, out)
-        f_B[2] = out[0]
+            f_B[:] = command.actuation.f_B  # a controller of the contract may command any body force
+        else:
+            f_B[2] = out[0]
         n_B[:] = out[1:4]
         plant.set_gimbal_rates(out[4], out[5])
         if sinks:
