@@ -47,6 +47,7 @@ from vision_hover.scenarios.vision import (
 from vision_hover.scenarios.vision_assembly import build_controller, build_onboard_pipeline, warm_up_once
 from vision_hover.signal_log import SignalLog
 from vision_hover.systems.runner import Block, run_blocks
+from vision_hover.systems.vision_rows import GYRO_COLUMNS, GYRO_OFFSETS, gyro_row_into
 from vision_hover.world.analytic_camera import AnalyticCamera, AnalyticRenderer, disk_samples_W, hidden_landmarks
 from vision_hover.world.gimbal_servo import GimbalSpec
 from vision_hover.world.sensors import Altimeter, CameraSensor, GimbalEncoders, ImageNoise, RateGyro
@@ -151,14 +152,16 @@ class _System:
         r0 = time.perf_counter()
         if self.analytic_camera is not None:
             payload = self.analytic_camera.observe(t, p_WC, R_WC, R_BC)
+            true_uv = self.analytic_camera.last_true_uv  # = true_landmark_pixels() at this pose
             if self.faults.image is not None:
                 payload = self.faults.image.occlude(payload)
             render_s = 0.0
         else:
             payload = self.camera.capture(t, p_WC, R_WC, R_BC)
             render_s = time.perf_counter() - r0
+            true_uv = self.true_landmark_pixels()
         contact = None if self.faults.image is None else self.faults.image.last_blob_contact.copy()
-        captured = CapturedFrame(t, t + delay, enc, payload, truth.R_WB, self.true_landmark_pixels(),
+        captured = CapturedFrame(t, t + delay, enc, payload, truth.R_WB, true_uv,
                                  self.analytic_camera.last_hidden if self.analytic_camera is not None
                                  else self.hidden_by_vehicle(p_WC, R_WC, R_BC), contact)
         return captured, render_s
@@ -181,26 +184,48 @@ def _notify(sinks: list[Any], method: str, *args: Any) -> None:
             handler(*args)
 
 
-def _record_frame(log: SignalLog, captured: CapturedFrame, out: FrameOutput) -> None:
-    """Log one delivered frame under its exposure time: what it showed, the truth of that instant,
-    and what the estimator made of it."""
-    t, enc = captured.t, captured.encoders
-    obs, result = out.observation, out.result
-    log.record("truth.R_WB_frame", t, captured.R_WB.reshape(-1))
-    log.record("truth.hidden_by_vehicle", t, captured.hidden_by_vehicle.astype(float))
-    if captured.blob_contact is not None:
-        log.record("fault.blob_on_landmark", t, captured.blob_contact.astype(float))
-    log.record("meas.uv", t, obs.uv.reshape(-1))
-    log.record("meas.valid", t, obs.valid.astype(float))
-    log.record("meas.n_blobs", t, [obs.n_blobs, obs.n_rejected])
-    log.record("truth.uv", t, captured.true_uv.reshape(-1))
-    log.record("meas.encoders", t, [enc.alpha, enc.beta])
-    if result.R_meas_WB is not None:
-        log.record("meas.R_WB_image", t, result.R_meas_WB.reshape(-1))
-    if result.image is not None:
-        log.record("est.y_bar_px", t, result.image.y_bar_px)
-        log.record("est.pos_over_height", t, result.image.pos_over_height)
-        log.record("est.vel_over_height", t, result.image.vel_over_height)
+_FRAME_COLUMNS = ("truth.R_WB_frame", "truth.hidden_by_vehicle", "meas.uv", "meas.valid", "meas.n_blobs",
+                  "truth.uv", "meas.encoders")
+"""The channels logged at every delivered frame (:class:`_FrameLog`)."""
+_IMAGE_COLUMNS = ("est.y_bar_px", "est.pos_over_height", "est.vel_over_height")
+
+
+class _FrameLog:
+    """Logs one delivered frame under its exposure time: what it showed, the truth of that instant,
+    and what the estimator made of it, into preallocated tables (:meth:`SignalLog.table`)."""
+
+    def __init__(self, log: SignalLog, n_landmarks: int, capacity: int) -> None:
+        n = n_landmarks
+        self.log = log
+        self.frames = log.table(_FRAME_COLUMNS, capacity, {
+            "truth.hidden_by_vehicle": (n,), "meas.uv": (2 * n,), "meas.valid": (n,), "truth.uv": (2 * n,)})
+        self.attitude = log.table(("meas.R_WB_image",), capacity)
+        self.image = log.table(_IMAGE_COLUMNS, capacity)
+        col = self.frames.columns
+        self.c = [col[name] for name in _FRAME_COLUMNS]
+        self.ci = [self.image.columns[name] for name in _IMAGE_COLUMNS]
+
+    def record(self, captured: CapturedFrame, out: FrameOutput) -> None:
+        t, enc = captured.t, captured.encoders
+        obs, result = out.observation, out.result
+        c = self.c
+        row = self.frames.append(t)
+        row[c[0]] = captured.R_WB.reshape(-1)
+        row[c[1]] = captured.hidden_by_vehicle
+        row[c[2]] = obs.uv.reshape(-1)
+        row[c[3]] = obs.valid
+        row[c[4]] = obs.n_blobs, obs.n_rejected
+        row[c[5]] = captured.true_uv.reshape(-1)
+        row[c[6]] = enc.alpha, enc.beta
+        if captured.blob_contact is not None:
+            self.log.record("fault.blob_on_landmark", t, captured.blob_contact.astype(float))
+        if result.R_meas_WB is not None:
+            self.attitude.append(t)[:] = result.R_meas_WB.reshape(-1)
+        if result.image is not None:
+            row, ci = self.image.append(t), self.ci
+            row[ci[0]] = result.image.y_bar_px
+            row[ci[1]] = result.image.pos_over_height
+            row[ci[2]] = result.image.vel_over_height
 
 
 def run_vision_episode(
@@ -225,6 +250,8 @@ def run_vision_episode(
     faults, link = sys_.faults, FrameLink()
     b_true = np.asarray(c.sensors.gyro.bias_B, dtype=float)
     loop = _LoopState()
+    frame_log = _FrameLog(log, len(sys_.board.points_W), int(c.duration * sys_.camera_rate) + 4)
+    altitude = log.table(("meas.altitude",), int(c.duration * c.sensors.altimeter.rate_hz) + 4)
 
     def read(k: int) -> tuple[RigidBodyState, float, float]:
         """The truth and gimbal angles at the start of step k (read once per step)."""
@@ -243,7 +270,7 @@ def run_vision_episode(
             log.record("fault.altimeter_dropout", t, 1.0)
         else:
             loop.height = onboard.on_altimeter(a)
-            log.record("meas.altitude", t, a.altitude)
+            altitude.append(t)[0] = a.altitude
             _notify(sinks, "on_altimeter", a, loop.height)
 
     def camera(k: int) -> None:
@@ -268,9 +295,19 @@ def run_vision_episode(
                 _notify(sinks, "on_frame", captured.payload, enc, out)
             loop.perception_s += onboard.last_perception_s
             loop.n_frames += 1
-            _record_frame(log, captured, out)
+            frame_log.record(captured, out)
             if faults.frames is not None:
                 log.record("fault.frame_latency_s", tf, t - tf)
+
+    # the gyro-rate channels: one preallocated row per gyro update (SignalLog.table), the controller
+    # kernel writing its outputs straight into its columns (vision_kernel.OUT order)
+    table = log.table(GYRO_COLUMNS, capacity=int(c.duration * sys_.controller.rate_hz) + 4)
+    col = table.columns
+    c_cmd = slice(col["cmd.thrust"].start, col["est.zeta"].stop)
+    assert [col[name].start for name in GYRO_COLUMNS[5:]] + [table.width] == list(GYRO_OFFSETS)
+    controller = sys_.controller
+    update_flat = getattr(controller, "update_flat", None)
+    f_B, n_B = np.zeros(3), np.zeros(3)
 
     def gyro(k: int) -> None:
         t = k * dt
@@ -284,33 +321,28 @@ def run_vision_episode(
                 log.record("fault.gyro_spike", t, 1.0)
         enc = sys_.encoders.sample(t, alpha, beta)
         att = onboard.on_gyro(g, enc)
-        command = sys_.controller.update(
-            OnboardEstimates(att, onboard.estimator.image, height, (enc.alpha, enc.beta)))
-        loop.command = command
-        plant.set_gimbal_rates(*command.gimbal_rates)
-        _notify(sinks, "on_gyro", g, enc, att)
-        _notify(sinks, "on_truth", t, truth, (alpha, beta))
-        log.record("meas.gyro_B", t, g.omega_B)
-        log.record("est.R_WB", t, att.R_WB.reshape(-1))
-        log.record("est.bias_B", t, att.bias_B)
-        log.record("est.corrected", t, float(att.corrected))
-        log.record("est.height", t, list(height))
-        log.record("truth.p_W", t, truth.p_W)
-        log.record("truth.v_W", t, truth.v_W)
-        log.record("truth.R_WB", t, truth.R_WB.reshape(-1))
-        log.record("truth.omega_B", t, truth.omega_B)
-        log.record("truth.gimbal", t, [alpha, beta])
-        log.record("truth.bias_B", t, b_true)
-        log.record("cmd.thrust", t, command.actuation.f_B[2])
-        log.record("cmd.torque_B", t, command.actuation.n_B)
-        log.record("cmd.gimbal_rates", t, list(command.gimbal_rates))
-        log.record("cmd.q_star", t, command.q_star)
-        log.record("est.zeta", t, np.concatenate([command.zeta1, command.zeta2]))
+        row = table.append(t)
+        out = row[c_cmd]
+        image = onboard.estimator.image
+        if update_flat is None or not update_flat(att.R_WB, att.omega_B, image, height, (enc.alpha, enc.beta), out):
+            estimates = OnboardEstimates(att, image, height, (enc.alpha, enc.beta))
+            command = (controller.update if update_flat is None else controller.update_reference)(estimates)
+            _command_into(command, out)
+            f_B[:] = command.actuation.f_B  # a controller of the contract may command any body force
+        else:
+            f_B[2] = out[0]
+        n_B[:] = out[1:4]
+        plant.set_gimbal_rates(out[4], out[5])
+        if sinks:
+            _notify(sinks, "on_gyro", g, enc, att)
+            _notify(sinks, "on_truth", t, truth, (alpha, beta))
+        gyro_row_into(row, truth.p_W, truth.v_W, truth.R_WB, truth.omega_B, g.omega_B, att.R_WB, att.bias_B,
+                      float(att.corrected), height[0], height[1], alpha, beta, b_true)
+        loop.commanded = True
 
     def advance(i: int, j: int) -> None:
-        assert loop.command is not None  # the gyro fires at step 0
-        actuation = loop.command.actuation
-        plant.advance(i, j, actuation.f_B, actuation.n_B)
+        assert loop.commanded  # the gyro fires at step 0
+        plant.advance(i, j, f_B, n_B)
 
     blocks = [
         Block("altimeter", c.sensors.altimeter.rate_hz, altimeter),
@@ -342,6 +374,16 @@ def run_vision_episode(
     return log, timing
 
 
+def _command_into(command: VisionCommand, out: Array) -> None:
+    """A controller's command in the kernel's output layout (13,)."""
+    out[0] = command.actuation.f_B[2]
+    out[1:4] = command.actuation.n_B
+    out[4:6] = command.gimbal_rates
+    out[6:9] = command.q_star
+    out[9:11] = command.zeta1
+    out[11:13] = command.zeta2
+
+
 @dataclass
 class _LoopState:
     """What the vision loop's blocks share between events: the step whose truth was read last,
@@ -352,7 +394,7 @@ class _LoopState:
     alpha: float = 0.0
     beta: float = 0.0
     height: tuple[float, float] | None = None
-    command: VisionCommand | None = None
+    commanded: bool = False
     render_s: float = 0.0
     perception_s: float = 0.0
     n_frames: int = 0

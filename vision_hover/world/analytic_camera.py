@@ -33,6 +33,7 @@ import numpy as np
 
 from vision_hover.camera.profile import CameraProfile
 from vision_hover.messages import LandmarkBoard, LandmarkObservation
+from vision_hover.world.analytic_kernels import VehicleArrays, lens_params, masks
 from vision_hover.world.vehicle import VehicleShape
 
 Array = np.ndarray
@@ -158,6 +159,9 @@ def hidden_landmarks(
     return hidden.reshape(n, k).any(axis=1)
 
 
+_NO_VEHICLE = VehicleArrays.none()
+
+
 class AnalyticCamera:
     """Noisy exact projections of the landmark centres as a LandmarkObservation."""
 
@@ -181,7 +185,17 @@ class AnalyticCamera:
             [circle_points_W(x, r, boundary_points) for x, r in zip(self._X, board.radii, strict=True)]
         )
         self._samples = disk_samples_W(board, boundary_points)
+        self._lens = lens_params(profile)
+        self._vehicle_arrays = VehicleArrays.of(vehicle) if vehicle is not None else VehicleArrays.none()
         self.last_hidden: Array | None = None
+        self.last_true_uv: Array | None = None
+        """(N, 2): the true undistorted pixels of the landmark centres at the last observation (all of them)."""
+        self._f, self._c = np.array([profile.fx, profile.fy]), np.array([profile.cx, profile.cy])
+
+    def load_kernels(self) -> None:
+        """Compile or load the compiled masks (numba) on a view from above, drawing no noise: before a timed loop."""
+        masks(self._rings, self._samples, np.array([0.0, 0.0, 1.0]), np.diag([1.0, -1.0, -1.0]),
+              np.diag([1.0, -1.0, -1.0]), self._lens, self.margin_px, self._vehicle_arrays)
 
     def visible(self, p_WC: Array, R_WC: Array) -> Array:
         """(N,) bool: disk i entirely in front of the camera and inside the image."""
@@ -200,18 +214,27 @@ class AnalyticCamera:
         """The observation at time t [s] from the true pose; with the mounting R_BC, a landmark the
         vehicle hides in part is not valid (:attr:`last_hidden` keeps that mask, (N,) bool, for the
         evaluation's truth; None without R_BC or a vehicle)."""
-        valid = self.visible(p_WC, R_WC)
+        with_vehicle = self.vehicle is not None and R_BC is not None
+        # one compiled call for both masks (analytic_kernels.frame_masks; visible() and hidden_landmarks()
+        # are its numpy references)
+        valid, hidden = masks(self._rings, self._samples, p_WC, R_WC, R_BC if with_vehicle else np.eye(3),
+                              self._lens, self.margin_px,
+                              self._vehicle_arrays if with_vehicle else _NO_VEHICLE)
         self.last_hidden = None
-        if self.vehicle is not None and R_BC is not None:
-            self.last_hidden = hidden_landmarks(self.profile, self._samples, self.vehicle, R_WC, p_WC, R_BC)
-            valid &= ~self.last_hidden
+        if with_vehicle:
+            self.last_hidden = hidden
+            valid &= ~hidden
         if self.dropout > 0:
             valid &= self.rng.random(len(valid)) >= self.dropout
+        # the true undistorted pixels of every centre: profile.project(to_camera(X), distort=False), the same
+        # operations (a row of X @ R_WC does not depend on the other rows)
+        r_C = (self._X - p_WC) @ R_WC
+        self.last_true_uv = truth_all = r_C[:, :2] / r_C[:, 2:3] * self._f + self._c
         uv = np.full((len(valid), 2), np.nan)
-        if valid.any():
-            truth = self.profile.project(to_camera(self._X[valid], R_WC, p_WC), distort=False)
+        n = int(np.count_nonzero(valid))
+        if n:
+            truth = truth_all[valid]
             uv[valid] = truth + (self.rng.normal(0.0, self.noise_px, truth.shape) if self.noise_px > 0 else 0.0)
-        n = int(valid.sum())
         return LandmarkObservation(t, uv, valid, n_blobs=n, n_rejected=0)
 
 
