@@ -6,5 +6,7 @@ initial:
   p_W: [8.0, 6.0, 8.0]         # hover point (0, 0, 5) + the thesis's error (8, -6, -3) m in its z-down frame
 hover:
   height: 5.0
+control:
+  k2: 3.75                     # printed 6; k2 / z* = 0.75 1/s as the printed gains have at 8 m, so (6.22) settles by 20 s at 5 m (docs/deviations.md)
 camera:
   profile: pelican

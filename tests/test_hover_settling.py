@@ -1,0 +1,50 @@
+"""The product's ``hover`` settles within about 20 s (Sec. 6.5, Fig. 6.3; issue 16): at its 5 m hover height
+it flies k2 = 3.75 instead of the printed 6, so that (6.22) linearised at z* has the roots the printed gains
+have at 8 m (``hover-thesis``). Closed-loop figures over five seeds and a 1e-9 perturbation of the initial
+state (docs/testing.md), on the analytic camera and the numpy plant: the height loop does not depend on the
+image source, and these runs take seconds."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vision_hover import api
+
+RUNS = [(seed, 0.0) for seed in range(5)] + [(0, 1e-9)]
+FAST = ["camera.renderer=analytic", "plant.engine=numpy"]
+
+
+def _roots(k1: float, k2: float, mass: float, height: float) -> np.ndarray:
+    """The roots of (6.22) linearised at z = z*: m s^2 + (k2 / z*) s + k1 = 0, as decay rates (1/s)."""
+    return -np.roots([mass, k2 / height, k1])
+
+
+def test_hover_gains_give_the_printed_gains_linearised_height_loop_of_8_m_at_5_m():
+    """k2 / z* is what (6.22) sees near z*: hover's k2 = 3.75 at 5 m is the printed k2 = 6 at 8 m, with the
+    printed k1; its slow root leaves under 5 % of the 3 m height offset after 20 s, the printed k2 at 5 m 17 %."""
+    hover = api.load_scenario("hover").config
+    thesis = api.load_scenario("hover-thesis").config
+    c, m = hover.control, hover.vehicle.mass_kg
+    assert (c.k1, c.k2, hover.hover.height) == (0.1, 3.75, 5.0)
+    assert (thesis.control.k1, thesis.control.k2, thesis.hover.height) == (0.1, 6.0, 8.0)
+    ours = _roots(c.k1, c.k2, m, hover.hover.height)
+    printed_at_8 = _roots(thesis.control.k1, thesis.control.k2, thesis.vehicle.mass_kg, thesis.hover.height)
+    np.testing.assert_allclose(np.sort(ours), np.sort(printed_at_8), rtol=1e-12)
+    assert np.all(np.isreal(ours)) and np.exp(-20.0 * ours.real.min()) < 0.05
+    assert np.exp(-20.0 * _roots(c.k1, 6.0, m, 5.0).real.min()) > 0.15
+
+
+@pytest.mark.closed_loop
+@pytest.mark.parametrize("seed, dx", RUNS)
+def test_hover_error_is_within_the_convergence_radius_after_20_s(seed, dx):
+    """From the 10.4 m initial error, within the scenario's convergence radius (0.2 m) at every instant of
+    [20, 21] s; z > 0 throughout (Lemma 29)."""
+    scenario = api.load_scenario("hover", ["duration=21", f"initial.p_W=[{8.0 + dx!r}, 6.0, 8.0]", *FAST],
+                                 seed=seed)
+    config = scenario.config
+    t, p = api.simulate(scenario).log.get("truth.p_W")
+    error = np.linalg.norm(p - np.array([0.0, 0.0, config.hover.height]), axis=1)
+    assert error[0] > 10.0
+    assert np.all(p[:, 2] > 0)
+    assert np.max(error[t >= 20.0]) < config.metrics.convergence_radius_m
