@@ -53,6 +53,19 @@ def test_observer_replay_is_the_online_estimate_bit_for_bit(seed, perturbed):
     assert np.array_equal(run_observer(s, *s.observer_gains), s.R_online)
 
 
+@pytest.mark.closed_loop
+@pytest.mark.parametrize("seed, perturbed", RUNS)
+def test_replay_of_a_scheduled_observer_is_the_online_estimate_bit_for_bit(seed, perturbed):
+    """A run whose observer switches gains mid-run (observer.t_switch, GainSchedule): the stream carries
+    the schedule, and the replay with it is the online estimate bit for bit; without it, it is not."""
+    sets = ("observer.t_switch=0.5", "observer.k_omega_after=0.3", "observer.k_b_after=0.05")
+    log, config = _episode(seed, perturbed, "camera.renderer=analytic", *sets)
+    s = stream_from_log(log, config)
+    assert s.observer_gains == (1.0, 0.3) and s.observer_schedule == (0.5, 0.3, 0.05)
+    assert np.array_equal(run_observer(s, *s.observer_gains, None, s.observer_schedule), s.R_online)
+    assert not np.array_equal(run_observer(s, *s.observer_gains), s.R_online)
+
+
 TINY_GRIDS = {"observer": {"k_omega": [0.2, 1.0], "k_b": [0.3]}, "mahony": {"k_P": [2.0], "k_I": [0.6]},
               "mahony_vectors": {"k_P": [2.0], "k_I": [0.6]},
               "mekf": {"pixel_sigma": [1.0], "gyro_noise": [2e-4], "bias_walk": [1e-4], "accel_noise": [1.0]},

@@ -48,3 +48,21 @@ def test_hover_error_is_within_the_convergence_radius_after_20_s(seed, dx):
     assert error[0] > 10.0
     assert np.all(p[:, 2] > 0)
     assert np.max(error[t >= 20.0]) < config.metrics.convergence_radius_m
+
+
+def test_hover_observer_schedule_is_assembled_and_meets_its_condition_at_the_start():
+    """hover's observer runs a GainSchedule (docs/observer.md): the assembled observer carries it, and from
+    hover's start (R_hat(0) = R(0), b_hat(0) = 0) the schedule's Theorem 25 condition holds with margin."""
+    from vision_hover.camera.profile import load_profile
+    from vision_hover.estimation.attitude_observer import GainSchedule, schedule_condition
+    from vision_hover.scenarios.vision import landmark_board
+    from vision_hover.scenarios.vision_assembly import build_onboard_pipeline
+
+    config = api.load_scenario("hover").config
+    o = config.observer
+    assert o.schedule() == GainSchedule(10.0, 0.3, 0.03) and (o.k_omega, o.k_b) == (1.0, 0.3)
+    pipeline = build_onboard_pipeline(config, load_profile(config.camera.profile), landmark_board(config))
+    assert pipeline.estimator.observer.schedule == o.schedule()
+    b = np.asarray(config.sensors.gyro.bias_B)
+    assert schedule_condition(np.eye(3), -b, o.k_b, o.k_b_after) < 0.01
+    assert api.load_scenario("hover-thesis").config.observer.schedule() is None

@@ -9,7 +9,7 @@ from filterpy.kalman import KalmanFilter
 from scipy.spatial.transform import Rotation
 
 from vision_hover.camera.gimbal import R_BC, R_BC_thesis
-from vision_hover.estimation.attitude_observer import AttitudeObserver, observer_step_reference
+from vision_hover.estimation.attitude_observer import AttitudeObserver, GainSchedule, observer_step_reference
 from vision_hover.estimation.image_geometry import normalized, velocity_over_height
 from vision_hover.estimation.landmark_attitude import camera_attitude, camera_landmark_directions
 from vision_hover.estimation.rate_filters import ConstantVelocityKF
@@ -96,9 +96,24 @@ def test_observer_step_matches_numpy_formulation() -> None:
         np.testing.assert_allclose(b_out, b_ref, atol=1e-12)
         if corrected:
             np.testing.assert_allclose(Rm_out, Rm_ref, atol=1e-12)
+    _check_observer_against_reference(rng, exp_ref, None)
+
+
+def test_scheduled_observer_matches_the_reference_with_the_scheduled_gains() -> None:
+    """A :class:`GainSchedule` only picks the gains each compiled step gets: the observer equals the
+    readable (6.3)-(6.8) fed (k_omega, k_b) before the first gyro update at t >= t_switch and the
+    schedule's gains from there on (the kernel and its signature unchanged)."""
+    def exp_ref(w):
+        return exp_so3(np.asarray(w, dtype=float))
+
+    _check_observer_against_reference(np.random.default_rng(4), exp_ref, GainSchedule(1.55, 0.4, 0.05))
+
+
+def _check_observer_against_reference(rng, exp_ref, schedule: GainSchedule | None) -> None:
     k_omega, k_b, max_age = 2.0, 0.3, 0.1
     R0 = Rotation.from_rotvec([0.2, -0.1, 0.3]).as_matrix()
-    obs = AttitudeObserver(k_omega, k_b, R0, np.zeros(3), max_age)
+    obs = AttitudeObserver(k_omega, k_b, R0, np.zeros(3), max_age, schedule)
+    switched = 0
     R_hat, b_hat, R_m, t_m, t_prev = R0.copy(), np.zeros(3), None, -np.inf, None
     for i in range(400):
         t = 0.01 * i + 0.001 * rng.random()
@@ -108,6 +123,9 @@ def test_observer_step_matches_numpy_formulation() -> None:
             obs.update_image(t - 0.002, R_meas)
             R_m, t_m = R_meas, t - 0.002
         est = obs.update_gyro(t, omega)
+        if schedule is not None and t >= schedule.t_switch:
+            k_omega, k_b = schedule.k_omega, schedule.k_b
+            switched += 1
         corrected = R_m is not None and (t - t_m) <= max_age
         if t_prev is not None:
             dt = t - t_prev
@@ -120,6 +138,8 @@ def test_observer_step_matches_numpy_formulation() -> None:
         np.testing.assert_allclose(est.R_WB, R_hat, atol=1e-12)
         np.testing.assert_allclose(est.bias_B, b_hat, atol=1e-12)
         np.testing.assert_allclose(est.omega_B, omega - b_hat, atol=1e-12)
+        assert (obs.k_omega, obs.k_b) == (k_omega, k_b)
+    assert schedule is None or 0 < switched < 400
 
 
 def test_gimbal_and_image_geometry_match_numpy() -> None:

@@ -9,9 +9,10 @@ import pytest
 import yaml
 from scipy.spatial.transform import Rotation
 
+from vision_hover.estimation.attitude_observer import schedule_condition
 from vision_hover.evaluation.stats import wilson
 from vision_hover.runner import prepare_scenario
-from vision_hover.studies.derived import observer_condition_6_10
+from vision_hover.studies.derived import observer_condition_6_10, observer_schedule_condition
 from vision_hover.studies.engine import load_study, make_row, prepare_out_dir
 from vision_hover.studies.report import write_report
 from vision_hover.studies.table import RowStore
@@ -75,3 +76,9 @@ def test_condition_6_10_from_the_scenario(angle_deg, bias):
     expected = bias**2 / (8.0 - frobenius) / config.observer.k_b
     assert math.isclose(observer_condition_6_10(config), expected, rel_tol=1e-9, abs_tol=1e-15)
     assert observer_condition_6_10(prepare_scenario("double-integrator").config) is None
+    # hover's gain schedule: the derived column is schedule_condition at R~(0), b~(0) = -b (b^(0) = 0)
+    o = config.observer
+    assert o.t_switch is not None
+    expected = schedule_condition(R_tilde, -np.asarray(b), o.k_b, o.k_b_after)
+    assert math.isclose(observer_schedule_condition(config), expected, rel_tol=1e-9, abs_tol=1e-15)
+    assert observer_schedule_condition(prepare_scenario("hover-thesis").config) is None

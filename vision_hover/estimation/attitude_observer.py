@@ -14,9 +14,17 @@ at the gyro rate with the exponential map. An image measurement R_m(t_k) arrives
 the camera rate; between frames it is carried forward with the bias-corrected gyro
 increments, so s_omega compares like with like. When no full landmark set has been
 seen for ``max_measurement_age_s`` the correction is off and the observer coasts on gyros.
+
+Gain schedule (:class:`GainSchedule`, docs/observer.md): constant gains on each of two pieces, the
+acquisition gains until ``t_switch`` (large errors, an unknown bias) and lower steady gains after
+(less image noise let through). Theorem 25 holds on each piece for its own V_R; the schedule converges
+if (6.10) holds at t_0 with the first k_b and at the switch with the second, which
+:func:`schedule_condition` guarantees from t_0 alone.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -59,8 +67,47 @@ def lyapunov_V_R(R_true: Array, R_hat: Array, b_true: Array, b_hat: Array, k_b: 
     return float(np.trace(np.eye(3) - R_tilde) + b_tilde @ b_tilde / (2.0 * k_b))
 
 
+def condition_6_10(R_tilde: Array, b_tilde: Array, k_b: float) -> float:
+    """The left side of (6.10) over its bound, |b~|^2 / (8 - |R~ - I|_F^2) / k_b: Theorem 25 holds from
+    (R~, b~) where this is below 1 (inf where |R~ - I|_F^2 >= 8)."""
+    room = 8.0 - float(np.sum((np.asarray(R_tilde) - np.eye(3)) ** 2))
+    b_sq = float(np.dot(b_tilde, b_tilde))
+    return np.inf if room <= 0.0 else b_sq / room / float(k_b)
+
+
+@dataclass(frozen=True)
+class GainSchedule:
+    """Two pieces of constant gains: the observer's own (k_omega, k_b) before ``t_switch`` [s, on the
+    observer's clock], these (k_omega, k_b) from the first gyro update at t >= t_switch on.
+
+    Theorem 25 on each piece: on [t_0, t_switch) V_1 = tr(I - R~) + |b~|^2 / (2 k_b1) is non-increasing
+    (V_1' = -k_omega1 |s_omega|^2), so at the switch tr(I - R~) <= V_1(t_0) and |b~|^2 <= 2 k_b1 V_1(t_0);
+    the second piece is Theorem 25 started at t_switch, and it converges if (6.10) holds there with k_b2:
+    |b~|^2 < k_b2 (8 - 2 tr(I - R~)). Both bounds are linear in tr(I - R~) in [0, V_1(t_0)], so (6.10) at the
+    switch holds whatever t_switch and whatever the convergence rate of the first piece if
+    V_1(t_0) < 4 min(1, k_b2 / k_b1) (:func:`schedule_condition`); V_2 is non-increasing after the switch."""
+
+    t_switch: float
+    k_omega: float
+    k_b: float
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.t_switch) and self.k_omega > 0 and self.k_b > 0):
+            raise ValueError(f"GainSchedule needs a finite t_switch and positive gains, not {self}")
+
+
+def schedule_condition(R_tilde0: Array, b_tilde0: Array, k_b: float, k_b_after: float) -> float:
+    """V_1(t_0) / (4 min(1, k_b_after / k_b)): below 1, (6.10) holds at t_0 with k_b and at any switch time
+    with k_b_after (:class:`GainSchedule`), so the scheduled observer converges (Theorem 25 on each piece)."""
+    R_tilde0 = np.asarray(R_tilde0, dtype=float)
+    b_tilde0 = np.asarray(b_tilde0, dtype=float)
+    V1 = float(np.trace(np.eye(3) - R_tilde0) + b_tilde0 @ b_tilde0 / (2.0 * k_b))
+    return V1 / (4.0 * min(1.0, float(k_b_after) / float(k_b)))
+
+
 class AttitudeObserver:
-    """The observer (6.3)-(6.8); ``update_gyro`` at the gyro rate, ``update_image`` per frame."""
+    """The observer (6.3)-(6.8); ``update_gyro`` at the gyro rate, ``update_image`` per frame; with a
+    :class:`GainSchedule`, the gains (k_omega, k_b) are the schedule's from its switch time on."""
 
     def __init__(
         self,
@@ -69,8 +116,10 @@ class AttitudeObserver:
         R0_WB: Array | None = None,
         b0_B: Array | None = None,
         max_measurement_age_s: float = 0.5,
+        schedule: GainSchedule | None = None,
     ) -> None:
         self.k_omega, self.k_b = float(k_omega), float(k_b)
+        self.schedule = schedule
         self.R_hat = np.eye(3) if R0_WB is None else np.array(R0_WB, dtype=float)
         self.b_hat = np.zeros(3) if b0_B is None else np.array(b0_B, dtype=float)
         self.max_age = float(max_measurement_age_s)
@@ -90,9 +139,12 @@ class AttitudeObserver:
 
     def update_gyro(self, t: float, omega_r_B: Array) -> AttitudeEstimate:
         """Integrate the observer from the previous gyro sample to ``t`` with rate omega_r
-        (one compiled step of (6.3), (6.7), (6.8): :func:`small_linalg.observer_step`)."""
+        (one compiled step of (6.3), (6.7), (6.8): :func:`small_linalg.observer_step`), with the gains of
+        the schedule's second piece where t >= its t_switch."""
         omega_r = np.asarray(omega_r_B, dtype=float)
         t = float(t)
+        if self.schedule is not None and t >= self.schedule.t_switch:
+            self.k_omega, self.k_b = self.schedule.k_omega, self.schedule.k_b
         R_meas = self._R_meas
         corrected = R_meas is not None and (t - self._t_meas) <= self.max_age
         if self._t is not None:

@@ -101,7 +101,8 @@ class MeasurementStream(LoggedMeasurements):
     Besides: the truth at the frames R_true_frames (M, 3, 3) as logged, the camera offset o_B (3,),
     the initial estimate R0 (3, 3), the run's observer settings and online estimate R_online
     (N, 3, 3); ``frame_arrival`` (M,) when each frame reached the estimator, where the camera link
-    delayed frames (``faults.frames``; None: at exposure)."""
+    delayed frames (``faults.frames``; None: at exposure); ``observer_schedule``, the run's gain
+    schedule (t_switch, k_omega, k_b) (None: constant gains)."""
 
     R_true_frames: Array
     o_B: Array
@@ -110,6 +111,7 @@ class MeasurementStream(LoggedMeasurements):
     max_measurement_age_s: float
     R_online: Array | None = None
     frame_arrival: Array | None = None
+    observer_schedule: tuple[float, float, float] | None = None
 
     @property
     def t_steady(self) -> float:
@@ -140,7 +142,8 @@ def stream_from_log(log: Any, config: Any) -> MeasurementStream:
         **{f.name: getattr(m, f.name) for f in fields(m)}, R_true_frames=R_true_f.reshape(-1, 3, 3),
         o_B=np.asarray(CAMERA_OFFSET_B, dtype=float), R0=initial_observer_attitude(config),
         observer_gains=(o.k_omega, o.k_b), max_measurement_age_s=o.max_measurement_age_s, R_online=R_online,
-        frame_arrival=arrival)
+        frame_arrival=arrival,
+        observer_schedule=None if o.t_switch is None else (o.t_switch, o.k_omega_after, o.k_b_after))
 
 
 def stream_from_run(folder: Path) -> MeasurementStream:
@@ -204,18 +207,15 @@ def run_observer(s: MeasurementStream, k_omega: float, k_b: float, R_m: tuple[Ar
                  switch: tuple[float, float, float] | None = None) -> Array:
     """The observer (6.3)-(6.8) over the stream: R_hat (N, 3, 3) at the gyro samples. ``switch`` =
     (t_switch, k_omega', k_b'): from the first gyro sample at t >= t_switch on, the gains are
-    (k_omega', k_b') (a two-phase schedule, ``observer_switched``; docs/estimators.md)."""
-    from vision_hover.estimation.attitude_observer import AttitudeObserver
+    (k_omega', k_b') (the observer's two-phase :class:`GainSchedule`; ``observer_switched``,
+    docs/estimators.md)."""
+    from vision_hover.estimation.attitude_observer import AttitudeObserver, GainSchedule
 
     idx, R = R_m if R_m is not None else image_attitudes(s)
-    obs = AttitudeObserver(k_omega, k_b, s.R0, np.zeros(3), s.max_measurement_age_s)
-
-    def on_gyro(k: int) -> Any:
-        if switch is not None and s.t[k] >= switch[0]:
-            obs.k_omega, obs.k_b = float(switch[1]), float(switch[2])
-        return obs.update_gyro(s.t[k], s.omega_r[k])
-
-    return _fused(s, idx, lambda j: obs.update_image(s.frame_t[idx[j]], R[j]), on_gyro)
+    schedule = None if switch is None else GainSchedule(*(float(v) for v in switch))
+    obs = AttitudeObserver(k_omega, k_b, s.R0, np.zeros(3), s.max_measurement_age_s, schedule)
+    return _fused(s, idx, lambda j: obs.update_image(s.frame_t[idx[j]], R[j]),
+                  lambda k: obs.update_gyro(s.t[k], s.omega_r[k]))
 
 
 def run_mahony(s: MeasurementStream, k_P: float, k_I: float, R_m: tuple[Array, Array] | None = None) -> Array:
@@ -288,8 +288,11 @@ def compare(s: MeasurementStream, grids: Mapping[str, Mapping[str, Sequence[floa
     gyro = gyro_only_track(s.t, s.omega_r, s.R0)
     out["gyro_only"] = {"rms_deg": steady_rms_deg(gyro.t, gyro.R_WB, s.R_true, t0)}
     k_omega, k_b = s.observer_gains
-    R_obs = run_observer(s, k_omega, k_b, R_m)
+    R_obs = run_observer(s, k_omega, k_b, R_m, s.observer_schedule)
     out["observer_default"] = {"k_omega": k_omega, "k_b": k_b, "rms_deg": steady_rms_deg(s.t, R_obs, s.R_true, t0)}
+    if s.observer_schedule is not None:
+        out["observer_default"].update(zip(("t_switch", "k_omega_after", "k_b_after"), s.observer_schedule,
+                                           strict=True))
     if s.R_online is not None:
         out["online"] = {"rms_deg": steady_rms_deg(s.t, s.R_online, s.R_true, t0),
                          "replay_max_abs_diff": float(np.abs(R_obs - s.R_online).max())}
@@ -382,8 +385,8 @@ def tune_and_score(rows: list[dict[str, Any]], n_train: int, prefix: str = "metr
     scores = []
     for name in ("observer_default", "online"):
         if prefix + name + ".rms_deg" in test[0]:
-            gains = {k: test[0][prefix + f"{name}.{k}"] for k in ("k_omega", "k_b")
-                     if prefix + f"{name}.{k}" in test[0]}
+            keys = ("k_omega", "k_b", "t_switch", "k_omega_after", "k_b_after")
+            gains = {k: test[0][prefix + f"{name}.{k}"] for k in keys if prefix + f"{name}.{k}" in test[0]}
             scores.append(_score(name, gains, _column(test, prefix + name + ".rms_deg"), pnp))
     for method in GAINS:
         n_points = 0

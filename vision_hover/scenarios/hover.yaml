@@ -10,3 +10,7 @@ control:
   k2: 3.75                     # printed 6; k2 / z* = 0.75 1/s as the printed gains have at 8 m, so (6.22) settles by 20 s at 5 m (docs/deviations.md)
 camera:
   profile: pelican
+observer:                      # k_omega 1, k_b 0.3 (schema defaults) until 10 s, then 0.3, 0.03: docs/observer.md, docs/estimators.md
+  t_switch: 10.0
+  k_omega_after: 0.3
+  k_b_after: 0.03

@@ -5,7 +5,7 @@ Every key is validated; an unknown key or a bad value is refused with one line.
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import TYPE_CHECKING, Annotated, Literal
 
 import numpy as np
 from pydantic import Field, field_validator, model_validator
@@ -16,6 +16,9 @@ from vision_hover.errors import ScenarioError
 from vision_hover.messages import LandmarkBoard
 from vision_hover.scenarios.base import ScenarioBase
 from vision_hover.scenarios.sections import GyroNoiseConfig, InitialStateConfig, VehicleConfig
+
+if TYPE_CHECKING:
+    from vision_hover.estimation.attitude_observer import GainSchedule
 
 Array = np.ndarray
 
@@ -145,6 +148,18 @@ class ObserverConfig(ConfigModel):
     k_omega: float = Field(1.0, gt=0, description="(6.7); the thesis prints 0.01, see docs/deviations.md")
     k_b: float = Field(0.3, gt=0, description="(6.8); the thesis prints 0.001, see docs/deviations.md")
     max_measurement_age_s: float = Field(0.5, gt=0, description="coast on gyros beyond this image age")
+    t_switch: float | None = Field(
+        None, gt=0, allow_inf_nan=False,
+        description="gain schedule: from this time [s] on the observer runs k_omega_after, k_b_after (None: "
+        "constant gains); estimation/attitude_observer.py GainSchedule, docs/observer.md")
+    k_omega_after: float = Field(0.3, gt=0, description="(6.7) after t_switch")
+    k_b_after: float = Field(0.03, gt=0, description="(6.8) after t_switch")
+
+    def schedule(self) -> GainSchedule | None:
+        """The :class:`~vision_hover.estimation.attitude_observer.GainSchedule` (None: constant gains)."""
+        from vision_hover.estimation.attitude_observer import GainSchedule
+
+        return None if self.t_switch is None else GainSchedule(self.t_switch, self.k_omega_after, self.k_b_after)
 
 
 class RateFilterConfig(ConfigModel):

@@ -40,7 +40,7 @@ def build_onboard_pipeline(
 
     c = config
     o = c.observer
-    observer = AttitudeObserver(o.k_omega, o.k_b, R0_WB, np.zeros(3), o.max_measurement_age_s)
+    observer = AttitudeObserver(o.k_omega, o.k_b, R0_WB, np.zeros(3), o.max_measurement_age_s, o.schedule())
     rf = c.rate_filters
     estimator = OnboardEstimator(
         profile,

@@ -11,7 +11,7 @@ samples: 210
 axes:
   initial.observer_attitude_error_deg: {direction: {magnitude: {values: [0.0, 30.0, 60.0, 90.0, 120.0, 150.0, 179.0]}}}
   sensors.gyro.bias_B: {direction: {magnitude: {values: [0.0, 0.02, 0.1, 0.5, 1.0, 1.5]}}}
-derived: [observer_condition_6_10]
+derived: [observer_condition_6_10, observer_schedule_condition]
 metrics: [attitude_error_final_deg, bias_error_final_rad_s, attitude_error_rms_deg, position_error_final_m]
 success:
   - {metric: attitude_error_final_deg, lt: 1.0}
