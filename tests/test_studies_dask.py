@@ -27,16 +27,18 @@ ROOT = Path(__file__).resolve().parents[1]
 TIMEOUT_S = 5.0
 
 # 10 runs: sigma_max ~ N(0.5, 1) is negative in some (a failed row: the scenario refuses it); run 5
-# simulates 400 s (a timed-out row: about 20 s of work); the rest simulate 1 s of the double integrator.
+# simulates 4000 s with the controller at the physics rate (a timed-out row: about a minute of work on the
+# development machine, far past TIMEOUT_S on any machine; the compiled laws made the old 400 s at 100 Hz
+# a few seconds); the rest simulate 1 s of the double integrator.
 FAULTY = {
     "description": "test study: ok, failed and timed-out runs",
     "claim": "none",
     "scenario": "double-integrator",
-    "set": {"plant.engine": "numpy", "metrics.steady_state_start_s": 0.5},
+    "set": {"plant.engine": "numpy", "controller.rate_hz": 240.0, "metrics.steady_state_start_s": 0.5},
     "seed": 11,
     "samples": 10,
     "axes": {
-        "duration": {"values": [1.0, 1.0, 1.0, 1.0, 1.0, 400.0]},
+        "duration": {"values": [1.0, 1.0, 1.0, 1.0, 1.0, 4000.0]},
         "controller.prop13.sigma_max": {"normal": [0.5, 1.0]},
         "initial.p_W": {"direction": {"magnitude": {"uniform": [0.5, 2.0]}, "center": [0.0, 0.0, 1.0]}},
     },
@@ -92,7 +94,7 @@ def test_failing_and_timed_out_runs_are_rows(faulty_two_workers):
     assert [r["run"] for r in rows] == list(range(10)) and outcome.ran == 10
     for r in rows:
         negative = r["param.controller.prop13.sigma_max"] <= 0
-        long = r["param.duration"] == 400.0
+        long = r["param.duration"] == 4000.0
         if negative:  # refused by the scenario inside the run: a failed row naming the key
             assert r["status"] == "failed" and "controller.prop13.sigma_max" in r["error"], r
             assert (out / "logs" / f"run-{r['run']:08d}.txt").is_file()

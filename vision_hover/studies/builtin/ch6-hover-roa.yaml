@@ -1,10 +1,11 @@
 description: "Ch. 6: vision hover from a grid of lateral offsets and initial heights (analytic camera): the region of attraction"
 claim: "Theorem 34: with the observer (6.7)-(6.8) and the controllers (6.14), (6.21), (6.27), (6.31), the vehicle converges to the hover point (0, 0, z*) for any initial condition with z(0) > 0 from which the landmarks are visible (and observer estimates in the compact sets of Prop. 30)"
-needs: "moderate today: the vision loop runs on the PyBullet plant (about 3 s of one core per 40 s episode with the analytic camera); a fast plant needs the simulate/score restructure"
+needs: "cheap: the analytic camera on the numpy vision plant (docs/rendering.md, Plant engines), a few seconds of one core per 40 s episode"
 scenario: hover
 set:
   camera.profile: ci
   camera.renderer: analytic
+  plant.engine: numpy
 seed: 7
 samples: 180
 axes:

@@ -1,10 +1,11 @@
 description: "Ch. 6: the attitude observer from initial attitude errors 0-179 deg about random axes and gyro biases up to 1.5 rad/s, against condition (6.10)"
 claim: "Theorem 25: for any initial condition satisfying (6.10), ||b~(t0)||^2 / (8 - ||R~(t0) - I||_F^2) < k_b, the attitude and bias errors converge exponentially to (I, 0)"
-needs: "cheap today with the analytic camera (no images): about 1-2 s of one core per 15 s episode"
+needs: "cheap: the analytic camera (no images) on the numpy vision plant, about a second of one core per 15 s episode"
 scenario: hover
 set:
   camera.profile: ci
   camera.renderer: analytic
+  plant.engine: numpy
   duration: 15.0
 seed: 6
 samples: 210
