@@ -1,6 +1,6 @@
 description: "Ch. 2: landmark-based bounded SE(3) stabilization from 1,000 poses, attitude uniform on SO(3), positions in a 5 m ball"
 claim: "Theorem 7 and Lemma 11 (Sec. 2.5): the target pose is almost globally asymptotically stable (all initial conditions but a closed set of measure zero converge); Prop. 6: the actuation stays within its bounds, ||u_f|| < M_f = 25 N and ||u_tau|| < M_tau = 5 N m (Sec. 2.7), at every step"
-needs: "cheap: the numpy plant runs 40 s episodes at 5-12x real time (README truth-fed table; a few seconds of one core per run)"
+needs: "cheap: the compiled law on the numpy plant, about 3 s of one core per 40 s run (docs/studies.md)"
 scenario: se3-landmark
 set:
   plant.engine: numpy

@@ -1,6 +1,6 @@
 description: "Ch. 4: torque-actuated path following of the lemniscate from random positions and attitudes (upside down included) under random constant disturbances"
 claim: "Lemma 17 (Sec. 4.3, torque law (4.12) with the timing law): global convergence of the path-following error z1, z2 to zero for any initial condition, with constant disturbances b rejected by the integral term sigma(z0); the desired equilibrium is reached from every initial attitude but a set of measure zero"
-needs: "moderate: the CasADi laws run path-following at 17-18x real time on the numpy plant (README truth-fed table); a run whose 250 Hz loop diverges ends early as a diverged row (docs/chapter4.md, Sampling)"
+needs: "cheap: about 3 s of one core per 30 s run on the numpy plant; a run whose 250 Hz loop diverges ends early as a diverged row (docs/chapter4.md, Sampling)"
 scenario: path-following
 set:
   plant.engine: numpy

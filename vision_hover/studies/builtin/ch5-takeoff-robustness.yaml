@@ -1,6 +1,6 @@
 description: "Ch. 5: robust take-off on a slope for true friction mu ~ U[0.44, 0.56] and slopes 0.1-0.25 rad with sensor noise seeds; the heuristic take-off beside it"
 claim: "Props. 20-22, Sec. 5.4: for any mu in [mu_L, mu_U] = [0.44, 0.56] and bounded disturbances, each maneuver is tracked with an error below epsilon, so LL -> TL -> TLs -> FF happens as designed with no collision; the heuristic open-loop take-off slides into the obstacle"
-needs: "slow today: each run plans its collocation maneuvers (15-80 s of one core); being reworked by the Chapter 5 scoring fixes"
+needs: "cheap: each run plans its maneuvers with IPOPT (about 2.5 s) and flies them, about 6 s of one core; the heuristic 0.3 s"
 scenario: takeoff-slope
 seed: 5
 samples: 200
