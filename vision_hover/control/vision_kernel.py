@@ -23,7 +23,7 @@ from llvmlite import ir  # type: ignore[import-untyped]
 from numba import njit, types
 from numba.extending import intrinsic
 
-from vision_hover.geometry.rotations import _ORTHOGONAL_ATOL
+from vision_hover.geometry.rotations import shepperd_quat
 
 Array = np.ndarray
 
@@ -97,29 +97,9 @@ def vision_control(R_WB: Array, omega_B: Array, has_image: bool, image: Array, z
     m20, m21, m22 = -R_WB[2, 0], R_WB[2, 1], R_WB[2, 2]
     w0, w1, w2 = omega_B[0], -omega_B[1], -omega_B[2]
     # q_hat: quat_from_rotation(R_T)[1:] (Shepperd's method as SciPy, q0 >= 0)
-    e0 = m00 * m00 + m01 * m01 + m02 * m02 - 1.0
-    e1 = m10 * m10 + m11 * m11 + m12 * m12 - 1.0
-    e2 = m20 * m20 + m21 * m21 + m22 * m22 - 1.0
-    e3 = m00 * m10 + m01 * m11 + m02 * m12
-    e4 = m00 * m20 + m01 * m21 + m02 * m22
-    e5 = m10 * m20 + m11 * m21 + m12 * m22
-    det = m00 * (m11 * m22 - m12 * m21) - m01 * (m10 * m22 - m12 * m20) + m02 * (m10 * m21 - m11 * m20)
-    worst = max(abs(e0), abs(e1), abs(e2), abs(e3), abs(e4), abs(e5))
-    if not det > 0.0 or not worst <= _ORTHOGONAL_ATOL:
+    ok, _, x, y, zq = shepperd_quat(m00, m01, m02, m10, m11, m12, m20, m21, m22)
+    if not ok:
         return NOT_A_ROTATION
-    tr = m00 + m11 + m22
-    if m00 >= m11 and m00 >= m22 and m00 >= tr:
-        x, y, zq, w = 1.0 - tr + 2.0 * m00, m10 + m01, m20 + m02, m21 - m12
-    elif m11 >= m22 and m11 >= tr:
-        x, y, zq, w = m10 + m01, 1.0 - tr + 2.0 * m11, m21 + m12, m02 - m20
-    elif m22 >= tr:
-        x, y, zq, w = m20 + m02, m21 + m12, 1.0 - tr + 2.0 * m22, m10 - m01
-    else:
-        x, y, zq, w = m21 - m12, m02 - m20, m10 - m01, 1.0 + tr
-    nq = math.sqrt(x * x + y * y + zq * zq + w * w)
-    x, y, zq, w = x / nq, y / nq, zq / nq, w / nq
-    if not w >= 0:
-        x, y, zq = -x, -y, -zq
     # (6.31) zeta_1, zeta_2, q* and the normalized centroid image: per image state, from the laws' own numpy
     # functions (image_block); (6.14) the pan-tilt rates
     if has_image:

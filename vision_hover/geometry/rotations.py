@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 from scipy.spatial.transform import Rotation
 
 Array = np.ndarray
@@ -75,35 +76,51 @@ _ORTHOGONAL_ATOL = 5e-13
 orthogonalizes (SVD) from about 1e-12, so below half that both give the same bits."""
 
 
+@njit(cache=True)
+def shepperd_quat(m00: float, m01: float, m02: float, m10: float, m11: float, m12: float, m20: float, m21: float,
+                  m22: float) -> tuple[bool, float, float, float, float]:  # pragma: no cover - compiled
+    """``(ok, w, x, y, z)``: the unit quaternion of the rotation with these entries, scalar first, w >= 0,
+    by SciPy's arithmetic (Shepperd's method: the largest of R00, R11, R22 and the trace picks the branch,
+    the first on ties; then the same normalization); ``ok`` False, with zeros, where the matrix is further
+    than :data:`_ORTHOGONAL_ATOL` from orthogonal or not a rotation (det <= 0, NaN), where SciPy would
+    orthogonalize or raise. One source for :func:`quat_from_rotation` (as plain Python, ``py_func``) and
+    the compiled controller (:mod:`vision_hover.control.vision_kernel`)."""
+    e0 = m00 * m00 + m01 * m01 + m02 * m02 - 1.0
+    e1 = m10 * m10 + m11 * m11 + m12 * m12 - 1.0
+    e2 = m20 * m20 + m21 * m21 + m22 * m22 - 1.0
+    e3 = m00 * m10 + m01 * m11 + m02 * m12
+    e4 = m00 * m20 + m01 * m21 + m02 * m22
+    e5 = m10 * m20 + m11 * m21 + m12 * m22
+    det = m00 * (m11 * m22 - m12 * m21) - m01 * (m10 * m22 - m12 * m20) + m02 * (m10 * m21 - m11 * m20)
+    worst = max(abs(e0), abs(e1), abs(e2), abs(e3), abs(e4), abs(e5))
+    if not det > 0.0 or not worst <= _ORTHOGONAL_ATOL:
+        return False, 0.0, 0.0, 0.0, 0.0
+    tr = m00 + m11 + m22
+    if m00 >= m11 and m00 >= m22 and m00 >= tr:
+        x, y, z, w = 1.0 - tr + 2.0 * m00, m10 + m01, m20 + m02, m21 - m12
+    elif m11 >= m22 and m11 >= tr:
+        x, y, z, w = m10 + m01, 1.0 - tr + 2.0 * m11, m21 + m12, m02 - m20
+    elif m22 >= tr:
+        x, y, z, w = m20 + m02, m21 + m12, 1.0 - tr + 2.0 * m22, m10 - m01
+    else:
+        x, y, z, w = m21 - m12, m02 - m20, m10 - m01, 1.0 + tr
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    x, y, z, w = x / n, y / n, z / n, w / n
+    if not w >= 0:
+        return True, -w, -x, -y, -z
+    return True, w, x, y, z
+
+
 def quat_from_rotation(R: Array) -> Array:
     """Unit quaternion ``(q0, q1, q2, q3)``, scalar first, with q0 >= 0.
 
-    SciPy's ``Rotation.from_matrix`` bit for bit, without its per-call overhead (~0.7 ms): the
-    same branch choice (the largest of R00, R11, R22 and the trace, the first on ties; Shepperd's
-    method), the same arithmetic in the same order, then the same normalization. A matrix further
-    than :data:`_ORTHOGONAL_ATOL` from orthogonal (SciPy orthogonalizes it first), or not a rotation
-    (SciPy raises), goes to SciPy."""
-    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = np.asarray(R, dtype=float).tolist()
-    g = (
-        m00 * m00 + m01 * m01 + m02 * m02 - 1.0, m10 * m10 + m11 * m11 + m12 * m12 - 1.0,
-        m20 * m20 + m21 * m21 + m22 * m22 - 1.0, m00 * m10 + m01 * m11 + m02 * m12,
-        m00 * m20 + m01 * m21 + m02 * m22, m10 * m20 + m11 * m21 + m12 * m22,
-    )
-    det = m00 * (m11 * m22 - m12 * m21) - m01 * (m10 * m22 - m12 * m20) + m02 * (m10 * m21 - m11 * m20)
-    if not det > 0.0 or not max(abs(e) for e in g) <= _ORTHOGONAL_ATOL:  # also NaN: SciPy's checks and errors
-        x, y, z, w = Rotation.from_matrix(R).as_quat()  # scipy: scalar last
-    else:
-        tr = m00 + m11 + m22
-        if m00 >= m11 and m00 >= m22 and m00 >= tr:
-            x, y, z, w = 1.0 - tr + 2.0 * m00, m10 + m01, m20 + m02, m21 - m12
-        elif m11 >= m22 and m11 >= tr:
-            x, y, z, w = m10 + m01, 1.0 - tr + 2.0 * m11, m21 + m12, m02 - m20
-        elif m22 >= tr:
-            x, y, z, w = m20 + m02, m21 + m12, 1.0 - tr + 2.0 * m22, m10 - m01
-        else:
-            x, y, z, w = m21 - m12, m02 - m20, m10 - m01, 1.0 + tr
-        n = math.sqrt(x * x + y * y + z * z + w * w)
-        x, y, z, w = x / n, y / n, z / n, w / n
+    SciPy's ``Rotation.from_matrix`` bit for bit, without its per-call overhead (~0.7 ms): the closed
+    form :func:`shepperd_quat`, run as plain Python. A matrix further than :data:`_ORTHOGONAL_ATOL` from
+    orthogonal (SciPy orthogonalizes it first), or not a rotation (SciPy raises), goes to SciPy."""
+    ok, w, x, y, z = shepperd_quat.py_func(*np.asarray(R, dtype=float).ravel().tolist())
+    if ok:
+        return np.array([w, x, y, z])
+    x, y, z, w = Rotation.from_matrix(R).as_quat()  # scipy: scalar last; also its checks and errors
     return np.array([w, x, y, z]) if w >= 0 else np.array([-w, -x, -y, -z])
 
 
