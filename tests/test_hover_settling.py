@@ -1,8 +1,11 @@
-"""The product's ``hover`` settles within about 20 s (Sec. 6.5, Fig. 6.3; issue 16): at its 5 m hover height
-it flies k2 = 3.75 instead of the printed 6, so that (6.22) linearised at z* has the roots the printed gains
-have at 8 m (``hover-thesis``). Closed-loop figures over five seeds and a 1e-9 perturbation of the initial
-state (docs/testing.md), on the analytic camera and the numpy plant: the height loop does not depend on the
-image source, and these runs take seconds."""
+"""The hover settles within about 20 s (Sec. 6.5, Fig. 6.3; issue 16), in both built-in settings.
+
+``hover-thesis`` is the thesis's own setting: the printed gains, unbiased gyros, z* = 8 m (our choice; the
+height is not printed). The product's ``hover`` hovers at 5 m and flies k2 = 3.75 instead of the printed 6,
+so that (6.22) linearised at z* has the roots the printed gains have at 8 m. Closed-loop figures over five
+seeds and a 1e-9 perturbation of the initial state (docs/testing.md); ``hover`` on the analytic camera and
+the numpy plant (the height loop does not depend on the image source, and these runs take seconds),
+``hover-thesis`` as shipped."""
 
 from __future__ import annotations
 
@@ -13,11 +16,25 @@ from vision_hover import api
 
 RUNS = [(seed, 0.0) for seed in range(5)] + [(0, 1e-9)]
 FAST = ["camera.renderer=analytic", "plant.engine=numpy"]
+SETTINGS = {  # scenario: its overrides and the initial height (10.4 m from the hover point either way)
+    "hover": (FAST, 8.0),
+    "hover-thesis": ([], 11.0),
+}
 
 
 def _roots(k1: float, k2: float, mass: float, height: float) -> np.ndarray:
     """The roots of (6.22) linearised at z = z*: m s^2 + (k2 / z*) s + k1 = 0, as decay rates (1/s)."""
     return -np.roots([mass, k2 / height, k1])
+
+
+def test_the_chosen_height_lets_the_printed_vertical_gains_settle_by_20_s():
+    """Why hover-thesis hovers at z* = 8 m: at the printed k1 = 0.1, k2 = 6 the slow root of (6.22) leaves
+    under 5 % of the 3 m height offset after 20 s; at the product's 5 m it leaves 17 % (0.5 m)."""
+    config = api.load_scenario("hover-thesis").config
+    c = config.control
+    assert (c.k1, c.k2, config.observer.k_omega, config.observer.k_b) == (0.1, 6.0, 0.01, 0.001)
+    assert np.exp(-20.0 * _roots(c.k1, c.k2, config.vehicle.mass_kg, config.hover.height).real.min()) < 0.05
+    assert np.exp(-20.0 * _roots(c.k1, c.k2, 1.0, 5.0).real.min()) > 0.15
 
 
 def test_hover_gains_give_the_printed_gains_linearised_height_loop_of_8_m_at_5_m():
@@ -36,11 +53,13 @@ def test_hover_gains_give_the_printed_gains_linearised_height_loop_of_8_m_at_5_m
 
 
 @pytest.mark.closed_loop
+@pytest.mark.parametrize("name", sorted(SETTINGS))
 @pytest.mark.parametrize("seed, dx", RUNS)
-def test_hover_error_is_within_the_convergence_radius_after_20_s(seed, dx):
-    """From the 10.4 m initial error, within the scenario's convergence radius (0.2 m) at every instant of
-    [20, 21] s; z > 0 throughout (Lemma 29)."""
-    scenario = api.load_scenario("hover", ["duration=21", f"initial.p_W=[{8.0 + dx!r}, 6.0, 8.0]", *FAST],
+def test_error_is_within_the_convergence_radius_after_20_s(name, seed, dx):
+    """From the 10.4 m initial error, within the scenario's convergence radius (0.2 m, 2 % of it) at every
+    instant of [20, 21] s (Fig. 6.3: "negligible after about 20 s"); z > 0 throughout (Lemma 29)."""
+    overrides, z0 = SETTINGS[name]
+    scenario = api.load_scenario(name, ["duration=21", f"initial.p_W=[{8.0 + dx!r}, 6.0, {z0!r}]", *overrides],
                                  seed=seed)
     config = scenario.config
     t, p = api.simulate(scenario).log.get("truth.p_W")
