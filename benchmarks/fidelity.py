@@ -125,9 +125,11 @@ ROWS: tuple[Row, ...] = (
         cause="with ideal rate actuation at 125 Hz the attitude error takes the gust (docs/chapter4.md, \"The "
               "experiments\", cause (b))",
         notes="an ideal simulation with a constant force; the modelled experiment: path-following-fan-experiment"),
-    Row("ch4-upside-down", "from rest upside down: converges (thrust starts negative) in about 15 s",
-        "Sec. 4.4.3", 15.0, "s", "path-following-upside-down", measure=metric("convergence_time_s"),
-        notes="our convergence time is to 5 cm (metrics.converged_position_m); the thesis reads it off a plot"),
+    Row("ch4-upside-down", "from rest upside down: close to path following, all errors negligible, after about 15 s",
+        "Sec. 4.4.3, Fig. 4.9", 15.0, "s", "path-following-upside-down", measure=metric("errors_settled_s"),
+        notes="our reading: every error z1..z4 of Fig. 4.9 below 5 % of its own peak (the 5 % settling time, "
+              "metrics.settled_fraction); the 2 % settling time is 28 s (z3, z4), the position alone is within 5 cm "
+              "at 7.5 s; the thesis reads its time off a plot"),
     Row("ch5-takeoff", "robust take-off on the slope: LL -> TL -> TLs -> FF, no collision",
         "Sec. 5.4, Figs. 5.6-5.9", "sequence as designed", "", "takeoff-slope",
         measure=lambda m, _s: bool(m.get("sequence_as_designed")) and not m.get("collided"), claim=True),

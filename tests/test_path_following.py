@@ -230,3 +230,26 @@ def test_chapter4_derivatives_match_central_differences() -> None:
         for k in range(3):
             col = _central(lambda z2, num=num: g_of(num[0], z2, *num[2:6], num[7]), [num[1]], [np.eye(3)[k]], 1e-4)
             np.testing.assert_allclose(JG[:, k], col, rtol=1e-6, atol=1e-7 * np.abs(col).max())
+
+
+@pytest.mark.closed_loop
+@pytest.mark.parametrize("dx", [0.0, 1e-9])
+def test_upside_down_errors_settle_by_the_thesis_time(dx: float) -> None:
+    """Sec. 4.4.3: from upside down "all errors ... are negligible after the 15 seconds mark" (Fig. 4.9). Read
+    as the 5 % settling time of z1..z4 (``errors_settled_s``): within 25 % of 15 s, every error below 5 % of
+    its peak from then on and one of them above it at the sample before. Noise-free, so the 1e-9 perturbation
+    of the start stands in for other seeds."""
+    from vision_hover import api
+
+    scenario = api.load_scenario("path-following-upside-down", [f"initial.p_W=[{10.0 + dx!r}, 5.0, 3.0]"])
+    simulation = api.simulate(scenario)
+    metrics = api.score(scenario, simulation)
+    settled = metrics["errors_settled_s"]
+    assert abs(settled - 15.0) <= 0.25 * 15.0
+    crossed = []
+    for name in ("ctrl.z1", "ctrl.z2", "ctrl.z3", "ctrl.z4"):
+        t, z = simulation.log.get(name)
+        n = np.linalg.norm(z, axis=1)
+        assert np.all(n[t >= settled] < 0.05 * n.max())
+        crossed.append(n[np.searchsorted(t, settled) - 1] >= 0.05 * n.max())
+    assert any(crossed)

@@ -77,6 +77,8 @@ def _metrics(config: Config, log: Any, rtf: float) -> dict[str, Any]:
         # n/a (None) where it never settles: a study's `present` condition reads None, not nan, as n/a
         "convergence_time_s": _or_none(tm.convergence_time_s(t, z1, config.metrics.converged_position_m)),
         "convergence_threshold_m": config.metrics.converged_position_m,
+        "errors_settled_s": _or_none(errors_settled_s(log, config.metrics.settled_fraction)),
+        "errors_settled_fraction": config.metrics.settled_fraction,
         "bound_violations": int(np.count_nonzero(Td <= 1e-9)),
         "bound_violations_detail": {"F_d_zero (law undefined, Lemma 19)": int(np.count_nonzero(Td <= 1e-9))},
         "min_T_d_n": float(Td.min()),
@@ -103,6 +105,19 @@ def _metrics(config: Config, log: Any, rtf: float) -> dict[str, Any]:
     for key, value in config.thesis_figures.items():
         metrics[f"thesis_{key}"] = value
     return metrics
+
+
+def errors_settled_s(log: Any, fraction: float) -> float:
+    """First time [s] after which every error of the backstepping, z1, z2, z3 and (torque law) z4, stays
+    below ``fraction`` of its own peak norm: Sec. 4.4.3's "all errors ... are negligible after the 15 seconds
+    mark" read as a settling time (Fig. 4.9 plots z1..z4); nan if one never settles."""
+    times = []
+    for name in ("ctrl.z1", "ctrl.z2", "ctrl.z3", "ctrl.z4"):
+        if name in log:
+            t, z = signal(log, name)
+            peak = float(np.linalg.norm(z, axis=1).max())
+            times.append(float(t[0]) if peak == 0.0 else tm.convergence_time_s(t, z, fraction * peak))
+    return max(times)
 
 
 def flow_tilt_deg(log: SignalLog, axis_T: Array) -> tuple[Array, Array]:
@@ -300,7 +315,7 @@ def _before(log: SignalLog, t_end: float) -> SignalLog:
 DIVERGED_NA = ("convergence_time_s", "position_error_final_m", "attitude_error_final_deg", "position_error_rms_m",
                "position_error_max_m", "disturbance_estimate_error", "integral_term_error",
                "disturbance_estimate_error_b2", "gamma_dot_final", "gamma_dot_error_final", "yaw_error_final",
-               "position_error_peak_after_disturbance_m")
+               "position_error_peak_after_disturbance_m", "errors_settled_s")
 """The metrics that are n/a (None) for a diverged run: they describe how a finished run ends."""
 
 

@@ -90,6 +90,8 @@ class PathControllerConfig(ConfigModel):
 class PathMetricsConfig(ConfigModel):
     steady_state_start_s: float = Field(15.0, ge=0, description="start of the steady-state window, s")
     converged_position_m: float = Field(0.05, gt=0, description="error that counts as converged, m")
+    settled_fraction: float = Field(0.05, gt=0, lt=1, description="errors_settled_s: every backstepping error "
+                                    "z1..z4 stays below this fraction of its own peak (the 5 % settling time)")
 
 
 class Config(TruthFedScenario):
