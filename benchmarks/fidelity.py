@@ -250,6 +250,69 @@ CH4_EXPERIMENT_ROWS: tuple[Row, ...] = (
 ROWS = ROWS + CH4_EXPERIMENT_ROWS
 
 
+# ---- Sec. 6.6: our model of the Asctec Pelican experiment (scenario hover-pelican-experiment; its sources and
+# our choices: the scenario file and docs/deviations.md, "The Asctec Pelican experiment"). They take the place of the
+# placeholder row ch6-pelican-exp.
+PELICAN = "hover-pelican-experiment"
+PELICAN_TRANSIENT_S = 5.0
+"""Our reading of "after the initial transient" (Fig. 6.13)."""
+PELICAN_HOVERING_S = 10.0
+"""Our reading of "once hovering" for the largest error (Fig. 6.15)."""
+_PELICAN_DOC = "docs/deviations.md, \"The Asctec Pelican experiment\""
+
+
+def pelican_attitude_error_after(t0: float) -> Measure:
+    """max over t >= t0 of the attitude estimation error (geodesic angle, rad; Fig. 6.13)."""
+    def get(_m: dict[str, Any], sim: Any) -> float:
+        from vision_hover.episode.vision_metrics import attitude_errors_deg
+
+        t, R_est = sim.log.get("est.R_WB")
+        _, R_true = sim.log.get("truth.R_WB")
+        return float(np.deg2rad(attitude_errors_deg(R_est, R_true))[t >= t0].max())
+    return get
+
+
+def stays_inside_once_entered(radius: float) -> Measure:
+    """The position error falls below ``radius`` and never leaves it again (Fig. 6.15's "once hovering")."""
+    def get(m: dict[str, Any], sim: Any) -> bool:
+        _t, p = sim.log.get("truth.p_W")
+        error = np.linalg.norm(p - np.array([0.0, 0.0, m["_config"]["hover_height"]]), axis=1)
+        inside = np.flatnonzero(error < radius)
+        return bool(inside.size) and bool(error[inside[0]:].max() < radius)
+    return get
+
+
+PELICAN_ROWS: tuple[Row, ...] = (
+    Row("ch6-pelican-attitude", "Asctec Pelican experiment modelled (autopilot on q* of (6.31), 50 ms latency, "
+        "0.3 rad/s servos, encoder and installation errors <= 0.05 rad): attitude estimation error after the "
+        "transient, max", "Sec. 6.6, Fig. 6.13", 0.05, "rad", PELICAN, compares=EXPERIMENT,
+        measure=pelican_attitude_error_after(PELICAN_TRANSIENT_S),
+        cause="the error is the measured attitude's offset from our chosen encoder and installation errors "
+        "(the thesis prints only their order, 0.05 rad); without them 0.005 rad (next row, " + _PELICAN_DOC + ")",
+        notes=f"after the transient: t >= {PELICAN_TRANSIENT_S:g} s (our reading)"),
+    Row("ch6-pelican-attitude-no-errors", "the same without encoder and installation errors (sensitivity)",
+        "Sec. 6.6, Fig. 6.13", 0.05, "rad", PELICAN,
+        ("gimbal.encoder_offset_rad=[0,0]", "gimbal.camera_mount_error_rad=[0,0,0]"), compares=EXPERIMENT,
+        measure=pelican_attitude_error_after(PELICAN_TRANSIENT_S),
+        cause="the thesis puts its error on those errors (\"the same order of magnitude of the camera "
+        "installation errors\"); " + _PELICAN_DOC),
+    Row("ch6-pelican-hover", "the same: once hovering, the position error is always below 20 cm",
+        "Sec. 6.6, Fig. 6.15", "always below 20 cm", "", PELICAN, compares=EXPERIMENT,
+        measure=stays_inside_once_entered(0.2), claim=True,
+        notes="once hovering: from the first instant under 20 cm on"),
+    Row("ch6-pelican-hover-max", "the same: largest position error once hovering",
+        "Sec. 6.6, Fig. 6.15", "below 20 cm", "cm", PELICAN, compares=EXPERIMENT,
+        measure=hover_error_after(PELICAN_HOVERING_S), scale=100.0,
+        notes=f"once hovering: t >= {PELICAN_HOVERING_S:g} s (our reading)"),
+)
+_ids = [row.id for row in ROWS]
+if "ch6-pelican-exp" in _ids:  # the placeholder row: these take its place
+    _at = _ids.index("ch6-pelican-exp")
+    ROWS = (*ROWS[:_at], *PELICAN_ROWS, *ROWS[_at + 1:])
+else:
+    ROWS = ROWS + PELICAN_ROWS
+
+
 @dataclass
 class RunResult:
     values: dict[str, Any] = field(default_factory=dict)

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 from tqdm import tqdm
 
 from vision_hover.camera.profile import CameraProfile, load_profile
@@ -125,15 +126,23 @@ class _System:
         g = c.sensors.gyro
         self.gyro = RateGyro(g.bias_B, g.noise_sigma_rad_s, rng_for(seed, "gyro"))
         self.altimeter = Altimeter(c.sensors.altimeter.noise_sigma_m, rng_for(seed, "altimeter"))
-        self.encoders = GimbalEncoders(c.gimbal.encoder_resolution)
+        self.encoders = GimbalEncoders(c.gimbal.encoder_resolution, c.gimbal.encoder_offset_rad)
+        mount = np.asarray(c.gimbal.camera_mount_error_rad, dtype=float)
+        self.mount_error = None if not mount.any() else Rotation.from_rotvec(mount).as_matrix()
         self.onboard = build_onboard_pipeline(c, self.profile, self.board, initial_observer_attitude(c))
         self.controller = build_controller(c, self.profile)
         self.camera_rate = c.camera.rate_hz or self.profile.rate_hz
         self._disk_samples = disk_samples_W(self.board)
 
+    def camera_pose(self) -> tuple[Array, Array]:
+        """The true camera pose (p_WC, R_WC): the plant's, turned by the installation error
+        ``gimbal.camera_mount_error_rad`` where there is one (the estimator does not know it)."""
+        p_WC, R_WC = self.plant.camera_pose()
+        return (p_WC, R_WC) if self.mount_error is None else (p_WC, R_WC @ self.mount_error)
+
     def true_landmark_pixels(self) -> Array:
         """Undistorted pixels of the true landmark centres (evaluation only)."""
-        p_WC, R_WC = self.plant.camera_pose()
+        p_WC, R_WC = self.camera_pose()
         r_C = (self.board.points_W - p_WC) @ R_WC
         return self.profile.project(r_C, distort=False)
 
@@ -147,7 +156,7 @@ class _System:
         """Expose a frame at t (an image, or the analytic camera's observation) with the encoder
         sample and the truth of that instant, due at t + delay; and the seconds spent rendering."""
         enc = self.encoders.sample(t, alpha, beta)
-        p_WC, R_WC = self.plant.camera_pose()
+        p_WC, R_WC = self.camera_pose()
         R_BC = truth.R_WB.T @ R_WC
         r0 = time.perf_counter()
         if self.analytic_camera is not None:
@@ -308,6 +317,7 @@ def run_vision_episode(
     controller = sys_.controller
     update_flat = getattr(controller, "update_flat", None)
     f_B, n_B = np.zeros(3), np.zeros(3)
+    autopilot = _autopilot(c)
 
     def gyro(k: int) -> None:
         t = k * dt
@@ -331,6 +341,8 @@ def run_vision_episode(
             f_B[:] = command.actuation.f_B  # a controller of the contract may command any body force
         else:
             f_B[2] = out[0]
+        if autopilot is not None:  # the onboard attitude loop tracks q* (out[6:9]) instead of (6.27)
+            out[1:4] = autopilot(truth, out[6:9])
         n_B[:] = out[1:4]
         plant.set_gimbal_rates(out[4], out[5])
         if sinks:
@@ -372,6 +384,28 @@ def run_vision_episode(
         "warm_up_s": warm_up_s,
     }
     return log, timing
+
+
+def _autopilot(config: VisionScenario) -> Any:
+    """None for ``control.attitude_loop = pd`` ((6.27) flies); else the onboard attitude loop of the experiment
+    (Sec. 6.6, :mod:`vision_hover.control.autopilot`): (truth, q*) -> the body torque in simulator frames, from
+    the vehicle's true attitude and rates."""
+    if config.control.attitude_loop == "pd":
+        return None
+    from vision_hover.control.autopilot import autopilot_gains, autopilot_torque
+    from vision_hover.geometry.frames import world_to_thesis_rotation, world_to_thesis_vector
+    from vision_hover.geometry.rotations import quat_from_rotation
+
+    a = config.control.autopilot
+    K_P, K_D = autopilot_gains(np.asarray(config.vehicle.inertia_diag_kg_m2, dtype=float), a.bandwidth_rad_s,
+                               a.damping)
+
+    def torque(truth: RigidBodyState, q_star: Array) -> Array:
+        q = quat_from_rotation(world_to_thesis_rotation(truth.R_WB))[1:]
+        n_T = autopilot_torque(q_star, q, world_to_thesis_vector(truth.omega_B), K_P, K_D)
+        return world_to_thesis_vector(n_T)
+
+    return torque
 
 
 def _command_into(command: VisionCommand, out: Array) -> None:

@@ -124,6 +124,12 @@ class CameraConfig(ConfigModel):
 class GimbalConfig(ConfigModel):
     max_rate: float = Field(0.3, gt=0, description="servo rate limit, rad/s (thesis Section 6.6)")
     encoder_resolution: float = Field(0.0, ge=0, description="rad")
+    encoder_offset_rad: tuple[float, float] = Field(
+        (0.0, 0.0), description="constant error of the pan/tilt encoders (measured - true) (alpha, beta), rad "
+        "(Sec. 6.6, Fig. 6.11: of the order of 0.05 rad)")
+    camera_mount_error_rad: Vec3 = Field(
+        (0.0, 0.0, 0.0), description="camera installation error, unknown to the estimator: the true camera is "
+        "R_WC = R_WB R_BC(alpha, beta) exp(S(this)), a rotation vector in the camera frame, rad (Sec. 6.6)")
 
 
 class GyroConfig(GyroNoiseConfig):
@@ -168,6 +174,16 @@ class RateFilterConfig(ConfigModel):
     altitude_accel_var: float = Field(1.0, gt=0, description="process noise of the height rate, m^2/s^4")
 
 
+class AutopilotConfig(ConfigModel):
+    """The low-level attitude loop of the Asctec autopilot (Sec. 6.6), ``control.attitude_loop = autopilot``:
+    it tracks the attitude reference q* of (6.31) from the vehicle's own attitude and rates (modelled as exact)
+    with a linearised second-order response of this natural frequency and damping (our choice: the thesis prints
+    none), updated at the gyro rate (:mod:`vision_hover.control.autopilot`)."""
+
+    bandwidth_rad_s: float = Field(5.0, gt=0, description="natural frequency of the attitude response, rad/s")
+    damping: float = Field(1.0, gt=0, description="damping ratio of the attitude response")
+
+
 class ControlConfig(ConfigModel):
     lambda1: float = Field(10.0, gt=0)
     lambda2: float = Field(0.3, gt=0, lt=1)
@@ -178,6 +194,10 @@ class ControlConfig(ConfigModel):
     k1: float = Field(0.1, gt=0)
     k2: float = Field(6.0, gt=0)
     k_c: float = Field(1.0, gt=0, description="pan-tilt gain of (6.14); the thesis gives none")
+    attitude_loop: Literal["pd", "autopilot"] = Field(
+        "pd", description="pd: the torque of (6.27) from the observer's estimates (Sec. 6.4); autopilot: an "
+        "onboard attitude loop tracks q* of (6.31) instead, as in the experiment (Sec. 6.6; control.autopilot)")
+    autopilot: AutopilotConfig = AutopilotConfig()
 
 
 class VisionPlantConfig(ConfigModel):

@@ -42,12 +42,16 @@ class Altimeter:
 
 
 class GimbalEncoders:
-    """Pan/tilt encoders quantised to ``resolution`` [rad] (0: exact)."""
+    """Pan/tilt encoders with a constant error ``offset`` (alpha, beta) [rad] (measured - true, added
+    before quantising), quantised to ``resolution`` [rad] (0: exact)."""
 
-    def __init__(self, resolution: float) -> None:
+    def __init__(self, resolution: float, offset: tuple[float, float] = (0.0, 0.0)) -> None:
         self.resolution = float(resolution)
+        self.offset = (float(offset[0]), float(offset[1]))
 
     def sample(self, t: float, alpha: float, beta: float) -> EncoderSample:
+        if self.offset != (0.0, 0.0):
+            alpha, beta = alpha + self.offset[0], beta + self.offset[1]
         if self.resolution > 0:
             alpha = round(alpha / self.resolution) * self.resolution
             beta = round(beta / self.resolution) * self.resolution
