@@ -62,6 +62,37 @@ def test_encoder_offset_is_added_to_the_true_angles():
     assert (sample.alpha, sample.beta) == pytest.approx((0.23, -0.13), abs=1e-15)
 
 
+def test_the_episode_flies_the_autopilot_torque_and_the_mounted_camera():
+    """With control.attitude_loop = autopilot the logged (and applied) torque is the autopilot's on the true
+    attitude and rates and the q* of (6.31); the encoders log true angle + offset; the installation error
+    turns the camera the analytic camera sees (its true pixels differ from the unturned camera's)."""
+    from vision_hover.geometry.frames import world_to_thesis_rotation, world_to_thesis_vector
+    from vision_hover.geometry.rotations import quat_from_rotation
+
+    prepared = api.load_scenario(NAME, ["plant.engine=numpy", "duration=1"])
+    config = prepared.config
+    log = api.simulate(prepared).log
+    _, n_B = log.get("cmd.torque_B")
+    _, q_star = log.get("cmd.q_star")
+    _, R = log.get("truth.R_WB")
+    _, omega = log.get("truth.omega_B")
+    a = config.control.autopilot
+    K_P, K_D = autopilot_gains(np.asarray(config.vehicle.inertia_diag_kg_m2), a.bandwidth_rad_s, a.damping)
+    for k in range(0, len(n_B), 7):
+        q = quat_from_rotation(world_to_thesis_rotation(R[k].reshape(3, 3)))[1:]
+        expected = world_to_thesis_vector(autopilot_torque(q_star[k], q, world_to_thesis_vector(omega[k]), K_P, K_D))
+        np.testing.assert_allclose(n_B[k], expected, rtol=1e-12, atol=1e-15)
+    t_f, encoders = log.get("meas.encoders")
+    t_g, gimbal = log.get("truth.gimbal")
+    i = np.searchsorted(t_g, t_f[1])
+    assert t_g[i] == pytest.approx(t_f[1], abs=1e-9)
+    np.testing.assert_allclose(encoders[1] - gimbal[i], config.gimbal.encoder_offset_rad, atol=1e-12)
+    _, true_uv = log.get("truth.uv")
+    unturned = api.simulate(api.load_scenario(NAME, ["plant.engine=numpy", "duration=1",
+                                                     "gimbal.camera_mount_error_rad=[0,0,0]"])).log
+    assert np.abs(true_uv[0] - unturned.get("truth.uv")[1][0]).max() > 1.0  # px, at the same first pose
+
+
 @pytest.mark.closed_loop
 @pytest.mark.parametrize("seed, dx", RUNS)
 def test_attitude_error_and_hover_error_meet_the_experiments_figures(seed, dx):
