@@ -1,5 +1,5 @@
 kind: vision
-description: "Chapter 6 (Sec. 6.6) experiment modelled: Asctec Pelican, onboard attitude loop on q* of (6.31), 0.3 rad/s servos, 0.05 rad encoder and camera installation errors, 30 Hz frames sent to a ground station"
+description: "Chapter 6 (Sec. 6.6) experiment modelled: Asctec Pelican, onboard attitude loop on q* of (6.31), 0.3 rad/s servos, encoder and camera installation errors of 0.02-0.03 rad (the thesis: of the order of 0.05 rad), 30 Hz frames sent to a ground station"
 # Our model of the Asctec Pelican experiment (Sec. 6.6; thesis results: attitude estimation error at
 # most about 0.05 rad after the transient, Fig. 6.13; hover error always below 20 cm once hovering,
 # Fig. 6.15). Sources, from the thesis (Sec. 6.6):
