@@ -256,14 +256,18 @@ def test_the_vision_hover_agrees_on_both_engines(seed, perturbed):
     """The vision hover (ci profile, analytic camera, 2 s) on PyBullet and on the numpy plant, at 240 and 480 Hz.
 
     Attitude and gimbal: PyBullet's first-order error alone (no model term reaches them), so the
-    difference halves with dt (ratio 1.7-2.3; measured 2.05-2.1). Position: the difference is bounded by
-    semi-implicit Euler's position error dt/2 max|v(t) - v(0)| plus the links' extra weight acting open
-    loop, LINK_MASS g T^2 / (2 m) (9 mm over 3 s; the height law works against it, so this bounds it).
+    difference halves with dt (ratio 1.7-2.3; measured 2.05-2.1). Position: PyBullet's first-order error
+    plus a dt-independent model difference, the links' extra weight; Richardson's 2 d(480 Hz) - d(240 Hz)
+    removes the first-order part and leaves that model part, bounded by the links' weight acting open loop,
+    LINK_MASS g T^2 / (2 m) (3.9 mm over the 2 s; the height law works against it). Measured: 2.9-3.0 mm
+    (seeds 0-4), the same from 480 and 960 Hz (seed 0: 2.98 mm), while the raw difference at 240 Hz
+    (6.8-7.7 mm) is about twice the open-loop Euler estimate dt/2 max|v - v0| that an earlier bound added
+    to the link term: the closed loop carries the integrator's error laterally too.
     Metrics: the final position error differs by at most the final position difference (triangle
     inequality); the observer's attitude RMS, the final bias error and the final image-centroid error within
     4x what seeds 0-2 measured over 3 s (0.005 deg, 5e-5 rad/s, 0.013 px)."""
     runs = {(e, hz): _hover(e, hz, seed, perturbed) for e in ("pybullet", "numpy") for hz in (240, 480)}
-    d_att, d_gim = {}, {}
+    d_att, d_gim, d_pos = {}, {}, {}
     for hz in (240, 480):
         (lb, mb), (ln, mn) = runs["pybullet", hz], runs["numpy", hz]
         t, p_b = lb.get("truth.p_W")
@@ -271,17 +275,22 @@ def test_the_vision_hover_agrees_on_both_engines(seed, perturbed):
         assert np.array_equal(t, t_n)
         d_att[hz] = _angles_deg(lb.get("truth.R_WB")[1], ln.get("truth.R_WB")[1]).max()
         d_gim[hz] = np.abs(lb.get("truth.gimbal")[1] - ln.get("truth.gimbal")[1]).max()
+        d_pos[hz] = (t, p_b - p_n)
         if hz != 240:
             continue
-        v = ln.get("truth.v_W")[1]
-        link_weight = LINK_MASS * 9.81 * CLOSED_LOOP_S**2 / (2 * mn["mass"])
-        bound = np.linalg.norm(v - v[0], axis=1).max() / (2 * hz) + link_weight
         dp = np.linalg.norm(p_b - p_n, axis=1)
-        assert dp.max() < bound, (dp.max(), bound)
         assert abs(mb["position_error_final_m"] - mn["position_error_final_m"]) <= dp[-1] + 1e-12
         assert abs(mb["attitude_error_rms_deg"] - mn["attitude_error_rms_deg"]) < 0.02
         assert abs(mb["bias_error_final_rad_s"] - mn["bias_error_final_rad_s"]) < 2e-4
         assert abs(mb["centroid_image_error_final_px"] - mn["centroid_image_error_final_px"]) < 0.05
         assert mb["landmarks_visible_fraction"] == mn["landmarks_visible_fraction"]
+    (t240, d240), (t480, d480) = d_pos[240], d_pos[480]
+    # the truth rows are stamped at the events' physics steps, which differ between the rates: the
+    # difference (a smooth signal) is interpolated to the 240 Hz stamps
+    d480_at = np.column_stack([np.interp(t240, t480, d480[:, k]) for k in range(3)])
+    model_part = np.linalg.norm(2.0 * d480_at - d240, axis=1).max()
+    link_weight = LINK_MASS * 9.81 * CLOSED_LOOP_S**2 / (2 * mn["mass"])
+    assert model_part < link_weight, (model_part, link_weight)
+    assert np.linalg.norm(d480, axis=1).max() < np.linalg.norm(d240, axis=1).max()
     assert 1.7 < d_att[240] / d_att[480] < 2.3, d_att
     assert 1.7 < d_gim[240] / d_gim[480] < 2.3, d_gim
