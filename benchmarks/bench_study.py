@@ -35,7 +35,8 @@ sys.path.insert(0, str(ROOT))
 BENCH_STUDY = {
     "description": "benchmark: ~1 s runs",
     "scenario": "double-integrator",
-    "set": {"plant.engine": "numpy", "duration": 12.0, "metrics.steady_state_start_s": 6.0},
+    # 100 s of the double integrator: about 1 s of one core since its law is compiled (12 s took ~0.14 s)
+    "set": {"plant.engine": "numpy", "duration": 100.0, "metrics.steady_state_start_s": 50.0},
     "seed": 1,
     "samples": 24,
     "axes": {"initial.p_W": {"direction": {"magnitude": {"uniform": [0.5, 3.0]}, "center": [0.0, 0.0, 1.0]}}},
