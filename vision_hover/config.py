@@ -16,6 +16,7 @@ from typing import Any
 import yaml
 from pydantic import BaseModel, ConfigDict, ValidationError
 
+from vision_hover import yaml_loader
 from vision_hover.errors import ScenarioError
 from vision_hover.resources import builtin_scenario_names, builtin_scenario_path
 
@@ -58,7 +59,7 @@ def read_yaml_mapping(path: Path, what: str = "scenario file") -> dict[str, Any]
     except OSError as exc:
         raise ScenarioError(f"{what} '{path}' cannot be read: {exc.strerror or exc}") from exc
     try:
-        data = yaml.safe_load(text)
+        data = yaml_loader.load(text)
     except YAML_ERRORS as exc:
         raise ScenarioError(f"{what} '{path}' is not valid YAML: {_one_line(exc)}") from exc
     if not isinstance(data, dict):
@@ -86,7 +87,7 @@ def apply_override(raw: dict[str, Any], assignment: str) -> None:
     if not key or any(not part for part in key.split(".")) or not key.isprintable():
         raise ScenarioError(f"--set '{printable(assignment)}': '{printable(key)}' is not a dotted key")
     try:
-        value = yaml.safe_load(text) if text.strip() else None
+        value = yaml_loader.load(text) if text.strip() else None
     except YAML_ERRORS as exc:
         raise ScenarioError(f"--set {key}: '{printable(text)}' is not a YAML value ({exc.__class__.__name__})") from exc
     node = raw

@@ -15,8 +15,8 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-import yaml
 
+from vision_hover import yaml_loader
 from vision_hover.errors import DataError, ScenarioError
 from vision_hover.resources import data_dir
 
@@ -169,7 +169,7 @@ def load_profile(name_or_path: str) -> CameraProfile:
             f"{', '.join(builtin_profile_names())} (or a profile .yaml file)"
         )
     try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+        data = yaml_loader.load(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError) as exc:
         raise DataError(f"camera profile '{path}' cannot be read ({' '.join(str(exc).split())})") from exc
     except YAML_ERRORS as exc:

@@ -37,8 +37,8 @@ from typing import Any
 
 import cv2
 import numpy as np
-import yaml
 
+from vision_hover import yaml_loader
 from vision_hover.camera.gimbal import CAMERA_OFFSET_B, R_BC
 from vision_hover.camera.profile import CameraProfile
 from vision_hover.datasets import bag_topics as bt
@@ -357,7 +357,7 @@ def _read(path: Path, tp: BagTopics, types: dict[str, str], stream: Iterator[tup
         raise DataError(f"{path}: topic '{tp.image}' has no frames (a bag needs at least one)")
     scenario = None
     if scenario_text:
-        scenario = yaml.safe_load(scenario_text)
+        scenario = yaml_loader.load(scenario_text)
         if not isinstance(scenario, dict):
             raise DataError(f"{path}: topic '{bt.SCENARIO_TOPIC}' does not hold a scenario mapping")
     if calibration is None and info is None:

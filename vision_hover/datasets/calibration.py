@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from vision_hover import yaml_loader
 from vision_hover.camera.profile import CameraProfile
 from vision_hover.config import YAML_ERRORS
 from vision_hover.datasets.csvio import Issues
@@ -101,7 +102,7 @@ def _load_yaml(path: Path, label: str):
     if text.startswith("%YAML:"):  # OpenCV FileStorage header of the EuRoC files
         text = "#" + text
     try:
-        return yaml.compose(text, Loader=yaml.SafeLoader), yaml.safe_load(text)
+        return yaml_loader.compose(text), yaml_loader.load(text)
     except YAML_ERRORS as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"{label}:{mark.line + 1}" if mark is not None else label

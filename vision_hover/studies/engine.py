@@ -27,6 +27,7 @@ from typing import Any
 
 import yaml
 
+from vision_hover import yaml_loader
 from vision_hover.errors import ScenarioError
 from vision_hover.studies.child import THREAD_VARIABLES, one_line
 from vision_hover.studies.sampling import Plan, RunSpec, resolve_scenario, scenario_payload
@@ -116,7 +117,7 @@ def load_study_dir(out_dir: Path) -> Study:
     if not path.is_file():
         raise ScenarioError(f"'{out_dir}' is not a study folder (no {STUDY_FILE})")
     try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+        data = yaml_loader.load(path.read_text(encoding="utf-8"))
         name, scenario, cli_set, raw = data["name"], data["scenario_resolved"], data["cli_set"], data["study"]
     except (yaml.YAMLError, KeyError, TypeError) as exc:
         raise ScenarioError(f"'{path}' is not a study file written by vision-hover study ({exc})") from None
@@ -133,7 +134,7 @@ def prepare_out_dir(study: Study, out_dir: Path, resume: bool) -> None:
     out_dir = Path(out_dir)
     path = out_dir / STUDY_FILE
     resolved = study.resolved()
-    stored = yaml.safe_load(path.read_text(encoding="utf-8")) if path.is_file() else None
+    stored = yaml_loader.load(path.read_text(encoding="utf-8")) if path.is_file() else None
     only_study_file = out_dir.is_dir() and [p.name for p in out_dir.iterdir()] == [STUDY_FILE]
     if resume and stored is not None:
         if not _same_study(stored, resolved):

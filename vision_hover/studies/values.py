@@ -1,8 +1,8 @@
 """Scenario values as YAML text for ``--set key=value`` that reads back as the same value.
 
 A sampled float must reach the run through the same text as the printed reproduce line, so the
-study applies its sampled values through this text too, and checks that ``yaml.safe_load`` gives
-back the same bits (PyYAML reads ``1e-05`` as a string: :func:`yaml_float` writes ``1.0e-05``).
+study applies its sampled values through this text too, and checks that :func:`vision_hover.yaml_loader.load` gives
+back the same bits (:func:`yaml_float` writes ``1.0e-05``, which plain PyYAML, reading YAML 1.1, also reads as a float).
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from vision_hover import yaml_loader
 from vision_hover.errors import ScenarioError
 
 
@@ -66,5 +67,5 @@ def as_override(key: str, value: Any) -> tuple[str, Any]:
         text = yaml_text(value)
     except ScenarioError as exc:
         raise ScenarioError(f"{key}: {exc}") from None
-    back = yaml.safe_load(text)
+    back = yaml_loader.load(text)
     return f"{key}={text}", back
