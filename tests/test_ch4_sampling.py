@@ -24,10 +24,9 @@ from vision_hover.episode.path_following import PathFollowingEpisode, SampledLoo
 from vision_hover.geometry.rotations import rotation_from_rpy_deg
 from vision_hover.messages import MocapSample, RigidBodyState
 from vision_hover.runner import prepare_scenario
+from vision_hover.testing.chapter4_loop import F, J, M, initial, law, vector_field
 from vision_hover.world.rigid_body import NumpyRigidBody, RigidBodyParams
 
-M, J, G = 0.080, np.eye(3) / 100, 9.81  # the path-following scenarios' vehicle
-F = np.diag([1.0, -1.0, -1.0])  # thesis frame <-> simulator frame
 GAINS = PathGains()
 SHIPPED_HZ = 250.0
 
@@ -60,42 +59,6 @@ STARTS = {"repro": REPRO, "repro+1e-9": (REPRO[0] + 1e-9 * np.array([0.6, -0.48,
 
 def controller(rate_hz: float = SHIPPED_HZ) -> TorquePathFollower:
     return TorquePathFollower(horizontal_lemniscate(1.0), GAINS, TimingLaw(), M, J, rate_hz)
-
-
-def skew(w: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
-
-
-# The closed-loop state X: p_W (3), v_W (3), R_WB (9), omega_B (3), controller state (z0, gamma', b1, b2) (10),
-# gamma (1); simulator frames, as the truth-fed loop and the plant have them.
-def law(ctl: TorquePathFollower, X: np.ndarray) -> dict[str, np.ndarray]:
-    return ctl.evaluate(MocapSample(0.0, X[0:3], X[6:15].reshape(3, 3), X[3:6], X[15:18]), X[18:28], X[28])
-
-
-def vector_field(ctl: TorquePathFollower, b_T: np.ndarray):
-    """dX/dt of the continuous closed loop: (3.1)-(3.4) with the command (4.5), (4.12) of this instant, the
-    disturbance force m F b_T, and the controller state's own rates."""
-    f_W = M * F @ b_T
-
-    def rhs(_t: float, X: np.ndarray) -> np.ndarray:
-        o = law(ctl, X)
-        R, w = X[6:15].reshape(3, 3), X[15:18]
-        d = np.empty_like(X)
-        d[0:3] = X[3:6]
-        d[3:6] = R @ o["f_B"] / M + np.array([0.0, 0.0, -G]) + f_W / M
-        d[6:15] = (R @ skew(w)).ravel()
-        d[15:18] = np.linalg.solve(J, o["n_B"] - np.cross(w, J @ w))
-        d[18:28] = o["rates"]
-        d[28] = X[21]  # gamma' = the controller's gamma'
-        return d
-
-    return rhs
-
-
-def initial(ctl: TorquePathFollower, start) -> np.ndarray:
-    p_W, rpy, _ = start
-    return np.concatenate([p_W, np.zeros(3), rotation_from_rpy_deg(rpy).ravel(), np.zeros(3),
-                           [*ctl.z0, ctl.gdot, *ctl.b1, *ctl.b2], [ctl.gamma]])
 
 
 def h_hat_and_G4(ctl: TorquePathFollower, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -133,7 +96,8 @@ def continuous(request: pytest.FixtureRequest) -> dict:
     ctl = controller()
     rhs = vector_field(ctl, start[2])
     t = np.linspace(0.0, CONTINUOUS_S, round(100 * CONTINUOUS_S) + 1)
-    sol = solve_ivp(rhs, (0.0, CONTINUOUS_S), initial(ctl, start), method="LSODA", rtol=1e-8, atol=1e-8,
+    X0 = initial(ctl, start[0], rotation_from_rpy_deg(start[1]))
+    sol = solve_ivp(rhs, (0.0, CONTINUOUS_S), X0, method="LSODA", rtol=1e-8, atol=1e-8,
                     max_step=1e-3, t_eval=t)
     assert sol.status == 0, sol.message
     return {"name": request.param, "start": start, "ctl": ctl, "rhs": rhs, "t": sol.t, "X": sol.y.T}
