@@ -89,6 +89,26 @@ def transition_time(index: int) -> Measure:
     return get
 
 
+def initial_value(signal: str, index: int) -> Measure:
+    """Component ``index`` of a logged signal's first sample."""
+    def get(_m: dict[str, Any], sim: Any) -> float:
+        return float(sim.log.get(signal)[1][0, index])
+    return get
+
+
+def rms_error_ratio(before: tuple[float, float], after: tuple[float, float], below: float) -> Measure:
+    """Whether the RMS of |z1| over ``after`` is below ``below`` times its RMS over ``before`` (windows in s)."""
+    def get(_m: dict[str, Any], sim: Any) -> bool:
+        t, z1 = sim.log.get("ctrl.z1")
+        error = np.linalg.norm(z1, axis=1)
+
+        def rms(window: tuple[float, float]) -> float:
+            return float(np.sqrt(np.mean(error[(t >= window[0]) & (t <= window[1])] ** 2)))
+        return rms(after) < below * rms(before)
+    return get
+
+
+_CH4_UPSIDE = "docs/chapter4.md, \"The upside-down start\""
 EXPERIMENT = "our model of the experiment vs the experiment"
 NO_SCENARIO = "no scenario models this experiment yet (issue 16)"
 
@@ -128,8 +148,19 @@ ROWS: tuple[Row, ...] = (
     Row("ch4-upside-down", "from rest upside down: close to path following, all errors negligible, after about 15 s",
         "Sec. 4.4.3, Fig. 4.9", 15.0, "s", "path-following-upside-down", measure=metric("errors_settled_s"),
         notes="our reading: every error z1..z4 of Fig. 4.9 below 5 % of its own peak (the 5 % settling time, "
-              "metrics.settled_fraction); the 2 % settling time is 28 s (z3, z4), the position alone is within 5 cm "
-              "at 7.5 s; the thesis reads its time off a plot"),
+              "metrics.settled_fraction); the 2 % settling time is 28 s (z3, z4: they carry b2_hat's slowly "
+              "excited vertical component, the next rows), the position alone is within 5 cm at 7.5 s; the thesis "
+              "reads its time off a plot"),
+    Row("ch4-upside-down-z33", "from rest upside down: r3 inverts, z33 from -2 (r3 = -r3d) to 0",
+        "Sec. 4.4.3, Fig. 4.9", -2.0, "", "path-following-upside-down", measure=initial_value("ctrl.z3", 2),
+        cause="z33(0) = -1 - r3d_3(0), and from the printed start r3d(0) is not vertical (the horizontal errors "
+              "saturate sigma, the vehicle is 4 m above the path): -2 needs r3d(0) = e3, the idealisation of Lemma "
+              "17's -2 e3; no start on the path reaches below -1.25 (" + _CH4_UPSIDE + ")"),
+    Row("ch4-upside-down-decay", "from rest upside down: the remaining error, due to the estimators, is gradually "
+        "reduced to zero", "Sec. 4.4.3, Fig. 4.9", "gradually reduced to zero", "", "path-following-upside-down",
+        ("duration=60",), measure=rms_error_ratio((20.0, 30.0), (50.0, 60.0), 0.5), claim=True,
+        notes="our reading: the RMS position error over 50-60 s below half that over 20-30 s (b2_hat's vertical "
+              "component decays with a time constant of about 20 s: " + _CH4_UPSIDE + ")"),
     Row("ch5-takeoff", "robust take-off on the slope: LL -> TL -> TLs -> FF, no collision",
         "Sec. 5.4, Figs. 5.6-5.9", "sequence as designed", "", "takeoff-slope",
         measure=lambda m, _s: bool(m.get("sequence_as_designed")) and not m.get("collided"), claim=True),
