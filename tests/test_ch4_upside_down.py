@@ -43,10 +43,10 @@ def r3d_at_rest(p_T: np.ndarray, gamma_dot: float, jet: tuple[np.ndarray, np.nda
 
 def test_z33_at_the_start_follows_from_the_printed_state() -> None:
     """z3 = r3 - r3d (Sec. 4.3), so z33(0) = -1 - r3d_3(0) for r3(0) = -e3, and -2 needs r3d(0) = e3: a purely
-    vertical F_d. From the printed start the horizontal errors (9.3 and 5.7 m) saturate sigma and F_d / m has
-    about 5.8 m/s^2 horizontally against 2.0 vertically (the vehicle is 4 m above the path and must descend), so
-    z33(0) = -1.19: the law's value equals the formula written out here (p_d at gamma(0) = 0 derived by hand from
-    the printed lemniscate: phi(0) = 0, phi'(0) = 1, phi''(0) = 0). No gamma(0) on the path and no gamma'(0) in
+    vertical F_d. From the printed start the horizontal errors (9.3 and 5.7 m) saturate sigma and F_d / m is
+    about (9.3, -5.0, 2.05) m/s^2 (the vehicle is 4 m above the path and must descend), so z33(0) = -1.19: the
+    law's value equals the formula written out here (p_d at gamma(0) = 0 derived by hand from the printed
+    lemniscate: phi(0) = 0, phi'(0) = 1, phi''(0) = 0). No gamma(0) on the path and no gamma'(0) in
     [0, 1] brings it below -1.25; only a start below the path (p3(0) = +3, the opposite vertical reading) comes
     near -2 (-1.85)."""
     c = np.sqrt(0.5)
