@@ -21,25 +21,30 @@ def _fly(seed: int, dx: float, sets: list[str]) -> tuple[dict, object]:
     return api.score(prepared, simulation), simulation
 
 
+def _law_rates(e: float, ed: float, a: float, bh: float, kb1: float, s1: float, r2: float,
+               k3: float) -> tuple[float, float]:
+    """(3.19)'s linearised rates for one channel at hover: (b_hat', the commanded rate of the acceleration state
+    a). With s1 = sigma'(0), r2 = rho'(0): z2 = e' + s1 e, u* = -r2 z2 - s1 e - s1 (z2 - s1 e) (3.8),
+    z3 = a + b_hat - u* (3.14), b_hat' = kb1 (z2 + (r2 + s1) z3) (3.17) inside the ball, and (3.19) makes
+    a' = -k3 z3 - z2 - b_hat' + u*', with u*' evaluated on the model (a + b_hat for e'')."""
+    z2 = ed + s1 * e
+    ustar = -r2 * z2 - s1 * e - s1 * (z2 - s1 * e)
+    z3 = a + bh - ustar
+    bhd = kb1 * (z2 + (r2 + s1) * z3)
+    return bhd, -k3 * z3 - z2 - bhd + (s1 * s1 - s1) * ed + (-r2 - s1) * (a + bh + s1 * ed)
+
+
 def vertical_loop(kb1: float, lag_pole_hz: float | None, sigma_slope: float = 4.5, rho_slope: float = 2.0,
                   k3: float = 4.0) -> np.ndarray:
     """The system matrix of (3.19)'s vertical channel linearised at hover (R = I, constant reference and b,
     continuous time), with the thrust the vehicle produces lagging the controller's thrust state by a first-order
     pole. State (e, e', a_c, a_a, b_hat): position error, its rate, the acceleration the controller's thrust state
-    commands, the one the vehicle produces, the estimate. With s1 = sigma'(0), r2 = rho'(0):
-    z2 = e' + s1 e, u* = -r2 z2 - s1 e - s1 (z2 - s1 e) (3.8), z3 = a_c + b_hat - u* (3.14),
-    b_hat' = kb1 (z2 + (r2 + s1) z3) (3.17) inside the ball, and (3.19) makes a_c' = -k3 z3 - z2 - b_hat' + u*'
-    with u*' evaluated on the model (a_c + b_hat for e''); the vehicle: e'' = a_a, a_a' = 2 pi f (a_c - a_a)."""
-    s1, r2 = sigma_slope, rho_slope
+    commands, the one the vehicle produces, the estimate (:func:`_law_rates` with a = a_c); the vehicle:
+    e'' = a_a, a_a' = 2 pi f (a_c - a_a). Without the lag, a_a is dropped and e'' = a_c."""
     M = np.zeros((5, 5))
     for j in range(5):
         e, ed, ac, aa, bh = np.eye(5)[j]
-        z2 = ed + s1 * e
-        ustar = -r2 * z2 - s1 * e - s1 * (z2 - s1 * e)
-        z3 = ac + bh - ustar
-        bhd = kb1 * (z2 + (r2 + s1) * z3)
-        ustar_dot = (s1 * s1 - s1) * ed + (-r2 - s1) * (ac + bh + s1 * ed)
-        acd = -k3 * z3 - z2 - bhd + ustar_dot
+        bhd, acd = _law_rates(e, ed, ac, bh, kb1, sigma_slope, rho_slope, k3)
         if lag_pole_hz is None:
             M[:, j] = [ed, ac, acd, 0.0, bhd]
         else:
@@ -53,17 +58,12 @@ def tilt_loop(kb1: float, lag_pole_hz: float, sigma_slope: float = 4.5, rho_slop
               k3: float = 4.0) -> np.ndarray:
     """The same for one horizontal axis with the body rate lagging the rate command: the acceleration a = g theta
     is measured (the attitude comes from the mocap), its rate q = g omega follows g omega_cmd through the pole,
-    and (3.19) picks omega_cmd so that the model's a' = g omega_cmd equals -k3 z3 - z2 - b_hat' + u*'.
+    and (3.19) picks omega_cmd so that the model's a' = g omega_cmd is :func:`_law_rates`'s commanded rate.
     State (e, e', a, q, b_hat)."""
-    s1, r2 = sigma_slope, rho_slope
     M = np.zeros((5, 5))
     for j in range(5):
         e, ed, a, q, bh = np.eye(5)[j]
-        z2 = ed + s1 * e
-        ustar = -r2 * z2 - s1 * e - s1 * (z2 - s1 * e)
-        z3 = a + bh - ustar
-        bhd = kb1 * (z2 + (r2 + s1) * z3)
-        command = -k3 * z3 - z2 - bhd + (s1 * s1 - s1) * ed + (-r2 - s1) * (a + bh + s1 * ed)
+        bhd, command = _law_rates(e, ed, a, bh, kb1, sigma_slope, rho_slope, k3)
         M[:, j] = [ed, a, q, 2.0 * np.pi * lag_pole_hz * (command - q), bhd]
     return M
 
