@@ -12,6 +12,9 @@ study costs here and on 100 cores.
    minute from the first run submitted to the last row (cluster start-up and run-process start-up
    excluded; both are reported), the 2-worker / 1-worker ratio, and the scheduler overhead,
    1 - (sum of run wall times) / (workers x elapsed): the share of worker time not spent in runs.
+   ``--repeats`` sittings of the pair, one after the other; each sitting's ratio compares two
+   measurements minutes apart, and the figure is their median (a shared machine moves single
+   sittings by several per cent).
 3. For each built-in study, ``--builtin-samples`` runs on 2 workers: the median per-run cost, the
    projected wall time of the full study here (2 cores) and on a 100-core cluster,
    samples x (cost + overhead) / cores + start-up.
@@ -81,6 +84,7 @@ def on_cluster(study, workers: int, tmp: Path) -> dict[str, float]:
         client.wait_for_workers(workers)
         startup = time.perf_counter() - t0
         out = tmp / f"w{workers}"
+        out.parent.mkdir(parents=True, exist_ok=True)
         outcome = run_study(study, out, client=client, progress=False)
     rows = pq.read_table(out / "results.parquet").to_pylist()
     assert all(r["status"] == "ok" for r in rows), [r["error"] for r in rows if r["status"] != "ok"]
@@ -122,6 +126,9 @@ def builtin_costs(samples: int, tmp: Path, overhead_s: float, startup_s: float) 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=24, help="runs per throughput measurement (default 24)")
+    ap.add_argument("--repeats", type=int, default=3,
+                    help="sittings of the 1- and 2-worker pair, one after the other (default 3): the ratio is each "
+                         "sitting's, the figure their median")
     ap.add_argument("--builtin-samples", type=int, default=2, help="runs of each built-in study (0: skip)")
     ap.add_argument("--builtin-dirs", nargs="*", type=Path, default=[],
                     help="folders of built-in studies already run (per-run costs read from their tables)")
@@ -135,14 +142,23 @@ def main() -> int:
         c = statistics.median(base)
         print(f"per run outside Dask: median {c:.3f} s (min {min(base):.3f}, max {max(base):.3f}) "
               f"over {len(base)} runs", flush=True)
-        results = [on_cluster(study, w, tmp) for w in (1, 2)]
-        print("\n| workers | runs/min | × 1 worker | scheduler overhead | median run s | cluster start s | "
+        pairs = [[on_cluster(study, w, tmp / f"r{k}") for w in (1, 2)] for k in range(args.repeats)]
+        print("\n| sitting | workers | runs/min | × 1 worker | scheduler overhead | median run s | cluster start s | "
               "run-process start s |")
-        print("|---|---|---|---|---|---|---|")
-        for r in results:
-            ratio = r["runs_per_min"] / results[0]["runs_per_min"]
-            print(f"| {r['workers']} | {r['runs_per_min']:.1f} | {ratio:.2f} | {100 * r['overhead']:.1f} % | "
-                  f"{r['median_run_s']:.3f} | {r['startup_s']:.1f} | {r['setup_s']:.1f} |")
+        print("|---|---|---|---|---|---|---|---|")
+        for k, results in enumerate(pairs):
+            for r in results:
+                ratio = r["runs_per_min"] / results[0]["runs_per_min"]
+                print(f"| {k + 1} | {r['workers']} | {r['runs_per_min']:.1f} | {ratio:.2f} | "
+                      f"{100 * r['overhead']:.1f} % | {r['median_run_s']:.3f} | {r['startup_s']:.1f} | "
+                      f"{r['setup_s']:.1f} |")
+        ratios = [b["runs_per_min"] / a["runs_per_min"] for a, b in pairs]
+        print(f"\n2 workers / 1 worker, each sitting's pair: {', '.join(f'{x:.2f}' for x in ratios)}; "
+              f"median {statistics.median(ratios):.2f}; scheduler overhead median "
+              f"{100 * statistics.median(a['overhead'] for a, _ in pairs):.1f} % (1 worker), "
+              f"{100 * statistics.median(b['overhead'] for _, b in pairs):.1f} % (2 workers)")
+        results = min(pairs, key=lambda pair: abs(pair[1]["runs_per_min"] / pair[0]["runs_per_min"]
+                                                  - statistics.median(ratios)))
         one = results[0]
         overhead_s = one["elapsed_s"] / one["runs"] - c
         print(f"\n1 worker: {one['elapsed_s'] / one['runs']:.3f} s per run against {c:.3f} s outside Dask: "
