@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.integrate import solve_ivp
 
 from vision_hover.errors import ScenarioError
 from vision_hover.hybrid.build import build, low_level
@@ -134,6 +135,20 @@ def test_robust_takeoff_stays_in_the_tube_and_reaches_free_flight(takeoff_plan, 
     assert m["final_state"]["z"] > 1.0
 
 
+PROP22_GAINS = ["gains.ff_K1=0.0007", "gains.ff_lam2=0.07"]  # meet Prop. 22 (tests/test_hybrid_prop22.py)
+
+
+@pytest.mark.closed_loop
+@pytest.mark.parametrize("seed, perturb", CASES, ids=CASE_IDS)
+def test_takeoff_with_gains_that_meet_proposition_22_stays_in_the_tube(takeoff_plan, seed, perturb):
+    """The conditions met (lateral time constant ~1400 s): the 1.85 s FF maneuver is still
+    tracked inside its tube, on the feedforward and the velocity loop."""
+    _, _, m = _run("takeoff-slope", PROP22_GAINS, maneuvers=takeoff_plan, seed=seed, perturb=perturb)
+    assert m["mode_sequence"] == TAKEOFF and m["supervisor_mode_sequence"] == TAKEOFF
+    assert m["max_tracking_error_over_eps"] < 1.0, m["tracking_error_over_eps_by_component"]
+    assert not m["collided"]
+
+
 @pytest.mark.closed_loop
 @pytest.mark.parametrize("seed, perturb", CASES, ids=CASE_IDS)
 def test_heuristic_takeoff_slides_down_and_hits_the_obstacle(seed, perturb):
@@ -174,13 +189,51 @@ def test_hover_after_the_last_maneuver_is_a_real_hover(takeoff_plan):
 @pytest.mark.closed_loop
 @pytest.mark.parametrize("seed, perturb", CASES, ids=CASE_IDS)
 def test_landing_follows_FF_TLs_TL_LL_with_forces_in_bounds(seed, perturb):
+    """The designed sequence and laws, the motors in bounds, every maneuver inside its
+    tube, and gear B touching down before the levelling reference's t_f (+ the dwell)."""
     setup, res, m = _run("landing-slope", ["duration=13.3"], seed=seed, perturb=perturb)
     assert m["mode_sequence"] == ["FF", "TLs", "TL", "LL"]
+    assert m["supervisor_mode_sequence"] == ["FF", "TLs", "TL", "LL"]
     assert m["force_bound_violations"] == 0
     F = np.array([c["cmd"] for c in res.info if "cmd" in c])
     assert F.min() >= 0.0 and F.max() <= setup.vehicle.F_max
     t_TLs, t_TL, t_LL = m["transition_times_s"]
     assert 7.5 < t_TLs < 8.5 and t_TL > t_TLs + 1.0 and t_LL > t_TL
+    assert m["max_tracking_error_over_eps"] < 1.0, m["tracking_error_over_eps_by_component"]
+    tl_tf = max(i["ref_tf"] for i in res.info if i.get("ref_mode") is Mode.TL and "ref_tf" in i)
+    assert t_LL - t_TL <= tl_tf + setup.controller.dwell_s + 1e-9
+    assert m["maneuver_overrun_s"]["TL"] == 0.0
+    assert not any(e["guard"] == "touch_B" for e in m["zero_dwell_excursion_list"])  # B stays down
+
+
+def _linear_lag(Kp: float, Kd: float, rate_step: float, t_f: float) -> float:
+    """Largest |e| on [0, t_f] of e'' = -Kp (e + Kd e'), e(0) = 0, e'(0) = rate_step: the TL
+    law's error after a step of the reference rate, gravity's gradient left out."""
+    sol = solve_ivp(lambda _t, e: [e[1], -Kp * (e[0] + Kd * e[1])], (0.0, t_f), [0.0, rate_step],
+                    dense_output=True, rtol=1e-10, atol=1e-12)
+    return float(np.max(np.abs(sol.sol(np.linspace(0.0, t_f, 2001))[0])))
+
+
+PRINTED_RAMP = ["duration=13.3", "landing.rate_blend=0", "landing.v_theta=0.9599310886", "landing.level_past=0",
+                "landing.touchdown_decel=0"]
+
+
+@pytest.mark.closed_loop
+@pytest.mark.parametrize("seed, perturb", CASES, ids=CASE_IDS)
+def test_printed_levelling_ramp_lags_by_the_rate_step_through_the_printed_gains(seed, perturb):
+    """(5.18) as printed at 55 deg/s (the thesis's 0.5 s TL phase): the vehicle halts
+    (thetadot = 0) and the reference's rate is -v_theta at once. The TL law's error is then
+    that of e'' = -K_P (e + K_D e') after a rate step v_theta (K_P = 3, K_D = 0.2: natural
+    frequency 1.7 rad/s), within 10 %: the lag of the TL tube (docs/chapter5.md)."""
+    _, res, m = _run("landing-slope", PRINTED_RAMP, seed=seed, perturb=perturb)
+    assert m["mode_sequence"] == ["FF", "TLs", "TL", "LL"]
+    cfg = prepare_scenario("landing-slope", PRINTED_RAMP).config
+    g, c = cfg.gains, cfg.landing
+    tl_tf = max(i["ref_tf"] for i in res.info if i.get("ref_mode") is Mode.TL and "ref_tf" in i)
+    lag = m["tracking_error_over_eps_by_component"]["TL"]["theta"] * cfg.tolerance.angle
+    predicted = _linear_lag(g.tl_Kp, g.tl_Kd, c.v_theta, tl_tf)
+    assert lag == pytest.approx(predicted, rel=0.1)
+    assert lag > 3 * cfg.tolerance.angle
 
 
 def test_same_seed_same_run_and_other_seed_differs(takeoff_plan):

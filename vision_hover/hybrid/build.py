@@ -81,7 +81,8 @@ def landing_spec(cfg: SlopeConfig) -> LandingSpec:
     c = cfg.landing
     return LandingSpec(x0=c.x0, z0=c.z0, speed=c.speed, alpha_stop=c.alpha_stop, theta0=c.theta0,
                        v_theta=c.v_theta, F2_end=c.F2_end, approach_time=cfg.duration + 1.0,
-                       tilt_time=c.tilt_time)
+                       tilt_time=c.tilt_time, rate_blend=c.rate_blend, level_past=c.level_past,
+                       touchdown_decel=c.touchdown_decel)
 
 
 def takeoff_spec(cfg: SlopeConfig, obstacle: Obstacle | None) -> TakeoffSpec:

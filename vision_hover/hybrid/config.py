@@ -129,7 +129,13 @@ class LandingConfig(ConfigModel):
     speed: float = Field(0.1, gt=0, description="approach speed, m/s")
     alpha_stop: float = Field(0.92, description="halt point of gear A on the slope, m")
     theta0: float = Field(0.1308996939, gt=0, lt=HALF_PI, description="tilt while sliding, rad")
-    v_theta: float = Field(0.9599310886, gt=0, description="levelling rate (5.18), rad/s")
+    v_theta: float = Field(0.7, gt=0, description="levelling rate (5.18), rad/s")
+    rate_blend: float = Field(1.0, ge=0, description="s, smoothstep of the levelling rate from the halt into "
+                              "-v_theta (0: the printed step of (5.18)); docs/chapter5.md")
+    level_past: float = Field(0.05, ge=0, description="rad, the levelling reference ends this far past the "
+                              "touchdown of gear B")
+    touchdown_decel: float = Field(0.2, ge=0, description="rad/s^2, the levelling reference accelerates by this "
+                                   "after the blend, so B lands with the torque about A below the gravity moment")
     F2_end: float = Field(0.1, ge=0, description="motor 2 force at touchdown of B, N")
     tilt_time: float = Field(1.0, gt=0, description="s")
 

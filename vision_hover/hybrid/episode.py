@@ -10,9 +10,10 @@ from typing import Any
 import numpy as np
 
 from vision_hover.episode.base import EpisodeResult, Report, Simulation, run_stages
-from vision_hover.hybrid import plots
-from vision_hover.hybrid.build import build
+from vision_hover.hybrid import plots, prop22
+from vision_hover.hybrid.build import build, landing_spec
 from vision_hover.hybrid.config import SlopeConfig
+from vision_hover.hybrid.landing import approach
 from vision_hover.hybrid.metrics import episode_metrics
 from vision_hover.hybrid.model import Mode, gear_A, gear_B
 from vision_hover.hybrid.params import Terrain, Vehicle
@@ -124,6 +125,12 @@ class SlopeEpisode:
         m.update(maneuver_metrics(flown))
         if config.maneuver == "landing":
             m["thesis_transition_times_s"] = THESIS_LANDING_TIMES_S
+        ff = approach(flown.vehicle, landing_spec(config)) if config.maneuver == "landing" else \
+            flown.maneuvers.get(Mode.FF)
+        if ff is not None:
+            g = config.gains
+            m["prop22"] = prop22.figures(ff, flown.vehicle.F_max, flown.vehicle.m, g.ff_K1, g.ff_K2, g.ff_lam1,
+                                         g.ff_lam2)
         if flown.pybullet is not None:
             m["pybullet"] = flown.pybullet
         return m

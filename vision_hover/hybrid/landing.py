@@ -6,10 +6,18 @@
   possible initial conditions"); a_a = v_a^2 / (4 (alpha_f - alpha0)) puts the halt at
   alpha_f (the printed a_a = v_a^2 / (alpha_f - alpha0) halts at a quarter of that
   distance; docs/chapter5.md). Inputs by dynamic inversion of (5.5) with mu0.
-- TL -> LL: theta*(t) = theta0 - v_theta t (5.18) down to -beta; F2* falls linearly to a
-  small positive value and F1* balances the gravity moment about A (corrected (5.8)),
-  so T* = F1* + F2* decreases. T* cannot reach zero before LL while both motors stay
-  >= F_min (docs/chapter5.md); the integrators (5.11) bring T to zero in LL.
+- TL -> LL: theta*(t) = theta0 - v_theta t (5.18), entered from the measured (theta,
+  thetadot) at the halt through a smoothstep blend of the rate over ``rate_blend`` s
+  (0: the printed step of thetadot* from 0 to -v_theta), down to ``level_past`` rad past
+  the touchdown of B (theta = -beta), still accelerating by ``touchdown_decel`` there so
+  the commanded torque about A is below the gravity moment when B lands (the LL guard
+  F_tau > 0, the lift of B, stays (J + m l^2) touchdown_decel away); F2* falls linearly to a small positive value and
+  F1* gives the moment about A that the reference's thetadd* needs (corrected (5.8)), so
+  T* = F1* + F2* decreases. T* cannot reach zero before LL while both motors stay >= F_min
+  (docs/chapter5.md); the integrators (5.11) bring T to zero in LL. Why the blend: the
+  printed ramp asks for a rate step that the TL law's printed gains (natural frequency
+  sqrt(K_P) = 1.7 rad/s) turn into a 0.37 rad lag (docs/chapter5.md, "The landing's TL
+  tube").
 - LL: F* ramps from the touchdown forces to 0 (motors off through (5.12)).
 """
 
@@ -25,6 +33,7 @@ from vision_hover.hybrid.model import (
     h_theta,
     motors_from_thrust_torque,
     motors_from_virtual,
+    tl_inertia,
 )
 from vision_hover.hybrid.params import Terrain, Vehicle
 from vision_hover.hybrid.reference import Maneuver, sampled_maneuver
@@ -46,6 +55,9 @@ class LandingSpec:
     F2_end: float         # N, motor-2 force when gear B touches
     approach_time: float  # s, length of the approach reference
     tilt_time: float = 1.0  # s, blend of theta* from touchdown to theta0
+    rate_blend: float = 0.0  # s, smoothstep of thetadot* into -v_theta (0: (5.18) as printed)
+    level_past: float = 0.0  # rad, theta* ends this far past the touchdown of B (-beta)
+    touchdown_decel: float = 0.0  # rad/s^2, thetadd* = -this after the blend: F_tau < 0 at touchdown
 
 
 def approach(v: Vehicle, spec: LandingSpec) -> Maneuver:
@@ -85,18 +97,54 @@ def slide_to_halt(v: Vehicle, ter0: Terrain, spec: LandingSpec, alpha0: float, v
     return sampled_maneuver(Mode.TLs, Mode.TL, t, x, np.stack([F1, F2], axis=1), xdot)
 
 
+def level_angle(theta_start: float, rate_start: float, v_theta: float, blend: float, t: Array,
+                decel: float = 0.0) -> tuple[Array, Array, Array]:
+    """(theta*, thetadot*, thetadd*) of the TL -> LL reference at times ``t``: the rate goes
+    from ``rate_start`` to -v_theta along a smoothstep over ``blend`` s, then stays (5.18),
+    less ``decel`` (t - blend) (a constant angular acceleration -decel after the blend)."""
+    t = np.asarray(t, float)
+    if blend <= 0.0:
+        th, thd, thdd = theta_start - v_theta * t, np.full(t.shape, -v_theta), np.zeros(t.shape)
+    else:
+        dv = -v_theta - rate_start
+        s = np.clip(t / blend, 0.0, 1.0)
+        inside = t < blend
+        area = np.where(inside, blend * (s**3 - 0.5 * s**4), t - 0.5 * blend)  # int_0^t smoothstep
+        th = theta_start + rate_start * t + dv * area
+        thd = rate_start + dv * (3 * s**2 - 2 * s**3)
+        thdd = np.where(inside, dv * (6 * s - 6 * s**2) / blend, 0.0)
+    late = np.maximum(t - max(blend, 0.0), 0.0)
+    return (th - 0.5 * decel * late**2, thd - decel * late,
+            np.where(t >= max(blend, 0.0), thdd - decel, thdd))
+
+
+def level_time(theta_start: float, rate_start: float, v_theta: float, blend: float, theta_end: float,
+               decel: float = 0.0) -> float:
+    """When :func:`level_angle` reaches ``theta_end`` (< theta_start), by bisection."""
+    lo, hi = 0.0, blend + (theta_start - theta_end + abs(rate_start) * blend) / v_theta + 1.0
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        if level_angle(theta_start, rate_start, v_theta, blend, np.array([mid]), decel)[0][0] > theta_end:
+            lo = mid
+        else:
+            hi = mid
+    return max(hi, 1e-3)
+
+
 def level_down(v: Vehicle, ter0: Terrain, spec: LandingSpec, theta_start: float, F2_start: float,
-               n: int = 21) -> Maneuver:
-    """TL -> LL: (5.18) with F2* falling linearly and F1* holding the moment about A."""
-    tf = max((theta_start + ter0.beta) / spec.v_theta, 1e-3)
-    t = np.linspace(0.0, tf, n)
-    th = theta_start - spec.v_theta * t
+               rate_start: float = 0.0, n: int = 41) -> Maneuver:
+    """TL -> LL: (5.18) entered through the rate blend; F2* falls linearly and F1* gives the
+    torque about A of (J + m l^2) thetadd* + m g l cos(theta* + gamma)."""
+    theta_end = -ter0.beta - spec.level_past
+    tf = level_time(theta_start, rate_start, spec.v_theta, spec.rate_blend, theta_end, spec.touchdown_decel)
+    t = np.union1d(np.linspace(0.0, tf, n), np.linspace(0.0, min(spec.rate_blend, tf), n // 2))
+    th, thd, thdd = level_angle(theta_start, rate_start, spec.v_theta, spec.rate_blend, t, spec.touchdown_decel)
     F2 = F2_start + (spec.F2_end - F2_start) * t / tf
-    tau_A = v.weight * v.ell * np.cos(th + v.gamma)          # thetadd* = 0
+    tau_A = tl_inertia(v) * thdd + v.weight * v.ell * np.cos(th + v.gamma)
     F1 = (tau_A + F2 * (v.r - v.l_g)) / (v.r + v.l_g)
     F1, F2 = motors_from_thrust_torque(v, F1 + F2, tau_A)
-    x = np.stack([th, np.full(n, -spec.v_theta)], axis=1)
-    xdot = np.stack([np.full(n, -spec.v_theta), np.zeros(n)], axis=1)
+    x = np.stack([th, thd], axis=1)
+    xdot = np.stack([thd, thdd], axis=1)
     return sampled_maneuver(Mode.TL, Mode.LL, t, x, np.stack([F1, F2], axis=1), xdot,
                             hold_after=0.0)
 
@@ -122,7 +170,8 @@ class LandingPlanner:
             return slide_to_halt(self.v, self.ter0, self.spec, float(meas.y[0]), float(meas.y[3]),
                                  float(meas.y[2]))
         if mode is Mode.TL:
-            return level_down(self.v, self.ter0, self.spec, self.spec.theta0, float(last_F[1]))
+            return level_down(self.v, self.ter0, self.spec, float(meas.y[2]), float(last_F[1]),
+                              rate_start=float(meas.y[5]))
         if mode.landed:
             return motors_off(meas.y[6:8].copy())
         return None

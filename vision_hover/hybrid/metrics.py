@@ -5,7 +5,12 @@ the samples where a maneuver is tracked within its own horizon (maneuver clock t
 [0, t_f]), true state, eps from the scenario's ``tolerance`` (docs/chapter5.md, "The ε
 of the tube"). The hover held after the last maneuver is scored apart
 (``hover_error_over_eps``); time spent in a mode past its maneuver's t_f (a transition
-overdue) is ``maneuver_overrun_s``.
+overdue) is ``maneuver_overrun_s``. A maneuver is scored until its designed transition:
+the samples of the supervisor's dwell after it (the plant already in the maneuver's
+target, the old law still running) lie outside the tracking claim of Props. 20-22, which
+holds on [t0, t_s), and across a reset (the touchdown of B sets thetadot = 0) the error
+to the old reference is the reset, not tracking; they are reported apart
+(``tracking_error_over_eps_after_transition``).
 """
 
 from __future__ import annotations
@@ -67,6 +72,7 @@ def tracking(res: SimResult, tol: ToleranceConfig, v: Vehicle, ter: Terrain) -> 
     hover: float | None = None
     overrun: dict[str, float] = {}
     u_dev: dict[str, float] = {}
+    after: dict[str, float] = {}
     switches: list[tuple[float, str]] = []
     for t, plant, y, q, info in zip(res.t, res.mode, res.y, res.q, res.info, strict=True):
         mode = info.get("ref_mode", plant)
@@ -78,6 +84,9 @@ def tracking(res: SimResult, tol: ToleranceConfig, v: Vehicle, ter: Terrain) -> 
         e = np.abs(tracked_state(mode, y) - info["ref"]) / _scales(mode, tol)
         phase = info.get("ref_phase", "maneuver")
         key = mode.value
+        if plant is not mode and plant is info.get("ref_target"):
+            after[key] = max(after.get(key, 0.0), float(e.max()))
+            continue
         overrun.setdefault(key, 0.0)
         if phase == "hold":
             hover = max(hover or 0.0, float(e.max()))
@@ -96,6 +105,7 @@ def tracking(res: SimResult, tol: ToleranceConfig, v: Vehicle, ter: Terrain) -> 
         "tracking_error_over_eps_by_mode": by_mode,
         "tracking_error_over_eps_by_component": by_comp,
         "hover_error_over_eps": hover,
+        "tracking_error_over_eps_after_transition": after,
         "maneuver_overrun_s": overrun,
         "max_input_deviation_N": u_dev,
         "tracking_eps": tol.model_dump(),

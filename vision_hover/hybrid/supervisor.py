@@ -87,7 +87,7 @@ class Supervisor:
             cmd = self.controllers[mode](y, s, self.ref, tau)
             x_ref, u_ref, _ = self.ref(tau)
             phase = "maneuver" if tau <= self.ref.t_f else ("hold" if self.ref.x_hold is not None else "overrun")
-            info.update(ref=x_ref, ref_u=u_ref, ref_tf=self.ref.t_f, ref_phase=phase,
+            info.update(ref=x_ref, ref_u=u_ref, ref_tf=self.ref.t_f, ref_phase=phase, ref_target=self.ref.target,
                         err_meas=float(np.linalg.norm(tracked_state(mode, y) - x_ref)))
         if not cmd.rate:
             self.last_F = np.asarray(cmd.value, float).copy()
