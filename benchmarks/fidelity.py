@@ -89,6 +89,24 @@ def transition_time(index: int) -> Measure:
     return get
 
 
+def transition_duration(first: int, second: int) -> Measure:
+    """Time between mode transitions ``first`` and ``second`` (s); None when the run has fewer."""
+    def get(m: dict[str, Any], _sim: Any) -> float | None:
+        times = m.get("transition_times_s") or []
+        return float(times[second] - times[first]) if second < len(times) else None
+    return get
+
+
+CH5_EPS = ("eps: the scenario's tolerance per component, 0.1 m, 0.2 m/s, 0.1 rad, 0.3 rad/s, 0.5 N, each maneuver "
+           "scored until its designed transition; the transitions rest on the planner's per-guard margins "
+           "(docs/chapter5.md, \"The ε of the tube\")")
+CH5_PROP22_GAINS = ("gains.ff_K1=0.0007", "gains.ff_lam2=0.07")
+CH5_PROP22_CAUSE = ("the shipped gains (K1 = 0.5, K2 = 0.3, lambda1 = 1, lambda2 = 0.3) fail all three; meeting them "
+                    "needs K1 < K2 u_L / (144 u_U), a lateral time constant of over 1000 s with K2 held below the "
+                    "attitude loop; the next row flies gains that meet them (docs/chapter5.md, \"Proposition 22\")")
+CH5_LEVEL_CAUSE = ("at our chosen J = 0.5 kg m^2 (Sec. 5.5 gives none) even motors off take 0.75 s to level; "
+                   "the thesis's 0.5 s needs J <= 0.2 kg m^2; the blended reference takes 1.2 s, (5.18) as "
+                   "printed at 55 deg/s 1.0 s with a 0.37 rad lag (docs/deviations.md, Chapter 5)")
 EXPERIMENT = "our model of the experiment vs the experiment"
 NO_SCENARIO = "no scenario models this experiment yet (issue 16)"
 
@@ -136,22 +154,40 @@ ROWS: tuple[Row, ...] = (
     Row("ch5-takeoff-tube", "robust take-off: every tracking error inside its tube (max error / eps < 1)",
         "Sec. 5.4, Prop. 22", "inside the tube", "", "takeoff-slope",
         measure=lambda m, _s: m["max_tracking_error_over_eps"] < 1.0, claim=True,
-        notes="eps: the planner's per-guard margins (docs/chapter5.md)"),
+        notes=CH5_EPS),
+    Row("ch5-prop22", "the free-flight gains meet Prop. 22's three gain inequalities", "Sec. 5.3.3, Prop. 22",
+        "conditions hold", "", "takeoff-slope", measure=metric("prop22.met"), claim=True,
+        cause=CH5_PROP22_CAUSE),
+    Row("ch5-prop22-tube", "robust take-off with free-flight gains that meet Prop. 22 (K1 = 7e-4, lambda2 = 0.07): "
+        "inside the tube, sequence as designed", "Sec. 5.4, Prop. 22", "inside the tube", "", "takeoff-slope",
+        CH5_PROP22_GAINS, measure=all_of(lambda m: m["prop22"]["met"], lambda m: m["sequence_as_designed"],
+                                         lambda m: m["max_tracking_error_over_eps"] < 1.0), claim=True,
+        notes="the conditions leave a lateral time constant of ~1400 s, the 1.85 s FF maneuver rests on the "
+              "feedforward and the velocity loop (docs/chapter5.md, \"Proposition 22\")"),
     Row("ch5-heuristic", "heuristic open-loop take-off slides into the obstacle",
         "Sec. 5.4, Figs. 5.1, 5.5", "collision", "", "takeoff-heuristic",
         measure=lambda m, _s: bool(m.get("collided")), claim=True),
     Row("ch5-landing", "landing on the 20 deg slope: FF -> TLs -> TL -> LL",
-        "Sec. 5.5", "sequence as designed", "", "landing-slope",
+        "Sec. 5.5", "sequence as designed", "", "landing-slope", compares=EXPERIMENT,
         measure=lambda m, _s: bool(m.get("sequence_as_designed")), claim=True),
     Row("ch5-landing-tube", "landing: every tracking error inside its tube (max error / eps < 1)",
-        "Sec. 5.5", "inside the tube", "", "landing-slope",
-        measure=lambda m, _s: m["max_tracking_error_over_eps"] < 1.0, claim=True),
+        "Sec. 5.5", "inside the tube", "", "landing-slope", compares=EXPERIMENT,
+        measure=lambda m, _s: m["max_tracking_error_over_eps"] < 1.0, claim=True,
+        notes=CH5_EPS + "; the levelling reference blends its rate in: (5.18) as printed, a rate step at the halt, "
+              "lags by 0.37 rad through the printed TL gains (docs/deviations.md, Chapter 5)"),
     Row("ch5-landing-tls", "landing: time of the FF -> TLs transition", "Sec. 5.5", 8.0, "s", "landing-slope",
+        compares=EXPERIMENT,
         measure=transition_time(0)),
     Row("ch5-landing-tl", "landing: time of the TLs -> TL transition", "Sec. 5.5", 11.5, "s", "landing-slope",
-        measure=transition_time(1)),
+        compares=EXPERIMENT,
+        measure=transition_time(1),
+        notes="the halt of the slide moves by up to 0.6 s between seeds: the weak alpha loop (K_Palpha = 0.2) "
+              "against the noise (docs/chapter5.md)"),
     Row("ch5-landing-ll", "landing: time of the TL -> LL transition", "Sec. 5.5", 12.0, "s", "landing-slope",
-        measure=transition_time(2)),
+        compares=EXPERIMENT,
+        measure=transition_time(2), notes="later than the thesis by the levelling time (next row)"),
+    Row("ch5-landing-level", "landing: the levelling in TL (TL -> LL minus TLs -> TL)", "Sec. 5.5, Fig. 5.14", 0.5,
+        "s", "landing-slope", compares=EXPERIMENT, measure=transition_duration(1, 2), cause=CH5_LEVEL_CAUSE),
     Row("ch6-negligible", "vision hover at the printed gains: the error is negligible after about 20 s",
         "Sec. 6.5, Fig. 6.3", "negligible after 20 s", "", "hover-thesis", ("duration=25",),
         measure=lambda m, s: hover_error_after(20.0)(m, s) < 0.2, claim=True,
@@ -359,6 +395,8 @@ def verdict(row: Row, results: list[RunResult]) -> tuple[str, str]:
     if row.claim:
         k = sum(1 for v in present if v)
         word = "reproduced" if k == n else f"not reproduced ({n - k} of {n} seeds)"
+        if k < n and row.cause:
+            word += f": {row.cause}"
         return f"holds in {k}/{n} seeds{fail_note}", word
     if not present:
         return f"n/a in every run{fail_note}", "no figure"
