@@ -304,7 +304,8 @@ CH4_EXPERIMENT_ROWS: tuple[Row, ...] = (
     Row("ch4-exp-fan-ka-return", "the same at k_a = 0.25: below half its peak within 5 s of the onset",
         "Sec. 4.4.2, Fig. 4.7", "quickly back to zero", "", "path-following-fan-experiment", ("controller.ka=0.25",),
         compares=EXPERIMENT, measure=lambda m, _s: (m["experiment"]["gust_half_return_s"] or float("inf")) < 5.0,
-        claim=True, notes="5 s is our reading of \"quickly\""),
+        claim=True, notes="5 s is our reading of \"quickly\"; a smaller k_a quickens the return, k3 more: the "
+        "integrator fed through k3 (cause (b), " + _CH4_LINK + "; study ch4-fan-experiment)"),
     Row("ch4-exp-fan-tilt-before", "the same: tilt towards the fan's axis without the fan", "Sec. 4.4.2, Fig. 4.8",
         -1.5, "deg", "path-following-fan-experiment", compares=EXPERIMENT,
         measure=metric("experiment.tilt_before_gust_deg"),
