@@ -71,9 +71,9 @@ def test_the_rule_fires_where_the_old_vision_rule_did(name: str, physics_hz: flo
 @pytest.mark.parametrize("physics_hz", [240.0, 250.0, 333.0, 480.0, 500.0, 1000.0])
 @pytest.mark.parametrize("rate_hz", [20.0, 25.0, 30.0, 37.3, 50.0, 60.0, 100.0, 120.0, 125.0, 200.0, 240.0])
 def test_the_rules_agree_at_or_below_the_physics_rate(physics_hz: float, rate_hz: float) -> None:
-    """A grid of other pairs (rate <= physics rate), 60 s each: the same steps as well."""
-    if rate_hz > physics_hz:
-        pytest.skip("above the physics rate: refused")
+    """A grid of other pairs (every rate at or below every physics rate of the grid), 60 s each: the
+    same steps as well."""
+    assert rate_hz <= physics_hz  # the grid's pairs; above the physics rate: the next test
     dt = 1.0 / physics_hz
     n = round(60.0 / dt) + 1
     assert event_steps(n, dt, rate_hz) == _old_rule(n, dt, rate_hz)
