@@ -24,9 +24,11 @@ if (6.10) holds at t_0 with the first k_b and at the switch with the second, whi
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from vision_hover.estimation.small_linalg import observer_step
 from vision_hover.geometry.rotations import exp_so3, vee
@@ -105,6 +107,45 @@ def schedule_condition(R_tilde0: Array, b_tilde0: Array, k_b: float, k_b_after: 
     return V1 / (4.0 * min(1.0, float(k_b_after) / float(k_b)))
 
 
+_R_HAT, _B_HAT, _R_MEAS, _T_PREV, _T_MEAS, _HAS_MEAS, _K_OMEGA, _K_B = (
+    slice(0, 9), slice(9, 12), slice(12, 21), 21, 22, 23, 24, 25)
+"""The observer's packed state (26,): R_hat (row-major), b_hat, R_m, the previous gyro time (NaN before the
+first), the measurement's time, whether there is one (1.0) or not, the gains in force (k_omega, k_b)."""
+
+
+@njit(cache=True, error_model="numpy")
+def observer_gyro_update(state: Array, schedule: Array, t: float, omega_r: Array, R_out: Array, b_out: Array,
+                         w_out: Array) -> bool:  # pragma: no cover - compiled
+    """:meth:`AttitudeObserver.update_gyro` on the packed state (in place): the schedule's gains where
+    t >= its switch (``schedule`` (4,): t_switch (inf: none), k_omega, k_b, and the measurement's maximum
+    age), the correction on where a measurement younger than that is held, one :func:`observer_step`
+    from the previous gyro time; writes R_hat, b_hat and the bias-corrected rate omega_r - b_hat into the
+    outputs and returns whether the step was corrected."""
+    if t >= schedule[0]:
+        state[_K_OMEGA], state[_K_B] = schedule[1], schedule[2]
+    carry = state[_HAS_MEAS] != 0.0
+    t_meas = state[_T_MEAS]
+    corrected = carry and (t - t_meas) <= schedule[3]
+    R_hat = state[0:9].reshape((3, 3))
+    if not math.isnan(state[_T_PREV]):
+        dt = t - state[_T_PREV]
+        R_meas = state[12:21].reshape((3, 3)) if carry else R_hat
+        R_meas_new = np.empty((3, 3))
+        observer_step(R_hat, state[9:12], R_meas, omega_r, dt, min(dt, t - t_meas), state[_K_OMEGA], state[_K_B],
+                      corrected, carry, R_out, b_out, R_meas_new)
+        state[0:9] = R_out.reshape(9)
+        state[9:12] = b_out
+        if carry:  # the measurement carried forward to t with the corrected gyro
+            state[12:21] = R_meas_new.reshape(9)
+    else:
+        R_out[:, :] = R_hat
+        b_out[:] = state[9:12]
+    state[_T_PREV] = t
+    for i in range(3):
+        w_out[i] = omega_r[i] - b_out[i]
+    return corrected
+
+
 class AttitudeObserver:
     """The observer (6.3)-(6.8); ``update_gyro`` at the gyro rate, ``update_image`` per frame; with a
     :class:`GainSchedule`, the gains (k_omega, k_b) are the schedule's from its switch time on."""
@@ -118,58 +159,52 @@ class AttitudeObserver:
         max_measurement_age_s: float = 0.5,
         schedule: GainSchedule | None = None,
     ) -> None:
-        self.k_omega, self.k_b = float(k_omega), float(k_b)
         self.schedule = schedule
-        self.R_hat = np.eye(3) if R0_WB is None else np.array(R0_WB, dtype=float)
-        self.b_hat = np.zeros(3) if b0_B is None else np.array(b0_B, dtype=float)
         self.max_age = float(max_measurement_age_s)
-        self._R_meas: Array | None = None
-        self._t_meas = -np.inf
-        self._t: float | None = None
-        self._omega_corrected = np.zeros(3)
+        self._state = np.zeros(26)
+        self._state[_R_HAT] = (np.eye(3) if R0_WB is None else np.asarray(R0_WB, dtype=float)).reshape(9)
+        self._state[_B_HAT] = np.zeros(3) if b0_B is None else np.asarray(b0_B, dtype=float)
+        self._state[_T_PREV], self._state[_T_MEAS] = np.nan, -np.inf
+        self._state[_K_OMEGA], self._state[_K_B] = float(k_omega), float(k_b)
+        s = schedule
+        self._schedule = np.array([np.inf, 0.0, 0.0, self.max_age] if s is None
+                                  else [s.t_switch, s.k_omega, s.k_b, self.max_age], dtype=float)
+
+    @property
+    def R_hat(self) -> Array:
+        """The attitude estimate R_hat (a copy)."""
+        return self._state[_R_HAT].reshape(3, 3).copy()
+
+    @property
+    def b_hat(self) -> Array:
+        """The bias estimate b_hat (a copy)."""
+        return self._state[_B_HAT].copy()
+
+    @property
+    def k_omega(self) -> float:
+        """The gain k_omega in force (the schedule's after its switch)."""
+        return float(self._state[_K_OMEGA])
+
+    @property
+    def k_b(self) -> float:
+        """The gain k_b in force (the schedule's after its switch)."""
+        return float(self._state[_K_B])
 
     def update_image(self, t: float, R_meas_WB: Array) -> None:
         """A new attitude measurement R_m from a frame with a full landmark set, taken at t."""
-        self._R_meas = np.asarray(R_meas_WB, dtype=float)
-        self._t_meas = float(t)
+        self._state[_R_MEAS] = np.asarray(R_meas_WB, dtype=float).reshape(9)
+        self._state[_T_MEAS], self._state[_HAS_MEAS] = float(t), 1.0
 
     def drop_image(self) -> None:
         """Forget the last image measurement (e.g. after a frame with ids in doubt)."""
-        self._R_meas = None
+        self._state[_HAS_MEAS] = 0.0
 
     def update_gyro(self, t: float, omega_r_B: Array) -> AttitudeEstimate:
         """Integrate the observer from the previous gyro sample to ``t`` with rate omega_r
-        (one compiled step of (6.3), (6.7), (6.8): :func:`small_linalg.observer_step`), with the gains of
-        the schedule's second piece where t >= its t_switch."""
-        omega_r = np.asarray(omega_r_B, dtype=float)
+        (one compiled step of (6.3), (6.7), (6.8): :func:`observer_gyro_update` with
+        :func:`small_linalg.observer_step`), with the gains of the schedule's second piece where t >= its
+        t_switch."""
         t = float(t)
-        if self.schedule is not None and t >= self.schedule.t_switch:
-            self.k_omega, self.k_b = self.schedule.k_omega, self.schedule.k_b
-        R_meas = self._R_meas
-        corrected = R_meas is not None and (t - self._t_meas) <= self.max_age
-        if self._t is not None:
-            dt = t - self._t
-            carry = R_meas is not None
-            R_new, b_new = np.empty((3, 3)), np.empty(3)
-            R_meas_new = np.empty((3, 3)) if carry else self.R_hat
-            observer_step(
-                self.R_hat,
-                self.b_hat,
-                R_meas if carry else self.R_hat,
-                omega_r,
-                dt,
-                min(dt, t - self._t_meas),
-                self.k_omega,
-                self.k_b,
-                corrected,
-                carry,
-                R_new,
-                b_new,
-                R_meas_new,
-            )
-            self.R_hat, self.b_hat = R_new, b_new
-            if carry:  # the measurement carried forward to t with the corrected gyro
-                self._R_meas = R_meas_new
-        self._t = t
-        self._omega_corrected = omega_r - self.b_hat
-        return AttitudeEstimate(t, self.R_hat.copy(), self.b_hat.copy(), self._omega_corrected, corrected)
+        R, b, w = np.empty((3, 3)), np.empty(3), np.empty(3)
+        corrected = observer_gyro_update(self._state, self._schedule, t, np.asarray(omega_r_B, dtype=float), R, b, w)
+        return AttitudeEstimate(t, R, b, w, bool(corrected))

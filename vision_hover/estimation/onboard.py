@@ -13,10 +13,10 @@ import numpy as np
 from vision_hover.camera.gimbal import R_BC, R_BC_thesis
 from vision_hover.camera.profile import CameraProfile
 from vision_hover.estimation.attitude_observer import AttitudeObserver
-from vision_hover.estimation.image_geometry import centroid_image, velocity_over_height
+from vision_hover.estimation.image_geometry import centroid_image
 from vision_hover.estimation.landmark_attitude import camera_attitude
 from vision_hover.estimation.rate_filters import ConstantVelocityKF
-from vision_hover.estimation.small_linalg import virtual_images_into
+from vision_hover.estimation.small_linalg import velocity_lsq, virtual_images_into
 from vision_hover.geometry.frames import world_to_thesis_rotation
 from vision_hover.messages import (
     AltimeterSample,
@@ -62,7 +62,7 @@ class OnboardEstimator:
     def update_altimeter(self, sample: AltimeterSample) -> tuple[float, float]:
         """Height z above the landmark plane [m] and its rate [m/s]."""
         value, rate = self.height_filter.update_values(sample.t, [float(sample.altitude) - self.plane_altitude])
-        self.height = (value[0], rate[0])
+        self.height = (float(value[0]), float(rate[0]))
         return self.height
 
     def update_encoders(self, sample: EncoderSample) -> None:
@@ -80,16 +80,19 @@ class OnboardEstimator:
             return FrameResult(R_meas, None)
         # virtual camera (6.18) with the estimated attitude, thesis axes
         R_LC = world_to_thesis_rotation(self.attitude.R_WB) @ R_BC_thesis(encoders.alpha, encoders.beta)
-        y_bar = centroid_image(obs.uv, self.landmarks_W)
-        s, s_bar = self._virtual_images(obs.uv, y_bar, R_LC)
-        _, s_dot = self.image_filter.update(obs.t, s[:, :2].reshape(-1))
-        w = velocity_over_height(s, s_dot.reshape(-1, 2))
-        self.image = ImageState(obs.t, y_bar, -s_bar[:2], w)
+        uv = np.asarray(obs.uv, dtype=float)
+        y_bar = centroid_image(uv, self.landmarks_W)
+        s_all = self._virtual_images(uv, y_bar, R_LC)
+        s = s_all[:-1]
+        _, s_dot = self.image_filter.update_values(obs.t, s[:, :2])
+        w = np.empty(3)
+        velocity_lsq(s, s_dot.reshape(-1, 2), w)  # velocity_over_height for N >= 2 landmarks, (6.19)
+        self.image = ImageState(obs.t, y_bar, -s_all[-1, :2], w)
         return FrameResult(R_meas, self.image)
 
-    def _virtual_images(self, uv: Array, y_bar: Array, R_LC: Array) -> tuple[Array, Array]:
-        """Virtual-camera images (6.18) of the landmarks, s (N, 3), and of their centroid,
-        s_bar (3,), from undistorted pixels uv (N, 2) and y_bar (2,): one batch of N + 1 rays."""
+    def _virtual_images(self, uv: Array, y_bar: Array, R_LC: Array) -> Array:
+        """Virtual-camera images (6.18) of the landmarks, rows 0..N-1 (N, 3), and of their centroid,
+        the last row, from undistorted pixels uv (N, 2) and y_bar (2,): one batch of N + 1 rays."""
         s_all = np.empty((len(uv) + 1, 3))
-        virtual_images_into(np.asarray(uv, dtype=float), np.asarray(y_bar, dtype=float), self._K, R_LC, s_all)
-        return s_all[:-1], s_all[-1]
+        virtual_images_into(uv, np.asarray(y_bar, dtype=float), self._K, R_LC, s_all)
+        return s_all

@@ -36,7 +36,8 @@ class OnboardPipeline:
     def __init__(self, perception: Any, estimator: OnboardEstimator) -> None:
         self.perception = perception
         self.estimator = estimator
-        self._last_R_WC_hat: Array | None = None
+        # the estimated camera rotation R_WC at the last frame, or (R_WB, alpha, beta) to form it from
+        self._last_camera: Array | tuple[Array, float, float] | None = None
         self.last_perception_s = 0.0
 
     def on_altimeter(self, sample: AltimeterSample) -> tuple[float, float]:
@@ -46,30 +47,36 @@ class OnboardPipeline:
     def on_frame(self, frame: CameraFrame, encoders: EncoderSample) -> FrameOutput:
         """Perceive one frame (with the prediction from the gyro-propagated camera rotation
         since the previous frame) and fuse it."""
-        est = self.estimator
         prediction = None
-        R_WC_hat = None
-        if est.attitude is not None:
-            R_WC_hat = est.attitude.R_WB @ R_BC(encoders.alpha, encoders.beta)
-            if self._last_R_WC_hat is not None:
-                prediction = self.perception.predict(R_WC_hat.T @ self._last_R_WC_hat)
+        R_WC_hat = self._camera_rotation(encoders)
+        if R_WC_hat is not None and self._last_camera is not None:
+            last = self._last_camera
+            R_last = last if isinstance(last, np.ndarray) else last[0] @ R_BC(last[1], last[2])
+            prediction = self.perception.predict(R_WC_hat.T @ R_last)
         t0 = time.perf_counter()
         obs = self.perception.update(frame, prediction)
         self.last_perception_s = time.perf_counter() - t0
-        return self._fuse(obs, encoders, prediction, R_WC_hat)
+        out = self._fuse(obs, encoders, prediction)
+        self._last_camera = R_WC_hat
+        return out
 
     def on_observation(self, obs: LandmarkObservation, encoders: EncoderSample) -> FrameOutput:
         """Fuse an observation that needs no perception (the analytic camera)."""
-        est = self.estimator
-        R_WC_hat = None if est.attitude is None else est.attitude.R_WB @ R_BC(encoders.alpha, encoders.beta)
+        att = self.estimator.attitude
+        # the estimated camera rotation, formed only if a later frame needs it for its prediction
+        last = None if att is None else (att.R_WB, encoders.alpha, encoders.beta)
         self.last_perception_s = 0.0
-        return self._fuse(obs, encoders, None, R_WC_hat)
+        out = self._fuse(obs, encoders, None)
+        self._last_camera = last
+        return out
 
-    def _fuse(
-        self, obs: LandmarkObservation, encoders: EncoderSample, prediction: Array | None, R_WC_hat: Array | None
-    ) -> FrameOutput:
+    def _camera_rotation(self, encoders: EncoderSample) -> Array | None:
+        """R_WC of the attitude estimate and the encoders (None before the first gyro sample)."""
+        att = self.estimator.attitude
+        return None if att is None else att.R_WB @ R_BC(encoders.alpha, encoders.beta)
+
+    def _fuse(self, obs: LandmarkObservation, encoders: EncoderSample, prediction: Array | None) -> FrameOutput:
         result = self.estimator.update_frame(obs, encoders)
-        self._last_R_WC_hat = R_WC_hat
         return FrameOutput(obs, result, prediction)
 
     def on_gyro(self, sample: GyroSample, encoders: EncoderSample) -> AttitudeEstimate:

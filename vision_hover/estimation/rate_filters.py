@@ -7,9 +7,10 @@ points s_i that (6.19) needs.
 The n channels are independent with equal noise, so filterpy's (2n x 2n) KalmanFilter has a
 block-diagonal covariance with n equal 2x2 blocks. The filter runs that recursion directly --
 filterpy's predict/update equations (Joseph-form covariance update) on one 2x2 block, the gain
-applied to every channel -- because filterpy's per-call overhead on 16x16 matrices was most of
-the per-frame estimator cost. :attr:`ConstantVelocityKF.kf` gives the equivalent filterpy filter;
-tests/test_small_linalg.py checks equality with filterpy's KalmanFilter on the same sequence.
+applied to every channel, in one compiled call per update (:func:`cv_filter_step`) -- because
+filterpy's per-call overhead on 16x16 matrices was most of the per-frame estimator cost.
+:attr:`ConstantVelocityKF.kf` gives the equivalent filterpy filter; tests/test_small_linalg.py
+checks equality with filterpy's KalmanFilter on the same sequence.
 """
 
 from __future__ import annotations
@@ -17,8 +18,37 @@ from __future__ import annotations
 import numpy as np
 from filterpy.common import Q_discrete_white_noise
 from filterpy.kalman import KalmanFilter
+from numba import njit
 
 Array = np.ndarray
+
+
+@njit(cache=True, error_model="numpy")
+def cv_filter_step(x: Array, P: Array, z: Array, dt: float, q: Array, r: float) -> None:  # pragma: no cover
+    """One predict + correct of :class:`ConstantVelocityKF` in place: x (2, n) (values, rates), P (4,) the shared
+    block (p00, p01, p10, p11), measurement z (n,), step dt, Q's entries q (4,), measurement variance r.
+
+    filterpy's predict, x = F x, P = F P F^T + Q, then its update, K = P H^T S^-1, x += K (z - H x),
+    P = (I - K H) P (I - K H)^T + K R K^T (Joseph form), on the 2x2 block, operation by operation."""
+    p00, p01, p10, p11 = P[0], P[1], P[2], P[3]
+    f00, f01 = p00 + dt * p10, p01 + dt * p11  # F P
+    p00, p01, p10, p11 = f00 + f01 * dt + q[0], f01 + q[1], p10 + p11 * dt + q[2], p11 + q[3]
+    n = x.shape[1]
+    for i in range(n):
+        x[0, i] = x[0, i] + dt * x[1, i]
+    si = 1.0 / (p00 + r)
+    k0, k1 = p00 * si, p10 * si
+    for i in range(n):
+        y = z[i] - x[0, i]
+        x[0, i] = x[0, i] + k0 * y
+        x[1, i] = x[1, i] + k1 * y
+    c = 1.0 - k0
+    a00, a01, a10, a11 = c * p00, c * p01, p10 - k1 * p00, p11 - k1 * p01  # (I - K H) P
+    kr0, kr1 = k0 * r, k1 * r
+    P[0] = a00 * c + kr0 * k0
+    P[1] = a01 - a00 * k1 + kr0 * k1
+    P[2] = a10 * c + kr1 * k0
+    P[3] = a11 - a10 * k1 + kr1 * k1
 
 
 class ConstantVelocityKF:
@@ -30,67 +60,45 @@ class ConstantVelocityKF:
         self.accel_var = float(accel_var)
         self.meas_var = float(meas_sigma) ** 2
         self._t: float | None = None
-        self._x0: list[float] = [0.0] * n  # values
-        self._x1: list[float] = [0.0] * n  # rates
-        self._P = (0.0, 0.0, 0.0, 0.0)  # the shared 2x2 block p00, p01, p10, p11
-        self._cache: dict[float, tuple[float, float, float, float]] = {}
+        self._x = np.zeros((2, n))  # values, rates
+        self._P = np.zeros(4)  # the shared 2x2 block p00, p01, p10, p11
+        self._cache: dict[float, Array] = {}
 
     def update(self, t: float, z: Array) -> tuple[Array, Array]:
         """Fuse measurement z (n,) taken at t; returns (value, rate) estimates, each (n,)."""
-        value, rate = self.update_values(t, np.asarray(z, dtype=float).reshape(self.n).tolist())
-        return np.array(value), np.array(rate)
+        value, rate = self.update_values(t, z)
+        return value.copy(), rate.copy()
 
-    def update_values(self, t: float, z: list[float]) -> tuple[list[float], list[float]]:
-        """:meth:`update` on Python floats: z (n values) in, (values, rates) out, as lists (not to
-        be modified)."""
+    def update_values(self, t: float, z: Array | list[float]) -> tuple[Array, Array]:
+        """:meth:`update` without the copies: (values, rates), views of the filter's state (not to be
+        modified; they change with the next update). One compiled step (:func:`cv_filter_step`)."""
+        z = np.asarray(z, dtype=float).reshape(self.n)
         if self._t is None:
-            self._x0, self._x1 = list(z), [0.0] * self.n
-            self._P = (self.meas_var, 0.0, 0.0, 1.0)
+            self._x[0], self._x[1] = z, 0.0
+            self._P[:] = (self.meas_var, 0.0, 0.0, 1.0)
         else:
             dt = max(float(t - self._t), 1e-9)
-            self._predict(dt)
-            self._correct(z)
+            cv_filter_step(self._x, self._P, z, dt, self._transition(dt), self.meas_var)
         self._t = float(t)
-        return self._x0, self._x1
+        return self._x[0], self._x[1]
 
-    def _predict(self, dt: float) -> None:
-        """filterpy's predict: x = F x, P = F P F^T + Q."""
-        q00, q01, q10, q11 = self._transition(dt)
-        p00, p01, p10, p11 = self._P
-        f00, f01 = p00 + dt * p10, p01 + dt * p11  # F P
-        self._P = (f00 + f01 * dt + q00, f01 + q01, p10 + p11 * dt + q10, p11 + q11)
-        self._x0 = [v + dt * r for v, r in zip(self._x0, self._x1, strict=True)]
-
-    def _correct(self, z: list[float]) -> None:
-        """filterpy's update: K = P H^T S^-1, x += K (z - H x), P = (I - K H) P (I - K H)^T + K R K^T."""
-        r = self.meas_var
-        p00, p01, p10, p11 = self._P
-        si = 1.0 / (p00 + r)
-        k0, k1 = p00 * si, p10 * si
-        y = [zi - v for zi, v in zip(z, self._x0, strict=True)]
-        self._x0 = [v + k0 * yi for v, yi in zip(self._x0, y, strict=True)]
-        self._x1 = [v + k1 * yi for v, yi in zip(self._x1, y, strict=True)]
-        c = 1.0 - k0
-        a00, a01, a10, a11 = c * p00, c * p01, p10 - k1 * p00, p11 - k1 * p01  # (I - K H) P
-        kr0, kr1 = k0 * r, k1 * r
-        self._P = (a00 * c + kr0 * k0, a01 - a00 * k1 + kr0 * k1, a10 * c + kr1 * k0, a11 - a10 * k1 + kr1 * k1)
-
-    def _transition(self, dt: float) -> tuple[float, float, float, float]:
-        """Q for a step of dt (filterpy's ``Q_discrete_white_noise``), cached: sensors repeat the same few intervals."""
+    def _transition(self, dt: float) -> Array:
+        """Q for a step of dt (filterpy's ``Q_discrete_white_noise``) as (q00, q01, q10, q11), cached: sensors
+        repeat the same few intervals."""
         key = round(dt, 12)
-        if key not in self._cache:
-            Q = Q_discrete_white_noise(2, dt=dt, var=self.accel_var)
-            entry = (float(Q[0, 0]), float(Q[0, 1]), float(Q[1, 0]), float(Q[1, 1]))
+        entry = self._cache.get(key)
+        if entry is None:
+            entry = np.ascontiguousarray(Q_discrete_white_noise(2, dt=dt, var=self.accel_var), dtype=float).reshape(4)
             self._cache = {key: entry} if len(self._cache) > 64 else {**self._cache, key: entry}
-        return self._cache[key]
+        return entry
 
     @property
     def value(self) -> Array:
-        return np.array(self._x0)
+        return self._x[0].copy()
 
     @property
     def rate(self) -> Array:
-        return np.array(self._x1)
+        return self._x[1].copy()
 
     @property
     def kf(self) -> KalmanFilter:
@@ -100,6 +108,6 @@ class ConstantVelocityKF:
         kf.H = np.zeros((n, 2 * n))
         kf.H[np.arange(n), 2 * np.arange(n)] = 1.0
         kf.R = np.eye(n) * self.meas_var
-        kf.x = np.column_stack([self._x0, self._x1]).reshape(2 * n, 1)
-        kf.P = np.kron(np.eye(n), np.array(self._P).reshape(2, 2))
+        kf.x = self._x.T.reshape(2 * n, 1).copy()
+        kf.P = np.kron(np.eye(n), self._P.reshape(2, 2))
         return kf
