@@ -124,8 +124,10 @@ class _System:
                 self.faults.image,
             )
         g = c.sensors.gyro
-        self.gyro = RateGyro(g.bias_B, g.noise_sigma_rad_s, rng_for(seed, "gyro"))
-        self.altimeter = Altimeter(c.sensors.altimeter.noise_sigma_m, rng_for(seed, "altimeter"))
+        # each sensor's own stream, its noise drawn a second ahead (the same numbers as one draw per sample)
+        self.gyro = RateGyro(g.bias_B, g.noise_sigma_rad_s, rng_for(seed, "gyro"), draw_ahead=round(g.rate_hz))
+        self.altimeter = Altimeter(c.sensors.altimeter.noise_sigma_m, rng_for(seed, "altimeter"),
+                                   draw_ahead=round(c.sensors.altimeter.rate_hz))
         self.encoders = GimbalEncoders(c.gimbal.encoder_resolution, c.gimbal.encoder_offset_rad)
         mount = np.asarray(c.gimbal.camera_mount_error_rad, dtype=float)
         self.mount_error = None if not mount.any() else Rotation.from_rotvec(mount).as_matrix()

@@ -230,11 +230,14 @@ class AnalyticCamera:
         # operations (a row of X @ R_WC does not depend on the other rows)
         r_C = (self._X - p_WC) @ R_WC
         self.last_true_uv = truth_all = r_C[:, :2] / r_C[:, 2:3] * self._f + self._c
-        uv = np.full((len(valid), 2), np.nan)
         n = int(np.count_nonzero(valid))
-        if n:
-            truth = truth_all[valid]
-            uv[valid] = truth + (self.rng.normal(0.0, self.noise_px, truth.shape) if self.noise_px > 0 else 0.0)
+        noise = self.rng.normal(0.0, self.noise_px, (n, 2)) if self.noise_px > 0 and n else 0.0
+        if n == len(valid):  # all in view: no masked rows
+            uv = truth_all + noise
+        else:
+            uv = np.full((len(valid), 2), np.nan)
+            if n:
+                uv[valid] = truth_all[valid] + noise
         return LandmarkObservation(t, uv, valid, n_blobs=n, n_rejected=0)
 
 

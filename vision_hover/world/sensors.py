@@ -17,27 +17,52 @@ from vision_hover.messages import AltimeterSample, CameraFrame, EncoderSample, G
 Array = np.ndarray
 
 
-class RateGyro:
-    """Rate gyros aligned with B: constant unknown bias b plus white noise (sigma per sample)."""
+class _NoiseBlocks:
+    """Gaussian noise of one sensor, ``width`` numbers per sample, drawn ``ahead`` samples at a time: the numbers
+    and their order are those of one ``rng.normal(0, sigma, width)`` per sample (the Generator draws element by
+    element), so only an rng that serves this sensor alone may draw ahead (``ahead`` > 1)."""
 
-    def __init__(self, bias_B: Array, noise_sigma: float, rng: np.random.Generator) -> None:
+    def __init__(self, rng: np.random.Generator, sigma: float, width: int, ahead: int) -> None:
+        self.rng, self.sigma, self.width, self.ahead = rng, float(sigma), int(width), max(int(ahead), 1)
+        self._block = np.empty((0, self.width))
+        self._next = 0
+
+    def draw(self) -> Array:
+        """The next sample's noise (width,) (a view into the block: not to be modified)."""
+        if self.ahead == 1:
+            return self.rng.normal(0.0, self.sigma, self.width)
+        if self._next == len(self._block):
+            self._block, self._next = self.rng.normal(0.0, self.sigma, (self.ahead, self.width)), 0
+        self._next += 1
+        return self._block[self._next - 1]
+
+
+class RateGyro:
+    """Rate gyros aligned with B: constant unknown bias b plus white noise (sigma per sample). ``draw_ahead``:
+    where ``rng`` is this gyro's alone, its noise drawn that many samples at a time (the same numbers)."""
+
+    def __init__(self, bias_B: Array, noise_sigma: float, rng: np.random.Generator, draw_ahead: int = 1) -> None:
         self.bias_B = np.asarray(bias_B, dtype=float)
         self.noise_sigma = float(noise_sigma)
         self._rng = rng
+        self._noise = _NoiseBlocks(rng, self.noise_sigma, 3, draw_ahead)
 
     def sample(self, t: float, omega_B: Array) -> GyroSample:
-        noise = self._rng.normal(0.0, self.noise_sigma, 3) if self.noise_sigma > 0 else np.zeros(3)
+        noise = self._noise.draw() if self.noise_sigma > 0 else np.zeros(3)
         return GyroSample(t, np.asarray(omega_B, dtype=float) + self.bias_B + noise)
 
 
 class Altimeter:
-    """Absolute altitude with white noise; ``plane_altitude`` is h_0 of Section 6.4.1."""
+    """Absolute altitude with white noise; ``plane_altitude`` is h_0 of Section 6.4.1. ``draw_ahead``: as
+    :class:`RateGyro`'s."""
 
-    def __init__(self, noise_sigma: float, rng: np.random.Generator, plane_altitude: float = 0.0) -> None:
+    def __init__(self, noise_sigma: float, rng: np.random.Generator, plane_altitude: float = 0.0,
+                 draw_ahead: int = 1) -> None:
         self.noise_sigma, self.plane_altitude, self._rng = float(noise_sigma), float(plane_altitude), rng
+        self._noise = _NoiseBlocks(rng, self.noise_sigma, 1, draw_ahead)
 
     def sample(self, t: float, z_W: float) -> AltimeterSample:
-        noise = self._rng.normal(0.0, self.noise_sigma) if self.noise_sigma > 0 else 0.0
+        noise = float(self._noise.draw()[0]) if self.noise_sigma > 0 else 0.0
         return AltimeterSample(t, self.plane_altitude + float(z_W) + noise)
 
 
