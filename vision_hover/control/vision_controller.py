@@ -70,14 +70,31 @@ class VisionController:
         (one compiled call; :meth:`image_block` once per new image state). False: the attitude estimate is
         not a rotation to within 5e-13, ``out`` is not written and :meth:`update_reference` must be used.
         Raises ValueError for a height z <= 0, as (6.21) does."""
+        status = vk.vision_control(R_WB, omega_B, image is not None, self.image_terms(image), float(height[0]),
+                                   float(height[1]), float(gimbal[0]), float(gimbal[1]), self._params, out)
+        return self.accept(status, height[0])
+
+    @property
+    def params(self) -> Array:
+        """The kernel's parameter vector (:func:`vision_kernel.pack_params`), for a caller that runs
+        :func:`vision_kernel.vision_control` inside its own compiled call (the vision loop's gyro event)."""
+        return self._params
+
+    def image_terms(self, image: ImageState | None) -> Array:
+        """The kernel's image input (9,) for ``image`` (:meth:`image_block`, computed once per new image state;
+        not read by the kernel while ``image`` is None)."""
         if image is not None and image is not self._image_of:
             self.image_block(image, self._image)
             self._image_of = image
-        status = vk.vision_control(R_WB, omega_B, image is not None, self._image, float(height[0]),
-                                   float(height[1]), float(gimbal[0]), float(gimbal[1]), self._params, out)
+        return self._image
+
+    @staticmethod
+    def accept(status: int, z: float) -> bool:
+        """Whether the kernel's status is OK (False: take :meth:`update_reference`); raises ValueError for a
+        height z <= 0, as (6.21) does."""
         if status == vk.HEIGHT_NOT_POSITIVE:
-            raise ValueError(f"vertical law (6.21) needs z > 0, got z = {height[0]:.3f} m")
-        return status == vk.OK
+            raise ValueError(f"vertical law (6.21) needs z > 0, got z = {z:.3f} m")
+        return bool(status == vk.OK)
 
     def image_block(self, image: ImageState, out: Array) -> None:
         """What an image state gives the laws, into ``out`` (9,): zeta_1, zeta_2 (6.28)-(6.31), q* (6.31) and

@@ -20,6 +20,7 @@ from scipy.spatial.transform import Rotation
 from tqdm import tqdm
 
 from vision_hover.camera.profile import CameraProfile, load_profile
+from vision_hover.control.vision_controller import VisionController
 from vision_hover.episode.base import EpisodeResult, Report, Simulation, run_stages
 from vision_hover.episode.video import VideoSink
 from vision_hover.episode.vision_channels import VISION_CHANNELS
@@ -48,7 +49,7 @@ from vision_hover.scenarios.vision import (
 from vision_hover.scenarios.vision_assembly import build_controller, build_onboard_pipeline, warm_up_once
 from vision_hover.signal_log import SignalLog
 from vision_hover.systems.runner import Block, run_blocks
-from vision_hover.systems.vision_rows import GYRO_COLUMNS, GYRO_OFFSETS, gyro_row_into
+from vision_hover.systems.vision_rows import GYRO_COLUMNS, GYRO_OFFSETS, gyro_event, gyro_row_into
 from vision_hover.world.analytic_camera import AnalyticCamera, AnalyticRenderer, disk_samples_W, hidden_landmarks
 from vision_hover.world.gimbal_servo import GimbalSpec
 from vision_hover.world.sensors import Altimeter, CameraSensor, GimbalEncoders, ImageNoise, RateGyro
@@ -321,6 +322,12 @@ def run_vision_episode(
     f_B, n_B = np.zeros(3), np.zeros(3)
     autopilot = _autopilot(c)
 
+    # the gyro event in one compiled call (systems.vision_rows.gyro_event) where nothing needs its messages: no
+    # sink, no gyro fault, the Chapter 6 controller; else step by step through the messages
+    fused = isinstance(controller, VisionController) and faults.gyro is None and not sinks
+    assert (c_cmd.start, c_cmd.stop) == (0, 13)  # gyro_event writes the controller's outputs into row[:13]
+    observer_state, observer_schedule = onboard.estimator.observer.packed
+
     def gyro(k: int) -> None:
         t = k * dt
         truth, alpha, beta = read(k)
@@ -332,11 +339,24 @@ def run_vision_episode(
             if spiked:
                 log.record("fault.gyro_spike", t, 1.0)
         enc = sys_.encoders.sample(t, alpha, beta)
-        att = onboard.on_gyro(g, enc)
         row = table.append(t)
         out = row[c_cmd]
-        image = onboard.estimator.image
-        if update_flat is None or not update_flat(att.R_WB, att.omega_B, image, height, (enc.alpha, enc.beta), out):
+        if fused:
+            image = onboard.estimator.image
+            R_hat, b_hat, w = np.empty((3, 3)), np.empty(3), np.empty(3)
+            status, corrected = gyro_event(
+                t, g.omega_B, observer_state, observer_schedule, image is not None, controller.image_terms(image),
+                float(height[0]), float(height[1]), enc.alpha, enc.beta, controller.params, truth.p_W, truth.v_W,
+                truth.R_WB, truth.omega_B, alpha, beta, b_true, R_hat, b_hat, w, row)
+            att = AttitudeEstimate(t, R_hat, b_hat, w, bool(corrected))
+            onboard.on_gyro_stepped(att, enc)
+            flat = controller.accept(status, height[0])
+        else:
+            att = onboard.on_gyro(g, enc)
+            image = onboard.estimator.image
+            flat = update_flat is not None and update_flat(att.R_WB, att.omega_B, image, height,
+                                                           (enc.alpha, enc.beta), out)
+        if not flat:
             estimates = OnboardEstimates(att, image, height, (enc.alpha, enc.beta))
             command = (controller.update if update_flat is None else controller.update_reference)(estimates)
             _command_into(command, out)
@@ -350,8 +370,9 @@ def run_vision_episode(
         if sinks:
             _notify(sinks, "on_gyro", g, enc, att)
             _notify(sinks, "on_truth", t, truth, (alpha, beta))
-        gyro_row_into(row, truth.p_W, truth.v_W, truth.R_WB, truth.omega_B, g.omega_B, att.R_WB, att.bias_B,
-                      float(att.corrected), height[0], height[1], alpha, beta, b_true)
+        if not fused:
+            gyro_row_into(row, truth.p_W, truth.v_W, truth.R_WB, truth.omega_B, g.omega_B, att.R_WB, att.bias_B,
+                          float(att.corrected), height[0], height[1], alpha, beta, b_true)
         loop.commanded = True
 
     def advance(i: int, j: int) -> None:

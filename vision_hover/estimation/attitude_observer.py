@@ -190,6 +190,12 @@ class AttitudeObserver:
         """The gain k_b in force (the schedule's after its switch)."""
         return float(self._state[_K_B])
 
+    @property
+    def packed(self) -> tuple[Array, Array]:
+        """(state, schedule) as :func:`observer_gyro_update` takes them, for a caller that runs the step inside
+        its own compiled call (the vision loop's gyro event); the step advances ``state`` in place."""
+        return self._state, self._schedule
+
     def update_image(self, t: float, R_meas_WB: Array) -> None:
         """A new attitude measurement R_m from a frame with a full landmark set, taken at t."""
         self._state[_R_MEAS] = np.asarray(R_meas_WB, dtype=float).reshape(9)

@@ -83,3 +83,9 @@ class OnboardPipeline:
         """Propagate the observer with one gyro sample."""
         self.estimator.update_encoders(encoders)
         return self.estimator.update_gyro(sample)
+
+    def on_gyro_stepped(self, estimate: AttitudeEstimate, encoders: EncoderSample) -> None:
+        """:meth:`on_gyro` where the caller has stepped the observer itself (its packed state, inside one
+        compiled call with the controller: the vision loop's gyro event): records the encoders and the estimate."""
+        self.estimator.update_encoders(encoders)
+        self.estimator.attitude = estimate

@@ -1,12 +1,17 @@
 """The vision loop's gyro-rate log row (:meth:`vision_hover.signal_log.SignalLog.table`): its column
 layout and the compiled call that fills every column the controller kernel does not, one call per gyro
-update instead of a dozen numpy assignments. Loaded by the vision warm-up
-(:func:`vision_hover.scenarios.vision_assembly.warm_up`) before anything is timed."""
+update instead of a dozen numpy assignments; and the gyro event (:func:`gyro_event`): the observer's step,
+the controller and the row in one compiled call, where no sink, fault or controller of the contract needs
+the messages in between. Loaded by the vision warm-up (:func:`vision_hover.scenarios.vision_assembly.warm_up`)
+before anything is timed."""
 
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
+
+from vision_hover.control.vision_kernel import vision_control
+from vision_hover.estimation.attitude_observer import AttitudeObserver, observer_gyro_update
 
 Array = np.ndarray
 
@@ -43,7 +48,32 @@ def gyro_row_into(row: Array, p_W: Array, v_W: Array, R_WB: Array, omega_B: Arra
     row[49], row[50] = alpha, beta
 
 
+@njit(cache=True, error_model="numpy")
+def gyro_event(t: float, gyro_B: Array, observer_state: Array, observer_schedule: Array, has_image: bool,
+               image: Array, z: float, z_dot: float, alpha_m: float, beta_m: float, params: Array, p_W: Array,
+               v_W: Array, R_WB: Array, omega_B: Array, alpha: float, beta: float, b_true: Array, R_hat: Array,
+               b_hat: Array, w: Array, row: Array) -> tuple[int, bool]:  # pragma: no cover - compiled
+    """One gyro update of the vision loop: the observer's step on the gyro sample (:func:`observer_gyro_update`
+    on its packed state, writing R_hat, b_hat and the corrected rate w), the controller
+    (:func:`vision_control` on them, the image terms, the height (z, z_dot) and the measured gimbal angles,
+    into the row's first 13 columns) and the rest of the row (:func:`gyro_row_into`: the truth p, v, R,
+    omega, the gimbal's true angles and the true bias). Returns (the controller's status, corrected)."""
+    corrected = observer_gyro_update(observer_state, observer_schedule, t, gyro_B, R_hat, b_hat, w)
+    status = vision_control(R_hat, w, has_image, image, z, z_dot, alpha_m, beta_m, params, row[:13])
+    gyro_row_into(row, p_W, v_W, R_WB, omega_B, gyro_B, R_hat, b_hat, 1.0 if corrected else 0.0, z, z_dot,
+                  alpha, beta, b_true)
+    return status, corrected
+
+
 def load_kernel() -> None:
-    """Compile or load :func:`gyro_row_into` with the argument types of the loop (C-ordered float64 arrays)."""
+    """Compile or load :func:`gyro_row_into` and :func:`gyro_event` with the argument types of the loop
+    (C-ordered float64 arrays), on throwaway state."""
+    from vision_hover.control.vision_kernel import pack_params
+
     v, R = np.zeros(3), np.eye(3)
-    gyro_row_into(np.zeros(GYRO_OFFSETS[-1]), v, v, R, v, v, R, v, 0.0, 1.0, 0.0, 0.0, 0.0, v)
+    row = np.zeros(GYRO_OFFSETS[-1])
+    gyro_row_into(row, v, v, R, v, v, R, v, 0.0, 1.0, 0.0, 0.0, 0.0, v)
+    state, schedule = AttitudeObserver(1.0, 0.1).packed
+    params = pack_params(np.eye(3), 1.0, 9.81, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
+    gyro_event(0.0, v, state, schedule, False, np.zeros(9), 1.0, 0.0, 0.0, 0.0, params, v, v, R, v, 0.0, 0.0, v,
+               np.empty((3, 3)), np.empty(3), np.empty(3), row)
