@@ -28,6 +28,7 @@ ENGINES = ("pybullet", "numpy")
 PARTS: dict[str, tuple[tuple[str, str], ...]] = {
     "controller": (("control/vision_controller.py", "update"), ("control/vision_controller.py", "update_flat")),
     "observer (gyro)": (("estimation/onboard_pipeline.py", "on_gyro"),),
+    "gyro event (compiled)": (("systems/vision_rows.py", "gyro_event"),),
     "frame fusion": (("estimation/onboard_pipeline.py", "on_observation"),),
     "camera + truth pixels": (("episode/vision.py", "capture"),),
     "logging": (("signal_log.py", "record"), ("signal_log.py", "append"), ("episode/vision.py", "record")),
@@ -36,7 +37,9 @@ PARTS: dict[str, tuple[tuple[str, str], ...]] = {
     "sensors": (("world/sensors.py", "sample"),),
 }
 """Part -> (file suffix, function) whose cumulative time it is (the camera part includes its encoder sample;
-logging: ``SignalLog.record``, ``LogTable.append`` and the frame log, the compiled gyro row is in the loop's part)."""
+logging: ``SignalLog.record``, ``LogTable.append`` and the frame log; the gyro event: the observer's step, the
+controller kernel and the gyro row in one compiled call, where the loop flies without sinks or gyro faults --
+then the controller and observer parts read zero)."""
 
 
 def _config(engine: str, duration: float):

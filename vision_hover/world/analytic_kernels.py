@@ -6,7 +6,9 @@ hides in part (:func:`~vision_hover.world.analytic_camera.hidden_landmarks` with
 The numpy functions stay the readable references; :func:`frame_masks` does the same arithmetic
 point by point (same operation order, no fast-math), so its masks equal theirs except where a
 sample lies within rounding of a test's boundary (tests/test_analytic_kernels.py checks equality
-over random poses, and the masks of the hover episode are unchanged, docs/rendering.md).
+over random poses, and the masks of the hover episode are unchanged, docs/rendering.md). The per-point
+helpers take and return numbers and index the arrays in place: an array view per sample or primitive (with
+its reference counting) made the masks twice as slow.
 """
 
 from __future__ import annotations
@@ -70,11 +72,12 @@ def lens_params(profile: CameraProfile) -> Array:
 
 
 @njit(cache=True, error_model="numpy")
-def _to_camera(P: Array, p: Array, R: Array, out: Array) -> None:  # pragma: no cover - compiled
-    """out (3,) = (P - p) @ R for one point P (3,)."""
-    d0, d1, d2 = P[0] - p[0], P[1] - p[1], P[2] - p[2]
-    for j in range(3):
-        out[j] = d0 * R[0, j] + d1 * R[1, j] + d2 * R[2, j]
+def _to_camera(P: Array, i: int, j: int, p: Array, R: Array) -> tuple[float, float, float]:  # pragma: no cover
+    """(P[i, j] - p) @ R for the point P[i, j] (3,) of a (N, k, 3) array, as three numbers (no view of P: the
+    kernels run this per sample)."""
+    d0, d1, d2 = P[i, j, 0] - p[0], P[i, j, 1] - p[1], P[i, j, 2] - p[2]
+    return (d0 * R[0, 0] + d1 * R[1, 0] + d2 * R[2, 0], d0 * R[0, 1] + d1 * R[1, 1] + d2 * R[2, 1],
+            d0 * R[0, 2] + d1 * R[1, 2] + d2 * R[2, 2])
 
 
 @njit(cache=True, error_model="numpy")
@@ -90,12 +93,14 @@ def _distorted_px(r0: float, r1: float, r2: float, lens: Array) -> tuple[float, 
 
 
 @njit(cache=True, error_model="numpy")
-def _hides(r: Array, R_BC: Array, veh_kind: Array, veh_centre: Array, veh_R: Array, veh_half: Array,
-           cone_dir: Array, cone_rad: Array, cone_cos: Array, camera_B: Array) -> bool:  # pragma: no cover
-    """VehicleShape.hides for one camera-frame point r (3,)."""
-    d0 = r[0] * R_BC[0, 0] + r[1] * R_BC[0, 1] + r[2] * R_BC[0, 2]
-    d1 = r[0] * R_BC[1, 0] + r[1] * R_BC[1, 1] + r[2] * R_BC[1, 2]
-    d2 = r[0] * R_BC[2, 0] + r[1] * R_BC[2, 1] + r[2] * R_BC[2, 2]
+def _hides(r0: float, r1: float, r2: float, R_BC: Array, veh_kind: Array, veh_centre: Array, veh_R: Array,
+           veh_half: Array, cone_dir: Array, cone_rad: Array, cone_cos: Array,
+           camera_B: Array) -> bool:  # pragma: no cover
+    """VehicleShape.hides for one camera-frame point r = (r0, r1, r2) (numbers, and the vehicle's arrays indexed
+    in place: no array view is made per point or primitive)."""
+    d0 = r0 * R_BC[0, 0] + r1 * R_BC[0, 1] + r2 * R_BC[0, 2]
+    d1 = r0 * R_BC[1, 0] + r1 * R_BC[1, 1] + r2 * R_BC[1, 2]
+    d2 = r0 * R_BC[2, 0] + r1 * R_BC[2, 1] + r2 * R_BC[2, 2]
     norm = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
     u0, u1, u2 = d0 / norm, d1 / norm, d2 / norm
     for k in range(len(veh_kind)):
@@ -105,17 +110,15 @@ def _hides(r: Array, R_BC: Array, veh_kind: Array, veh_centre: Array, veh_R: Arr
         cos_rad = cone_cos[k]
         if c < cos_rad - 1e-9 or (c <= cos_rad + 1e-9 and not math.acos(c) <= cone_rad[k]):
             continue
-        R = veh_R[k]
         e0 = camera_B[0] - veh_centre[k, 0]
         e1 = camera_B[1] - veh_centre[k, 1]
         e2 = camera_B[2] - veh_centre[k, 2]
         s_in, s_out = -np.inf, np.inf
-        half = veh_half[k]
         cylinder = veh_kind[k] == CYLINDER
         o0 = o1 = dl0 = dl1 = 0.0
         for j in range(3):
-            oj = e0 * R[0, j] + e1 * R[1, j] + e2 * R[2, j]
-            dj = d0 * R[0, j] + d1 * R[1, j] + d2 * R[2, j]
+            oj = e0 * veh_R[k, 0, j] + e1 * veh_R[k, 1, j] + e2 * veh_R[k, 2, j]
+            dj = d0 * veh_R[k, 0, j] + d1 * veh_R[k, 1, j] + d2 * veh_R[k, 2, j]
             if j == 0:
                 o0, dl0 = oj, dj
             elif j == 1:
@@ -124,15 +127,15 @@ def _hides(r: Array, R_BC: Array, veh_kind: Array, veh_centre: Array, veh_R: Arr
                 continue
             if dj == 0:
                 lo, hi = -np.inf, np.inf
-                if abs(oj) > half[j]:
+                if abs(oj) > veh_half[k, j]:
                     hi = -np.inf
             else:
-                a = (-half[j] - oj) / dj
-                b = (half[j] - oj) / dj
+                a = (-veh_half[k, j] - oj) / dj
+                b = (veh_half[k, j] - oj) / dj
                 lo, hi = min(a, b), max(a, b)
             s_in, s_out = max(s_in, lo), min(s_out, hi)
         if cylinder:
-            rad = half[0]
+            rad = veh_half[k, 0]
             qa = dl0 ** 2 + dl1 ** 2
             qb = 2.0 * (o0 * dl0 + o1 * dl1)
             qc = o0 ** 2 + o1 ** 2 - rad * rad
@@ -164,21 +167,20 @@ def frame_masks(
     hidden[i]: some sample of disk i (``samples_W`` (N, m, 3)) lies in front, projects inside the
     image, and behind the vehicle (hidden_landmarks). No vehicle primitives: hidden is all False."""
     width, height = lens[9], lens[10]
-    r = np.empty(3)
     n, k = rings_W.shape[0], rings_W.shape[1]
     for i in range(n):
         front = True
         for j in range(k):
-            _to_camera(rings_W[i, j], p_WC, R_WC, r)
-            if not r[2] > 1e-3:
+            _, _, z = _to_camera(rings_W, i, j, p_WC, R_WC)
+            if not z > 1e-3:
                 front = False
                 break
         ok = front
         if front:
             ulo, vlo, uhi, vhi = np.inf, np.inf, -np.inf, -np.inf
             for j in range(k):
-                _to_camera(rings_W[i, j], p_WC, R_WC, r)
-                u, v = _distorted_px(r[0], r[1], r[2], lens)
+                x, y, z = _to_camera(rings_W, i, j, p_WC, R_WC)
+                u, v = _distorted_px(x, y, z, lens)
                 ulo, vlo, uhi, vhi = min(ulo, u), min(vlo, v), max(uhi, u), max(vhi, v)
             ok = ulo >= margin and vlo >= margin and uhi <= width - 1 - margin and vhi <= height - 1 - margin
         visible[i] = ok
@@ -187,13 +189,13 @@ def frame_masks(
         hit = False
         if len(veh_kind):
             for j in range(m):
-                _to_camera(samples_W[i, j], p_WC, R_WC, r)
-                if not r[2] > 1e-3:
+                x, y, z = _to_camera(samples_W, i, j, p_WC, R_WC)
+                if not z > 1e-3:
                     continue
-                u, v = _distorted_px(r[0], r[1], r[2], lens)
+                u, v = _distorted_px(x, y, z, lens)
                 if not (u >= 0 and v >= 0 and u <= width - 1 and v <= height - 1):
                     continue
-                if _hides(r, R_BC, veh_kind, veh_centre, veh_R, veh_half, cone_dir, cone_rad, cone_cos, camera_B):
+                if _hides(x, y, z, R_BC, veh_kind, veh_centre, veh_R, veh_half, cone_dir, cone_rad, cone_cos, camera_B):
                     hit = True
                     break
         hidden[i] = hit
@@ -217,8 +219,8 @@ def hides_into(r_C: Array, R_BC: Array, veh_kind: Array, veh_centre: Array, veh_
                out: Array) -> None:  # pragma: no cover - compiled
     """out (M,) bool: VehicleShape.hides of each camera-frame point r_C (M, 3), point by point."""
     for i in range(r_C.shape[0]):
-        out[i] = _hides(r_C[i], R_BC, veh_kind, veh_centre, veh_R, veh_half, cone_dir, cone_rad, cone_cos,
-                        camera_B)
+        out[i] = _hides(r_C[i, 0], r_C[i, 1], r_C[i, 2], R_BC, veh_kind, veh_centre, veh_R, veh_half, cone_dir,
+                        cone_rad, cone_cos, camera_B)
 
 
 def hides(r_C: Array, R_BC: Array, vehicle: VehicleArrays) -> Array:
