@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-import numpy as np
+import math
 
-from vision_hover.geometry.rotations import Rx
+import numpy as np
 
 Array = np.ndarray
 
@@ -17,9 +17,14 @@ def pan_tilt_rates(y_bar: Array, alpha: float, beta: float, omega_B_thesis: Arra
     omega_B_thesis: bias-corrected body rate in the thesis body frame [rad/s]; k_c > 0.
     Requires cos(beta) != 0 (the law's only singularity, intrinsic to the gimbal).
     """
-    cb = np.cos(beta)
+    # scalar trigonometry from the C library (math), not numpy's: numpy dispatches float64 cos/sin/tan to
+    # SIMD implementations on some CPUs (AVX-512) that differ from libm by an ulp, and the compiled
+    # controller (control/vision_kernel.py) calls libm; both must round alike on every machine
+    cb, ca, sa = math.cos(beta), math.cos(alpha), math.sin(alpha)
     image_term = k_c * np.array([[0.0, -1.0 / cb], [1.0, 0.0]]) @ np.asarray(y_bar, dtype=float)
-    rate_term = np.array([[1.0, 0.0, -np.tan(beta)], [0.0, 1.0, 0.0]]) @ (Rx(alpha).T @ np.asarray(omega_B_thesis))
+    Rx = np.array([[1.0, 0.0, 0.0], [0.0, ca, -sa], [0.0, sa, ca]])  # transposed below: numpy's product of
+    # the transposed view is the one the kernel reproduces (a C-ordered copy takes another BLAS path)
+    rate_term = np.array([[1.0, 0.0, -math.tan(beta)], [0.0, 1.0, 0.0]]) @ (Rx.T @ np.asarray(omega_B_thesis))
     rates = image_term - rate_term
     return float(rates[0]), float(rates[1])
 
