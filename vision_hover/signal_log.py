@@ -65,8 +65,11 @@ class SignalLog:
     the recording block, found by the tests that fly each kind)."""
 
     def __init__(self, channels: Iterable[Channel] = ()) -> None:
-        self._t: dict[str, list[float]] = defaultdict(list)
+        # per name: chunks of samples, times (n,) and values (n, ...), in order; a sample that ``record``
+        # appends waits in ``_rows`` until the next read or bulk write makes a chunk of it and its neighbours
+        self._t: dict[str, list[Array]] = defaultdict(list)
         self._v: dict[str, list[Array]] = defaultdict(list)
+        self._rows: dict[str, tuple[list[float], list[Array]]] = {}
         self._frozen: dict[str, tuple[Array, Array]] | None = None
         self._channels: dict[str, Channel] = {}
         self._accepted: dict[str, tuple[int, ...]] = {}  # name -> the sample shape it last passed _check with
@@ -105,19 +108,36 @@ class SignalLog:
         if self._accepted.get(name) != sample.shape:  # each channel's shape is validated once, then appended
             self._check(name, sample.shape)
             self._accepted[name] = sample.shape
-        self._t[name].append(float(t))
-        self._v[name].append(sample)
+        rows = self._rows.get(name)
+        if rows is None:
+            rows = self._rows[name] = ([], [])
+        rows[0].append(float(t))
+        rows[1].append(sample)
         self._frozen = None
 
     def extend(self, name: str, t: Array, values: Array) -> None:
-        """Append samples of signal ``name`` at once: times ``t`` (N,), values (N, ...)."""
+        """Append samples of signal ``name`` at once: times ``t`` (N,), values (N, ...) (copied, kept as one chunk)."""
         values = np.array(values, dtype=float)
         if values.shape[:1] != np.shape(t):
             raise ValueError(f"signal '{name}': {np.shape(t)} times for values of shape {values.shape}")
         self._check(name, values.shape[1:])
-        self._t[name].extend(np.asarray(t, dtype=float).tolist())
-        self._v[name].extend(values)
+        self._append_chunk(name, np.array(t, dtype=float).reshape(-1), values)
+
+    def _append_chunk(self, name: str, t: Array, values: Array) -> None:
+        """Append the samples (t (n,), values (n, ...): arrays this log owns) after those recorded before."""
+        if name in self._rows:
+            self._flush_rows(name)
+        times, chunks = self._t[name], self._v[name]  # the name is listed even when n = 0, as before
+        if len(t):
+            times.append(t)
+            chunks.append(values)
         self._frozen = None
+
+    def _flush_rows(self, name: str) -> None:
+        """The samples ``record`` appended to ``name``, as one chunk."""
+        ts, samples = self._rows.pop(name)
+        self._t[name].append(np.array(ts, dtype=float))
+        self._v[name].append(np.stack(samples))
 
     def table(self, names: Iterable[str], capacity: int = 1024,
               shapes: dict[str, tuple[int, ...]] | None = None) -> LogTable:
@@ -135,7 +155,7 @@ class SignalLog:
             shape = tuple(shapes.get(name, ch.shape))
             if -1 in shape or not ch.accepts(shape):
                 raise ValueError(f"signal '{name}': a LogTable of sample shape {shape}, declared {ch.shape}")
-            if name in self._table_names or self._t.get(name):
+            if name in self._table_names or self._t.get(name) or name in self._rows:
                 raise ValueError(f"signal '{name}' already has samples or a table")
             table_shapes.append(shape)
         table = LogTable(self, names, table_shapes, capacity)
@@ -146,10 +166,12 @@ class SignalLog:
         return table
 
     def _flush_tables(self) -> None:
+        """Make chunks of every sample not yet in one: the tables' rows and the recorded samples."""
         for table in self._tables:
             if table.n:
-                table._flush_into(self._t, self._v)
-                self._frozen = None
+                table._flush_into(self)
+        for name in list(self._rows):
+            self._flush_rows(name)
 
     def names(self) -> list[str]:
         """Signal names, sorted."""
@@ -159,9 +181,7 @@ class SignalLog:
     def _arrays(self) -> dict[str, tuple[Array, Array]]:
         self._flush_tables()
         if self._frozen is None:
-            self._frozen = {
-                n: (np.asarray(self._t[n]), np.stack(self._v[n])) for n in self._t if self._t[n]
-            }
+            self._frozen = {n: (_joined(self._t[n]), _joined(self._v[n])) for n in self._t if self._t[n]}
         return self._frozen
 
     def get(self, name: str) -> tuple[Array, Array]:
@@ -201,8 +221,8 @@ class SignalLog:
                 for name in sorted(k for k in keys if not k.endswith(".t")):
                     if f"{name}.t" not in keys:
                         raise DataError(f"log '{path}': signal '{name}' has no '{name}.t' timestamps")
-                    log._t[name] = list(data[f"{name}.t"])
-                    log._v[name] = list(data[name])
+                    t, values = data[f"{name}.t"], data[name]
+                    log._t[name], log._v[name] = ([t], [values]) if len(t) else ([], [])
         except (OSError, ValueError) as exc:
             raise DataError(f"log '{path}' is not a readable .npz signal log: {exc}") from exc
         return log
@@ -239,14 +259,17 @@ class LogTable:
         self.n = n + 1
         return self.data[n]
 
-    def _flush_into(self, t_lists: dict[str, list[float]], v_lists: dict[str, list[Array]]) -> None:
+    def _flush_into(self, log: SignalLog) -> None:
+        """The rows written so far, one chunk per channel of ``log``; the table starts empty again."""
         n = self.n
-        times = self.t[:n].tolist()
         for name, shape in zip(self.names, self.shapes, strict=True):
-            values = self.data[:n, self.columns[name]].reshape((n, *shape)).copy()
-            t_lists[name].extend(times)
-            v_lists[name].extend(values)
+            log._append_chunk(name, self.t[:n].copy(), self.data[:n, self.columns[name]].reshape((n, *shape)).copy())
         self.n = 0
+
+
+def _joined(chunks: list[Array]) -> Array:
+    """The chunks end to end, a new array (what a reader does to it leaves the log as it was)."""
+    return np.concatenate(chunks)
 
 
 def _channels_from_json(text: str, path: Path) -> list[Channel]:

@@ -37,7 +37,6 @@ second derivatives the torque law takes), evaluated at dgamma = 0.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -174,20 +173,24 @@ class _Symbols:
         return [self.z1, self.z2, self.z0, self.dgamma, self.gdot, self.R, self.w, self.b1, self.b2, *self.jet]
 
 
-STATE = (("z0", (3,)), ("gdot", ()), ("b1", (3,)), ("b2", (3,)))  # the controller state (and gamma, a float)
-STATE_IN = (("p_W", (3,)), ("v_W", (3,)), ("R_WB", (3, 3)), ("omega_B", (3,)), *STATE, ("jet", (JET_ORDER + 1, 3)),
-            ("dt", ()))
+STATE = (("z0", (3,)), ("gdot", ()), ("b1", (3,)), ("b2", (3,)))  # the controller state, and then gamma
+STATE_IN = (("p_W", (3,)), ("v_W", (3,)), ("R_WB", (3, 3)), ("omega_B", (3,)), *STATE, ("gamma", ()),
+            ("jet", (JET_ORDER + 1, 3)), ("dt", ()))
 SIGNALS = (("z1", (3,)), ("z2", (3,)), ("sigma_z0", (3,)), ("z3", (3,)), ("z4", (3,)), ("T_d", ()),
            ("gamma_dot_ref", ()), ("psi_timing", ()), ("yaw_ok", ()), ("yaw_error", ()), ("p_d", (3,)),
            ("thrust", ()))
-OUT = compiled.Layout.of(("f_B", (3,)), ("n_B", (3,)), ("omega_B", (3,)), ("next", (10,)), ("gdd", ()), *SIGNALS)
+BEFORE = (("z0", (3,)), ("b1_hat", (3,)), ("b2_hat", (3,)), ("gamma", ()), ("gamma_dot", ()))
+OUT = compiled.Layout.of(("f_B", (3,)), ("n_B", (3,)), ("omega_B", (3,)), ("next", (10,)), ("gamma_next", ()),
+                         ("gdd", ()), *SIGNALS, *BEFORE, ("finite", ()))
 """The flat output of both laws: the command in simulator frames (the unused one of n_B, omega_B zero), the
-controller state (z0, gamma', b1_hat, b2_hat) after the hold interval dt, gamma'' and the logged signals
-(z4 zero for the rate law)."""
+controller state (z0, gamma', b1_hat, b2_hat) and gamma after the hold interval dt, gamma'', the logged
+signals (z4 zero for the rate law; the yaw error NaN on the yaw fallback, yaw_ok 0), the state before the
+update (:data:`BEFORE`, logged too) and ``finite``: 1 where the command and every logged signal but the yaw
+error are finite (what :class:`vision_hover.episode.path_following.SampledLoopGuard` checks)."""
 
 
 def input_layout(n_params: int) -> compiled.Layout:
-    """The flat input: the mocap sample (simulator frames), the controller state, the path's jet
+    """The flat input: the mocap sample (simulator frames), the controller state, gamma0, the path's jet
     p_d^(k)(gamma0) (T frame), the hold interval dt [s] and the parameters (:func:`parameter_values`)."""
     return compiled.Layout.of(*STATE_IN, ("params", (n_params,)))
 
@@ -258,15 +261,23 @@ def build_law(gains: PathGains, timing: TimingLaw, torque: bool) -> ca.Function:
     out["f_B"], out["n_B"], out["omega_B"] = simulator_command(out["thrust"], out.get("n_T"), out.get("omega_T"))
     out["next"] = ca.vertcat(s.z0 + dt * out["dV"], s.gdot + dt * out["gdd"], s.b1 + dt * out["b1dot"],
                              s.b2 + dt * out["b2dot"])
+    gamma = SX.sym("gamma")  # gamma0: the law reads the path at it through the jet; held here, with gamma'' held
+    out["gamma_next"] = gamma + (s.gdot * dt + 0.5 * out["gdd"] * dt * dt)
+    out["yaw_error"] = ca.if_else(out["yaw_ok"], out["yaw_error"], np.nan)
+    out.update(z0=s.z0, b1_hat=s.b1, b2_hat=s.b2, gamma=gamma, gamma_dot=s.gdot)
+    checked = ["f_B", "n_B", *([] if torque else ["omega_B"]),
+               *(k for k, _ in (*SIGNALS, *BEFORE) if k not in ("yaw_ok", "yaw_error") and (torque or k != "z4"))]
+    finite = [ca.fabs(e) < ca.inf for k in checked for e in ca.vertsplit(ca.vec(SX(out[k])))]
+    out["finite"] = ca.if_else(ca.logic_all(ca.vertcat(*finite)), 1.0, 0.0)
     scalars = [*p_gains, *p_timing, m, grav]
     name = "path_following_" + ("torque" if torque else "rate")
-    core = ca.Function(f"{name}_core", [*s.listed(), dt, *scalars, J], [OUT.pack_symbolic(out)])
+    core = ca.Function(f"{name}_core", [*s.listed(), gamma, dt, *scalars, J], [OUT.pack_symbolic(out)])
     given = {"params": ca.vertcat(*scalars, ca.vec(J.T)), "dt": dt}
     flat, v = input_layout(len(scalars) + 9).symbols(given)
     p, pdot, R, w = simulator_inputs(v["p_W"], v["v_W"], v["R_WB"], v["omega_B"])
     jet = [v["jet"][k, :].T for k in range(JET_ORDER + 1)]
     y = core(p - jet[0], pdot - v["gdot"] * jet[1], v["z0"], 0.0, v["gdot"], R, w, v["b1"], v["b2"], *jet,
-             dt, *scalars, J)
+             v["gamma"], dt, *scalars, J)
     return ca.Function(name, [flat], [y], {"cse": True})
 
 
@@ -283,8 +294,9 @@ class PathStatus:
 class _PathFollowerBase:
     """Shared state (z0, gamma, gamma', b1_hat, b2_hat) of the two Chapter 4 controllers (controller protocol).
 
-    The controller state lives in the flat law input (``z0``, ``gdot``, ``b1``, ``b2`` blocks) and gamma in a
-    float; the attributes ``z0``, ``gamma``, ``gdot``, ``b1``, ``b2`` read and set it."""
+    The controller state lives in the flat law input (``z0``, ``gdot``, ``b1``, ``b2``, ``gamma`` blocks); the
+    attributes ``z0``, ``gamma``, ``gdot``, ``b1``, ``b2`` read and set it. One compiled call per update gives
+    the command, the logged signals and the state after the hold interval (:data:`OUT`)."""
 
     torque = False
 
@@ -313,13 +325,12 @@ class _PathFollowerBase:
         self._in["dt"][...] = self.dt
         blocks = layout_in.slices()
         self._state = slice(blocks["z0"].start, blocks["b2"].stop)  # z0, gdot, b1, b2
+        self._held = slice(blocks["z0"].start, blocks["gamma"].stop)  # and gamma: "next", "gamma_next" of OUT
         self._ix = OUT.index
-        logged = [name for name, _ in SIGNALS if name not in ("yaw_ok",) and (self.torque or name != "z4")]
+        self._next = slice(OUT.slices()["next"].start, OUT.slices()["gamma_next"].stop)
+        logged = [name for name, _ in (*SIGNALS, *BEFORE) if name != "yaw_ok" and (self.torque or name != "z4")]
         self._logged = [(k, self._ix[k]) for k in logged]
-        checked = ["f_B", "n_B", *([] if self.torque else ["omega_B"]), *(k for k in logged if k != "yaw_error")]
-        where = np.arange(OUT.size)
-        self._checked = np.concatenate([np.atleast_1d(where[OUT.index[k]]) for k in checked])
-        self._last: tuple[Array, Array, float] | None = None
+        self._last: Array | None = None
         self.gamma = float(gamma0)
         self.gdot = float(gamma_dot0)
         self._in["jet"][...] = path.derivatives(self.gamma, JET_ORDER)  # also loads a compiled curve's kernel
@@ -331,41 +342,32 @@ class _PathFollowerBase:
     gdot = compiled.InputState(scalar=True)
     b1 = compiled.InputState()
     b2 = compiled.InputState()
+    gamma = compiled.InputState(scalar=True)
 
     def update(self, sample: MocapSample) -> Actuation:
         """One update: thrust T [N] along +z_B (may be <= 0) and the body-rate or torque command."""
         x, ix = self._in, self._ix
-        before = self._call.x[self._state].copy()  # z0, gdot, b1, b2 before the update, for the log
         x["p_W"][...] = sample.p_W
         x["v_W"][...] = sample.v_W
         x["R_WB"][...] = sample.R_WB
         x["omega_B"][...] = sample.omega_B
-        x["jet"][...] = self.path.derivatives(self.gamma, JET_ORDER)
-        y = self._call().copy()
-        T, Td, yaw_ok = float(y[ix["thrust"]]), float(y[ix["T_d"]]), bool(y[ix["yaw_ok"]])
+        x["jet"][...] = self.path.derivatives(float(x["gamma"]), JET_ORDER)
+        self._last = y = self._call().copy()
+        T, Td = float(y[ix["thrust"]]), float(y[ix["T_d"]])
         st = self.status
         st.min_thrust, st.max_thrust, st.min_Td = min(st.min_thrust, T), max(st.max_thrust, T), min(st.min_Td, Td)
-        if not yaw_ok:
+        if not y[ix["yaw_ok"]]:
             st.yaw_fallback_steps += 1
-        sig = {k: y[i] for k, i in self._logged}
-        sig.update(z0=before[0:3], b1_hat=before[4:7], b2_hat=before[7:10], gamma=self.gamma, gamma_dot=before[3])
-        self._last = (y, before, self.gamma)
-        if not yaw_ok:
-            sig["yaw_error"] = np.nan
-        self._signals = sig
-        # the controller states over the hold interval (gamma'' held)
-        dt, gdd = self.dt, float(y[ix["gdd"]])
-        self.gamma += float(before[3]) * dt + 0.5 * gdd * dt * dt
-        self._call.x[self._state] = y[ix["next"]]
+        self._signals = {k: y[i] for k, i in self._logged}
+        self._call.x[self._held] = y[self._next]  # the state over the hold interval (gamma'' held)
         return Actuation(y[ix["f_B"]], y[ix["n_B"]], None if self.torque else y[ix["omega_B"]])
 
     def last_update_finite(self) -> bool:
         """Whether the last update's command and logged signals (the yaw error aside: NaN by design on the yaw
         fallback) are all finite -- what :class:`vision_hover.episode.path_following.SampledLoopGuard` checks,
-        here in one ``isfinite`` over the law's output."""
+        here the law's own flag (``finite`` of :data:`OUT`)."""
         assert self._last is not None, "no update yet"
-        y, before, gamma = self._last
-        return math.isfinite(gamma) and bool(np.isfinite(before).all()) and bool(np.isfinite(y[self._checked]).all())
+        return bool(self._last[self._ix["finite"]])
 
     def evaluate(self, sample: MocapSample, state: Array, gamma: float) -> dict[str, Array]:
         """The law at one situation, the controller left as it was: ``sample`` (simulator frames),
@@ -377,6 +379,7 @@ class _PathFollowerBase:
             x["p_W"][...], x["v_W"][...] = sample.p_W, sample.v_W
             x["R_WB"][...], x["omega_B"][...] = sample.R_WB, sample.omega_B
             self._call.x[self._state] = state
+            x["gamma"][...] = gamma
             x["jet"][...] = self.path.derivatives(float(gamma), JET_ORDER)
             x["dt"][...] = 1.0  # next = state + dt * rate, so with dt = 1 the rate is next - state
             y = self._call().copy()

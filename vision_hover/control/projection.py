@@ -60,6 +60,14 @@ class SmoothProjection:
         corrected = xi - excess ** (self.n + 1) * eta2 / denom * b
         return sym.if_else(excess > 0.0, corrected, xi)
 
+    def euler_inside(self, b: Num, xi: Num, gain: Num, dt: Num) -> tuple[Num, Num]:
+        """The first branch of :meth:`step`, for numbers or CasADi expressions (a compiled law takes the
+        step with its law, and calls :meth:`step` only where this says no): whether the whole step stays
+        inside |b| <= B, |b| + gain dt |xi| < B, where Proj is the identity, and the one Euler step
+        b + dt gain xi taken there (the operations of :func:`_step`, in its order)."""
+        inside = sym.sqrt(sym.dot(b, b)) + gain * dt * sym.sqrt(sym.dot(xi, xi)) < self.B
+        return inside, b + dt * gain * xi
+
     def step(self, b: Array, xi: Array, gain: float, dt: float) -> Array:
         """Integrate b' = gain Proj(xi, b) over ``dt`` with ``xi`` held (explicit Euler
         sub-steps small enough that one sub-step moves b by at most eps / 50, so the

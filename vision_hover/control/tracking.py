@@ -32,7 +32,10 @@ below the floor the law inverts M(T_min) instead, and the step is counted and re
 The law is written once as CasADi expressions (:class:`Chapter3Law`); u*'_hat, h_hat (``jtimes``
 along the model) and dGamma/dz2 (``jacobian``) are CasADi's exact derivatives, and each controller
 calls one compiled function per update (:mod:`vision_hover.control.compiled`: arrays in, arrays out),
-built once per process and law structure, with every gain and model number an input.
+built once per process and law structure, with every gain and model number an input. The same call
+gives the command, the logged signals and the states after the hold interval (T and T' with T' or T''
+held; the estimates by one Euler step of (3.17) where the step stays inside the projection's ball,
+else by the projection's own sub-steps, :meth:`SmoothProjection.step`, in Python).
 """
 
 from __future__ import annotations
@@ -170,19 +173,54 @@ class _Symbols:
         return [self.z1, self.z2, self.T, self.Tdot, self.R, self.w, self.b1, self.b2, *self.jet]
 
 
-STATE_IN = (("p_W", (3,)), ("v_W", (3,)), ("R_WB", (3, 3)), ("omega_B", (3,)), ("T", ()), ("Tdot", ()),
-            ("b1", (3,)), ("b2", (3,)), ("jet", (JET_ORDER + 1, 3)))
-OUT_RATE = compiled.Layout.of(("z1", (3,)), ("z2", (3,)), ("z3", (3,)), ("Tdot", ()), ("omega_B", (3,)),
-                              ("xi1", (3,)))
-OUT_TORQUE = compiled.Layout.of(("z1", (3,)), ("z2", (3,)), ("z3", (3,)), ("z4", (3,)), ("Tddot", ()),
-                                ("n_B", (3,)), ("xi1", (3,)), ("xi2", (3,)))
-"""The flat outputs: the errors, T' (rate law) or T'' (torque law), the command in simulator frames and the
-drives xi of the estimators (3.17) (b1_hat' = k_b1 Proj(xi1, b1_hat), b2_hat' = k_b2 Proj(xi2, b2_hat))."""
+@dataclass(frozen=True)
+class _Hold:
+    """What the controller adds around the law, as SX symbols: the thrust state ``T_state`` (the law's T is
+    it floored at T_min) and the hold interval ``dt`` [s]."""
+
+    T_state: SX
+    dt: SX
+
+    @staticmethod
+    def make() -> _Hold:
+        return _Hold(SX.sym("T_state"), SX.sym("dt"))
+
+
+def _held(law: Chapter3Law, s: _Symbols, h: _Hold, drives: list[tuple[SX, SX, Expr]]) -> dict[str, Expr]:
+    """The blocks both laws add after the law: the thrust command (0, 0, T_state) along +z_B, the
+    estimates (b_hat, gain, xi) stepped over dt where every step stays inside the ball
+    (:meth:`SmoothProjection.euler_inside`), and the logged signals (the estimates before the step, T_state,
+    p_d and the floor flag: T floored above T_state exactly when T_min > T_state)."""
+    steps = [law.proj.euler_inside(b, xi, gain, h.dt) for b, gain, xi in drives]
+    inside = steps[0][0]
+    for flag, _ in steps[1:]:
+        inside = ca.logic_and(inside, flag)
+    return {"f_B": ca.vertcat(0.0, 0.0, h.T_state), "inside": ca.if_else(inside, 1.0, 0.0),
+            "b_next": ca.vertcat(*(b for _, b in steps)), "thrust": h.T_state, "p_d": s.jet[0],
+            "thrust_floor_hit": ca.if_else(s.T > h.T_state, 1.0, 0.0)}
+
+
+STATE_IN = (("p_W", (3,)), ("v_W", (3,)), ("R_WB", (3, 3)), ("omega_B", (3,)), ("T", ()), ("T_state", ()),
+            ("Tdot", ()), ("b1", (3,)), ("b2", (3,)), ("jet", (JET_ORDER + 1, 3)), ("dt", ()))
+_SIGNALS = (("thrust", ()), ("p_d", (3,)), ("thrust_floor_hit", ()))
+OUT_RATE = compiled.Layout.of(("z1", (3,)), ("z2", (3,)), ("z3", (3,)), ("Tdot", ()), ("f_B", (3,)), ("n_B", (3,)),
+                              ("omega_B", (3,)), ("xi1", (3,)), ("T_next", ()), ("inside", ()), ("b_next", (3,)),
+                              ("b1_hat", (3,)), *_SIGNALS)
+OUT_TORQUE = compiled.Layout.of(("z1", (3,)), ("z2", (3,)), ("z3", (3,)), ("z4", (3,)), ("Tddot", ()), ("f_B", (3,)),
+                                ("n_B", (3,)), ("xi1", (3,)), ("xi2", (3,)), ("T_next", ()), ("Tdot_next", ()),
+                                ("inside", ()), ("b_next", (6,)), ("b1_hat", (3,)), ("b2_hat", (3,)), *_SIGNALS)
+"""The flat outputs: the errors, T' (rate law) or T'' (torque law), the command in simulator frames, the
+drives xi of the estimators (3.17) (b1_hat' = k_b1 Proj(xi1, b1_hat), b2_hat' = k_b2 Proj(xi2, b2_hat)), the
+thrust state after the hold interval dt (T_next, and T'_next for the torque law: T'' held), the estimates after
+it where every step of (3.17) stays inside the projection's ball (``inside`` 1: b_next = b_hat + dt k xi,
+:meth:`SmoothProjection.euler_inside`; 0: the controller steps them with :meth:`SmoothProjection.step`), and
+the logged signals: the estimates before the update, the thrust state, p_d and whether T is below the floor."""
 
 
 def input_layout(n_params: int) -> compiled.Layout:
-    """The flat input: the mocap sample (simulator frames), the thrust the law uses (T, floored), T', the
-    estimates, the reference jet p_d^(k)(t) (T frame) and the parameters (:func:`parameter_values`)."""
+    """The flat input: the mocap sample (simulator frames), the thrust the law uses (T, floored), the thrust
+    state (T_state, as commanded), T', the estimates, the reference jet p_d^(k)(t) (T frame), the hold
+    interval dt [s] and the parameters (:func:`parameter_values`)."""
     return compiled.Layout.of(*STATE_IN, ("params", (n_params,)))
 
 
@@ -193,15 +231,17 @@ def parameter_values(gains: TrackingGains, model: TrackingModel, projection: Smo
             float(model.gravity), *np.asarray(model.J, dtype=float).ravel()]
 
 
-def rate_outputs(law: Chapter3Law, s: _Symbols) -> dict[str, Expr]:
+def rate_outputs(law: Chapter3Law, s: _Symbols, h: _Hold) -> dict[str, Expr]:
     """Theorem 15, (3.19): mu = (T', w1, w2) = -m M(T)^-1 R^T Gamma (the blocks of :data:`OUT_RATE`)."""
     t = law.terms(s.z1, s.z2, s.T, s.R, s.b1, s.jet[2], s.jet[3])
     mu = M_inv_apply(s.T, -law.m.mass * (s.R.T @ t["Gamma"]))
     omega_B = simulator_command(s.T, omega_T=ca.vertcat(mu[1], mu[2], 0.0))[2]
-    return {"z1": s.z1, "z2": s.z2, "z3": t["z3"], "Tdot": mu[0], "omega_B": omega_B, "xi1": t["xi"]}
+    return {"z1": s.z1, "z2": s.z2, "z3": t["z3"], "Tdot": mu[0], "n_B": SX.zeros(3), "omega_B": omega_B,
+            "xi1": t["xi"], "T_next": h.T_state + mu[0] * h.dt, "b1_hat": s.b1,
+            **_held(law, s, h, [(s.b1, law.g.kb1, t["xi"])])}
 
 
-def torque_outputs(law: Chapter3Law, s: _Symbols) -> dict[str, Expr]:
+def torque_outputs(law: Chapter3Law, s: _Symbols, h: _Hold) -> dict[str, Expr]:
     """Theorem 16, (3.20)-(3.23) and n = J tau + S(w) J w (3.6) (the blocks of :data:`OUT_TORQUE`)."""
     m, R, w, T, Tdot = law.m.mass, s.R, s.w, s.T, s.Tdot
     t = law.terms(s.z1, s.z2, T, R, s.b1, s.jet[2], s.jet[3])
@@ -219,8 +259,10 @@ def torque_outputs(law: Chapter3Law, s: _Symbols) -> dict[str, Expr]:
     tau = ca.vertcat(nu[1], nu[2], 0.0)
     J = law.m.J
     n_B = simulator_command(T, n_T=J @ tau + sym.cross(w, J @ w))[1]
-    return {"z1": s.z1, "z2": s.z2, "z3": t["z3"], "z4": z4, "Tddot": nu[0], "n_B": n_B, "xi1": t["xi"],
-            "xi2": dG_dz2.T @ z4}
+    xi2, dt = dG_dz2.T @ z4, h.dt
+    return {"z1": s.z1, "z2": s.z2, "z3": t["z3"], "z4": z4, "Tddot": nu[0], "n_B": n_B, "xi1": t["xi"], "xi2": xi2,
+            "T_next": h.T_state + Tdot * dt + 0.5 * nu[0] * dt * dt, "Tdot_next": Tdot + nu[0] * dt,
+            "b1_hat": s.b1, "b2_hat": s.b2, **_held(law, s, h, [(s.b1, law.g.kb1, t["xi"]), (s.b2, law.g.kb2, xi2)])}
 
 
 def build_law(projection: SmoothProjection, torque: bool) -> ca.Function:
@@ -231,17 +273,17 @@ def build_law(projection: SmoothProjection, torque: bool) -> ca.Function:
     g_sym, p_gains = compiled.symbolic_copy(TrackingGains(), "gains")
     proj_sym, p_proj = compiled.symbolic_copy(projection, "projection")
     m, grav, J = SX.sym("mass"), SX.sym("gravity"), SX.sym("J", 3, 3)
-    law, s = Chapter3Law(g_sym, _SymbolicModel(m, grav, J), proj_sym), _Symbols.make()
-    out, layout = (torque_outputs(law, s), OUT_TORQUE) if torque else (rate_outputs(law, s), OUT_RATE)
+    law, s, h = Chapter3Law(g_sym, _SymbolicModel(m, grav, J), proj_sym), _Symbols.make(), _Hold.make()
+    out, layout = (torque_outputs(law, s, h), OUT_TORQUE) if torque else (rate_outputs(law, s, h), OUT_RATE)
     scalars = [*p_gains, *p_proj, m, grav]
     name = "tracking_" + ("torque" if torque else "rate")
-    core = ca.Function(f"{name}_core", [*s.listed(), *scalars, J], [layout.pack_symbolic(out)])
+    core = ca.Function(f"{name}_core", [*s.listed(), h.T_state, h.dt, *scalars, J], [layout.pack_symbolic(out)])
     flat, v = input_layout(len(scalars) + 9).symbols({"params": ca.vertcat(*scalars, ca.vec(J.T))})
     p, pdot, R, w = simulator_inputs(v["p_W"], v["v_W"], v["R_WB"], v["omega_B"])
     jet = [v["jet"][k, :].T for k in range(JET_ORDER + 1)]
     z1 = p - jet[0]
     z2 = (pdot - jet[1]) + g_sym.sigma(z1)
-    y = core(z1, z2, v["T"], v["Tdot"], R, w, v["b1"], v["b2"], *jet, *scalars, J)
+    y = core(z1, z2, v["T"], v["Tdot"], R, w, v["b1"], v["b2"], *jet, v["T_state"], v["dt"], *scalars, J)
     return ca.Function(name, [flat], [y], {"cse": True})
 
 
@@ -260,10 +302,12 @@ class _TrackerBase:
     """Shared state and frame handling of the two Chapter 3 controllers (controller protocol).
 
     The estimates live in the flat law input (``b1``, ``b2``: the attributes read and set them); the
-    thrust state T (None until the first update) and T' are floats."""
+    thrust state T (None until the first update) and T' are floats. One compiled call per update gives the
+    command, the logged signals and the states after the hold interval (:data:`OUT_RATE`, :data:`OUT_TORQUE`);
+    the projection's sub-steps near the ball's boundary are the one step taken outside it."""
 
     torque = False
-    _logged: tuple[str, ...] = ("z1", "z2", "z3")
+    _logged: tuple[str, ...] = ("z1", "z2", "z3", "b1_hat", "thrust", "p_d", "thrust_floor_hit")
 
     def __init__(
         self,
@@ -286,11 +330,13 @@ class _TrackerBase:
         layout = input_layout(len(params))
         self._in = layout.views(self._call.x)
         self._in["params"][...] = params
+        self._in["dt"][...] = self.dt
         self._ix = (OUT_TORQUE if self.torque else OUT_RATE).index
         blocks = layout.slices()
-        self._estimates = slice(blocks["b1"].start, blocks["b2"].stop)  # b1, b2: adjacent in the input
+        # the estimates the law steps (b1, and b2 for the torque law): adjacent in the input
+        self._estimates = slice(blocks["b1"].start, (blocks["b2"] if self.torque else blocks["b1"]).stop)
         x = self._in
-        self._fill = (x["p_W"], x["v_W"], x["R_WB"], x["omega_B"])  # views of the input, written per update
+        self._fill = (x["p_W"], x["v_W"], x["R_WB"], x["omega_B"], x["T"], x["T_state"], x["Tdot"], x["jet"])
         self._logged_ix = [(k, self._ix[k]) for k in self._logged]
         self.T: float | None = initial_thrust
         self.Tdot = 0.0
@@ -305,23 +351,25 @@ class _TrackerBase:
 
     def _evaluate(self, sample: MocapSample) -> Array:
         """The law's flat output (:data:`OUT_RATE` / :data:`OUT_TORQUE`, a fresh array) at ``sample`` with the
-        current states, T floored at T_min (Assumption 14). Sets T(0) on the first call."""
-        x, t = self._in, float(sample.t)
-        p, v, R, w = self._fill
+        current states, T floored at T_min (Assumption 14); its signals become :meth:`log_signals`. Sets T(0) on
+        the first call."""
+        t = float(sample.t)
+        p, v, R, w, T_law, T_state, Tdot, jet = self._fill
         p[...] = sample.p_W
         v[...] = sample.v_W
         R[...] = sample.R_WB
         w[...] = sample.omega_B
-        x["Tdot"][...] = self.Tdot
-        self._jet = jet = self.reference.derivatives(t, JET_ORDER)
-        x["jet"][...] = jet
+        Tdot[...] = self.Tdot
+        jet[...] = self.reference.derivatives(t, JET_ORDER)
         if self.T is None:  # T(0) minimizing |z3(0)|: T = m r3^T (g e3 + b1 - p_d'' - u*) = m r3^T z3 at T = 0
-            x["T"][...] = 0.0
+            T_law[...] = 0.0
             z3 = self._call()[self._ix["z3"]]
             self.T = float(self.model.mass * world_to_thesis_rotation(sample.R_WB)[:, 2] @ z3)
-        x["T"][...] = self._safe_thrust(t)
-        out: Array = self._call().copy()
-        return out
+        T_law[...] = self._safe_thrust(t)
+        T_state[...] = self.T
+        y: Array = self._call().copy()
+        self._signals = {k: y[i] for k, i in self._logged_ix}
+        return y
 
     def _safe_thrust(self, t: float) -> float:
         assert self.T is not None
@@ -333,23 +381,23 @@ class _TrackerBase:
             self.status.first_floor_hit_t = t
         return self.thrust_floor
 
-    def _record_signals(self, y: Array) -> None:
-        assert self.T is not None
-        sig: dict[str, Array | float] = {k: y[i] for k, i in self._logged_ix}
-        b = self._call.x[self._estimates].copy()  # b1_hat, b2_hat before the update
-        sig["b1_hat"] = b[0:3]
-        if self.torque:
-            sig["b2_hat"] = b[3:6]
-        sig["thrust"] = self.T
-        sig["p_d"] = self._jet[0].copy()
-        sig["thrust_floor_hit"] = float(self.thrust_floor > self.T)
-        self._signals = sig
-
-    def _record_b(self, b1: Array, b2: Array | None = None) -> None:
-        """The largest |b1_hat| (and |b2_hat|) so far, from the estimates after the update."""
-        st = self.status
+    def _step_estimates(self, y: Array) -> None:
+        """The estimates after the hold interval: the law's step where it stayed inside the ball, else
+        :meth:`SmoothProjection.step` with the law's drives xi (which takes that same step for an estimate
+        inside); the largest |b1_hat| (and |b2_hat|) so far, from the estimates after the update."""
+        ix, st = self._ix, self.status
+        if y[ix["inside"]]:
+            b = y[ix["b_next"]]
+            self._call.x[self._estimates] = b
+            b1, b2 = b[0:3], b[3:6]
+        else:
+            b1 = self.proj.step(self._in["b1"], y[ix["xi1"]], self.gains.kb1, self.dt)
+            self._in["b1"][...] = b1
+            if self.torque:
+                b2 = self.proj.step(self._in["b2"], y[ix["xi2"]], self.gains.kb2, self.dt)
+                self._in["b2"][...] = b2
         st.max_b1_norm = max(st.max_b1_norm, math.sqrt(b1.dot(b1)))
-        if b2 is not None:
+        if self.torque:
             st.max_b2_norm = max(st.max_b2_norm, math.sqrt(b2.dot(b2)))
 
     def log_signals(self) -> dict[str, Array | float]:
@@ -372,14 +420,9 @@ class RateTracker(_TrackerBase):
 
     def update(self, sample: MocapSample) -> Actuation:
         y, ix = self._evaluate(sample), self._ix
-        assert self.T is not None
-        self._record_signals(y)
-        cmd = Actuation(np.array([0.0, 0.0, self.T]), np.zeros(3), y[ix["omega_B"]])
-        # integrate the controller states over the hold interval
-        self.T = float(self.T + float(y[ix["Tdot"]]) * self.dt)
-        b1 = self.proj.step(self._in["b1"], y[ix["xi1"]], self.gains.kb1, self.dt)
-        self._in["b1"][...] = b1
-        self._record_b(b1)
+        cmd = Actuation(y[ix["f_B"]], y[ix["n_B"]], y[ix["omega_B"]])
+        self.T = float(y[ix["T_next"]])  # the controller states over the hold interval: T + T' dt
+        self._step_estimates(y)
         return cmd
 
 
@@ -391,7 +434,7 @@ class TorqueTracker(_TrackerBase):
     signals = TORQUE_TRACKING_SIGNALS
 
     torque = True
-    _logged = ("z1", "z2", "z3", "z4")
+    _logged = ("z1", "z2", "z3", "z4", "b1_hat", "b2_hat", "thrust", "p_d", "thrust_floor_hit")
 
     def __init__(
         self,
@@ -409,14 +452,8 @@ class TorqueTracker(_TrackerBase):
 
     def update(self, sample: MocapSample) -> Actuation:
         y, ix = self._evaluate(sample), self._ix
-        assert self.T is not None
-        self._record_signals(y)
-        cmd = Actuation(np.array([0.0, 0.0, self.T]), y[ix["n_B"]])
-        dt, Tddot = self.dt, float(y[ix["Tddot"]])
-        self.T = float(self.T + self.Tdot * dt + 0.5 * Tddot * dt * dt)
-        self.Tdot = float(self.Tdot + Tddot * dt)
-        b1 = self.proj.step(self._in["b1"], y[ix["xi1"]], self.gains.kb1, dt)
-        b2 = self.proj.step(self._in["b2"], y[ix["xi2"]], self.gains.kb2, dt)
-        self._in["b1"][...], self._in["b2"][...] = b1, b2
-        self._record_b(b1, b2)
+        cmd = Actuation(y[ix["f_B"]], y[ix["n_B"]])
+        # the controller states over the hold interval, T'' held: T + T' dt + T'' dt^2 / 2, T' + T'' dt
+        self.T, self.Tdot = float(y[ix["T_next"]]), float(y[ix["Tdot_next"]])
+        self._step_estimates(y)
         return cmd

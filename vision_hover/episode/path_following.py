@@ -266,6 +266,7 @@ class SampledLoopGuard:
         self.diverged_at_s: float | None = None
         self.reason: str | None = None
         self._signals: dict[str, Array] = {}
+        self._fast_check = getattr(controller, "last_update_finite", None)  # the same check, on the law's output
 
     def update(self, sample: MocapSample) -> Actuation:
         if self.diverged_at_s is None:
@@ -273,7 +274,7 @@ class SampledLoopGuard:
             spin = math.sqrt(w.dot(w))  # = np.linalg.norm, bit for bit
             cmd = self.controller.update(sample)
             self._signals = self.controller.log_signals()
-            fast = getattr(self.controller, "last_update_finite", None)  # the same check, on the law's output
+            fast = self._fast_check
             if fast is not None:
                 finite = bool(fast())
             else:
