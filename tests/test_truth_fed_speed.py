@@ -1,8 +1,9 @@
 """The fast paths of the truth-fed loop equal what they replaced, bit for bit (issue 15).
 
 The mocap sensor writing into a row (``sample_vector``) against ``sample``; the compiled projection step
-against the Python formula it replaced; the path followers' one-call finiteness check against the generic
-check of the sampled-loop guard.
+against the Python formula it replaced; the path followers' finiteness flag (computed by their law) against
+the generic check of the sampled-loop guard; the rigid-body step on scalars against the array step; the
+trackers' hold (T, T' and the estimates after the update, stepped by their law) against the Python hold.
 """
 
 from __future__ import annotations
@@ -86,4 +87,122 @@ def test_the_path_followers_finiteness_check_is_the_guards_generic_check(torque:
         seen.add(generic)
         if not generic:  # start again from a finite state
             ctl = cls(horizontal_lemniscate(1.0), PathGains(), TimingLaw(), 0.08, np.eye(3) / 100, 250.0)
+    assert seen == {True, False}
+
+
+def _array_step(x: np.ndarray, f_B: np.ndarray, n_B: np.ndarray, f_W: np.ndarray, omega_cmd: np.ndarray,
+                rate_actuated: bool, dt: float, body: np.ndarray) -> np.ndarray:
+    """One step of the rigid body as the array version of ``step_kernel`` wrote it (numpy, every sum
+    written out in its order; no BLAS)."""
+    def mv(M, v):
+        return np.array([M[i, 0] * v[0] + M[i, 1] * v[1] + M[i, 2] * v[2] for i in range(3)])
+
+    def mm(A, B):
+        return np.array([[A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j] for j in range(3)]
+                         for i in range(3)])
+
+    def wdot(w, n, J, J_inv):
+        Jw = mv(J, w)
+        return mv(J_inv, np.array([n[0] - (w[1] * Jw[2] - w[2] * Jw[1]), n[1] - (w[2] * Jw[0] - w[0] * Jw[2]),
+                                   n[2] - (w[0] * Jw[1] - w[1] * Jw[0])]))
+
+    def exp(x, y, z):
+        theta = np.sqrt(x * x + y * y + z * z)
+        a, b = (1.0, 0.5) if theta < 1e-8 else (np.sin(theta) / theta, (1.0 - np.cos(theta)) / theta**2)
+        xx, yy, zz, xy, xz, yz = -(y * y) - z * z, -(x * x) - z * z, -(x * x) - y * y, x * y, x * z, y * z
+        return np.array([[1.0 + b * xx, -a * z + b * xy, a * y + b * xz],
+                         [a * z + b * xy, 1.0 + b * yy, -a * x + b * yz],
+                         [-a * y + b * xz, a * x + b * yz, 1.0 + b * zz]])
+
+    m, g, J, J_inv = body[0], body[1], body[2:11].reshape(3, 3), body[11:20].reshape(3, 3)
+    p, v, R = x[0:3].copy(), x[3:6].copy(), x[6:15].reshape(3, 3).copy()
+    w = omega_cmd.copy() if rate_actuated else x[15:18].copy()
+    if rate_actuated:
+        Jw = mv(J, w)
+        n = np.array([w[1] * Jw[2] - w[2] * Jw[1], w[2] * Jw[0] - w[0] * Jw[2], w[0] * Jw[1] - w[1] * Jw[0]])
+    else:
+        n = n_B.copy()
+    k1 = wdot(w, n, J, J_inv)
+    k2 = wdot(w + 0.5 * dt * k1, n, J, J_inv)
+    k3 = wdot(w + 0.5 * dt * k2, n, J, J_inv)
+    k4 = wdot(w + dt * k3, n, J, J_inv)
+    w_next = w + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    w_mid = w + 0.5 * dt * k2
+    w_avg = (w + 4 * w_mid + w_next) / 6.0
+    R_mid = mm(R, exp(w_mid[0] * 0.5 * dt, w_mid[1] * 0.5 * dt, w_mid[2] * 0.5 * dt))
+    Rn = mm(R, exp(w_avg[0] * dt, w_avg[1] * dt, w_avg[2] * dt))
+    c = np.array([[Rn[1, 1] * Rn[2, 2] - Rn[1, 2] * Rn[2, 1], Rn[1, 2] * Rn[2, 0] - Rn[1, 0] * Rn[2, 2],
+                   Rn[1, 0] * Rn[2, 1] - Rn[1, 1] * Rn[2, 0]],
+                  [Rn[0, 2] * Rn[2, 1] - Rn[0, 1] * Rn[2, 2], Rn[0, 0] * Rn[2, 2] - Rn[0, 2] * Rn[2, 0],
+                   Rn[0, 1] * Rn[2, 0] - Rn[0, 0] * Rn[2, 1]],
+                  [Rn[0, 1] * Rn[1, 2] - Rn[0, 2] * Rn[1, 1], Rn[0, 2] * Rn[1, 0] - Rn[0, 0] * Rn[1, 2],
+                   Rn[0, 0] * Rn[1, 1] - Rn[0, 1] * Rn[1, 0]]])
+    det = Rn[0, 0] * c[0, 0] + Rn[0, 1] * c[0, 1] + Rn[0, 2] * c[0, 2]
+    R_next = 0.5 * (Rn + c / det)
+    gv = np.array([0.0, 0.0, -g])
+    a0, am, a1 = ((mv(Q, f_B) + f_W) / m + gv for Q in (R, R_mid, R_next))
+    return np.concatenate([p + dt * v + dt**2 / 6.0 * (a0 + 2 * am), v + dt / 6.0 * (a0 + 4 * am + a1),
+                           R_next.ravel(), w_next])
+
+
+def test_the_rigid_body_step_on_scalars_is_the_array_step_bit_for_bit() -> None:
+    from vision_hover.world.rigid_body import RigidBodyParams, step_kernel
+
+    rng = np.random.default_rng(7)
+    for k in range(2_000):  # slow and fast spins, rate and torque actuation, in place and not
+        R = Rotation.from_rotvec(rng.normal(size=3) * 2.0).as_matrix()
+        spin = rng.normal(size=3) * (0.1, 3, 30)[k % 3]
+        x = np.concatenate([rng.normal(size=3), rng.normal(size=3), R.ravel(), spin])
+        J = np.diag(rng.uniform(1e-4, 1e-2, 3))
+        J[0, 1] = J[1, 0] = rng.uniform(-1e-5, 1e-5)
+        body = RigidBodyParams(rng.uniform(0.05, 2.0), J).vector()
+        f, n, f_W, omega = rng.normal(size=3), 1e-2 * rng.normal(size=3), rng.normal(size=3), rng.normal(size=3)
+        if k % 7 == 0:
+            f[:], f_W[:] = 0.0, -0.0
+        rate, dt = bool(k % 2), (1e-3, 2e-3, 1 / 240)[k % 3]
+        want = _array_step(x, f, n, f_W, omega, rate, dt, body)
+        out = x.copy() if k % 4 else np.empty(18)
+        step_kernel(x.copy() if k % 4 == 0 else out, f, n, f_W, omega, rate, dt, body, out)
+        assert np.array_equal(out, want) and np.array_equal(np.signbit(out), np.signbit(want))
+
+
+@pytest.mark.parametrize("torque", [False, True])
+def test_the_trackers_compiled_hold_is_the_python_hold(torque: bool) -> None:
+    """The tracker's one compiled call steps T (and T') and the estimates over the hold interval as the
+    controller did in Python: T + T' dt (rate law), T + T' dt + T'' dt^2 / 2 and T' + T'' dt (torque law), and
+    each estimate by :meth:`SmoothProjection.step` with the law's drive xi -- bit for bit, inside the ball
+    (the law's own Euler step) and in the projection's layer (the sub-steps)."""
+    from vision_hover.control.references import inclined_lemniscate
+    from vision_hover.control.tracking import RateTracker, TorqueTracker, TrackingGains, TrackingModel
+
+    proj = SmoothProjection(1.0, 0.2, 0.1, 2)
+    model = TrackingModel(0.08, 9.81, np.diag([4.5e-4, 4.5e-4, 9e-4]))
+    cls = TorqueTracker if torque else RateTracker
+    rng = np.random.default_rng(8)
+    F = np.diag([1.0, -1.0, -1.0])
+    seen = set()
+    for _ in range(400):
+        ctl = cls(inclined_lemniscate(1.0), TrackingGains(), model, proj, 200.0, 0.08, rng.uniform(0.3, 1.2))
+        ctl.Tdot = 0.1 * rng.normal()
+        b = rng.normal(size=(2, 3))
+        b *= rng.uniform(0.0, 1.15, size=(2, 1)) / np.linalg.norm(b, axis=1, keepdims=True)
+        ctl.b1, ctl.b2 = b[0], b[1]
+        t = rng.uniform(0.0, 20.0)
+        jet = ctl.reference.derivatives(t, 1)
+        R = Rotation.from_rotvec(0.15 * rng.normal(size=3)).as_matrix()
+        T, Tdot, dt = ctl.T, ctl.Tdot, ctl.dt
+        ctl.update(MocapSample(t, F @ jet[0] + 0.1 * rng.normal(size=3), R, F @ jet[1] + 0.1 * rng.normal(size=3),
+                               0.05 * rng.normal(size=3)))
+        y, ix = ctl._call.y, ctl._ix
+        if torque:
+            Tddot = float(y[ix["Tddot"]])
+            thrust, thrust_rate = T + Tdot * dt + 0.5 * Tddot * dt * dt, Tdot + Tddot * dt
+            assert (ctl.T, ctl.Tdot) == (thrust, thrust_rate)
+        else:
+            thrust = T + float(y[ix["Tdot"]]) * dt
+            assert thrust == ctl.T
+        assert np.array_equal(ctl.b1, proj.step(b[0], y[ix["xi1"]], ctl.gains.kb1, dt))
+        if torque:
+            assert np.array_equal(ctl.b2, proj.step(b[1], y[ix["xi2"]], ctl.gains.kb2, dt))
+        seen.add(bool(y[ix["inside"]]))
     assert seen == {True, False}

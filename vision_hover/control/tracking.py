@@ -186,7 +186,7 @@ class _Hold:
         return _Hold(SX.sym("T_state"), SX.sym("dt"))
 
 
-def _held(law: Chapter3Law, s: _Symbols, h: _Hold, drives: list[tuple[SX, SX, Expr]]) -> dict[str, Expr]:
+def _held(law: Chapter3Law, s: _Symbols, h: _Hold, drives: list[tuple[SX, Expr, Expr]]) -> dict[str, Expr]:
     """The blocks both laws add after the law: the thrust command (0, 0, T_state) along +z_B, the
     estimates (b_hat, gain, xi) stepped over dt where every step stays inside the ball
     (:meth:`SmoothProjection.euler_inside`), and the logged signals (the estimates before the step, T_state,
@@ -197,7 +197,7 @@ def _held(law: Chapter3Law, s: _Symbols, h: _Hold, drives: list[tuple[SX, SX, Ex
         inside = ca.logic_and(inside, flag)
     return {"f_B": ca.vertcat(0.0, 0.0, h.T_state), "inside": ca.if_else(inside, 1.0, 0.0),
             "b_next": ca.vertcat(*(b for _, b in steps)), "thrust": h.T_state, "p_d": s.jet[0],
-            "thrust_floor_hit": ca.if_else(s.T > h.T_state, 1.0, 0.0)}
+            "thrust_floor_hit": ca.if_else(h.T_state < s.T, 1.0, 0.0)}
 
 
 STATE_IN = (("p_W", (3,)), ("v_W", (3,)), ("R_WB", (3, 3)), ("omega_B", (3,)), ("T", ()), ("T_state", ()),

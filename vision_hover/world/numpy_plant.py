@@ -7,7 +7,8 @@ Per physics step of length dt, at t = i dt, with the command (f_B, n_B [, omega_
 2. quadratic drag of Section 2.7 from the state at the start of the step, held over it:
    F = -c_v ||v|| v (world), n = -c_w ||w|| w (body);
 3. a constant world force, switched on for t >= ``start_s``;
-4. one step of the rigid body (:func:`vision_hover.world.rigid_body.step_kernel`).
+4. one step of the rigid body (:func:`vision_hover.world.rigid_body.step_kernel`, on scalars: no array is
+   allocated per step).
 
 :func:`advance` runs steps i0..i1-1 in one compiled call and writes one row of
 :data:`LOG_COLUMNS` (t, state, applied f_B and n_B before drag, world force) every ``log_every``
