@@ -74,29 +74,39 @@ class SmoothProjection:
         discrete estimate keeps P1 up to rounding). While the whole step stays inside |b| <= B,
         where Proj is the identity, the sub-steps add up to one Euler step, taken at once.
         Compiled, the choice of branch included (:func:`_step`, :func:`_euler_steps`: :meth:`__call__` written
-        out for floats, tested equal)."""
-        out: Array = _step(np.asarray(b, dtype=float), np.asarray(xi, dtype=float), float(gain), float(dt),
-                           float(self.B), float(self.eps), float(self.delta), int(self.n))
-        return out
+        out for floats, tested equal). A new array; :meth:`step_rows` steps estimates in place."""
+        out = np.array(b, dtype=float).reshape(1, 3)
+        self.step_rows(out, np.asarray(xi, dtype=float).reshape(1, 3), np.array([float(gain)]), dt)
+        return out.reshape(3)
+
+    def step_rows(self, b: Array, xi: Array, gains: Array, dt: float) -> None:
+        """:meth:`step` for the k estimates of the rows of ``b`` (k, 3), in place, with the drives (rows of
+        ``xi``, (k, 3)) and the gains ``gains`` (k,): one compiled call for all of them."""
+        _step_rows(b, xi, gains, float(dt), float(self.B), float(self.eps), float(self.delta), int(self.n))
 
 
 @numba.njit(cache=True)
-def _step(b: Array, xi: Array, gain: float, dt: float, B: float, eps: float, delta: float, n: int) -> Array:
-    """:meth:`SmoothProjection.step` (a new array): one Euler step where the whole step stays inside
+def _step_rows(b: Array, xi: Array, gains: Array, dt: float, B: float, eps: float, delta: float, n: int) -> None:
+    """:func:`_step` for each row of ``b``, in place."""
+    for k in range(b.shape[0]):
+        _step(b[k], xi[k], gains[k], dt, B, eps, delta, n)
+
+
+@numba.njit(cache=True)
+def _step(b: Array, xi: Array, gain: float, dt: float, B: float, eps: float, delta: float, n: int) -> None:
+    """:meth:`SmoothProjection.step` in place: one Euler step where the whole step stays inside
     |b| <= B, else the sub-steps of :func:`_euler_steps`."""
     bb = b[0] * b[0] + b[1] * b[1] + b[2] * b[2]
     xx = xi[0] * xi[0] + xi[1] * xi[1] + xi[2] * xi[2]
-    out: Array = b.copy()
     if math.sqrt(bb) + gain * dt * math.sqrt(xx) < B:
         h = dt * gain
         for i in range(3):
-            out[i] = b[i] + h * xi[i]
-        return out
+            b[i] = b[i] + h * xi[i]
+        return
     bound = B + eps
     rate_bound = gain * (math.sqrt(xx) * (1.0 + (bound / B) ** 2) + bound * delta / (2.0 * B**2))  # P3 (corrected)
     n_sub = min(10_000, max(1, math.ceil(rate_bound * dt / (eps / 50.0))))
-    stepped: Array = _euler_steps(out, xi, gain * dt / n_sub, n_sub, B, eps, delta, n)
-    return stepped
+    _euler_steps(b, xi, gain * dt / n_sub, n_sub, B, eps, delta, n)
 
 
 @numba.njit(cache=True)

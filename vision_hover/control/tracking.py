@@ -333,8 +333,14 @@ class _TrackerBase:
         self._in["dt"][...] = self.dt
         self._ix = (OUT_TORQUE if self.torque else OUT_RATE).index
         blocks = layout.slices()
-        # the estimates the law steps (b1, and b2 for the torque law): adjacent in the input
+        # the estimates the law steps (b1, and b2 for the torque law): adjacent in the input, as their drives
+        # xi1, xi2 in the output
         self._estimates = slice(blocks["b1"].start, (blocks["b2"] if self.torque else blocks["b1"]).stop)
+        self._b_rows = self._call.x[self._estimates].reshape(-1, 3)
+        out = (OUT_TORQUE if self.torque else OUT_RATE).slices()
+        self._xi = slice(out["xi1"].start, (out["xi2"] if self.torque else out["xi1"]).stop)
+        self._gains = np.array([gains.kb1, gains.kb2] if self.torque else [gains.kb1], dtype=float)
+        self._inside, self._b_next = out["inside"].start, out["b_next"]
         x = self._in
         self._fill = (x["p_W"], x["v_W"], x["R_WB"], x["omega_B"], x["T"], x["T_state"], x["Tdot"], x["jet"])
         self._logged_ix = [(k, self._ix[k]) for k in self._logged]
@@ -385,19 +391,17 @@ class _TrackerBase:
         """The estimates after the hold interval: the law's step where it stayed inside the ball, else
         :meth:`SmoothProjection.step` with the law's drives xi (which takes that same step for an estimate
         inside); the largest |b1_hat| (and |b2_hat|) so far, from the estimates after the update."""
-        ix, st = self._ix, self.status
-        if y[ix["inside"]]:
-            b = y[ix["b_next"]]
+        st = self.status
+        if y[self._inside]:
+            b = y[self._b_next]
             self._call.x[self._estimates] = b
-            b1, b2 = b[0:3], b[3:6]
-        else:
-            b1 = self.proj.step(self._in["b1"], y[ix["xi1"]], self.gains.kb1, self.dt)
-            self._in["b1"][...] = b1
-            if self.torque:
-                b2 = self.proj.step(self._in["b2"], y[ix["xi2"]], self.gains.kb2, self.dt)
-                self._in["b2"][...] = b2
+        else:  # (b1, b2) and (xi1, xi2): adjacent in the input and the output
+            self.proj.step_rows(self._b_rows, y[self._xi].reshape(-1, 3), self._gains, self.dt)
+            b = self._call.x[self._estimates]
+        b1 = b[0:3]
         st.max_b1_norm = max(st.max_b1_norm, math.sqrt(b1.dot(b1)))
         if self.torque:
+            b2 = b[3:6]
             st.max_b2_norm = max(st.max_b2_norm, math.sqrt(b2.dot(b2)))
 
     def log_signals(self) -> dict[str, Array | float]:
