@@ -3,7 +3,8 @@
 The mocap sensor writing into a row (``sample_vector``) against ``sample``; the compiled projection step
 against the Python formula it replaced; the path followers' finiteness flag (computed by their law) against
 the generic check of the sampled-loop guard; the rigid-body step on scalars against the array step; the
-trackers' hold (T, T' and the estimates after the update, stepped by their law) against the Python hold.
+trackers' hold (T, T' and the estimates after the update, stepped by their law) against the Python hold;
+the log made from signal rows against the log made from dicts.
 """
 
 from __future__ import annotations
@@ -206,3 +207,31 @@ def test_the_trackers_compiled_hold_is_the_python_hold(torque: bool) -> None:
             assert np.array_equal(ctl.b2, proj.step(b[1], y[ix["xi2"]], ctl.gains.kb2, dt))
         seen.add(bool(y[ix["inside"]]))
     assert seen == {True, False}
+
+
+def test_signal_rows_log_what_the_dicts_of_their_views_log() -> None:
+    """A controller's signals as :class:`SignalRow` views of its law's output give the truth-fed log the
+    dicts of those views would give, bit for bit, also where runs of rows and dicts alternate."""
+    from vision_hover.episode.truth_fed import _assemble
+    from vision_hover.signal_log import Channel, RowLayout, SignalRow
+    from vision_hover.world.numpy_plant import LOG_COLUMNS
+
+    layout = RowLayout([("a", 0, ()), ("v", slice(1, 4), (3,)), ("M", slice(4, 13), (3, 3)), ("s", 13, ())])
+    declared = tuple(Channel(f"ctrl.{k}", shape, "1", "", "controller", k) for k, _, shape in
+                     [("a", 0, ()), ("v", 0, (3,)), ("M", 0, (3, 3)), ("s", 0, ())])
+    rng = np.random.default_rng(9)
+    ys = [rng.normal(size=14) for _ in range(40)]
+    ys[5][2] = np.nan
+    rows = [SignalRow(y, layout) for y in ys]
+    for row, y in zip(rows, ys, strict=True):
+        assert list(row) == ["a", "v", "M", "s"] and len(row) == 4
+        assert np.array_equal(row["M"], y[4:13].reshape(3, 3)) and row["a"] == y[0]
+    as_dicts = [dict(row.items()) for row in rows]
+    mixed = [r if k // 7 % 2 else d for k, (r, d) in enumerate(zip(rows, as_dicts, strict=True))]
+    empty = np.empty((0, LOG_COLUMNS)), np.empty((0, 19))
+    logs = [_assemble(*empty, [], [(0.01 * k, s) for k, s in enumerate(signals)], declared)
+            for signals in (as_dicts, rows, mixed)]
+    for log in logs[1:]:
+        for name in ("ctrl.a", "ctrl.v", "ctrl.M", "ctrl.s"):
+            (t0, v0), (t1, v1) = logs[0].get(name), log.get(name)
+            assert np.array_equal(t0, t1) and np.array_equal(v0, v1, equal_nan=True) and v0.shape == v1.shape

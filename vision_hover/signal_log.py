@@ -15,16 +15,21 @@ A loop that records the same channels at every event asks for a :class:`LogTable
 (:meth:`SignalLog.table`): the declarations are checked once, when the table is made, and each
 event writes one preallocated row in place (no per-sample check, array or list entry); the log
 takes the rows whenever it is read, so the result is the log that ``record`` would have made.
+
+A block whose signals are all parts of one flat vector it computes anyway (a compiled law's output) hands
+them over as a :class:`SignalRow`: a mapping like the dict of arrays it stands for, made without a view per
+signal; the loop stacks the rows of one :class:`RowLayout` and slices the channels out at once
+(:func:`stack_rows`), the values those of the dict.
 """
 
 from __future__ import annotations
 
 import json
 from collections import defaultdict
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import IO
+from typing import IO, Any
 
 import numpy as np
 
@@ -226,6 +231,47 @@ class SignalLog:
         except (OSError, ValueError) as exc:
             raise DataError(f"log '{path}' is not a readable .npz signal log: {exc}") from exc
         return log
+
+
+class RowLayout:
+    """Where the signals of a :class:`SignalRow` lie in its row: ``(name, index, shape)`` per signal, the
+    index an int (a scalar sample) or a slice, the shape the per-sample shape (a slice's length, or a matrix
+    stored row-major)."""
+
+    def __init__(self, entries: Iterable[tuple[str, int | slice, tuple[int, ...]]]) -> None:
+        entries = list(entries)
+        self.names = tuple(name for name, _, _ in entries)
+        self.index = {name: ix for name, ix, _ in entries}
+        self.shapes = {name: tuple(shape) for name, _, shape in entries}
+        self._reshaped = {name for name, ix, shape in entries if isinstance(ix, slice) and len(shape) > 1}
+
+
+class SignalRow(Mapping[str, Any]):
+    """One update's signals as views of one flat float vector ``row`` (the owner does not change it
+    afterwards): ``row[layout.index[name]]``, reshaped to the signal's shape."""
+
+    __slots__ = ("layout", "row")
+
+    def __init__(self, row: Array, layout: RowLayout) -> None:
+        self.row, self.layout = row, layout
+
+    def __getitem__(self, name: str) -> Any:
+        value = self.row[self.layout.index[name]]
+        return value.reshape(self.layout.shapes[name]) if name in self.layout._reshaped else value
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.layout.names)
+
+    def __len__(self) -> int:
+        return len(self.layout.names)
+
+
+def stack_rows(rows: Sequence[SignalRow]) -> dict[str, Array]:
+    """The signals of rows of one layout, (N, *shape) per name: the arrays ``np.array([r[name] for r in
+    rows])`` would make, from one stacked array."""
+    layout = rows[0].layout
+    data = np.array([r.row for r in rows], dtype=float)
+    return {name: data[:, layout.index[name]].reshape((len(rows), *layout.shapes[name])) for name in layout.names}
 
 
 class LogTable:

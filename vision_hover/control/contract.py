@@ -9,9 +9,10 @@ out:
 - :class:`OnboardController`: ``update(OnboardEstimates) -> VisionCommand`` (Chapter 6: the
   estimator's outputs instead of mocap, and gimbal rates besides the actuation).
 
-Optionally a controller logs internal signals: ``log_signals() -> dict[str, array]`` after every
-update, recorded as ``ctrl.<name>`` and declared in ``signals`` (:class:`LogsSignals`; the log
-refuses an undeclared one). The loop keeps the arrays it is given (no copy).
+Optionally a controller logs internal signals: ``log_signals() -> Mapping[str, array]`` after every
+update (a dict, or a :class:`vision_hover.signal_log.SignalRow`: views of one flat vector), recorded as
+``ctrl.<name>`` and declared in ``signals`` (:class:`LogsSignals`; the log refuses an undeclared one).
+The loop keeps the arrays it is given (no copy).
 
 A registered truth-fed controller (:mod:`vision_hover.control.registry`) also comes with a
 :class:`ControllerFactory`: the schema of its scenario section and how to build it from the
@@ -23,6 +24,7 @@ controller written in thesis frames converts at its own boundary (:mod:`vision_h
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol, TypeVar, runtime_checkable
 
@@ -63,7 +65,7 @@ class LogsSignals(Protocol):
 
     signals: tuple[Channel, ...]
 
-    def log_signals(self) -> dict[str, Array]: ...
+    def log_signals(self) -> Mapping[str, Array]: ...
 
 
 @dataclass(frozen=True)

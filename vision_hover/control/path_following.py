@@ -37,6 +37,7 @@ second derivatives the torque law takes), evaluated at dgamma = 0.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -51,6 +52,7 @@ from vision_hover.control.signals import RATE_PATH_SIGNALS, TORQUE_PATH_SIGNALS
 from vision_hover.control.symbolic import SX, Expr
 from vision_hover.control.thesis_frames import simulator_command, simulator_inputs
 from vision_hover.messages import Actuation, MocapSample
+from vision_hover.signal_log import RowLayout, SignalRow
 
 Array = np.ndarray
 E3 = np.array([0.0, 0.0, 1.0])
@@ -329,13 +331,13 @@ class _PathFollowerBase:
         self._ix = OUT.index
         self._next = slice(OUT.slices()["next"].start, OUT.slices()["gamma_next"].stop)
         logged = [name for name, _ in (*SIGNALS, *BEFORE) if name != "yaw_ok" and (self.torque or name != "z4")]
-        self._logged = [(k, self._ix[k]) for k in logged]
+        self._rows = RowLayout((k, self._ix[k], dict(OUT.blocks)[k]) for k in logged)
         self._last: Array | None = None
         self.gamma = float(gamma0)
         self.gdot = float(gamma_dot0)
         self._in["jet"][...] = path.derivatives(self.gamma, JET_ORDER)  # also loads a compiled curve's kernel
         self.status = PathStatus()
-        self._signals: dict[str, Array] = {}
+        self._signals: Mapping[str, Array] = {}
 
     # controller state, stored in the law's input
     z0 = compiled.InputState()
@@ -358,7 +360,7 @@ class _PathFollowerBase:
         st.min_thrust, st.max_thrust, st.min_Td = min(st.min_thrust, T), max(st.max_thrust, T), min(st.min_Td, Td)
         if not y[ix["yaw_ok"]]:
             st.yaw_fallback_steps += 1
-        self._signals = {k: y[i] for k, i in self._logged}
+        self._signals = SignalRow(y, self._rows)
         self._call.x[self._held] = y[self._next]  # the state over the hold interval (gamma'' held)
         return Actuation(y[ix["f_B"]], y[ix["n_B"]], None if self.torque else y[ix["omega_B"]])
 
@@ -392,9 +394,10 @@ class _PathFollowerBase:
             self._call.x[...] = saved
         return out
 
-    def log_signals(self) -> dict[str, Array]:
+    def log_signals(self) -> Mapping[str, Array]:
         """Controller signals after the last update (thesis frame): z1, z2, z0, sigma(z0), z3 = r3 - r3d,
-        (z4), b1_hat, b2_hat, thrust, T_d, gamma, gamma', gamma_r', Psi(trigger), p_d, yaw error."""
+        (z4), b1_hat, b2_hat, thrust, T_d, gamma, gamma', gamma_r', Psi(trigger), p_d, yaw error; views of
+        the law's output."""
         return self._signals
 
 

@@ -41,6 +41,7 @@ else by the projection's own sub-steps, :meth:`SmoothProjection.step`, in Python
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -57,6 +58,7 @@ from vision_hover.control.symbolic import SX, Expr
 from vision_hover.control.thesis_frames import simulator_command, simulator_inputs
 from vision_hover.geometry.frames import world_to_thesis_rotation
 from vision_hover.messages import Actuation, MocapSample
+from vision_hover.signal_log import RowLayout, SignalRow
 
 Array = np.ndarray
 E3 = np.array([0.0, 0.0, 1.0])
@@ -343,13 +345,14 @@ class _TrackerBase:
         self._inside, self._b_next = out["inside"].start, out["b_next"]
         x = self._in
         self._fill = (x["p_W"], x["v_W"], x["R_WB"], x["omega_B"], x["T"], x["T_state"], x["Tdot"], x["jet"])
-        self._logged_ix = [(k, self._ix[k]) for k in self._logged]
+        shapes = dict((OUT_TORQUE if self.torque else OUT_RATE).blocks)
+        self._rows = RowLayout((k, self._ix[k], shapes[k]) for k in self._logged)
         self.T: float | None = initial_thrust
         self.Tdot = 0.0
         self._in["jet"][...] = reference.derivatives(0.0, JET_ORDER)  # loads a compiled curve's kernel
         projection.step(np.full(3, projection.B), np.ones(3), 1.0, 1e-9)  # and the projection's
         self.status = TrackerStatus()
-        self._signals: dict[str, Array | float] = {}
+        self._signals: Mapping[str, Array | float] = {}
 
     # controller states, stored in the law's input
     b1 = compiled.InputState()
@@ -374,7 +377,7 @@ class _TrackerBase:
         T_law[...] = self._safe_thrust(t)
         T_state[...] = self.T
         y: Array = self._call().copy()
-        self._signals = {k: y[i] for k, i in self._logged_ix}
+        self._signals = SignalRow(y, self._rows)
         return y
 
     def _safe_thrust(self, t: float) -> float:
@@ -404,9 +407,9 @@ class _TrackerBase:
             b2 = b[3:6]
             st.max_b2_norm = max(st.max_b2_norm, math.sqrt(b2.dot(b2)))
 
-    def log_signals(self) -> dict[str, Array | float]:
+    def log_signals(self) -> Mapping[str, Array | float]:
         """Controller signals after the last update (thesis frame): z1..z4, b1_hat, b2_hat, p_d (arrays),
-        thrust T and whether the thrust floor was hit (floats)."""
+        thrust T and whether the thrust floor was hit (floats), as views of the law's output."""
         return self._signals
 
     def update(self, sample: MocapSample) -> Actuation:  # pragma: no cover - abstract

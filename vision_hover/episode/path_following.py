@@ -19,6 +19,7 @@ Such a run is a result, not an error: ``diverged`` true, ``diverged_at_s``, ``di
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -265,7 +266,7 @@ class SampledLoopGuard:
         self.limit_rad_s = float(self.TURNS * 2.0 * np.pi / self.hold_s)
         self.diverged_at_s: float | None = None
         self.reason: str | None = None
-        self._signals: dict[str, Array] = {}
+        self._signals: Mapping[str, Array] = {}
         self._fast_check = getattr(controller, "last_update_finite", None)  # the same check, on the law's output
 
     def update(self, sample: MocapSample) -> Actuation:
@@ -293,7 +294,7 @@ class SampledLoopGuard:
         rate = None if self.controller.torque else np.zeros(3)
         return Actuation(np.zeros(3), np.zeros(3), rate)
 
-    def log_signals(self) -> dict[str, Array]:
+    def log_signals(self) -> Mapping[str, Array]:
         return self._signals
 
     @property

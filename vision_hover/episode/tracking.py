@@ -18,6 +18,7 @@ clear message (``stop``).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -82,7 +83,7 @@ class StopOnThrustFloor:
             )
         return cmd
 
-    def log_signals(self) -> dict[str, Array | float]:
+    def log_signals(self) -> Mapping[str, Array | float]:
         return self.inner.log_signals()
 
     @property

@@ -21,7 +21,8 @@ code. What the loop records is kept in arrays and lists and becomes the signal l
 The **controller** is a :class:`~vision_hover.control.contract.TruthFedController`
 (:mod:`vision_hover.control.contract`, one contract for every loop): ``rate_hz`` [Hz] and
 ``update(sample: MocapSample) -> Actuation`` (body force f_B [N], body torque n_B [N m], or body-rate
-command omega_cmd_B [rad/s]); optionally ``log_signals()`` recorded after every update as
+command omega_cmd_B [rad/s]); optionally ``log_signals()`` (a dict, or a :class:`~vision_hover.signal_log.SignalRow`
+of the law's output) recorded after every update as
 ``ctrl.<name>`` and declared in ``signals`` (name ``ctrl.<name>``, shape, units, frame:
 :mod:`vision_hover.episode.truth_fed_channels`); the log refuses an undeclared one. The loop keeps
 the arrays it is given (no copy): return arrays the controller does not change afterwards.
@@ -40,7 +41,7 @@ every ``log_every`` physics steps; ``meas.p_W, meas.v_W, meas.R_WB, meas.omega_B
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -53,7 +54,7 @@ from vision_hover.messages import Actuation, MocapSample, RigidBodyState
 from vision_hover.randomness import rng_for
 from vision_hover.scenarios.command_link import with_link_and_gust
 from vision_hover.scenarios.truth_fed import DragConfig, TruthFedScenario
-from vision_hover.signal_log import Channel, SignalLog
+from vision_hover.signal_log import Channel, SignalLog, SignalRow, stack_rows
 from vision_hover.systems.runner import Block, event_steps, run_blocks
 from vision_hover.world.command_link import CommandLink, LinkCounts
 from vision_hover.world.mocap import MocapSensor
@@ -128,7 +129,7 @@ def drag_wrench(drag: DragConfig, state: RigidBodyState) -> tuple[Array, Array]:
 
 
 def _assemble(truth: Array, meas: Array, commands: list[tuple[float, Actuation]],
-              signals: list[tuple[float, dict[str, Array]]], declared: tuple[Channel, ...]) -> SignalLog:
+              signals: list[tuple[float, Mapping[str, Array]]], declared: tuple[Channel, ...]) -> SignalLog:
     """The signal log of a run from what the loop collected (module docstring): the truth rows, the mocap
     samples as rows (t, p_W, v_W, R_WB row-major, omega_B), the commands and the controller's signals;
     ``declared``: the controller's ``ctrl.*`` channels."""
@@ -152,17 +153,34 @@ def _assemble(truth: Array, meas: Array, commands: list[tuple[float, Actuation]]
         if rated:
             log.extend("cmd.omega_B", np.array([r[0] for r in rated]), np.array([r[1] for r in rated], dtype=float))
     start = 0
-    while start < len(signals):  # runs of updates with the same signal names, transposed at once
-        keys = tuple(signals[start][1])
-        stop = start + 1
-        while stop < len(signals) and tuple(signals[stop][1]) == keys:
-            stop += 1
+    while start < len(signals):  # runs of updates with the same signals, transposed at once
+        stop = _run_end(signals, start)
         run = signals[start:stop]
         ts = np.array([tk for tk, _ in run])
-        for name, column in zip(keys, zip(*(values.values() for _, values in run), strict=True), strict=True):
-            log.extend(f"ctrl.{name}", ts, np.array(column, dtype=float))
+        first = run[0][1]
+        if isinstance(first, SignalRow):  # rows of one layout: stacked, the channels sliced out
+            for name, values in stack_rows([row for _, row in run if isinstance(row, SignalRow)]).items():
+                log.extend(f"ctrl.{name}", ts, values)
+        else:
+            for name, column in zip(first, zip(*(values.values() for _, values in run), strict=True), strict=True):
+                log.extend(f"ctrl.{name}", ts, np.array(column, dtype=float))
         start = stop
     return log
+
+
+def _run_end(signals: list[tuple[float, Mapping[str, Array]]], start: int) -> int:
+    """The end of the run of updates from ``start`` whose signals have the same names in the same order
+    (rows of one :class:`SignalRow` layout, or dicts with the same keys)."""
+    first, stop = signals[start][1], start + 1
+    if isinstance(first, SignalRow):
+        layout = first.layout
+        while stop < len(signals) and isinstance(row := signals[stop][1], SignalRow) and row.layout is layout:
+            stop += 1
+        return stop
+    keys = tuple(first)
+    while stop < len(signals) and not isinstance(signals[stop][1], SignalRow) and tuple(signals[stop][1]) == keys:
+        stop += 1
+    return stop
 
 
 _ZERO_COMMAND = Actuation(np.zeros(3), np.zeros(3))
@@ -204,7 +222,7 @@ def run_truth_fed(
     state_vector = plant.state_vector if isinstance(plant, NumpyPlant | SteppedPlant) else (
         lambda: plant.state().vector())
     commands: list[tuple[float, Actuation]] = []
-    signals: list[tuple[float, dict[str, Array]]] = []
+    signals: list[tuple[float, Mapping[str, Array]]] = []
     bar = tqdm(total=n_steps, disable=not progress, desc=config.kind or "truth-fed", unit="step", leave=False)
     wall0 = time.perf_counter()
     loop = _Held()
