@@ -20,7 +20,7 @@ import yaml
 
 from vision_hover.cli import main
 from vision_hover.studies.engine import dask_client, load_study, run_study
-from vision_hover.studies.execute import flatten_metrics, is_timing
+from vision_hover.studies.execute import execute_run, flatten_metrics, is_timing
 from vision_hover.studies.table import FIXED_COLUMNS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -244,3 +244,20 @@ def test_cli_lists_studies_and_refuses_bad_input_with_one_line(tmp_path, capsys)
     assert err.count("\n") == 0 and "axes.initial.rpy_deg.so3.as" in err
     assert main(["study-report", str(tmp_path)]) == 2
     assert "not a study folder" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("scenario", "overrides"), [
+    ("double-integrator", ["plant.engine=numpy", "duration=2.0", "metrics.steady_state_start_s=1.0"]),
+    ("hover", ["camera.profile=ci", "camera.renderer=analytic", "plant.engine=numpy", "duration=2.0"]),
+])
+def test_the_warm_up_leaves_nothing_in_the_run(scenario, overrides):
+    """A run process flies the first WARM_UP_S of a kind's first run before that run's timeout starts
+    (studies/child.py): the run that follows gives the metrics a run without the warm-up gives."""
+    from vision_hover.studies.execute import warm_run
+
+    before = execute_run(scenario, overrides, 3).metrics
+    warm_run(scenario, overrides, 3)
+    after = execute_run(scenario, overrides, 3).metrics
+    def scalars(metrics):  # repr: NaN (no convergence time) equals itself
+        return {k: repr(v) for k, v in metrics.items() if not is_timing(k)}
+    assert scalars(after) == scalars(before)

@@ -9,8 +9,10 @@ Protocol, on the process's stdin and a private copy of its stdout (the run's own
 stderr): 8-byte big-endian length + pickle. It sends ``("ready", pid)`` once, then per request
 ``{"scenario", "overrides", "seed", "keep_log"}`` (and ``"evaluate"`` when the study has one) a
 reply ``("ok", metrics, log_npz, wall_s)`` or ``("failed", one line, traceback, wall_s)``; to
-``{"preload": kind}`` (sent before a kind's first run, outside its timeout: a kind's imports take
-seconds) ``("ready", kind)`` once the kind is imported.
+``{"preload": kind, "warm": {"scenario", "overrides", "seed"}}`` (sent before a kind's first run,
+outside its timeout: a kind's imports take seconds, and its laws and kernels compile on first use)
+``("ready", kind)`` once the kind is imported and the first :data:`~.execute.WARM_UP_S` of that run
+flown and dropped (:func:`~.execute.warm_run`; ``warm`` optional).
 """
 
 from __future__ import annotations
@@ -81,7 +83,7 @@ def main() -> int:
     from threadpoolctl import threadpool_limits
 
     from vision_hover.kinds import get_kind
-    from vision_hover.studies.execute import execute_run
+    from vision_hover.studies.execute import execute_run, warm_run
 
     threadpool_limits(1)
     send(out, ("ready", os.getpid()))
@@ -93,6 +95,9 @@ def main() -> int:
         if "preload" in request:
             with contextlib.suppress(Exception):  # an unknown kind fails its run, with its message
                 get_kind(request["preload"])
+                warm = request.get("warm")
+                if warm is not None:  # the kind's compiled parts, outside the first run's timeout
+                    warm_run(warm["scenario"], warm["overrides"], warm["seed"])
             send(out, ("ready", request["preload"]))
             continue
         t0 = time.perf_counter()

@@ -63,15 +63,8 @@ def execute_run(scenario: str | Mapping[str, Any], overrides: Sequence[str], see
     ``overrides`` and ``seed``; raises what the run raises. ``evaluate``: a study's evaluations over
     the run's log (:mod:`.evaluators`), their metrics added under each evaluation's name."""
     from vision_hover.episode.base import simulate_checked
-    from vision_hover.runner import prepare_scenario
 
-    if isinstance(scenario, Mapping):  # the loader reads files: a mapping goes through one, read at once
-        with tempfile.TemporaryDirectory(prefix="vision-hover-run-") as tmp:
-            source = Path(tmp) / "scenario.yaml"
-            source.write_text(yaml.safe_dump(dict(scenario), sort_keys=False), encoding="utf-8")
-            prepared = prepare_scenario(str(source), list(overrides), seed)
-    else:
-        prepared = prepare_scenario(scenario, list(overrides), seed)
+    prepared = _prepare(scenario, overrides, seed)
     simulation = simulate_checked(prepared.kind, prepared.config)
     metrics, log = prepared.kind.score(prepared.config, simulation), simulation.log
     log_npz = None
@@ -84,6 +77,39 @@ def execute_run(scenario: str | Mapping[str, Any], overrides: Sequence[str], see
 
         metrics = {**metrics, **run_evaluations(evaluate, log, prepared.config)}
     return RunOutput(flatten_metrics(metrics), log_npz)
+
+
+WARM_UP_S = 0.2
+"""Simulated seconds of :func:`warm_run`: a few control periods, frames and gyro samples of any kind."""
+
+
+def warm_run(scenario: str | Mapping[str, Any], overrides: Sequence[str], seed: int) -> None:
+    """Simulate the first :data:`WARM_UP_S` of a run and drop it, so that what a kind compiles or loads on
+    first use in a process (its CasADi laws, compiled on a machine whose cache is empty; numba kernels;
+    PyBullet) is done before the run's timeout starts (:mod:`.child`). The run itself then repeats from
+    t = 0 in a fresh simulation: nothing of the warm-up reaches its result. Raises what preparing or
+    simulating raises (the caller ignores it: the run reports its own errors)."""
+    from vision_hover.episode.base import simulate_checked
+
+    prepared = _prepare(scenario, overrides, seed)
+    config = prepared.config
+    duration = getattr(config, "duration", None)
+    if isinstance(duration, int | float) and duration > WARM_UP_S:
+        config = config.model_copy(update={"duration": WARM_UP_S})
+    simulate_checked(prepared.kind, config)
+
+
+def _prepare(scenario: str | Mapping[str, Any], overrides: Sequence[str], seed: int) -> Any:
+    """The prepared run (:func:`vision_hover.runner.prepare_scenario`); a scenario mapping goes through a
+    temporary file, the loader's one input."""
+    from vision_hover.runner import prepare_scenario
+
+    if isinstance(scenario, Mapping):
+        with tempfile.TemporaryDirectory(prefix="vision-hover-run-") as tmp:
+            source = Path(tmp) / "scenario.yaml"
+            source.write_text(yaml.safe_dump(dict(scenario), sort_keys=False), encoding="utf-8")
+            return prepare_scenario(str(source), list(overrides), seed)
+    return prepare_scenario(scenario, list(overrides), seed)
 
 
 def run_scenario(scenario: str | Mapping[str, Any], overrides: Sequence[str], seed: int) -> dict[str, Scalar]:

@@ -74,13 +74,18 @@ class RunProcess:
             tail = f"; last output: {lines[-1].strip()}" if lines else ""
         return f"run process ended ({why}){tail}"
 
-    def preload(self, kind: str) -> None:
-        """Import episode kind ``kind`` in the run process (once)."""
+    def preload(self, kind: str, warm: dict[str, Any] | None = None) -> None:
+        """Import episode kind ``kind`` in the run process (once), and warm it on the first ``scenario``,
+        ``overrides``, ``seed`` of ``warm`` (:func:`~.execute.warm_run`: its compiled parts load or
+        compile here, not inside that run's timeout)."""
         self.ensure_started()
         assert self.proc is not None and self.proc.stdin is not None
         if kind in self.preloaded:
             return
-        send(self.proc.stdin, {"preload": kind})
+        message: dict[str, Any] = {"preload": kind}
+        if warm is not None:
+            message["warm"] = {key: warm[key] for key in ("scenario", "overrides", "seed")}
+        send(self.proc.stdin, message)
         if self._read(START_TIMEOUT_S) is None:
             why = self._died() if self.proc.poll() is not None else "no answer"
             self.close()
@@ -96,7 +101,7 @@ class RunProcess:
         kind = request.pop("kind", None)
         token = request.pop("token", None)
         if kind is not None:
-            self.preload(kind)
+            self.preload(kind, request)
         t0 = time.perf_counter()
         self.token = token
         try:
