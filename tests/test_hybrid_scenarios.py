@@ -89,8 +89,12 @@ def _kernels() -> list[str]:
 
 def test_takeoff_plan_is_the_same_under_every_blas_kernel(takeoff_plan):
     """IPOPT converges to its tolerance whatever BLAS kernel numpy/scipy use: the plan of
-    this process and the plans of fresh processes under each kernel agree to 1e-6."""
-    for kernel in _kernels():
+    this process and the plans of fresh processes under each kernel agree to 1e-6. A kernel
+    this process was started with (``OPENBLAS_CORETYPE``, as ``make test`` sets it) is this
+    process's plan already: no fresh process repeats it, unless it is the only kernel."""
+    own = os.environ.get("OPENBLAS_CORETYPE")
+    kernels = [k for k in _kernels() if k != own] or _kernels()
+    for kernel in kernels:
         env = {**os.environ, "OPENBLAS_CORETYPE": kernel}
         out = subprocess.run([sys.executable, "-c", _PLAN], capture_output=True, text=True, env=env, timeout=300,
                              check=True)
