@@ -38,8 +38,9 @@ sys.path.insert(0, str(ROOT))
 BENCH_STUDY = {
     "description": "benchmark: ~1 s runs",
     "scenario": "double-integrator",
-    # 100 s of the double integrator: about 1 s of one core since its law is compiled (12 s took ~0.14 s)
-    "set": {"plant.engine": "numpy", "duration": 100.0, "metrics.steady_state_start_s": 50.0},
+    # 400 s of the double integrator: about 1 s of one core (the compiled law and the loop without per-step
+    # churn made 100 s take about 0.3 s)
+    "set": {"plant.engine": "numpy", "duration": 400.0, "metrics.steady_state_start_s": 200.0},
     "seed": 1,
     "samples": 24,
     "axes": {"initial.p_W": {"direction": {"magnitude": {"uniform": [0.5, 3.0]}, "center": [0.0, 0.0, 1.0]}}},
