@@ -7,20 +7,28 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 
 Array = np.ndarray
 
 
-def _save(fig: plt.Figure, path: Path) -> Path:
+def _pyplot() -> Any:
+    """matplotlib's pyplot on the Agg backend, imported on the first plot: importing it costs seconds,
+    which a study's run process (it imports the episode kinds, and never plots) need not pay."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig: Any, path: Path) -> Path:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _pyplot().close(fig)
     return path
 
 
@@ -35,7 +43,7 @@ def plot_trajectory_3d(
 ) -> Path:
     """3-D trajectory ``p`` (N, 3) [m], optionally against a reference ``p_ref`` (M, 3) or a point (3,),
     and fixed ``points`` (K, 3) such as landmarks; equal axis scales."""
-    fig = plt.figure(figsize=(6, 5))
+    fig = _pyplot().figure(figsize=(6, 5))
     ax = fig.add_subplot(projection="3d")
     p = np.asarray(p)
     ax.plot(p[:, 0], p[:, 1], p[:, 2], lw=1.2, label=labels[0])
@@ -77,7 +85,7 @@ def plot_series(
 ) -> Path:
     """Time series on one axis: each entry (N,) or (N, k) (components drawn as name[i]);
     optional horizontal ``bounds`` (label -> value) drawn dashed."""
-    fig, ax = plt.subplots(figsize=(7, 3.6))
+    fig, ax = _pyplot().subplots(figsize=(7, 3.6))
     for name, y in series.items():
         y = np.asarray(y)
         if y.ndim == 1:

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from vision_hover.episode.base import EpisodeResult, Report, Simulation, run_stages
-from vision_hover.hybrid import plots, prop22
+from vision_hover.hybrid import prop22
 from vision_hover.hybrid.build import build, landing_spec
 from vision_hover.hybrid.config import SlopeConfig
 from vision_hover.hybrid.landing import approach
@@ -143,6 +143,8 @@ class SlopeEpisode:
         title = f"{config.maneuver}: {' -> '.join(m['mode_sequence'])}"
         figures: list[Path] = []
         if out_dir is not None:
+            from vision_hover.hybrid import plots  # matplotlib: only when a run writes its figures
+
             figures = [
                 plots.state_figure(res, v, ter, m["mode_sequence"], m["transition_times_s"],
                                    out_dir / "states.png", title),
