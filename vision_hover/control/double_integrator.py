@@ -30,6 +30,7 @@ conversion is needed.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -42,6 +43,7 @@ from vision_hover.control.sigmoid import AlgebraicSigmoid
 from vision_hover.control.signals import DOUBLE_INTEGRATOR_SIGNALS
 from vision_hover.geometry.rotations import vee
 from vision_hover.messages import Actuation, MocapSample
+from vision_hover.signal_log import RowLayout, SignalRow
 
 Array = np.ndarray
 Vec3 = tuple[float, float, float]
@@ -339,7 +341,7 @@ class DoubleIntegratorAgent:
         self.law, self.c, self.rate_hz = law, c, c.rate_hz
         self.mass, self.gravity = mass, gravity
         self.target = np.array(c.target_p_W, dtype=float)
-        self._signals: dict[str, Array] = {}
+        self._signals: Mapping[str, Array] = {}
         self._call: compiled.FlatCall | None = None
         if compiled_law and compilable(law):
             values, structure = compiled.parameters(law)
@@ -351,6 +353,8 @@ class DoubleIntegratorAgent:
             self._in["hold"][...] = [mass, gravity, c.attitude_kp, c.attitude_kd]
             self._in["law"][...] = values
             self._out = AGENT_OUT.index
+            shapes = dict(AGENT_OUT.blocks)
+            self._rows = RowLayout((k, self._out[k], shapes[k]) for k in ("u", "u_bound", "V"))
 
     def update(self, sample: MocapSample) -> Actuation:
         """One update: u per axis, gravity compensation, attitude hold."""
@@ -363,7 +367,7 @@ class DoubleIntegratorAgent:
         x["omega_B"][...] = sample.omega_B
         y = self._call().copy()
         ix = self._out
-        self._signals = {"u": y[ix["u"]], "u_bound": y[ix["u_bound"]], "V": y[ix["V"]]}
+        self._signals = SignalRow(y, self._rows)  # views of y, stacked by the loop at the end
         return Actuation(y[ix["f_B"]], y[ix["n_B"]])
 
     def update_numpy(self, sample: MocapSample) -> Actuation:
@@ -380,6 +384,6 @@ class DoubleIntegratorAgent:
         }
         return Actuation(R.T @ f_W, n_B)
 
-    def log_signals(self) -> dict[str, Array]:
+    def log_signals(self) -> Mapping[str, Array]:
         """u [m/s^2], its proven bound per axis, V summed over the axes (from the measured state)."""
         return self._signals

@@ -34,6 +34,7 @@ from it and converts to and from the thesis frames at its boundary
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -46,6 +47,7 @@ from vision_hover.geometry.frames import F_THESIS_FROM_WORLD as F
 from vision_hover.geometry.frames import world_to_thesis_rotation
 from vision_hover.geometry.rotations import skew, vee
 from vision_hover.messages import Actuation, MocapSample
+from vision_hover.signal_log import RowLayout, SignalRow
 
 Array = np.ndarray
 E3 = np.array([0.0, 0.0, 1.0])
@@ -238,6 +240,9 @@ AGENT_OUT = compiled.Layout.of(("f_B", (3,)), ("n_B", (3,)), ("u_tau", (3,)), ("
                                ("u_f_norm", ()), ("p_e_landmarks", (3,)), ("guard_active", ()))
 """The compiled agent's flat output: the simulator command, then the logged signals (thesis body frame)."""
 
+AGENT_LOGGED = ("u_tau", "u_f", "u_tau_norm", "u_f_norm", "p_e_landmarks", "guard_active")
+"""The outputs of :data:`AGENT_OUT` logged per update (:meth:`SE3LandmarkAgent.log_signals`)."""
+
 AGENT_GAINS = ("c_tau", "d_tau", "c_f", "mg", "d_f", "M_tau", "M_f")
 """The law's scalars as the compiled agent reads them: c_tau = k_tau delta_tau / m_tau, d_tau = (1 - k_tau)
 delta_tau, c_f = n k_f delta_f / m_f, m g, d_f = (1 - k_f) delta_f, and the bounds M_tau, M_f of (2.11)."""
@@ -320,7 +325,7 @@ class SE3LandmarkAgent:
     ) -> None:
         self.law, self.X_T, self.rate_hz = law, X_T, rate_hz
         self.noise_sigma_m, self.rng = noise_sigma_m, rng
-        self._signals: dict[str, Array] = {}
+        self._signals: Mapping[str, Array] = {}
         n, guard = law.n, bool(law.guard_noisy_outputs)
         self._call = compiled.FlatCall(compiled.cached(("se3-landmark", n, guard), lambda: build_agent_law(n, guard)))
         self._in = agent_input_layout(n).views(self._call.x)
@@ -336,6 +341,8 @@ class SE3LandmarkAgent:
                            (1.0 - law.k_f) * law.delta_f, law.M_tau, law.M_f]
         self._noise_shape = (3, n)
         self._out = AGENT_OUT.index
+        shapes = dict(AGENT_OUT.blocks)
+        self._rows = RowLayout((k, self._out[k], shapes[k]) for k in AGENT_LOGGED)
 
     def measure_landmarks(self, sample: MocapSample) -> Array:
         """Q (3, n): landmark coordinates in the thesis body frame, with the sensor noise (numpy; the compiled
@@ -357,10 +364,9 @@ class SE3LandmarkAgent:
             x["noise"][...] = self.rng.normal(0.0, self.noise_sigma_m, self._noise_shape)
         y = self._call().copy()
         ix = self._out
-        self._signals = {k: y[ix[k]] for k in ("u_tau", "u_f", "u_tau_norm", "u_f_norm", "p_e_landmarks",
-                                               "guard_active")}
+        self._signals = SignalRow(y, self._rows)  # views of y, stacked by the loop at the end
         return Actuation(y[ix["f_B"]], y[ix["n_B"]])
 
-    def log_signals(self) -> dict[str, Array]:
+    def log_signals(self) -> Mapping[str, Array]:
         """Per update: u_tau, u_f (thesis body frame) and their norms, p_e from (2.16), guard_active (0/1)."""
         return self._signals
