@@ -14,16 +14,12 @@ frame], (alpha_dot, beta_dot) [rad/s], q* (3), zeta_1 (2), zeta_2 (2) (thesis fr
 from __future__ import annotations
 
 import math
-from fractions import Fraction
-from typing import Any
 
-import numba
 import numpy as np
-from llvmlite import ir  # type: ignore[import-untyped]
-from numba import njit, types
-from numba.extending import intrinsic
+from numba import njit
 
 from vision_hover.geometry.rotations import shepperd_quat
+from vision_hover.geometry.small_products import fma
 
 Array = np.ndarray
 
@@ -36,27 +32,6 @@ OK, HEIGHT_NOT_POSITIVE, NOT_A_ROTATION = 0, 1, 2
 """Kernel status: done; z <= 0 (the vertical law refuses it); the attitude estimate is not a rotation
 to :data:`~vision_hover.geometry.rotations._ORTHOGONAL_ATOL` (the caller takes the reference path, which
 hands it to SciPy as :func:`~vision_hover.geometry.rotations.quat_from_rotation` does)."""
-
-
-@intrinsic
-def _fma_llvm(typingctx, a, b, c):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
-    """a b + c with one rounding (LLVM's fma: the instruction where the CPU has it, libm's otherwise)."""
-    sig = types.float64(types.float64, types.float64, types.float64)
-
-    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
-        f64 = ir.DoubleType()
-        fn = builder.module.declare_intrinsic("llvm.fma", [f64], ir.FunctionType(f64, [f64, f64, f64]))
-        return builder.call(fn, args)
-
-    return sig, codegen
-
-
-def _fma_exact(a: float, b: float, c: float) -> float:
-    """a b + c rounded once, in Python (for the kernels run as Python, NUMBA_DISABLE_JIT=1)."""
-    return float(Fraction(a) * Fraction(b) + Fraction(c))
-
-
-fma: Any = _fma_exact if getattr(numba.config, "DISABLE_JIT", 0) else _fma_llvm
 
 
 def pack_params(K: Array, mass: float, gravity: float, k1: float, k2: float, z_star: float, lambda1: float,

@@ -19,6 +19,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 from tqdm import tqdm
 
+from vision_hover.camera.gimbal import CAMERA_OFFSET_B
 from vision_hover.camera.profile import CameraProfile, load_profile
 from vision_hover.control.vision_controller import VisionController
 from vision_hover.episode.base import EpisodeResult, Report, Simulation, run_stages
@@ -26,6 +27,7 @@ from vision_hover.episode.video import VideoSink
 from vision_hover.episode.vision_channels import VISION_CHANNELS
 from vision_hover.episode.vision_faults import CapturedFrame, FrameLink, build_loop_faults
 from vision_hover.errors import ScenarioError
+from vision_hover.geometry.small_products import blas_rounding
 from vision_hover.messages import (
     AltimeterSample,
     AttitudeEstimate,
@@ -54,7 +56,7 @@ from vision_hover.world.analytic_camera import AnalyticCamera, AnalyticRenderer,
 from vision_hover.world.gimbal_servo import GimbalSpec
 from vision_hover.world.sensors import Altimeter, CameraSensor, GimbalEncoders, ImageNoise, RateGyro
 from vision_hover.world.vehicle import vehicle_shape
-from vision_hover.world.vision_plant import VisionPlant, make_vision_plant
+from vision_hover.world.vision_plant import NumpyVisionPlant, VisionPlant, make_vision_plant
 
 Array = np.ndarray
 
@@ -136,6 +138,13 @@ class _System:
         self.controller = build_controller(c, self.profile)
         self.camera_rate = c.camera.rate_hz or self.profile.rate_hz
         self._disk_samples = disk_samples_W(self.board)
+        # the analytic camera on the numpy plant: each frame one compiled call from the plant's packed state,
+        # where numpy's products round in a way the kernel reproduces (small_products.blas_rounding)
+        self._plant_frame: tuple[Array, Array, Array, bool] | None = None
+        rounding = blas_rounding()
+        if (self.analytic_camera is not None and isinstance(self.plant, NumpyVisionPlant)
+                and self.mount_error is None and rounding >= 0):
+            self._plant_frame = (*self.plant.packed, CAMERA_OFFSET_B, bool(rounding))
 
     def camera_pose(self) -> tuple[Array, Array]:
         """The true camera pose (p_WC, R_WC): the plant's, turned by the installation error
@@ -153,14 +162,20 @@ class _System:
         """(4,) bool: the vehicle hides part of landmark i's disk in the image (evaluation only)."""
         return hidden_landmarks(self.profile, self._disk_samples, vehicle_shape(), R_WC, p_WC, R_BC)
 
-    def capture(
-        self, t: float, truth: RigidBodyState, alpha: float, beta: float, delay: float
-    ) -> tuple[CapturedFrame, float]:
+    def capture(self, t: float, R_WB: Array, alpha: float, beta: float, delay: float) -> tuple[CapturedFrame, float]:
         """Expose a frame at t (an image, or the analytic camera's observation) with the encoder
-        sample and the truth of that instant, due at t + delay; and the seconds spent rendering."""
+        sample and the truth of that instant (the attitude R_WB, the gimbal angles), due at t + delay; and
+        the seconds spent rendering."""
         enc = self.encoders.sample(t, alpha, beta)
+        if self._plant_frame is not None:  # the numpy plant's pose, the masks and the true pixels in one call
+            payload = self.analytic_camera.observe_plant(t, *self._plant_frame)
+            if self.faults.image is not None:
+                payload = self.faults.image.occlude(payload)
+            contact = None if self.faults.image is None else self.faults.image.last_blob_contact.copy()
+            return CapturedFrame(t, t + delay, enc, payload, R_WB, self.analytic_camera.last_true_uv,
+                                 self.analytic_camera.last_hidden, contact), 0.0
         p_WC, R_WC = self.camera_pose()
-        R_BC = truth.R_WB.T @ R_WC
+        R_BC = R_WB.T @ R_WC
         r0 = time.perf_counter()
         if self.analytic_camera is not None:
             payload = self.analytic_camera.observe(t, p_WC, R_WC, R_BC)
@@ -173,7 +188,7 @@ class _System:
             render_s = time.perf_counter() - r0
             true_uv = self.true_landmark_pixels()
         contact = None if self.faults.image is None else self.faults.image.last_blob_contact.copy()
-        captured = CapturedFrame(t, t + delay, enc, payload, truth.R_WB, true_uv,
+        captured = CapturedFrame(t, t + delay, enc, payload, R_WB, true_uv,
                                  self.analytic_camera.last_hidden if self.analytic_camera is not None
                                  else self.hidden_by_vehicle(p_WC, R_WC, R_BC), contact)
         return captured, render_s
@@ -273,26 +288,35 @@ def run_vision_episode(
         assert loop.truth is not None
         return loop.truth, loop.alpha, loop.beta
 
+    # the numpy plant: the blocks read its packed state in place (no copy of the truth per step), the gyro
+    # event sets its gimbal rates itself
+    numpy_plant = isinstance(plant, NumpyVisionPlant)
+    plant_x, plant_angles = plant.packed if numpy_plant else (None, None)
+
     def altimeter(k: int) -> None:
         t = k * dt
-        truth, _, _ = read(k)
-        a = sys_.altimeter.sample(t, truth.p_W[2])
+        a = sys_.altimeter.sample(t, plant_x[2] if numpy_plant else read(k)[0].p_W[2])
         # the first sample always arrives: the height law (6.21) needs a height to start from
         if faults.altimeter is not None and loop.height is not None and faults.altimeter.dropped(t):
             log.record("fault.altimeter_dropout", t, 1.0)
         else:
             loop.height = onboard.on_altimeter(a)
             altitude.append(t)[0] = a.altitude
-            _notify(sinks, "on_altimeter", a, loop.height)
+            if sinks:
+                _notify(sinks, "on_altimeter", a, loop.height)
 
     def camera(k: int) -> None:
         t = k * dt
-        truth, alpha, beta = read(k)
+        if numpy_plant:
+            R_WB, alpha, beta = plant_x[6:15].reshape(3, 3).copy(), float(plant_angles[0]), float(plant_angles[1])
+        else:
+            truth, alpha, beta = read(k)
+            R_WB = truth.R_WB
         delay = 0.0 if faults.frames is None else faults.frames.draw(t)
         if delay is None:
             log.record("fault.frame_dropped", t, 1.0)
         else:
-            captured, seconds = sys_.capture(t, truth, alpha, beta, delay)
+            captured, seconds = sys_.capture(t, R_WB, alpha, beta, delay)
             link.push(captured)
             loop.render_s += seconds
 
@@ -328,30 +352,48 @@ def run_vision_episode(
     assert (c_cmd.start, c_cmd.stop) == (0, 13)  # gyro_event writes the controller's outputs into row[:13]
     observer_state, observer_schedule = onboard.estimator.observer.packed
 
+    plant_rates = plant.rates if numpy_plant else np.zeros(2)
+    applies = autopilot is None and numpy_plant  # the kernel's command is the plant's (no attitude loop on top)
+    max_rate = float(c.gimbal.max_rate)
+    gyro_B = np.empty(3)
+
     def gyro(k: int) -> None:
         t = k * dt
-        truth, alpha, beta = read(k)
         height = loop.height
         assert height is not None  # the altimeter fires first at step 0
-        g = sys_.gyro.sample(t, truth.omega_B)
-        if faults.gyro is not None:
-            g, spiked = faults.gyro.apply(g)
-            if spiked:
-                log.record("fault.gyro_spike", t, 1.0)
-        enc = sys_.encoders.sample(t, alpha, beta)
-        row = table.append(t)
-        out = row[c_cmd]
         if fused:
+            if numpy_plant:
+                x, alpha, beta = plant_x, float(plant_angles[0]), float(plant_angles[1])
+            else:
+                truth, alpha, beta = read(k)
+                x = truth.vector()
+            enc = sys_.encoders.sample(t, alpha, beta)
+            row = table.append(t)
+            out = row[c_cmd]
             image = onboard.estimator.image
             R_hat, b_hat, w = np.empty((3, 3)), np.empty(3), np.empty(3)
             status, corrected = gyro_event(
-                t, g.omega_B, observer_state, observer_schedule, image is not None, controller.image_terms(image),
-                float(height[0]), float(height[1]), enc.alpha, enc.beta, controller.params, truth.p_W, truth.v_W,
-                truth.R_WB, truth.omega_B, alpha, beta, b_true, R_hat, b_hat, w, row)
+                t, x, sys_.gyro.bias_B, sys_.gyro.noise(), b_true, observer_state, observer_schedule,
+                image is not None, controller.image_terms(image), float(height[0]), float(height[1]), enc.alpha,
+                enc.beta, alpha, beta, controller.params, max_rate, applies, R_hat, b_hat, w, gyro_B, row, f_B, n_B,
+                plant_rates)
             att = AttitudeEstimate(t, R_hat, b_hat, w, bool(corrected))
             onboard.on_gyro_stepped(att, enc)
             flat = controller.accept(status, height[0])
+            if flat and applies:  # the kernel has set the command: thrust, torque, gimbal rates
+                loop.commanded = True
+                return
+            truth = read(k)[0]
         else:
+            truth, alpha, beta = read(k)
+            g = sys_.gyro.sample(t, truth.omega_B)
+            if faults.gyro is not None:
+                g, spiked = faults.gyro.apply(g)
+                if spiked:
+                    log.record("fault.gyro_spike", t, 1.0)
+            enc = sys_.encoders.sample(t, alpha, beta)
+            row = table.append(t)
+            out = row[c_cmd]
             att = onboard.on_gyro(g, enc)
             image = onboard.estimator.image
             flat = update_flat is not None and update_flat(att.R_WB, att.omega_B, image, height,

@@ -44,7 +44,8 @@ class _LandmarkTerms:
 _terms: _LandmarkTerms | None = None
 
 
-def _landmark_terms(X: Array) -> _LandmarkTerms:
+def landmark_terms(X: Array) -> _LandmarkTerms:
+    """rho and {}^I X_bar of the landmark set X (N, 3) (kept for the last set asked for)."""
     global _terms
     if _terms is None or _terms.key != X.tobytes():
         _terms = _LandmarkTerms(X)
@@ -62,7 +63,7 @@ def camera_landmark_directions(uv: Array, K: Array, X_I: Array) -> Array:
     n = X.shape[0]
     if n == 4:
         out = np.empty((3, 4))
-        landmark_directions_into(np.ascontiguousarray(uv), np.asarray(K, dtype=float), _landmark_terms(X).rho, out)
+        landmark_directions_into(np.ascontiguousarray(uv), np.asarray(K, dtype=float), landmark_terms(X).rho, out)
         return out
     Y = np.vstack([uv.T, np.ones(n)])
     sigma = _null_vector(Y)
@@ -80,7 +81,7 @@ def camera_attitude(uv: Array, K: Array, X_I: Array) -> Array:
     X = np.asarray(X_I, dtype=float)
     C = camera_landmark_directions(uv, K, X)
     if X.shape[0] == 4:
-        I_bar = _landmark_terms(X).I_bar
+        I_bar = landmark_terms(X).I_bar
         R = np.empty((3, 3))
         if attitude_from_bars(I_bar, C, R):
             return R

@@ -8,16 +8,20 @@ samples and landmark observations -- never ground truth. The same object serves 
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from vision_hover.camera.gimbal import R_BC, R_BC_thesis
 from vision_hover.camera.profile import CameraProfile
 from vision_hover.estimation.attitude_observer import AttitudeObserver
+from vision_hover.estimation.frame_fusion import frame_attitude, frame_image
 from vision_hover.estimation.image_geometry import centroid_image
-from vision_hover.estimation.landmark_attitude import camera_attitude
+from vision_hover.estimation.landmark_attitude import camera_attitude, landmark_terms
 from vision_hover.estimation.rate_filters import ConstantVelocityKF
 from vision_hover.estimation.small_linalg import velocity_lsq, virtual_images_into
 from vision_hover.geometry.frames import world_to_thesis_rotation
+from vision_hover.geometry.small_products import blas_rounding
 from vision_hover.messages import (
     AltimeterSample,
     AttitudeEstimate,
@@ -54,6 +58,8 @@ class OnboardEstimator:
         self.image: ImageState | None = None
         self.height: tuple[float, float] | None = None
         self.encoders: EncoderSample | None = None
+        self._rounding: int | None = None  # small_products.blas_rounding, probed at the first frame
+        self._terms: Any = None  # the landmarks' terms of Lemma 24 (landmark_attitude.landmark_terms)
 
     def update_gyro(self, sample: GyroSample) -> AttitudeEstimate:
         self.attitude = self.observer.update_gyro(sample.t, sample.omega_B)
@@ -73,6 +79,12 @@ class OnboardEstimator:
         self.encoders = encoders
         if not obs.full_set:
             return FrameResult(None, None)
+        if self._rounding is None:
+            self._rounding = blas_rounding()
+        if self._rounding >= 0 and len(self.landmarks_W) == 4:  # both steps compiled, numpy's products' bits
+            result = self._compiled_frame(obs, encoders, bool(self._rounding))
+            if result is not None:
+                return result
         R_WC = camera_attitude(obs.uv, self.profile.K, self.landmarks_W)
         R_meas = R_WC @ R_BC(encoders.alpha, encoders.beta).T
         self.observer.update_image(obs.t, R_meas)
@@ -87,6 +99,30 @@ class OnboardEstimator:
         _, s_dot = self.image_filter.update_values(obs.t, s[:, :2])
         w = np.empty(3)
         velocity_lsq(s, s_dot.reshape(-1, 2), w)  # velocity_over_height for N >= 2 landmarks, (6.19)
+        self.image = ImageState(obs.t, y_bar, -s_all[-1, :2], w)
+        return FrameResult(R_meas, self.image)
+
+    def _compiled_frame(self, obs: LandmarkObservation, encoders: EncoderSample, fused: bool) -> FrameResult | None:
+        """:meth:`update_frame`'s steps for four landmarks in two compiled calls (:mod:`frame_fusion`); None where
+        the closed-form pseudo-inverse does not apply (nothing done: the caller takes the numpy steps)."""
+        terms = self._terms
+        if terms is None:
+            self._terms = terms = landmark_terms(self.landmarks_W)
+        uv = np.ascontiguousarray(obs.uv, dtype=float)
+        alpha, beta = encoders.alpha, encoders.beta
+        R_meas = np.empty((3, 3))
+        if not frame_attitude(uv, self._K, terms.rho, terms.I_bar, alpha, beta, fused, R_meas):
+            return None
+        self.observer.update_image(obs.t, R_meas)
+        if self.attitude is None:
+            return FrameResult(R_meas, None)
+        y_bar = centroid_image(uv, self.landmarks_W)
+        s_all, w = np.empty((len(uv) + 1, 3)), np.empty(3)
+        f = self.image_filter
+        x, P = f.packed
+        first, dt, q = f.step_inputs(obs.t)
+        R_WB = np.ascontiguousarray(self.attitude.R_WB, dtype=float)
+        frame_image(uv, y_bar, self._K, R_WB, alpha, beta, fused, s_all, x, P, first, dt, q, f.meas_var, w)
         self.image = ImageState(obs.t, y_bar, -s_all[-1, :2], w)
         return FrameResult(R_meas, self.image)
 

@@ -51,6 +51,19 @@ def cv_filter_step(x: Array, P: Array, z: Array, dt: float, q: Array, r: float) 
     P[3] = a11 - a10 * k1 + kr1 * k1
 
 
+@njit(cache=True, error_model="numpy")
+def cv_filter_update(x: Array, P: Array, z: Array, first: bool, dt: float, q: Array,
+                     r: float) -> None:  # pragma: no cover - compiled
+    """One update of :class:`ConstantVelocityKF` in place: the first measurement starts the filter (values z,
+    rates 0, P = diag(r, 1)); any later one is :func:`cv_filter_step`."""
+    if first:
+        for i in range(x.shape[1]):
+            x[0, i], x[1, i] = z[i], 0.0
+        P[0], P[1], P[2], P[3] = r, 0.0, 0.0, 1.0
+    else:
+        cv_filter_step(x, P, z, dt, q, r)
+
+
 class ConstantVelocityKF:
     """n independent [value, rate] channels; white-acceleration process noise (variance
     ``accel_var``), measurement noise sigma ``meas_sigma``. Handles irregular sample times."""
@@ -73,14 +86,25 @@ class ConstantVelocityKF:
         """:meth:`update` without the copies: (values, rates), views of the filter's state (not to be
         modified; they change with the next update). One compiled step (:func:`cv_filter_step`)."""
         z = np.asarray(z, dtype=float).reshape(self.n)
-        if self._t is None:
-            self._x[0], self._x[1] = z, 0.0
-            self._P[:] = (self.meas_var, 0.0, 0.0, 1.0)
-        else:
-            dt = max(float(t - self._t), 1e-9)
-            cv_filter_step(self._x, self._P, z, dt, self._transition(dt), self.meas_var)
-        self._t = float(t)
+        first, dt, q = self.step_inputs(t)
+        cv_filter_update(self._x, self._P, z, first, dt, q, self.meas_var)
         return self._x[0], self._x[1]
+
+    def step_inputs(self, t: float) -> tuple[bool, float, Array]:
+        """For an update at t, the arguments of :func:`cv_filter_update` besides the state and the measurement:
+        whether it is the first, the step dt and Q's entries; records t. (:meth:`update_values`, or a caller
+        running the update inside its own compiled call with :attr:`packed`.)"""
+        if self._t is None:
+            self._t = float(t)
+            return True, 0.0, self._P
+        dt = max(float(t - self._t), 1e-9)
+        self._t = float(t)
+        return False, dt, self._transition(dt)
+
+    @property
+    def packed(self) -> tuple[Array, Array]:
+        """The state x (2, n) (values, rates) and the shared covariance block P (4,), updated in place."""
+        return self._x, self._P
 
     def _transition(self, dt: float) -> Array:
         """Q for a step of dt (filterpy's ``Q_discrete_white_noise``) as (q00, q01, q10, q11), cached: sensors

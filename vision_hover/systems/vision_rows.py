@@ -49,19 +49,32 @@ def gyro_row_into(row: Array, p_W: Array, v_W: Array, R_WB: Array, omega_B: Arra
 
 
 @njit(cache=True, error_model="numpy")
-def gyro_event(t: float, gyro_B: Array, observer_state: Array, observer_schedule: Array, has_image: bool,
-               image: Array, z: float, z_dot: float, alpha_m: float, beta_m: float, params: Array, p_W: Array,
-               v_W: Array, R_WB: Array, omega_B: Array, alpha: float, beta: float, b_true: Array, R_hat: Array,
-               b_hat: Array, w: Array, row: Array) -> tuple[int, bool]:  # pragma: no cover - compiled
-    """One gyro update of the vision loop: the observer's step on the gyro sample (:func:`observer_gyro_update`
-    on its packed state, writing R_hat, b_hat and the corrected rate w), the controller
-    (:func:`vision_control` on them, the image terms, the height (z, z_dot) and the measured gimbal angles,
-    into the row's first 13 columns) and the rest of the row (:func:`gyro_row_into`: the truth p, v, R,
-    omega, the gimbal's true angles and the true bias). Returns (the controller's status, corrected)."""
+def gyro_event(t: float, x: Array, bias_B: Array, noise: Array, b_true: Array, observer_state: Array,
+               observer_schedule: Array, has_image: bool, image: Array, z: float, z_dot: float, alpha_m: float,
+               beta_m: float, alpha: float, beta: float, params: Array, max_rate: float, apply: bool, R_hat: Array,
+               b_hat: Array, w: Array, gyro_B: Array, row: Array, f_B: Array, n_B: Array,
+               rates: Array) -> tuple[int, bool]:  # pragma: no cover - compiled
+    """One gyro update of the vision loop from the true state ``x`` (18,) (``RigidBodyState.vector``): the gyro
+    sample gyro_B = (omega_B + bias_B) + noise (``RateGyro.sample``), the observer's step on it
+    (:func:`observer_gyro_update` on its packed state, writing R_hat, b_hat and the corrected rate w), the
+    controller (:func:`vision_control` on them, the image terms, the height (z, z_dot) and the measured gimbal
+    angles, into the row's first 13 columns), the rest of the row (:func:`gyro_row_into`: the truth p, v, R,
+    omega, the gimbal's true angles (alpha, beta) and the true bias) and, where the controller's status is OK and
+    ``apply``, its command: thrust f_B[2], torque n_B, and the gimbal rates after the servo's rate limit
+    |rate| <= max_rate (``gimbal_servo.clip_rates``) into ``rates``. Returns (the controller's status, corrected)."""
+    for i in range(3):
+        gyro_B[i] = x[15 + i] + bias_B[i] + noise[i]
     corrected = observer_gyro_update(observer_state, observer_schedule, t, gyro_B, R_hat, b_hat, w)
     status = vision_control(R_hat, w, has_image, image, z, z_dot, alpha_m, beta_m, params, row[:13])
-    gyro_row_into(row, p_W, v_W, R_WB, omega_B, gyro_B, R_hat, b_hat, 1.0 if corrected else 0.0, z, z_dot,
-                  alpha, beta, b_true)
+    gyro_row_into(row, x[0:3], x[3:6], x[6:15].reshape((3, 3)), x[15:18], gyro_B, R_hat, b_hat,
+                  1.0 if corrected else 0.0, z, z_dot, alpha, beta, b_true)
+    if apply and status == 0:
+        f_B[2] = row[0]
+        n_B[0], n_B[1], n_B[2] = row[1], row[2], row[3]
+        for j in range(2):  # Python's min(max(r, -m), m), NaN included
+            r = row[4 + j]
+            r = -max_rate if -max_rate > r else r
+            rates[j] = max_rate if max_rate < r else r
     return status, corrected
 
 
@@ -75,5 +88,6 @@ def load_kernel() -> None:
     gyro_row_into(row, v, v, R, v, v, R, v, 0.0, 1.0, 0.0, 0.0, 0.0, v)
     state, schedule = AttitudeObserver(1.0, 0.1).packed
     params = pack_params(np.eye(3), 1.0, 9.81, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
-    gyro_event(0.0, v, state, schedule, False, np.zeros(9), 1.0, 0.0, 0.0, 0.0, params, v, v, R, v, 0.0, 0.0, v,
-               np.empty((3, 3)), np.empty(3), np.empty(3), row)
+    x = np.concatenate([v, v, R.reshape(9), v])
+    gyro_event(0.0, x, v, v, v, state, schedule, False, np.zeros(9), 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, params, 0.3, True,
+               np.empty((3, 3)), np.empty(3), np.empty(3), np.empty(3), row, np.zeros(3), np.zeros(3), np.zeros(2))

@@ -33,7 +33,7 @@ import numpy as np
 
 from vision_hover.camera.profile import CameraProfile
 from vision_hover.messages import LandmarkBoard, LandmarkObservation
-from vision_hover.world.analytic_kernels import VehicleArrays, lens_params, masks
+from vision_hover.world.analytic_kernels import VehicleArrays, camera_frame, lens_params, masks
 from vision_hover.world.vehicle import VehicleShape
 
 Array = np.ndarray
@@ -191,11 +191,19 @@ class AnalyticCamera:
         self.last_true_uv: Array | None = None
         """(N, 2): the true undistorted pixels of the landmark centres at the last observation (all of them)."""
         self._f, self._c = np.array([profile.fx, profile.fy]), np.array([profile.cx, profile.cy])
+        self._p_WC, self._R_WC, self._R_BC = np.empty(3), np.empty((3, 3)), np.empty((3, 3))  # observe_plant's
 
     def load_kernels(self) -> None:
-        """Compile or load the compiled masks (numba) on a view from above, drawing no noise: before a timed loop."""
+        """Compile or load the compiled masks and :meth:`observe_plant`'s kernel (numba) on a view from above,
+        drawing no noise: before a timed loop."""
         masks(self._rings, self._samples, np.array([0.0, 0.0, 1.0]), np.diag([1.0, -1.0, -1.0]),
               np.diag([1.0, -1.0, -1.0]), self._lens, self.margin_px, self._vehicle_arrays)
+        x, v, n = np.zeros(18), self._vehicle_arrays, len(self._X)
+        x[2], x[6:15] = 1.0, np.eye(3).reshape(9)
+        camera_frame(x, np.zeros(2), np.zeros(3), self._X, self._f, self._c, True, self._rings, self._samples,
+                     self._lens, self.margin_px, v.kind, v.centre, v.R_BL, v.half, v.cone_dir, v.cone_rad, v.cone_cos,
+                     v.camera_B, v.cone_union, self._p_WC, self._R_WC, self._R_BC, np.empty((n, 2)),
+                     np.empty(n, np.bool_), np.empty(n, np.bool_))
 
     def visible(self, p_WC: Array, R_WC: Array) -> Array:
         """(N,) bool: disk i entirely in front of the camera and inside the image."""
@@ -220,16 +228,36 @@ class AnalyticCamera:
         valid, hidden = masks(self._rings, self._samples, p_WC, R_WC, R_BC if with_vehicle else np.eye(3),
                               self._lens, self.margin_px,
                               self._vehicle_arrays if with_vehicle else _NO_VEHICLE)
-        self.last_hidden = None
-        if with_vehicle:
-            self.last_hidden = hidden
-            valid &= ~hidden
-        if self.dropout > 0:
-            valid &= self.rng.random(len(valid)) >= self.dropout
         # the true undistorted pixels of every centre: profile.project(to_camera(X), distort=False), the same
         # operations (a row of X @ R_WC does not depend on the other rows)
         r_C = (self._X - p_WC) @ R_WC
-        self.last_true_uv = truth_all = r_C[:, :2] / r_C[:, 2:3] * self._f + self._c
+        return self._observation(t, valid, hidden if with_vehicle else None,
+                                 r_C[:, :2] / r_C[:, 2:3] * self._f + self._c)
+
+    def observe_plant(self, t: float, x: Array, angles: Array, camera_B: Array, fused: bool) -> LandmarkObservation:
+        """:meth:`observe` at the camera pose of the numpy plant's packed state ``x`` (18,) and gimbal ``angles``
+        (2,) (camera centre ``camera_B`` in the body, ``vision_plant.camera_pose_of``), its mounting
+        R_BC = R_WB^T R_WC: the pose, the masks and the true pixels in one compiled call
+        (:func:`analytic_kernels.camera_frame`, numpy's products rounded as numpy does: ``fused``, from
+        :func:`~vision_hover.geometry.small_products.blas_rounding`)."""
+        v = self._vehicle_arrays if self.vehicle is not None else _NO_VEHICLE
+        n = len(self._X)
+        truth_all = np.empty((n, 2))
+        valid, hidden = np.empty(n, np.bool_), np.empty(n, np.bool_)
+        camera_frame(x, angles, camera_B, self._X, self._f, self._c, fused, self._rings, self._samples, self._lens,
+                     self.margin_px, v.kind, v.centre, v.R_BL, v.half, v.cone_dir, v.cone_rad, v.cone_cos,
+                     v.camera_B, v.cone_union, self._p_WC, self._R_WC, self._R_BC, truth_all, valid,
+                     hidden)
+        return self._observation(t, valid, hidden if self.vehicle is not None else None, truth_all)
+
+    def _observation(self, t: float, valid: Array, hidden: Array | None, truth_all: Array) -> LandmarkObservation:
+        """The observation of a frame from its masks (``hidden`` None: no vehicle) and the true pixels (N, 2)."""
+        self.last_hidden = hidden
+        if hidden is not None:
+            valid &= ~hidden
+        if self.dropout > 0:
+            valid &= self.rng.random(len(valid)) >= self.dropout
+        self.last_true_uv = truth_all
         n = int(np.count_nonzero(valid))
         noise = self.rng.normal(0.0, self.noise_px, (n, 2)) if self.noise_px > 0 and n else 0.0
         if n == len(valid):  # all in view: no masked rows

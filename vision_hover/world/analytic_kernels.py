@@ -20,6 +20,7 @@ import numpy as np
 from numba import njit
 
 from vision_hover.camera.profile import CameraProfile
+from vision_hover.geometry.small_products import dot3, mm3_into, mv3_into
 from vision_hover.world.vehicle import VehicleShape
 
 Array = np.ndarray
@@ -41,6 +42,7 @@ class VehicleArrays:
     cone_rad: Array
     cone_cos: Array
     camera_B: Array
+    cone_union: Array
 
     @classmethod
     def of(cls, vehicle: VehicleShape) -> VehicleArrays:
@@ -55,13 +57,41 @@ class VehicleArrays:
             np.ascontiguousarray(radius, dtype=float),
             np.cos(np.asarray(radius, dtype=float)),
             np.ascontiguousarray(vehicle.camera_B, dtype=float),
+            union_cone(np.asarray(direction, dtype=float), np.asarray(radius, dtype=float)),
         )
 
     @classmethod
     def none(cls) -> VehicleArrays:
         """No vehicle: nothing hides anything."""
         z = np.zeros((0, 3))
-        return cls(np.zeros(0, np.int64), z, np.zeros((0, 3, 3)), z, z, np.zeros(0), np.zeros(0), np.zeros(3))
+        return cls(np.zeros(0, np.int64), z, np.zeros((0, 3, 3)), z, z, np.zeros(0), np.zeros(0), np.zeros(3),
+                   np.array([0.0, 0.0, 1.0, -2.0]))
+
+
+UNION_MIN_RAD, UNION_MAX_RAD = 1e-3, 0.5 * math.pi
+"""The primitives whose bounding cones :func:`union_cone` covers: angular radius in [1e-3, pi/2] rad (a wider
+cone, the apex inside a bounding sphere, is tested on its own for every ray)."""
+UNION_MARGIN_RAD = 1e-4
+"""The union cone's radius beyond its members' farthest edge: a ray it leaves out lies more than this outside
+each member's cone, so each member's own test (to 1e-9 in cos) would leave it out too."""
+
+
+def union_cone(direction: Array, radius: Array) -> Array:
+    """(4,): the axis a (3,) and the cosine of the radius of one cone holding the bounding cones (unit axes
+    ``direction`` (P, 3), radii ``radius`` (P,)) of the primitives of radius in [UNION_MIN_RAD, UNION_MAX_RAD],
+    with UNION_MARGIN_RAD to spare: the kernel skips those primitives for a ray outside it (their own cone tests
+    would all fail: the angle from the ray to a member's axis exceeds the angle to a minus that axis's angle
+    to a, by the triangle inequality on the sphere). Cosine -2 (never skip): no members, or a union wider than
+    pi - 0.01 rad."""
+    members = (radius >= UNION_MIN_RAD) & (radius <= UNION_MAX_RAD)
+    axis = direction[members].sum(axis=0) if members.any() else np.zeros(3)
+    norm = float(np.linalg.norm(axis))
+    if norm < 1e-9:
+        return np.array([0.0, 0.0, 1.0, -2.0])
+    axis = axis / norm
+    theta = float(np.max(np.arccos(np.clip(direction[members] @ axis, -1.0, 1.0)) + radius[members]))
+    theta += UNION_MARGIN_RAD
+    return np.array([*axis, math.cos(theta) if theta < math.pi - 0.01 else -2.0])
 
 
 def lens_params(profile: CameraProfile) -> Array:
@@ -94,8 +124,8 @@ def _distorted_px(r0: float, r1: float, r2: float, lens: Array) -> tuple[float, 
 
 @njit(cache=True, error_model="numpy")
 def _hides(r0: float, r1: float, r2: float, R_BC: Array, veh_kind: Array, veh_centre: Array, veh_R: Array,
-           veh_half: Array, cone_dir: Array, cone_rad: Array, cone_cos: Array,
-           camera_B: Array) -> bool:  # pragma: no cover
+           veh_half: Array, cone_dir: Array, cone_rad: Array, cone_cos: Array, camera_B: Array,
+           cone_union: Array) -> bool:  # pragma: no cover
     """VehicleShape.hides for one camera-frame point r = (r0, r1, r2) (numbers, and the vehicle's arrays indexed
     in place: no array view is made per point or primitive)."""
     d0 = r0 * R_BC[0, 0] + r1 * R_BC[0, 1] + r2 * R_BC[0, 2]
@@ -103,7 +133,11 @@ def _hides(r0: float, r1: float, r2: float, R_BC: Array, veh_kind: Array, veh_ce
     d2 = r0 * R_BC[2, 0] + r1 * R_BC[2, 1] + r2 * R_BC[2, 2]
     norm = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
     u0, u1, u2 = d0 / norm, d1 / norm, d2 / norm
+    # outside the union of the narrow cones (union_cone): only the wide ones can be hit
+    outside_union = u0 * cone_union[0] + u1 * cone_union[1] + u2 * cone_union[2] < cone_union[3]
     for k in range(len(veh_kind)):
+        if outside_union and UNION_MIN_RAD <= cone_rad[k] <= UNION_MAX_RAD:
+            continue
         c = u0 * cone_dir[k, 0] + u1 * cone_dir[k, 1] + u2 * cone_dir[k, 2]
         c = min(max(c, -1.0), 1.0)
         # the bounding cone, angle = acos(c) <= radius; acos only near the cone's edge (cos is monotonic there)
@@ -158,7 +192,7 @@ def _hides(r0: float, r1: float, r2: float, R_BC: Array, veh_kind: Array, veh_ce
 def frame_masks(
     rings_W: Array, samples_W: Array, p_WC: Array, R_WC: Array, R_BC: Array, lens: Array, margin: float,
     veh_kind: Array, veh_centre: Array, veh_R: Array, veh_half: Array, cone_dir: Array, cone_rad: Array,
-    cone_cos: Array, camera_B: Array, visible: Array, hidden: Array,
+    cone_cos: Array, camera_B: Array, cone_union: Array, visible: Array, hidden: Array,
 ) -> None:  # pragma: no cover - compiled
     """One frame's masks, written into ``visible`` and ``hidden`` (N,) bool:
 
@@ -195,7 +229,8 @@ def frame_masks(
                 u, v = _distorted_px(x, y, z, lens)
                 if not (u >= 0 and v >= 0 and u <= width - 1 and v <= height - 1):
                     continue
-                if _hides(x, y, z, R_BC, veh_kind, veh_centre, veh_R, veh_half, cone_dir, cone_rad, cone_cos, camera_B):
+                if _hides(x, y, z, R_BC, veh_kind, veh_centre, veh_R, veh_half, cone_dir, cone_rad, cone_cos, camera_B,
+                          cone_union):
                     hit = True
                     break
         hidden[i] = hit
@@ -209,18 +244,53 @@ def masks(rings_W: Array, samples_W: Array, p_WC: Array, R_WC: Array, R_BC: Arra
     v = vehicle
     frame_masks(rings_W, samples_W, np.ascontiguousarray(p_WC, dtype=float), np.ascontiguousarray(R_WC, dtype=float),
                 np.ascontiguousarray(R_BC, dtype=float), lens, float(margin), v.kind, v.centre, v.R_BL, v.half,
-                v.cone_dir, v.cone_rad, v.cone_cos, v.camera_B, visible, hidden)
+                v.cone_dir, v.cone_rad, v.cone_cos, v.camera_B, v.cone_union, visible, hidden)
     return visible, hidden
 
 
 @njit(cache=True, error_model="numpy")
+def camera_frame(
+    x: Array, angles: Array, c_B: Array, X: Array, f: Array, c: Array, fused: bool, rings_W: Array, samples_W: Array,
+    lens: Array, margin: float, veh_kind: Array, veh_centre: Array, veh_R: Array, veh_half: Array, cone_dir: Array,
+    cone_rad: Array, cone_cos: Array, camera_B: Array, cone_union: Array, p_WC: Array, R_WC: Array, R_BC: Array,
+    true_uv: Array,
+    visible: Array, hidden: Array,
+) -> None:  # pragma: no cover - compiled
+    """One analytic frame from the numpy plant's packed state ``x`` (18,) and gimbal ``angles`` (2,), in one
+    call, numpy's products rounded as numpy rounds them (``fused``: :func:`blas_rounding`): the camera pose
+    p_WC = p_W + R_WB c_B, R_WC = R_WB R_BC(alpha, beta) (``vision_plant.camera_pose_of``), the mounting
+    R_BC = R_WB^T R_WC, the masks (:func:`frame_masks`) and the true undistorted pixels (N, 2) of the landmark
+    centres X (N, 3), ((X - p_WC) R_WC)_xy / z * f + c (``AnalyticCamera.observe``)."""
+    ca, sa, cb, sb = math.cos(angles[0]), math.sin(angles[0]), math.cos(angles[1]), math.sin(angles[1])
+    M = np.empty((3, 3))  # camera.gimbal.R_BC(alpha, beta)
+    M[0, 0], M[0, 1], M[0, 2] = cb, 0.0, sb
+    M[1, 0], M[1, 1], M[1, 2] = -sa * sb, -ca, sa * cb
+    M[2, 0], M[2, 1], M[2, 2] = ca * sb, -sa, -ca * cb
+    R_WB = x[6:15].reshape((3, 3))
+    mv3_into(R_WB, c_B, p_WC, fused)
+    for i in range(3):
+        p_WC[i] = x[i] + p_WC[i]
+    mm3_into(R_WB, M, R_WC, fused)
+    mm3_into(R_WB.T, R_WC, R_BC, fused)
+    frame_masks(rings_W, samples_W, p_WC, R_WC, R_BC, lens, margin, veh_kind, veh_centre, veh_R, veh_half,
+                cone_dir, cone_rad, cone_cos, camera_B, cone_union, visible, hidden)
+    for i in range(X.shape[0]):
+        d0, d1, d2 = X[i, 0] - p_WC[0], X[i, 1] - p_WC[1], X[i, 2] - p_WC[2]
+        r0 = dot3(d0, R_WC[0, 0], d1, R_WC[1, 0], d2, R_WC[2, 0], fused)
+        r1 = dot3(d0, R_WC[0, 1], d1, R_WC[1, 1], d2, R_WC[2, 1], fused)
+        r2 = dot3(d0, R_WC[0, 2], d1, R_WC[1, 2], d2, R_WC[2, 2], fused)
+        true_uv[i, 0] = r0 / r2 * f[0] + c[0]
+        true_uv[i, 1] = r1 / r2 * f[1] + c[1]
+
+
+@njit(cache=True, error_model="numpy")
 def hides_into(r_C: Array, R_BC: Array, veh_kind: Array, veh_centre: Array, veh_R: Array, veh_half: Array,
-               cone_dir: Array, cone_rad: Array, cone_cos: Array, camera_B: Array,
+               cone_dir: Array, cone_rad: Array, cone_cos: Array, camera_B: Array, cone_union: Array,
                out: Array) -> None:  # pragma: no cover - compiled
     """out (M,) bool: VehicleShape.hides of each camera-frame point r_C (M, 3), point by point."""
     for i in range(r_C.shape[0]):
         out[i] = _hides(r_C[i, 0], r_C[i, 1], r_C[i, 2], R_BC, veh_kind, veh_centre, veh_R, veh_half, cone_dir,
-                        cone_rad, cone_cos, camera_B)
+                        cone_rad, cone_cos, camera_B, cone_union)
 
 
 def hides(r_C: Array, R_BC: Array, vehicle: VehicleArrays) -> Array:
@@ -228,5 +298,5 @@ def hides(r_C: Array, R_BC: Array, vehicle: VehicleArrays) -> Array:
     out = np.empty(len(r_C), np.bool_)
     v = vehicle
     hides_into(np.ascontiguousarray(r_C, dtype=float), np.ascontiguousarray(R_BC, dtype=float), v.kind, v.centre,
-               v.R_BL, v.half, v.cone_dir, v.cone_rad, v.cone_cos, v.camera_B, out)
+               v.R_BL, v.half, v.cone_dir, v.cone_rad, v.cone_cos, v.camera_B, v.cone_union, out)
     return out

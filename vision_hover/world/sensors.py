@@ -48,8 +48,12 @@ class RateGyro:
         self._noise = _NoiseBlocks(rng, self.noise_sigma, 3, draw_ahead)
 
     def sample(self, t: float, omega_B: Array) -> GyroSample:
-        noise = self._noise.draw() if self.noise_sigma > 0 else np.zeros(3)
-        return GyroSample(t, np.asarray(omega_B, dtype=float) + self.bias_B + noise)
+        return GyroSample(t, np.asarray(omega_B, dtype=float) + self.bias_B + self.noise())
+
+    def noise(self) -> Array:
+        """The next sample's noise (3,) (for a caller that forms the sample (omega_B + bias_B) + noise itself, in
+        a compiled call: the vision loop's gyro event; not to be modified)."""
+        return self._noise.draw() if self.noise_sigma > 0 else np.zeros(3)
 
 
 class Altimeter:

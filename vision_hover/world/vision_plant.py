@@ -121,6 +121,19 @@ class NumpyVisionPlant:
         """True pan and tilt angles (alpha, beta) [rad]."""
         return float(self._angles[0]), float(self._angles[1])
 
+    @property
+    def packed(self) -> tuple[Array, Array]:
+        """The packed state (18,) (``RigidBodyState.vector``) and the gimbal angles (2,), the arrays the plant
+        advances in place (not to be modified): for a compiled call that reads the pose (the analytic camera's
+        frame, :meth:`AnalyticCamera.observe_plant`)."""
+        return self.x, self._angles
+
+    @property
+    def rates(self) -> Array:
+        """The gimbal rates (2,) held until the next command, in place (for a compiled call that applies the
+        servo's rate limit itself, as :meth:`set_gimbal_rates` does: the vision loop's gyro event)."""
+        return self._rates
+
     def set_gimbal_rates(self, alpha_dot: float, beta_dot: float) -> tuple[float, float]:
         """Command pan/tilt rates; returns the rates applied after the servo rate limit."""
         applied = clip_rates(self.gimbal, alpha_dot, beta_dot)
