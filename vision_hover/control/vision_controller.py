@@ -99,14 +99,20 @@ class VisionController:
     def image_block(self, image: ImageState, out: Array) -> None:
         """What an image state gives the laws, into ``out`` (9,): zeta_1, zeta_2 (6.28)-(6.31), q* (6.31) and
         the normalized centroid image, with the laws' numpy functions (as :meth:`update_reference`)."""
-        # zeta_states, attitude_reference and normalized inlined: the same numpy operations on the same
-        # arrays (np.tanh is sigma), without their argument conversions
+        # zeta_states, attitude_reference and normalized inlined: np.tanh (sigma) on the same (2,) arrays, the
+        # elementwise products and sums around it on Python floats (IEEE double: numpy's bits, entry by entry,
+        # in the same order), without their argument conversions
         xy, v, lat = image.pos_over_height, image.vel_over_height, self.lateral
         lam1, lam2 = lat.lambda1, lat.lambda2
-        zeta1 = np.array([xy[1], xy[0]])
-        zeta2 = np.array([v[1], v[0]]) + lam1 * np.tanh(lat.K1 / lam1 * zeta1) - (-v[2]) * zeta1
-        out[0:2], out[2:4] = zeta1, zeta2
-        out[4:7] = -P2 @ (lam2 * np.tanh(lat.K2 / lam2 * zeta2))
+        z10, z11 = float(xy[1]), float(xy[0])  # zeta_1
+        g1 = lat.K1 / lam1
+        s1 = np.tanh(np.array([g1 * z10, g1 * z11]))
+        rate = -float(v[2])
+        z20 = float(v[1]) + lam1 * float(s1[0]) - rate * z10  # zeta_2
+        z21 = float(v[0]) + lam1 * float(s1[1]) - rate * z11
+        g2 = lat.K2 / lam2
+        out[0], out[1], out[2], out[3] = z10, z11, z20, z21
+        out[4:7] = -P2 @ (lam2 * np.tanh(np.array([g2 * z20, g2 * z21])))
         Y, y_n = self._Y, self._y_n
         Y[0, 0], Y[1, 0] = image.y_bar_px
         solve3_into(self.K, Y, y_n)

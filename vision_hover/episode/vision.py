@@ -51,7 +51,7 @@ from vision_hover.scenarios.vision import (
 from vision_hover.scenarios.vision_assembly import build_controller, build_onboard_pipeline, warm_up_once
 from vision_hover.signal_log import SignalLog
 from vision_hover.systems.runner import Block, run_blocks
-from vision_hover.systems.vision_rows import GYRO_COLUMNS, GYRO_OFFSETS, gyro_event, gyro_row_into
+from vision_hover.systems.vision_rows import GYRO_COLUMNS, GYRO_OFFSETS, frame_row_into, gyro_event, gyro_row_into
 from vision_hover.world.analytic_camera import AnalyticCamera, AnalyticRenderer, disk_samples_W, hidden_landmarks
 from vision_hover.world.gimbal_servo import GimbalSpec
 from vision_hover.world.sensors import Altimeter, CameraSensor, GimbalEncoders, ImageNoise, RateGyro
@@ -229,21 +229,18 @@ class _FrameLog:
         self.attitude = log.table(("meas.R_WB_image",), capacity)
         self.image = log.table(_IMAGE_COLUMNS, capacity)
         col = self.frames.columns
-        self.c = [col[name] for name in _FRAME_COLUMNS]
+        self.offsets = np.array([col[name].start for name in _FRAME_COLUMNS])  # systems.vision_rows.frame_row_into
+        assert self.offsets[-1] + 2 == self.frames.width and len(self.offsets) == 7
         self.ci = [self.image.columns[name] for name in _IMAGE_COLUMNS]
 
     def record(self, captured: CapturedFrame, out: FrameOutput) -> None:
         t, enc = captured.t, captured.encoders
         obs, result = out.observation, out.result
-        c = self.c
-        row = self.frames.append(t)
-        row[c[0]] = captured.R_WB.reshape(-1)
-        row[c[1]] = captured.hidden_by_vehicle
-        row[c[2]] = obs.uv.reshape(-1)
-        row[c[3]] = obs.valid
-        row[c[4]] = obs.n_blobs, obs.n_rejected
-        row[c[5]] = captured.true_uv.reshape(-1)
-        row[c[6]] = enc.alpha, enc.beta
+        contiguous = np.ascontiguousarray
+        frame_row_into(self.frames.append(t), self.offsets, contiguous(captured.R_WB, dtype=float),
+                       contiguous(captured.hidden_by_vehicle, dtype=np.bool_), contiguous(obs.uv, dtype=float),
+                       contiguous(obs.valid, dtype=np.bool_), float(obs.n_blobs), float(obs.n_rejected),
+                       contiguous(captured.true_uv, dtype=float), float(enc.alpha), float(enc.beta))
         if captured.blob_contact is not None:
             self.log.record("fault.blob_on_landmark", t, captured.blob_contact.astype(float))
         if result.R_meas_WB is not None:

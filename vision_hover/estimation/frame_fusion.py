@@ -26,7 +26,7 @@ from vision_hover.estimation.small_linalg import (
     velocity_lsq,
     virtual_images_into,
 )
-from vision_hover.geometry.small_products import mm3_into
+from vision_hover.geometry.small_products import mm3_into, mv3_into
 
 Array = np.ndarray
 
@@ -51,13 +51,18 @@ def frame_attitude(uv: Array, K: Array, rho: Array, I_bar: Array, alpha: float, 
 
 
 @njit(cache=True, error_model="numpy")
-def frame_image(uv: Array, y_bar: Array, K: Array, R_WB: Array, alpha: float, beta: float, fused: bool,
+def frame_image(uv: Array, H: Array, K: Array, R_WB: Array, alpha: float, beta: float, fused: bool, y_bar: Array,
                 s_all: Array, x: Array, P: Array, first: bool, dt: float, q: Array, r: float,
                 w: Array) -> None:  # pragma: no cover - compiled
-    """The virtual images (6.18) of the N landmarks and their centroid into ``s_all`` (N + 1, 3), with
+    """The centroid's image y_bar (2,) from the plane homography H (``image_geometry.centroid_image``: H (0, 0, 1)
+    normalized); the virtual images (6.18) of the N landmarks and their centroid into ``s_all`` (N + 1, 3), with
     R_LC = world_to_thesis_rotation(R_WB) R_BC_thesis(alpha, beta); their x, y fused into the rate filter's
     state (x (2, 2N), P (4,): :func:`cv_filter_update` with ``first``, ``dt``, ``q``, ``r``); the velocity over
     height w (3,) by (6.19) from the filtered rates."""
+    e3, h = np.zeros(3), np.empty(3)
+    e3[2] = 1.0
+    mv3_into(H, e3, h, fused)
+    y_bar[0], y_bar[1] = h[0] / h[2], h[1] / h[2]
     ca, sa, cb, sb = math.cos(alpha), math.sin(alpha), math.cos(beta), math.sin(beta)
     M = np.empty((3, 3))  # camera.gimbal.R_BC_thesis(alpha, beta)
     M[0, 0], M[0, 1], M[0, 2] = cb, 0.0, sb

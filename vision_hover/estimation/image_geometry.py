@@ -20,10 +20,19 @@ def centroid_image(uv: Array, X_I: Array) -> Array:
     """Pixel image y_bar of the landmarks' centroid (the inertial origin), exact under
     perspective: the plane-to-image homography H of the four landmarks applied to (0, 0).
     (The mean of the landmark images is not the image of their centroid.)"""
-    X = np.asarray(X_I, dtype=float)
-    H = cv2.getPerspectiveTransform(X[:, :2].astype(np.float32), np.asarray(uv, dtype=np.float32))
-    h = H @ np.array([0.0, 0.0, 1.0])
+    h = plane_homography(uv, plane_points(X_I)) @ np.array([0.0, 0.0, 1.0])
     return h[:2] / h[2]
+
+
+def plane_points(X_I: Array) -> Array:
+    """The landmarks' plane coordinates (x, y) (N, 2) in single precision, as :func:`plane_homography` takes them."""
+    return np.asarray(X_I, dtype=float)[:, :2].astype(np.float32)
+
+
+def plane_homography(uv: Array, plane_f32: Array) -> Array:
+    """OpenCV's homography (3, 3) from the plane points (:func:`plane_points`) to the pixels uv (4, 2) (single
+    precision in, as OpenCV's ``getPerspectiveTransform`` takes them)."""
+    return cv2.getPerspectiveTransform(plane_f32, np.asarray(uv, dtype=np.float32))
 
 
 def normalized(uv: Array, K: Array) -> Array:

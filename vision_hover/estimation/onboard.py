@@ -16,7 +16,7 @@ from vision_hover.camera.gimbal import R_BC, R_BC_thesis
 from vision_hover.camera.profile import CameraProfile
 from vision_hover.estimation.attitude_observer import AttitudeObserver
 from vision_hover.estimation.frame_fusion import frame_attitude, frame_image
-from vision_hover.estimation.image_geometry import centroid_image
+from vision_hover.estimation.image_geometry import centroid_image, plane_homography, plane_points
 from vision_hover.estimation.landmark_attitude import camera_attitude, landmark_terms
 from vision_hover.estimation.rate_filters import ConstantVelocityKF
 from vision_hover.estimation.small_linalg import velocity_lsq, virtual_images_into
@@ -60,6 +60,7 @@ class OnboardEstimator:
         self.encoders: EncoderSample | None = None
         self._rounding: int | None = None  # small_products.blas_rounding, probed at the first frame
         self._terms: Any = None  # the landmarks' terms of Lemma 24 (landmark_attitude.landmark_terms)
+        self._plane = plane_points(self.landmarks_W)
 
     def update_gyro(self, sample: GyroSample) -> AttitudeEstimate:
         self.attitude = self.observer.update_gyro(sample.t, sample.omega_B)
@@ -116,13 +117,13 @@ class OnboardEstimator:
         self.observer.update_image(obs.t, R_meas)
         if self.attitude is None:
             return FrameResult(R_meas, None)
-        y_bar = centroid_image(uv, self.landmarks_W)
-        s_all, w = np.empty((len(uv) + 1, 3)), np.empty(3)
+        H = np.ascontiguousarray(plane_homography(uv, self._plane), dtype=float)
+        y_bar, s_all, w = np.empty(2), np.empty((len(uv) + 1, 3)), np.empty(3)
         f = self.image_filter
         x, P = f.packed
         first, dt, q = f.step_inputs(obs.t)
         R_WB = np.ascontiguousarray(self.attitude.R_WB, dtype=float)
-        frame_image(uv, y_bar, self._K, R_WB, alpha, beta, fused, s_all, x, P, first, dt, q, f.meas_var, w)
+        frame_image(uv, H, self._K, R_WB, alpha, beta, fused, y_bar, s_all, x, P, first, dt, q, f.meas_var, w)
         self.image = ImageState(obs.t, y_bar, -s_all[-1, :2], w)
         return FrameResult(R_meas, self.image)
 

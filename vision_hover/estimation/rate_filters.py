@@ -76,6 +76,7 @@ class ConstantVelocityKF:
         self._x = np.zeros((2, n))  # values, rates
         self._P = np.zeros(4)  # the shared 2x2 block p00, p01, p10, p11
         self._cache: dict[float, Array] = {}
+        self._exact: dict[float, Array] = {}  # dt -> its entry of _cache (round() is slow), cleared with the cache
 
     def update(self, t: float, z: Array) -> tuple[Array, Array]:
         """Fuse measurement z (n,) taken at t; returns (value, rate) estimates, each (n,)."""
@@ -109,11 +110,20 @@ class ConstantVelocityKF:
     def _transition(self, dt: float) -> Array:
         """Q for a step of dt (filterpy's ``Q_discrete_white_noise``) as (q00, q01, q10, q11), cached: sensors
         repeat the same few intervals."""
+        entry = self._exact.get(dt)  # this very dt seen since the cache last changed: its key's entry
+        if entry is not None:
+            return entry
         key = round(dt, 12)
         entry = self._cache.get(key)
         if entry is None:
             entry = np.ascontiguousarray(Q_discrete_white_noise(2, dt=dt, var=self.accel_var), dtype=float).reshape(4)
-            self._cache = {key: entry} if len(self._cache) > 64 else {**self._cache, key: entry}
+            if len(self._cache) > 64:
+                self._cache, self._exact = {key: entry}, {}
+            else:
+                self._cache = {**self._cache, key: entry}
+        if len(self._exact) > 256:  # many distinct steps (random latencies): the memo starts again
+            self._exact = {}
+        self._exact[dt] = entry
         return entry
 
     @property

@@ -78,14 +78,35 @@ def gyro_event(t: float, x: Array, bias_B: Array, noise: Array, b_true: Array, o
     return status, corrected
 
 
+@njit(cache=True, error_model="numpy")
+def frame_row_into(row: Array, offsets: Array, R_WB: Array, hidden: Array, uv: Array, valid: Array, n_blobs: float,
+                   n_rejected: float, true_uv: Array, alpha: float, beta: float) -> None:  # pragma: no cover
+    """A delivered frame's row of the vision loop's frame table (``episode.vision._FRAME_COLUMNS``, its columns
+    starting at ``offsets`` (7,)): the true attitude R_WB (row major), the landmarks the vehicle hides, the
+    observation's pixels (N, 2) and mask, its blob counts, the true pixels (N, 2), the encoders."""
+    o = offsets
+    for i in range(3):
+        for j in range(3):
+            row[o[0] + 3 * i + j] = R_WB[i, j]
+    for i in range(uv.shape[0]):
+        row[o[1] + i] = 1.0 if hidden[i] else 0.0
+        row[o[2] + 2 * i], row[o[2] + 2 * i + 1] = uv[i, 0], uv[i, 1]
+        row[o[3] + i] = 1.0 if valid[i] else 0.0
+        row[o[5] + 2 * i], row[o[5] + 2 * i + 1] = true_uv[i, 0], true_uv[i, 1]
+    row[o[4]], row[o[4] + 1] = n_blobs, n_rejected
+    row[o[6]], row[o[6] + 1] = alpha, beta
+
+
 def load_kernel() -> None:
-    """Compile or load :func:`gyro_row_into` and :func:`gyro_event` with the argument types of the loop
-    (C-ordered float64 arrays), on throwaway state."""
+    """Compile or load :func:`gyro_row_into`, :func:`frame_row_into` and :func:`gyro_event` with the argument types
+    of the loop (C-ordered float64 arrays), on throwaway state."""
     from vision_hover.control.vision_kernel import pack_params
 
     v, R = np.zeros(3), np.eye(3)
     row = np.zeros(GYRO_OFFSETS[-1])
     gyro_row_into(row, v, v, R, v, v, R, v, 0.0, 1.0, 0.0, 0.0, 0.0, v)
+    mask, uv = np.zeros(4, np.bool_), np.zeros((4, 2))
+    frame_row_into(np.zeros(40), np.array([0, 9, 13, 21, 25, 27, 35]), R, mask, uv, mask, 4.0, 0.0, uv, 0.0, 0.0)
     state, schedule = AttitudeObserver(1.0, 0.1).packed
     params = pack_params(np.eye(3), 1.0, 9.81, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
     x = np.concatenate([v, v, R.reshape(9), v])
