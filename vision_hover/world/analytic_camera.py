@@ -185,6 +185,7 @@ class AnalyticCamera:
             [circle_points_W(x, r, boundary_points) for x, r in zip(self._X, board.radii, strict=True)]
         )
         self._samples = disk_samples_W(board, boundary_points)
+        self._shared = bool(np.array_equal(self._samples[:, 1:], self._rings))  # analytic_kernels.frame_masks
         self._lens = lens_params(profile)
         self._vehicle_arrays = VehicleArrays.of(vehicle) if vehicle is not None else VehicleArrays.none()
         self.last_hidden: Array | None = None
@@ -202,7 +203,7 @@ class AnalyticCamera:
         x[2], x[6:15] = 1.0, np.eye(3).reshape(9)
         camera_frame(x, np.zeros(2), np.zeros(3), self._X, self._f, self._c, True, self._rings, self._samples,
                      self._lens, self.margin_px, v.kind, v.centre, v.R_BL, v.half, v.cone_dir, v.cone_rad, v.cone_cos,
-                     v.camera_B, v.cone_union, self._p_WC, self._R_WC, self._R_BC, np.empty((n, 2)),
+                     v.camera_B, v.cone_union, self._shared, self._p_WC, self._R_WC, self._R_BC, np.empty((n, 2)),
                      np.empty(n, np.bool_), np.empty(n, np.bool_))
 
     def visible(self, p_WC: Array, R_WC: Array) -> Array:
@@ -227,7 +228,7 @@ class AnalyticCamera:
         # are its numpy references)
         valid, hidden = masks(self._rings, self._samples, p_WC, R_WC, R_BC if with_vehicle else np.eye(3),
                               self._lens, self.margin_px,
-                              self._vehicle_arrays if with_vehicle else _NO_VEHICLE)
+                              self._vehicle_arrays if with_vehicle else _NO_VEHICLE, self._shared)
         # the true undistorted pixels of every centre: profile.project(to_camera(X), distort=False), the same
         # operations (a row of X @ R_WC does not depend on the other rows)
         r_C = (self._X - p_WC) @ R_WC
@@ -246,7 +247,7 @@ class AnalyticCamera:
         valid, hidden = np.empty(n, np.bool_), np.empty(n, np.bool_)
         camera_frame(x, angles, camera_B, self._X, self._f, self._c, fused, self._rings, self._samples, self._lens,
                      self.margin_px, v.kind, v.centre, v.R_BL, v.half, v.cone_dir, v.cone_rad, v.cone_cos,
-                     v.camera_B, v.cone_union, self._p_WC, self._R_WC, self._R_BC, truth_all, valid,
+                     v.camera_B, v.cone_union, self._shared, self._p_WC, self._R_WC, self._R_BC, truth_all, valid,
                      hidden)
         return self._observation(t, valid, hidden if self.vehicle is not None else None, truth_all)
 

@@ -192,16 +192,21 @@ def _hides(r0: float, r1: float, r2: float, R_BC: Array, veh_kind: Array, veh_ce
 def frame_masks(
     rings_W: Array, samples_W: Array, p_WC: Array, R_WC: Array, R_BC: Array, lens: Array, margin: float,
     veh_kind: Array, veh_centre: Array, veh_R: Array, veh_half: Array, cone_dir: Array, cone_rad: Array,
-    cone_cos: Array, camera_B: Array, cone_union: Array, visible: Array, hidden: Array,
+    cone_cos: Array, camera_B: Array, cone_union: Array, shared: bool, visible: Array, hidden: Array,
 ) -> None:  # pragma: no cover - compiled
     """One frame's masks, written into ``visible`` and ``hidden`` (N,) bool:
 
     visible[i]: every point of ring i (``rings_W`` (N, k, 3)) lies in front of the camera
     (z > 1e-3) and its distorted pixel at least ``margin`` px inside the image (AnalyticCamera.visible);
     hidden[i]: some sample of disk i (``samples_W`` (N, m, 3)) lies in front, projects inside the
-    image, and behind the vehicle (hidden_landmarks). No vehicle primitives: hidden is all False."""
+    image, and behind the vehicle (hidden_landmarks). No vehicle primitives: hidden is all False.
+    ``shared``: the samples after each disk's first are its ring's points (``samples_W[:, 1:] == rings_W``, as
+    :func:`disk_samples_W` makes them with the rings' count), whose camera coordinates and pixels the hidden test
+    then takes from the visible test where it computed them (the same numbers)."""
     width, height = lens[9], lens[10]
     n, k = rings_W.shape[0], rings_W.shape[1]
+    seen = np.empty((n, k, 5))  # ring point (x, y, z, u, v), where its ring was wholly in front
+    have = np.zeros(n, np.bool_)
     for i in range(n):
         front = True
         for j in range(k):
@@ -216,6 +221,8 @@ def frame_masks(
                 x, y, z = _to_camera(rings_W, i, j, p_WC, R_WC)
                 u, v = _distorted_px(x, y, z, lens)
                 ulo, vlo, uhi, vhi = min(ulo, u), min(vlo, v), max(uhi, u), max(vhi, v)
+                seen[i, j, 0], seen[i, j, 1], seen[i, j, 2], seen[i, j, 3], seen[i, j, 4] = x, y, z, u, v
+            have[i] = True
             ok = ulo >= margin and vlo >= margin and uhi <= width - 1 - margin and vhi <= height - 1 - margin
         visible[i] = ok
     m = samples_W.shape[1]
@@ -223,10 +230,14 @@ def frame_masks(
         hit = False
         if len(veh_kind):
             for j in range(m):
-                x, y, z = _to_camera(samples_W, i, j, p_WC, R_WC)
-                if not z > 1e-3:
-                    continue
-                u, v = _distorted_px(x, y, z, lens)
+                if shared and j >= 1 and have[i]:
+                    x, y, z, u, v = seen[i, j - 1, 0], seen[i, j - 1, 1], seen[i, j - 1, 2], seen[i, j - 1, 3], \
+                        seen[i, j - 1, 4]
+                else:
+                    x, y, z = _to_camera(samples_W, i, j, p_WC, R_WC)
+                    if not z > 1e-3:
+                        continue
+                    u, v = _distorted_px(x, y, z, lens)
                 if not (u >= 0 and v >= 0 and u <= width - 1 and v <= height - 1):
                     continue
                 if _hides(x, y, z, R_BC, veh_kind, veh_centre, veh_R, veh_half, cone_dir, cone_rad, cone_cos, camera_B,
@@ -237,14 +248,14 @@ def frame_masks(
 
 
 def masks(rings_W: Array, samples_W: Array, p_WC: Array, R_WC: Array, R_BC: Array, lens: Array, margin: float,
-          vehicle: VehicleArrays) -> tuple[Array, Array]:
+          vehicle: VehicleArrays, shared: bool = False) -> tuple[Array, Array]:
     """:func:`frame_masks` with new output arrays: (visible, hidden), (N,) bool each."""
     visible = np.empty(len(rings_W), np.bool_)
     hidden = np.empty(len(samples_W), np.bool_)
     v = vehicle
     frame_masks(rings_W, samples_W, np.ascontiguousarray(p_WC, dtype=float), np.ascontiguousarray(R_WC, dtype=float),
                 np.ascontiguousarray(R_BC, dtype=float), lens, float(margin), v.kind, v.centre, v.R_BL, v.half,
-                v.cone_dir, v.cone_rad, v.cone_cos, v.camera_B, v.cone_union, visible, hidden)
+                v.cone_dir, v.cone_rad, v.cone_cos, v.camera_B, v.cone_union, bool(shared), visible, hidden)
     return visible, hidden
 
 
@@ -252,8 +263,8 @@ def masks(rings_W: Array, samples_W: Array, p_WC: Array, R_WC: Array, R_BC: Arra
 def camera_frame(
     x: Array, angles: Array, c_B: Array, X: Array, f: Array, c: Array, fused: bool, rings_W: Array, samples_W: Array,
     lens: Array, margin: float, veh_kind: Array, veh_centre: Array, veh_R: Array, veh_half: Array, cone_dir: Array,
-    cone_rad: Array, cone_cos: Array, camera_B: Array, cone_union: Array, p_WC: Array, R_WC: Array, R_BC: Array,
-    true_uv: Array,
+    cone_rad: Array, cone_cos: Array, camera_B: Array, cone_union: Array, shared: bool, p_WC: Array, R_WC: Array,
+    R_BC: Array, true_uv: Array,
     visible: Array, hidden: Array,
 ) -> None:  # pragma: no cover - compiled
     """One analytic frame from the numpy plant's packed state ``x`` (18,) and gimbal ``angles`` (2,), in one
@@ -273,7 +284,7 @@ def camera_frame(
     mm3_into(R_WB, M, R_WC, fused)
     mm3_into(R_WB.T, R_WC, R_BC, fused)
     frame_masks(rings_W, samples_W, p_WC, R_WC, R_BC, lens, margin, veh_kind, veh_centre, veh_R, veh_half,
-                cone_dir, cone_rad, cone_cos, camera_B, cone_union, visible, hidden)
+                cone_dir, cone_rad, cone_cos, camera_B, cone_union, shared, visible, hidden)
     for i in range(X.shape[0]):
         d0, d1, d2 = X[i, 0] - p_WC[0], X[i, 1] - p_WC[1], X[i, 2] - p_WC[2]
         r0 = dot3(d0, R_WC[0, 0], d1, R_WC[1, 0], d2, R_WC[2, 0], fused)
