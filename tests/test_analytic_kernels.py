@@ -31,6 +31,25 @@ def test_hides_equals_the_numpy_reference_on_random_points():
     assert hits > 500  # the points do meet the vehicle, often
 
 
+def test_union_cone_holds_every_narrow_cone_and_is_used():
+    """A ray the union cone leaves out lies outside each member's bounding cone by more than the kernel's
+    1e-9 (so skipping the members changes no mask); for the vehicle the union is narrower than a hemisphere
+    around the rotors' side, so rays towards the ground skip its 13 narrow primitives."""
+    arrays = ak.VehicleArrays.of(vehicle_shape())
+    axis, cos_union = arrays.cone_union[:3], arrays.cone_union[3]
+    members = (arrays.cone_rad >= ak.UNION_MIN_RAD) & (arrays.cone_rad <= ak.UNION_MAX_RAD)
+    assert members.sum() == len(members) - 1 and cos_union > -1.0
+    u = np.random.default_rng(5).normal(size=(200000, 3))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    out = u[u @ axis < cos_union]
+    assert len(out) > 50000
+    margin = arrays.cone_cos[members] - out @ arrays.cone_dir[members].T  # cos(radius) - cos(angle to the axis)
+    assert margin.min() > 1e-6
+    spread = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
+    assert ak.union_cone(spread, np.full(3, 1.57))[3] == -2.0  # wider than pi - 0.01: never skips
+    assert ak.union_cone(spread[[0, 2]], np.full(2, 0.1))[3] == -2.0  # opposite cones: no axis
+
+
 @pytest.mark.parametrize("name", ["ci", "pelican"])
 def test_frame_masks_equal_visible_and_hidden_landmarks(name):
     prof = load_profile(name)
@@ -48,7 +67,7 @@ def test_frame_masks_equal_visible_and_hidden_landmarks(name):
             R_WC = R_BC(0.0, 0.0) @ Rotation.from_rotvec(rng.normal(0.0, 0.5, 3)).as_matrix()
         R_bc = R_BC(*rng.uniform(-1.5, 1.5, 2)) if trial % 2 else Rotation.random(random_state=rng).as_matrix()
         visible, hidden = ak.masks(cam._rings, samples, p_WC, R_WC, R_bc, cam._lens, cam.margin_px,
-                                   ak.VehicleArrays.of(vehicle))
+                                   ak.VehicleArrays.of(vehicle), shared=trial % 2 == 0)
         ref_hidden = hidden_landmarks(prof, samples, vehicle, R_WC, p_WC, R_bc)
         assert np.array_equal(visible, cam.visible(p_WC, R_WC)), trial
         assert np.array_equal(hidden, ref_hidden), trial

@@ -1,14 +1,14 @@
 """numpy's small matrix products, in compiled code, rounded as numpy rounds them.
 
-numpy hands a (3, 3) @ (3, 3) product (and (4, 3) @ (3, 3), a transposed factor, (3, 3) @ (3,)) to OpenBLAS,
-whose kernels round differently from a plain loop: the FMA kernels (Haswell and later, this package's
-default wheel on any x86-64 CPU with FMA) compute each entry of a matrix product as
-``fma(a2, b2, fma(a1, b1, a0 b0))`` and each entry of a matrix-vector product as
+numpy hands a (3, 3) @ (3, 3) product (and (4, 3) @ (3, 3), a transposed factor, (3, 3) @ (3,)) to
+OpenBLAS, whose kernels round differently from a plain loop: the FMA kernels (Haswell and later, this
+package's default wheel on any x86-64 CPU with FMA) compute each entry of a matrix product as
+``fma(a2, b2, fma(a1, b1, a0 b0))`` and each entry of a matrix-vector product (a C-ordered matrix) as
 ``fma(a2, x2, fma(a0, x0, a1 x1))``; the SSE kernels (``OPENBLAS_CORETYPE=Prescott``) as the plain sums
-``a0 b0 + a1 b1 + a2 b2``. :func:`blas_rounding` probes which of the two numpy does here, on random products
-of each shape the kernels use, so that a compiled chain (the vision loop's frame: camera pose, true pixels,
-the fusion's rotations) equals numpy's bit for bit; where neither matches (another BLAS), it says so and the
-callers keep numpy's products.
+``a0 b0 + a1 b1 + a2 b2``. :func:`blas_rounding` probes which of the two numpy does here, on random
+products of each shape the kernels use, so that a compiled chain (the vision loop's frame: camera pose,
+true pixels, the fusion's rotations) equals numpy's bit for bit; where neither matches (another BLAS),
+it says so and the callers keep numpy's products.
 """
 
 from __future__ import annotations
@@ -66,7 +66,8 @@ def mm3_into(A: Array, B: Array, C: Array, fused: bool) -> None:  # pragma: no c
 
 @njit(cache=True, error_model="numpy")
 def mv3_into(A: Array, x: Array, y: Array, fused: bool) -> None:  # pragma: no cover - compiled
-    """y = A @ x for A (3, 3), x (3,), as numpy rounds it (its matrix-vector kernel sums in another order)."""
+    """y = A @ x for a C-ordered A (3, 3) and x (3,), as numpy rounds it (its matrix-vector kernel sums in another
+    order than the matrix product's; for a transposed A, in yet another: not reproduced here)."""
     for i in range(3):
         if fused:
             y[i] = fma(A[i, 2], x[2], fma(A[i, 0], x[0], A[i, 1] * x[1]))
