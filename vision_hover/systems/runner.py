@@ -105,18 +105,11 @@ def run_blocks(
         schedule.append((block, steps))
         points |= steps
     order = list(range(n_steps + 1)) if every_step else sorted(points)
-    # what fires at each step, planned before the loop: one tuple per distinct set of due blocks, shared
-    fires: dict[tuple[int, ...], tuple[Callable[[int], None], ...]] = {}
-    plan = []
-    for i in order:
-        due_blocks = tuple(b for b, (_, steps) in enumerate(schedule) if steps is None or i in steps) if (
-            i < n_steps or final_events) else ()
-        if due_blocks not in fires:
-            fires[due_blocks] = tuple(schedule[b][0].fire for b in due_blocks)
-        plan.append(fires[due_blocks])
-    for i, j, due_now in zip(order, [*order[1:], None], plan, strict=True):
-        for fire in due_now:
-            fire(i)
+    for i, j in zip(order, [*order[1:], None], strict=True):
+        if i < n_steps or final_events:
+            for block, steps in schedule:
+                if steps is None or i in steps:
+                    block.fire(i)
         if j is None:
             break
         advance(i, j)
