@@ -59,7 +59,7 @@ class LandmarkObservation:
     @property
     def full_set(self) -> bool:
         """All landmarks identified: the observer may use this frame."""
-        return bool(np.all(self.valid))
+        return bool(np.asarray(self.valid).all())  # the method: np.all's dispatch costs more than the test
 
 
 @dataclass(frozen=True)
