@@ -353,6 +353,10 @@ def run_vision_episode(
     applies = autopilot is None and numpy_plant  # the kernel's command is the plant's (no attitude loop on top)
     max_rate = float(c.gimbal.max_rate)
     gyro_B = np.empty(3)
+    # what the fused gyro event calls, looked up once
+    sample_encoders, append_row, estimator = sys_.encoders.sample, table.append, onboard.estimator
+    gyro_bias, gyro_noise, image_terms = sys_.gyro.bias_B, sys_.gyro.noise, controller.image_terms
+    params, on_gyro_stepped = controller.params, onboard.on_gyro_stepped
 
     def gyro(k: int) -> None:
         t = k * dt
@@ -364,22 +368,21 @@ def run_vision_episode(
             else:
                 truth, alpha, beta = read(k)
                 x = truth.vector()
-            enc = sys_.encoders.sample(t, alpha, beta)
-            row = table.append(t)
-            out = row[c_cmd]
-            image = onboard.estimator.image
+            enc = sample_encoders(t, alpha, beta)
+            row = append_row(t)
+            image = estimator.image
             R_hat, b_hat, w = np.empty((3, 3)), np.empty(3), np.empty(3)
             status, corrected = gyro_event(
-                t, x, sys_.gyro.bias_B, sys_.gyro.noise(), b_true, observer_state, observer_schedule,
-                image is not None, controller.image_terms(image), float(height[0]), float(height[1]), enc.alpha,
-                enc.beta, alpha, beta, controller.params, max_rate, applies, R_hat, b_hat, w, gyro_B, row, f_B, n_B,
-                plant_rates)
+                t, x, gyro_bias, gyro_noise(), b_true, observer_state, observer_schedule, image is not None,
+                image_terms(image), height[0], height[1], enc.alpha, enc.beta, alpha, beta, params, max_rate, applies,
+                R_hat, b_hat, w, gyro_B, row, f_B, n_B, plant_rates)
             att = AttitudeEstimate(t, R_hat, b_hat, w, bool(corrected))
-            onboard.on_gyro_stepped(att, enc)
+            on_gyro_stepped(att, enc)
             flat = controller.accept(status, height[0])
             if flat and applies:  # the kernel has set the command: thrust, torque, gimbal rates
                 loop.commanded = True
                 return
+            out = row[c_cmd]
             truth = read(k)[0]
         else:
             truth, alpha, beta = read(k)
