@@ -353,10 +353,10 @@ def run_vision_episode(
     applies = autopilot is None and numpy_plant  # the kernel's command is the plant's (no attitude loop on top)
     max_rate = float(c.gimbal.max_rate)
     gyro_B = np.empty(3)
-    # what the fused gyro event calls, looked up once
+    # what the fused gyro event calls, looked up once (the controller's kernel inputs: the Chapter 6 controller's)
     sample_encoders, append_row, estimator = sys_.encoders.sample, table.append, onboard.estimator
-    gyro_bias, gyro_noise, image_terms = sys_.gyro.bias_B, sys_.gyro.noise, controller.image_terms
-    params, on_gyro_stepped = controller.params, onboard.on_gyro_stepped
+    gyro_bias, gyro_noise, on_gyro_stepped = sys_.gyro.bias_B, sys_.gyro.noise, onboard.on_gyro_stepped
+    image_terms, params = (controller.image_terms, controller.params) if fused else (None, None)
 
     def gyro(k: int) -> None:
         t = k * dt
