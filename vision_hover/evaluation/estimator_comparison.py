@@ -13,6 +13,11 @@ offline (so no estimator changes the trajectory), we run
 - ``mekf``: the multiplicative EKF on the landmark pixels (:mod:`vision_hover.estimation.mekf`);
 - ``observer_switched``: the observer with the run's gains until ``t_switch``, then other gains
   (a two-phase schedule: fast convergence first, less image noise after);
+- ``mekf_thrust``: the landmark MEKF with the thrust-driven translational model (3.1), (3.2), (3.5) instead of
+  the constant-velocity one (:class:`~vision_hover.estimation.position_aware.ThrustLandmarkMEKF`; needs the
+  logged ``cmd.thrust``), and ``observer_position_aware``: the observer with the run's gains fed, instead of
+  Lemma 24's R_m, the attitude of the bearings against that filter's position
+  (:func:`~vision_hover.estimation.position_aware.attitude_from_position`); its gains are the filter's;
 - ``pnp`` (per frame, no gyro), ``image_only`` (R_m per frame) and ``gyro_only``
   (:mod:`vision_hover.evaluation.baselines`).
 
@@ -50,6 +55,8 @@ GAINS: dict[str, tuple[str, ...]] = {
     "mahony_vectors": ("k_P", "k_I"),
     "mekf": ("pixel_sigma", "gyro_noise", "bias_walk", "accel_noise"),
     "observer_switched": ("t_switch", "k_omega", "k_b"),
+    "mekf_thrust": ("pixel_sigma", "gyro_noise", "bias_walk", "accel_noise"),
+    "observer_position_aware": ("pixel_sigma", "gyro_noise", "bias_walk", "accel_noise"),
 }
 """The tunable methods and the names of their gains (the grid keys)."""
 
@@ -60,12 +67,19 @@ DEFAULT_GRIDS: dict[str, dict[str, list[float]]] = {
     "mekf": {"pixel_sigma": [0.3, 1.0, 3.0], "gyro_noise": [2e-4], "bias_walk": [1e-5, 1e-4, 1e-3],
              "accel_noise": [1.0]},
     "observer_switched": {"t_switch": [10.0], "k_omega": [0.2, 0.3], "k_b": [0.03, 0.1]},
+    "mekf_thrust": {"pixel_sigma": [0.3, 1.0], "gyro_noise": [2e-4], "bias_walk": [1e-5],
+                    "accel_noise": [0.01, 0.1]},
+    "observer_position_aware": {"pixel_sigma": [0.3, 1.0], "gyro_noise": [2e-4], "bias_walk": [1e-5],
+                                "accel_noise": [0.01, 0.1]},
 }
 """Gain grids when a study gives none: around each method's optimum on hand-checked ci runs, small
 enough that the comparison costs about what the run does (docs/estimators.md)."""
 
 FIXED = ("pnp", "image_only", "gyro_only")
 """Methods without gains."""
+
+NEEDS_THRUST = ("mekf_thrust", "observer_position_aware")
+"""Methods that read the commanded thrust (left out of a comparison over a stream without it)."""
 
 
 def check_grids(grids: Mapping[str, Mapping[str, Sequence[float]]]) -> None:
@@ -102,7 +116,9 @@ class MeasurementStream(LoggedMeasurements):
     the initial estimate R0 (3, 3), the run's observer settings and online estimate R_online
     (N, 3, 3); ``frame_arrival`` (M,) when each frame reached the estimator, where the camera link
     delayed frames (``faults.frames``; None: at exposure); ``observer_schedule``, the run's gain
-    schedule (t_switch, k_omega, k_b) (None: constant gains)."""
+    schedule (t_switch, k_omega, k_b) (None: constant gains); ``specific_thrust`` (N,) the commanded thrust
+    over the mass, T / m [m/s^2], at the gyro samples (held until the next; None: not logged), and
+    ``gravity`` [m/s^2]."""
 
     R_true_frames: Array
     o_B: Array
@@ -112,6 +128,8 @@ class MeasurementStream(LoggedMeasurements):
     R_online: Array | None = None
     frame_arrival: Array | None = None
     observer_schedule: tuple[float, float, float] | None = None
+    specific_thrust: Array | None = None
+    gravity: float = 9.81
 
     @property
     def t_steady(self) -> float:
@@ -137,13 +155,17 @@ def stream_from_log(log: Any, config: Any) -> MeasurementStream:
         delay = dict(zip(np.asarray(t_lat, dtype=float).tolist(), np.asarray(latency, dtype=float).reshape(-1).tolist(),
                          strict=True))
         arrival = np.array([ti + delay.get(ti, 0.0) for ti in m.frame_t.tolist()])
+    thrust = None
+    if "cmd.thrust" in log:
+        thrust = np.asarray(log.get("cmd.thrust")[1], dtype=float).reshape(-1) / config.vehicle.mass_kg
     o = config.observer
     return MeasurementStream(
         **{f.name: getattr(m, f.name) for f in fields(m)}, R_true_frames=R_true_f.reshape(-1, 3, 3),
         o_B=np.asarray(CAMERA_OFFSET_B, dtype=float), R0=initial_observer_attitude(config),
         observer_gains=(o.k_omega, o.k_b), max_measurement_age_s=o.max_measurement_age_s, R_online=R_online,
         frame_arrival=arrival,
-        observer_schedule=None if o.t_switch is None else (o.t_switch, o.k_omega_after, o.k_b_after))
+        observer_schedule=None if o.t_switch is None else (o.t_switch, o.k_omega_after, o.k_b_after),
+        specific_thrust=thrust, gravity=config.vehicle.gravity_m_s2)
 
 
 def stream_from_run(folder: Path) -> MeasurementStream:
@@ -251,6 +273,43 @@ def run_mekf(s: MeasurementStream, pixel_sigma: float, gyro_noise: float, bias_w
                   lambda k: f.update_gyro(s.t[k], s.omega_r[k]))
 
 
+def run_mekf_thrust(s: MeasurementStream, pixel_sigma: float, gyro_noise: float, bias_walk: float,
+                    accel_noise: float) -> tuple[Array, dict[int, tuple[Array, Array]]]:
+    """The thrust-driven landmark MEKF over every frame with >= 2 landmarks, told the thrust commanded over
+    each gyro interval (the sample before it): (R_hat (N, 3, 3) at the gyro samples, {frame index: (p_hat,
+    R_hat) after that frame})."""
+    from vision_hover.estimation.mekf import MEKFNoise
+    from vision_hover.estimation.position_aware import ThrustLandmarkMEKF
+
+    if s.specific_thrust is None:
+        raise ValueError("the stream has no commanded thrust (cmd.thrust): the thrust-driven filter needs it")
+    thrust = s.specific_thrust
+    f = ThrustLandmarkMEKF(s.K, s.X_W, s.o_B, MEKFNoise(gyro_noise, bias_walk, accel_noise, pixel_sigma), s.R0,
+                           gravity=s.gravity)
+    at_frames: dict[int, tuple[Array, Array]] = {}
+
+    def on_frame(j: int) -> None:
+        f.update_landmarks(s.frame_t[j], s.uv[j], s.valid[j], s.R_BC[j])
+        at_frames[j] = (f.p_hat.copy(), f.R_hat.copy())
+
+    def on_gyro(k: int) -> Any:
+        f.set_specific_thrust(thrust[max(k - 1, 0)])
+        return f.update_gyro(s.t[k], s.omega_r[k])
+
+    return _fused(s, np.arange(len(s.frame_t)), on_frame, on_gyro), at_frames
+
+
+def position_aware_attitudes(s: MeasurementStream, at_frames: Mapping[int, tuple[Array, Array]]) -> tuple[Array, Array]:
+    """The position-aware measurement of the full-set frames: the attitude of each frame's bearings against the
+    filter's position after that frame (:func:`~vision_hover.estimation.position_aware.attitude_from_position`,
+    the filter's attitude for the camera offset only): (frame indices, R (F, 3, 3)), as :func:`image_attitudes`."""
+    from vision_hover.estimation.position_aware import attitude_from_position
+
+    idx = np.array([k for k in s.full_frames() if k in at_frames], dtype=int)
+    R = np.array([attitude_from_position(s.uv[k], s.K, s.R_BC[k], s.X_W, *at_frames[k], s.o_B) for k in idx])
+    return idx, R.reshape(-1, 3, 3)
+
+
 # --- scoring -----------------------------------------------------------------------------------------
 
 def steady_rms_deg(t: Array, R_est: Array, R_true: Array, t_from: float) -> float | None:
@@ -276,6 +335,8 @@ def compare(s: MeasurementStream, grids: Mapping[str, Mapping[str, Sequence[floa
 
     g = {**DEFAULT_GRIDS, **(dict(grids) if grids else {})}
     check_grids(g)
+    if s.specific_thrust is None:
+        g = {m: grid for m, grid in g.items() if m not in NEEDS_THRUST}
     t0 = s.t_steady
     R_m = image_attitudes(s)
     out: dict[str, Any] = {"window_start_s": t0}
@@ -297,12 +358,23 @@ def compare(s: MeasurementStream, grids: Mapping[str, Mapping[str, Sequence[floa
         out["online"] = {"rms_deg": steady_rms_deg(s.t, s.R_online, s.R_true, t0),
                          "replay_max_abs_diff": float(np.abs(R_obs - s.R_online).max())}
     directions = landmark_directions(s) if "mahony_vectors" in g else None
+    thrust_runs: dict[tuple[float, ...], tuple[Array, dict[int, tuple[Array, Array]]]] = {}
+
+    def thrust_filter(p: Mapping[str, float]) -> tuple[Array, dict[int, tuple[Array, Array]]]:
+        key = tuple(p[k] for k in GAINS["mekf_thrust"])
+        if key not in thrust_runs:  # one filter run serves both methods at equal gains
+            thrust_runs[key] = run_mekf_thrust(s, *key)
+        return thrust_runs[key]
+
     runners = {
         "observer": lambda p: run_observer(s, p["k_omega"], p["k_b"], R_m),
         "mahony": lambda p: run_mahony(s, p["k_P"], p["k_I"], R_m),
         "mahony_vectors": lambda p: run_mahony_vectors(s, p["k_P"], p["k_I"], directions),
         "mekf": lambda p: run_mekf(s, **p),
         "observer_switched": lambda p: run_observer(s, k_omega, k_b, R_m, (p["t_switch"], p["k_omega"], p["k_b"])),
+        "mekf_thrust": lambda p: thrust_filter(p)[0],
+        "observer_position_aware": lambda p: run_observer(
+            s, k_omega, k_b, position_aware_attitudes(s, thrust_filter(p)[1]), s.observer_schedule),
     }
     for method, grid in g.items():
         rows = []
