@@ -71,9 +71,10 @@ def test_transition_attitude_blocks_are_the_derivative_of_the_held_acceleration(
 
 
 def _hover_track(seed: int, duration: float = 30.0, gyro_hz: float = 120.0, frame_every: int = 4,
-                 pixel_sigma: float = 0.05, slow_sigma: float = 0.05):
+                 pixel_sigma: float = 0.05, slow_sigma: float = 0.05, disturbance: tuple = (0.0, 0.0, 0.0)):
     """A vehicle swaying over the board, R(t) = exp(S(tilt(t))) R_z(yaw(t)) with a zero-mean tilt, whose
-    position follows the thrust model p'' = f R e_3 - g e_3 with the thrust that holds its height, f = g / R_33
+    position follows the thrust model p'' = f R e_3 - g e_3 + d (a constant external acceleration d, default
+    none) with the thrust that holds its height, f = g / R_33
     (the acceleration held over each interval, as the filter models it; the initial velocity cancels the mean
     drift): gyro samples (the interval's rate, plus BIAS and white noise), frames at 30 Hz with white pixel
     noise plus a slowly varying part (as the rendered centroids have, docs/estimators.md), and the thrust
@@ -85,7 +86,7 @@ def _hover_track(seed: int, duration: float = 30.0, gyro_hz: float = 120.0, fram
     tilt = np.column_stack([0.02 * np.sin(0.8 * t), 0.015 * np.sin(0.6 * t + 0.5), np.zeros(n)])
     R = np.array([exp_so3(tilt[k]) @ exp_so3(np.array([0.0, 0.0, 0.4 + 0.1 * np.sin(0.3 * t[k])])) for k in range(n)])
     f = G / R[:, 2, 2]
-    a = f[:, None] * R[:, :, 2] - G * np.array([0.0, 0.0, 1.0])
+    a = f[:, None] * R[:, :, 2] - G * np.array([0.0, 0.0, 1.0]) + np.asarray(disturbance)
     dv = np.vstack([np.zeros(3), np.cumsum(dt * a[:-1], axis=0)])
     v = dv - dv.mean(axis=0)
     p = np.array([0.3, -0.2, 5.0]) + np.vstack([np.zeros(3), np.cumsum(v[:-1] * dt + 0.5 * dt * dt * a[:-1], axis=0)])
@@ -147,3 +148,34 @@ def test_thrust_filter_on_a_tilt_driven_track_beats_the_constant_velocity_filter
     assert e_th < 0.6 * e_cv  # the thrust model resolves the tilt that the constant-velocity model leaves to R_m
     assert e_th < 0.2 * per_frame
     assert e_obs < e_cv  # and the observer fed the bearings against its position inherits most of it
+
+
+def _run_thrust_filter(track, **kw):
+    t, omega_r, R, _, f, frame_k, uv, mount = track
+    filt = ThrustLandmarkMEKF(K_CI, X_W, CAMERA_OFFSET_B, MEKFNoise(2e-4, 1e-5, 0.01, 0.3),
+                              R[0] @ exp_so3(np.array([0.03, -0.02, 0.01])), gravity=G, **kw)
+    frames = dict(zip(frame_k.tolist(), range(len(frame_k)), strict=True))
+    R_hat = np.empty_like(R)
+    for k in range(len(t)):
+        if k in frames:
+            filt.update_landmarks(t[k], uv[frames[k]], np.ones(len(X_W), dtype=bool), mount)
+        filt.set_specific_thrust(f[max(k - 1, 0)])
+        R_hat[k] = filt.update_gyro(t[k], omega_r[k]).R_WB
+    return filt, R_hat
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_an_unmodelled_force_tilts_the_estimate_unless_the_filter_estimates_it(seed):
+    """A constant external acceleration d that the model does not know tilts the estimate (on the rendered
+    runs by about |d| / g, docs/estimators.md; here the shape of the pattern holds it to a fraction of that);
+    estimated as a random walk, d is learnt and the tilt error falls back to that of the same track without d."""
+    d = np.array([0.05, -0.03, 0.0])
+    track = _hover_track(seed, duration=60.0, disturbance=tuple(d))
+    t, R = track[0], track[2]
+    late = t >= 40.0
+    _, R_known = _run_thrust_filter(track)  # d held at 0
+    filt, R_learnt = _run_thrust_filter(track, disturbance_walk=1e-3)
+    _, R_calm = _run_thrust_filter(_hover_track(seed, duration=60.0))  # the same track without d
+    e_known, e_learnt, e_calm = (_tilt_rms_deg(X[late], R[late]) for X in (R_known, R_learnt, R_calm))
+    assert e_learnt < 0.7 * e_known and e_learnt < 1.3 * e_calm
+    assert np.linalg.norm(filt.d_hat - d) < 0.3 * np.linalg.norm(d)

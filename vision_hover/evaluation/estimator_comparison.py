@@ -55,8 +55,8 @@ GAINS: dict[str, tuple[str, ...]] = {
     "mahony_vectors": ("k_P", "k_I"),
     "mekf": ("pixel_sigma", "gyro_noise", "bias_walk", "accel_noise"),
     "observer_switched": ("t_switch", "k_omega", "k_b"),
-    "mekf_thrust": ("pixel_sigma", "gyro_noise", "bias_walk", "accel_noise"),
-    "observer_position_aware": ("pixel_sigma", "gyro_noise", "bias_walk", "accel_noise"),
+    "mekf_thrust": ("pixel_sigma", "gyro_noise", "bias_walk", "accel_noise", "disturbance_walk"),
+    "observer_position_aware": ("pixel_sigma", "gyro_noise", "bias_walk", "accel_noise", "disturbance_walk"),
 }
 """The tunable methods and the names of their gains (the grid keys)."""
 
@@ -67,10 +67,10 @@ DEFAULT_GRIDS: dict[str, dict[str, list[float]]] = {
     "mekf": {"pixel_sigma": [0.3, 1.0, 3.0], "gyro_noise": [2e-4], "bias_walk": [1e-5, 1e-4, 1e-3],
              "accel_noise": [1.0]},
     "observer_switched": {"t_switch": [10.0], "k_omega": [0.2, 0.3], "k_b": [0.03, 0.1]},
-    "mekf_thrust": {"pixel_sigma": [0.3, 1.0], "gyro_noise": [2e-4], "bias_walk": [1e-5],
-                    "accel_noise": [0.01, 0.1]},
-    "observer_position_aware": {"pixel_sigma": [0.3, 1.0], "gyro_noise": [2e-4], "bias_walk": [1e-5],
-                                "accel_noise": [0.01, 0.1]},
+    "mekf_thrust": {"pixel_sigma": [0.1, 0.3], "gyro_noise": [2e-4], "bias_walk": [1e-5], "accel_noise": [0.01],
+                    "disturbance_walk": [0.0, 3e-4, 1e-3]},
+    "observer_position_aware": {"pixel_sigma": [0.1, 0.3], "gyro_noise": [2e-4], "bias_walk": [1e-5],
+                                "accel_noise": [0.01], "disturbance_walk": [0.0, 3e-4, 1e-3]},
 }
 """Gain grids when a study gives none: around each method's optimum on hand-checked ci runs, small
 enough that the comparison costs about what the run does (docs/estimators.md)."""
@@ -274,10 +274,11 @@ def run_mekf(s: MeasurementStream, pixel_sigma: float, gyro_noise: float, bias_w
 
 
 def run_mekf_thrust(s: MeasurementStream, pixel_sigma: float, gyro_noise: float, bias_walk: float,
-                    accel_noise: float) -> tuple[Array, dict[int, tuple[Array, Array]]]:
+                    accel_noise: float, disturbance_walk: float) -> tuple[Array, dict[int, tuple[Array, Array]]]:
     """The thrust-driven landmark MEKF over every frame with >= 2 landmarks, told the thrust commanded over
-    each gyro interval (the sample before it): (R_hat (N, 3, 3) at the gyro samples, {frame index: (p_hat,
-    R_hat) after that frame})."""
+    each gyro interval (the sample before it), estimating the external acceleration where
+    ``disturbance_walk`` > 0: (R_hat (N, 3, 3) at the gyro samples, {frame index: (p_hat, R_hat) after that
+    frame})."""
     from vision_hover.estimation.mekf import MEKFNoise
     from vision_hover.estimation.position_aware import ThrustLandmarkMEKF
 
@@ -285,7 +286,7 @@ def run_mekf_thrust(s: MeasurementStream, pixel_sigma: float, gyro_noise: float,
         raise ValueError("the stream has no commanded thrust (cmd.thrust): the thrust-driven filter needs it")
     thrust = s.specific_thrust
     f = ThrustLandmarkMEKF(s.K, s.X_W, s.o_B, MEKFNoise(gyro_noise, bias_walk, accel_noise, pixel_sigma), s.R0,
-                           gravity=s.gravity)
+                           gravity=s.gravity, disturbance_walk=disturbance_walk)
     at_frames: dict[int, tuple[Array, Array]] = {}
 
     def on_frame(j: int) -> None:
