@@ -127,7 +127,11 @@ def position_from_bearings(R_WB: Array, uv: Array, R_BC: Array, o_B: Array, K: A
 
 
 class LandmarkMEKF:
-    """The MEKF; ``update_gyro`` per gyro sample, ``update_landmarks`` per frame, in time order."""
+    """The MEKF; ``update_gyro`` per gyro sample, ``update_landmarks`` per frame, in time order. A subclass
+    may append error states after the twelve (``dim_x``, with its own prior, transition and injection:
+    estimation/position_aware.py)."""
+
+    dim_x = DIM_X
 
     def __init__(
         self,
@@ -150,14 +154,18 @@ class LandmarkMEKF:
         self.p_hat = np.zeros(3)
         self.v_hat = np.zeros(3)
         self.position_known = False
-        self.ekf = ExtendedKalmanFilter(dim_x=DIM_X, dim_z=2 * len(self.X_W))
+        self.ekf = ExtendedKalmanFilter(dim_x=self.dim_x, dim_z=2 * len(self.X_W))
         sig = np.repeat([prior.attitude_rad, prior.bias_rad_s, prior.position_m, prior.velocity_m_s], 3)
-        self.ekf.P = np.diag(sig**2)
-        self.ekf.x = np.zeros((DIM_X, 1))
+        self.ekf.P = np.diag(np.concatenate([sig, self.extra_prior_sigmas()]) ** 2)
+        self.ekf.x = np.zeros((self.dim_x, 1))
         self._t: float | None = None
         self._omega: Array | None = None
         self.updates = 0
         self._parts: dict[int, tuple[Array, Array]] = {}
+
+    def extra_prior_sigmas(self) -> Array:
+        """Initial standard deviations of the error states after the twelve (none here)."""
+        return np.zeros(self.dim_x - DIM_X)
 
     # --- propagation ---------------------------------------------------------------------------------
     def _constant_parts(self, h: float) -> tuple[Array, Array]:
@@ -233,24 +241,26 @@ class LandmarkMEKF:
         m = 2 * len(X)
         z = uv_v.reshape(m, 1)
         hx = landmark_pixels(self.R_hat, self.p_hat, R_BC, self.o_B, self.K, X).reshape(m, 1)
-        H = measurement_jacobian(self.R_hat, self.p_hat, R_BC, self.o_B, self.K, X)
+        H = np.zeros((m, self.dim_x))
+        H[:, :DIM_X] = measurement_jacobian(self.R_hat, self.p_hat, R_BC, self.o_B, self.K, X)
         R = self.noise.pixel_sigma**2 * np.eye(m)
         self.ekf.update(z, lambda _x: H, lambda _x: hx, R=R)
         dx = self.ekf.x
-        if dx.shape != (DIM_X, 1):
-            raise AssertionError(f"filterpy returned a state of shape {dx.shape}, not ({DIM_X}, 1)")
+        if dx.shape != (self.dim_x, 1):
+            raise AssertionError(f"filterpy returned a state of shape {dx.shape}, not ({self.dim_x}, 1)")
         self.inject(dx[:, 0])
         self.updates += 1
         return True
 
     def inject(self, dx: Array) -> None:
-        """Move the error state dx (12,) into the nominal state and reset it (with P <- G P G^T)."""
+        """Move the error state dx (dim_x,) into the nominal state and reset it (with P <- G P G^T); a subclass
+        moves its own states after the twelve, then calls this."""
         dtheta = dx[0:3]
         self.R_hat = self.R_hat @ exp_so3(dtheta)
         self.b_hat = self.b_hat + dx[3:6]
         self.p_hat = self.p_hat + dx[6:9]
         self.v_hat = self.v_hat + dx[9:12]
-        G = np.eye(DIM_X)
+        G = np.eye(self.dim_x)
         G[0:3, 0:3] -= 0.5 * skew(dtheta)
         self.ekf.P = G @ self.ekf.P @ G.T
-        self.ekf.x = np.zeros((DIM_X, 1))
+        self.ekf.x = np.zeros((self.dim_x, 1))

@@ -41,17 +41,8 @@ not of the whole acceleration.
 from __future__ import annotations
 
 import numpy as np
-from filterpy.kalman import ExtendedKalmanFilter
 
-from vision_hover.estimation.mekf import (
-    MEKFEstimate,
-    MEKFNoise,
-    MEKFPrior,
-    landmark_pixels,
-    measurement_jacobian,
-    position_from_bearings,
-)
-from vision_hover.geometry.rotations import exp_so3, skew
+from vision_hover.estimation.mekf import LandmarkMEKF, MEKFNoise, MEKFPrior
 
 Array = np.ndarray
 
@@ -91,54 +82,40 @@ def attitude_from_position(uv: Array, K: Array, R_BC: Array, X_W: Array, p_W: Ar
     return wahba_rotation(body_bearings(uv, K, R_BC), a)
 
 
-DIM_X = 15
-"""Error state [dtheta, db, dp, dv, dd]: the landmark MEKF's twelve (:mod:`vision_hover.estimation.mekf`) and the
-external acceleration d (the b of (3.5))."""
+class ThrustLandmarkMEKF(LandmarkMEKF):
+    """:class:`~vision_hover.estimation.mekf.LandmarkMEKF` (same nominal attitude, bias, position and velocity,
+    same pixel model and Jacobian, same first-frame position and reset) with the thrust-driven translational
+    model p'' = f R e_3 - g e_3 + d of (3.1), (3.2), (3.5) instead of the constant-velocity one, and the
+    external acceleration d [m/s^2, W] as three more error states. Call :meth:`set_specific_thrust` with
+    f = T / m [m/s^2] (the thrust commanded over the coming interval) before each :meth:`update_gyro`; until
+    then f = g (hover).
 
+    d starts at ``disturbance_W`` (default 0). With ``disturbance_walk`` = 0 it is held there (known); with
+    ``disturbance_walk`` > 0 [m/s^2/sqrt(s)] it is estimated as a random walk from a prior of
+    ``disturbance_prior`` [m/s^2] per axis: a constant wind or a thrust offset is then learnt (slowly: a
+    constant d and a constant tilt error look alike to the dynamics, and only the pattern's shape tells them
+    apart) instead of tilting the estimate."""
 
-class ThrustLandmarkMEKF:
-    """The landmark MEKF of :mod:`vision_hover.estimation.mekf` (same nominal attitude, bias, position and
-    velocity, same pixel model and Jacobian, same first-frame position and reset) with the thrust-driven
-    translational model p'' = f R e_3 - g e_3 + d of (3.1), (3.2), (3.5) instead of the constant-velocity one.
-    Call :meth:`set_specific_thrust` with f = T / m [m/s^2] (the thrust commanded over the coming interval)
-    before each :meth:`update_gyro`; until then f = g (hover).
-
-    The external acceleration d [m/s^2, W] starts at ``disturbance_W`` (default 0). With
-    ``disturbance_walk`` = 0 it is held there (known); with ``disturbance_walk`` > 0 [m/s^2/sqrt(s)] it is
-    estimated as a random walk from a prior of ``disturbance_prior`` [m/s^2] per axis: a constant wind or a
-    thrust offset is then learnt (slowly: a constant d and a constant tilt error look alike to the dynamics,
-    and only the pattern's shape tells them apart) instead of entering the tilt as |d| / g."""
+    dim_x = 15
 
     def __init__(self, K: Array, X_W: Array, o_B: Array, noise: MEKFNoise | None = None,
                  R0_WB: Array | None = None, prior: MEKFPrior | None = None, gravity: float = 9.81,
                  disturbance_W: Array | None = None, disturbance_walk: float = 0.0,
                  disturbance_prior: float = 0.1) -> None:
-        self.noise = MEKFNoise() if noise is None else noise
-        prior = MEKFPrior() if prior is None else prior
-        for name in ("gyro_noise", "bias_walk", "accel_noise", "pixel_sigma"):
-            if not getattr(self.noise, name) > 0:
-                raise ValueError(f"MEKF noise {name} must be > 0 (got {getattr(self.noise, name)})")
         if not (gravity > 0 and disturbance_walk >= 0 and disturbance_prior >= 0):
             raise ValueError("gravity must be > 0 and the disturbance's walk and prior >= 0 "
                              f"(got {gravity}, {disturbance_walk}, {disturbance_prior})")
-        self.K = np.asarray(K, dtype=float)
-        self.X_W = np.asarray(X_W, dtype=float)
-        self.o_B = np.asarray(o_B, dtype=float)
         self.gravity = float(gravity)
         self.disturbance_walk = float(disturbance_walk)
+        self.disturbance_prior = float(disturbance_prior) if disturbance_walk > 0 else 0.0
+        super().__init__(K, X_W, o_B, MEKFNoise() if noise is None else noise, R0_WB,
+                         MEKFPrior() if prior is None else prior)
         self.specific_thrust = self.gravity
-        self.R_hat = np.eye(3) if R0_WB is None else np.array(R0_WB, dtype=float)
-        self.b_hat, self.p_hat, self.v_hat = np.zeros(3), np.zeros(3), np.zeros(3)
         self.d_hat = np.zeros(3) if disturbance_W is None else np.array(disturbance_W, dtype=float)
-        self.position_known = False
-        self.ekf = ExtendedKalmanFilter(dim_x=DIM_X, dim_z=2 * len(self.X_W))
-        d0 = disturbance_prior if disturbance_walk > 0 else 0.0
-        sig = np.repeat([prior.attitude_rad, prior.bias_rad_s, prior.position_m, prior.velocity_m_s, d0], 3)
-        self.ekf.P = np.diag(sig**2)
-        self.ekf.x = np.zeros((DIM_X, 1))
-        self._t: float | None = None
-        self._omega: Array | None = None
-        self.updates = 0
+
+    def extra_prior_sigmas(self) -> Array:
+        """The external acceleration's prior standard deviation (0: held)."""
+        return np.full(3, self.disturbance_prior)
 
     def set_specific_thrust(self, f: float) -> None:
         """The specific thrust f = T / m [m/s^2] along +z_B over the next propagation."""
@@ -149,24 +126,15 @@ class ThrustLandmarkMEKF:
         return self.specific_thrust * self.R_hat[:, 2] - self.gravity * E3 + self.d_hat
 
     def transition(self, omega_bar: Array, h: float) -> tuple[Array, Array, Array]:
-        """(Phi, Q) of the error state over a step h [s] with the bias-corrected rate omega_bar [rad/s] and the
-        acceleration held over the step (module docstring), and the attitude increment exp(S(omega_bar h))."""
-        n, eye = self.noise, np.eye(3)
-        E = exp_so3(omega_bar * h)
+        """(Phi, Q, exp(S(omega_bar h))) of the constant-velocity filter, extended by the external acceleration
+        (its random walk in Q) and by the blocks of the acceleration held over the step (module docstring)."""
+        F12, Q12, E = super().transition(omega_bar, h)
+        eye = np.eye(3)
+        F, Q = np.eye(self.dim_x), np.zeros((self.dim_x, self.dim_x))
+        F[:12, :12], Q[:12, :12] = F12, Q12
         dA = -self.specific_thrust * (self.R_hat @ S_E3)
-        F = np.eye(DIM_X)
-        F[0:3, 0:3] = E.T
-        F[0:3, 3:6] = -h * eye
-        F[6:9, 9:12] = h * eye
         F[6:9, 0:3], F[9:12, 0:3] = 0.5 * h * h * dA, h * dA
         F[6:9, 12:15], F[9:12, 12:15] = 0.5 * h * h * eye, h * eye
-        Q = np.zeros((DIM_X, DIM_X))
-        Q[0:3, 0:3] = n.gyro_noise**2 * h * eye
-        Q[3:6, 3:6] = n.bias_walk**2 * h * eye
-        qa = n.accel_noise**2
-        Q[6:9, 6:9] = qa * h**3 / 3.0 * eye
-        Q[6:9, 9:12] = Q[9:12, 6:9] = qa * h**2 / 2.0 * eye
-        Q[9:12, 9:12] = qa * h * eye
         Q[12:15, 12:15] = self.disturbance_walk**2 * h * eye
         return F, Q, E
 
@@ -181,40 +149,7 @@ class ThrustLandmarkMEKF:
             self.v_hat = self.v_hat + h * a
         self._t = t if self._t is None else max(self._t, t)
 
-    def update_gyro(self, t: float, omega_r_B: Array) -> MEKFEstimate:
-        """Propagate to ``t`` with the sample ``omega_r_B`` (the rate of the interval ending at t)."""
-        omega = np.asarray(omega_r_B, dtype=float)
-        self._propagate(float(t), omega)
-        self._omega = omega
-        return MEKFEstimate(float(t), self.R_hat.copy(), self.b_hat.copy(), self.p_hat.copy(), self.v_hat.copy())
-
-    def update_landmarks(self, t: float, uv: Array, valid: Array, R_BC: Array) -> bool:
-        """A frame taken at ``t``, as :meth:`LandmarkMEKF.update_landmarks`: pixels uv (N, 2), which landmarks
-        to use, the mounting R_BC from the encoders. Returns whether the state was updated (False: fewer than
-        two landmarks, or the first frame, which sets p_hat from the bearings)."""
-        self._propagate(float(t), self._omega)
-        valid = np.asarray(valid, dtype=bool) & np.isfinite(np.asarray(uv, dtype=float)).all(axis=1)
-        if valid.sum() < 2:
-            return False
-        uv_v, X, R_BC = np.asarray(uv, dtype=float)[valid], self.X_W[valid], np.asarray(R_BC, dtype=float)
-        if not self.position_known:
-            p = position_from_bearings(self.R_hat, uv_v, R_BC, self.o_B, self.K, X)
-            if p is None:
-                return False
-            self.p_hat, self.position_known = p, True
-            return False
-        m = 2 * len(X)
-        H = np.zeros((m, DIM_X))
-        H[:, :12] = measurement_jacobian(self.R_hat, self.p_hat, R_BC, self.o_B, self.K, X)
-        hx = landmark_pixels(self.R_hat, self.p_hat, R_BC, self.o_B, self.K, X).reshape(m, 1)
-        self.ekf.update(uv_v.reshape(m, 1), lambda _x: H, lambda _x: hx, R=self.noise.pixel_sigma**2 * np.eye(m))
-        dx = self.ekf.x[:, 0]
-        self.R_hat = self.R_hat @ exp_so3(dx[0:3])
-        self.b_hat, self.p_hat = self.b_hat + dx[3:6], self.p_hat + dx[6:9]
-        self.v_hat, self.d_hat = self.v_hat + dx[9:12], self.d_hat + dx[12:15]
-        G = np.eye(DIM_X)  # the reset of the attitude error, as LandmarkMEKF.inject
-        G[0:3, 0:3] -= 0.5 * skew(dx[0:3])
-        self.ekf.P = G @ self.ekf.P @ G.T
-        self.ekf.x = np.zeros((DIM_X, 1))
-        self.updates += 1
-        return True
+    def inject(self, dx: Array) -> None:
+        """The external acceleration's error into d_hat, then :meth:`LandmarkMEKF.inject`."""
+        self.d_hat = self.d_hat + dx[12:15]
+        super().inject(dx)
