@@ -68,9 +68,9 @@ DEFAULT_GRIDS: dict[str, dict[str, list[float]]] = {
              "accel_noise": [1.0]},
     "observer_switched": {"t_switch": [10.0], "k_omega": [0.2, 0.3], "k_b": [0.03, 0.1]},
     "mekf_thrust": {"pixel_sigma": [0.1, 0.3], "gyro_noise": [2e-4], "bias_walk": [1e-5], "accel_noise": [0.01],
-                    "disturbance_walk": [0.0, 3e-4, 1e-3]},
+                    "disturbance_walk": [0.0, 3e-4]},
     "observer_position_aware": {"pixel_sigma": [0.1, 0.3], "gyro_noise": [2e-4], "bias_walk": [1e-5],
-                                "accel_noise": [0.01], "disturbance_walk": [0.0, 3e-4, 1e-3]},
+                                "accel_noise": [0.01], "disturbance_walk": [0.0, 3e-4]},
 }
 """Gain grids when a study gives none: around each method's optimum on hand-checked ci runs, small
 enough that the comparison costs about what the run does (docs/estimators.md)."""
