@@ -26,11 +26,11 @@ Array = np.ndarray
 
 
 @intrinsic
-def _fma_llvm(typingctx, a, b, c):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+def _fma_llvm(typingctx, a, b, c):  # pragma: no cover - compiled
     """a b + c with one rounding (LLVM's fma: the instruction where the CPU has it, libm's otherwise)."""
     sig = types.float64(types.float64, types.float64, types.float64)
 
-    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+    def codegen(context, builder, signature, args):
         f64 = ir.DoubleType()
         fn = builder.module.declare_intrinsic("llvm.fma", [f64], ir.FunctionType(f64, [f64, f64, f64]))
         return builder.call(fn, args)
