@@ -174,3 +174,12 @@ def test_windowed_vehicle_mask_equals_every_pixel_ray_tested(profile_name):
         assert np.array_equal(mask, v.ray_hits(rays.reshape(-1, 3) @ R.T).reshape(mask.shape)), (alpha, beta)
         seen += mask.sum()
     assert seen > 0
+
+
+@pytest.mark.parametrize("visual, match", [
+    ("<visual><origin xyz='0 0 0'/></visual>", "without <geometry>"),
+    ("<visual><geometry><cylinder radius='0.1'/></geometry></visual>", "radius and length"),
+])
+def test_an_incomplete_visual_is_one_clear_error(visual: str, match: str):
+    with pytest.raises(ValueError, match=match):
+        read_vehicle_shape(f'<robot name="r"><link name="base">{visual}</link></robot>')

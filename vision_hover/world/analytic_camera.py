@@ -70,7 +70,7 @@ def fill_polygon(image: Array, poly_uv: Array, level: float, supersample: int = 
     # coarse pixel u covers [u - 0.5, u + 0.5); fine pixel centres sit at (k + 0.5)/s - 0.5
     f = _shrink_half_pixel(((poly_uv - [u0, v0]) + 0.5) * s - 0.5)
     cv2.fillPoly(fine, [np.round(f * (1 << _SHIFT)).astype(np.int32)], 255, cv2.LINE_8, _SHIFT)
-    cover = fine.astype(np.float32) / 255.0
+    cover: Array = fine.astype(np.float32) / 255.0
     if s > 1:
         cover = cv2.resize(cover, (u1 - u0, v1 - v0), interpolation=cv2.INTER_AREA)
     win = image[v0:v1, u0:u1]
@@ -156,7 +156,7 @@ def hidden_landmarks(
     hidden = np.zeros(len(r_C), bool)
     if inside.any():
         hidden[inside] = vehicle.hides(r_C[inside], R_BC)
-    return hidden.reshape(n, k).any(axis=1)
+    return np.any(hidden.reshape(n, k), axis=1)
 
 
 _NO_VEHICLE = VehicleArrays.none()
@@ -226,7 +226,8 @@ class AnalyticCamera:
         with_vehicle = self.vehicle is not None and R_BC is not None
         # one compiled call for both masks (analytic_kernels.frame_masks; visible() and hidden_landmarks()
         # are its numpy references)
-        valid, hidden = masks(self._rings, self._samples, p_WC, R_WC, R_BC if with_vehicle else np.eye(3),
+        valid, hidden = masks(self._rings, self._samples, p_WC, R_WC,
+                              R_BC if with_vehicle and R_BC is not None else np.eye(3),
                               self._lens, self.margin_px,
                               self._vehicle_arrays if with_vehicle else _NO_VEHICLE, self._shared)
         # the true undistorted pixels of every centre: profile.project(to_camera(X), distort=False), the same
@@ -300,6 +301,8 @@ class AnalyticRenderer:
         clipped to the sensor's, whose lens-distorted boundary bounds its window (the lens model
         is monotonic, docs/camera.md)."""
         p, v = self.profile, self.vehicle
+        if v is None:
+            raise ValueError("vehicle_mask: this renderer was built without a vehicle")
         rays = self.pixel_rays_C()
         lo, hi = self._ray_bounds
         mask = np.zeros((p.height, p.width), bool)

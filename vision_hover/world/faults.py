@@ -121,16 +121,17 @@ class ImageFaults:
         ring = np.column_stack([np.cos(self._ring), np.sin(self._ring)])
         disks = self._disks_px(p_WC, R_WC)
         for i in hidden:
-            if disks[i] is None:
+            hidden_disk = disks[i]
+            if hidden_disk is None:
                 continue
-            centre, radius = disks[i]
+            centre, radius = hidden_disk
             level = next(o.level for o in self.occlusions if i in o.landmarks and in_windows(t, o.windows))
             fill_polygon(img, centre + (self.margin * radius + 2.0) * ring, level, supersample=4)
         for u, v, r in blobs:
             fill_polygon(img, np.array([u, v]) + r * ring, self.blobs.level, supersample=4)
-            for i, disk in enumerate(disks):
+            for j, disk in enumerate(disks):
                 if disk is not None and np.hypot(u - disk[0][0], v - disk[0][1]) <= r + disk[1] + 1.0:
-                    self.last_blob_contact[i] = True
+                    self.last_blob_contact[j] = True
         return np.clip(np.rint(img), 0, 255).astype(np.uint8)
 
     def _disks_px(self, p_WC: Array, R_WC: Array) -> list[tuple[Array, float] | None]:

@@ -61,14 +61,14 @@ def _matvec(M: Array, x0: float, x1: float, x2: float) -> tuple[float, float, fl
 
 
 @numba.njit(cache=True, inline="always")
-def _matvec9(R: tuple, x0: float, x1: float, x2: float) -> tuple[float, float, float]:  # type: ignore[type-arg]
+def _matvec9(R: tuple, x0: float, x1: float, x2: float) -> tuple[float, float, float]:
     """``R x`` for R a row-major 9-tuple."""
     return (R[0] * x0 + R[1] * x1 + R[2] * x2, R[3] * x0 + R[4] * x1 + R[5] * x2,
             R[6] * x0 + R[7] * x1 + R[8] * x2)
 
 
 @numba.njit(cache=True, inline="always")
-def _matmul(A: tuple, B: tuple) -> tuple:  # type: ignore[type-arg]
+def _matmul(A: tuple, B: tuple) -> tuple:
     """``A B`` of row-major 9-tuples."""
     return (A[0] * B[0] + A[1] * B[3] + A[2] * B[6], A[0] * B[1] + A[1] * B[4] + A[2] * B[7],
             A[0] * B[2] + A[1] * B[5] + A[2] * B[8],
@@ -87,7 +87,7 @@ def _omega_dot(w0: float, w1: float, w2: float, n0: float, n1: float, n2: float,
 
 
 @numba.njit(cache=True, inline="always")
-def _exp_so3(x: float, y: float, z: float) -> tuple:  # type: ignore[type-arg]
+def _exp_so3(x: float, y: float, z: float) -> tuple:
     """exp(S(w)) by the Rodrigues formula (as :func:`vision_hover.geometry.rotations.exp_so3`), row-major."""
     theta = np.sqrt(x * x + y * y + z * z)
     if theta < 1e-8:
@@ -102,7 +102,7 @@ def _exp_so3(x: float, y: float, z: float) -> tuple:  # type: ignore[type-arg]
 
 
 @numba.njit(cache=True, inline="always")
-def _orthonormalize(R: tuple) -> tuple:  # type: ignore[type-arg]
+def _orthonormalize(R: tuple) -> tuple:
     """(R + R^-T) / 2 of a row-major 9-tuple (one Newton step of the polar decomposition): for R orthogonal
     to rounding the step is the closest rotation to rounding."""
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = R

@@ -100,7 +100,7 @@ class ImageNoise:
 
 def apply_image_noise(image: Array, noise: ImageNoise, rng: np.random.Generator) -> Array:
     """The 8-bit image a real sensor would deliver for the noise-free irradiance ``image``."""
-    img = image.astype(np.float32) * noise.exposure
+    img: Array = image.astype(np.float32) * noise.exposure
     if noise.blur_sigma > 0:
         img = cv2.GaussianBlur(img, (0, 0), noise.blur_sigma)
     if noise.shot_gain > 0 or noise.read_sigma > 0:

@@ -223,11 +223,16 @@ def read_vehicle_shape(urdf_text: str, link: str = "base") -> VehicleShape:
         rpy = _floats(origin.get("rpy") if origin is not None else None, 3)
         R = Rotation.from_euler("xyz", rpy).as_matrix()  # URDF rpy: fixed-axis roll, pitch, yaw
         geometry = visual.find("geometry")
+        if geometry is None:
+            raise ValueError(f"URDF link '{link}': a visual without <geometry>")
         box, cyl = geometry.find("box"), geometry.find("cylinder")
         if box is not None:
             prims.append(Primitive("box", xyz, R, _floats(box.get("size"), 3) / 2))
         elif cyl is not None:
-            r, length = float(cyl.get("radius")), float(cyl.get("length"))
+            radius, length_text = cyl.get("radius"), cyl.get("length")
+            if radius is None or length_text is None:
+                raise ValueError(f"URDF link '{link}': a cylinder needs radius and length")
+            r, length = float(radius), float(length_text)
             prims.append(Primitive("cylinder", xyz, R, np.array([r, r, length / 2])))
         else:
             raise ValueError(f"URDF link '{link}': only box and cylinder visuals are modelled")
