@@ -122,6 +122,7 @@ class LandmarkPerception:
         lo, hi = cfg.ellipse_ratio
         tol = (lo, hi, cfg.tolerances.blur_px, cfg.rim_tol_px, cfg.rim_tol_fraction, float(cfg.reject_crowded))
         self._shape_params = np.array(tol, dtype=float)  # window_kernels.SHAPE_COLUMNS
+        self._last_blobs: list[Blob] | None = None  # None: not built yet from _last_rows
         self.reset()
 
     def reset(self) -> None:
@@ -258,11 +259,11 @@ class LandmarkPerception:
         meas = np.array([b.uv for b in cands]).reshape(-1, 2)
         uv_raw = self.lens.undistort(meas)
         verdict, assign = REJECT, np.full(n, -1)
-        tracking = pred is not None and np.isfinite(pred).any()
+        track = pred if pred is not None and np.isfinite(pred).any() else None  # the prediction to gate to
         gate = cfg.gate_fraction * prof.width
         self.last_path = "full frame"
-        if tracking:
-            assign = self.identifier.associate(uv_raw, pred, gate)
+        if track is not None:
+            assign = self.identifier.associate(uv_raw, track, gate)
             if np.all(assign >= 0):
                 verdict = self._verify(cands, assign)
         if not verdict.ok and len(cands) >= n:
@@ -275,9 +276,9 @@ class LandmarkPerception:
             return self._finish(frame, pred, verdict, meas, area, np.ones(n, bool), len(blobs))
         valid = np.zeros(n, bool)
         meas, area = np.full((n, 2), np.nan), np.full(n, np.nan)
-        if tracking:
-            assign = self.identifier.associate(uv_raw, pred, gate, strict=True)
-            valid = self._plausible_partial(cands, assign, pred, gate)
+        if track is not None:
+            assign = self.identifier.associate(uv_raw, track, gate, strict=True)
+            valid = self._plausible_partial(cands, assign, track, gate)
             if valid.any():
                 meas[valid], area[valid] = blob_arrays([cands[j] for j in assign[valid]])[:2]
             self.last_path = "partial"
@@ -309,6 +310,7 @@ class LandmarkPerception:
         n = self.n_landmarks
         self.last_verdict = verdict
         if verdict.ok:
+            assert verdict.uv is not None and verdict.delta is not None  # an accepted verdict carries both
             if cfg.correct_bias:
                 uv = verdict.uv
                 self._delta = verdict.delta
@@ -319,6 +321,7 @@ class LandmarkPerception:
             return self._observed(frame, uv, valid, area, n_blobs)
         uv = np.full((n, 2), np.nan)
         if valid.any():
+            assert pred is not None  # a partial set is taken only while tracking (_full_frame)
             meas = meas[valid]
             self._H = self._H_pred
             corr = self._partial_delta(pred, meas, valid)[valid] if cfg.correct_bias else 0.0

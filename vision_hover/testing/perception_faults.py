@@ -152,13 +152,14 @@ def fault_sequence(
             image = np.clip(image.astype(np.float32) * gain + offset, 0, 255).astype(np.uint8)
         elif fault == "noise":
             image = noisy_image(image, rng, read=rng.uniform(1, 6), shot=0.5, blur=rng.uniform(0, 1.0))
+        dropped = False
         if fault == "dropped":
             if drop_left == 0 and rng.random() < 0.25:
                 drop_left = int(rng.integers(1, 7))
             if drop_left > 0:
                 drop_left -= 1
-                image = None
-        yield FaultFrame(k / 30.0, k, image, R, p, truth, eligible, radius_px, on)
+                dropped = True
+        yield FaultFrame(k / 30.0, k, None if dropped else image, R, p, truth, eligible, radius_px, on)
 
 
 def noisy_image(image: Array, rng: np.random.Generator, read: float, shot: float, blur: float) -> Array:
@@ -166,7 +167,7 @@ def noisy_image(image: Array, rng: np.random.Generator, read: float, shot: float
     ``shot`` * sqrt(grey) [grey levels] drawn from ``rng``, rounded and clipped to 8 bits."""
     import cv2
 
-    img = image.astype(np.float32)
+    img: Array = image.astype(np.float32)
     if blur > 0.05:
         img = cv2.GaussianBlur(img, (0, 0), blur)
     img = img + rng.standard_normal(img.shape, dtype=np.float32) * np.sqrt(read**2 + shot**2 * img)
