@@ -38,7 +38,7 @@ import argparse
 import itertools
 import math
 import sys
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
@@ -212,7 +212,8 @@ def _events(s: MeasurementStream, frames: Array) -> Iterable[tuple[str, int]]:
 
 # --- the estimators over a stream --------------------------------------------------------------------
 
-def _fused(s: MeasurementStream, frames: Array, on_frame: Any, on_gyro: Any) -> Array:
+def _fused(s: MeasurementStream, frames: Array, on_frame: Callable[[int], object],
+           on_gyro: Callable[[int], Any]) -> Array:
     """Feed a gyro-rate filter the stream in arrival order (:func:`_events`): ``on_frame(j)`` for the
     j-th given frame, ``on_gyro(k)`` returning the estimate (with ``R_WB``) at gyro sample k;
     R_hat (N, 3, 3) at the gyro samples."""
@@ -493,7 +494,8 @@ def markdown_table(scores: list[MethodScore], title: str = "") -> list[str]:
     lines += ["| estimator | gains | held-out runs | RMS mean ° (95 % CI) | median ° | PnP / estimator (95 % CI) |",
               "|---|---|---|---|---|---|"]
     for s in scores:
-        ratio = "n/a" if s.ratio_pnp is None else f"{s.ratio_pnp:.2f} ({s.ratio_ci[0]:.2f}–{s.ratio_ci[1]:.2f})"
+        ratio = ("n/a" if s.ratio_pnp is None or s.ratio_ci is None
+                 else f"{s.ratio_pnp:.2f} ({s.ratio_ci[0]:.2f}–{s.ratio_ci[1]:.2f})")
         lines.append(f"| {s.name} | {gains(s)} | {s.n} | {s.mean:.4f} ({s.ci[0]:.4f}–{s.ci[1]:.4f}) | "
                      f"{s.median:.4f} | {ratio} |")
     return lines
@@ -519,7 +521,9 @@ def paired_rates(rows: list[dict[str, Any]], scores: list[MethodScore],
 
     def rate(k: int, n: int) -> str:
         p, lo, hi = wilson(k, n)
-        return "n/a" if p is None else f"{k}/{n} = {100 * p:.0f} % ({100 * lo:.0f}–{100 * hi:.0f} %)"
+        if p is None or lo is None or hi is None:
+            return "n/a"
+        return f"{k}/{n} = {100 * p:.0f} % ({100 * lo:.0f}–{100 * hi:.0f} %)"
 
     rs = sorted(rows, key=lambda r: r["run"])[-scores[0].n:] if scores else []
     obs = _column(rs, prefix + "observer_default.rms_deg")

@@ -4,6 +4,7 @@ truth per axis (roll, pitch, yaw of R_WB, scipy 'xyz' Euler angles), gyro bias v
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -32,8 +33,9 @@ def plot_errors(out: Path, t0: float, series: dict[str, tuple[Array, Array]], t_
                 threshold: float) -> Path:
     """``series``: label -> (t [s], error [deg])."""
     fig, ax = plt.subplots(figsize=(7.5, 3.6))
-    styles = {"observer": dict(lw=1.6), "PnP per frame": dict(ls="none", marker=".", ms=3),
-              "gyro only": dict(lw=1.0, ls="--")}
+    styles: dict[str, dict[str, Any]] = {
+        "observer": dict(lw=1.6), "PnP per frame": dict(ls="none", marker=".", ms=3),
+        "gyro only": dict(lw=1.0, ls="--")}
     for label, (t, e) in series.items():
         ax.plot(t - t0, e, label=label, **styles.get(label, {}))
     ax.axhline(threshold, color="grey", lw=0.8, ls=":", label=f"threshold {threshold:g} deg")
