@@ -19,6 +19,7 @@ Message objects are the ``rosbags`` ROS 2 Humble typestore's (:data:`TYPESTORE`)
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -145,11 +146,11 @@ def quaternion(R: Array):
     return T["geometry_msgs/msg/Quaternion"](x=x, y=y, z=z, w=w)
 
 
-def vector3(v: Array):
+def vector3(v: Array | Sequence[float]):
     return T["geometry_msgs/msg/Vector3"](x=float(v[0]), y=float(v[1]), z=float(v[2]))
 
 
-def point(v: Array):
+def point(v: Array | Sequence[float]):
     return T["geometry_msgs/msg/Point"](x=float(v[0]), y=float(v[1]), z=float(v[2]))
 
 

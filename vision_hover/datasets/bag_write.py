@@ -171,15 +171,15 @@ def run_messages(content: RunContent) -> list[tuple[int, str, str, Any]]:
     out += _poses_and_tf(log)
     tap = content.tap
     if tap is not None:
-        for ns, t, a, b in tap.encoders:
-            clock.setdefault(ns, t)
+        for ns, t_enc, a, b in tap.encoders:
+            clock.setdefault(ns, t_enc)
             out.append((ns, bt.GIMBAL_TOPIC, "sensor_msgs/msg/JointState", bt.T["sensor_msgs/msg/JointState"](
                 header=bt.header(ns, "gimbal_base"), name=["pan", "tilt"], position=np.array([a, b]),
                 velocity=np.zeros(0), effort=np.zeros(0))))
     if tap is not None and tap.frames:
-        for t, _index, image, _enc, output in tap.frames:
-            ns = ns_of(t)
-            clock.setdefault(ns, t)
+        for t_frame, _index, image, _enc, output in tap.frames:
+            ns = ns_of(t_frame)
+            clock.setdefault(ns, t_frame)
             if image is not None:
                 out.append((ns, bt.IMAGE_TOPIC, "sensor_msgs/msg/Image", _image(ns, image)))
             if content.profile is not None:
@@ -194,8 +194,8 @@ def run_messages(content: RunContent) -> list[tuple[int, str, str, Any]]:
             out.append((ns, bt.CAMERA_INFO_TOPIC, "sensor_msgs/msg/CameraInfo", _camera_info(ns, content.profile)))
             for m in _detections(ns, np.nan_to_num(u), v, content.profile):
                 out.append((ns, bt.DETECTIONS_TOPIC, "visualization_msgs/msg/ImageMarker", m))
-    out += [(ns, bt.CLOCK_TOPIC, "std_msgs/msg/Float64", bt.T["std_msgs/msg/Float64"](data=t))
-            for ns, t in clock.items()]
+    out += [(ns, bt.CLOCK_TOPIC, "std_msgs/msg/Float64", bt.T["std_msgs/msg/Float64"](data=tc))
+            for ns, tc in clock.items()]
     out.sort(key=lambda m: m[0])
     if content.metrics is not None:
         last = out[-1][0] if out else ns0

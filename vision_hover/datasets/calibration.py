@@ -142,8 +142,8 @@ def _finite_numbers(values, count: int | tuple[int, ...]) -> list[float] | None:
     counts = (count,) if isinstance(count, int) else count
     if not isinstance(values, list | tuple) or len(values) not in counts:
         return None
-    out = [_finite_number(v) for v in values]
-    return None if None in out else out
+    out = [x for x in (_finite_number(v) for v in values) if x is not None]
+    return out if len(out) == len(values) else None
 
 
 def _positive_integer(value) -> int | None:
@@ -179,10 +179,10 @@ def read_camera_yaml(path: Path, label: str) -> CameraCalibration:
         raise fail("intrinsics", "must be four finite numbers fu, fv, cu, cv [px] with fu, fv > 0")
     fu, fv, cu, cv = intrinsics
     res = data["resolution"]
-    size = [_positive_integer(v) for v in res] if isinstance(res, list | tuple) and len(res) == 2 else None
-    if size is None or None in size:
-        raise fail("resolution", "must be [width, height], two positive integers [px]")
+    size = [_positive_integer(v) for v in res] if isinstance(res, list | tuple) and len(res) == 2 else [None, None]
     width, height = size
+    if width is None or height is None:
+        raise fail("resolution", "must be [width, height], two positive integers [px]")
     dist = _finite_numbers(data.get("distortion_coefficients", [0.0] * 4), (4, 5))
     if dist is None:
         raise fail("distortion_coefficients", "must be 4 or 5 finite numbers k1, k2, p1, p2[, k3]")

@@ -93,16 +93,16 @@ INT64_MAX = 2**63 - 1
 _INTEGER = re.compile(r"[+-]?[0-9]+")
 
 
-def _stamp_problem(text: str) -> tuple[int | None, str | None]:
-    """(ns, None) for a valid time stamp, else (None, what is wrong and what is allowed)."""
+def _stamp_ns(text: str) -> int | str:
+    """The time stamp [ns] if valid, else what is wrong and what is allowed."""
     if not _INTEGER.fullmatch(text):
-        return None, f"time stamp '{text}' is not an integer number of nanoseconds"
+        return f"time stamp '{text}' is not an integer number of nanoseconds"
     ns = int(text)
     if ns < 0:
-        return None, f"time stamp {ns} ns is negative (allowed: 0 to {INT64_MAX} ns)"
+        return f"time stamp {ns} ns is negative (allowed: 0 to {INT64_MAX} ns)"
     if ns > INT64_MAX:
-        return None, f"time stamp {text} ns is beyond int64 (allowed: 0 to {INT64_MAX} ns)"
-    return ns, None
+        return f"time stamp {text} ns is beyond int64 (allowed: 0 to {INT64_MAX} ns)"
+    return ns
 
 
 def _increasing_subset(ns: list[int]) -> list[bool]:
@@ -173,8 +173,8 @@ def read_rows(path: Path, label: str, n_fields: int, issues: Issues, min_fields:
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
-        line = data[: exc.start].count(b"\n") + 1
-        raise DataError(f"{label}:{line}: not UTF-8 text") from exc
+        at = data[: exc.start].count(b"\n") + 1
+        raise DataError(f"{label}:{at}: not UTF-8 text") from exc
     lines = text.split("\n")
     if lines and lines[-1] != "":
         issues.note(f"{label}:{len(lines)}: truncated last line (no newline) ignored -- an interrupted recording")
@@ -192,9 +192,9 @@ def read_rows(path: Path, label: str, n_fields: int, issues: Issues, min_fields:
             problems.append((number, f"expected {want} comma-separated fields, got {len(fields)} (truncated or "
                                      "malformed)"))
             continue
-        ns, problem = _stamp_problem(fields[0])
-        if problem is not None:
-            problems.append((number, problem))
+        ns = _stamp_ns(fields[0])
+        if isinstance(ns, str):
+            problems.append((number, ns))
             continue
         rows.append(CsvRow(number, ns, fields[1:]))
     keep = _increasing_subset([r.ns for r in rows])

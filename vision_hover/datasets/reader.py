@@ -138,7 +138,7 @@ def read_dataset(root: Path | str, skip_bad: bool = False) -> Dataset:
         scenario = read_yaml_mapping(root / layout.SCENARIO_YAML)
     imu = _series(root, layout.IMU_CSV, 6, issues, min_values=3)
     frames = _frames(root, issues)
-    if len(imu) == 0:
+    if imu is None or len(imu) == 0:
         raise DataError(f"{layout.IMU_CSV}: no gyro rows (a dataset needs at least one)")
     if not frames:
         raise DataError(f"{layout.CAM_CSV}: no frames listed with their image (a dataset needs at least one)")

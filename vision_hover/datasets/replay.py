@@ -18,6 +18,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 from tqdm import tqdm
@@ -63,7 +64,7 @@ def estimator_settings(dataset: Dataset) -> VisionScenario:
     if raw.get("kind") != "vision":
         raise DataError(f"{dataset.root / 'scenario.yaml'}: kind '{raw.get('kind')}' is not a vision scenario")
     try:
-        return validate(VisionScenario, raw)
+        return cast(VisionScenario, validate(VisionScenario, raw))
     except ScenarioError as exc:
         raise DataError(f"{dataset.root / 'scenario.yaml'}: {exc}") from exc
 
@@ -84,7 +85,7 @@ class _Angles:
         self._at = {n: (a, b) for n, (a, b) in rows}
 
     def at(self, ns: int) -> tuple[float, float]:
-        if self._ns is None:
+        if self._ns is None or self._v is None:
             return 0.0, 0.0
         angles = self._at.get(ns)
         if angles is not None:
@@ -131,7 +132,7 @@ def replay(dataset: Dataset, out_dir: Path, progress: bool = True, parallel: boo
     writer = EstimatesWriter(out_dir, flush=False)
     order_frame, order_gyro = EVENT_ORDER.index("frame"), EVENT_ORDER.index("gyro")
     gyro_values = dataset.imu.values
-    alt_values = dataset.altimeter.values if dataset.altimeter is not None else None
+    alt_values = dataset.altimeter.values if dataset.altimeter is not None else np.zeros((0, 1))  # no events then
     counts = [0, 0, 0]
     without_full_set = 0
     bar = tqdm(total=len(dataset.frames), unit="frame", desc="process", disable=not progress)

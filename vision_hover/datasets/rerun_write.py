@@ -19,6 +19,7 @@ Entities (docs/outputs.md):
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -31,7 +32,7 @@ Array = np.ndarray
 TIMELINE = "sim_time"
 
 
-def _pinhole(rr, profile) -> object:
+def _pinhole(rr, profile) -> Any:
     return rr.Pinhole(image_from_camera=profile.K, resolution=[profile.width, profile.height],
                       camera_xyz=rr.ViewCoordinates.RDF, image_plane_distance=0.3)
 
