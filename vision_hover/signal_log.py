@@ -32,6 +32,7 @@ from pathlib import Path
 from typing import IO, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from vision_hover.errors import DataError
 
@@ -107,7 +108,7 @@ class SignalLog:
         if not ch.accepts(sample_shape):
             raise ValueError(f"signal '{name}': a sample of shape {sample_shape}, declared {ch.shape}")
 
-    def record(self, name: str, t: float, value: Array | float) -> None:
+    def record(self, name: str, t: float, value: ArrayLike) -> None:
         """Append one sample of signal ``name`` at time ``t``."""
         sample = np.array(value, dtype=float)
         if self._accepted.get(name) != sample.shape:  # each channel's shape is validated once, then appended
@@ -202,7 +203,7 @@ class SignalLog:
 
     def save(self, path: Path | IO[bytes]) -> Path | IO[bytes]:
         """Write the log as ``.npz`` (arrays only; the declarations of its signals as JSON text)."""
-        payload: dict[str, Array] = {}
+        payload: dict[str, Any] = {}  # arrays (Any: numpy's stubs read a ** mapping as allow_pickle too)
         arrays = self._arrays()
         for name, (t, v) in arrays.items():
             payload[name] = v

@@ -14,7 +14,7 @@ from vision_hover.hybrid.maneuvers import Margins, TakeoffSpec, plan_takeoff
 from vision_hover.hybrid.model import Mode, gear_A
 from vision_hover.hybrid.params import Terrain, Vehicle
 from vision_hover.hybrid.reference import Maneuver
-from vision_hover.hybrid.simulator import Command, HybridSimulator, Measurement, Noise, Obstacle
+from vision_hover.hybrid.simulator import Command, Controller, HybridSimulator, Measurement, Noise, Obstacle
 from vision_hover.hybrid.states import HybridState
 from vision_hover.hybrid.supervisor import Supervisor, fixed_plan
 
@@ -29,7 +29,7 @@ class Setup:
     terrain: Terrain
     terrain_nominal: Terrain
     simulator: HybridSimulator
-    controller: object
+    controller: Controller
     x0: HybridState
     maneuvers: dict[Mode, Maneuver]
     expected: list[str] | None
@@ -122,7 +122,8 @@ def build(cfg: SlopeConfig, maneuvers: dict[Mode, Maneuver] | None = None) -> Se
             raise ScenarioError("landing.z0 puts gear A below the slope at landing.x0")
         controllers = low_level(cfg, v, ter0)
         controllers[Mode.LLs] = controllers[Mode.LL]  # landed and slipping: motors off too
-        ctrl = Supervisor(controllers, LandingPlanner(v, ter0, landing_spec(cfg)), v, ter0, cfg.switch_dwell)
+        ctrl: Controller = Supervisor(controllers, LandingPlanner(v, ter0, landing_spec(cfg)), v, ter0,
+                                      cfg.switch_dwell)
         return Setup(v, ter, ter0, sim, ctrl, x0, maneuvers, ["FF", "TLs", "TL", "LL"])
     x0 = HybridState(Mode.LL, 0.0, np.array([0.0, 0.0, -ter.beta, 0.0, 0.0, 0.0, 0.0, 0.0]))
     if cfg.maneuver == "heuristic":

@@ -30,6 +30,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -44,7 +45,7 @@ Dyn = Callable[[Array, Array], Array]
 SOLVERS = ("ipopt", "slsqp")
 FEAS_TOL = 1e-6
 # IPOPT quiet and deterministic; no code generation (CasADi's virtual machine evaluates).
-IPOPT_OPTIONS = {
+IPOPT_OPTIONS: dict[str, Any] = {
     "print_time": False,
     "ipopt.print_level": 0,
     "ipopt.sb": "yes",
@@ -264,8 +265,8 @@ def _solve_slsqp(tr: _Transcription, maxiter: int = 300) -> tuple[Array, str, in
     z0 = tr.guess(p.tf_guess)
     # which nodes each constraint row depends on (for the coloured finite differences)
     term, init, path = tr.ineq_parts(z0)
-    n_term, n_init = _flat(term[0]).size, sum(_flat(a).size for a in init)
-    n_path = sum(_flat(a).size for a in path)
+    n_term, n_init = np.size(_flat(term[0])), sum(np.size(_flat(a)) for a in init)
+    n_path = sum(np.size(_flat(a)) for a in path)
     k = np.arange(N - 1)
     eq_nodes = np.concatenate([np.repeat(np.stack([k, k + 1], 1), nx, axis=0),
                                np.zeros((nx + (nu if p.fix_u0 is not None else 0), 2), int)])

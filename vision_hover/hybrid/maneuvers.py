@@ -222,7 +222,7 @@ def plan_ff(v: Vehicle, ter: Terrain, spec: TakeoffSpec, q0: Array, u0: Array
     return _to_maneuver(sol, Mode.FF, Mode.FF, f, x_hold=hover, u_hold=np.full(2, v.weight / 2)), sol
 
 
-def plan_takeoff(v: Vehicle, ter_nominal: Terrain, spec: TakeoffSpec, F0: Array = (0.0, 0.0)
+def plan_takeoff(v: Vehicle, ter_nominal: Terrain, spec: TakeoffSpec, F0: Array | tuple[float, float] = (0.0, 0.0)
                  ) -> dict[Mode, Maneuver]:
     """The chained maneuvers for LL, TL, TLs and FF (keyed by the mode they are tracked in).
 

@@ -175,7 +175,8 @@ def animation(res: SimResult, v: Vehicle, ter: Terrain, obstacle: Obstacle | Non
         ax.set_aspect("equal")
         ax.set_title(f"t = {frame_t[k]:.2f} s   mode {res.mode[i].value}", fontsize=9)
         fig.canvas.draw()
-        frames.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
+        # the Agg canvas (matplotlib.use("Agg")); matplotlib's stubs type fig.canvas as the base class
+        frames.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())  # type: ignore[attr-defined]
     plt.close(fig)
     imageio.mimsave(path, frames, duration=1.0 / fps, loop=0)
     return path

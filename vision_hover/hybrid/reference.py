@@ -62,11 +62,11 @@ class Maneuver:
 
     def __call__(self, tau: float) -> tuple[Array, Array, Array]:
         """(xi*, u*, xidot*) at maneuver time ``tau`` (clamped to [0, t_f], see above)."""
-        if tau > self.t_f and self.x_hold is not None:
+        if tau > self.t_f and self.x_hold is not None and self.u_hold is not None:  # set together
             return self.x_hold.copy(), self.u_hold.copy(), np.zeros_like(self.x_hold)
         extra = float(np.clip(tau - self.t_f, 0.0, self.hold_after))
         tau = float(np.clip(tau, 0.0, self.t_f))
-        spline = self._spline
+        spline = self.__dict__["_spline"]  # set in __post_init__ (not a field)
         u = np.array([np.interp(tau, self.t, self.u[:, j]) for j in range(self.u.shape[1])])
         x, xd = spline(tau), spline(tau, 1)
         if extra > 0.0:

@@ -362,8 +362,9 @@ class HybridSimulator:
                 evs = self.events(st.mode, st.s)
                 funcs = []
                 for _, g, direction in evs:
-                    g.terminal, g.direction = True, direction
-                    funcs.append(g)
+                    event: Any = g  # solve_ivp reads .terminal and .direction off the event function
+                    event.terminal, event.direction = True, direction
+                    funcs.append(event)
                 mode, s = st.mode, st.s
                 sol = solve_ivp(lambda _t, y, m=mode, s=s, r=rate: self.rhs(m, s, y, r),
                                 (t, t_next), st.y, method="RK45", events=funcs,

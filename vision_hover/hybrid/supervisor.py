@@ -77,6 +77,7 @@ class Supervisor:
         if meas.mode is not self.mode and (self.mode is None or meas.t - self._sensed_since >= self.dwell_s - 1e-9):
             self._switch(meas)
         mode = self.mode
+        assert mode is not None  # the first call switches (self.mode starts None)
         y = meas.y if meas.mode is mode else native(self.v, self.ter, mode, meas.q, meas.y[6:8])
         s = meas.s if meas.mode is mode else 0.0
         tau = self._elapsed.get(mode, 0.0) + meas.t - self.t_enter
