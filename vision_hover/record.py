@@ -14,12 +14,16 @@ import signal
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, cast
 
 from vision_hover.datasets import layout
 from vision_hover.datasets.writer import DatasetRecorder
 from vision_hover.errors import ScenarioError
 from vision_hover.outputs import ensure_empty_out_dir, keep_out_dir, removed_on_failure, write_resolved_scenario
 from vision_hover.runner import PreparedScenario, episode_failures_as_errors
+
+if TYPE_CHECKING:
+    from vision_hover.scenarios.vision import VisionScenario
 
 
 @dataclass(frozen=True)
@@ -40,9 +44,10 @@ def record(prepared: PreparedScenario, out_dir: Path, progress: bool = True, png
     """Record ``prepared`` (a vision scenario) into ``out_dir`` (must be empty or absent)."""
     from vision_hover.episode.vision import run_vision_episode
 
-    config = prepared.config
-    if config.kind != "vision":
-        raise ScenarioError(f"record needs a vision scenario (kind: vision), '{prepared.name}' is kind '{config.kind}'")
+    if prepared.config.kind != "vision":
+        raise ScenarioError(f"record needs a vision scenario (kind: vision), '{prepared.name}' is kind "
+                            f"'{prepared.config.kind}'")
+    config = cast("VisionScenario", prepared.config)
     with removed_on_failure():
         ensure_empty_out_dir(out_dir)
         write_resolved_scenario(out_dir / layout.SCENARIO_YAML, config)

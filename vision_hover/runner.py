@@ -18,7 +18,7 @@ import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -28,6 +28,9 @@ from vision_hover.kinds import get_kind
 from vision_hover.outputs import ensure_empty_out_dir, removed_on_failure, write_metrics, write_resolved_scenario
 from vision_hover.scenarios.base import ScenarioBase
 from vision_hover.scenarios.loader import load_scenario
+
+if TYPE_CHECKING:
+    from vision_hover.scenarios.vision import VisionScenario
 
 
 @contextlib.contextmanager
@@ -64,7 +67,8 @@ class PreparedScenario:
     overrides: tuple[str, ...] = ()
 
 
-def prepare_scenario(name_or_path: str, overrides: list[str] = (), seed: int | None = None) -> PreparedScenario:
+def prepare_scenario(name_or_path: str, overrides: list[str] | tuple[str, ...] = (),
+                     seed: int | None = None) -> PreparedScenario:
     """Load ``name_or_path``, apply ``--set`` overrides and ``--seed``, validate
     (:func:`vision_hover.scenarios.loader.load_scenario`); with the kind that runs it."""
     loaded = load_scenario(name_or_path, overrides, seed)
@@ -85,7 +89,7 @@ def check_run_options(prepared: PreparedScenario, video: bool = False, exports: 
     if config.kind != "vision":
         raise ScenarioError(f"--video needs a vision scenario (kind: vision); '{prepared.name}' is kind "
                             f"'{config.kind}', which has no camera")
-    if config.camera.renderer == "analytic":
+    if cast("VisionScenario", config).camera.renderer == "analytic":
         raise ScenarioError("--video needs images: camera.renderer = 'analytic' renders none "
                             "(choose tiny, egl, roi or opencv)")
     return {**options, "video": True}
@@ -125,7 +129,7 @@ def run_prepared(prepared: PreparedScenario, out_dir: Path, progress: bool = Tru
     if exports and prepared.config.kind == "vision":
         from vision_hover.datasets.bag_write import SensorTap
 
-        tap = SensorTap(keep_images=prepared.config.camera.renderer != "analytic")
+        tap = SensorTap(keep_images=cast("VisionScenario", prepared.config).camera.renderer != "analytic")
         options["sinks"] = [tap]
     with removed_on_failure():
         ensure_empty_out_dir(out_dir)

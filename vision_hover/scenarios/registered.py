@@ -29,7 +29,7 @@ class SetPointMetricsConfig(ConfigModel):
 def registered_schema(name: str) -> type[TruthFedScenario]:
     """The scenario schema of registry entry ``name``."""
     factory = get_factory(name)
-    schema: type[TruthFedScenario] = create_model(  # type: ignore[call-overload]
+    schema: type[TruthFedScenario] = create_model(
         f"{factory.__name__}Scenario", __base__=TruthFedScenario, __doc__=f"Scenario of kind ``{name}``.",
         controller=(factory.Config, ...), metrics=(SetPointMetricsConfig, SetPointMetricsConfig()),
     )

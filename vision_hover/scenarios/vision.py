@@ -327,7 +327,7 @@ def faults_help() -> str:
             keys = ", ".join(OcclusionConfig.model_fields)
             lines.append(f"  faults.occlusions=[{{{keys}}}, ...]  e.g. --set "
                          "'faults.occlusions=[{landmarks: [2], windows: [[5, 6.5]]}]'")
-        else:
+        elif isinstance(sub, type) and issubclass(sub, ConfigModel):  # every other section is a model
             lines.append(f"  faults.{name}.{{{', '.join(sub.model_fields)}}}")
     return "\n".join(lines)
 

@@ -107,8 +107,8 @@ def run_blocks(
     order = list(range(n_steps + 1)) if every_step else sorted(points)
     for i, j in zip(order, [*order[1:], None], strict=True):
         if i < n_steps or final_events:
-            for block, steps in schedule:
-                if steps is None or i in steps:
+            for block, due in schedule:
+                if due is None or i in due:
                     block.fire(i)
         if j is None:
             break
