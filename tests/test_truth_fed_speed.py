@@ -212,7 +212,7 @@ def test_the_trackers_compiled_hold_is_the_python_hold(torque: bool) -> None:
 def test_signal_rows_log_what_the_dicts_of_their_views_log() -> None:
     """A controller's signals as :class:`SignalRow` views of its law's output give the truth-fed log the
     dicts of those views would give, bit for bit, also where runs of rows and dicts alternate."""
-    from vision_hover.episode.truth_fed import _assemble
+    from vision_hover.episode.truth_fed import Commands, assemble, signal_runs
     from vision_hover.signal_log import Channel, RowLayout, SignalRow
     from vision_hover.world.numpy_plant import LOG_COLUMNS
 
@@ -229,7 +229,7 @@ def test_signal_rows_log_what_the_dicts_of_their_views_log() -> None:
     as_dicts = [dict(row.items()) for row in rows]
     mixed = [r if k // 7 % 2 else d for k, (r, d) in enumerate(zip(rows, as_dicts, strict=True))]
     empty = np.empty((0, LOG_COLUMNS)), np.empty((0, 19))
-    logs = [_assemble(*empty, [], [(0.01 * k, s) for k, s in enumerate(signals)], declared)
+    logs = [assemble(*empty, Commands.of([]), signal_runs([(0.01 * k, s) for k, s in enumerate(signals)]), declared)
             for signals in (as_dicts, rows, mixed)]
     for log in logs[1:]:
         for name in ("ctrl.a", "ctrl.v", "ctrl.M", "ctrl.s"):

@@ -38,6 +38,7 @@ import casadi as ca
 import numpy as np
 
 from vision_hover.errors import ScenarioError
+from vision_hover.signal_log import RowLayout
 
 Array = np.ndarray
 Shape = tuple[int, ...]
@@ -248,6 +249,32 @@ class BatchCall:
             self.x[...] = x
         self._eval()
         return self.y
+
+
+SAMPLE_FIELDS = ("p_W", "v_W", "R_WB", "omega_B")
+"""The fields of a mocap sample a compiled agent reads, in the order of the sample's flat row (p_W, v_W,
+R_WB row-major, omega_B: :meth:`vision_hover.messages.RigidBodyState.vector`)."""
+
+
+@dataclass(frozen=True)
+class AgentLaw:
+    """A compiled truth-fed agent's update as data, so that N episodes can take theirs in one call
+    (:class:`BatchCall`; the lockstep loop of :mod:`vision_hover.episode.truth_fed_batch`).
+
+    The agent's update is: write the mocap sample into ``inputs`` at ``sample`` (each of
+    :data:`SAMPLE_FIELDS` -> its slice; R_WB row-major), fill ``noise`` (a slice, or None) with
+    ``rng.normal(0, noise_sigma, size)`` when ``noise_sigma > 0``, evaluate ``fn`` (one flat input, one flat
+    output), command (f_B, n_B) = the output at ``command``, logged signals = the output as ``rows`` lays
+    it out. ``inputs`` is a copy of the agent's flat input with every constant filled in."""
+
+    fn: ca.Function
+    inputs: Array
+    sample: dict[str, slice]
+    command: tuple[slice, slice]
+    rows: RowLayout
+    noise: slice | None = None
+    noise_sigma: float = 0.0
+    rng: np.random.Generator | None = None
 
 
 class InputState:

@@ -387,3 +387,12 @@ class DoubleIntegratorAgent:
     def log_signals(self) -> Mapping[str, Array]:
         """u [m/s^2], its proven bound per axis, V summed over the axes (from the measured state)."""
         return self._signals
+
+    def batch_law(self) -> compiled.AgentLaw | None:
+        """:meth:`update` as data (:class:`~vision_hover.control.compiled.AgentLaw`) for N episodes in one call;
+        None where the law is not compiled (:func:`compilable`)."""
+        if self._call is None:
+            return None
+        sl, out = AGENT_IN.slices(), AGENT_OUT.slices()
+        return compiled.AgentLaw(self._call.fn, self._call.x.copy(), {k: sl[k] for k in compiled.SAMPLE_FIELDS},
+                                 (out["f_B"], out["n_B"]), self._rows)

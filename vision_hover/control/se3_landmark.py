@@ -370,3 +370,10 @@ class SE3LandmarkAgent:
     def log_signals(self) -> Mapping[str, Array]:
         """Per update: u_tau, u_f (thesis body frame) and their norms, p_e from (2.16), guard_active (0/1)."""
         return self._signals
+
+    def batch_law(self) -> compiled.AgentLaw:
+        """:meth:`update` as data (:class:`~vision_hover.control.compiled.AgentLaw`): the same function, input
+        and draws, for N episodes in one call."""
+        sl, out = agent_input_layout(self.law.n).slices(), AGENT_OUT.slices()
+        return compiled.AgentLaw(self._call.fn, self._call.x.copy(), {k: sl[k] for k in compiled.SAMPLE_FIELDS},
+                                 (out["f_B"], out["n_B"]), self._rows, sl["noise"], self.noise_sigma_m, self.rng)

@@ -90,6 +90,11 @@ def simulate_checked(kind: Any, config: Any, progress: bool = False, **options: 
     """``kind.simulate``; raises :class:`DivergedError` when the true state stopped being finite
     (nothing to score then)."""
     simulation: Simulation = kind.simulate(config, progress=progress, **options)
+    return check_finite(simulation)
+
+
+def check_finite(simulation: Simulation) -> Simulation:
+    """``simulation``; raises :class:`DivergedError` when its true state stopped being finite."""
     diverged = first_non_finite_state(simulation.log)
     if diverged is not None:
         raise DivergedError(*diverged)

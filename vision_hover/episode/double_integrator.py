@@ -21,7 +21,7 @@ from vision_hover.control.sigmoid import AlgebraicSigmoid
 from vision_hover.episode import truth_fed_metrics as tm
 from vision_hover.episode import truth_fed_plots as tp
 from vision_hover.episode.base import EpisodeResult, Report, Simulation, run_stages
-from vision_hover.episode.truth_fed import run_truth_fed
+from vision_hover.episode.truth_fed import TruthFedResult, run_truth_fed
 from vision_hover.messages import RigidBodyState
 from vision_hover.scenarios.double_integrator import Config, DIControllerConfig
 
@@ -42,18 +42,27 @@ def build_law(c: DIControllerConfig) -> SaturatedPD | NestedDI:
     )
 
 
-def simulate(config: Config, progress: bool = False, initial: RigidBodyState | None = None) -> Simulation:
-    """The closed loop, then the Lyapunov function along the true state (``eval.V``)."""
+def controller(config: Config) -> DoubleIntegratorAgent:
+    """The agent of the scenario: the bounded law it names per axis, gravity compensation, attitude hold."""
     c = config.controller
-    law = build_law(c)
-    agent = DoubleIntegratorAgent(law, c, config.vehicle.mass_kg, config.vehicle.gravity_m_s2)
-    res = run_truth_fed(config, agent, progress=progress, initial=initial)
+    return DoubleIntegratorAgent(build_law(c), c, config.vehicle.mass_kg, config.vehicle.gravity_m_s2)
+
+
+def finish(config: Config, res: TruthFedResult) -> Simulation:
+    """The simulation of a flown loop: its log with the Lyapunov function along the true state (``eval.V``)."""
+    c = config.controller
     log = res.log
     t, p = log.get("truth.p_W")
     _, v = log.get("truth.v_W")
-    V_truth = np.sum(law.V(p - np.array(c.target_p_W), v), axis=1)
+    V_truth = np.sum(build_law(c).V(p - np.array(c.target_p_W), v), axis=1)
     log.extend("eval.V", t, V_truth)
     return Simulation(log, {"real_time_factor": res.real_time_factor})
+
+
+def simulate(config: Config, progress: bool = False, initial: RigidBodyState | None = None) -> Simulation:
+    """The closed loop (:func:`controller` on the truth-fed loop), then :func:`finish`; a study flies several in
+    lockstep (:mod:`vision_hover.episode.truth_fed_batch`)."""
+    return finish(config, run_truth_fed(config, controller(config), progress=progress, initial=initial))
 
 
 def score(config: Config, simulation: Simulation) -> dict[str, Any]:
@@ -127,6 +136,8 @@ class DoubleIntegratorEpisode:
 
     Config = Config
     simulate = staticmethod(simulate)
+    controller = staticmethod(controller)
+    finish = staticmethod(finish)
     score = staticmethod(score)
     report = staticmethod(report)
     run = staticmethod(run)

@@ -24,7 +24,7 @@ from vision_hover.control.se3_landmark import SE3LandmarkAgent, SE3LandmarkLaw
 from vision_hover.episode import truth_fed_metrics as tm
 from vision_hover.episode import truth_fed_plots as tp
 from vision_hover.episode.base import EpisodeResult, Report, Simulation, run_stages
-from vision_hover.episode.truth_fed import run_truth_fed
+from vision_hover.episode.truth_fed import TruthFedResult, run_truth_fed
 from vision_hover.geometry.frames import F_THESIS_FROM_WORLD as F
 from vision_hover.geometry.frames import world_to_thesis_rotation
 from vision_hover.geometry.rotations import angle_between, rotation_from_rpy_deg
@@ -64,14 +64,17 @@ def truth_errors(config: Config, t: Array, p_W: Array, R_WB: Array) -> tuple[Arr
     return np.linalg.norm(p_W - p_star, axis=1), np.degrees(angle_between(R_WB, R_star[None]))
 
 
-def simulate(config: Config, progress: bool = False, initial: RigidBodyState | None = None) -> Simulation:
-    """The closed loop, then the truth-derived errors ``eval.position_error_m`` and
-    ``eval.attitude_error_deg`` at every logged step (``initial`` overrides the scenario's state)."""
+def controller(config: Config) -> SE3LandmarkAgent:
+    """The agent of the scenario: the law (2.15) behind its landmark sensor, drawing from the ``landmarks`` stream."""
     law, X_T = build_law(config)
-    agent = SE3LandmarkAgent(
+    return SE3LandmarkAgent(
         law, X_T, config.controller.rate_hz, config.landmark_noise_sigma_m, rng_for(config.seed, "landmarks")
     )
-    res = run_truth_fed(config, agent, progress=progress, initial=initial)
+
+
+def finish(config: Config, res: TruthFedResult) -> Simulation:
+    """The simulation of a flown loop: its log with the truth-derived errors ``eval.position_error_m`` and
+    ``eval.attitude_error_deg`` at every logged step."""
     log = res.log
     t, p = log.get("truth.p_W")
     _, R = log.get("truth.R_WB")
@@ -79,6 +82,12 @@ def simulate(config: Config, progress: bool = False, initial: RigidBodyState | N
     log.extend("eval.position_error_m", t, e_p)
     log.extend("eval.attitude_error_deg", t, e_R)
     return Simulation(log, {"real_time_factor": res.real_time_factor})
+
+
+def simulate(config: Config, progress: bool = False, initial: RigidBodyState | None = None) -> Simulation:
+    """The closed loop (:func:`controller` on the truth-fed loop), then :func:`finish` (``initial`` overrides the
+    scenario's state); a study flies several in lockstep (:mod:`vision_hover.episode.truth_fed_batch`)."""
+    return finish(config, run_truth_fed(config, controller(config), progress=progress, initial=initial))
 
 
 def score(config: Config, simulation: Simulation) -> dict[str, Any]:
@@ -175,6 +184,8 @@ class SE3LandmarkEpisode:
 
     Config = Config
     simulate = staticmethod(simulate)
+    controller = staticmethod(controller)
+    finish = staticmethod(finish)
     score = staticmethod(score)
     report = staticmethod(report)
     run = staticmethod(run)

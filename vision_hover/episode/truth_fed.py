@@ -128,11 +128,52 @@ def drag_wrench(drag: DragConfig, state: RigidBodyState) -> tuple[Array, Array]:
     return -drag.linear * np.linalg.norm(v) * v, -drag.angular * np.linalg.norm(w) * w
 
 
-def _assemble(truth: Array, meas: Array, commands: list[tuple[float, Actuation]],
-              signals: list[tuple[float, Mapping[str, Array]]], declared: tuple[Channel, ...]) -> SignalLog:
+@dataclass
+class Commands:
+    """The commands of a run as arrays: update times (m,), f_B and n_B (m, 3), and the body-rate commands of the
+    rate-actuated updates (their times and values; None when there are none)."""
+
+    t: Array
+    f_B: Array
+    n_B: Array
+    omega_B: tuple[Array, Array] | None = None
+
+    @staticmethod
+    def of(commands: list[tuple[float, Actuation]]) -> Commands:
+        """From the loop's list of (t, held command)."""
+        tc = np.array([c[0] for c in commands])
+        f = np.array([c[1].f_B for c in commands], dtype=float).reshape(-1, 3)
+        n = np.array([c[1].n_B for c in commands], dtype=float).reshape(-1, 3)
+        rated = [(tk, c.omega_cmd_B) for tk, c in commands if c.omega_cmd_B is not None]
+        omega = (np.array([r[0] for r in rated]), np.array([r[1] for r in rated], dtype=float)) if rated else None
+        return Commands(tc, f, n, omega)
+
+
+def signal_runs(signals: list[tuple[float, Mapping[str, Array]]]) -> list[tuple[Array, dict[str, Array]]]:
+    """The controller's logged signals as (times, name -> stacked values) per run of updates with the same
+    signals (rows of one :class:`SignalRow` layout stacked and sliced; dicts transposed)."""
+    out: list[tuple[Array, dict[str, Array]]] = []
+    start = 0
+    while start < len(signals):
+        stop = _run_end(signals, start)
+        run = signals[start:stop]
+        ts = np.array([tk for tk, _ in run])
+        first = run[0][1]
+        if isinstance(first, SignalRow):
+            out.append((ts, stack_rows([row for _, row in run if isinstance(row, SignalRow)])))
+        else:
+            out.append((ts, {name: np.array(column, dtype=float) for name, column in
+                             zip(first, zip(*(values.values() for _, values in run), strict=True), strict=True)}))
+        start = stop
+    return out
+
+
+def assemble(truth: Array, meas: Array, commands: Commands, signals: list[tuple[Array, dict[str, Array]]],
+             declared: tuple[Channel, ...]) -> SignalLog:
     """The signal log of a run from what the loop collected (module docstring): the truth rows, the mocap
-    samples as rows (t, p_W, v_W, R_WB row-major, omega_B), the commands and the controller's signals;
-    ``declared``: the controller's ``ctrl.*`` channels."""
+    samples as rows (t, p_W, v_W, R_WB row-major, omega_B), the commands and the controller's signals
+    (:func:`signal_runs`); ``declared``: the controller's ``ctrl.*`` channels. The single loop and the
+    lockstep batch (:mod:`.truth_fed_batch`) both end here."""
     log = SignalLog((*LOOP_CHANNELS, *declared, *EVAL_CHANNELS))
     t = truth[:, 0]
     for name, cols in (("p_W", slice(1, 4)), ("v_W", slice(4, 7)), ("R_WB", slice(7, 16)), ("omega_B", slice(16, 19)),
@@ -145,26 +186,14 @@ def _assemble(truth: Array, meas: Array, commands: list[tuple[float, Actuation]]
                            ("omega_B", slice(16, 19))):
             values = meas[:, cols]
             log.extend(f"meas.{name}", ts, values.reshape(-1, 3, 3) if name == "R_WB" else values)
-    if commands:
-        tc = np.array([c[0] for c in commands])
-        log.extend("cmd.f_B", tc, np.array([c[1].f_B for c in commands], dtype=float))
-        log.extend("cmd.n_B", tc, np.array([c[1].n_B for c in commands], dtype=float))
-        rated = [(tk, c.omega_cmd_B) for tk, c in commands if c.omega_cmd_B is not None]
-        if rated:
-            log.extend("cmd.omega_B", np.array([r[0] for r in rated]), np.array([r[1] for r in rated], dtype=float))
-    start = 0
-    while start < len(signals):  # runs of updates with the same signals, transposed at once
-        stop = _run_end(signals, start)
-        run = signals[start:stop]
-        ts = np.array([tk for tk, _ in run])
-        first = run[0][1]
-        if isinstance(first, SignalRow):  # rows of one layout: stacked, the channels sliced out
-            for name, values in stack_rows([row for _, row in run if isinstance(row, SignalRow)]).items():
-                log.extend(f"ctrl.{name}", ts, values)
-        else:
-            for name, column in zip(first, zip(*(values.values() for _, values in run), strict=True), strict=True):
-                log.extend(f"ctrl.{name}", ts, np.array(column, dtype=float))
-        start = stop
+    if len(commands.t):
+        log.extend("cmd.f_B", commands.t, commands.f_B)
+        log.extend("cmd.n_B", commands.t, commands.n_B)
+        if commands.omega_B is not None:
+            log.extend("cmd.omega_B", *commands.omega_B)
+    for ts, values in signals:
+        for name, v in values.items():
+            log.extend(f"ctrl.{name}", ts, v)
     return log
 
 
@@ -255,7 +284,8 @@ def run_truth_fed(
         run_blocks(blocks, n_steps, dt, advance,
                    on_advanced=(lambda j: bar.update(j - bar.n)) if progress else None)
         state = plant.state()
-        log = _assemble(truth, meas[:loop.n_samples], commands, signals, tuple(getattr(controller, "signals", ())))
+        log = assemble(truth, meas[:loop.n_samples], Commands.of(commands), signal_runs(signals),
+                       tuple(getattr(controller, "signals", ())))
     finally:
         bar.close()
         plant.close()

@@ -12,7 +12,8 @@ reply ``("ok", metrics, log_npz, wall_s)`` or ``("failed", one line, traceback, 
 ``{"preload": kind, "warm": {"scenario", "overrides", "seed"}}`` (sent before a kind's first run,
 outside its timeout: a kind's imports take seconds, and its laws and kernels compile on first use)
 ``("ready", kind)`` once the kind is imported and the first :data:`~.execute.WARM_UP_S` of that run
-flown and dropped (:func:`~.execute.warm_run`; ``warm`` optional).
+flown and dropped (:func:`~.execute.warm_run`; ``warm`` optional); to ``{"batch": [request, ...]}`` (a study's
+batch, :func:`~.execute.execute_batch`) ``("batch", [reply, ...])``, one reply per request as above.
 """
 
 from __future__ import annotations
@@ -83,7 +84,7 @@ def main() -> int:
     from threadpoolctl import threadpool_limits
 
     from vision_hover.kinds import get_kind
-    from vision_hover.studies.execute import execute_run, warm_run
+    from vision_hover.studies.execute import execute_batch, execute_run, warm_run
 
     threadpool_limits(1)
     send(out, ("ready", os.getpid()))
@@ -99,6 +100,11 @@ def main() -> int:
                 if warm is not None:  # the kind's compiled parts, outside the first run's timeout
                     warm_run(warm["scenario"], warm["overrides"], warm["seed"])
             send(out, ("ready", request["preload"]))
+            continue
+        if "batch" in request:  # several runs, each answered as alone (execute_batch)
+            send(out, ("batch", [("ok", o.output.metrics, o.output.log_npz, o.wall_s) if o.output is not None
+                                 else ("failed", one_line(o.error or RuntimeError("no output")), o.traceback, o.wall_s)
+                                 for o in execute_batch(request["batch"])]))
             continue
         t0 = time.perf_counter()
         try:

@@ -124,8 +124,12 @@ def load_study_dir(out_dir: Path) -> Study:
     return Study(name, parse_study(raw, name), scenario, list(cli_set))
 
 
+RESUMABLE_KEYS = ("samples", "batch")
+"""Study keys a ``--resume`` may change: how many runs, and how they are grouped (not what a run gives)."""
+
+
 def _same_study(a: dict[str, Any], b: dict[str, Any]) -> bool:
-    strip = [{**x, "study": {k: v for k, v in x["study"].items() if k != "samples"}} for x in (a, b)]
+    strip = [{**x, "study": {k: v for k, v in x["study"].items() if k not in RESUMABLE_KEYS}} for x in (a, b)]
     return strip[0] == strip[1]
 
 
@@ -315,55 +319,98 @@ def _request(study: Study, spec: RunSpec, payloads: dict[str, Any], token: str =
     return request
 
 
+def _tasks(study: Study, plan: Plan, todo: list[int], payloads: dict[str, Any]) -> list[list[int]]:
+    """The study's tasks, each a list of run indices: with ``batch: B`` (B > 1), the runs of a kind that flies in
+    lockstep (:func:`vision_hover.episode.truth_fed_batch.batchable`) grouped by ``index // B`` (a run's batch
+    depends on its index alone, never on scheduling), every other run a task of its own."""
+    size = study.config.batch
+    if size <= 1:
+        return [[i] for i in todo]
+    from vision_hover.episode.truth_fed_batch import batchable
+    from vision_hover.kinds import get_kind
+
+    lockstep: dict[Any, bool] = {}
+    tasks: list[list[int]] = []
+    batches: dict[int, list[int]] = {}
+    for i in todo:
+        kind = _request(study, plan.spec(i), payloads)["kind"]
+        if kind not in lockstep:
+            try:
+                lockstep[kind] = batchable(get_kind(kind))
+            except ScenarioError:
+                lockstep[kind] = False  # an unknown kind fails its runs, one row each
+        if not lockstep[kind]:
+            tasks.append([i])
+        elif i // size not in batches:
+            batches[i // size] = [i]
+            tasks.append(batches[i // size])
+        else:
+            batches[i // size].append(i)
+    return tasks
+
+
+def _results(fut: Any, n: int) -> list[dict[str, Any]]:
+    """The results of a finished task of ``n`` runs (a failed result each where the task itself failed)."""
+    try:
+        out = fut.result()
+        return [out] if isinstance(out, dict) else list(out)
+    except Exception as exc:
+        name = type(exc).__name__
+        why = ("its worker died while running it, on every try (KilledWorker)" if name == "KilledWorker"
+               else one_line(exc))
+        return [{"status": "failed", "error": why}] * n
+
+
 def _run_all(study: Study, plan: Plan, todo: list[int], payloads: dict[str, Any], store: RowStore, client: Any,
              bar: Any, counts: dict[str, int], out_dir: Path, on_row: Callable | None, timing: dict) -> None:
     from distributed import as_completed
 
-    from vision_hover.studies.worker import run_task
+    from vision_hover.studies.worker import run_batch_task, run_task
 
     kinds = sorted({_request(study, plan.spec(i), payloads)["kind"] for i in _scenario_cells(plan)} - {None})
     _warm_up(client, kinds)
     t0 = time.perf_counter()  # runs per minute from the first run on
     token = timing["token"]
-    pending = iter(todo)
-    index_of: dict[str, int] = {}
+    pending = iter(_tasks(study, plan, todo, payloads))
+    runs_of: dict[str, list[int]] = {}
     window = max(8, WINDOW_PER_THREAD * sum(client.nthreads().values()))
     queue = as_completed()
+    ran = 0
 
     def submit_next() -> bool:
-        i = next(pending, None)
-        if i is None:
+        task = next(pending, None)
+        if task is None:
             return False
-        fut = client.submit(run_task, _request(study, plan.spec(i), payloads, token), study.config.timeout_s,
-                            key=f"vh-run-{token}-{i}", pure=False)
-        index_of[fut.key] = i
+        requests = [_request(study, plan.spec(i), payloads, token) for i in task]
+        key = f"vh-run-{token}-{task[0]}" + (f"-{len(task)}" if len(task) > 1 else "")
+        if len(task) == 1:
+            fut = client.submit(run_task, requests[0], study.config.timeout_s, key=key, pure=False)
+        else:
+            fut = client.submit(run_batch_task, requests, study.config.timeout_s, key=key, pure=False)
+        runs_of[fut.key] = task
         queue.add(fut)
         return True
 
     for _ in range(window):
         if not submit_next():
             break
-    for ran, fut in enumerate(queue, start=1):
-        i = index_of.pop(fut.key)
-        spec = plan.spec(i)
-        try:
-            result = fut.result()
-        except Exception as exc:
-            name = type(exc).__name__
-            why = ("its worker died while running it, on every try (KilledWorker)" if name == "KilledWorker"
-                   else one_line(exc))
-            result = {"status": "failed", "error": why}
+    for fut in queue:
+        task = runs_of.pop(fut.key)
+        results = _results(fut, len(task))
         fut.release()
-        row = make_row(study, spec, result)
-        store.write(row)
-        if result["status"] != "ok" or result.get("log_npz"):
-            _keep_log(out_dir, spec, result)
-        counts[result["status"]] += 1
-        timing["runs"] = time.perf_counter() - t0
-        minutes = timing["runs"] / 60
-        bar.set_postfix_str(f"failed {counts['failed']}, timed out {counts['timed out']}, "
-                            f"{ran / max(minutes, 1e-9):.1f} runs/min", refresh=False)
-        bar.update(1)
-        if on_row is not None:
-            on_row(row)
+        for i, result in zip(task, results, strict=True):
+            spec = plan.spec(i)
+            row = make_row(study, spec, result)
+            store.write(row)
+            if result["status"] != "ok" or result.get("log_npz"):
+                _keep_log(out_dir, spec, result)
+            counts[result["status"]] += 1
+            ran += 1
+            timing["runs"] = time.perf_counter() - t0
+            minutes = timing["runs"] / 60
+            bar.set_postfix_str(f"failed {counts['failed']}, timed out {counts['timed out']}, "
+                                f"{ran / max(minutes, 1e-9):.1f} runs/min", refresh=False)
+            bar.update(1)
+            if on_row is not None:
+                on_row(row)
         submit_next()

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import io
 import tempfile
+import time
+import traceback
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -65,7 +67,11 @@ def execute_run(scenario: str | Mapping[str, Any], overrides: Sequence[str], see
     from vision_hover.episode.base import simulate_checked
 
     prepared = _prepare(scenario, overrides, seed)
-    simulation = simulate_checked(prepared.kind, prepared.config)
+    return _output(prepared, simulate_checked(prepared.kind, prepared.config), keep_log, evaluate)
+
+
+def _output(prepared: Any, simulation: Any, keep_log: bool, evaluate: Mapping[str, Any] | None) -> RunOutput:
+    """The run's output from its checked simulation: the kind's metrics, the log's bytes, the evaluations."""
     metrics, log = prepared.kind.score(prepared.config, simulation), simulation.log
     log_npz = None
     if keep_log:
@@ -77,6 +83,61 @@ def execute_run(scenario: str | Mapping[str, Any], overrides: Sequence[str], see
 
         metrics = {**metrics, **run_evaluations(evaluate, log, prepared.config)}
     return RunOutput(flatten_metrics(metrics), log_npz)
+
+
+@dataclass
+class Outcome:
+    """One run of :func:`execute_batch`: its output or what it raised (with the traceback), its wall time."""
+
+    output: RunOutput | None
+    error: BaseException | None
+    traceback: str
+    wall_s: float
+
+
+def execute_batch(requests: Sequence[Mapping[str, Any]]) -> list[Outcome]:
+    """Several runs (each ``{"scenario", "overrides", "seed", "keep_log"}`` [+ ``"evaluate"``]), each with the
+    output :func:`execute_run` gives it alone: the runs of a kind that flies in lockstep
+    (:func:`vision_hover.episode.truth_fed_batch.simulate_batch`) are simulated together, the rest one by one. A
+    run that raises fails alone; where the lockstep simulation itself raises, its runs are run again one by
+    one (so each reports what it raises alone). A run's wall time: its own preparation and scoring and its
+    share (1/N) of the lockstep simulation."""
+    from vision_hover.episode.base import check_finite, simulate_checked
+    from vision_hover.episode.truth_fed_batch import batchable, simulate_batch
+
+    outcomes: list[Outcome | None] = [None] * len(requests)
+    prepared: dict[int, Any] = {}
+    own: dict[int, float] = {}
+    for k, r in enumerate(requests):
+        t0 = time.perf_counter()
+        try:
+            prepared[k] = _prepare(r["scenario"], r["overrides"], r["seed"])
+            own[k] = time.perf_counter() - t0
+        except Exception as exc:
+            outcomes[k] = Outcome(None, exc, traceback.format_exc(), time.perf_counter() - t0)
+    groups: dict[int, list[int]] = {}
+    for k, p in prepared.items():
+        groups.setdefault(id(p.kind) if batchable(p.kind) else -1 - k, []).append(k)
+    for members in groups.values():
+        kind = prepared[members[0]].kind
+        simulations, share = None, 0.0
+        if len(members) > 1:
+            t0 = time.perf_counter()
+            try:
+                simulations = simulate_batch(kind, [prepared[k].config for k in members])
+                share = (time.perf_counter() - t0) / len(members)
+            except Exception:
+                simulations = None  # each run alone: its row says what it raises alone
+        for j, k in enumerate(members):
+            r, p = requests[k], prepared[k]
+            t0 = time.perf_counter()
+            try:
+                simulation = simulate_checked(kind, p.config) if simulations is None else check_finite(simulations[j])
+                output, error, trace = _output(p, simulation, r["keep_log"], r.get("evaluate")), None, ""
+            except Exception as exc:
+                output, error, trace = None, exc, traceback.format_exc()
+            outcomes[k] = Outcome(output, error, trace, time.perf_counter() - t0 + own[k] + share)
+    return [o for o in outcomes if o is not None]
 
 
 WARM_UP_S = 0.2
@@ -97,6 +158,10 @@ def warm_run(scenario: str | Mapping[str, Any], overrides: Sequence[str], seed: 
     if isinstance(duration, int | float) and duration > WARM_UP_S:
         config = config.model_copy(update={"duration": WARM_UP_S})
     simulate_checked(prepared.kind, config)
+    from vision_hover.episode.truth_fed_batch import batchable, simulate_batch
+
+    if batchable(prepared.kind):  # and the lockstep batch's compiled parts (two episodes of the same)
+        simulate_batch(prepared.kind, [config, config])
 
 
 def _prepare(scenario: str | Mapping[str, Any], overrides: Sequence[str], seed: int) -> Any:

@@ -12,6 +12,8 @@ dotted key (:class:`vision_hover.errors.ScenarioError`). Keys (docs/studies.md):
 - ``success``: conditions on metrics, all of which a successful run meets;
 - ``derived``: named quantities computed from each run's scenario (:mod:`.derived`);
 - ``evaluate``: evaluations over each run's log, their scalars joining its metrics (:mod:`.evaluators`);
+- ``batch``: runs per task flown in lockstep where the kind can (:mod:`vision_hover.episode.truth_fed_batch`;
+  the rows are those of the runs alone);
 - ``timeout_s``, ``keep_logs``, ``report``.
 """
 
@@ -28,6 +30,7 @@ from vision_hover.errors import ScenarioError
 
 MAX_SAMPLES = 10_000_000
 MAX_GRID = 100_000
+MAX_BATCH = 256
 GRID_KINDS = ("values", "linspace", "logspace", "range")
 RANDOM_KINDS = ("uniform", "normal", "log_uniform", "uniform_ball")
 ROTATION_FORMS = ("rpy_deg", "rotvec_deg", "quat_xyzw")
@@ -202,6 +205,7 @@ class StudyConfig(ConfigModel):
     derived: list[str] = Field([], max_length=20)
     evaluate: dict[str, Any] = Field({}, description="evaluations over each run's log (.evaluators)")
     timeout_s: float = Field(600.0, gt=0, le=7 * 24 * 3600)
+    batch: int = Field(1, ge=1, le=MAX_BATCH, description="runs flown in lockstep per task (truth-fed kinds)")
     keep_logs: int = Field(0, ge=0, le=10_000)
     report: Report = Report()
 

@@ -38,6 +38,8 @@ class RunProcess:
         self.preloaded: set[str] = set()
         self.token: str | None = None
         """The study whose run this process is running (None when idle)."""
+        self.stopped = False
+        """Whether :func:`stop_runs` killed the process's current run."""
 
     def ensure_started(self) -> int:
         """Start the process if it is not running; its pid."""
@@ -120,9 +122,38 @@ class RunProcess:
             why = self._died()
             self.close()
             return {"status": "failed", "error": why, "wall_s": wall}
-        if reply[0] == "ok":
-            return {"status": "ok", "metrics": reply[1], "log_npz": reply[2], "wall_s": reply[3]}
-        return {"status": "failed", "error": reply[1], "traceback": reply[2], "wall_s": reply[3]}
+        return _result(reply)
+
+    def run_batch(self, requests: list[dict[str, Any]], timeout_s: float) -> list[dict[str, Any]]:
+        """Several runs in one request (:func:`~.execute.execute_batch`), one result each as :meth:`run` gives it.
+        The batch has ``timeout_s`` as a whole (one run's limit); past it, or when the process dies, the process
+        is killed and every run of the batch runs again alone, each with its own ``timeout_s``: a run is
+        reported timed out only when it timed out alone, and a crash is the crashing run's failed row. A batch
+        stopped by :func:`stop_runs` (the study interrupted) returns no rows."""
+        self.ensure_started()
+        assert self.proc is not None and self.proc.stdin is not None
+        requests = [dict(r) for r in requests]
+        token = requests[0].get("token")
+        for r in requests:
+            kind = r.pop("kind", None)
+            r.pop("token", None)
+            if kind is not None:
+                self.preload(kind, r)
+        self.token, self.stopped = token, False
+        t0 = time.perf_counter()
+        try:
+            send(self.proc.stdin, {"batch": requests})
+            reply = self._read(timeout_s)
+        except (BrokenPipeError, EOFError, OSError):
+            reply = None
+        finally:
+            self.token = None
+        if reply is not None and reply[0] == "batch" and len(reply[1]) == len(requests):
+            return [_result(r) for r in reply[1]]
+        self.close()
+        if self.stopped:
+            raise RunProcessError(f"batch stopped after {time.perf_counter() - t0:.1f} s (study interrupted)")
+        return [self.run({**r, "token": token}, timeout_s) for r in requests]
 
     def close(self) -> None:
         """Kill the process (if running) and forget it."""
@@ -137,6 +168,13 @@ class RunProcess:
         if self.stderr is not None:
             self.stderr.close()
             self.stderr = None
+
+
+def _result(reply: tuple[Any, ...]) -> dict[str, Any]:
+    """A result of :meth:`RunProcess.run` from the run process's reply to one run."""
+    if reply[0] == "ok":
+        return {"status": "ok", "metrics": reply[1], "log_npz": reply[2], "wall_s": reply[3]}
+    return {"status": "failed", "error": reply[1], "traceback": reply[2], "wall_s": reply[3]}
 
 
 class _Pool:
@@ -183,6 +221,7 @@ def stop_runs(token: str) -> int:
     for proc in list(_POOL.all):
         p = proc.proc
         if proc.token == token and p is not None and p.poll() is None:
+            proc.stopped = True
             p.kill()
             killed += 1
     return killed
@@ -193,5 +232,14 @@ def run_task(request: dict[str, Any], timeout_s: float) -> dict[str, Any]:
     proc = _POOL.take()
     try:
         return proc.run(request, timeout_s)
+    finally:
+        _POOL.give(proc)
+
+
+def run_batch_task(requests: list[dict[str, Any]], timeout_s: float) -> list[dict[str, Any]]:
+    """The Dask task of a study's batch of runs (:meth:`RunProcess.run_batch`): one result per request."""
+    proc = _POOL.take()
+    try:
+        return proc.run_batch(requests, timeout_s)
     finally:
         _POOL.give(proc)

@@ -90,15 +90,56 @@ class MocapSensor:
         if c.attitude_sigma_rad > 0:
             R[...] = x[6:15].reshape(3, 3) @ Rotation.from_rotvec(rng.normal(0.0, c.attitude_sigma_rad, 3)).as_matrix()
         if self._prev is None:  # warm start: the sample one period before, on the initial velocity
-            p_prev = x[0:3] - x[3:6] * self.period_s
+            p_prev = warm_start_position(x[0:3], x[3:6], self.period_s)
             if c.position_sigma_m > 0:
                 p_prev = p_prev + rng.normal(0.0, c.position_sigma_m, 3)
             self._prev = (float(t) - self.period_s, p_prev)
-        t_prev, p_last = self._prev
-        if t <= t_prev:
-            raise ValueError(f"mocap samples must advance in time: t = {t} s after {t_prev} s")
-        v[...] = (p - p_last) / (t - t_prev)
-        self._prev = (float(t), p)
+        v[...] = self._difference(t, p)
         if c.angular_velocity == "gyro":  # drawn from this sensor's generator, after the pose noise
             w[...] = self._gyro.sample(t, x[15:18]).omega_B
         return MocapSample(float(t), p, R, v, w)
+
+    @property
+    def noise_free(self) -> bool:
+        """Whether the sensor draws nothing: no pose noise and the true angular velocity (then
+        :class:`MocapRows` samples N bodies as N of these sensors do)."""
+        c = self.config
+        return c.position_sigma_m == 0 and c.attitude_sigma_rad == 0 and c.angular_velocity == "truth"
+
+    def _difference(self, t: float, p: Array) -> Array:
+        """The backward-difference velocity of the measured position ``p`` at ``t`` (module docstring); ``p``
+        becomes the previous position (kept, not copied)."""
+        assert self._prev is not None
+        t_prev, p_last = self._prev
+        if t <= t_prev:
+            raise ValueError(f"mocap samples must advance in time: t = {t} s after {t_prev} s")
+        v: Array = (p - p_last) / (t - t_prev)
+        self._prev = (float(t), p)
+        return v
+
+
+def warm_start_position(p: Array, v: Array, period_s: float) -> Array:
+    """The warm start's previous measured position p(0) - v(0) / rate (before its noise), for one body (3,) or
+    N bodies (N, 3)."""
+    out: Array = p - v * period_s
+    return out
+
+
+class MocapRows(MocapSensor):
+    """The noise-free sensor (:attr:`MocapSensor.noise_free`) for N bodies at once: :meth:`sample_rows` writes
+    row k of (N, 18) what a :class:`MocapSensor` of body k writes, with the same arithmetic on (N, 3) arrays
+    (elementwise IEEE operations: bit for bit the rows of N sensors, tests/test_truth_fed_batch.py)."""
+
+    def __init__(self, config: MocapSettings) -> None:
+        super().__init__(config, np.random.default_rng(0))  # draws nothing: noise_free is checked
+        if not self.noise_free:
+            raise ValueError("MocapRows samples noise-free settings only (zero sigmas, angular_velocity: truth)")
+
+    def sample_rows(self, t: float, X: Array, out: Array) -> None:
+        """Measure the N flat states ``X`` (N, 18) at ``t`` into ``out`` (N, 18); give each sample its own ``out``
+        (the next sample's velocity differences this one's positions)."""
+        out[...] = X
+        p = out[:, 0:3]
+        if self._prev is None:
+            self._prev = (float(t) - self.period_s, warm_start_position(X[:, 0:3], X[:, 3:6], self.period_s))
+        out[:, 3:6] = self._difference(t, p)

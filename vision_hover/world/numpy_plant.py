@@ -12,7 +12,8 @@ Per physics step of length dt, at t = i dt, with the command (f_B, n_B [, omega_
 
 :func:`advance` runs steps i0..i1-1 in one compiled call and writes one row of
 :data:`LOG_COLUMNS` (t, state, applied f_B and n_B before drag, world force) every ``log_every``
-steps; :class:`Surroundings` holds the lag state and the numbers of 1-3 as one flat vector.
+steps (:func:`advance_many`: the same for N plants in one call, the batch of a study);
+:class:`Surroundings` holds the lag state and the numbers of 1-3 as one flat vector.
 :func:`wrench` (the same steps 1-3 alone) serves plants stepped from Python (PyBullet).
 """
 
@@ -103,6 +104,18 @@ def advance(x: Array, i0: int, i1: int, dt: float, f_B: Array, n_B_cmd: Array, o
         for j in range(3):
             n_B[j] = w[3 + j] + w[9 + j]
         step_kernel(x, w[0:3], n_B, w[6:9], omega_cmd, rate_actuated, dt, body, x)
+
+
+@numba.njit(cache=True)
+def advance_many(X: Array, i0: int, i1: int, dt: float, F_B: Array, N_B: Array, Omega: Array, rate_actuated: bool,
+                 surroundings: Array, lag_state: Array, body: Array, logs: Array, log_every: int) -> None:
+    """:func:`advance` for N plants in one call, one after the other: row k of X (N, 18), of the (N, 3) commands,
+    of ``surroundings`` (N, 14), ``lag_state`` (N, 6), ``body`` (N, 20), and ``logs[k]`` (N, rows, columns). Each
+    plant runs the same kernel on its own rows, so it takes the steps it takes alone, bit for bit
+    (tests/test_truth_fed_batch.py)."""
+    for k in range(X.shape[0]):
+        advance(X[k], i0, i1, dt, F_B[k], N_B[k], Omega[k], rate_actuated, surroundings[k], lag_state[k], body[k],
+                logs[k], log_every)
 
 
 def warm_up() -> None:
