@@ -61,6 +61,13 @@ SE3 = {
 }
 
 
+# 8 runs in two lockstep batches of 4 (batch: 4) of 1 s of the double integrator: sigma_max ~ N(0.5, 1) is refused
+# in runs 1 and 5 (a failed row inside each batch); the timeout of a batch: test_a_batch_past_its_timeout_...
+BATCHED = {**FAULTY, "seed": 6, "samples": 8, "batch": 4, "keep_logs": 1,
+           "axes": {k: v for k, v in FAULTY["axes"].items() if k != "duration"},
+           "set": {**FAULTY["set"], "duration": 1.0}}
+
+
 def write_study(path: Path, raw: dict) -> str:
     path.write_text(yaml.safe_dump(raw, sort_keys=False), encoding="utf-8")
     return str(path)
@@ -87,6 +94,57 @@ def faulty_two_workers(client, tmp_path_factory):
     return study, outcome, tmp / "out"
 
 
+@pytest.fixture(scope="module")
+def batched_two_workers(client, tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("batched2")
+    study = load_study(write_study(tmp / "batched.yaml", BATCHED))
+    outcome = run_study(study, tmp / "out", client=client, progress=False)
+    return study, outcome, tmp / "out"
+
+
+def test_batched_runs_are_the_runs_alone_and_a_refused_run_fails_alone(batched_two_workers):
+    from vision_hover.studies.engine import _tasks
+
+    study, outcome, out = batched_two_workers
+    assert _tasks(study, study.plan, list(range(8)), {}) == [[0, 1, 2, 3], [4, 5, 6, 7]]
+    assert _tasks(study, study.plan, [1, 2, 5, 6, 7], {}) == [[1, 2], [5, 6, 7]]  # --resume: by index alone
+    rows = pq.read_table(out / "results.parquet").to_pylist()
+    assert [r["run"] for r in rows] == list(range(6)) and outcome.ran == 6
+    assert [r["status"] for r in rows] == ["ok", "failed", "ok", "ok", "ok", "failed", "ok", "ok"]
+    assert (out / "logs" / "run-00000000" / "log.npz").is_file()
+    for r in rows:
+        spec = study.plan.spec(r["run"])
+        if r["status"] == "failed":
+            assert "controller.prop13.sigma_max" in r["error"], r
+            continue
+        alone = execute_run(spec.scenario, spec.overrides, spec.seed).metrics
+        compared = 0
+        for key, value in r.items():
+            if key.startswith("metric.") and not is_timing(key) and value is not None:
+                assert alone[key.removeprefix("metric.")] == value, key
+                compared += 1
+        assert compared >= 8
+
+
+def test_a_batch_past_its_timeout_runs_again_alone_and_only_the_slow_run_times_out():
+    from vision_hover.studies.worker import RunProcess
+
+    base = ["plant.engine=numpy", "controller.rate_hz=240.0", "metrics.steady_state_start_s=0.5"]
+    requests = [{"scenario": "double-integrator", "overrides": [*base, f"duration={d}"], "seed": k,
+                 "keep_log": False, "kind": "double-integrator"} for k, d in enumerate([1.0, 4000.0, 1.0])]
+    proc = RunProcess()
+    try:
+        results = proc.run_batch(requests, 2.0)
+    finally:
+        proc.close()
+    assert [r["status"] for r in results] == ["ok", "timed out", "ok"], results
+    assert results[1]["wall_s"] >= 2.0
+    for r, request in zip(results[::2], requests[::2], strict=True):
+        alone = execute_run(request["scenario"], request["overrides"], request["seed"]).metrics
+        assert repr({k: v for k, v in r["metrics"].items() if not is_timing(k)}) == repr(
+            {k: v for k, v in alone.items() if not is_timing(k)})
+
+
 def test_failing_and_timed_out_runs_are_rows(faulty_two_workers):
     _, outcome, out = faulty_two_workers
     table = pq.read_table(out / "results.parquet")
@@ -111,7 +169,7 @@ def test_failing_and_timed_out_runs_are_rows(faulty_two_workers):
     assert len(list((out / "logs").iterdir())) == 1 + sum(r["status"] != "ok" for r in rows)
 
 
-def test_same_table_on_one_worker_of_a_scheduler_the_test_starts(faulty_two_workers, tmp_path):
+def test_same_table_on_one_worker_of_a_scheduler_the_test_starts(faulty_two_workers, batched_two_workers, tmp_path):
     _, _, out2 = faulty_two_workers
     dask = Path(sys.executable).with_name("dask")
     scheduler_file = tmp_path / "scheduler.json"
@@ -135,6 +193,9 @@ def test_same_table_on_one_worker_of_a_scheduler_the_test_starts(faulty_two_work
         study_file = write_study(tmp_path / "faulty.yaml", FAULTY)
         code = main(["study", study_file, "--scheduler", address, "--out", str(tmp_path / "out1"), "--no-progress"])
         assert code == 0
+        batched_file = write_study(tmp_path / "batched.yaml", BATCHED)
+        code = main(["study", batched_file, "--scheduler", address, "--out", str(tmp_path / "out1b"), "--no-progress"])
+        assert code == 0
     finally:
         for p in reversed(procs):
             p.terminate()
@@ -144,13 +205,19 @@ def test_same_table_on_one_worker_of_a_scheduler_the_test_starts(faulty_two_work
     two = pq.read_table(out2 / "results.parquet")
     assert one.schema.names == two.schema.names
     assert comparable(one) == comparable(two)
+    one_b = pq.read_table(tmp_path / "out1b" / "results.parquet")
+    two_b = pq.read_table(batched_two_workers[2] / "results.parquet")
+    assert one_b.schema.names == two_b.schema.names and comparable(one_b) == comparable(two_b)
     report = (tmp_path / "out1" / "report.md").read_text()
     assert "95 % CI" in report and "vision-hover run double-integrator" in report
     assert (tmp_path / "out1" / "report-rate.png").is_file()
 
 
 def test_killed_worker_loses_no_row_and_a_reproduce_line_repeats_its_run(client, tmp_path):
-    study = load_study(write_study(tmp_path / "se3.yaml", SE3))
+    """With batches of 2 (a killed worker's batch is given to another worker whole); runs of 200 s make tasks
+    of about a second, so a worker is busy at the first row."""
+    slow = {**SE3["set"], "duration": 200.0, "metrics.steady_state_start_s": 100.0}
+    study = load_study(write_study(tmp_path / "se3.yaml", {**SE3, "set": slow, "samples": 6, "batch": 2}))
     killed: list[int] = []
 
     def kill_a_busy_worker(row: dict) -> None:
@@ -190,9 +257,10 @@ def test_killed_worker_loses_no_row_and_a_reproduce_line_repeats_its_run(client,
     assert compared >= 8
 
 
-def test_interrupted_study_keeps_its_rows_and_resume_runs_only_the_missing(client, tmp_path):
+@pytest.mark.parametrize("batch", [1, 3])
+def test_interrupted_study_keeps_its_rows_and_resume_runs_only_the_missing(client, tmp_path, batch):
     raw = {**FAULTY, "axes": {k: v for k, v in FAULTY["axes"].items() if k != "duration"},
-           "set": {**FAULTY["set"], "duration": 1.0}, "samples": 10}
+           "set": {**FAULTY["set"], "duration": 1.0}, "samples": 10, "batch": batch}
     study = load_study(write_study(tmp_path / "s.yaml", raw), samples=10)
     seen: list[int] = []
 

@@ -132,17 +132,15 @@ class RunProcess:
         stopped by :func:`stop_runs` (the study interrupted) returns no rows."""
         self.ensure_started()
         assert self.proc is not None and self.proc.stdin is not None
-        requests = [dict(r) for r in requests]
         token = requests[0].get("token")
-        for r in requests:
-            kind = r.pop("kind", None)
-            r.pop("token", None)
-            if kind is not None:
-                self.preload(kind, r)
+        bare = [{k: v for k, v in r.items() if k not in ("kind", "token")} for r in requests]
+        for r, b in zip(requests, bare, strict=True):
+            if r.get("kind") is not None:
+                self.preload(r["kind"], b)
         self.token, self.stopped = token, False
         t0 = time.perf_counter()
         try:
-            send(self.proc.stdin, {"batch": requests})
+            send(self.proc.stdin, {"batch": bare})
             reply = self._read(timeout_s)
         except (BrokenPipeError, EOFError, OSError):
             reply = None
@@ -153,7 +151,7 @@ class RunProcess:
         self.close()
         if self.stopped:
             raise RunProcessError(f"batch stopped after {time.perf_counter() - t0:.1f} s (study interrupted)")
-        return [self.run({**r, "token": token}, timeout_s) for r in requests]
+        return [self.run(r, timeout_s) for r in requests]  # each preloads its kind outside its timeout
 
     def close(self) -> None:
         """Kill the process (if running) and forget it."""
