@@ -44,6 +44,20 @@ def printable(text: str) -> str:
     return text if text.isprintable() else "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
+_PARSED: dict[str, Any] = {}
+_PARSED_KEEP = 32
+
+
+def _parsed(text: str) -> Any:
+    """``yaml_loader.load(text)``, parsed once per text in this process (a study's runs read the same file):
+    a deep copy of the first parse each time (the caller may change it)."""
+    if text not in _PARSED:
+        if len(_PARSED) >= _PARSED_KEEP:
+            _PARSED.pop(next(iter(_PARSED)))
+        _PARSED[text] = yaml_loader.load(text)
+    return copy.deepcopy(_PARSED[text])
+
+
 def read_yaml_mapping(path: Path, what: str = "scenario file") -> dict[str, Any]:
     """Read a YAML file that must hold a mapping (safe loader only); any problem with the file
     (missing, a folder, unreadable, not UTF-8, not YAML, not a mapping) is one ScenarioError."""
@@ -59,7 +73,7 @@ def read_yaml_mapping(path: Path, what: str = "scenario file") -> dict[str, Any]
     except OSError as exc:
         raise ScenarioError(f"{what} '{path}' cannot be read: {exc.strerror or exc}") from exc
     try:
-        data = yaml_loader.load(text)
+        data = _parsed(text)
     except YAML_ERRORS as exc:
         raise ScenarioError(f"{what} '{path}' is not valid YAML: {_one_line(exc)}") from exc
     if not isinstance(data, dict):
