@@ -86,20 +86,20 @@ def client():
         yield c
 
 
-@pytest.fixture(scope="module")
-def faulty_two_workers(client, tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("faulty2")
-    study = load_study(write_study(tmp / "faulty.yaml", FAULTY))
+def _two_workers(client, tmp: Path, raw: dict):
+    study = load_study(write_study(tmp / "study.yaml", raw))
     outcome = run_study(study, tmp / "out", client=client, progress=False)
     return study, outcome, tmp / "out"
+
+
+@pytest.fixture(scope="module")
+def faulty_two_workers(client, tmp_path_factory):
+    return _two_workers(client, tmp_path_factory.mktemp("faulty2"), FAULTY)
 
 
 @pytest.fixture(scope="module")
 def batched_two_workers(client, tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("batched2")
-    study = load_study(write_study(tmp / "batched.yaml", BATCHED))
-    outcome = run_study(study, tmp / "out", client=client, progress=False)
-    return study, outcome, tmp / "out"
+    return _two_workers(client, tmp_path_factory.mktemp("batched2"), BATCHED)
 
 
 def test_batched_runs_are_the_runs_alone_and_a_refused_run_fails_alone(batched_two_workers):
