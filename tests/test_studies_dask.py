@@ -106,10 +106,10 @@ def test_batched_runs_are_the_runs_alone_and_a_refused_run_fails_alone(batched_t
     from vision_hover.studies.engine import _tasks
 
     study, outcome, out = batched_two_workers
-    assert _tasks(study, study.plan, list(range(8)), {}) == [[0, 1, 2, 3], [4, 5, 6, 7]]
-    assert _tasks(study, study.plan, [1, 2, 5, 6, 7], {}) == [[1, 2], [5, 6, 7]]  # --resume: by index alone
+    assert list(_tasks(study, study.plan, list(range(8)), {})) == [[0, 1, 2, 3], [4, 5, 6, 7]]
+    assert list(_tasks(study, study.plan, [1, 2, 5, 6, 7], {})) == [[1, 2], [5, 6, 7]]  # --resume: by index alone
     rows = pq.read_table(out / "results.parquet").to_pylist()
-    assert [r["run"] for r in rows] == list(range(6)) and outcome.ran == 6
+    assert [r["run"] for r in rows] == list(range(8)) and outcome.ran == 8
     assert [r["status"] for r in rows] == ["ok", "failed", "ok", "ok", "ok", "failed", "ok", "ok"]
     assert (out / "logs" / "run-00000000" / "log.npz").is_file()
     for r in rows:

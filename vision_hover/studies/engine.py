@@ -319,19 +319,21 @@ def _request(study: Study, spec: RunSpec, payloads: dict[str, Any], token: str =
     return request
 
 
-def _tasks(study: Study, plan: Plan, todo: list[int], payloads: dict[str, Any]) -> list[list[int]]:
-    """The study's tasks, each a list of run indices: with ``batch: B`` (B > 1), the runs of a kind that flies in
-    lockstep (:func:`vision_hover.episode.truth_fed_batch.batchable`) grouped by ``index // B`` (a run's batch
-    depends on its index alone, never on scheduling), every other run a task of its own."""
+def _tasks(study: Study, plan: Plan, todo: list[int], payloads: dict[str, Any]) -> Iterator[list[int]]:
+    """The study's tasks, each a list of run indices, as they are submitted (lazily: a study of millions of
+    runs plans none ahead): with ``batch: B`` (B > 1), the runs of a kind that flies in lockstep
+    (:func:`vision_hover.episode.truth_fed_batch.batchable`) grouped by ``index // B`` (a run's batch
+    depends on its index alone, never on scheduling; ``todo`` is ascending), every other run a task of its
+    own."""
     size = study.config.batch
     if size <= 1:
-        return [[i] for i in todo]
+        yield from ([i] for i in todo)
+        return
     from vision_hover.episode.truth_fed_batch import batchable
     from vision_hover.kinds import get_kind
 
     lockstep: dict[Any, bool] = {}
-    tasks: list[list[int]] = []
-    batches: dict[int, list[int]] = {}
+    batch: list[int] = []
     for i in todo:
         kind = _request(study, plan.spec(i), payloads)["kind"]
         if kind not in lockstep:
@@ -340,13 +342,14 @@ def _tasks(study: Study, plan: Plan, todo: list[int], payloads: dict[str, Any]) 
             except ScenarioError:
                 lockstep[kind] = False  # an unknown kind fails its runs, one row each
         if not lockstep[kind]:
-            tasks.append([i])
-        elif i // size not in batches:
-            batches[i // size] = [i]
-            tasks.append(batches[i // size])
-        else:
-            batches[i // size].append(i)
-    return tasks
+            yield [i]
+            continue
+        if batch and batch[0] // size != i // size:
+            yield batch
+            batch = []
+        batch.append(i)
+    if batch:
+        yield batch
 
 
 def _results(fut: Any, n: int) -> list[dict[str, Any]]:
