@@ -106,8 +106,11 @@ def test_batched_runs_are_the_runs_alone_and_a_refused_run_fails_alone(batched_t
     from vision_hover.studies.engine import _tasks
 
     study, outcome, out = batched_two_workers
-    assert list(_tasks(study, study.plan, list(range(8)), {})) == [[0, 1, 2, 3], [4, 5, 6, 7]]
-    assert list(_tasks(study, study.plan, [1, 2, 5, 6, 7], {})) == [[1, 2], [5, 6, 7]]  # --resume: by index alone
+    def tasks(todo: list[int]) -> list[list[int]]:
+        return [[spec.index for spec in task] for task in _tasks(study, study.plan, todo, {})]
+
+    assert tasks(list(range(8))) == [[0, 1, 2, 3], [4, 5, 6, 7]]
+    assert tasks([1, 2, 5, 6, 7]) == [[1, 2], [5, 6, 7]]  # --resume: by index alone
     rows = pq.read_table(out / "results.parquet").to_pylist()
     assert [r["run"] for r in rows] == list(range(8)) and outcome.ran == 8
     assert [r["status"] for r in rows] == ["ok", "failed", "ok", "ok", "ok", "failed", "ok", "ok"]

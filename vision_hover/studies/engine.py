@@ -319,35 +319,36 @@ def _request(study: Study, spec: RunSpec, payloads: dict[str, Any], token: str =
     return request
 
 
-def _tasks(study: Study, plan: Plan, todo: list[int], payloads: dict[str, Any]) -> Iterator[list[int]]:
-    """The study's tasks, each a list of run indices, as they are submitted (lazily: a study of millions of
-    runs plans none ahead): with ``batch: B`` (B > 1), the runs of a kind that flies in lockstep
+def _tasks(study: Study, plan: Plan, todo: list[int], payloads: dict[str, Any]) -> Iterator[list[RunSpec]]:
+    """The study's tasks, each a list of runs, as they are submitted (lazily: a study of millions of runs
+    plans none ahead): with ``batch: B`` (B > 1), the runs of a kind that flies in lockstep
     (:func:`vision_hover.episode.truth_fed_batch.batchable`) grouped by ``index // B`` (a run's batch
     depends on its index alone, never on scheduling; ``todo`` is ascending), every other run a task of its
     own."""
     size = study.config.batch
     if size <= 1:
-        yield from ([i] for i in todo)
+        yield from ([plan.spec(i)] for i in todo)
         return
     from vision_hover.episode.truth_fed_batch import batchable
     from vision_hover.kinds import get_kind
 
     lockstep: dict[Any, bool] = {}
-    batch: list[int] = []
+    batch: list[RunSpec] = []
     for i in todo:
-        kind = _request(study, plan.spec(i), payloads)["kind"]
+        spec = plan.spec(i)
+        kind = _request(study, spec, payloads)["kind"]
         if kind not in lockstep:
             try:
                 lockstep[kind] = batchable(get_kind(kind))
             except ScenarioError:
                 lockstep[kind] = False  # an unknown kind fails its runs, one row each
         if not lockstep[kind]:
-            yield [i]
+            yield [spec]
             continue
-        if batch and batch[0] // size != i // size:
+        if batch and batch[0].index // size != i // size:
             yield batch
             batch = []
-        batch.append(i)
+        batch.append(spec)
     if batch:
         yield batch
 
@@ -375,7 +376,7 @@ def _run_all(study: Study, plan: Plan, todo: list[int], payloads: dict[str, Any]
     t0 = time.perf_counter()  # runs per minute from the first run on
     token = timing["token"]
     pending = iter(_tasks(study, plan, todo, payloads))
-    runs_of: dict[str, list[int]] = {}
+    runs_of: dict[str, list[RunSpec]] = {}
     window = max(8, WINDOW_PER_THREAD * sum(client.nthreads().values()))
     queue = as_completed()
     ran = 0
@@ -384,8 +385,8 @@ def _run_all(study: Study, plan: Plan, todo: list[int], payloads: dict[str, Any]
         task = next(pending, None)
         if task is None:
             return False
-        requests = [_request(study, plan.spec(i), payloads, token) for i in task]
-        key = f"vh-run-{token}-{task[0]}" + (f"-{len(task)}" if len(task) > 1 else "")
+        requests = [_request(study, spec, payloads, token) for spec in task]
+        key = f"vh-run-{token}-{task[0].index}" + (f"-{len(task)}" if len(task) > 1 else "")
         if len(task) == 1:
             fut = client.submit(run_task, requests[0], study.config.timeout_s, key=key, pure=False)
         else:
@@ -401,10 +402,9 @@ def _run_all(study: Study, plan: Plan, todo: list[int], payloads: dict[str, Any]
         task = runs_of.pop(fut.key)
         results = _results(fut, len(task))
         fut.release()
-        for i, result in zip(task, results, strict=True):
-            spec = plan.spec(i)
-            row = make_row(study, spec, result)
-            store.write(row)
+        rows = [make_row(study, spec, result) for spec, result in zip(task, results, strict=True)]
+        store.write_rows(rows)  # one file per task: its rows durable together
+        for spec, result, row in zip(task, results, rows, strict=True):
             if result["status"] != "ok" or result.get("log_npz"):
                 _keep_log(out_dir, spec, result)
             counts[result["status"]] += 1

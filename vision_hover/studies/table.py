@@ -1,6 +1,7 @@
 """The results table: one row per run, written as runs finish, read back with pyarrow.
 
 Each finished run is written at once as its own small Parquet file ``DIR/rows/run-NNNNNNNN.parquet``
+(a study's batch: its rows in one file, named by its first run)
 (written beside and renamed into place, so a crash or a SIGKILL leaves every finished row and no
 half file). :meth:`RowStore.consolidate` merges them into ``DIR/results.parquet`` (same atomic
 rename) and then removes the merged files; a row in ``rows/`` wins over the same run in
@@ -118,9 +119,14 @@ class RowStore:
 
     def write(self, row: dict[str, Any]) -> Path:
         """Write one finished run's row (durable once this returns)."""
+        return self.write_rows([row])
+
+    def write_rows(self, rows: list[dict[str, Any]]) -> Path:
+        """Write the rows of finished runs (a study's batch) as one file, named by the first run (durable
+        together once this returns)."""
         self.rows_dir.mkdir(parents=True, exist_ok=True)
-        path = self.rows_dir / f"run-{row['run']:08d}.parquet"
-        _write_atomic(build_table([row]), path)
+        path = self.rows_dir / f"run-{min(r['run'] for r in rows):08d}.parquet"
+        _write_atomic(build_table(rows), path)
         return path
 
     def _part_files(self) -> list[Path]:
