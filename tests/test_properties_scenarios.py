@@ -134,3 +134,40 @@ def test_accepted_hostile_values_fly_or_end_in_one_line(name, data):
             assert not out.exists()
             return
         assert (out / "metrics.json").is_file() and result.metrics["kind"] == prepared.config.kind
+
+
+@cache
+def _number_keys(name: str) -> list[tuple[str, int]]:
+    """(key, length) of every key of the scenario that holds a number (0) or a list of n numbers (n)."""
+    resolved = prepare_scenario(name).config.model_dump(mode="json")
+    out = []
+    for key, value in _leaves(resolved):
+        if isinstance(value, bool):
+            continue
+        if isinstance(value, int | float):
+            out.append((key, 0))
+        elif isinstance(value, list) and value and all(isinstance(v, int | float) and not isinstance(v, bool)
+                                                       for v in value):
+            out.append((key, len(value)))
+    return out
+
+
+@given(name=st.sampled_from(builtin_scenario_names()), data=st.data())
+@settings(max_examples=100)
+def test_a_boolean_where_a_number_goes_is_refused_naming_the_key(name, data):
+    """pydantic's lax mode reads true as 1: ``duration=true`` flew a 1 s episode. Every number is refused a
+    boolean, alone or as an element of its list."""
+    key, n = data.draw(st.sampled_from(_number_keys(name)), label="key")
+    flag = data.draw(st.booleans(), label="flag")
+    value: Any = flag
+    if n:
+        value = [0.5] * n
+        value[data.draw(st.integers(0, n - 1), label="at")] = flag
+    try:
+        prepare_scenario(name, [f"{key}={_yaml_text(value)}"])
+    except VisionHoverError as exc:
+        _one_line_refusal(exc)
+        assert f"'{key}'" in str(exc) or f"entry '{key.rsplit('.', 1)[-1]}'" in str(exc), str(exc)  # a mapping's entry
+        assert "not true/false" in str(exc), str(exc)
+    else:
+        raise AssertionError(f"{name}: {key}={_yaml_text(value)} was accepted")

@@ -4,17 +4,20 @@ A scenario is a YAML mapping whose ``kind`` names the episode type (see
 :mod:`vision_hover.kinds`); the kind's pydantic model validates the rest. Unknown
 keys and bad values are refused with a single line naming the dotted key and
 what is allowed there. Every number of every kind must be finite: NaN and infinity
-are refused here, once, for all sections (:class:`ConfigModel`), hybrid-slope included.
+are refused here, once, for all sections (:class:`ConfigModel`), hybrid-slope included; and a
+number is never a boolean (``duration: true`` is refused, not read as 1 s).
 """
 
 from __future__ import annotations
 
 import copy
+import types
+import typing
 from pathlib import Path
 from typing import Any
 
 import yaml
-from pydantic import BaseModel, ConfigDict, ValidationError
+from pydantic import BaseModel, ConfigDict, ValidationError, ValidationInfo, field_validator
 
 from vision_hover import yaml_loader
 from vision_hover.errors import ScenarioError
@@ -27,6 +30,52 @@ class ConfigModel(BaseModel):
     dicts too): a NaN or an infinity is refused with the key that holds it."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _no_boolean_numbers(cls, value: Any, info: ValidationInfo) -> Any:
+        """Refuse true/false where the field holds numbers (pydantic's lax mode would read them as 1 and 0)."""
+        field = cls.model_fields.get(info.field_name or "")
+        where = None if field is None else _boolean_for_number(field.annotation, value)
+        if where is not None:
+            raise ValueError(f"a number is expected{' at its ' + where if where else ''}, not true/false")
+        return value
+
+
+def _number_parts(annotation: Any) -> tuple[bool, Any]:
+    """(whether ``annotation`` admits a bare int or float and no bool, the element type of its list/tuple form or the
+    value type of its mapping form)."""
+    origin = typing.get_origin(annotation)
+    if origin is typing.Annotated:
+        return _number_parts(typing.get_args(annotation)[0])
+    if origin in (typing.Union, types.UnionType):
+        args = typing.get_args(annotation)
+        if bool in args:
+            return False, None
+        parts = [_number_parts(a) for a in args]
+        elements = [e for _, e in parts if e is not None]
+        return any(n for n, _ in parts), (elements[0] if elements else None)
+    if origin in (tuple, list):
+        args = [a for a in typing.get_args(annotation) if a is not Ellipsis]
+        return False, (args[0] if args and all(a == args[0] for a in args) else None)
+    if origin is dict:
+        return False, typing.get_args(annotation)[1]
+    return annotation in (int, float), None
+
+
+def _boolean_for_number(annotation: Any, value: Any) -> str | None:
+    """Where ``value`` puts a bool where ``annotation`` wants a number ("" for itself, "element i", "entry 'k'" of its
+    list/tuple or mapping); None where it does not."""
+    number, element = _number_parts(annotation)
+    if isinstance(value, bool):
+        return "" if number else None
+    if element is None or not _number_parts(element)[0]:
+        return None
+    if isinstance(value, dict):
+        return next((f"entry '{printable(k)}'" for k, v in value.items() if isinstance(v, bool)), None)
+    if isinstance(value, list | tuple):
+        return next((f"element {i}" for i, v in enumerate(value) if isinstance(v, bool)), None)
+    return None
 
 
 YAML_ERRORS = (yaml.YAMLError, ValueError, RecursionError)
