@@ -56,8 +56,8 @@ def _number_parts(annotation: Any) -> tuple[bool, Any]:
         elements = [e for _, e in parts if e is not None]
         return any(n for n, _ in parts), (elements[0] if elements else None)
     if origin in (tuple, list):
-        args = [a for a in typing.get_args(annotation) if a is not Ellipsis]
-        return False, (args[0] if args and all(a == args[0] for a in args) else None)
+        items = [a for a in typing.get_args(annotation) if a is not Ellipsis]
+        return False, (items[0] if items and all(a == items[0] for a in items) else None)
     if origin is dict:
         return False, typing.get_args(annotation)[1]
     return annotation in (int, float), None
@@ -83,7 +83,7 @@ YAML_ERRORS = (yaml.YAMLError, ValueError, RecursionError)
 2001-13-01) or RecursionError (deep nesting) from its constructors."""
 
 
-def _one_line(text: str) -> str:
+def _one_line(text: object) -> str:
     return " ".join(str(text).split())
 
 

@@ -27,6 +27,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 Array = np.ndarray
 
@@ -117,7 +118,7 @@ class RigidBodyState:
     omega_B: Array
 
     @staticmethod
-    def at_rest(p_W: Array, R_WB: Array | None = None) -> RigidBodyState:
+    def at_rest(p_W: ArrayLike, R_WB: Array | None = None) -> RigidBodyState:
         """A state at rest at position ``p_W`` with attitude ``R_WB`` (identity by default)."""
         R = np.eye(3) if R_WB is None else np.asarray(R_WB, dtype=float)
         return RigidBodyState(np.asarray(p_W, dtype=float), np.zeros(3), R, np.zeros(3))

@@ -321,6 +321,9 @@ DIVERGED_NA = ("convergence_time_s", "position_error_final_m", "attitude_error_f
 """The metrics that are n/a (None) for a diverged run: they describe how a finished run ends."""
 
 
+PathFollowingConfig = Config  # the name in annotations inside the class, whose attribute Config shadows it
+
+
 class PathFollowingEpisode:
     """Kind ``path-following``: ``Config`` and the three stages (:mod:`vision_hover.episode.base`).
 
@@ -331,7 +334,7 @@ class PathFollowingEpisode:
     Config = Config
 
     @staticmethod
-    def simulate(config: Config, progress: bool = False) -> Simulation:
+    def simulate(config: PathFollowingConfig, progress: bool = False) -> Simulation:
         """The guarded closed loop (:class:`SampledLoopGuard`) with the thesis disturbance; a diverged
         run's log stops where the guard stopped the law. results: ``diverged_at_s`` (None: it did
         not diverge) and ``divergence_reason``."""
@@ -357,7 +360,7 @@ class PathFollowingEpisode:
         return Simulation(log, {"real_time_factor": result.real_time_factor}, results)
 
     @staticmethod
-    def score(config: Config, simulation: Simulation) -> dict[str, Any]:
+    def score(config: PathFollowingConfig, simulation: Simulation) -> dict[str, Any]:
         metrics = _metrics(config, simulation.log, simulation.timing["real_time_factor"])
         diverged_at = simulation.results["diverged_at_s"]
         metrics["diverged"] = diverged_at is not None
@@ -374,7 +377,8 @@ class PathFollowingEpisode:
         return metrics
 
     @staticmethod
-    def report(config: Config, simulation: Simulation, metrics: dict[str, Any], out_dir: Path | None) -> Report:
+    def report(config: PathFollowingConfig, simulation: Simulation, metrics: dict[str, Any],
+               out_dir: Path | None) -> Report:
         figures = [] if out_dir is None else _plots(out_dir, simulation.log, config)
         if metrics["diverged"]:
             return Report([f"DIVERGED: {metrics['divergence_reason']}",
@@ -396,5 +400,5 @@ class PathFollowingEpisode:
         return Report(lines, figures)
 
     @staticmethod
-    def run(config: Config, out_dir: Path, progress: bool = True, **options: Any) -> EpisodeResult:
+    def run(config: PathFollowingConfig, out_dir: Path, progress: bool = True, **options: Any) -> EpisodeResult:
         return run_stages(PathFollowingEpisode, config, out_dir, progress)

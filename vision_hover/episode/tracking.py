@@ -242,13 +242,16 @@ def _position_plot(out_dir: Path, log: Any) -> Path:
     return tp.plot_series(out_dir / "position.png", t, series, "m", "position and reference, thesis frame (Fig. 3.7)")
 
 
+TrackingConfig = Config  # the name in annotations inside the class, whose attribute Config shadows it
+
+
 class TrackingEpisode:
     """Kind ``tracking``: ``Config`` and the three stages (:mod:`vision_hover.episode.base`)."""
 
     Config = Config
 
     @staticmethod
-    def simulate(config: Config, progress: bool = False) -> Simulation:
+    def simulate(config: TrackingConfig, progress: bool = False) -> Simulation:
         """The closed loop with the thesis disturbance; results: when the thrust first went below the
         floor of Assumption 14 (None: never)."""
         ctl = build_controller(config)
@@ -259,14 +262,14 @@ class TrackingEpisode:
                           {"first_floor_hit_t": ctl.status.first_floor_hit_t})
 
     @staticmethod
-    def score(config: Config, simulation: Simulation) -> dict[str, Any]:
+    def score(config: TrackingConfig, simulation: Simulation) -> dict[str, Any]:
         return _metrics(config, simulation.log, simulation.timing["real_time_factor"])
 
     @staticmethod
-    def report(config: Config, simulation: Simulation, metrics: dict[str, Any], out_dir: Path | None) -> Report:
+    def report(config: TrackingConfig, simulation: Simulation, metrics: dict[str, Any], out_dir: Path | None) -> Report:
         figures = [] if out_dir is None else _plots(out_dir, simulation.log, config)
         return Report(_summary(config, metrics, simulation.results["first_floor_hit_t"]), figures)
 
     @staticmethod
-    def run(config: Config, out_dir: Path, progress: bool = True, **options: Any) -> EpisodeResult:
+    def run(config: TrackingConfig, out_dir: Path, progress: bool = True, **options: Any) -> EpisodeResult:
         return run_stages(TrackingEpisode, config, out_dir, progress)

@@ -191,8 +191,8 @@ def assemble(truth: Array, meas: Array, commands: Commands, signals: list[tuple[
         log.extend("cmd.n_B", commands.t, commands.n_B)
         if commands.omega_B is not None:
             log.extend("cmd.omega_B", *commands.omega_B)
-    for ts, values in signals:
-        for name, v in values.items():
+    for ts, named in signals:
+        for name, v in named.items():
             log.extend(f"ctrl.{name}", ts, v)
     return log
 

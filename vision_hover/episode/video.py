@@ -15,13 +15,16 @@ through the profile's lens model onto the distorted image.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import cv2
 import numpy as np
 
 from vision_hover.camera.profile import CameraProfile
 from vision_hover.messages import CameraFrame, LandmarkObservation
+
+if TYPE_CHECKING:
+    from imageio.core.format import Format
 
 Array = np.ndarray
 
@@ -38,7 +41,7 @@ class VideoSink:
         self.path, self.profile = Path(path), profile
         self.scale = int(scale or max(1, int(np.ceil(560 / profile.width))))
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._writer = imageio.get_writer(
+        self._writer: Format.Writer | None = imageio.get_writer(
             str(self.path),
             fps=float(fps or profile.rate_hz),
             codec="libx264",
@@ -62,6 +65,8 @@ class VideoSink:
 
     def add(self, frame: CameraFrame, obs: LandmarkObservation, predicted_uv: Array | None = None) -> Array:
         """Draw and append one frame; returns the RGB picture written."""
+        if self._writer is None:
+            raise ValueError(f"{self.path}: the video is closed")
         pic = self.draw(frame, obs, predicted_uv)
         self._writer.append_data(pic)
         self.frames += 1
@@ -71,7 +76,7 @@ class VideoSink:
     def draw(self, frame: CameraFrame, obs: LandmarkObservation, predicted_uv: Array | None = None) -> Array:
         """The overlay picture (RGB uint8, even width and height)."""
         s = self.scale
-        img = np.asarray(frame.image, dtype=np.uint8)
+        img: Array = np.asarray(frame.image, dtype=np.uint8)
         if s > 1:
             img = cv2.resize(img, None, fx=s, fy=s, interpolation=cv2.INTER_NEAREST)
         pic = cv2.cvtColor(img, cv2.COLOR_GRAY2RGB)

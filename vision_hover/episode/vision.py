@@ -61,10 +61,13 @@ from vision_hover.world.vision_plant import NumpyVisionPlant, VisionPlant, make_
 Array = np.ndarray
 
 
-def make_renderer(kind: str, client: int, profile: CameraProfile, board: LandmarkBoard) -> Any:
-    """The image source of ``camera.renderer`` (anything with ``render(p_WC, R_WC, R_BC) -> image``)."""
+def make_renderer(kind: str, client: int | None, profile: CameraProfile, board: LandmarkBoard) -> Any:
+    """The image source of ``camera.renderer`` (anything with ``render(p_WC, R_WC, R_BC) -> image``);
+    ``client``: the PyBullet plant's (None on the numpy plant, which only the opencv renderer draws for)."""
     if kind == "opencv":
         return AnalyticRenderer(profile, board, vehicle=vehicle_shape())
+    if client is None:
+        raise ScenarioError(f"camera.renderer '{kind}' needs plant.engine = 'pybullet' (a scene to render)")
     from vision_hover.world.renderer import PyBulletCamera, load_egl  # PyBullet only where it renders
     from vision_hover.world.roi_render import RoiCamera
 
@@ -167,30 +170,33 @@ class _System:
         sample and the truth of that instant (the attitude R_WB, the gimbal angles), due at t + delay; and
         the seconds spent rendering."""
         enc = self.encoders.sample(t, alpha, beta)
-        if self._plant_frame is not None:  # the numpy plant's pose, the masks and the true pixels in one call
-            payload = self.analytic_camera.observe_plant(t, *self._plant_frame)
+        cam = self.analytic_camera
+        payload: Any  # the analytic camera's observation, or an image frame
+        if self._plant_frame is not None and cam is not None:  # the numpy plant's pose, masks, true pixels in one call
+            payload = cam.observe_plant(t, *self._plant_frame)
             if self.faults.image is not None:
                 payload = self.faults.image.occlude(payload)
             contact = None if self.faults.image is None else self.faults.image.last_blob_contact.copy()
-            return CapturedFrame(t, t + delay, enc, payload, R_WB, self.analytic_camera.last_true_uv,
-                                 self.analytic_camera.last_hidden, contact), 0.0
+            assert cam.last_true_uv is not None and cam.last_hidden is not None  # set by each observation
+            return CapturedFrame(t, t + delay, enc, payload, R_WB, cam.last_true_uv, cam.last_hidden, contact), 0.0
         p_WC, R_WC = self.camera_pose()
         R_BC = R_WB.T @ R_WC
         r0 = time.perf_counter()
-        if self.analytic_camera is not None:
-            payload = self.analytic_camera.observe(t, p_WC, R_WC, R_BC)
-            true_uv = self.analytic_camera.last_true_uv  # = true_landmark_pixels() at this pose
+        if cam is not None:
+            payload = cam.observe(t, p_WC, R_WC, R_BC)
+            true_uv, hidden = cam.last_true_uv, cam.last_hidden  # true_uv = true_landmark_pixels() at this pose
+            assert true_uv is not None and hidden is not None  # set by each observation (with the vehicle and R_BC)
             if self.faults.image is not None:
                 payload = self.faults.image.occlude(payload)
             render_s = 0.0
         else:
+            assert self.camera is not None  # the image renderers' sensor
             payload = self.camera.capture(t, p_WC, R_WC, R_BC)
             render_s = time.perf_counter() - r0
             true_uv = self.true_landmark_pixels()
+            hidden = self.hidden_by_vehicle(p_WC, R_WC, R_BC)
         contact = None if self.faults.image is None else self.faults.image.last_blob_contact.copy()
-        captured = CapturedFrame(t, t + delay, enc, payload, R_WB, true_uv,
-                                 self.analytic_camera.last_hidden if self.analytic_camera is not None
-                                 else self.hidden_by_vehicle(p_WC, R_WC, R_BC), contact)
+        captured = CapturedFrame(t, t + delay, enc, payload, R_WB, true_uv, hidden, contact)
         return captured, render_s
 
 
@@ -287,8 +293,9 @@ def run_vision_episode(
 
     # the numpy plant: the blocks read its packed state in place (no copy of the truth per step), the gyro
     # event sets its gimbal rates itself
-    numpy_plant = isinstance(plant, NumpyVisionPlant)
-    plant_x, plant_angles = plant.packed if numpy_plant else (None, None)
+    np_plant = plant if isinstance(plant, NumpyVisionPlant) else None
+    numpy_plant = np_plant is not None
+    plant_x, plant_angles = np_plant.packed if np_plant is not None else (np.empty(0), np.empty(0))  # numpy's only
 
     def altimeter(k: int) -> None:
         t = k * dt
@@ -349,20 +356,22 @@ def run_vision_episode(
     assert (c_cmd.start, c_cmd.stop) == (0, 13)  # gyro_event writes the controller's outputs into row[:13]
     observer_state, observer_schedule = onboard.estimator.observer.packed
 
-    plant_rates = plant.rates if numpy_plant else np.zeros(2)
+    plant_rates = np_plant.rates if np_plant is not None else np.zeros(2)
     applies = autopilot is None and numpy_plant  # the kernel's command is the plant's (no attitude loop on top)
     max_rate = float(c.gimbal.max_rate)
     gyro_B = np.empty(3)
     # what the fused gyro event calls, looked up once (the controller's kernel inputs: the Chapter 6 controller's)
     sample_encoders, append_row, estimator = sys_.encoders.sample, table.append, onboard.estimator
     gyro_bias, gyro_noise, on_gyro_stepped = sys_.gyro.bias_B, sys_.gyro.noise, onboard.on_gyro_stepped
-    image_terms, params = (controller.image_terms, controller.params) if fused else (None, None)
+    kernel_inputs = ((controller.image_terms, controller.params)
+                     if fused and isinstance(controller, VisionController) else None)
 
     def gyro(k: int) -> None:
         t = k * dt
         height = loop.height
         assert height is not None  # the altimeter fires first at step 0
-        if fused:
+        if kernel_inputs is not None:  # fused
+            image_terms, params = kernel_inputs
             if numpy_plant:
                 x, alpha, beta = plant_x, float(plant_angles[0]), float(plant_angles[1])
             else:

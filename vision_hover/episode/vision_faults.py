@@ -54,7 +54,7 @@ def build_loop_faults(config: VisionScenario, profile: CameraProfile, board: Lan
         image = ImageFaults(
             profile, board,
             tuple(Occlusion(tuple(o.landmarks), _windows(o.windows), o.level) for o in f.occlusions),
-            SpuriousBlobs(b.count, tuple(b.radius_px), b.speed_px_s, b.level, _windows(b.windows)),
+            SpuriousBlobs(b.count, b.radius_px, b.speed_px_s, b.level, _windows(b.windows)),
             rng_for(seed, "faults.image"),
         )
     fr = f.frames

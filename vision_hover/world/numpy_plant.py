@@ -175,8 +175,8 @@ class NumpyPlant:
         f, n = _float_vector(f_B), _float_vector(n_B)
         rate = omega_cmd_B is not None
         s, truth = self.surroundings, self.truth
-        advance(self.x, i0, i1, self.dt, f, n, _float_vector(omega_cmd_B) if rate else n, rate, s.values,
-                s.lag_state, self._body, truth.rows, truth.every)
+        omega = _float_vector(omega_cmd_B) if omega_cmd_B is not None else n
+        advance(self.x, i0, i1, self.dt, f, n, omega, rate, s.values, s.lag_state, self._body, truth.rows, truth.every)
 
     def close(self) -> None:
         """Nothing to release."""

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from numpy.typing import ArrayLike
 
 from vision_hover.messages import AltimeterSample, CameraFrame, EncoderSample, GyroSample
 
@@ -41,7 +42,7 @@ class RateGyro:
     """Rate gyros aligned with B: constant unknown bias b plus white noise (sigma per sample). ``draw_ahead``:
     where ``rng`` is this gyro's alone, its noise drawn that many samples at a time (the same numbers)."""
 
-    def __init__(self, bias_B: Array, noise_sigma: float, rng: np.random.Generator, draw_ahead: int = 1) -> None:
+    def __init__(self, bias_B: ArrayLike, noise_sigma: float, rng: np.random.Generator, draw_ahead: int = 1) -> None:
         self.bias_B = np.asarray(bias_B, dtype=float)
         self.noise_sigma = float(noise_sigma)
         self._rng = rng
