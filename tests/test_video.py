@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import imageio.v2 as imageio
 import numpy as np
+import pytest
 
 from vision_hover.camera.profile import load_profile
 from vision_hover.episode import video
@@ -56,3 +57,14 @@ def test_detections_are_drawn_at_the_landmarks(tmp_path):
         cu, cv_ = round((u + 0.5) * s - 0.5), round((v + 0.5) * s - 0.5)
         ring = pic[cv_ - 10 : cv_ + 11, cu - 10 : cu + 11].reshape(-1, 3).astype(int)
         assert np.any((ring[:, 1] > 180) & (ring[:, 0] < 120))  # green circle around it
+
+
+def test_a_frame_after_close_is_one_clear_error(tmp_path):
+    prof = load_profile("ci")
+    p = np.array([0.0, 0.0, 8.0])
+    frame = CameraFrame(0.0, 0, syn.render_board(prof, BOARD, syn.look_at(p, [0.0, 0.0, 0.0]), p))
+    obs = LandmarkPerception(prof, BOARD).update(frame)
+    sink = video.VideoSink(tmp_path / "camera.mp4", prof)
+    sink.close()
+    with pytest.raises(ValueError, match="the video is closed"):
+        sink.add(frame, obs)
