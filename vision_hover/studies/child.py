@@ -26,21 +26,21 @@ import sys
 import threading
 import time
 import traceback
-from typing import Any, BinaryIO
+from typing import IO, Any
 
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS",
                     "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS")
 """Pinned to 1 in the run process (one run per core)."""
 
 
-def send(stream: BinaryIO, message: Any) -> None:
+def send(stream: IO[bytes], message: Any) -> None:
     """Write one framed message."""
     data = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
     stream.write(struct.pack(">Q", len(data)) + data)
     stream.flush()
 
 
-def read_exact(stream: BinaryIO, n: int) -> bytes | None:
+def read_exact(stream: IO[bytes], n: int) -> bytes | None:
     """``n`` bytes, or None at end of input."""
     chunks, left = [], n
     while left:
@@ -52,7 +52,7 @@ def read_exact(stream: BinaryIO, n: int) -> bytes | None:
     return b"".join(chunks)
 
 
-def receive(stream: BinaryIO) -> Any:
+def receive(stream: IO[bytes]) -> Any:
     """Read one framed message; None at end of input."""
     header = read_exact(stream, 8)
     if header is None:
@@ -110,7 +110,7 @@ def main() -> int:
         try:
             result = execute_run(request["scenario"], request["overrides"], request["seed"], request["keep_log"],
                                  request.get("evaluate"))
-            reply = ("ok", result.metrics, result.log_npz, time.perf_counter() - t0)
+            reply: tuple[Any, ...] = ("ok", result.metrics, result.log_npz, time.perf_counter() - t0)
         except Exception as exc:
             reply = ("failed", one_line(exc), traceback.format_exc(), time.perf_counter() - t0)
         send(out, reply)

@@ -13,7 +13,7 @@ def _cmd_studies(_: argparse.Namespace) -> int:
     names = builtin_study_names()
     width = max(len(n) for n in names)
     for name in names:
-        _, _, _, study = load_study_file(name)
+        study = load_study_file(name)[3]
         print(f"{name:<{width}}  [{study.scenario}, {study.samples} runs] {study.description}")
     return 0
 

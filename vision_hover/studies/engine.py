@@ -20,7 +20,7 @@ import logging
 import os
 import time
 import uuid
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -101,7 +101,7 @@ def _scenario_cells(plan: Plan) -> range:
     return range(0, plan.n_cells, stride)
 
 
-def load_study(name_or_path: str, samples: int | None = None, overrides: list[str] = ()) -> Study:
+def load_study(name_or_path: str, samples: int | None = None, overrides: Sequence[str] = ()) -> Study:
     """Load and validate a built-in study or a study file, with ``--samples`` and ``--set``."""
     name, path, raw, config = load_study_file(name_or_path)
     if samples is not None:

@@ -51,7 +51,7 @@ def _succeeded(r: dict) -> bool:
 
 def _rate_text(k: int, n: int) -> str:
     p, lo, hi = wilson(k, n)
-    if p is None:
+    if p is None or lo is None or hi is None:
         return "n/a (no runs)"
     return f"{k}/{n} = {100 * p:.1f} % (95 % CI {100 * lo:.1f}–{100 * hi:.1f} %)"
 
@@ -96,7 +96,7 @@ def _rate_plot(path: Path, dim: str, values: tuple, rows: list[dict], title: str
     for idx, v in enumerate(values):
         sel = [r for r in rows if r[f"param.{dim}"] == v]
         rate, low, high = wilson(sum(_succeeded(r) for r in sel), len(sel))
-        if rate is None:
+        if rate is None or low is None or high is None:
             continue
         x.append(float(v) if numeric else idx)
         p.append(rate)
@@ -184,7 +184,7 @@ def write_report(out_dir: Path, study: Study | None = None) -> Path:
     rows = read_results(out_dir).to_pylist()
     for old in out_dir.glob("report-*.png"):
         old.unlink()
-    status = defaultdict(int)
+    status: defaultdict[str, int] = defaultdict(int)
     for r in rows:
         status[r["status"]] += 1
     ok = [r for r in rows if r["status"] == "ok"]
@@ -236,7 +236,7 @@ def _cell_table(plan: Any, rows: list[dict]) -> list[str]:
         rs = by_cell[cell]
         k = sum(_succeeded(r) for r in rs)
         p, lo, hi = wilson(k, len(rs))
-        ci = "n/a" if p is None else f"{100 * lo:.1f}–{100 * hi:.1f} %"
+        ci = "n/a" if p is None or lo is None or hi is None else f"{100 * lo:.1f}–{100 * hi:.1f} %"
         rate = "n/a" if p is None else f"{100 * p:.1f} %"
         vals = [_fmt(v) for v in plan.cell_values(cell).values()]
         bad = f"{sum(r['status'] == 'failed' for r in rs)} / {sum(r['status'] == 'timed out' for r in rs)}"
@@ -260,9 +260,9 @@ def _figures_section(study: Study, rows: list[dict], out_dir: Path) -> list[str]
                               f"{study.name}: success rate")
             out += ["## Success over the grid", "", f"![success rate]({path.name})", ""]
     for x, y in cfg.report.scatter:
-        path = _scatter(out_dir / f"report-scatter-{_slug(x)}-{_slug(y)}.png", x, y, rows)
-        if path is not None:
-            out += [f"![{y} against {x}]({path.name})", ""]
+        scatter = _scatter(out_dir / f"report-scatter-{_slug(x)}-{_slug(y)}.png", x, y, rows)
+        if scatter is not None:
+            out += [f"![{y} against {x}]({scatter.name})", ""]
     return out
 
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 import shlex
 import zlib
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -64,13 +65,14 @@ class RunSpec:
 def grid_values(spec: Scalar) -> list[Any]:
     """The values of a grid spec, in order."""
     form = spec.form
+    given = getattr(spec, form)  # the one form given (Scalar.form)
     if form == "values":
-        return [plain(v) for v in spec.values]
+        return [plain(v) for v in given]
     if form == "linspace":
-        return [float(v) for v in np.linspace(*spec.linspace[:2], spec.linspace[2])]
+        return [float(v) for v in np.linspace(given[0], given[1], given[2])]
     if form == "logspace":
-        return [float(v) for v in np.geomspace(*spec.logspace[:2], spec.logspace[2])]
-    start, stop, step = spec.range
+        return [float(v) for v in np.geomspace(given[0], given[1], given[2])]
+    start, stop, step = given
     count = math.floor((stop - start) / step + 1e-9) + 1
     return [float(start + k * step) for k in range(count)]
 
@@ -78,14 +80,15 @@ def grid_values(spec: Scalar) -> list[Any]:
 def draw(spec: Scalar, rng: np.random.Generator) -> float:
     """One random draw of a random spec."""
     form = spec.form
+    given = getattr(spec, form)  # the one form given (Scalar.form)
     if form == "uniform":
-        return float(rng.uniform(*spec.uniform))
+        return float(rng.uniform(*given))
     if form == "normal":
-        return float(rng.normal(*spec.normal))
+        return float(rng.normal(*given))
     if form == "log_uniform":
-        low, high = spec.log_uniform
+        low, high = given
         return float(math.exp(rng.uniform(math.log(low), math.log(high))))
-    return float(spec.uniform_ball * rng.random() ** (1.0 / 3.0))  # uniform_ball
+    return float(given * rng.random() ** (1.0 / 3.0))  # uniform_ball
 
 
 def unit_vector(rng: np.random.Generator) -> np.ndarray:
@@ -115,10 +118,11 @@ class _AxisSampler:
         self.key, self.axis, self.form = key, axis, axis.form
         self.dims: list[Dimension] = []
         self.crc = zlib.crc32(key.encode())
+        self._given: Any = getattr(axis, self.form)  # the one form given (Axis.form)
         if self.form == "direction":
-            self._parts = [("magnitude", axis.direction.magnitude)]
+            self._parts = [("magnitude", self._given.magnitude)]
         elif self.form == "components":
-            self._parts = [(str(i), c) for i, c in enumerate(axis.components)]
+            self._parts = [(str(i), c) for i, c in enumerate(self._given)]
         elif self.form == "so3":
             self._parts = []
         else:
@@ -146,7 +150,7 @@ class _AxisSampler:
         extra: dict[str, Any] = {}
         if self.form == "so3":
             rot = Rotation.random(random_state=rng)
-            form = self.axis.so3.as_
+            form = self._given.as_
             value = {"rpy_deg": lambda: rot.as_euler("xyz", degrees=True),
                      "rotvec_deg": lambda: rot.as_rotvec(degrees=True),
                      "quat_xyzw": rot.as_quat}[form]()
@@ -154,7 +158,7 @@ class _AxisSampler:
             extra[f"{self.key}.angle_deg"] = rotation_angle_deg(back, form)
         elif self.form == "direction":
             d = unit_vector(rng)
-            value = np.asarray(self.axis.direction.center, dtype=float) + parts["magnitude"] * d
+            value = np.asarray(self._given.center, dtype=float) + parts["magnitude"] * d
             override, back = as_override(self.key, [float(v) for v in value])
             extra[f"{self.key}.magnitude"] = parts["magnitude"]
         elif self.form == "components":
@@ -188,7 +192,7 @@ class Plan:
     study's own ``set`` and before the axes.
     """
 
-    def __init__(self, study: StudyConfig, scenario: str, cli_overrides: list[str] = ()):
+    def __init__(self, study: StudyConfig, scenario: str, cli_overrides: Sequence[str] = ()):
         self.study, self.scenario = study, scenario
         self.base = tuple(as_override(k, v)[0] for k, v in study.set.items()) + tuple(cli_overrides)
         self.scenario_values: tuple[str, ...] | None = None
@@ -196,6 +200,7 @@ class Plan:
         self.dims: list[Dimension] = []
         scenario_axis = axes.pop("scenario", None)
         if scenario_axis is not None:
+            assert scenario_axis.values is not None  # StudyConfig allows the scenario axis a values list only
             self.scenario_values = tuple(str(v) for v in scenario_axis.values)
             self.dims.append(Dimension("scenario", self.scenario_values))
         self.samplers = [_AxisSampler(k, a) for k, a in axes.items()]

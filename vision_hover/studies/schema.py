@@ -79,7 +79,7 @@ class Scalar(ConfigModel):
             if form == "logspace" and (start <= 0 or stop <= 0):
                 raise ValueError("logspace start and stop must be positive")
         elif form == "range":
-            start, stop, step = self.range
+            start, stop, step = getattr(self, form)
             count = (stop - start) / step if step != 0 else -1
             if step == 0 or not 0 <= count < MAX_GRID:
                 raise ValueError(f"range [start, stop, step] needs a step towards stop and at most {MAX_GRID} values")
@@ -89,9 +89,9 @@ class Scalar(ConfigModel):
                 raise ValueError(f"{form} [low, high] needs {'0 < ' if form == 'log_uniform' else ''}low < high")
             if not math.isfinite(high - low):
                 raise ValueError(f"{form} [low, high] must have a finite width")
-        elif form == "normal" and not self.normal[1] > 0:
+        elif form == "normal" and not getattr(self, form)[1] > 0:
             raise ValueError("normal [mean, std] needs std > 0")
-        elif form == "uniform_ball" and not self.uniform_ball > 0:
+        elif form == "uniform_ball" and not getattr(self, form) > 0:
             raise ValueError("uniform_ball needs a positive radius")
         return self
 

@@ -18,7 +18,8 @@ import sys
 import tempfile
 import threading
 import time
-from typing import Any
+from collections.abc import Sequence
+from typing import IO, Any
 
 from vision_hover.studies.child import THREAD_VARIABLES, receive, send
 
@@ -34,7 +35,7 @@ class RunProcess:
 
     def __init__(self) -> None:
         self.proc: subprocess.Popen | None = None
-        self.stderr = None
+        self.stderr: IO[bytes] | None = None
         self.preloaded: set[str] = set()
         self.token: str | None = None
         """The study whose run this process is running (None when idle)."""
@@ -199,7 +200,7 @@ class _Pool:
 _POOL = _Pool()
 
 
-def warm_up(kinds: list[str] = ()) -> int:
+def warm_up(kinds: Sequence[str] = ()) -> int:
     """Start a run process and import ``kinds`` ahead of the first run (a task pinned to each worker
     thread); the process's pid."""
     proc = _POOL.take()
