@@ -99,10 +99,11 @@ def casadi_side(out: Path, n_states: int) -> None:
         rows["C"] = best_of(c1, 5000)
         cb = compiled.BatchCall(fn_c, n_states)
         rows["C map / state"] = best_of(lambda: cb(X), 50) / n_states
-    print(f"CasADi {ca.__version__}: build {build_s:.2f} s, {fn.n_instructions()} instructions; "
+    version = ca.__version__  # type: ignore[attr-defined]  # casadi's bundled stubs omit __version__
+    print(f"CasADi {version}: build {build_s:.2f} s, {fn.n_instructions()} instructions; "
           f"C compile {compile_s:.1f} s")
-    for k, v in rows.items():
-        print(f"  {k:16s} {1e6 * v:8.2f} us per call")
+    for name, v in rows.items():
+        print(f"  {name:16s} {1e6 * v:8.2f} us per call")
     ix = OUT.index
     np.savez(out, X=X, f_B=Y[:, ix["f_B"]], n_B=Y[:, ix["n_B"]], next=Y[:, ix["next"]])
     sympy_side()
@@ -183,8 +184,8 @@ def jax_side(path: Path) -> None:
     def packed(z1, z2, z0, dg, gdot, R, b1, jet):
         vals = virtual(z1, z2, z0, dg, gdot, jet)
 
-        def frame(*x):
-            o = virtual(*x, jet)
+        def frame(z1_, z2_, z0_, dg_, gdot_):
+            o = virtual(z1_, z2_, z0_, dg_, gdot_, jet)
             return jnp.concatenate([o["r3d"], o["r1d"]])
 
         _, d = jax.jvp(frame, (z1, z2, z0, dg, gdot), rates(vals, z2, gdot, R, b1))
@@ -208,7 +209,8 @@ def jax_side(path: Path) -> None:
         r3 = R[:, 2]
         b1dot = -(KB1 / KA) * (dG_dz2[4:7].T @ r3)
         S = jnp.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
-        _, dG = jax.jvp(lambda *a: packed(*a, jet), args, (*rates(vals, z2, gdot, R, b2), R @ S, b1dot))
+        _, dG = jax.jvp(lambda z1_, z2_, z0_, dg_, gdot_, R_, b1_: packed(z1_, z2_, z0_, dg_, gdot_, R_, b1_, jet),
+                        args, (*rates(vals, z2, gdot, R, b2), R @ S, b1dot))
         z4 = jnp.stack([w[0] / KA + G[0], w[1] / KA + G[1], 0.0])
         rt = R.T @ vals["r3d"]
         tau12 = KA * (-jnp.stack([dG[0], dG[1], 0.0]) + jnp.stack([-rt[1], rt[0], 0.0]) - K4 * z4)

@@ -28,6 +28,7 @@ import statistics
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
@@ -108,9 +109,9 @@ def pipeline_rate(root: Path, cpu: bool = False) -> float:
     return s.frames / (c if cpu else s.wall_s)
 
 
-def measure(root: Path, repeats: int) -> dict[str, float]:
+def measure(root: Path, repeats: int) -> dict[str, Any]:
     decode_rate(root)  # warm the page cache
-    r = {
+    r: dict[str, Any] = {
         "frames": len(read_dataset(root).frames),
         "decode_fps": statistics.median(decode_rate(root) for _ in range(repeats)),
         "pipeline_fps": statistics.median(pipeline_rate(root) for _ in range(repeats)),

@@ -19,6 +19,7 @@ import statistics
 import sys
 import tempfile
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
@@ -27,7 +28,11 @@ from vision_hover.datasets import decode
 from vision_hover.datasets.reader import read_dataset
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_datasets import dataset_arguments, decode_rate, over_datasets
+from bench_datasets import (  # type: ignore[import-not-found]  # through the sys.path entry above
+    dataset_arguments,
+    decode_rate,
+    over_datasets,
+)
 
 
 def _decoders() -> dict[str, object]:
@@ -46,12 +51,12 @@ def process_rate(root: Path, factory) -> float:
     import vision_hover.datasets.replay as rp
 
     original = rp.make_decoder
-    rp.make_decoder = lambda frames, shape, parallel=True: factory(frames, shape)
+    vars(rp).update(make_decoder=lambda frames, shape, parallel=True: factory(frames, shape))
     try:
         with tempfile.TemporaryDirectory() as tmp:
             s = rp.replay(read_dataset(root), Path(tmp) / "out", progress=False)
     finally:
-        rp.make_decoder = original
+        vars(rp).update(make_decoder=original)
     return s.frames / s.wall_s
 
 
@@ -66,8 +71,11 @@ def measure(root: Path, repeats: int) -> dict[str, object]:
         for name, factory in decoders.items():
             fps[name].append(process_rate(root, factory))
     frame = read_dataset(root).frames[0]
-    h, w = cv2.imdecode(np.fromfile(frame.path, dtype=np.uint8), cv2.IMREAD_UNCHANGED).shape
-    out: dict[str, object] = {"size": f"{w}x{h}", "frames": len(read_dataset(root).frames),
+    image = cv2.imdecode(np.fromfile(frame.path, dtype=np.uint8), cv2.IMREAD_UNCHANGED)
+    if image is None:
+        raise SystemExit(f"{frame.path}: not a decodable image")
+    h, w = image.shape
+    out: dict[str, Any] = {"size": f"{w}x{h}", "frames": len(read_dataset(root).frames),
                               "decode_fps": statistics.median(bare)}
     for name, values in fps.items():
         out[name] = {"fps": statistics.median(values), "ratio": statistics.median(values) / out["decode_fps"],

@@ -25,11 +25,13 @@ import argparse
 import json
 import time
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 from tqdm import tqdm
 
 from vision_hover.hybrid.build import build, low_level
+from vision_hover.hybrid.config import SlopeConfig
 from vision_hover.hybrid.episode import maneuver_metrics
 from vision_hover.hybrid.guards import friction_required
 from vision_hover.hybrid.metrics import episode_metrics
@@ -47,7 +49,7 @@ PLAN_MU0S = [0.4, 0.5, 0.6]  # mu interval mu0 -/+ 0.06
 
 
 def run_one(name: str, overrides: list[str], maneuvers=None, seed: int = 0) -> tuple[dict, dict]:
-    cfg = prepare_scenario(name, [*overrides, "animation=false"], seed).config
+    cfg = cast(SlopeConfig, prepare_scenario(name, [*overrides, "animation=false"], seed).config)
     t0 = time.perf_counter()
     setup = build(cfg, maneuvers)
     plan_s = time.perf_counter() - t0
@@ -109,7 +111,7 @@ def plan_record(maneuvers) -> dict:
 def landing_geometry(beta: float) -> list[str]:
     """Approach start and halt point so that gear A touches at ~8 s and halts 0.12 m
     further up, whatever the slope (the landing-slope scenario's timing)."""
-    c = prepare_scenario("landing-slope").config
+    c = cast(SlopeConfig, prepare_scenario("landing-slope").config)
     h = c.vehicle.l_g * np.tan(c.vehicle.gamma)
     xA = (c.landing.z0 - h) / np.tan(beta)          # gear A on z = x tan(beta)
     x0 = xA - c.vehicle.l_g - 8.0 * c.landing.speed
@@ -259,7 +261,7 @@ def seed_table(args) -> dict:
 
 def noise_figures(args) -> dict:
     """The Sec. 5.4 noise through the laws at the shipped take-off plan's nodes (noise_margins)."""
-    cfg = prepare_scenario("takeoff-slope", args.set).config
+    cfg = cast(SlopeConfig, prepare_scenario("takeoff-slope", args.set).config)
     setup = build(cfg)
     n, c = cfg.noise, cfg.takeoff
     figs = guard_noise(setup.vehicle, setup.terrain_nominal, cfg.terrain.mu_lo,
@@ -283,7 +285,7 @@ def plans_only(args) -> dict:
         o = [f"terrain.beta={beta}", f"terrain.mu0={mu0}", f"terrain.mu_lo={mu0 - 0.06:.2f}",
              f"terrain.mu_hi={mu0 + 0.06:.2f}", f"terrain.mu={mu0}"]
         for sv in solvers:
-            cfg = prepare_scenario("takeoff-slope", [*o, f"takeoff.solver={sv}"]).config
+            cfg = cast(SlopeConfig, prepare_scenario("takeoff-slope", [*o, f"takeoff.solver={sv}"]).config)
             rows[f"plans_{sv}"][f"{beta},{mu0}"] = plan_record(build(cfg).maneuvers)
     whole = {}
     for sv in solvers:

@@ -28,6 +28,7 @@ import argparse
 import json
 import time
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
@@ -54,13 +55,13 @@ def _best_time(fn, repeats: int = 5) -> float:
 
 def _baselines(profile):
     thr = 38 + 0.25 * (255 - 38)
-    params = cv2.SimpleBlobDetector_Params()
+    params = cv2.SimpleBlobDetector.Params()
     params.blobColor = 255
     params.minThreshold, params.maxThreshold, params.thresholdStep = thr, thr + 1, 10
     params.minRepeatability = 1
     params.filterByArea, params.minArea, params.maxArea = True, 2, 0.05 * profile.width * profile.height
     params.filterByCircularity = params.filterByConvexity = params.filterByInertia = False
-    detector = cv2.SimpleBlobDetector_create(params)
+    detector = cv2.SimpleBlobDetector.create(params)
 
     def contours(img):
         _, b = cv2.threshold(img, thr, 255, cv2.THRESH_BINARY)
@@ -136,7 +137,7 @@ def _spurious_frame(n: int):
         ]
         centres = np.array([q.mean(axis=0) for q in polys])
         radii = np.array([0.5 * np.mean(np.ptp(q, axis=0)) for q in polys])
-        extras = []
+        extras: list[syn.ImageDisk] = []
         while len(extras) < n:
             e = syn.ImageDisk(
                 rng.uniform(0, profile.width),
@@ -174,8 +175,8 @@ def bench_speed(profile, n_seq: int, seq_len: int, rng, make_frame=_clean_frame)
     base = _baselines(profile)
     t_track, t_cold, t_any, e_ours = [], [], [], []
     full = wrong = frames = 0
-    t_base = {k: [] for k in base}
-    e_base = {k: [] for k in base}
+    t_base: dict[str, list[float]] = {k: [] for k in base}
+    e_base: dict[str, list[Any]] = {k: [] for k in base}
     for _ in range(n_seq):
         R0, p0 = syn.random_view(rng, profile, BOARD, range_m=(5.0, 11.0), max_tilt_deg=35)
         per = LandmarkPerception(profile, BOARD)
@@ -206,7 +207,7 @@ def bench_speed(profile, n_seq: int, seq_len: int, rng, make_frame=_clean_frame)
                 t_base[name].append(_best_time(lambda fn=fn, img=img: fn(img)))
                 e_base[name].append(_nearest_err(profile, fn(img), truth))
     rms = lambda e: float(np.sqrt(np.nanmean(np.concatenate(e) ** 2))) if e else float("nan")  # noqa: E731
-    out = {
+    out: dict[str, dict[str, Any]] = {
         "this pipeline, tracked": {"ms_per_frame": 1e3 * float(np.median(t_track)), "rms_err_px": rms(e_ours)},
         "this pipeline, cold start": {"ms_per_frame": 1e3 * float(np.median(t_cold))},
         "this pipeline, per frame": {
@@ -312,7 +313,7 @@ def bench_render_modes(profile, n: int, seed: int) -> dict:
     add_ground(client)
     add_landmarks(client, BOARD)
     roi = RoiCamera(client, profile, BOARD)
-    modes = {
+    modes: dict[str, Any] = {  # each with render(p_WC, R_WC)
         "tiny full frame": PyBulletCamera(client, profile),
         "tiny ROI": roi,
         "analytic renderer (cv2)": AnalyticRenderer(profile, BOARD),

@@ -25,12 +25,14 @@ from __future__ import annotations
 
 import argparse
 import time
+from typing import cast
 
 import casadi as ca
 import numpy as np
 
 from vision_hover.control import compiled
 from vision_hover.control import symbolic as sym
+from vision_hover.control.contract import TruthFedController
 from vision_hover.control.references import Curve, inclined_lemniscate
 from vision_hover.control.thesis_frames import to_simulator, to_thesis
 from vision_hover.episode import truth_fed_metrics as tm
@@ -39,6 +41,7 @@ from vision_hover.episode.truth_fed import run_truth_fed
 from vision_hover.geometry.rotations import skew, vee
 from vision_hover.messages import Actuation, MocapSample
 from vision_hover.runner import prepare_scenario
+from vision_hover.scenarios.tracking import Config as TrackingConfig
 
 E3 = np.array([0.0, 0.0, 1.0])
 
@@ -107,7 +110,8 @@ def run_one(name: str, controller: str, lag: bool, disturbed: bool, duration: fl
         overrides.append("actuators.channels=force")
     if not disturbed:
         overrides.append("thesis_disturbance.b=[0,0,0]")
-    cfg = prepare_scenario(name, overrides).config
+    cfg = cast(TrackingConfig, prepare_scenario(name, overrides).config)
+    ctl: TruthFedController
     if controller == "chapter3":
         ctl = build_controller(cfg)
     else:

@@ -74,7 +74,7 @@ class _Probe:
     def __init__(self) -> None:
         import importlib
 
-        self.modules = [importlib.import_module(f"vision_hover.episode.{m}") for m in EPISODE_MODULES]
+        self.modules: list[Any] = [importlib.import_module(f"vision_hover.episode.{m}") for m in EPISODE_MODULES]
         self.update_times: list[float] = []
         self.update_cpu_times: list[float] = []
         self.plant_s = self.loop_cpu_s = 0.0

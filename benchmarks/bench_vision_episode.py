@@ -12,9 +12,11 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
+from typing import cast
 
 from vision_hover.episode.vision import run_vision_episode
 from vision_hover.runner import prepare_scenario
+from vision_hover.scenarios.vision import VisionScenario
 
 RENDERERS = ("tiny", "roi", "opencv", "analytic")
 
@@ -23,7 +25,8 @@ def measure(profile: str, renderer: str, duration: float, repeats: int) -> dict[
     prep = prepare_scenario(
         "hover", [f"camera.profile={profile}", f"camera.renderer={renderer}", f"duration={duration}"]
     )
-    runs = [run_vision_episode(prep.config, progress=False)[1] for _ in range(repeats)]
+    config = cast(VisionScenario, prep.config)
+    runs = [run_vision_episode(config, progress=False)[1] for _ in range(repeats)]
     keys = ("real_time_factor", "render_ms_per_frame", "perception_ms_per_frame", "render_share_of_wall")
     return {k: statistics.median(r[k] for r in runs) for k in keys}
 

@@ -35,7 +35,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -88,7 +88,7 @@ def _controllers() -> dict[str, Any]:
     try:
         from vision_hover.control.sigmoid import AlgebraicSigmoid
     except ImportError:  # the dual-number tree has it in tracking_sigmoid.py
-        from vision_hover.control.tracking_sigmoid import AlgebraicSigmoid  # type: ignore[no-redef]
+        from vision_hover.control.tracking_sigmoid import AlgebraicSigmoid  # type: ignore[import-untyped,no-redef]
     from vision_hover.control.tracking import RateTracker, TorqueTracker, TrackingGains, TrackingModel
 
     proj = SmoothProjection(1.0, 0.2, 0.1, 2)
@@ -138,12 +138,12 @@ def _agents() -> dict[str, Any]:
     from vision_hover.runner import prepare_scenario
 
     def landmark() -> Any:
-        config = prepare_scenario("se3-landmark-noisy").config
+        config = cast(se3.Config, prepare_scenario("se3-landmark-noisy").config)
         law, X_T = se3.build_law(config)
         return SE3LandmarkAgent(law, X_T, 240.0, 0.3, np.random.default_rng(0))
 
     def double_integrator(law: str) -> Any:
-        c = prepare_scenario("double-integrator", [f"controller.law={law}"]).config
+        c = cast(di.Config, prepare_scenario("double-integrator", [f"controller.law={law}"]).config)
         vehicle = c.vehicle
         return DoubleIntegratorAgent(di.build_law(c.controller), c.controller, vehicle.mass_kg, vehicle.gravity_m_s2)
 
@@ -187,7 +187,7 @@ def evaluate(n: int, seed: int, names: list[str] | None = None) -> dict[str, lis
     try:
         from vision_hover.messages import MocapSample
     except ImportError:  # a tree from before the messages floor
-        from vision_hover.world.mocap_types import MocapSample
+        from vision_hover.world.mocap_types import MocapSample  # type: ignore[import-untyped,no-redef]
 
     agents = [a for a in AGENTS if names and a in names]
     results: dict[str, list[dict[str, Any]]] = evaluate_agents(n, seed, agents) if agents else {}

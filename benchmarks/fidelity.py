@@ -71,7 +71,7 @@ def all_of(*tests: Callable[[dict[str, Any]], bool]) -> Measure:
     return lambda m, _sim: all(bool(test(m)) for test in tests)
 
 
-def hover_error_after(t0: float) -> Measure:
+def hover_error_after(t0: float) -> Callable[[dict[str, Any], Any], float]:
     """max over t >= t0 of the true position error from the hover point (Fig. 6.3's claim)."""
     def get(m: dict[str, Any], sim: Any) -> float:
         t, p = sim.log.get("truth.p_W")
