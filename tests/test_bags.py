@@ -9,6 +9,7 @@ import json
 import shutil
 from collections import Counter
 from pathlib import Path
+from typing import Any, cast
 
 import numpy as np
 import pytest
@@ -28,6 +29,7 @@ from vision_hover.datasets.run_export import run_content
 from vision_hover.episode.vision import run_vision_episode
 from vision_hover.errors import DataError
 from vision_hover.runner import prepare_scenario
+from vision_hover.scenarios.vision import VisionScenario
 
 OVERRIDES = ["camera.profile=ci", "duration=1.0", "initial.observer_attitude_error_deg=[3, -2, 4]"]
 FILES = {"mcap": "run.mcap", "ros2": "run_ros2", "ros1": "run.bag"}
@@ -46,7 +48,7 @@ class _Frames:
 @pytest.fixture(scope="module")
 def flown(tmp_path_factory):
     root = tmp_path_factory.mktemp("bags")
-    config = prepare_scenario("hover", OVERRIDES, seed=3).config
+    config = cast(VisionScenario, prepare_scenario("hover", OVERRIDES, seed=3).config)
     tap, frames = SensorTap(), _Frames()
     log, _ = run_vision_episode(config, progress=False, sinks=[tap, frames])
     content = run_content(log, config, {"answer": 42.0}, tap)
@@ -64,13 +66,14 @@ def test_mcap_reads_back_with_the_mcap_reader(flown):
     log, frames = flown["log"], flown["frames"]
     counts: Counter[str] = Counter()
     schemas: dict[str, str] = {}
-    first: dict[str, object] = {}
+    first: dict[str, Any] = {}  # decoded ROS messages: classes made from the schemas at read time
     stamps: dict[str, list[int]] = {}
     with open(flown["root"] / "run.mcap", "rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         assert reader.get_header().profile == "ros2"
         for schema, channel, message, decoded in reader.iter_decoded_messages(log_time_order=True):
             counts[channel.topic] += 1
+            assert schema is not None  # a ros2 profile: every channel has its schema
             schemas[channel.topic] = schema.name
             first.setdefault(channel.topic, decoded)
             stamps.setdefault(channel.topic, []).append(message.log_time)
@@ -110,7 +113,8 @@ def test_bags_read_back_with_rosbags(flown, fmt):
         for topic, n in _expected_counts(log).items():
             assert counts[topic] == n, topic
         conns = [c for c in reader.connections if c.topic == bt.IMAGE_TOPIC]
-        got = [(ns, reader.deserialize(raw, c.msgtype)) for c, ns, raw in reader.messages(connections=conns)]
+        got: list[tuple[int, Any]] = [(ns, reader.deserialize(raw, c.msgtype))
+                                      for c, ns, raw in reader.messages(connections=conns)]
     assert [ns for ns, _ in got] == [ns_of(t) for t, _ in frames]
     msg = got[-1][1]
     assert msg.header.frame_id == "camera" and msg.encoding == "mono8"
@@ -317,7 +321,7 @@ def test_process_outputs_as_mcap_and_rerun(flown, tmp_path):
     assert any(line.startswith("mcap: ") for line in result.lines)
     log = flown["log"]
     counts: Counter[str] = Counter()
-    first = {}
+    first: dict[str, Any] = {}
     with open(out / "process.mcap", "rb") as f:
         for _, channel, _, decoded in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
             counts[channel.topic] += 1

@@ -6,12 +6,14 @@ tests/test_lemniscate_experiment.py."""
 from __future__ import annotations
 
 import math
+from typing import cast
 
 import numpy as np
 import pytest
 
 from vision_hover import api
 from vision_hover.messages import RigidBodyState
+from vision_hover.scenarios import tracking
 from vision_hover.scenarios.command_link import CommandLinkConfig, with_link_and_gust
 from vision_hover.world.command_link import CommandLink, quantise
 from vision_hover.world.numpy_plant import Surroundings
@@ -78,6 +80,7 @@ def test_thrust_and_rate_commands_are_clipped_to_the_identified_ranges() -> None
     np.testing.assert_allclose(w, [rate_max[0], -rate_max[1], 1.0])
     f, _, w = link.send(np.array([0.0, 0.0, -0.1]), np.zeros(3), np.array([0.1, 0.2, -0.3]))
     assert f[2] == 0.0
+    assert w is not None
     np.testing.assert_allclose(w, [0.1, 0.2, -0.3])
     assert (link.counts.sent, link.counts.thrust_clipped, link.counts.rate_clipped) == (2, 2, 1)
 
@@ -127,7 +130,7 @@ def test_thrust_response_is_its_own_lag_from_its_start_and_leaves_rate_and_torqu
 def test_no_section_no_link() -> None:
     plant = Recorder()
     surroundings = Surroundings.make(DT, None, np.zeros(6), 0.0, 0.0, np.zeros(3), 0.0)
-    config = api.load_scenario("tracking-rate").config
+    config = cast(tracking.Config, api.load_scenario("tracking-rate").config)
     assert config.command_link is None
     assert with_link_and_gust(plant, surroundings, config) is plant
     linked = config.model_copy(update={"command_link": CommandLinkConfig(period_s=0.0225)})
@@ -135,7 +138,8 @@ def test_no_section_no_link() -> None:
 
 
 def test_blade_scenario_has_the_link_of_sec_3_5() -> None:
-    c = api.load_scenario("tracking-blade-mqx").config
+    c = cast(tracking.Config, api.load_scenario("tracking-blade-mqx").config)
+    assert c.command_link is not None
     assert c.command_link.period_s == 0.0225 and c.command_link.thrust_max_n == 1.37
     assert c.command_link.rate_max_deg_s == (200.0, 200.0, 300.0)
     assert c.command_link.rate_pole_hz == 1.5 and c.command_link.thrust_pole_hz == 1.5

@@ -9,10 +9,13 @@ the numpy plant (the height loop does not depend on the image source, and these 
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 import pytest
 
 from vision_hover import api
+from vision_hover.scenarios.vision import VisionScenario
 
 RUNS = [(seed, 0.0) for seed in range(5)] + [(0, 1e-9)]
 FAST = ["camera.renderer=analytic", "plant.engine=numpy"]
@@ -30,7 +33,7 @@ def _roots(k1: float, k2: float, mass: float, height: float) -> np.ndarray:
 def test_the_chosen_height_lets_the_printed_vertical_gains_settle_by_20_s():
     """Why hover-thesis hovers at z* = 8 m: at the printed k1 = 0.1, k2 = 6 the slow root of (6.22) leaves
     under 5 % of the 3 m height offset after 20 s; at the product's 5 m it leaves 17 % (0.5 m)."""
-    config = api.load_scenario("hover-thesis").config
+    config = cast(VisionScenario, api.load_scenario("hover-thesis").config)
     c = config.control
     assert (c.k1, c.k2, config.observer.k_omega, config.observer.k_b) == (0.1, 6.0, 0.01, 0.001)
     assert np.exp(-20.0 * _roots(c.k1, c.k2, config.vehicle.mass_kg, config.hover.height).real.min()) < 0.05
@@ -40,8 +43,8 @@ def test_the_chosen_height_lets_the_printed_vertical_gains_settle_by_20_s():
 def test_hover_gains_give_the_printed_gains_linearised_height_loop_of_8_m_at_5_m():
     """k2 / z* is what (6.22) sees near z*: hover's k2 = 3.75 at 5 m is the printed k2 = 6 at 8 m, with the
     printed k1; its slow root leaves under 5 % of the 3 m height offset after 20 s, the printed k2 at 5 m 17 %."""
-    hover = api.load_scenario("hover").config
-    thesis = api.load_scenario("hover-thesis").config
+    hover = cast(VisionScenario, api.load_scenario("hover").config)
+    thesis = cast(VisionScenario, api.load_scenario("hover-thesis").config)
     c, m = hover.control, hover.vehicle.mass_kg
     assert (c.k1, c.k2, hover.hover.height) == (0.1, 3.75, 5.0)
     assert (thesis.control.k1, thesis.control.k2, thesis.hover.height) == (0.1, 6.0, 8.0)
@@ -61,7 +64,7 @@ def test_error_is_within_the_convergence_radius_after_20_s(name, seed, dx):
     overrides, z0 = SETTINGS[name]
     scenario = api.load_scenario(name, ["duration=21", f"initial.p_W=[{8.0 + dx!r}, 6.0, {z0!r}]", *overrides],
                                  seed=seed)
-    config = scenario.config
+    config = cast(VisionScenario, scenario.config)
     t, p = api.simulate(scenario).log.get("truth.p_W")
     error = np.linalg.norm(p - np.array([0.0, 0.0, config.hover.height]), axis=1)
     assert error[0] > 10.0
@@ -77,11 +80,11 @@ def test_hover_observer_schedule_is_assembled_and_meets_its_condition_at_the_sta
     from vision_hover.scenarios.vision import landmark_board
     from vision_hover.scenarios.vision_assembly import build_onboard_pipeline
 
-    config = api.load_scenario("hover").config
+    config = cast(VisionScenario, api.load_scenario("hover").config)
     o = config.observer
     assert o.schedule() == GainSchedule(10.0, 0.3, 0.03) and (o.k_omega, o.k_b) == (1.0, 0.3)
     pipeline = build_onboard_pipeline(config, load_profile(config.camera.profile), landmark_board(config))
     assert pipeline.estimator.observer.schedule == o.schedule()
     b = np.asarray(config.sensors.gyro.bias_B)
     assert schedule_condition(np.eye(3), -b, o.k_b, o.k_b_after) < 0.01
-    assert api.load_scenario("hover-thesis").config.observer.schedule() is None
+    assert cast(VisionScenario, api.load_scenario("hover-thesis").config).observer.schedule() is None

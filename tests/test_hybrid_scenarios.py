@@ -12,6 +12,7 @@ import subprocess
 import sys
 from dataclasses import replace
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import pytest
@@ -19,6 +20,7 @@ from scipy.integrate import solve_ivp
 
 from vision_hover.errors import ScenarioError
 from vision_hover.hybrid.build import build, low_level
+from vision_hover.hybrid.config import SlopeConfig
 from vision_hover.hybrid.episode import SlopeEpisode, maneuver_metrics
 from vision_hover.hybrid.metrics import episode_metrics
 from vision_hover.hybrid.model import Mode
@@ -42,7 +44,7 @@ def _perturbed(x0, d: float):
 
 
 def _run(name, overrides=(), maneuvers=None, seed=None, perturb=0.0):
-    cfg = prepare_scenario(name, list(overrides), seed).config
+    cfg = cast(SlopeConfig, prepare_scenario(name, list(overrides), seed).config)
     setup = build(cfg, maneuvers)
     x0 = _perturbed(setup.x0, perturb)
     res = setup.simulator.run(setup.controller, x0, cfg.duration, np.random.default_rng(cfg.seed))
@@ -62,7 +64,7 @@ def _targets_only(m, maneuvers):
 
 @pytest.fixture(scope="module")
 def takeoff_plan():
-    return build(prepare_scenario("takeoff-slope").config).maneuvers
+    return build(cast(SlopeConfig, prepare_scenario("takeoff-slope").config)).maneuvers
 
 
 def test_takeoff_plan_converged_within_the_thesis_node_budget(takeoff_plan):
@@ -76,7 +78,7 @@ _PLAN = """
 import json, sys
 from vision_hover.hybrid.build import build
 from vision_hover.runner import prepare_scenario
-plan = build(prepare_scenario("takeoff-slope").config).maneuvers
+plan = build(cast(SlopeConfig, prepare_scenario("takeoff-slope").config)).maneuvers
 json.dump({k.value: {"t": mv.t.tolist(), "x": mv.x.tolist(), "u": mv.u.tolist(), "ok": mv.success}
            for k, mv in plan.items()}, sys.stdout)
 """
@@ -111,7 +113,7 @@ def test_takeoff_plan_is_the_same_under_every_blas_kernel(takeoff_plan):
 def test_planner_margins_exceed_the_noise_at_the_commanded_inputs(takeoff_plan):
     """The Sec. 5.4 noise, run through the low-level laws at the planned nodes, stays on the
     safe side of every input-dependent guard: mean >= 5 std from it, and no draw crosses."""
-    cfg = prepare_scenario("takeoff-slope").config
+    cfg = cast(SlopeConfig, prepare_scenario("takeoff-slope").config)
     setup = build(cfg, takeoff_plan)
     n, c = cfg.noise, cfg.takeoff
     figures = guard_noise(setup.vehicle, setup.terrain_nominal, cfg.terrain.mu_lo,
@@ -131,10 +133,10 @@ def test_robust_takeoff_stays_in_the_tube_and_reaches_free_flight(takeoff_plan, 
     assert m["flown"] and m["end_reason"] == "duration"
     assert m["mode_sequence"] == TAKEOFF and m["supervisor_mode_sequence"] == TAKEOFF
     assert _targets_only(m, takeoff_plan), m["zero_dwell_excursion_list"]
-    dt = prepare_scenario("takeoff-slope").config.dt
+    dt = cast(SlopeConfig, prepare_scenario("takeoff-slope").config).dt
     assert all(m["maneuver_overrun_s"][k] <= dt + 1e-9 for k in ("LL", "TL", "TLs")), m["maneuver_overrun_s"]
     assert m["max_tracking_error_over_eps"] < 1.0, m["tracking_error_over_eps_by_component"]
-    margin = prepare_scenario("takeoff-slope").config.takeoff.margin_distance
+    margin = cast(SlopeConfig, prepare_scenario("takeoff-slope").config).takeoff.margin_distance
     assert not m["collided"] and m["min_clearance_m"] > margin
     assert m["final_state"]["z"] > 1.0
 
@@ -231,7 +233,7 @@ def test_printed_levelling_ramp_lags_by_the_rate_step_through_the_printed_gains(
     frequency 1.7 rad/s), within 10 %: the lag of the TL tube (docs/chapter5.md)."""
     _, res, m = _run("landing-slope", PRINTED_RAMP, seed=seed, perturb=perturb)
     assert m["mode_sequence"] == ["FF", "TLs", "TL", "LL"]
-    cfg = prepare_scenario("landing-slope", PRINTED_RAMP).config
+    cfg = cast(SlopeConfig, prepare_scenario("landing-slope", PRINTED_RAMP).config)
     g, c = cfg.gains, cfg.landing
     tl_tf = max(i["ref_tf"] for i in res.info if i.get("ref_mode") is Mode.TL and "ref_tf" in i)
     lag = m["tracking_error_over_eps_by_component"]["TL"]["theta"] * cfg.tolerance.angle
@@ -253,7 +255,8 @@ def test_a_failed_plan_is_reported_and_not_flown(tmp_path):
     """beta = 0.3 rad: lifting gear B needs more thrust than friction at mu_L allows
     (docs/chapter5.md), IPOPT reports the LL -> TL problem infeasible; the episode keeps
     the motors off and says so."""
-    cfg = prepare_scenario("takeoff-slope", ["terrain.beta=0.3", "duration=0.5", "animation=false"]).config
+    overrides = ["terrain.beta=0.3", "duration=0.5", "animation=false"]
+    cfg = cast(SlopeConfig, prepare_scenario("takeoff-slope", overrides).config)
     result = SlopeEpisode.run(cfg, tmp_path, progress=False)
     m = result.metrics
     assert m["plan_success"] is False and m["flown"] is False

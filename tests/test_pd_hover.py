@@ -5,6 +5,7 @@ holds the hover its linear analysis predicts."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -34,7 +35,8 @@ def test_the_example_scenario_loads_and_refuses_unknown_keys() -> None:
     assert prepared.config.kind == "pd-hover"
     from vision_hover.episode.registered import vehicle
 
-    ctrl = get_factory("pd-hover").build(prepared.config.controller, vehicle(prepared.config))
+    config: Any = prepared.config  # a schema made at run time (registered_schema): no static type
+    ctrl = get_factory("pd-hover").build(config.controller, vehicle(config))
     assert isinstance(ctrl, TruthFedController)
     with pytest.raises(ScenarioError, match="controller"):
         prepare_scenario(EXAMPLE, ["controller.k_p=1"])
@@ -55,7 +57,7 @@ def _flight(seed: int) -> tuple[np.ndarray, float]:
     """(per-axis RMS, per-axis max |error|) over the steady-state window of the example at
     ``seed`` from an initial position perturbed by 1e-9 m, and the predicted std."""
     prepared = prepare_scenario(EXAMPLE, ["initial.p_W=[0.500000001, -0.5, 0.5]"], seed=seed)
-    c = prepared.config
+    c: Any = prepared.config  # a schema made at run time (registered_schema): no static type
     kind = prepared.kind
     sim = kind.simulate(c)
     t, p = sim.log.get("truth.p_W")
@@ -74,7 +76,8 @@ def test_the_hover_holds_the_predicted_spread_over_seeds() -> None:
     steady-state window is the stationary std of the sampled linear loop (hover_position_std)
     within sampling error (each within 0.6-1.5x, the mean of the 15 within 10 %), and no axis
     leaves 5 predicted std."""
-    ratios, worst = [], []
+    ratios: list[float] = []
+    worst: list[float] = []
     for seed in range(5):
         values, sigma = _flight(seed)
         ratios.extend(values[:3] / sigma)

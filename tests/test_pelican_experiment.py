@@ -9,12 +9,15 @@ on its own first: its linearised response has the stated natural frequency and d
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 import pytest
 
 from vision_hover import api
 from vision_hover.control.autopilot import autopilot_gains, autopilot_torque
 from vision_hover.episode.vision_metrics import attitude_errors_deg
+from vision_hover.scenarios.vision import VisionScenario
 from vision_hover.world.sensors import GimbalEncoders
 
 NAME = "hover-pelican-experiment"
@@ -46,11 +49,11 @@ def test_the_autopilot_is_a_second_order_attitude_response_of_the_stated_bandwid
 
 def test_the_experiment_options_default_off_in_the_other_vision_scenarios():
     for name in ("hover", "hover-thesis"):
-        config = api.load_scenario(name).config
+        config = cast(VisionScenario, api.load_scenario(name).config)
         assert config.control.attitude_loop == "pd"
         assert config.gimbal.encoder_offset_rad == (0.0, 0.0)
         assert config.gimbal.camera_mount_error_rad == (0.0, 0.0, 0.0)
-    config = api.load_scenario(NAME).config
+    config = cast(VisionScenario, api.load_scenario(NAME).config)
     assert config.control.attitude_loop == "autopilot"
     assert config.gimbal.max_rate == 0.3 and config.sensors.gyro.rate_hz == 100.0
     assert config.camera.profile == "pelican" and config.faults.frames.latency_s > 0
@@ -70,7 +73,7 @@ def test_the_episode_flies_the_autopilot_torque_and_the_mounted_camera():
     from vision_hover.geometry.rotations import quat_from_rotation
 
     prepared = api.load_scenario(NAME, ["plant.engine=numpy", "duration=1"])
-    config = prepared.config
+    config = cast(VisionScenario, prepared.config)
     log = api.simulate(prepared).log
     _, n_B = log.get("cmd.torque_B")
     _, q_star = log.get("cmd.q_star")
@@ -98,7 +101,7 @@ def test_the_episode_flies_the_autopilot_torque_and_the_mounted_camera():
 def test_attitude_error_and_hover_error_meet_the_experiments_figures(seed, dx):
     """Fig. 6.13: the attitude estimation error at most 0.05 rad after the transient (t >= 5 s);
     Fig. 6.15: once the position error has come below 20 cm (by 15 s: "converges rapidly"), it stays below."""
-    config = api.load_scenario(NAME, ["plant.engine=numpy"], seed=seed).config
+    config = cast(VisionScenario, api.load_scenario(NAME, ["plant.engine=numpy"], seed=seed).config)
     p0 = np.asarray(config.initial.p_W) + np.array([dx, -dx, dx])
     prepared = api.load_scenario(NAME, ["plant.engine=numpy", f"initial.p_W={p0.tolist()}"], seed=seed)
     simulation = api.simulate(prepared)

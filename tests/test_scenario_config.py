@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+from typing import cast
+
 import pytest
 
 from vision_hover.cli import main
 from vision_hover.errors import ScenarioError
 from vision_hover.runner import prepare_scenario
+from vision_hover.scenarios.vision import VisionScenario
 
 
 def test_overrides_reach_the_validated_scenario():
@@ -16,7 +19,7 @@ def test_overrides_reach_the_validated_scenario():
          "world.landmarks=[[1, 1], [-1, 1], [-1.5, -1], [1.5, -1]]"],
         seed=7,
     )
-    c = prep.config
+    c = cast(VisionScenario, prep.config)
     assert c.camera.profile == "ci" and c.initial.p_W == (1.0, 2.0, 3.0)
     assert c.sensors.gyro.bias_B == (0.1, 0.0, 0.0) and c.duration == 2.5 and c.seed == 7
     assert c.world.landmarks[2] == (-1.5, -1.0)
@@ -108,9 +111,12 @@ def test_vehicle_geometry_of_the_start_check_is_the_urdf():
 
     robot = ET.parse(data_dir("rendering") / "quadrotor.urdf").getroot()
     boxes = [b.get("size") for b in robot.findall("./link[@name='base']/collision/geometry/box")]
-    assert len(boxes) == 1
+    assert len(boxes) == 1 and boxes[0] is not None
     assert np.allclose([float(x) / 2 for x in boxes[0].split()], BODY_HALF_EXTENTS_M)
-    pan = robot.find("./joint[@name='pan_joint']/origin").get("xyz")
+    origin = robot.find("./joint[@name='pan_joint']/origin")
+    assert origin is not None
+    pan = origin.get("xyz")
+    assert pan is not None
     assert np.allclose([float(x) for x in pan.split()], CAMERA_OFFSET_B)
 
 

@@ -4,6 +4,7 @@ Lemma 8's energy decrease, Theorem 7 on a sample of random initial attitudes."""
 from __future__ import annotations
 
 import json
+from typing import cast
 
 import numpy as np
 import pytest
@@ -20,7 +21,7 @@ FAST = ["plant.engine=pybullet", "plant.physics_hz=240", "mocap.rate_hz=60", "co
 
 
 def _config(name: str = "se3-landmark", extra: tuple[str, ...] = ()) -> se3.Config:
-    return prepare_scenario(name, [*FAST, *extra]).config
+    return cast(se3.Config, prepare_scenario(name, [*FAST, *extra]).config)
 
 
 def test_noise_free_run_converges_within_bounds_and_energy_decreases() -> None:
@@ -44,11 +45,11 @@ def test_noise_free_run_converges_within_bounds_and_energy_decreases() -> None:
     _, R_WB = res.log.get("truth.R_WB")
     _, w_B = res.log.get("truth.omega_B")
     J = np.diag(config.vehicle.inertia_diag_kg_m2)
-    W = []
+    energies: list[float] = []
     for p, v, R, w in zip(p_W, v_W, R_WB, w_B, strict=True):
         R_T = F @ R @ F
-        W.append(law.energy(R_T.T @ R_star, R_T.T @ (F @ p - p_star), F @ w, R_T.T @ (F @ v), J))
-    W = np.array(W)
+        energies.append(law.energy(R_T.T @ R_star, R_T.T @ (F @ p - p_star), F @ w, R_T.T @ (F @ v), J))
+    W = np.array(energies)
     assert W[-1] < 1e-3 * W[0]
     assert np.max(np.diff(W)) < 1e-3 * W[0]
 
@@ -84,7 +85,7 @@ def test_saddle_equilibrium_is_the_thin_exceptional_set() -> None:
 
 
 def test_noisy_landmarks_keep_errors_bounded_and_actuation_within_bounds() -> None:
-    config = prepare_scenario("se3-landmark-noisy").config  # PyBullet, sigma = 0.3 m
+    config = cast(se3.Config, prepare_scenario("se3-landmark-noisy").config)  # PyBullet, sigma = 0.3 m
     res = se3.run(config, None, progress=False)
     m = res.metrics
     assert m["position_error_rms_m"] < 0.15 and m["attitude_error_rms_deg"] < 1.0
@@ -133,5 +134,5 @@ def test_bad_settings_are_refused(bad: str) -> None:
     from vision_hover.errors import ScenarioError
 
     with pytest.raises((ScenarioError, ValueError)):
-        config = prepare_scenario("se3-landmark", [bad]).config
+        config = cast(se3.Config, prepare_scenario("se3-landmark", [bad]).config)
         se3.build_law(config)

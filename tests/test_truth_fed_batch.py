@@ -3,6 +3,8 @@ gives, bit for bit, the log and the metrics it gives alone; a diverging or faili
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -98,8 +100,9 @@ def test_the_mapped_law_is_the_law_per_row(backend, monkeypatch):
 
 def test_a_study_batch_gives_each_run_what_it_gives_alone_and_a_bad_run_fails_alone():
     rng = np.random.default_rng(8)
-    requests = [{"scenario": "se3-landmark", "overrides": _overrides(k, rng), "seed": 7 + k, "keep_log": k == 0}
-                for k in range(6)]
+    requests: list[dict[str, Any]] = [
+        {"scenario": "se3-landmark", "overrides": _overrides(k, rng), "seed": 7 + k, "keep_log": k == 0}
+        for k in range(6)]
     requests[2] = {**requests[2], "overrides": [*requests[2]["overrides"], "controller.k_f=1.5"]}  # refused
     requests.append({"scenario": "double-integrator", "overrides": _overrides(0, rng), "seed": 1, "keep_log": False})
     outcomes = execute_batch(requests)
@@ -108,7 +111,7 @@ def test_a_study_batch_gives_each_run_what_it_gives_alone_and_a_bad_run_fails_al
         if k == 2:
             assert o.output is None and "controller.k_f" in str(o.error)
             continue
-        assert o.error is None and o.wall_s > 0, o.traceback
+        assert o.error is None and o.output is not None and o.wall_s > 0, o.traceback
         alone = execute_run(r["scenario"], r["overrides"], r["seed"], r["keep_log"])
         assert _untimed(o.output.metrics) == _untimed(alone.metrics)
         assert (o.output.log_npz is None) == (alone.log_npz is None)
@@ -122,8 +125,9 @@ def test_a_batch_whose_lockstep_raises_runs_each_alone(monkeypatch):
 
     monkeypatch.setattr(tfb, "simulate_batch", broken)
     rng = np.random.default_rng(2)
-    requests = [{"scenario": "double-integrator", "overrides": _overrides(k, rng), "seed": k, "keep_log": False}
-                for k in range(3)]
+    requests: list[dict[str, Any]] = [
+        {"scenario": "double-integrator", "overrides": _overrides(k, rng), "seed": k, "keep_log": False}
+        for k in range(3)]
     for r, o in zip(requests, execute_batch(requests), strict=True):
-        assert o.error is None, o.traceback
+        assert o.error is None and o.output is not None, o.traceback
         assert _untimed(o.output.metrics) == _untimed(execute_run(r["scenario"], r["overrides"], r["seed"]).metrics)
