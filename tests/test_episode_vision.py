@@ -4,6 +4,7 @@ closed-loop figures over five seeds and a 1e-9 perturbation of the initial state
 from __future__ import annotations
 
 import json
+from typing import Any, cast
 
 import numpy as np
 import pytest
@@ -12,6 +13,7 @@ from vision_hover.cli import main
 from vision_hover.episode.vision import run_vision_episode
 from vision_hover.episode.vision_metrics import vision_metrics
 from vision_hover.runner import prepare_scenario
+from vision_hover.scenarios.vision import VisionScenario
 from vision_hover.signal_log import SignalLog
 
 REQUIRED_METRICS = {
@@ -45,7 +47,7 @@ def hover_runs(tmp_path_factory):
             assert main([*args, "--out", str(folder), "--no-progress"]) == 0
             out.append((folder, json.loads((folder / "metrics.json").read_text())))
         else:
-            config = prepare_scenario("hover", sets, seed=seed).config
+            config = cast(VisionScenario, prepare_scenario("hover", sets, seed=seed).config)
             log, timing = run_vision_episode(config, progress=False)
             out.append((None, vision_metrics(log, config, timing)))
     return out
@@ -129,7 +131,8 @@ def test_roi_rendering_gives_the_full_frame_centroids(tmp_path):
 @pytest.mark.closed_loop
 @pytest.mark.parametrize("seed, perturbed", RUNS)
 def test_analytic_camera_hovers_at_the_pelican_profile(seed, perturbed):
-    config = prepare_scenario("hover", ["camera.renderer=analytic", _position(perturbed)], seed=seed).config
+    config = cast(VisionScenario, prepare_scenario("hover", ["camera.renderer=analytic", _position(perturbed)],
+                                                   seed=seed).config)
     log, timing = run_vision_episode(config, progress=False)
     m = vision_metrics(log, config, timing)
     assert m["position_error_final_m"] < 0.2 and m["height_min_m"] > 0
@@ -148,7 +151,7 @@ def test_video_option_writes_the_camera_view(tmp_path):
     assert main([*args, "--no-progress"]) == 0
     import imageio.v2 as imageio
 
-    reader = imageio.get_reader(str(out / "camera.mp4"))
+    reader: Any = imageio.get_reader(str(out / "camera.mp4"))  # a Reader; imageio types it as an array
     frames = sum(1 for _ in reader)
     assert frames == 31  # 30 Hz over [0, 1] s, both ends
 

@@ -1,11 +1,14 @@
 """The landing's TL -> LL reference (5.18) with its rate blend (docs/chapter5.md, "The
 landing's TL tube"), checked against independent integrations."""
 
+from typing import cast
+
 import numpy as np
 import pytest
 from scipy.integrate import cumulative_trapezoid, solve_ivp
 
 from vision_hover.hybrid.build import build, landing_spec
+from vision_hover.hybrid.config import SlopeConfig
 from vision_hover.hybrid.landing import level_angle, level_down, level_time
 from vision_hover.hybrid.model import tl_accel, tl_inertia
 from vision_hover.runner import prepare_scenario
@@ -36,7 +39,7 @@ def test_the_levelling_reference_is_flyable_by_the_motors():
     """At every node the reference forces give the reference's thetadd* through the
     corrected (5.8) (model.tl_accel), within [F_min, F_max], and the reference ends
     level_past beyond the touchdown of B."""
-    cfg = prepare_scenario("landing-slope").config
+    cfg = cast(SlopeConfig, prepare_scenario("landing-slope").config)
     setup = build(cfg)
     spec, v, ter = landing_spec(cfg), setup.vehicle, setup.terrain_nominal
     mv = level_down(v, ter, spec, spec.theta0, 4.0, rate_start=0.0)
@@ -58,14 +61,14 @@ def test_the_thesis_half_second_levelling_is_out_of_reach_at_our_inertia():
     """Motors off from rest at theta0 (the fastest levelling any law can fly: both motors
     at F_min = 0 and the gravity moment about A), integrated here independently: gear B
     touches after 0.75 s at J = 0.5 kg m^2; the thesis's 11.5 s -> 12 s needs J <= 0.2."""
-    cfg = prepare_scenario("landing-slope").config
+    cfg = cast(SlopeConfig, prepare_scenario("landing-slope").config)
     v, c, beta = cfg.vehicle, cfg.landing, cfg.terrain.beta
     ell = np.hypot(v.l_g, v.l_g * np.tan(v.gamma))
 
     def touchdown(J):
         def hit(_t, y):
             return y[0] + beta
-        hit.terminal = True
+        hit.terminal = True  # type: ignore[attr-defined]  # solve_ivp reads an event's terminal attribute
         sol = solve_ivp(lambda _t, y: [y[1], -v.m * 9.81 * ell * np.cos(y[0] + v.gamma) / (J + v.m * ell**2)],
                         (0.0, 5.0), [c.theta0, 0.0], events=hit, rtol=1e-10, atol=1e-12)
         return float(sol.t_events[0][0])

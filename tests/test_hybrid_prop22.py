@@ -1,11 +1,14 @@
 """Proposition 22's gain conditions: the margins against the printed inequalities in the
 starred gains, the shipped gains, and what meeting them costs (docs/chapter5.md)."""
 
+from typing import Any, cast
+
 import numpy as np
 import pytest
 
 from vision_hover.hybrid import prop22
 from vision_hover.hybrid.build import build
+from vision_hover.hybrid.config import SlopeConfig
 from vision_hover.hybrid.landing import approach
 from vision_hover.hybrid.model import Mode
 from vision_hover.runner import prepare_scenario
@@ -31,10 +34,10 @@ def test_margins_agree_with_the_printed_inequalities_for_every_eps(gains, eps):
 
 def test_the_shipped_free_flight_gains_meet_none_of_the_conditions():
     for name in ("takeoff-slope", "landing-slope"):
-        cfg = prepare_scenario(name).config
+        cfg = cast(SlopeConfig, prepare_scenario(name).config)
         setup = build(cfg)
-        ff = setup.maneuvers[Mode.FF] if name == "takeoff-slope" else approach(setup.vehicle,
-                                                                                setup.controller.planner.spec)
+        ff = setup.maneuvers[Mode.FF] if name == "takeoff-slope" else approach(
+            setup.vehicle, cast(Any, setup.controller).planner.spec)  # landing: a Supervisor with a LandingPlanner
         u_L, u_U = prop22.input_bounds(ff, cfg.vehicle.F_max)
         # independent: the FF reference's vertical force at every node, and two motors at F_max
         Fz = [(u[0] + u[1]) * np.cos(x[2]) for x, u in zip(ff.x, ff.u, strict=True)]
@@ -64,7 +67,7 @@ def test_meeting_the_conditions_leaves_the_lateral_loop_a_time_constant_far_past
     """With K2 limited by the attitude loop (the velocity pole b K2 at u_U/m below the
     attitude loop's slowest rate, K_P = 70, K_D = 0.3 as printed), the K1 the conditions
     allow gives a lateral time constant of over 1000 s, against the 1.85 s FF plan."""
-    cfg = prepare_scenario("takeoff-slope").config
+    cfg = cast(SlopeConfig, prepare_scenario("takeoff-slope").config)
     ff = build(cfg).maneuvers[Mode.FF]
     u_L, u_U = prop22.input_bounds(ff, cfg.vehicle.F_max)
     g, v = cfg.gains, cfg.vehicle

@@ -7,6 +7,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+from typing import cast
 
 import numpy as np
 import pytest
@@ -17,7 +18,7 @@ from vision_hover.camera.profile import load_profile
 from vision_hover.geometry.small_products import _matches, blas_rounding, mm3_into, mv3_into
 from vision_hover.messages import AttitudeEstimate, EncoderSample, LandmarkObservation
 from vision_hover.runner import prepare_scenario
-from vision_hover.scenarios.vision import landmark_board
+from vision_hover.scenarios.vision import VisionScenario, landmark_board
 from vision_hover.scenarios.vision_assembly import build_onboard_pipeline
 from vision_hover.world.analytic_camera import AnalyticCamera
 from vision_hover.world.vehicle import vehicle_shape
@@ -72,7 +73,7 @@ def _poses(rng: np.random.Generator, n: int):
 def test_camera_frame_equals_the_numpy_observation():
     """AnalyticCamera.observe_plant (pose, masks and true pixels in one call) against observe at the pose
     camera_pose_of gives, with the mounting R_WB^T R_WC: the same observation, masks and true pixels."""
-    cfg = prepare_scenario("hover", ["camera.profile=ci"]).config
+    cfg = cast(VisionScenario, prepare_scenario("hover", ["camera.profile=ci"]).config)
     prof, board = load_profile("ci"), landmark_board(cfg)
     fused = bool(blas_rounding())
     ours, ref = (AnalyticCamera(prof, board, np.random.default_rng(4), vehicle=vehicle_shape()) for _ in range(2))
@@ -83,7 +84,9 @@ def test_camera_frame_equals_the_numpy_observation():
         p_WC, R_WC = camera_pose_of(x[0:3], R_WB, float(angles[0]), float(angles[1]))
         want = ref.observe(0.1 * k, p_WC, R_WC, R_WB.T @ R_WC)
         assert np.array_equal(got.uv, want.uv, equal_nan=True) and np.array_equal(got.valid, want.valid)
+        assert ours.last_true_uv is not None and ref.last_true_uv is not None
         assert np.array_equal(ours.last_true_uv, ref.last_true_uv)
+        assert ours.last_hidden is not None and ref.last_hidden is not None
         assert np.array_equal(ours.last_hidden, ref.last_hidden)
         hidden += int(ours.last_hidden.any())
         valid += int(got.valid.all())
@@ -93,7 +96,7 @@ def test_camera_frame_equals_the_numpy_observation():
 def test_compiled_frame_step_equals_the_numpy_step():
     """OnboardEstimator.update_frame in its two compiled calls against its numpy steps (the same estimator with
     the probe's answer set to 'neither'), over a sequence of frames: R_m, the image state, the filter's state."""
-    cfg = prepare_scenario("hover", ["camera.profile=ci"]).config
+    cfg = cast(VisionScenario, prepare_scenario("hover", ["camera.profile=ci"]).config)
     prof, board = load_profile("ci"), landmark_board(cfg)
     ours, ref = (build_onboard_pipeline(cfg, prof, board).estimator for _ in range(2))
     ref._rounding = -1
@@ -114,6 +117,7 @@ def test_compiled_frame_step_equals_the_numpy_step():
         a, b = ours.update_frame(obs, enc), ref.update_frame(obs, enc)
         assert (a.R_meas_WB is None) == (b.R_meas_WB is None)
         if a.R_meas_WB is not None:
+            assert b.R_meas_WB is not None
             assert np.array_equal(a.R_meas_WB, b.R_meas_WB)
             n += 1
         assert (a.image is None) == (b.image is None)

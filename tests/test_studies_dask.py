@@ -12,6 +12,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -30,7 +31,7 @@ TIMEOUT_S = 5.0
 # simulates 4000 s with the controller at the physics rate (a timed-out row: about a minute of work on the
 # development machine, far past TIMEOUT_S on any machine; the compiled laws made the old 400 s at 100 Hz
 # a few seconds); the rest simulate 1 s of the double integrator.
-FAULTY = {
+FAULTY: dict[str, Any] = {
     "description": "test study: ok, failed and timed-out runs",
     "claim": "none",
     "scenario": "double-integrator",
@@ -49,7 +50,7 @@ FAULTY = {
 }
 
 # 6 runs of about a second each: se3-landmark from attitudes uniform on SO(3)
-SE3 = {
+SE3: dict[str, Any] = {
     "scenario": "se3-landmark",
     "set": {"plant.engine": "numpy", "duration": 3.0, "metrics.steady_state_start_s": 1.5},
     "seed": 5,
@@ -133,8 +134,9 @@ def test_a_batch_past_its_timeout_runs_again_alone_and_only_the_slow_run_times_o
     from vision_hover.studies.worker import RunProcess
 
     base = ["plant.engine=numpy", "controller.rate_hz=240.0", "metrics.steady_state_start_s=0.5"]
-    requests = [{"scenario": "double-integrator", "overrides": [*base, f"duration={d}"], "seed": k,
-                 "keep_log": False, "kind": "double-integrator"} for k, d in enumerate([1.0, 4000.0, 1.0])]
+    requests: list[dict[str, Any]] = [
+        {"scenario": "double-integrator", "overrides": [*base, f"duration={d}"], "seed": k,
+         "keep_log": False, "kind": "double-integrator"} for k, d in enumerate([1.0, 4000.0, 1.0])]
     proc = RunProcess()
     try:
         results = proc.run_batch(requests, 2.0)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import cast
 
 import numpy as np
 import pytest
@@ -12,6 +13,7 @@ from scipy.spatial.transform import Rotation
 from vision_hover.estimation.attitude_observer import schedule_condition
 from vision_hover.evaluation.stats import wilson
 from vision_hover.runner import prepare_scenario
+from vision_hover.scenarios.vision import VisionScenario
 from vision_hover.studies.derived import observer_condition_6_10, observer_schedule_condition
 from vision_hover.studies.engine import load_study, make_row, prepare_out_dir
 from vision_hover.studies.report import write_report
@@ -50,6 +52,7 @@ def test_report_rates_heatmap_and_worst_runs_from_a_table(tmp_path):
     rows = RowStore(out).rows()
     k = sum(r["status"] == "ok" and r["success"] for r in rows)
     p, lo, hi = wilson(k, 24)
+    assert p is not None and lo is not None and hi is not None  # n = 24 > 0
     assert f"{k}/24 = {100 * p:.1f} % (95 % CI {100 * lo:.1f}–{100 * hi:.1f} %)" in text
     assert (out / "report-heatmap.png").is_file() and (out / "report-hist-position_error_final_m.png").is_file()
     assert any(f.name.startswith("report-scatter-") for f in out.iterdir())
@@ -69,16 +72,18 @@ def test_condition_6_10_from_the_scenario(angle_deg, bias):
     axis = np.array([1.0, 2.0, -0.5]) / np.linalg.norm([1.0, 2.0, -0.5])
     rotvec = (angle_deg * axis).tolist()
     b = (bias * axis[::-1]).tolist()
-    config = prepare_scenario("hover", [f"initial.observer_attitude_error_deg={rotvec}",
-                                        f"sensors.gyro.bias_B={b}"]).config
+    config = cast(VisionScenario, prepare_scenario("hover", [f"initial.observer_attitude_error_deg={rotvec}",
+                                                             f"sensors.gyro.bias_B={b}"]).config)
     R_tilde = Rotation.from_rotvec(np.radians(rotvec)).as_matrix()
     frobenius = np.linalg.norm(R_tilde - np.eye(3)) ** 2
     expected = bias**2 / (8.0 - frobenius) / config.observer.k_b
-    assert math.isclose(observer_condition_6_10(config), expected, rel_tol=1e-9, abs_tol=1e-15)
+    condition = observer_condition_6_10(config)
+    assert condition is not None and math.isclose(condition, expected, rel_tol=1e-9, abs_tol=1e-15)
     assert observer_condition_6_10(prepare_scenario("double-integrator").config) is None
     # hover's gain schedule: the derived column is schedule_condition at R~(0), b~(0) = -b (b^(0) = 0)
     o = config.observer
     assert o.t_switch is not None
     expected = schedule_condition(R_tilde, -np.asarray(b), o.k_b, o.k_b_after)
-    assert math.isclose(observer_schedule_condition(config), expected, rel_tol=1e-9, abs_tol=1e-15)
+    condition = observer_schedule_condition(config)
+    assert condition is not None and math.isclose(condition, expected, rel_tol=1e-9, abs_tol=1e-15)
     assert observer_schedule_condition(prepare_scenario("hover-thesis").config) is None

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from typing import cast
 
 import numpy as np
 import pybullet as pb
@@ -26,6 +27,7 @@ from scipy.spatial.transform import Rotation
 from vision_hover.errors import VisionHoverError
 from vision_hover.geometry.rotations import exp_so3
 from vision_hover.messages import RigidBodyState
+from vision_hover.scenarios.vision import VisionScenario
 from vision_hover.world.gimbal_servo import JOINT_LIMIT_RAD, GimbalSpec
 from vision_hover.world.pybullet_plant import PyBulletPlant
 from vision_hover.world.rigid_body import RigidBodyParams
@@ -113,6 +115,7 @@ def test_camera_pose_equals_pybullets_at_random_angles(seed):
     pl, npl = _both(GimbalSpec(0.3, alpha, beta), state)
     try:
         assert pl.gimbal_angles() == npl.gimbal_angles() == (alpha, beta)
+        assert isinstance(pl, PyBulletPlant)
         link = pb.getLinkState(pl.body, pl.CAMERA_LINK, computeForwardKinematics=True, physicsClientId=pl.client)
         assert link[2] == (0.0, 0.0, 0.0) and link[3] == (0.0, 0.0, 0.0, 1.0)  # inertial frame = link frame
         p_pb, R_pb = np.array(link[0]), np.array(pb.getMatrixFromQuaternion(link[1])).reshape(3, 3)
@@ -200,9 +203,10 @@ def test_numpy_engine_refuses_renderers_that_need_pybullet():
         with pytest.raises(VisionHoverError, match=r"camera\.renderer.*plant\.engine = 'numpy'.*analytic or opencv"):
             prepare_scenario("hover", ["plant.engine=numpy", f"camera.renderer={renderer}"])
     for renderer in ("analytic", "opencv"):
-        assert prepare_scenario("hover", ["plant.engine=numpy", f"camera.renderer={renderer}"]).config.plant.engine \
-            == "numpy"
-    assert prepare_scenario("hover", []).config.plant.engine == "pybullet"
+        sets = ["plant.engine=numpy", f"camera.renderer={renderer}"]
+        config = cast(VisionScenario, prepare_scenario("hover", sets).config)
+        assert config.plant.engine == "numpy"
+    assert cast(VisionScenario, prepare_scenario("hover", []).config).plant.engine == "pybullet"
 
 
 @pytest.mark.parametrize("renderer", ["analytic", "opencv"])
@@ -239,7 +243,7 @@ def _hover(engine: str, hz: int, seed: int, perturbed: bool):
 
     sets = ["camera.profile=ci", "camera.renderer=analytic", f"duration={CLOSED_LOOP_S}", f"plant.engine={engine}",
             f"physics_hz={hz}", "initial.p_W=[8.000000001, 6, 8]" if perturbed else "initial.p_W=[8, 6, 8]"]
-    config = prepare_scenario("hover", sets, seed=seed).config
+    config = cast(VisionScenario, prepare_scenario("hover", sets, seed=seed).config)
     log, timing = run_vision_episode(config, progress=False)
     return log, {**vision_metrics(log, config, timing), "mass": config.vehicle.mass_kg}
 
