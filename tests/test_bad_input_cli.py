@@ -9,6 +9,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import pytest
@@ -16,6 +17,7 @@ import pytest
 from vision_hover.cli import main
 from vision_hover.outputs import ensure_empty_out_dir, removed_on_failure, write_metrics
 from vision_hover.runner import prepare_scenario
+from vision_hover.scenarios.vision import VisionScenario
 
 QUICK_VISION = ["--set", "camera.profile=ci", "--set", "camera.renderer=analytic", "--set", "duration=0.1"]
 
@@ -83,7 +85,7 @@ def test_vision_start_below_the_landmark_plane_is_refused(tmp_path, capsys, posi
 def test_a_tilted_start_counts_the_body_box(capsys):
     # level at 0.2 m the camera (8 cm below the centre of mass) and the body clear the plane; rolled by
     # 90 deg the 0.5 m wide body reaches 5 cm below it
-    assert prepare_scenario("hover", ["initial.p_W=[1, 1, 0.2]"]).config.initial.p_W[2] == 0.2
+    assert cast(VisionScenario, prepare_scenario("hover", ["initial.p_W=[1, 1, 0.2]"]).config).initial.p_W[2] == 0.2
     _refused(capsys, ["run", "hover", *QUICK_VISION, "--set", "initial.p_W=[1, 1, 0.2]",
                       "--set", "initial.rpy_deg=[90, 0, 0]"], "vehicle's body at z = -0.050 m")
 
@@ -275,6 +277,7 @@ def _interrupt_when_flying(proc: subprocess.Popen, sig: int, timeout: float = 18
     """Send ``sig`` once the episode loop runs (its progress bar on stderr shows 'sim s'); the
     stderr of the whole command."""
     err = b""
+    assert proc.stderr is not None  # _cli pipes stderr
     fd = proc.stderr.fileno()
     os.set_blocking(fd, False)
     t0 = time.monotonic()
@@ -312,6 +315,7 @@ def test_interrupted_run_leaves_no_folder_and_a_rerun_can_use_it(tmp_path, sig, 
 
 def test_output_into_a_closed_pipe_is_quiet():
     proc = _cli("scenarios")
+    assert proc.stdout is not None and proc.stderr is not None  # _cli pipes both
     proc.stdout.close()  # before the child writes anything: its first write meets a closed pipe
     err = proc.stderr.read()
     proc.wait(timeout=60)

@@ -23,6 +23,11 @@ SAMPLE = Path(__file__).resolve().parents[1] / "datasets" / "sample"
 SHAPE = (120, 188)
 
 
+def _same(a: np.ndarray | None, b: np.ndarray | None) -> bool:
+    """Both missing, or equal images (np.array_equal's answer for None: equal to None only)."""
+    return (a is None and b is None) or (a is not None and b is not None and np.array_equal(a, b))
+
+
 def _decode_threads() -> list[threading.Thread]:
     return [t for t in threading.enumerate() if t.name.startswith("vision-hover-decode")]
 
@@ -41,13 +46,14 @@ def test_decoders_agree_on_images_and_problems(tmp_path):
         d.close()
     ref = results[0]
     assert ref[7][0] is None and ref[7][1] == f"image '{frames[7].path.name}' is corrupt (cannot be decoded)"
-    assert ref[12][0] is None and ref[12][1].startswith(f"image '{frames[12].path.name}' cannot be read")
+    img, missing = ref[12]
+    assert img is None and missing is not None and missing.startswith(f"image '{frames[12].path.name}' cannot be read")
     assert all(img is not None and img.shape == SHAPE and img.dtype == np.uint8 for k, (img, _) in enumerate(ref)
                if k not in (7, 12))
     for other in results[1:]:
         for (a, ra), (b, rb) in zip(ref, other, strict=True):
             assert ra == rb
-            assert (a is None and b is None) or np.array_equal(a, b)
+            assert _same(a, b)
     assert layout.CAM_IMAGES in str(frames[0].path)
     assert not _decode_threads()
 
@@ -66,7 +72,7 @@ def test_every_frame_once_in_order_at_any_pace(threads):
         got.append(d.next()[0])
         time.sleep(delay)
     d.close()
-    assert all(np.array_equal(a, b) for a, b in zip(reference, got, strict=True))
+    assert all(_same(a, b) for a, b in zip(reference, got, strict=True))
     assert not _decode_threads()
 
 

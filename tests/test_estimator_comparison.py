@@ -5,6 +5,8 @@ the study's ``evaluate`` key validated with one line."""
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 import pytest
 
@@ -22,6 +24,7 @@ from vision_hover.evaluation.estimator_comparison import (
     tune_and_score,
 )
 from vision_hover.runner import prepare_scenario
+from vision_hover.scenarios.vision import VisionScenario
 from vision_hover.studies.engine import load_study
 from vision_hover.studies.schema import builtin_study_names, parse_study
 
@@ -31,7 +34,8 @@ RUNS = [(seed, False) for seed in range(5)] + [(0, True)]
 
 def _episode(seed: int, perturbed: bool, *sets: str, duration: float = 1.0):
     position = "initial.p_W=[8.000000001, 6, 8]" if perturbed else "initial.p_W=[8, 6, 8]"
-    config = prepare_scenario("hover", ["camera.profile=ci", f"duration={duration}", position, *sets], seed=seed).config
+    sets = ("camera.profile=ci", f"duration={duration}", position, *sets)
+    config = cast(VisionScenario, prepare_scenario("hover", list(sets), seed=seed).config)
     log, _ = run_vision_episode(config, progress=False)
     return log, config
 
@@ -44,12 +48,12 @@ def test_observer_replay_is_the_online_estimate_bit_for_bit(seed, perturbed):
     gains = ("observer.k_omega=0.6", "observer.k_b=0.2")
     log, config = _episode(seed, perturbed, "camera.renderer=analytic", *gains)
     s = stream_from_log(log, config)
-    assert s.observer_gains == (0.6, 0.2) and s.frame_arrival is None
+    assert s.observer_gains == (0.6, 0.2) and s.frame_arrival is None and s.R_online is not None
     assert np.array_equal(run_observer(s, *s.observer_gains), s.R_online)
     log, config = _episode(seed, perturbed, "camera.renderer=analytic", *gains, "faults.frames.latency_s=0.02",
                            "faults.frames.late_probability=0.3", "faults.frames.late_by_s=0.05")
     s = stream_from_log(log, config)
-    assert s.frame_arrival is not None and np.all(s.frame_arrival > s.frame_t)
+    assert s.frame_arrival is not None and np.all(s.frame_arrival > s.frame_t) and s.R_online is not None
     assert np.array_equal(run_observer(s, *s.observer_gains), s.R_online)
 
 
@@ -61,7 +65,7 @@ def test_replay_of_a_scheduled_observer_is_the_online_estimate_bit_for_bit(seed,
     sets = ("observer.t_switch=0.5", "observer.k_omega_after=0.3", "observer.k_b_after=0.05")
     log, config = _episode(seed, perturbed, "camera.renderer=analytic", *sets)
     s = stream_from_log(log, config)
-    assert s.observer_gains == (1.0, 0.3) and s.observer_schedule == (0.5, 0.3, 0.05)
+    assert s.observer_gains == (1.0, 0.3) and s.observer_schedule == (0.5, 0.3, 0.05) and s.R_online is not None
     assert np.array_equal(run_observer(s, *s.observer_gains, None, s.observer_schedule), s.R_online)
     assert not np.array_equal(run_observer(s, *s.observer_gains), s.R_online)
 

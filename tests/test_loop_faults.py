@@ -6,6 +6,8 @@ the metrics counting exactly what was injected. The keys are validated with one 
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 import pytest
 
@@ -13,6 +15,7 @@ from vision_hover.cli import main
 from vision_hover.episode.vision import run_vision_episode
 from vision_hover.episode.vision_metrics import reacquisitions, summarize, vision_metrics
 from vision_hover.runner import prepare_scenario
+from vision_hover.scenarios.vision import VisionScenario
 from vision_hover.signal_log import SignalLog
 
 DURATION = 2.5
@@ -31,8 +34,8 @@ initial bias error (0.027 rad/s) is 1.4 deg, a spike clipped at 1.5 rad/s per ax
 
 def _fly(seed: int, perturbed: bool, *sets: str):
     position = "initial.p_W=[8.000000001, 6, 8]" if perturbed else "initial.p_W=[8, 6, 8]"
-    config = prepare_scenario("hover", ["camera.profile=ci", f"duration={DURATION}", position, *sets],
-                              seed=seed).config
+    config = cast(VisionScenario, prepare_scenario("hover", ["camera.profile=ci", f"duration={DURATION}", position,
+                                                             *sets], seed=seed).config)
     log, timing = run_vision_episode(config, progress=False)
     return log, vision_metrics(log, config, timing)
 
@@ -168,8 +171,9 @@ def test_baselines_without_a_full_set_in_the_second_half_read_na():
     """Section 7: the image baselines' "(2nd half)" is the episode's second half; with landmark 0
     hidden all through it, PnP and image-only have no figure there (None, printed n/a), though
     they have frames in the first half."""
-    config = prepare_scenario("hover", ["camera.profile=ci", "camera.renderer=analytic", "duration=2",
-                                        "faults.occlusions=[{landmarks: [0], windows: [[1, 3]]}]"]).config
+    config = cast(VisionScenario, prepare_scenario(
+        "hover", ["camera.profile=ci", "camera.renderer=analytic", "duration=2",
+                  "faults.occlusions=[{landmarks: [0], windows: [[1, 3]]}]"]).config)
     log, timing = run_vision_episode(config, progress=False)
     m = vision_metrics(log, config, timing)
     for name in ("pnp", "image_only"):

@@ -44,13 +44,14 @@ def test_noise_statistics() -> None:
     cfg = MocapConfig(position_sigma_m=0.02, attitude_sigma_rad=0.01)
     sensor = MocapSensor(cfg, np.random.default_rng(2))
     truth = _state([0.5, -0.5, 1.0], Rz(1.0))
-    ps, angles = [], []
+    offsets: list[np.ndarray] = []
+    angles: list[float] = []
     for k in range(4000):
         s = sensor.sample(k * 0.01, truth)
-        ps.append(s.p_W - truth.p_W)
-        angles.append(angle_between(s.R_WB, truth.R_WB))
+        offsets.append(s.p_W - truth.p_W)
+        angles.append(float(angle_between(s.R_WB, truth.R_WB)))
         assert abs(np.linalg.det(s.R_WB) - 1) < 1e-9
-    ps = np.array(ps)
+    ps = np.array(offsets)
     assert np.allclose(ps.mean(axis=0), 0.0, atol=0.002)
     assert np.allclose(ps.std(axis=0), 0.02, rtol=0.1)
     # angle of a rotation vector N(0, s^2 I3): E[angle^2] = 3 s^2

@@ -43,7 +43,7 @@ def test_bad_images_are_refused_with_one_clear_message():
         ([[0, 1]], "numpy array"),
     ]:
         with pytest.raises(DataError, match=word):
-            per.update(CameraFrame(0.0, 0, bad))
+            per.update(CameraFrame(0.0, 0, bad))  # type: ignore[arg-type]  # a nested list among them: refused
 
 
 def test_polygon_moments_match_an_analytic_ellipse():
@@ -80,7 +80,7 @@ def test_predicted_disk_images_match_blobs_drawn_from_the_exact_boundary(profile
         pred = DiskImager(lens_for(profile), BOARD.points_W[:, :2], np.array(BOARD.radii))(H)
         blobs = extract_blobs(img, 100, syn.GROUND_LEVEL)
         for i in range(4):
-            b = min(blobs, key=lambda b, i=i: np.linalg.norm(b.uv - pred.centroid[i]))
+            b = blobs[int(np.argmin([np.linalg.norm(blob.uv - pred.centroid[i]) for blob in blobs]))]  # the nearest
             assert np.linalg.norm(b.uv - pred.centroid[i]) < 0.03
             assert abs(b.area / pred.area[i] - 1) < 0.02
 

@@ -9,6 +9,7 @@ import filecmp
 import json
 import shutil
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import pytest
@@ -23,7 +24,7 @@ from vision_hover.messages import CameraFrame
 from vision_hover.perception.pipeline import LandmarkPerception
 from vision_hover.record import record
 from vision_hover.runner import prepare_scenario
-from vision_hover.scenarios.vision import aim_gimbal
+from vision_hover.scenarios.vision import VisionScenario, aim_gimbal
 from vision_hover.testing import synthetic as syn
 
 BOARD = syn.example_board()
@@ -96,7 +97,7 @@ def test_prediction_before_any_frame_and_after_frames_without_the_board():
 def _out_of_view(seed: int, perturb: float = 0.0, duration: float = 1.6) -> list[str]:
     """ci, ROI rendering; the vehicle yawed 100 deg with the gimbal at the angles that aim at the
     board once it is level: the board is out of view until the attitude loop levels the vehicle."""
-    base = prepare_scenario("hover", ["camera.profile=ci"], seed=seed).config
+    base = cast(VisionScenario, prepare_scenario("hover", ["camera.profile=ci"], seed=seed).config)
     p0 = [float(x) + perturb for x in base.initial.p_W]
     alpha, beta = aim_gimbal(np.array(p0), np.eye(3))
     return [
@@ -123,13 +124,13 @@ def test_a_run_starting_with_the_board_out_of_view_coasts_then_reacquires(seed, 
     """Until the first full set no landmark is reported and the observer runs on the gyros alone
     (no correction); the full set comes within 3 frames of the board's landmarks all lying 8 px
     inside the image, and from then on in every frame where they do; no id is ever swapped."""
-    cfg = prepare_scenario("hover", _out_of_view(seed, perturb), seed=seed).config
+    cfg = cast(VisionScenario, prepare_scenario("hover", _out_of_view(seed, perturb), seed=seed).config)
     log, timing = run_vision_episode(cfg, progress=False)
     prof = load_profile("ci")
     t, valid = log.get("meas.valid")
     _, true_uv = log.get("truth.uv")
     valid = valid.astype(bool)
-    full = valid.all(axis=1)
+    full = np.all(valid, axis=1)
     inside = _inside(true_uv, prof, 8.0)
     assert not inside[0] and not valid[0].any()  # out of view at the start
     first_in, first_full = int(np.argmax(inside)), int(np.argmax(full))
@@ -169,7 +170,7 @@ def test_process_of_a_recording_that_starts_without_the_board(recording, tmp_pat
     argv = ["process", str(recording), "--out", str(out), "--no-progress"] + (["--skip-bad"] if skip_bad else [])
     assert main(argv) == 0
     valid = _frames_valid(out)
-    full = valid.all(axis=1)
+    full = np.all(valid, axis=1)
     assert not valid[:3].any() and full.any() and full[-10:].all()
     assert not valid[: int(np.argmax(full))].any()
     for name in (ESTIMATES_CSV, FRAMES_CSV, ESTIMATES_TUM):
@@ -189,7 +190,7 @@ def test_process_skips_a_corrupt_frame_among_those_without_the_board(recording, 
     summary = json.loads((tmp_path / "out" / "process.json").read_text())
     assert len(summary["skipped"]) == 1 and "corrupt" in summary["skipped"][0]
     valid = _frames_valid(tmp_path / "out")
-    assert not valid[:3].any() and valid.all(axis=1)[-10:].all()
+    assert not valid[:3].any() and np.all(valid, axis=1)[-10:].all()
 
 
 # -- the issue's reproductions: legal settings that never give a lock -------------------------------

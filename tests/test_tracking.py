@@ -60,6 +60,7 @@ def fly(ctl, duration: float, physics_hz: float = 200.0, eps: float = 0.0) -> di
                 out[key].append(sig.get(name, np.zeros(3)))
             out["t"].append(i * dt)
             out["p_W"].append(s.p_W)
+        assert cmd is not None  # step 0 updates first
         body.step(dt, cmd.f_B, cmd.n_B, M * MIRROR @ B_TRUE_T, cmd.omega_cmd_B)
     return {k: np.array(v) for k, v in out.items()}
 

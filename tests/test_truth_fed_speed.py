@@ -192,6 +192,7 @@ def test_the_trackers_compiled_hold_is_the_python_hold(torque: bool) -> None:
         jet = ctl.reference.derivatives(t, 1)
         R = Rotation.from_rotvec(0.15 * rng.normal(size=3)).as_matrix()
         T, Tdot, dt = ctl.T, ctl.Tdot, ctl.dt
+        assert T is not None  # set by the update before
         ctl.update(MocapSample(t, F @ jet[0] + 0.1 * rng.normal(size=3), R, F @ jet[1] + 0.1 * rng.normal(size=3),
                                0.05 * rng.normal(size=3)))
         y, ix = ctl._call.y, ctl._ix

@@ -3,18 +3,23 @@ them, the occluder model read from the same file, and the renderers and metrics 
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 import pybullet as pb
 import pytest
 
 from vision_hover.episode.vision import _System, make_renderer
 from vision_hover.runner import prepare_scenario
+from vision_hover.scenarios.vision import VisionScenario
 from vision_hover.world.analytic_camera import AnalyticCamera, disk_samples_W, hidden_landmarks
+from vision_hover.world.pybullet_plant import PyBulletPlant
 from vision_hover.world.vehicle import read_vehicle_shape, vehicle_shape
 
 
 def _system(*sets: str) -> _System:
-    cfg = prepare_scenario("hover", ["camera.profile=ci", "camera.noise.read_sigma=0", *sets]).config
+    cfg = cast(VisionScenario, prepare_scenario("hover", ["camera.profile=ci", "camera.noise.read_sigma=0", *sets])
+               .config)
     return _System(cfg)
 
 
@@ -81,6 +86,7 @@ def test_the_vehicle_pybullet_draws_is_the_occluder_model(gimbal):
     s = _system(*sets)
     try:
         p_WC, R_WC, R_BC = _pose(s)
+        assert s.camera is not None and isinstance(s.plant, PyBulletPlant)  # the rendered camera on PyBullet
         tiny = s.camera.renderer.render(p_WC, R_WC)
         ocv = make_renderer("opencv", s.plant.client, s.profile, s.board).render(p_WC, R_WC, R_BC)
     finally:
@@ -98,6 +104,7 @@ def test_landmarks_hidden_by_a_landing_gear_leg():
     try:
         p_WC, R_WC, R_BC = _pose(s)
         hidden = s.hidden_by_vehicle(p_WC, R_WC, R_BC)
+        assert s.camera is not None
         tiny = s.camera.renderer.render(p_WC, R_WC)
         cam = AnalyticCamera(s.profile, s.board, np.random.default_rng(0), noise_px=0.0, vehicle=vehicle_shape())
         obs_with, obs_without = cam.observe(0.0, p_WC, R_WC, R_BC), cam.observe(0.0, p_WC, R_WC)

@@ -3,6 +3,8 @@ are visibly marked (red border) and detections are drawn where the landmarks are
 
 from __future__ import annotations
 
+from typing import Any
+
 import imageio.v2 as imageio
 import numpy as np
 import pytest
@@ -36,7 +38,7 @@ def test_video_reads_back_and_marks_frames_without_the_full_set(tmp_path):
             marked.append(not obs.full_set)
     assert any(marked) and not all(marked)
     assert sink.frames == 8 and sink.marked_frames == sum(marked)
-    reader = imageio.get_reader(str(path))
+    reader: Any = imageio.get_reader(str(path))  # a Reader; imageio types it as an array
     frames = [f for f in reader]  # not list(reader): it asks len(), which is inf for ffmpeg
     reader.close()
     assert len(frames) == 8

@@ -9,6 +9,7 @@ board in z = 0) and ``p_WC`` is the camera centre in W [m]; r_C = R_WC^T (x_W - 
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from vision_hover.camera.profile import CameraProfile
 from vision_hover.messages import LandmarkBoard
@@ -42,7 +43,7 @@ __all__ = [
 Array = np.ndarray
 
 
-def look_at(p_WC: Array, target_W: Array, roll: float = 0.0) -> Array:
+def look_at(p_WC: ArrayLike, target_W: ArrayLike, roll: float = 0.0) -> Array:
     """R_WC of a camera at ``p_WC`` whose optical axis (z_C) points at ``target_W``, rotated
     by ``roll`` [rad] about it (roll 0: image x along the world x-ish horizontal direction)."""
     z = np.asarray(target_W, dtype=float) - np.asarray(p_WC, dtype=float)
