@@ -4,6 +4,8 @@ mountings where disks cross the image border, go behind the camera and behind th
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -58,7 +60,7 @@ def test_frame_masks_equal_visible_and_hidden_landmarks(name):
     cam = AnalyticCamera(prof, board, np.random.default_rng(0), vehicle=vehicle)
     samples = disk_samples_W(board, 32)
     rng = np.random.default_rng(11)
-    seen = {"visible": set(), "hidden": set()}
+    seen: dict[str, set[Any]] = {"visible": set(), "hidden": set()}
     for trial in range(300):
         p_WC = np.array([*rng.normal(0.0, 0.4, 2), rng.uniform(0.05, 3.0)])
         if trial % 3 == 0:  # a random view: disks behind the camera, across the border
@@ -88,5 +90,5 @@ def test_observe_uses_the_masks_of_the_references():
     R_bc = R_BC(0.3, -0.2)
     obs = cam.observe(0.0, p_WC, R_WC, R_bc)
     ref_hidden = hidden_landmarks(prof, cam._samples, vehicle, R_WC, p_WC, R_bc)
-    assert np.array_equal(cam.last_hidden, ref_hidden)
+    assert cam.last_hidden is not None and np.array_equal(cam.last_hidden, ref_hidden)
     assert np.array_equal(obs.valid, cam.visible(p_WC, R_WC) & ~ref_hidden)

@@ -15,7 +15,7 @@ RUNS = [(seed, 0.0) for seed in range(5)] + [(0, 1e-9)]
 THESIS_RMS_M, THESIS_MAX_M = 0.085, 0.168
 
 
-def _fly(seed: int, dx: float, sets: list[str]) -> tuple[dict, object]:
+def _fly(seed: int, dx: float, sets: list[str]) -> tuple[dict, api.Simulation]:
     prepared = api.load_scenario("tracking-blade-mqx", [f"initial.p_W=[{dx!r}, 0.0, 0.0]", *sets], seed=seed)
     simulation = api.simulate(prepared)
     return api.score(prepared, simulation), simulation

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import pytest
@@ -24,6 +25,7 @@ from vision_hover.episode.path_following import PathFollowingEpisode, SampledLoo
 from vision_hover.geometry.rotations import rotation_from_rpy_deg
 from vision_hover.messages import MocapSample, RigidBodyState
 from vision_hover.runner import prepare_scenario
+from vision_hover.scenarios import path_following
 from vision_hover.testing.chapter4_loop import F, J, M, initial, law, vector_field
 from vision_hover.world.rigid_body import NumpyRigidBody, RigidBodyParams
 
@@ -40,7 +42,7 @@ def drawn_starts(n: int, seed: int = 4) -> list[tuple[np.ndarray, np.ndarray, np
     """``n`` starts at rest 5-10 m from the origin, attitude uniform on SO(3) among those with the body z axis
     more than 110 deg from up, |b| uniform below 1.5 m/s^2 (as ch4-global draws them, far and upside down)."""
     rng = np.random.default_rng(seed)
-    out = []
+    out: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
     while len(out) < n:
         u = rng.normal(size=3)
         rot = Rotation.random(random_state=rng)
@@ -191,10 +193,10 @@ def test_the_fast_mode_sets_the_sampling_rate(continuous: dict) -> None:
 def episode(start, tmp_path: Path, rate_hz: float = SHIPPED_HZ, duration: float = 1.0):
     p_W, rpy, b = start
     fmt = lambda v: "[" + ", ".join(repr(float(x)) for x in v) + "]"  # noqa: E731
-    cfg = prepare_scenario("path-following", [
+    cfg = cast(path_following.Config, prepare_scenario("path-following", [
         "plant.engine=numpy", f"initial.p_W={fmt(p_W)}", f"initial.rpy_deg={fmt(rpy)}",
         f"thesis_disturbance.b={fmt(b)}", f"duration={duration}", "metrics.steady_state_start_s=0.5",
-        f"controller.rate_hz={rate_hz}"], 3166742020).config
+        f"controller.rate_hz={rate_hz}"], 3166742020).config)
     return PathFollowingEpisode.run(cfg, tmp_path, progress=False)
 
 

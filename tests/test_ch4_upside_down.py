@@ -60,7 +60,7 @@ def test_z33_at_the_start_follows_from_the_printed_state() -> None:
     np.testing.assert_allclose(out["z3"], np.array([0.0, 0.0, -1.0]) - r3d, atol=1e-12)
     assert -1.25 < out["z3"][2] < -1.15
     path = horizontal_lemniscate(1.0)
-    worst = max(r3d_at_rest(P0_T, gd, tuple(path.derivatives(g0, 2)))[2]  # type: ignore[arg-type]
+    worst = max(r3d_at_rest(P0_T, gd, tuple(path.derivatives(g0, 2)))[2]
                 for g0 in np.linspace(0.0, 7.7, 78) for gd in np.linspace(0.0, 1.0, 11))
     assert -1.0 - worst > -1.25
     assert -1.0 - r3d_at_rest(P0_T * np.array([1.0, 1.0, -1.0]), 1.0, jet0)[2] < -1.8

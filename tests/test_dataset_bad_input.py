@@ -79,7 +79,9 @@ def test_colour_image(ds, tmp_path):
     import cv2
 
     img = _image_of_line(ds, 5)
-    cv2.imwrite(str(img), cv2.cvtColor(cv2.imread(str(img), cv2.IMREAD_GRAYSCALE), cv2.COLOR_GRAY2BGR))
+    grey = cv2.imread(str(img), cv2.IMREAD_GRAYSCALE)
+    assert grey is not None
+    cv2.imwrite(str(img), cv2.cvtColor(grey, cv2.COLOR_GRAY2BGR))
     _expect(ds, tmp_path, f"{layout.CAM_CSV}:5", "must be 8-bit grayscale")
 
 

@@ -12,6 +12,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import pytest
@@ -27,6 +28,7 @@ from vision_hover.episode.vision import run_vision_episode
 from vision_hover.geometry.rotations import rotation_from_quat
 from vision_hover.record import record
 from vision_hover.runner import prepare_scenario
+from vision_hover.scenarios.vision import VisionScenario
 
 OVERRIDES = ["camera.profile=ci", "duration=1.5", "initial.observer_attitude_error_deg=[3, -2, 4]"]
 
@@ -99,7 +101,8 @@ def test_offline_estimates_equal_online_bit_for_bit(recorded, tmp_path):
     for name in (ESTIMATES_CSV, FRAMES_CSV, ESTIMATES_TUM):
         assert filecmp.cmp(out / name, recorded / layout.ESTIMATES_DIR / name, shallow=False), name
     # and both equal the episode's own log (same seed, no recorder attached): same floats, same times
-    log, _ = run_vision_episode(prepare_scenario("hover", OVERRIDES, seed=3).config, progress=False)
+    config = cast(VisionScenario, prepare_scenario("hover", OVERRIDES, seed=3).config)
+    log, _ = run_vision_episode(config, progress=False)
     t_log, R_log = log.get("est.R_WB")
     _, b_log = log.get("est.bias_B")
     est = read_estimates(out)

@@ -48,7 +48,7 @@ def test_a1_input_bound(pd: SaturatedPD) -> None:
 def test_a1_lyapunov_function_positive_and_P_positive_definite(pd: SaturatedPD) -> None:
     assert np.all(np.linalg.eigvalsh(pd.P()) > 0)
     x1, x2 = _states()
-    assert np.all(pd.V(x1, x2) > 0) and pd.V(0.0, 0.0) == 0.0
+    assert np.all(pd.V(x1, x2) > 0) and pd.V(np.array(0.0), np.array(0.0)) == 0.0
 
 
 def test_a1_vdot_is_negative_and_matches_the_vector_field(pd: SaturatedPD) -> None:
@@ -98,7 +98,7 @@ def test_omega_conditions() -> None:
     assert np.allclose(om(s[np.abs(s) <= 3.0]), s[np.abs(s) <= 3.0])
     assert np.allclose(om(-s), -om(s)) and np.all(om.d1(s) >= 1.0)
     assert np.allclose(np.gradient(om(s), s)[1:-1], om.d1(s)[1:-1], atol=1e-3)
-    assert om(1e4) / 1e8 == pytest.approx(0.5, rel=1e-3)  # asymptotically quadratic
+    assert om(np.array(1e4)) / 1e8 == pytest.approx(0.5, rel=1e-3)  # asymptotically quadratic
 
 
 def test_prop13_input_bounds(nested: NestedDI) -> None:

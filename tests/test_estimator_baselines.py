@@ -67,7 +67,7 @@ def synthetic(seed: int, duration: float = 30.0) -> Synthetic:
 
 def per_frame_rms_deg(s: Synthetic, after: float) -> float:
     """RMS error of the image-only attitude R_m (Lemma 24) over the frames after ``after``."""
-    err = [angle_between(project_to_so3(camera_attitude(s.uv[j], K_CI, X_W) @ s.R_BC.T), s.R[k])
+    err = [float(angle_between(project_to_so3(camera_attitude(s.uv[j], K_CI, X_W) @ s.R_BC.T), s.R[k]))
            for j, k in enumerate(s.frame_k) if s.t[k] >= after]
     return float(np.rad2deg(np.sqrt(np.mean(np.square(err)))))
 
@@ -180,7 +180,8 @@ def test_position_from_noise_free_bearings_is_exact():
     p = np.array([0.4, -0.3, 5.0])
     mount = R_BC(0.05, 0.1)
     uv = landmark_pixels(R, p, mount, CAMERA_OFFSET_B, K_CI, X_W)
-    assert np.allclose(position_from_bearings(R, uv, mount, CAMERA_OFFSET_B, K_CI, X_W), p, atol=1e-9)
+    got = position_from_bearings(R, uv, mount, CAMERA_OFFSET_B, K_CI, X_W)
+    assert got is not None and np.allclose(got, p, atol=1e-9)
     assert position_from_bearings(R, uv[:1], mount, CAMERA_OFFSET_B, K_CI, X_W[:1]) is None
 
 

@@ -51,7 +51,7 @@ def test_fault_sequences_are_deterministic_for_a_seed():
     prof = load_profile("ci")
     a = [f.image for f in fault_sequence("spurious", prof, BOARD, np.random.default_rng(3), 3)]
     b = [f.image for f in fault_sequence("spurious", prof, BOARD, np.random.default_rng(3), 3)]
-    assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
+    assert all(x is not None and y is not None and np.array_equal(x, y) for x, y in zip(a, b, strict=True))
 
 
 def test_unknown_fault_kind_is_refused():

@@ -7,12 +7,14 @@ docs/chapter4.md ("The experiments")."""
 from __future__ import annotations
 
 import math
+from typing import cast
 
 import numpy as np
 import pytest
 
 from vision_hover import api
 from vision_hover.messages import RigidBodyState
+from vision_hover.scenarios import path_following
 from vision_hover.scenarios.command_link import with_link_and_gust
 from vision_hover.world.command_link import CommandLink
 from vision_hover.world.gust import GustPlant, GustSettings, gust_factor
@@ -98,7 +100,7 @@ def test_gust_is_written_into_the_surroundings_each_step():
 def test_without_the_sections_nothing_is_wrapped():
     """Existing scenarios keep their plant: no wrapper, the loop is the one they had (snapshots: docs/chapter4.md)."""
     for name in ("path-following", "path-following-gust", "path-following-upside-down"):
-        config = api.load_scenario(name).config
+        config = cast(path_following.Config, api.load_scenario(name).config)
         assert config.command_link is None and config.gust is None
         inner = _Recorder(1.0 / config.plant.physics_hz)
         assert with_link_and_gust(inner, inner.surroundings, config) is inner  # type: ignore[arg-type]

@@ -4,6 +4,8 @@ Closed loops are driven here directly (controller object + NumpyRigidBody), shor
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -92,14 +94,14 @@ def test_upside_down_thrust_starts_negative_and_r3_inverts(upside_down_run: dict
 
 
 @pytest.fixture(scope="module", params=PERTURBATIONS)
-def lemniscate_run(request: pytest.FixtureRequest) -> dict[str, np.ndarray]:
+def lemniscate_run(request: pytest.FixtureRequest) -> dict[str, Any]:
     """Rate law (Lemma 18) on the lemniscate of Section 4.4.1 from rest at the origin."""
     ctl = RatePathFollower(horizontal_lemniscate(1.0), PathGains(), TimingLaw(), M, J, RATE_HZ)
     return {**fly(ctl, 6.0, perturbed(RigidBodyState.at_rest(np.zeros(3)), request.param)), "eps": request.param}
 
 
 @pytest.mark.closed_loop
-def test_gamma_dot_converges_to_V(lemniscate_run: dict[str, np.ndarray]) -> None:
+def test_gamma_dot_converges_to_V(lemniscate_run: dict[str, Any]) -> None:
     """Lemma 19: gamma' -> V on the lemniscate; with the printed trigger (v2 alone) it does not (D5)."""
     late = lemniscate_run["t"] >= 5.0
     assert np.abs(lemniscate_run["gamma_dot"][late] - 1.0).max() < 1e-2
@@ -134,7 +136,7 @@ def test_lemma_17_lyapunov_function_decreases(upside_down_run: dict[str, np.ndar
 
 
 @pytest.mark.closed_loop
-def test_lemma_18_lyapunov_function_decreases(lemniscate_run: dict[str, np.ndarray]) -> None:
+def test_lemma_18_lyapunov_function_decreases(lemniscate_run: dict[str, Any]) -> None:
     """V = V_DI + int_0^|z0| sigma + int_0^|b| sigma^-1 - b^T z0 + |z3|^2 / (2 k_a) + |b - b1_hat|^2 / (2 k_b1)
     (sigma(s) = 2 s / sqrt(1 + s^2), written out here) decreases along the closed loop: this checks the
     rate law (4.13) and the re-derived b1_hat law (D2) together."""
@@ -228,7 +230,8 @@ def test_chapter4_derivatives_match_central_differences() -> None:
                                                 float(dG_dirs[4]), dG_dirs[5], dG_dirs[6]], 1e-4)
         np.testing.assert_allclose(dG, fd, rtol=1e-5, atol=1e-6 * np.abs(fd).max())
         for k in range(3):
-            col = _central(lambda z2, num=num: g_of(num[0], z2, *num[2:6], num[7]), [num[1]], [np.eye(3)[k]], 1e-4)
+            col = _central(lambda z2, num=num: g_of(num[0], z2, num[2], num[3], num[4], num[5], num[7]), [num[1]],
+                           [np.eye(3)[k]], 1e-4)
             np.testing.assert_allclose(JG[:, k], col, rtol=1e-6, atol=1e-7 * np.abs(col).max())
 
 

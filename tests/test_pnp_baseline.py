@@ -37,7 +37,7 @@ def test_recovers_the_true_attitude_from_exact_pixels(K, landmarks_W, seed):
     R_WC = _look_at(p_WC, rng.uniform(-0.5, 0.5, 3) * [1, 1, 0], rng.uniform(-np.pi, np.pi))
     uv = _project(K, R_WC, p_WC, landmarks_W)
     R = pnp_camera_attitude(uv, K, landmarks_W)
-    assert np.allclose(R, R_WC, atol=1e-9)
+    assert R is not None and np.allclose(R, R_WC, atol=1e-9)
     # the independent reference (Lemma 24, (6.5)) agrees
     assert np.allclose(camera_attitude(uv, K, landmarks_W), R_WC, atol=1e-9)
 
@@ -55,9 +55,10 @@ def test_prior_selects_between_the_two_ippe_candidates(K, landmarks_W):
     for R_target in (R_a, R_b):
         prior = R_target @ Rotation.from_rotvec([0.002, -0.001, 0.001]).as_matrix()
         got = pnp_camera_attitude(uv, K, landmarks_W, prior)
-        assert np.allclose(got, R_target)
+        assert got is not None and np.allclose(got, R_target)
     # with the truth as prior, the candidate nearer the truth is returned
     got = pnp_camera_attitude(uv, K, landmarks_W, R_WC)
+    assert got is not None
     assert angle_between(got, R_WC) == min(angle_between(R_a, R_WC), angle_between(R_b, R_WC))
 
 

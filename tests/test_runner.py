@@ -39,7 +39,7 @@ def _old_rule(n_steps: int, dt: float, rate_hz: float) -> list[int]:
 
 def _builtin_clocks() -> list[tuple[str, float, float, float]]:
     """(scenario, physics Hz, event Hz, duration) for every clock of every built-in fixed-step scenario."""
-    out = []
+    out: list[tuple[str, float, float, float]] = []
     for name in builtin_scenario_names():
         config: ScenarioBase = prepare_scenario(name).config
         rates = config.clock_rates()

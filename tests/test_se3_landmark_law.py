@@ -153,7 +153,7 @@ def test_noise_guard_keeps_the_bounds_and_is_idle_for_exact_landmarks() -> None:
         Qn = Q + RNG.normal(0, 1.0, Q.shape)
         u_tau, u_f = law.control(Qn, w, v)
         assert np.linalg.norm(u_tau) < law.M_tau and np.linalg.norm(u_f) < law.M_f
-        unguarded_over += np.linalg.norm(raw.control(Qn, w, v)[1]) >= raw.M_f
+        unguarded_over += int(np.linalg.norm(raw.control(Qn, w, v)[1]) >= raw.M_f)
     assert unguarded_over > 0  # noisy landmarks do break the printed law's bound: the guard is needed
 
 

@@ -75,7 +75,7 @@ def _hard_frames(profile, seed: int, n: int):
         R, p = syn.random_view(rng, profile, BOARD, range_m=(5.0, 12.0))
         r_px = 0.45 * profile.fx / np.linalg.norm(p)
         kind = k % 3
-        extras = ()
+        extras: tuple[syn.ImageDisk, ...] = ()
         if kind == 1:
             extras = tuple(
                 syn.ImageDisk(
@@ -229,6 +229,7 @@ def test_hypotheses_for_the_slow_path_are_verified_by_numpy_with_the_same_result
     assign, verdict = idf.cold_start(cands)
     ref_assign, ref = Identifier(LandmarkPerception(prof, BOARD).lens, BOARD).cold_start(cands)
     np.testing.assert_array_equal(assign, ref_assign)
+    assert ref.uv is not None
     np.testing.assert_allclose(verdict.uv, ref.uv, atol=1e-6)
     assert np.all(np.linalg.norm(verdict.uv - truth, axis=1) < 1.0)
     # the board twice: 16 hypotheses for the slow path (the list grows past 8); two pass -> no ids

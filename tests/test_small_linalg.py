@@ -44,7 +44,7 @@ def _ref_attitude(uv, K, X_I):
 
 def _images(n: int, noise_px: float):
     rng = np.random.default_rng(7)
-    out = []
+    out: list[tuple[np.ndarray, np.ndarray]] = []
     while len(out) < n:
         R_WC = Rx(np.pi) @ Rotation.from_rotvec(rng.normal(0.0, 0.4, 3)).as_matrix()
         p = np.array([0.0, 0.0, 1.5]) + rng.normal(0.0, 0.3, 3)
@@ -95,6 +95,7 @@ def test_observer_step_matches_numpy_formulation() -> None:
         np.testing.assert_allclose(R_out, R_ref, atol=1e-12)
         np.testing.assert_allclose(b_out, b_ref, atol=1e-12)
         if corrected:
+            assert Rm_ref is not None
             np.testing.assert_allclose(Rm_out, Rm_ref, atol=1e-12)
     _check_observer_against_reference(rng, exp_ref, None)
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -39,7 +41,7 @@ def _scenario(**over) -> TruthFedScenario:
         "plant": {"engine": "numpy"},
     }
     for key, value in over.items():
-        node = raw
+        node: dict[str, Any] = raw
         *parents, leaf = key.split("__")
         for p in parents:
             node = node.setdefault(p, {})

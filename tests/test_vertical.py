@@ -24,7 +24,7 @@ def closed_loop(t, x, tilt):
 @pytest.mark.parametrize("z0,v0", [(8.0, 0.0), (0.5, -3.0), (0.05, -1.0), (2.0, -10.0), (12.0, 4.0)])
 def test_height_stays_positive_and_converges(z0, v0):
     hit_ground = lambda t, x, tilt: x[0]  # noqa: E731
-    hit_ground.terminal = True
+    hit_ground.terminal = True  # type: ignore[attr-defined]  # solve_ivp reads an event's terminal attribute
     sol = solve_ivp(closed_loop, (0, 600), [z0, v0, 0.0], args=(0.9,), rtol=1e-10, atol=1e-12,
                     events=hit_ground, dense_output=True)
     assert sol.status == 0, "the vehicle reached z = 0"

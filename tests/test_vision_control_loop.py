@@ -35,7 +35,7 @@ def _initial_positions() -> list[tuple[float, float, float]]:
     """Five initial positions drawn from seed 0 (within 8 m laterally of the hover point, 3-9 m
     up), and the thesis's (Section 6.5) moved by 1e-9 m (docs/testing.md)."""
     rng = np.random.default_rng(0)
-    drawn = [tuple(float(x) for x in p) for p in rng.uniform([-8.0, -8.0, 3.0], [8.0, 8.0, 9.0], (5, 3))]
+    drawn = [(float(p[0]), float(p[1]), float(p[2])) for p in rng.uniform([-8.0, -8.0, 3.0], [8.0, 8.0, 9.0], (5, 3))]
     return [*drawn, (8.0 + 1e-9, 6.0, 8.0)]
 
 

@@ -5,6 +5,8 @@ singularity, no image yet, a non-rotation (the reference path) and z <= 0 (refus
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -14,6 +16,7 @@ from vision_hover.control.nested_saturation import NestedSaturationGains
 from vision_hover.control.vertical import VerticalGains
 from vision_hover.control.vision_controller import VisionController
 from vision_hover.messages import AttitudeEstimate, ImageState, OnboardEstimates
+from vision_hover.scenarios.vision import VisionScenario
 
 
 def _controller() -> VisionController:
@@ -79,8 +82,8 @@ def test_episode_with_a_contract_only_controller_logs_the_same(monkeypatch):
     from vision_hover.episode import vision
     from vision_hover.runner import prepare_scenario
 
-    cfg = prepare_scenario("hover", ["camera.profile=ci", "camera.renderer=analytic", "plant.engine=numpy",
-                                     "duration=1.0"]).config
+    cfg = cast(VisionScenario, prepare_scenario("hover", ["camera.profile=ci", "camera.renderer=analytic",
+                                                          "plant.engine=numpy", "duration=1.0"]).config)
 
     class ContractOnly:
         def __init__(self, inner: VisionController) -> None:

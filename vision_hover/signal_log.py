@@ -215,7 +215,7 @@ class SignalLog:
         return path
 
     @classmethod
-    def load(cls, path: Path) -> SignalLog:
+    def load(cls, path: Path | IO[bytes]) -> SignalLog:
         """Read a log written by :meth:`save`."""
         log = cls()
         try:
@@ -319,7 +319,7 @@ def _joined(chunks: list[Array]) -> Array:
     return np.concatenate(chunks)
 
 
-def _channels_from_json(text: str, path: Path) -> list[Channel]:
+def _channels_from_json(text: str, path: Path | IO[bytes]) -> list[Channel]:
     try:
         return [Channel(d["name"], tuple(d["shape"]), d["units"], d["frame"], d["clock"], d["description"])
                 for d in json.loads(text)]

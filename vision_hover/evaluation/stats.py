@@ -29,7 +29,7 @@ def wilson(successes: int, n: int, z: float = Z95) -> tuple[float | None, float 
     return p, max(0.0, centre - half), min(1.0, centre + half)
 
 
-def quantiles(values: Sequence[float], qs: Sequence[float] = QUANTILES) -> list[float | None]:
+def quantiles(values: Sequence[float | None], qs: Sequence[float] = QUANTILES) -> list[float | None]:
     """Quantiles (linear interpolation) of the finite values; None each when there are none."""
     x = np.asarray([v for v in values if v is not None and math.isfinite(v)], dtype=float)
     if x.size == 0:
