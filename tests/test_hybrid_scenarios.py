@@ -78,7 +78,7 @@ _PLAN = """
 import json, sys
 from vision_hover.hybrid.build import build
 from vision_hover.runner import prepare_scenario
-plan = build(cast(SlopeConfig, prepare_scenario("takeoff-slope").config)).maneuvers
+plan = build(prepare_scenario("takeoff-slope").config).maneuvers
 json.dump({k.value: {"t": mv.t.tolist(), "x": mv.x.tolist(), "u": mv.u.tolist(), "ok": mv.success}
            for k, mv in plan.items()}, sys.stdout)
 """
