@@ -85,10 +85,13 @@ def build_plant(
     (alpha, beta) [rad]: PyBullet with the ground and the landmarks in its scene (the renderers draw
     them), stepped from Python over a hold interval; or the numpy rigid body with its gimbal
     (:mod:`vision_hover.world.vision_plant`: no scene, no PyBullet), one compiled call per interval.
-    The one place the vehicle and plant sections are read."""
+    The one place the vehicle, plant and wind sections are read: the wind's world force at every physics step of
+    the run is drawn here (stream ``wind`` of the seed) and applied by the plant (``plant.world_force``)."""
     c = config
+    dt = 1.0 / c.physics_hz
+    wind = c.wind.forces(dt, round(c.duration / dt), rng_for(c.seed, "wind"))
     plant = make_vision_plant(c.plant.engine, c.vehicle.params(), initial, c.physics_hz,
-                              GimbalSpec(c.gimbal.max_rate, *gimbal))
+                              GimbalSpec(c.gimbal.max_rate, *gimbal), wind)
     client = getattr(plant, "client", None)  # None: the numpy plant
     if client is not None:
         from vision_hover.world.scene import add_ground, add_landmarks
@@ -447,6 +450,8 @@ def run_vision_episode(
         bar.close()
         plant.close()
     wall = time.perf_counter() - wall0
+    if plant.world_force is not None:  # the wind, at the physics steps it acted over
+        log.extend("truth.f_W_ext", np.arange(len(plant.world_force)) * dt, plant.world_force)
     n_frames = loop.n_frames
     timing = {
         "wall_s": wall,

@@ -1,6 +1,7 @@
 """The signals the vision episode logs, declared once (docs/log_format.md is generated from them).
 
-Clocks: ``gyro`` (every gyro sample: the observer and the controller update there), ``camera``
+Clocks: ``gyro`` (every gyro sample: the observer and the controller update there), ``physics`` (every
+physics step: the wind), ``camera``
 (every delivered frame, stamped with its exposure time), ``altimeter``, and ``event`` (a fault
 marker, only when it happens). Rotations are stored row-major as 9 numbers; ``-1`` in a shape is
 fixed by the scenario (twice the landmark count for pixels).
@@ -49,6 +50,11 @@ GYRO_CHANNELS = (
     Channel("cmd.q_star", (3,), "1", "T", "gyro", "attitude reference q* (vector part) of (6.31)"),
 )
 
+WIND_CHANNELS = (
+    Channel("truth.f_W_ext", (3,), "N", "W", "physics",
+            "external world force on the centre of mass over the physics step from t (section wind); with wind only"),
+)
+
 ALTIMETER_CHANNELS = (
     Channel("meas.altitude", (), "m", "W", "altimeter", "absolute altitude (pressure-sensor-like)"),
 )
@@ -62,5 +68,5 @@ FAULT_CHANNELS = (
             "a spurious blob touches landmark i's disk in this frame (faults)"),
 )
 
-VISION_CHANNELS = FRAME_CHANNELS + GYRO_CHANNELS + ALTIMETER_CHANNELS + FAULT_CHANNELS
+VISION_CHANNELS = FRAME_CHANNELS + GYRO_CHANNELS + WIND_CHANNELS + ALTIMETER_CHANNELS + FAULT_CHANNELS
 """Every signal a vision episode may log."""

@@ -15,6 +15,7 @@ from pydantic import Field, field_validator
 from vision_hover.config import ConfigModel
 from vision_hover.control.thesis_frames import disturbance_force_W
 from vision_hover.randomness import rng_for
+from vision_hover.scenarios.sections import GustProfileConfig
 from vision_hover.scenarios.truth_fed import TruthFedScenario
 from vision_hover.world.command_link import CommandLink
 from vision_hover.world.gust import GustPlant, GustSettings
@@ -57,23 +58,15 @@ class CommandLinkConfig(ConfigModel):
                            self.rate_pole_hz, start)
 
 
-class GustConfig(ConfigModel):
+class GustConfig(GustProfileConfig):
     """A fan's gust as an acceleration b in the thesis frame T (z down), m/s^2 (world force m F b), with its time
-    profile and turbulence (:mod:`vision_hover.world.gust`)."""
+    profile and turbulence (:class:`~vision_hover.scenarios.sections.GustProfileConfig`,
+    :mod:`vision_hover.world.gust`)."""
 
     b: Vec3 = Field(..., description="mean gust acceleration in T once risen, m/s^2")
-    start_s: float = Field(..., ge=0, description="fan switched on, s")
-    rise_s: float = Field(0.0, ge=0, description="linear rise to the full force, s")
-    duration_s: float | None = Field(None, ge=0, description="full force held this long after the rise; None: "
-                                     "to the end of the run")
-    fall_s: float = Field(0.0, ge=0, description="linear fall after the hold, s")
-    turbulence_fraction: float = Field(0.0, ge=0, description="turbulence std per world axis / |mean force|")
-    turbulence_time_s: float = Field(0.1, gt=0, description="turbulence correlation time, s")
 
     def settings(self, mass_kg: float) -> GustSettings:
-        force = disturbance_force_W(mass_kg, np.array(self.b, dtype=float))
-        return GustSettings((float(force[0]), float(force[1]), float(force[2])), self.start_s, self.rise_s,
-                            self.duration_s, self.fall_s, self.turbulence_fraction, self.turbulence_time_s)
+        return self.settings_for(disturbance_force_W(mass_kg, np.array(self.b, dtype=float)))
 
 
 def with_link_and_gust(plant: Plant, surroundings: Surroundings, config: TruthFedScenario) -> Plant:

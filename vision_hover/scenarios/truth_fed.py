@@ -13,7 +13,7 @@ from pydantic import Field, model_validator
 from vision_hover.config import ConfigModel
 from vision_hover.errors import ScenarioError
 from vision_hover.scenarios.base import ScenarioBase
-from vision_hover.scenarios.sections import GyroNoiseConfig, InitialStateConfig, VehicleConfig
+from vision_hover.scenarios.sections import DisturbanceConfig, GyroNoiseConfig, InitialStateConfig, VehicleConfig
 
 Array = np.ndarray
 Vec3 = tuple[float, float, float]
@@ -41,13 +41,6 @@ class ActuatorConfig(ConfigModel):
         """(6,) 1 where the lag acts on (f_B, n_B)."""
         on = {"all": (1, 1), "force": (1, 0), "torque": (0, 1)}[self.channels]
         return np.repeat(np.array(on, dtype=float), 3)
-
-
-class DisturbanceConfig(ConfigModel):
-    """Constant world force switched on at ``start_s`` (a fan or gust)."""
-
-    force_W: Vec3 = Field((0.0, 0.0, 0.0), description="constant force in W, N")
-    start_s: float = Field(0.0, ge=0, description="time the force switches on, s")
 
 
 class DragConfig(ConfigModel):

@@ -15,7 +15,7 @@ from vision_hover.config import ConfigModel
 from vision_hover.errors import ScenarioError
 from vision_hover.messages import LandmarkBoard
 from vision_hover.scenarios.base import ScenarioBase
-from vision_hover.scenarios.sections import GyroNoiseConfig, InitialStateConfig, VehicleConfig
+from vision_hover.scenarios.sections import GyroNoiseConfig, InitialStateConfig, VehicleConfig, WindConfig
 
 if TYPE_CHECKING:
     from vision_hover.estimation.attitude_observer import GainSchedule
@@ -360,6 +360,8 @@ class VisionScenario(ScenarioBase):
     control: ControlConfig = ControlConfig()
     metrics: MetricsConfig = MetricsConfig()
     faults: FaultsConfig = FaultsConfig()
+    wind: WindConfig = Field(WindConfig(), description="world force on the vehicle [N]: constant part and gust "
+                             "(docs/rendering.md, \"Wind\"); none by default")
 
     @model_validator(mode="after")
     def _faults_need_images(self) -> VisionScenario:

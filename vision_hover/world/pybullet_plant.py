@@ -1,7 +1,8 @@
 """The PyBullet plant: a rigid body (quadrotor) carrying a pan-tilt camera.
 
 Inputs each physics step: body force f_B [N] (a quadrotor uses (0, 0, T)), body
-torque n_B [N m], optional world force f_W [N] (disturbances, drag), and pan/tilt
+torque n_B [N m], optional world force f_W [N] (disturbances, drag; the vision loop's wind: one row per
+step of the plant's ``world_force``, :meth:`PyBulletPlant.advance`), and pan/tilt
 rate commands [rad/s] (clipped to the servo limit). Outputs: the rigid-body state
 in simulator frames, the gimbal angles and the camera pose.
 
@@ -20,6 +21,7 @@ import pybullet as pb
 from vision_hover.messages import RigidBodyState
 from vision_hover.resources import data_dir
 from vision_hover.world.gimbal_servo import GimbalSpec, clip_rates
+from vision_hover.world.gust import force_rows, force_steps
 from vision_hover.world.rigid_body import RigidBodyParams
 
 Array = np.ndarray
@@ -48,8 +50,10 @@ class PyBulletPlant:
         initial: RigidBodyState,
         physics_hz: float = 240.0,
         gimbal: GimbalSpec | None = None,
+        world_force: Array | None = None,
     ) -> None:
         self.params = params
+        self.world_force = force_steps(world_force)
         self.dt = 1.0 / physics_hz
         self.gimbal = gimbal or GimbalSpec()
         self.client = pb.connect(pb.DIRECT)
@@ -117,9 +121,15 @@ class PyBulletPlant:
 
     def advance(self, i0: int, i1: int, f_B: Array, n_B: Array, omega_cmd_B: Array | None = None) -> None:
         """Physics steps i0..i1-1 with (f_B, n_B) [and omega_cmd_B] held, stepped from Python (the
-        :class:`vision_hover.world.plant.Plant` protocol; the gimbal keeps its commanded rates)."""
-        for _ in range(int(i1) - int(i0)):
-            self.step(f_B, n_B, None, omega_cmd_B)
+        :class:`vision_hover.world.plant.Plant` protocol; the gimbal keeps its commanded rates), with step i's
+        row of ``world_force`` (the wind, where the plant was given one) added at the centre of mass in the world
+        frame where it is not zero."""
+        if self.world_force is None:
+            for _ in range(int(i1) - int(i0)):
+                self.step(f_B, n_B, None, omega_cmd_B)
+            return
+        for f_W in force_rows(self.world_force, i0, i1):
+            self.step(f_B, n_B, f_W if f_W.any() else None, omega_cmd_B)
 
     def state(self) -> RigidBodyState:
         """The vehicle's rigid-body state in simulator frames."""

@@ -34,6 +34,7 @@ import numpy as np
 from vision_hover.camera.gimbal import CAMERA_OFFSET_B, R_BC
 from vision_hover.messages import RigidBodyState
 from vision_hover.world.gimbal_servo import JOINT_LIMIT_RAD, GimbalSpec, clip_rates
+from vision_hover.world.gust import force_rows, force_steps
 from vision_hover.world.plant import Plant
 from vision_hover.world.rigid_body import RigidBodyParams, step_kernel
 
@@ -45,6 +46,9 @@ ENGINES: tuple[str, ...] = ("pybullet", "numpy")
 class VisionPlant(Plant, Protocol):
     """The vehicle with its pan-tilt camera, as the vision episode drives it (simulator frames): a
     :class:`~vision_hover.world.plant.Plant` with the gimbal and the camera pose."""
+
+    world_force: Array | None
+    """The world force [N] on the centre of mass at each physics step i (row i, (steps, 3): the wind); None: none."""
 
     def gimbal_angles(self) -> tuple[float, float]:
         """True pan and tilt angles (alpha, beta) [rad]."""
@@ -70,14 +74,24 @@ LIMIT_ERP = 0.2
 towards it, and then by at most this fraction of the overshoot (Baumgarte, per step whatever dt)."""
 
 
+_NO_WIND = np.empty((0, 3))
+"""The world-force argument of :func:`advance_kernel` without wind."""
+
+
 @numba.njit(cache=True)
 def advance_kernel(x: Array, gimbal: Array, n_steps: int, dt: float, f_B: Array, n_B: Array, rates: Array,
-                   limit: float, body: Array) -> None:
+                   limit: float, body: Array, f_W: Array) -> None:
     """``n_steps`` physics steps of the rigid body ``x`` (18,) (in place) under the held body wrench, and of the
-    pan-tilt angles ``gimbal`` (2,) at the held ``rates`` (2,) with PyBullet's joint limit at +-``limit``."""
+    pan-tilt angles ``gimbal`` (2,) at the held ``rates`` (2,) with PyBullet's joint limit at +-``limit``.
+    ``f_W``: the world force of each step (n_steps, 3) [N] (the wind), or (0, 3) for none (the windless steps are
+    the ones this kernel took before it had wind, bit for bit)."""
     zero = np.zeros(3)
-    for _ in range(n_steps):
-        step_kernel(x, f_B, n_B, zero, zero, False, dt, body, x)
+    wind = f_W.shape[0] > 0
+    for k in range(n_steps):
+        if wind:
+            step_kernel(x, f_B, n_B, f_W[k], zero, False, dt, body, x)
+        else:
+            step_kernel(x, f_B, n_B, zero, zero, False, dt, body, x)
         for j in range(2):
             q, r = gimbal[j], rates[j]
             if q > limit:  # beyond the limit: the joint may move back at most ERP of the overshoot per step
@@ -97,7 +111,7 @@ class NumpyVisionPlant:
     """The numpy rigid body with a massless pan-tilt gimbal (see the module docstring)."""
 
     def __init__(self, params: RigidBodyParams, initial: RigidBodyState, physics_hz: float = 240.0,
-                 gimbal: GimbalSpec | None = None) -> None:
+                 gimbal: GimbalSpec | None = None, world_force: Array | None = None) -> None:
         J = np.asarray(params.J, dtype=float)
         if np.max(np.abs(J - np.diag(np.diag(J)))) > 1e-12:  # as PyBulletPlant: one scenario, both engines
             raise ValueError("the vision plant needs a diagonal inertia J (principal axes = body axes)")
@@ -109,8 +123,10 @@ class NumpyVisionPlant:
         self._angles = np.array([self.gimbal.initial_alpha, self.gimbal.initial_beta], dtype=float)
         self._rates = np.zeros(2)
         self.client = None  # no simulator client: nothing can be rendered from it
+        self.world_force = force_steps(world_force)
         scratch_x, scratch_g = self.x.copy(), self._angles.copy()  # load (first time: compile) the kernel here
-        advance_kernel(scratch_x, scratch_g, 1, self.dt, _ZERO3, _ZERO3, self._rates, JOINT_LIMIT_RAD, self._body)
+        advance_kernel(scratch_x, scratch_g, 1, self.dt, _ZERO3, _ZERO3, self._rates, JOINT_LIMIT_RAD, self._body,
+                       _NO_WIND)
 
     def state(self) -> RigidBodyState:
         """The rigid-body state (a copy)."""
@@ -146,30 +162,34 @@ class NumpyVisionPlant:
                               float(self._angles[1]))
 
     def step(self, f_B: Array, n_B: Array) -> None:
-        """One physics step with body force f_B [N] and body torque n_B [N m] held over it."""
+        """One physics step with body force f_B [N] and body torque n_B [N m] held over it (no world force: the
+        wind needs the step's index, :meth:`advance`)."""
         advance_kernel(self.x, self._angles, 1, self.dt, np.asarray(f_B, dtype=float), np.asarray(n_B, dtype=float),
-                       self._rates, JOINT_LIMIT_RAD, self._body)
+                       self._rates, JOINT_LIMIT_RAD, self._body, _NO_WIND)
 
     def advance(self, i0: int, i1: int, f_B: Array, n_B: Array, omega_cmd_B: Array | None = None) -> None:
-        """Physics steps i0..i1-1 with (f_B, n_B) held and the gimbal at its commanded rates, in one compiled
-        call. Torque actuated only: a body-rate command is refused."""
+        """Physics steps i0..i1-1 with (f_B, n_B) held, the gimbal at its commanded rates and the world force of
+        each step (``world_force[i0:i1]``, where there is wind), in one compiled call. Torque actuated only: a
+        body-rate command is refused."""
         if omega_cmd_B is not None:
             raise ValueError("the numpy vision plant is torque actuated: omega_cmd_B must be None")
+        f_W = _NO_WIND if self.world_force is None else force_rows(self.world_force, i0, i1)
         advance_kernel(self.x, self._angles, int(i1) - int(i0), self.dt, np.asarray(f_B, dtype=float),
-                       np.asarray(n_B, dtype=float), self._rates, JOINT_LIMIT_RAD, self._body)
+                       np.asarray(n_B, dtype=float), self._rates, JOINT_LIMIT_RAD, self._body, f_W)
 
     def close(self) -> None:
         """Nothing to release."""
 
 
 def make_vision_plant(engine: str, params: RigidBodyParams, initial: RigidBodyState, physics_hz: float,
-                      gimbal_spec: GimbalSpec) -> VisionPlant:
-    """The vision plant ``engine`` names (``pybullet`` or ``numpy``), at ``initial`` with the gimbal ``gimbal_spec``.
-    The numpy engine imports no PyBullet."""
+                      gimbal_spec: GimbalSpec, world_force: Array | None = None) -> VisionPlant:
+    """The vision plant ``engine`` names (``pybullet`` or ``numpy``), at ``initial`` with the gimbal ``gimbal_spec``;
+    ``world_force`` (steps, 3): the world force [N] on the centre of mass at each physics step i (the wind of
+    section ``wind``; None: none). The numpy engine imports no PyBullet."""
     if engine == "numpy":
-        return NumpyVisionPlant(params, initial, physics_hz, gimbal_spec)
+        return NumpyVisionPlant(params, initial, physics_hz, gimbal_spec, world_force)
     if engine == "pybullet":
         from vision_hover.world.pybullet_plant import PyBulletPlant
 
-        return PyBulletPlant(params, initial, physics_hz, gimbal_spec)
+        return PyBulletPlant(params, initial, physics_hz, gimbal_spec, world_force)
     raise ValueError(f"plant engine {engine!r}: one of {', '.join(ENGINES)}")
