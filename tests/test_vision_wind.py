@@ -4,8 +4,9 @@
 Open loop, each plant against its own integrator's exact answer for a world force held over each step: the numpy
 plant (Simpson on translation) gives v_n = dt sum a_k and p_n = sum (dt v_k + dt^2 a_k / 2) for a_k = F_k / m;
 PyBullet (semi-implicit Euler) the same v_n for its multibody's mass m + LINK_MASS (the gimbal links) and
-p_n = dt sum v_(k+1), so beyond the ratio of the masses the engines' positions differ by exactly dt (v_n - v_0) / 2. The wind then reaches the
-episode's truth log as drawn from the seed, and a windless scenario flies the loop it flew before wind existed.
+p_n = dt sum v_(k+1), so beyond the ratio of the masses the engines' positions differ by exactly dt (v_n - v_0) / 2.
+The wind then reaches the episode's truth log as drawn from the seed, and a windless scenario flies the loop it
+flew before wind existed.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from vision_hover.signal_log import SignalLog
 from vision_hover.world.gimbal_servo import GimbalSpec
 from vision_hover.world.gust import gust_factor
 from vision_hover.world.rigid_body import RigidBodyParams
-from vision_hover.world.vision_plant import NumpyVisionPlant, make_vision_plant
+from vision_hover.world.vision_plant import NumpyVisionPlant, advance_wind_kernel, make_vision_plant
 
 MASS, J, HZ, G = 1.3, np.diag([0.5, 1.0, 1.5]), 240.0, 9.81
 DT = 1.0 / HZ
@@ -105,8 +106,8 @@ def test_the_two_plants_agree_under_the_same_gusty_wind():
 
 
 def test_a_zero_wind_through_the_wind_path_is_the_windless_plant_bit_for_bit():
-    """A rotating, moving body under a held wrench: a world force of zeros on every step (the kernel's wind
-    branch) gives the numpy plant's windless states bit for bit; PyBullet skips zero rows."""
+    """A rotating, moving body under a held wrench: a world force of zeros on every step (the wind's kernel) gives
+    the numpy plant's windless states (the windless kernel) bit for bit; PyBullet skips zero rows."""
     R0 = np.array([[0.36, 0.48, -0.8], [-0.8, 0.6, 0.0], [0.48, 0.64, 0.6]])
     moving = RigidBodyState(np.array([0.0, 0.0, 10.0]), np.array([0.3, -0.2, 0.1]), R0, np.array([0.4, -0.3, 0.5]))
     f_B, n_B = np.array([0.1, -0.2, 14.0]), np.array([0.02, -0.03, 0.01])
@@ -199,6 +200,7 @@ def test_the_wind_reaches_the_truth_log_as_drawn_from_the_seed():
                                                                                        again.get(name)[1]), name
     _, other = _episode("hover-wind", WINDY, seed=1)
     assert not np.array_equal(other.get("truth.f_W_ext")[1], f)
+    assert len(advance_wind_kernel.signatures) == 1, advance_wind_kernel.signatures  # compiled once, before the loop
 
 
 def test_windless_hover_wind_is_the_hover_loop_bit_for_bit():

@@ -74,31 +74,39 @@ LIMIT_ERP = 0.2
 towards it, and then by at most this fraction of the overshoot (Baumgarte, per step whatever dt)."""
 
 
-_NO_WIND = np.empty((0, 3))
-"""The world-force argument of :func:`advance_kernel` without wind."""
+@numba.njit(cache=True, inline="always")
+def _servo_step(gimbal: Array, rates: Array, limit: float, dt: float) -> None:
+    """One physics step of the pan-tilt angles ``gimbal`` (2,) at the held ``rates`` (2,) with PyBullet's joint limit
+    at +-``limit``."""
+    for j in range(2):
+        q, r = gimbal[j], rates[j]
+        if q > limit:  # beyond the limit: the joint may move back at most ERP of the overshoot per step
+            r = min(r, -LIMIT_ERP * (q - limit) / dt)
+        elif q < -limit:
+            r = max(r, -LIMIT_ERP * (q + limit) / dt)
+        gimbal[j] = q + dt * r
 
 
 @numba.njit(cache=True)
 def advance_kernel(x: Array, gimbal: Array, n_steps: int, dt: float, f_B: Array, n_B: Array, rates: Array,
-                   limit: float, body: Array, f_W: Array) -> None:
+                   limit: float, body: Array) -> None:
     """``n_steps`` physics steps of the rigid body ``x`` (18,) (in place) under the held body wrench, and of the
-    pan-tilt angles ``gimbal`` (2,) at the held ``rates`` (2,) with PyBullet's joint limit at +-``limit``.
-    ``f_W``: the world force of each step (n_steps, 3) [N] (the wind), or (0, 3) for none (the windless steps are
-    the ones this kernel took before it had wind, bit for bit)."""
+    pan-tilt angles ``gimbal`` (2,) at the held ``rates`` (2,) with PyBullet's joint limit at +-``limit``."""
     zero = np.zeros(3)
-    wind = f_W.shape[0] > 0
-    for k in range(n_steps):
-        if wind:
-            step_kernel(x, f_B, n_B, f_W[k], zero, False, dt, body, x)
-        else:
-            step_kernel(x, f_B, n_B, zero, zero, False, dt, body, x)
-        for j in range(2):
-            q, r = gimbal[j], rates[j]
-            if q > limit:  # beyond the limit: the joint may move back at most ERP of the overshoot per step
-                r = min(r, -LIMIT_ERP * (q - limit) / dt)
-            elif q < -limit:
-                r = max(r, -LIMIT_ERP * (q + limit) / dt)
-            gimbal[j] = q + dt * r
+    for _ in range(n_steps):
+        step_kernel(x, f_B, n_B, zero, zero, False, dt, body, x)
+        _servo_step(gimbal, rates, limit, dt)
+
+
+@numba.njit(cache=True)
+def advance_wind_kernel(x: Array, gimbal: Array, dt: float, f_B: Array, n_B: Array, rates: Array, limit: float,
+                        body: Array, f_W: Array) -> None:
+    """:func:`advance_kernel` with a world force [N] on the centre of mass held over each step: one step per row of
+    ``f_W`` (steps, 3), the wind (a separate kernel: the windless one keeps its arguments and its speed)."""
+    zero = np.zeros(3)
+    for k in range(f_W.shape[0]):
+        step_kernel(x, f_B, n_B, f_W[k], zero, False, dt, body, x)
+        _servo_step(gimbal, rates, limit, dt)
 
 
 def camera_pose_of(p_W: Array, R_WB: Array, alpha: float, beta: float) -> tuple[Array, Array]:
@@ -125,8 +133,10 @@ class NumpyVisionPlant:
         self.client = None  # no simulator client: nothing can be rendered from it
         self.world_force = force_steps(world_force)
         scratch_x, scratch_g = self.x.copy(), self._angles.copy()  # load (first time: compile) the kernel here
-        advance_kernel(scratch_x, scratch_g, 1, self.dt, _ZERO3, _ZERO3, self._rates, JOINT_LIMIT_RAD, self._body,
-                       _NO_WIND)
+        advance_kernel(scratch_x, scratch_g, 1, self.dt, _ZERO3, _ZERO3, self._rates, JOINT_LIMIT_RAD, self._body)
+        if self.world_force is not None:  # and the wind's, where there is wind
+            advance_wind_kernel(scratch_x, scratch_g, self.dt, _ZERO3, _ZERO3, self._rates, JOINT_LIMIT_RAD,
+                                self._body, np.zeros((1, 3)))
 
     def state(self) -> RigidBodyState:
         """The rigid-body state (a copy)."""
@@ -165,7 +175,7 @@ class NumpyVisionPlant:
         """One physics step with body force f_B [N] and body torque n_B [N m] held over it (no world force: the
         wind needs the step's index, :meth:`advance`)."""
         advance_kernel(self.x, self._angles, 1, self.dt, np.asarray(f_B, dtype=float), np.asarray(n_B, dtype=float),
-                       self._rates, JOINT_LIMIT_RAD, self._body, _NO_WIND)
+                       self._rates, JOINT_LIMIT_RAD, self._body)
 
     def advance(self, i0: int, i1: int, f_B: Array, n_B: Array, omega_cmd_B: Array | None = None) -> None:
         """Physics steps i0..i1-1 with (f_B, n_B) held, the gimbal at its commanded rates and the world force of
@@ -173,9 +183,13 @@ class NumpyVisionPlant:
         body-rate command is refused."""
         if omega_cmd_B is not None:
             raise ValueError("the numpy vision plant is torque actuated: omega_cmd_B must be None")
-        f_W = _NO_WIND if self.world_force is None else force_rows(self.world_force, i0, i1)
-        advance_kernel(self.x, self._angles, int(i1) - int(i0), self.dt, np.asarray(f_B, dtype=float),
-                       np.asarray(n_B, dtype=float), self._rates, JOINT_LIMIT_RAD, self._body, f_W)
+        if self.world_force is None:
+            advance_kernel(self.x, self._angles, int(i1) - int(i0), self.dt, np.asarray(f_B, dtype=float),
+                           np.asarray(n_B, dtype=float), self._rates, JOINT_LIMIT_RAD, self._body)
+        else:
+            advance_wind_kernel(self.x, self._angles, self.dt, np.asarray(f_B, dtype=float),
+                                np.asarray(n_B, dtype=float), self._rates, JOINT_LIMIT_RAD, self._body,
+                                force_rows(self.world_force, int(i0), int(i1)))
 
     def close(self) -> None:
         """Nothing to release."""
