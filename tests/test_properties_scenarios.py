@@ -90,6 +90,7 @@ def test_several_hostile_overrides_at_once(name, data):
 # The kinds flown for a few steps, with what makes them quick (the analytic camera, the numpy plant).
 QUICK = {
     "hover": ["camera.profile=ci", "camera.renderer=analytic", "duration=0.1"],
+    "hover-wind": ["camera.renderer=analytic", "duration=0.1", "wind.gust.start_s=0"],  # in its gust
     "double-integrator": ["duration=0.05", "metrics.steady_state_start_s=0", "plant.engine=numpy"],
     "tracking-rate": ["duration=0.05", "metrics.steady_state_start_s=0"],
     "tracking-blade-mqx": ["duration=0.05", "metrics.steady_state_start_s=0"],
