@@ -190,7 +190,8 @@ def test_the_wind_reaches_the_truth_log_as_drawn_from_the_seed():
     dt = 1.0 / config.physics_hz
     n = round(config.duration / dt)
     assert np.array_equal(t, np.arange(n) * dt)
-    assert np.array_equal(f, config.wind.forces(dt, n, rng_for(config.seed, "wind")))
+    drawn = config.wind.forces(dt, n, rng_for(config.seed, "wind"))
+    assert drawn is not None and np.array_equal(f, drawn)
     assert f[t >= 1.0].std(axis=0).min() > 0  # the gust's turbulence, on every axis
     assert np.array_equal(f[t < 0.5], np.tile([0.3, 0.0, 0.0], ((t < 0.5).sum(), 1)))  # before it: the constant part
     _, again = _episode("hover-wind", WINDY)
