@@ -126,19 +126,3 @@ class GustPlant:
             self.surroundings.set_constant_force(self.world_force(i * self.dt), 0.0)
             self.plant.advance(i, i + 1, f_B, n_B, omega_cmd_B)
 
-
-def force_steps(world_force: Array | None) -> Array | None:
-    """A per-step world force (steps, 3) [N] as the float64 C array the vision plants index by step (None: none)."""
-    if world_force is None:
-        return None
-    f = np.ascontiguousarray(world_force, dtype=np.float64)
-    if f.ndim != 2 or f.shape[1] != 3:
-        raise ValueError(f"world_force must be (steps, 3), one world force per physics step, not {f.shape}")
-    return f
-
-
-def force_rows(world_force: Array, i0: int, i1: int) -> Array:
-    """Rows i0..i1-1 of a per-step world force (the steps of one advance), refused where it has no row."""
-    if not 0 <= i0 <= i1 <= len(world_force):
-        raise ValueError(f"physics steps {i0}..{i1 - 1}: the world force is given for steps 0..{len(world_force) - 1}")
-    return world_force[i0:i1]

@@ -21,7 +21,7 @@ import pybullet as pb
 from vision_hover.messages import RigidBodyState
 from vision_hover.resources import data_dir
 from vision_hover.world.gimbal_servo import GimbalSpec, clip_rates
-from vision_hover.world.gust import force_rows, force_steps
+from vision_hover.world.plant import force_rows, force_steps
 from vision_hover.world.rigid_body import RigidBodyParams
 
 Array = np.ndarray

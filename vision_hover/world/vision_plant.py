@@ -34,8 +34,7 @@ import numpy as np
 from vision_hover.camera.gimbal import CAMERA_OFFSET_B, R_BC
 from vision_hover.messages import RigidBodyState
 from vision_hover.world.gimbal_servo import JOINT_LIMIT_RAD, GimbalSpec, clip_rates
-from vision_hover.world.gust import force_rows, force_steps
-from vision_hover.world.plant import Plant
+from vision_hover.world.plant import Plant, force_rows, force_steps
 from vision_hover.world.rigid_body import RigidBodyParams, step_kernel
 
 Array = np.ndarray
