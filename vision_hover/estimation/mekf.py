@@ -161,6 +161,9 @@ class LandmarkMEKF:
         self._t: float | None = None
         self._omega: Array | None = None
         self.updates = 0
+        self.last_residual_px = float("nan")
+        """RMS over the coordinates of the pixel innovation z - h(x) [px] of the last update, before it (nan
+        before the first; a frame that does not update leaves it)."""
         self._parts: dict[int, tuple[Array, Array]] = {}
 
     def extra_prior_sigmas(self) -> Array:
@@ -244,6 +247,7 @@ class LandmarkMEKF:
         H = np.zeros((m, self.dim_x))
         H[:, :DIM_X] = measurement_jacobian(self.R_hat, self.p_hat, R_BC, self.o_B, self.K, X)
         R = self.noise.pixel_sigma**2 * np.eye(m)
+        self.last_residual_px = float(np.sqrt(np.mean((z - hx) ** 2)))
         self.ekf.update(z, lambda _x: H, lambda _x: hx, R=R)
         dx = self.ekf.x
         if dx.shape != (self.dim_x, 1):
