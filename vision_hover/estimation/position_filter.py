@@ -44,10 +44,11 @@ _QG, _QB, _QA, _QD, _R2, _G = 0, 1, 2, 3, 4, 5
 
 
 @njit(cache=True, error_model="numpy")
-def _propagate_to(x: Array, P: Array, aux: Array, params: Array, M: Array, t: float) -> None:  # pragma: no cover
+def _propagate_to(x: Array, P: Array, aux: Array, params: Array, W: Array, t: float) -> None:  # pragma: no cover
     """ThrustLandmarkMEKF._propagate to ``t`` with the stored rate aux[_OMEGA] and thrust aux[_F] (nothing where
-    the clock or the rate is unset or t is not ahead); the clock then advances to max(clock, t). ``M`` (15, 15):
-    workspace."""
+    the clock or the rate is unset or t is not ahead); the clock then advances to max(clock, t). ``W`` (18, 15):
+    workspace (Phi P in rows 0-14; exp(S(omega_bar h)) and the attitude-to-translation blocks in rows 15-17), so
+    that the step allocates nothing."""
     if aux[_HAS_T] != 0.0 and aux[_HAS_OMEGA] != 0.0 and t > aux[_T]:
         h = t - aux[_T]
         f, g = aux[_F], params[_G]
@@ -55,13 +56,11 @@ def _propagate_to(x: Array, P: Array, aux: Array, params: Array, M: Array, t: fl
         a0 = f * x[2] + x[18]
         a1 = f * x[5] + x[19]
         a2 = (f * x[8] - g) + x[20]
-        E = np.empty((3, 3))
+        M, E, A1, A2 = W[0:15], W[15:18, 0:3], W[15:18, 3:5], W[15:18, 5:7]
         exp_so3_into((aux[3] - x[9]) * h, (aux[4] - x[10]) * h, (aux[5] - x[11]) * h, E)
         # A1 = h dA, A2 = (h^2 / 2) dA with dA = -f R S(e3) = [-f R[:, 1], f R[:, 0], 0]
         c2 = 0.5 * h * h
         nf = -f
-        A1 = np.empty((3, 2))
-        A2 = np.empty((3, 2))
         for i in range(3):
             dA0 = nf * x[3 * i + 1]
             dA1 = -f * -x[3 * i]
@@ -101,8 +100,7 @@ def _propagate_to(x: Array, P: Array, aux: Array, params: Array, M: Array, t: fl
             r0, r1, r2 = x[3 * i], x[3 * i + 1], x[3 * i + 2]
             for j in range(3):
                 M[0, j] = r0 * E[0, j] + r1 * E[1, j] + r2 * E[2, j]
-            for j in range(3):
-                x[3 * i + j] = M[0, j]
+            x[3 * i], x[3 * i + 1], x[3 * i + 2] = M[0, 0], M[0, 1], M[0, 2]
         x[12] = (x[12] + x[15] * h) + c2 * a0
         x[13] = (x[13] + x[16] * h) + c2 * a1
         x[14] = (x[14] + x[17] * h) + c2 * a2
@@ -115,15 +113,15 @@ def _propagate_to(x: Array, P: Array, aux: Array, params: Array, M: Array, t: fl
 
 
 @njit(cache=True, error_model="numpy")
-def thrust_propagate(x: Array, P: Array, aux: Array, params: Array, M: Array, t: float, omega: Array,
+def thrust_propagate(x: Array, P: Array, aux: Array, params: Array, W: Array, t: float, omega: Array,
                      f: float) -> None:  # pragma: no cover - compiled
     """One gyro sample: the specific thrust ``f`` [m/s^2] for the interval ending at ``t``, the propagation to
-    ``t`` with ``omega`` (3,) [rad/s], which becomes the rate a later frame propagates with."""
+    ``t`` with ``omega`` (3,) [rad/s], which becomes the rate a later frame propagates with (state x (21,), P (15, 15),
+    aux (8,), params (6,) as the module docstring lays them out; W (18, 15) workspace)."""
     aux[_F] = f
     aux[_OMEGA], aux[_OMEGA + 1], aux[_OMEGA + 2] = omega[0], omega[1], omega[2]
     aux[_HAS_OMEGA] = 1.0
-    # the rate of the interval is the new sample's; set before the step: _propagate_to reads it from aux
-    _propagate_to(x, P, aux, params, M, t)
+    _propagate_to(x, P, aux, params, W, t)
 
 
 @njit(cache=True, error_model="numpy")
@@ -159,13 +157,14 @@ def _cholesky_solve_into(S: Array, B: Array, m: int) -> bool:  # pragma: no cove
 
 
 @njit(cache=True, error_model="numpy")
-def thrust_update(x: Array, P: Array, aux: Array, params: Array, M: Array, K: Array, X_W: Array, o_B: Array,
+def thrust_update(x: Array, P: Array, aux: Array, params: Array, W: Array, K: Array, X_W: Array, o_B: Array,
                   t: float, uv: Array, valid: Array, R_BC: Array, position_known: bool) -> int:  # pragma: no cover
     """A frame taken at ``t`` (ThrustLandmarkMEKF.update_landmarks): the propagation to ``t`` with the last rate,
     then, with >= 2 valid landmarks of finite pixels uv (N, 2) and a known position, the EKF update, the
     injection into the nominal state and the covariance reset. Returns -1 (fewer than two landmarks: nothing
     more done), 0 (the position is not known yet: the caller sets it from the bearings) or 1 (updated)."""
-    _propagate_to(x, P, aux, params, M, t)
+    _propagate_to(x, P, aux, params, W, t)
+    M = W[0:15]
     N = uv.shape[0]
     idx = np.empty(N, dtype=np.int64)
     n = 0
@@ -462,7 +461,7 @@ class CompiledThrustMEKF:
         self._aux = np.zeros(8)
         self._aux[_F] = ref.specific_thrust
         self._aux[_RESIDUAL] = np.nan
-        self._M = np.empty((15, 15))
+        self._W = np.empty((18, 15))
         self.position_known = False
         self.updates = 0
 
@@ -530,7 +529,7 @@ class CompiledThrustMEKF:
     def propagate(self, t: float, omega_r_B: Array, f: float) -> None:
         """:meth:`set_specific_thrust` (f) and :meth:`update_gyro` (t, omega_r_B) in one kernel call, without
         building the estimate."""
-        thrust_propagate(self._x, self._P, self._aux, self._params, self._M, float(t),
+        thrust_propagate(self._x, self._P, self._aux, self._params, self._W, float(t),
                          np.asarray(omega_r_B, dtype=np.float64), float(f))
 
     def update_gyro(self, t: float, omega_r_B: Array) -> MEKFEstimate:
@@ -553,7 +552,7 @@ class CompiledThrustMEKF:
         if uv.shape != (N, 2) or valid.shape != (N,) or R_BC.shape != (3, 3):
             raise ValueError(f"update_landmarks: uv must be ({N}, 2), valid ({N},) and R_BC (3, 3) "
                              f"(got {uv.shape}, {valid.shape}, {R_BC.shape})")
-        status = thrust_update(self._x, self._P, self._aux, self._params, self._M, self.K, self.X_W, self.o_B,
+        status = thrust_update(self._x, self._P, self._aux, self._params, self._W, self.K, self.X_W, self.o_B,
                                float(t), uv, valid, R_BC, self.position_known)
         if status == 1:
             self.updates += 1
