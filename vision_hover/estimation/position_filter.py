@@ -27,6 +27,7 @@ The numbers are the reference's up to rounding (tests/test_position_filter.py: e
 from __future__ import annotations
 
 import math
+from typing import overload
 
 import numpy as np
 from numba import njit
@@ -422,6 +423,27 @@ def attitude_from_position_into(uv: Array, K: Array, R_BC: Array, X_W: Array, p_
     _wahba_from_profile(B, R)
 
 
+class _StateView:
+    """A part of the filter's nominal state ``_x``: read, the live view (reshaped to ``shape``); assigned, written
+    into the state in place."""
+
+    def __init__(self, start: int, shape: tuple[int, ...], what: str) -> None:
+        self.start, self.stop, self.shape = start, start + int(np.prod(shape)), shape
+        self.__doc__ = f"{what}: a view of the live state"
+
+    @overload
+    def __get__(self, obj: None, objtype: type | None = None) -> _StateView: ...
+    @overload
+    def __get__(self, obj: CompiledThrustMEKF, objtype: type | None = None) -> Array: ...
+    def __get__(self, obj: CompiledThrustMEKF | None, objtype: type | None = None) -> Array | _StateView:
+        if obj is None:
+            return self
+        return obj._x[self.start:self.stop].reshape(self.shape)
+
+    def __set__(self, obj: CompiledThrustMEKF, value: Array) -> None:
+        obj._x[self.start:self.stop].reshape(self.shape)[...] = value
+
+
 class CompiledThrustMEKF:
     """:class:`~vision_hover.estimation.position_aware.ThrustLandmarkMEKF` on compiled kernels: the same constructor
     (arguments, defaults, validation: it builds the reference once for its checks and initial state), the same
@@ -454,9 +476,8 @@ class CompiledThrustMEKF:
         self._params = np.array([n.gyro_noise**2, n.bias_walk**2, n.accel_noise**2, ref.disturbance_walk**2,
                                  n.pixel_sigma**2, ref.gravity])
         self._x = np.zeros(21)
-        self._R = self._x[0:9].reshape(3, 3)
-        self._R[:] = ref.R_hat
-        self._x[18:21] = ref.d_hat
+        self.R_hat = ref.R_hat
+        self.d_hat = ref.d_hat
         self._P = np.ascontiguousarray(ref.ekf.P, dtype=float)
         self._aux = np.zeros(8)
         self._aux[_F] = ref.specific_thrust
@@ -466,45 +487,11 @@ class CompiledThrustMEKF:
         self.updates = 0
 
     # --- the state: views of the arrays the kernels update ---------------------------------------------------
-    @property
-    def R_hat(self) -> Array:
-        return self._R
-
-    @R_hat.setter
-    def R_hat(self, value: Array) -> None:
-        self._R[:] = value
-
-    @property
-    def b_hat(self) -> Array:
-        return self._x[9:12]
-
-    @b_hat.setter
-    def b_hat(self, value: Array) -> None:
-        self._x[9:12] = value
-
-    @property
-    def p_hat(self) -> Array:
-        return self._x[12:15]
-
-    @p_hat.setter
-    def p_hat(self, value: Array) -> None:
-        self._x[12:15] = value
-
-    @property
-    def v_hat(self) -> Array:
-        return self._x[15:18]
-
-    @v_hat.setter
-    def v_hat(self, value: Array) -> None:
-        self._x[15:18] = value
-
-    @property
-    def d_hat(self) -> Array:
-        return self._x[18:21]
-
-    @d_hat.setter
-    def d_hat(self, value: Array) -> None:
-        self._x[18:21] = value
+    R_hat = _StateView(0, (3, 3), "R_WB")
+    b_hat = _StateView(9, (3,), "the gyro bias [rad/s] in B")
+    p_hat = _StateView(12, (3,), "the position p_W [m]")
+    v_hat = _StateView(15, (3,), "the velocity v_W [m/s]")
+    d_hat = _StateView(18, (3,), "the external acceleration d [m/s^2] in W")
 
     @property
     def P(self) -> Array:
