@@ -19,8 +19,9 @@ Topics (defaults: the names :mod:`vision_hover.datasets.bag_write` writes; datas
 - landmarks: ``--landmarks FILE`` (``landmarks.yaml``), else the ``visualization_msgs/MarkerArray``
   on ``/landmarks``;
 - optional: ground truth ``/truth/pose`` (``geometry_msgs/PoseStamped``, with ``/truth/v_W`` and
-  ``/truth/bias_B`` when present), the estimator settings ``/vision_hover/scenario`` and the
-  exact seconds of each stamp ``/vision_hover/clock``.
+  ``/truth/bias_B`` when present), the estimator settings ``/vision_hover/scenario``, the
+  exact seconds of each stamp ``/vision_hover/clock`` and the commanded thrust ``/cmd/thrust``
+  (``std_msgs/Float64``; without it the observer reads Lemma 24's R_m, not the position-aware measurement).
 
 Stamps: the header stamp where the message has one, else the bag's time. A bad bag -- missing,
 not a bag, truncated, a topic missing or of another type, an encoding we do not handle, stamps
@@ -68,6 +69,7 @@ class BagTopics:
     camera_info: str = bt.CAMERA_INFO_TOPIC
     landmarks: str = bt.LANDMARKS_TOPIC
     truth: str = bt.TRUTH_POSE_TOPIC
+    command: str = bt.COMMAND_TOPIC
 
 
 def _norm(msgtype: str) -> str:
@@ -264,7 +266,7 @@ def read_bag(path: Path | str, topics: BagTopics | None = None, calibration: Pat
     path = Path(path)
     tp = topics or BagTopics()
     wanted = {tp.image, tp.imu, tp.gimbal, tp.altimeter, tp.camera_info, tp.landmarks, tp.truth,
-              "/truth/v_W", "/truth/bias_B", bt.SCENARIO_TOPIC, bt.CLOCK_TOPIC}
+              "/truth/v_W", "/truth/bias_B", bt.SCENARIO_TOPIC, bt.CLOCK_TOPIC, tp.command}
     types, stream, close = _messages(path, wanted)
     try:
         return _read(path, tp, types, stream, calibration, landmarks, skip_bad)
@@ -280,7 +282,7 @@ def _read(path: Path, tp: BagTopics, types: dict[str, str], stream: Iterator[tup
         (tp.altimeter, ("geometry_msgs/msg/PointStamped", "std_msgs/msg/Float64")),
         (tp.camera_info, ("sensor_msgs/msg/CameraInfo",)), (tp.landmarks, ("visualization_msgs/msg/MarkerArray",)),
         (tp.truth, ("geometry_msgs/msg/PoseStamped",)), (bt.SCENARIO_TOPIC, ("std_msgs/msg/String",)),
-        (bt.CLOCK_TOPIC, ("std_msgs/msg/Float64",)),
+        (bt.CLOCK_TOPIC, ("std_msgs/msg/Float64",)), (tp.command, ("std_msgs/msg/Float64",)),
     ]
     present = ", ".join(sorted(types)) or "none"
     for role, topic, flag in (("images", tp.image, "--image-topic"), ("gyro", tp.imu, "--imu-topic")):
@@ -297,7 +299,7 @@ def _read(path: Path, tp: BagTopics, types: dict[str, str], stream: Iterator[tup
             raise DataError(f"{path}: topic '{topic}' has type {types[topic]}; allowed: {', '.join(ok)}")
     ns_seen: dict[str, int] = {}
     count: dict[str, int] = {}
-    rows: dict[str, list] = {k: [] for k in ("imu", "gimbal", "alt", "truth", "v", "b")}
+    rows: dict[str, list] = {k: [] for k in ("imu", "gimbal", "alt", "truth", "v", "b", "cmd")}
     frames: list[FrameRef] = []
     images = BagImages()
     clock: dict[int, float] = {}
@@ -344,6 +346,8 @@ def _read(path: Path, tp: BagTopics, types: dict[str, str], stream: Iterator[tup
             rows["gimbal"].append((ns, list(angles)))
         elif topic == tp.altimeter:
             rows["alt"].append((ns, [float(msg.point.z) if hasattr(msg, "point") else float(msg.data)]))
+        elif topic == tp.command:
+            rows["cmd"].append((ns, [float(msg.data)]))
         elif topic == tp.truth:
             p, q = msg.pose.position, msg.pose.orientation
             rows["truth"].append((ns, [p.x, p.y, p.z, q.w, q.x, q.y, q.z]))
@@ -386,7 +390,8 @@ def _read(path: Path, tp: BagTopics, types: dict[str, str], stream: Iterator[tup
     return Dataset(root=path, camera=camera, board=board, frames=frames, imu=_series(rows["imu"], 3),
                    gimbal=_series(rows["gimbal"], 2) if rows["gimbal"] else None,
                    altimeter=_series(rows["alt"], 1) if rows["alt"] else None, truth=truth, clock=clock,
-                   scenario=scenario, issues=issues), images
+                   commands=_series(rows["cmd"], 1) if rows["cmd"] else None, scenario=scenario,
+                   issues=issues), images
 
 
 def _profile_rate(name: str, frames: list[FrameRef]) -> float:

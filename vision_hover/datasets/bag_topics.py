@@ -51,6 +51,9 @@ SCENARIO_TOPIC = "/vision_hover/scenario"
 CHANNELS_TOPIC = "/vision_hover/channels"
 METRICS_TOPIC = "/vision_hover/metrics"
 CLOCK_TOPIC = "/vision_hover/clock"
+COMMAND_TOPIC = "/cmd/thrust"
+"""The channel ``cmd.thrust`` (std_msgs/Float64 at each gyro sample), which a replay of the position-aware
+measurement reads."""
 
 SENSOR_TOPICS = {
     "meas.gyro_B": (IMU_TOPIC, "sensor_msgs/msg/Imu", "angular_velocity: the rate gyro omega_r in body "

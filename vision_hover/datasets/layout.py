@@ -9,6 +9,7 @@ Layout under the dataset root (EuRoC/ASL, ``mav0/<sensor>/data.csv`` with ``#tim
     mav0/gimbal0/data.csv                          pan/tilt encoder angles [rad]    (ours)
     mav0/altimeter0/data.csv                       absolute altitude [m]            (ours)
     mav0/clock0/data.csv                           exact float seconds of each ns stamp (ours)
+    mav0/command0/data.csv                         thrust commanded at each gyro sample [N] (ours)
     mav0/landmarks.yaml                            landmark ids, W coordinates [m], radii [m]
     estimates/                                     online estimates (:mod:`estimates` format)
 
@@ -37,6 +38,7 @@ TRUTH_CSV = f"{MAV}/state_groundtruth_estimate0/data.csv"
 GIMBAL_CSV = f"{MAV}/gimbal0/data.csv"
 ALTIMETER_CSV = f"{MAV}/altimeter0/data.csv"
 CLOCK_CSV = f"{MAV}/clock0/data.csv"
+COMMAND_CSV = f"{MAV}/command0/data.csv"
 LANDMARKS_YAML = f"{MAV}/landmarks.yaml"
 SCENARIO_YAML = "scenario.yaml"
 ESTIMATES_DIR = "estimates"
@@ -58,6 +60,7 @@ TRUTH_HEADER = (
 GIMBAL_HEADER = ("#timestamp [ns]", "alpha [rad]", "beta [rad]")
 ALTIMETER_HEADER = ("#timestamp [ns]", "altitude [m]")
 CLOCK_HEADER = ("#timestamp [ns]", "t [s]")
+COMMAND_HEADER = ("#timestamp [ns]", "thrust [N]")
 
 ACCEL_NOISE_SIGMA = 0.02
 """White noise of the recorded accelerometer per sample [m/s^2] (no scenario key: the vision

@@ -60,6 +60,7 @@ class Dataset:
     gimbal: Series | None  # alpha, beta [rad]
     altimeter: Series | None  # altitude [m]
     truth: Series | None  # p_W (3), q_WB (w, x, y, z), v_W (3), b_g (3), b_a (3)
+    commands: Series | None  # thrust commanded at the gyro samples [N] (1)
     clock: dict[int, float]
     scenario: dict | None
     issues: Issues
@@ -151,6 +152,7 @@ def read_dataset(root: Path | str, skip_bad: bool = False) -> Dataset:
         gimbal=_series(root, layout.GIMBAL_CSV, 2, issues),
         altimeter=_series(root, layout.ALTIMETER_CSV, 1, issues),
         truth=_series(root, layout.TRUTH_CSV, 16, issues, min_values=13),
+        commands=_series(root, layout.COMMAND_CSV, 1, issues),
         clock=_clock(root, issues),
         scenario=scenario,
         issues=issues,

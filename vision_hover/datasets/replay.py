@@ -57,12 +57,17 @@ class ReplaySummary:
 
 def estimator_settings(dataset: Dataset) -> VisionScenario:
     """The scenario the estimator is configured from: the dataset's ``scenario.yaml`` (a recorded
-    episode) or the defaults (another recording)."""
+    episode) or the defaults (another recording); with ``observer.measurement = lemma24`` where the dataset
+    has no commanded thrust (``command0``)."""
     from vision_hover.config import validate
 
     raw = dict(dataset.scenario) if dataset.scenario is not None else {"kind": "vision"}
     if raw.get("kind") != "vision":
         raise DataError(f"{dataset.root / 'scenario.yaml'}: kind '{raw.get('kind')}' is not a vision scenario")
+    if dataset.commands is None:  # no commanded thrust: the observer reads Lemma 24's R_m (the position-aware
+        observer = raw.get("observer") or {}  # measurement's filter needs the thrust: datasets/README.md)
+        if isinstance(observer, dict):  # else validation names the bad section
+            raw["observer"] = {**observer, "measurement": "lemma24"}
     try:
         return cast(VisionScenario, validate(VisionScenario, raw))
     except ScenarioError as exc:
@@ -125,6 +130,9 @@ def replay(dataset: Dataset, out_dir: Path, progress: bool = True, parallel: boo
     pipeline = build_onboard_pipeline(config, dataset.camera.profile, dataset.board,
                                       R0 if R_BBp is None else R0 @ R_BBp)
     angles = _Angles(dataset)
+    c = dataset.commands
+    commands = {} if c is None else dict(zip(c.ns.tolist(), c.values[:, 0].tolist(), strict=True))
+    mass = float(config.vehicle.mass_kg)
     profile = dataset.camera.profile
     warm_up_once(config, profile, dataset.board)
     wall0 = time.perf_counter()  # from the decoders' start-up to the last row written
@@ -157,8 +165,12 @@ def replay(dataset: Dataset, out_dir: Path, progress: bool = True, parallel: boo
                 if R_BBp is not None:
                     omega = R_BBp.T @ omega
                 a, b = angles.at(ns)
-                est = pipeline.on_gyro(GyroSample(t, omega), EncoderSample(t, a, b))
+                sample = GyroSample(t, omega)
+                est = pipeline.on_gyro(sample, EncoderSample(t, a, b))
                 writer.gyro(ns, _to_body(est, R_BBp))
+                thrust = commands.get(ns)
+                if thrust is not None:
+                    pipeline.on_command(sample, thrust, mass)
             else:
                 pipeline.on_altimeter(AltimeterSample(t, float(alt_values[i, 0])))
             counts[order] += 1

@@ -70,6 +70,7 @@ class DatasetRecorder:
         self._cam = CsvAppender(root / layout.CAM_CSV, layout.CAM_HEADER)
         self._imu = CsvAppender(root / layout.IMU_CSV, layout.IMU_HEADER)
         self._truth = CsvAppender(root / layout.TRUTH_CSV, layout.TRUTH_HEADER)
+        self._command = CsvAppender(root / layout.COMMAND_CSV, layout.COMMAND_HEADER)
         self.estimates = EstimatesWriter(root / layout.ESTIMATES_DIR)
         self._png = [cv2.IMWRITE_PNG_COMPRESSION, int(png_compression)]
         self._accel_rng = rng_for(config.seed, "accelerometer")
@@ -132,6 +133,11 @@ class DatasetRecorder:
         self._gyro = sample
         self.estimates.gyro(ns, estimate)
 
+    def on_command(self, t: float, thrust_N: float) -> None:
+        """The thrust commanded at the gyro sample of time t (what the position-aware measurement's filter reads:
+        a replay of a dataset with it runs that filter as the episode did)."""
+        self._command.row([self._stamp(t), thrust_N])
+
     def on_truth(self, t: float, state: RigidBodyState, gimbal: tuple[float, float]) -> None:
         ns = self._stamp(t)
         q = quat_from_rotation(state.R_WB)  # w first, as EuRoC
@@ -158,6 +164,6 @@ class DatasetRecorder:
         if self._pending_first is not None:
             self._imu_row(*self._pending_first, np.zeros(3))
             self._pending_first = None
-        for f in (self._clock, self._gimbal, self._alt, self._cam, self._imu, self._truth):
+        for f in (self._clock, self._gimbal, self._alt, self._cam, self._imu, self._truth, self._command):
             f.close()
         self.estimates.close()
