@@ -18,6 +18,7 @@ from vision_hover.evaluation.estimator_comparison import (
     compare_log,
     grid_table,
     markdown_table,
+    observer_measurements,
     paired_rates,
     run_observer,
     stream_from_log,
@@ -43,9 +44,9 @@ def _episode(seed: int, perturbed: bool, *sets: str, duration: float = 1.0):
 @pytest.mark.closed_loop
 @pytest.mark.parametrize("seed, perturbed", RUNS)
 def test_observer_replay_is_the_online_estimate_bit_for_bit(seed, perturbed):
-    """With the run's own (non-default) gains, over the logged gyro samples and frames, and with the
-    camera link delaying every frame by 20 ms and some by 50 ms more (frames met at arrival)."""
-    gains = ("observer.k_omega=0.6", "observer.k_b=0.2")
+    """Lemma 24's R_m fed, with the run's own (non-default) gains, over the logged gyro samples and frames, and with
+    the camera link delaying every frame by 20 ms and some by 50 ms more (frames met at arrival)."""
+    gains = ("observer.k_omega=0.6", "observer.k_b=0.2", "observer.measurement=lemma24")
     log, config = _episode(seed, perturbed, "camera.renderer=analytic", *gains)
     s = stream_from_log(log, config)
     assert s.observer_gains == (0.6, 0.2) and s.frame_arrival is None and s.R_online is not None
@@ -62,12 +63,37 @@ def test_observer_replay_is_the_online_estimate_bit_for_bit(seed, perturbed):
 def test_replay_of_a_scheduled_observer_is_the_online_estimate_bit_for_bit(seed, perturbed):
     """A run whose observer switches gains mid-run (observer.t_switch, GainSchedule): the stream carries
     the schedule, and the replay with it is the online estimate bit for bit; without it, it is not."""
-    sets = ("observer.t_switch=0.5", "observer.k_omega_after=0.3", "observer.k_b_after=0.05")
+    sets = ("observer.t_switch=0.5", "observer.k_omega_after=0.3", "observer.k_b_after=0.05",
+            "observer.measurement=lemma24")
     log, config = _episode(seed, perturbed, "camera.renderer=analytic", *sets)
     s = stream_from_log(log, config)
     assert s.observer_gains == (1.0, 0.3) and s.observer_schedule == (0.5, 0.3, 0.05) and s.R_online is not None
     assert np.array_equal(run_observer(s, *s.observer_gains, None, s.observer_schedule), s.R_online)
     assert not np.array_equal(run_observer(s, *s.observer_gains), s.R_online)
+
+
+@pytest.mark.closed_loop
+@pytest.mark.parametrize("seed, perturbed", RUNS)
+def test_replay_of_a_position_aware_observer_is_the_online_estimate_bit_for_bit(seed, perturbed):
+    """A run whose observer read the position-aware measurement (observer.measurement = position_aware, its
+    filter told the thrust commanded): the stream carries the filter's settings, and the replay through the
+    same code (PositionAwareMeasurement) is the online estimate bit for bit, also when the link delays and
+    drops frames; on Lemma 24's R_m instead, it is not."""
+    sets = ("camera.renderer=analytic", "observer.measurement=position_aware",
+            "observer.position_filter.pixel_sigma=0.5")
+    for faults in ((), ("faults.frames.latency_s=0.02", "faults.frames.late_probability=0.3",
+                        "faults.frames.late_by_s=0.05", "faults.frames.drop_probability=0.1")):
+        log, config = _episode(seed, perturbed, *sets, *faults, duration=3.0)
+        s = stream_from_log(log, config)
+        assert s.position_filter is not None and s.position_filter.pixel_sigma == 0.5 and s.R_online is not None
+        assert s.specific_thrust is not None and np.all(s.specific_thrust > 0)
+        assert np.array_equal(run_observer(s, *s.observer_gains, observer_measurements(s), s.observer_schedule),
+                              s.R_online)
+        assert not np.array_equal(run_observer(s, *s.observer_gains, None, s.observer_schedule), s.R_online)
+        point = {"pixel_sigma": [0.5], "gyro_noise": [2e-4], "bias_walk": [1e-5], "accel_noise": [0.01],
+                 "disturbance_walk": [3e-4]}
+        grids = {**TINY_GRIDS, "mekf_thrust": point, "observer_position_aware": point}
+        assert compare_log(log, config, grids)["online"]["replay_max_abs_diff"] == 0.0
 
 
 TINY_GRIDS = {"observer": {"k_omega": [0.2, 1.0], "k_b": [0.3]}, "mahony": {"k_P": [2.0], "k_I": [0.6]},
@@ -77,10 +103,10 @@ TINY_GRIDS = {"observer": {"k_omega": [0.2, 1.0], "k_b": [0.3]}, "mahony": {"k_P
 
 
 def test_comparison_over_a_rendered_run():
-    """A rendered (ROI) ci run: every method scored over the second half, the replay exact, the
-    observer grid point at the run's gains equal to the default row, and so the switched observer
-    that switches to the same gains."""
-    log, config = _episode(0, False, "camera.renderer=roi", duration=3.0)
+    """A rendered (ROI) ci run whose observer read Lemma 24's R_m: every method scored over the second half, the
+    replay exact, the observer grid point at the run's gains equal to the default row, and so the switched
+    observer that switches to the same gains."""
+    log, config = _episode(0, False, "camera.renderer=roi", "observer.measurement=lemma24", duration=3.0)
     out = compare_log(log, config, TINY_GRIDS)
     assert out["window_start_s"] == 1.5
     assert out["online"]["replay_max_abs_diff"] == 0.0
@@ -95,6 +121,20 @@ def test_comparison_over_a_rendered_run():
     for method in GAINS:
         assert all(r["rms_deg"] is not None and r["rms_deg"] > 0 for r in out[method])
     assert out["pnp_over_observer_default"] == out["pnp"]["rms_deg"] / out["observer_default"]["rms_deg"]
+
+
+def test_comparison_over_a_rendered_position_aware_run():
+    """The same rendered run with ci's default measurement (observer.measurement = auto: position_aware): the replay
+    exact, and the position-aware observer's grid point at the run's filter settings equal to the default row, the
+    observer on R_m not."""
+    log, config = _episode(0, False, "camera.renderer=roi", duration=3.0)
+    assert config.observer_measurement() == "position_aware"
+    out = compare_log(log, config)
+    assert out["online"]["replay_max_abs_diff"] == 0.0
+    aware = {(r["pixel_sigma"], r["disturbance_walk"]): r["rms_deg"] for r in out["observer_position_aware"]}
+    assert aware[(0.3, 3e-4)] == out["observer_default"]["rms_deg"]
+    assert aware[(0.1, 3e-4)] != out["observer_default"]["rms_deg"]
+    assert all(r["rms_deg"] != out["observer_default"]["rms_deg"] for r in out["observer"])
 
 
 def _rows(n: int) -> list[dict]:

@@ -2,7 +2,7 @@
 their references in position_aware.py (filterpy; numpy's SVD): every nominal state and the covariance within
 1e-9 relative at every gyro sample and frame of a 40 s synthetic swaying hover (irregular gyro steps, frames
 between samples, partial and invalid landmark sets, varying thrust and gimbal; d held and d estimated) and of a
-logged hover run fed as ``run_mekf_thrust`` feeds it; the same validation errors; the innovation's RMS
+logged hover run, and the measurement the observer reads on each; the same validation errors; the innovation's RMS
 (``last_residual_px``) against a known pixel offset; Wahba's rotation and the position-aware attitude within
 1e-12 of the reference on seeded draws, reflections and two-vector cases included, and exact on noise-free
 pixels."""
@@ -23,7 +23,8 @@ from vision_hover.estimation.position_filter import (
     attitude_from_position_into,
     wahba_rotation_into,
 )
-from vision_hover.evaluation.estimator_comparison import _events, run_mekf_thrust, stream_from_log
+from vision_hover.estimation.position_measurement import PositionAwareMeasurement, PositionFilterSettings
+from vision_hover.evaluation.estimator_comparison import _events, image_attitudes, run_position_aware, stream_from_log
 from vision_hover.geometry.rotations import exp_so3
 from vision_hover.runner import prepare_scenario
 from vision_hover.scenarios.vision import VisionScenario
@@ -74,7 +75,7 @@ def _swaying_hover(seed: int, duration: float = 40.0, d_W: tuple[float, float, f
         E = R[k - 1].T @ R[k]
         omega[k] = np.array([E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]]) / (2.0 * (t[k] - t[k - 1]))
     omega_r = omega + BIAS + 0.002 * rng.standard_normal((n, 3))
-    # position: the thrust commanded over interval k is f[k - 1] (as run_mekf_thrust tells the filter)
+    # position: the thrust commanded over interval k is f[k - 1]
     p = np.empty((n, 3))
     v = np.zeros(3)
     p[0] = np.array([0.3, -0.2, 5.0])
@@ -152,8 +153,8 @@ def logged_stream():
 
 @pytest.mark.parametrize("walk", [0.0, 3e-4], ids=["d_held", "d_estimated"])
 def test_compiled_filter_is_the_reference_on_a_logged_run(logged_stream, walk):
-    """Fed in the order, with the thrust, of ``run_mekf_thrust`` (whose gyro-rate attitudes the lockstep reference
-    reproduces bit for bit, so this is the stream that method reads)."""
+    """Both filters fed the logged stream in the episode's event order (frames before the gyro sample of their
+    stamp), told the thrust commanded over each gyro interval."""
     s = logged_stream
     assert s.specific_thrust is not None and len(np.unique(np.round(np.diff(s.t), 9))) > 1
     thrust = s.specific_thrust
@@ -173,8 +174,34 @@ def test_compiled_filter_is_the_reference_on_a_logged_run(logged_stream, walk):
             com.propagate(s.t[i], s.omega_r[i], thrust[max(i - 1, 0)])
             _assert_same(ref, com, f"gyro {i}")
     assert ref.updates == len(s.frame_t) - 1
-    R_method, _ = run_mekf_thrust(s, 0.3, 2e-4, 1e-5, 0.01, walk)
-    assert np.array_equal(R_method, R_ref)
+
+
+@pytest.mark.parametrize("walk", [0.0, 3e-4], ids=["d_held", "d_estimated"])
+def test_the_measurement_on_the_compiled_filter_is_the_measurement_on_the_reference(logged_stream, walk):
+    """The position-aware measurement as the loop and the study's replay run it (PositionAwareMeasurement on the
+    compiled filter: run_position_aware) against the same class on the filterpy reference, over a logged run: the
+    filter's attitude at every gyro sample and the attitude fed to the observer at every full-set frame within
+    1e-9, the same frames fed."""
+    s = logged_stream
+    assert s.specific_thrust is not None
+    settings = PositionFilterSettings(disturbance_walk=walk)
+    R_filter, (idx, R_fed) = run_position_aware(s, settings)
+    ref = PositionAwareMeasurement(s.K, s.X_W, s.o_B, settings, s.gravity, filter_class=ThrustLandmarkMEKF)
+    _, R_m = image_attitudes(s)
+    R_m_of = dict(zip(image_attitudes(s)[0].tolist(), R_m, strict=True))
+    fed_ref: list[tuple[int, np.ndarray]] = []
+    R_filter_ref = np.empty_like(R_filter)
+    for kind, i in _events(s, np.arange(len(s.frame_t))):
+        if kind == "frame":
+            R = ref.on_frame(float(s.frame_t[i]), s.uv[i], s.valid[i], s.R_BC[i], R_m_of.get(i))
+            if R is not None:
+                fed_ref.append((i, R))
+        else:
+            ref.on_gyro(float(s.t[i]), s.omega_r[i], float(s.specific_thrust[i]))
+            R_filter_ref[i] = s.R0 if ref.filter is None else ref.filter.R_hat
+    assert [i for i, _ in fed_ref] == idx.tolist() and len(idx) > 0.9 * len(s.frame_t)
+    assert np.max(np.abs(np.array([R for _, R in fed_ref]) - R_fed)) < 1e-9
+    assert np.max(np.abs(R_filter_ref - R_filter)) < 1e-9
 
 
 @pytest.mark.parametrize("cls", [ThrustLandmarkMEKF, CompiledThrustMEKF])

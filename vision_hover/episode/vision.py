@@ -207,6 +207,7 @@ class EpisodeSink(Protocol):
     def on_altimeter(self, sample: AltimeterSample, height: tuple[float, float]) -> None: ...
     def on_frame(self, frame: CameraFrame, encoders: EncoderSample, output: FrameOutput) -> None: ...
     def on_gyro(self, sample: GyroSample, encoders: EncoderSample, estimate: AttitudeEstimate) -> None: ...
+    def on_command(self, t: float, thrust_N: float) -> None: ...
     def on_truth(self, t: float, state: RigidBodyState, gimbal: tuple[float, float]) -> None: ...
 
 
@@ -363,6 +364,8 @@ def run_vision_episode(
     # what the fused gyro event calls, looked up once (the controller's kernel inputs: the Chapter 6 controller's)
     sample_encoders, append_row, estimator = sys_.encoders.sample, table.append, onboard.estimator
     gyro_bias, gyro_noise, on_gyro_stepped = sys_.gyro.bias_B, sys_.gyro.noise, onboard.on_gyro_stepped
+    # the position-aware measurement's filter is told each gyro sample and the thrust then commanded (cmd.thrust)
+    commanded_thrust, mass = estimator.position_measurement is not None, float(c.vehicle.mass_kg)
     kernel_inputs = ((controller.image_terms, controller.params)
                      if fused and isinstance(controller, VisionController) else None)
 
@@ -389,6 +392,8 @@ def run_vision_episode(
             on_gyro_stepped(att, enc)
             flat = controller.accept(status, height[0])
             if flat and applies:  # the kernel has set the command: thrust, torque, gimbal rates
+                if commanded_thrust:
+                    onboard.on_command(GyroSample(t, gyro_B.copy()), float(row[0]), mass)
                 loop.commanded = True
                 return
             out = row[c_cmd]
@@ -420,10 +425,13 @@ def run_vision_episode(
         plant.set_gimbal_rates(out[4], out[5])
         if sinks:
             _notify(sinks, "on_gyro", g, enc, att)
+            _notify(sinks, "on_command", t, float(out[0]))
             _notify(sinks, "on_truth", t, truth, (alpha, beta))
         if not fused:
             gyro_row_into(row, truth.p_W, truth.v_W, truth.R_WB, truth.omega_B, g.omega_B, att.R_WB, att.bias_B,
                           float(att.corrected), height[0], height[1], alpha, beta, b_true)
+        if commanded_thrust:
+            onboard.on_command(g if not fused else GyroSample(t, gyro_B.copy()), float(out[0]), mass)
         loop.commanded = True
 
     def advance(i: int, j: int) -> None:

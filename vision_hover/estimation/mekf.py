@@ -256,6 +256,10 @@ class LandmarkMEKF:
         self.updates += 1
         return True
 
+    def inflate_covariance(self, factor: float) -> None:
+        """P <- factor P (a fading memory: the next updates trust the pixels more)."""
+        self.ekf.P = self.ekf.P * float(factor)
+
     def inject(self, dx: Array) -> None:
         """Move the error state dx (dim_x,) into the nominal state and reset it (with P <- G P G^T); a subclass
         moves its own states after the twelve, then calls this."""

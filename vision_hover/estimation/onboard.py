@@ -18,6 +18,7 @@ from vision_hover.estimation.attitude_observer import AttitudeObserver
 from vision_hover.estimation.frame_fusion import frame_attitude, frame_image
 from vision_hover.estimation.image_geometry import centroid_image, plane_homography, plane_points
 from vision_hover.estimation.landmark_attitude import camera_attitude, landmark_terms
+from vision_hover.estimation.position_measurement import PositionAwareMeasurement
 from vision_hover.estimation.rate_filters import ConstantVelocityKF
 from vision_hover.estimation.small_linalg import velocity_lsq, virtual_images_into
 from vision_hover.geometry.frames import world_to_thesis_rotation
@@ -46,6 +47,7 @@ class OnboardEstimator:
         image_filter: ConstantVelocityKF,
         height_filter: ConstantVelocityKF,
         plane_altitude: float = 0.0,
+        position_measurement: PositionAwareMeasurement | None = None,
     ) -> None:
         self.profile = profile
         self._K = np.ascontiguousarray(profile.K, dtype=float)
@@ -61,6 +63,10 @@ class OnboardEstimator:
         self._rounding: int | None = None  # small_products.blas_rounding, probed at the first frame
         self._terms: Any = None  # the landmarks' terms of Lemma 24 (landmark_attitude.landmark_terms)
         self._plane = plane_points(self.landmarks_W)
+        self.position_measurement = position_measurement
+        """With it, the observer reads the position-aware measurement (``observer.measurement =
+        position_aware``, :class:`~vision_hover.estimation.position_aware.PositionAwareMeasurement`) instead of
+        R_m; it needs the commanded thrust (:meth:`update_command`)."""
 
     def update_gyro(self, sample: GyroSample) -> AttitudeEstimate:
         self.attitude = self.observer.update_gyro(sample.t, sample.omega_B)
@@ -75,10 +81,31 @@ class OnboardEstimator:
     def update_encoders(self, sample: EncoderSample) -> None:
         self.encoders = sample
 
+    def update_command(self, sample: GyroSample, thrust_N: float, mass_kg: float) -> None:
+        """After the command of the gyro sample ``sample`` is issued: the position filter of the position-aware
+        measurement propagated to the sample, then told the thrust now commanded (nothing without one)."""
+        m = self.position_measurement
+        if m is not None:
+            m.on_gyro(sample.t, sample.omega_B, thrust_N / mass_kg)
+
+    def _observe(self, obs: LandmarkObservation, encoders: EncoderSample, R_m: Array | None) -> None:
+        """The observer's measurement of a frame: R_m (Lemma 24), or the position-aware measurement, whose
+        filter reads every frame (also those without a full set, ``R_m`` None)."""
+        m = self.position_measurement
+        if m is None:
+            if R_m is not None:
+                self.observer.update_image(obs.t, R_m)
+            return
+        R_fed = m.on_frame(obs.t, obs.uv, obs.valid, R_BC(encoders.alpha, encoders.beta), R_m)
+        if R_fed is not None:
+            self.observer.update_image(obs.t, R_fed)
+
     def update_frame(self, obs: LandmarkObservation, encoders: EncoderSample) -> FrameResult:
         """Fuse a frame's landmarks (taken with gimbal angles ``encoders``)."""
         self.encoders = encoders
         if not obs.full_set:
+            if self.position_measurement is not None:
+                self._observe(obs, encoders, None)
             return FrameResult(None, None)
         if self._rounding is None:
             self._rounding = blas_rounding()
@@ -88,7 +115,7 @@ class OnboardEstimator:
                 return result
         R_WC = camera_attitude(obs.uv, self.profile.K, self.landmarks_W)
         R_meas = R_WC @ R_BC(encoders.alpha, encoders.beta).T
-        self.observer.update_image(obs.t, R_meas)
+        self._observe(obs, encoders, R_meas)
         if self.attitude is None:
             return FrameResult(R_meas, None)
         # virtual camera (6.18) with the estimated attitude, thesis axes
@@ -114,7 +141,7 @@ class OnboardEstimator:
         R_meas = np.empty((3, 3))
         if not frame_attitude(uv, self._K, terms.rho, terms.I_bar, alpha, beta, fused, R_meas):
             return None
-        self.observer.update_image(obs.t, R_meas)
+        self._observe(obs, encoders, R_meas)
         if self.attitude is None:
             return FrameResult(R_meas, None)
         H = np.ascontiguousarray(plane_homography(uv, self._plane), dtype=float)

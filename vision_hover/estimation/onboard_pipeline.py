@@ -84,6 +84,11 @@ class OnboardPipeline:
         self.estimator.update_encoders(encoders)
         return self.estimator.update_gyro(sample)
 
+    def on_command(self, sample: GyroSample, thrust_N: float, mass_kg: float) -> None:
+        """After the command of gyro sample ``sample`` is issued (thrust ``thrust_N``): what the estimator needs of
+        it (the position-aware measurement's filter: :meth:`OnboardEstimator.update_command`)."""
+        self.estimator.update_command(sample, thrust_N, mass_kg)
+
     def on_gyro_stepped(self, estimate: AttitudeEstimate, encoders: EncoderSample) -> None:
         """:meth:`on_gyro` where the caller has stepped the observer itself (its packed state, inside one
         compiled call with the controller: the vision loop's gyro event): records the encoders and the estimate."""

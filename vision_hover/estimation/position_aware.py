@@ -153,3 +153,4 @@ class ThrustLandmarkMEKF(LandmarkMEKF):
         """The external acceleration's error into d_hat, then :meth:`LandmarkMEKF.inject`."""
         self.d_hat = self.d_hat + dx[12:15]
         super().inject(dx)
+

@@ -509,6 +509,10 @@ class CompiledThrustMEKF:
         return float(self._aux[_RESIDUAL])
 
     # --- the filter ----------------------------------------------------------------------------------------
+    def inflate_covariance(self, factor: float) -> None:
+        """P <- factor P, as the reference's."""
+        self._P *= float(factor)
+
     def set_specific_thrust(self, f: float) -> None:
         """The specific thrust f = T / m [m/s^2] along +z_B over the next propagation."""
         self._aux[_F] = float(f)

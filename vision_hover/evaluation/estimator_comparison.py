@@ -17,11 +17,14 @@ offline (so no estimator changes the trajectory), we run
   the constant-velocity one (:class:`~vision_hover.estimation.position_aware.ThrustLandmarkMEKF`; needs the
   logged ``cmd.thrust``), and ``observer_position_aware``: the observer with the run's gains fed, instead of
   Lemma 24's R_m, the attitude of the bearings against that filter's position
-  (:func:`~vision_hover.estimation.position_aware.attitude_from_position`); its gains are the filter's;
+  (:func:`~vision_hover.estimation.position_aware.attitude_from_position`); its gains are the filter's. Both are
+  :class:`~vision_hover.estimation.position_aware.PositionAwareMeasurement`, the code the onboard estimator runs
+  with ``observer.measurement = position_aware`` (a run flown so is replayed with it: ``observer_default``);
 - ``pnp`` (per frame, no gyro), ``image_only`` (R_m per frame) and ``gyro_only``
   (:mod:`vision_hover.evaluation.baselines`).
 
-All gyro-fused estimators start from the observer's initial estimate R_hat(0) with zero bias.
+All gyro-fused estimators start from the observer's initial estimate R_hat(0) with zero bias (the thrust-driven
+filter: from the first full-set frame's R_m, as onboard).
 Score: the RMS of the geodesic attitude error over the second half of the run (t >= t_end / 2), as
 ``attitude_error_rms_deg`` of a vision run (episode/vision_metrics.py); the gyro-rate estimators
 at the gyro samples, the per-frame ones at the frames.
@@ -41,11 +44,14 @@ import sys
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from vision_hover.evaluation.inputs import LoggedMeasurements, logged_measurements, read_run
+
+if TYPE_CHECKING:
+    from vision_hover.estimation.position_measurement import PositionFilterSettings
 
 Array = np.ndarray
 
@@ -118,7 +124,8 @@ class MeasurementStream(LoggedMeasurements):
     delayed frames (``faults.frames``; None: at exposure); ``observer_schedule``, the run's gain
     schedule (t_switch, k_omega, k_b) (None: constant gains); ``specific_thrust`` (N,) the commanded thrust
     over the mass, T / m [m/s^2], at the gyro samples (held until the next; None: not logged), and
-    ``gravity`` [m/s^2]."""
+    ``gravity`` [m/s^2]; ``position_filter``: the settings of the run's position-aware measurement where its
+    observer read that (``observer.measurement = position_aware``; None: Lemma 24's R_m)."""
 
     R_true_frames: Array
     o_B: Array
@@ -130,6 +137,7 @@ class MeasurementStream(LoggedMeasurements):
     observer_schedule: tuple[float, float, float] | None = None
     specific_thrust: Array | None = None
     gravity: float = 9.81
+    position_filter: PositionFilterSettings | None = None
 
     @property
     def t_steady(self) -> float:
@@ -165,7 +173,8 @@ def stream_from_log(log: Any, config: Any) -> MeasurementStream:
         observer_gains=(o.k_omega, o.k_b), max_measurement_age_s=o.max_measurement_age_s, R_online=R_online,
         frame_arrival=arrival,
         observer_schedule=None if o.t_switch is None else (o.t_switch, o.k_omega_after, o.k_b_after),
-        specific_thrust=thrust, gravity=config.vehicle.gravity_m_s2)
+        specific_thrust=thrust, gravity=config.vehicle.gravity_m_s2,
+        position_filter=o.position_filter.settings() if config.observer_measurement() == "position_aware" else None)
 
 
 def stream_from_run(folder: Path) -> MeasurementStream:
@@ -274,42 +283,49 @@ def run_mekf(s: MeasurementStream, pixel_sigma: float, gyro_noise: float, bias_w
                   lambda k: f.update_gyro(s.t[k], s.omega_r[k]))
 
 
-def run_mekf_thrust(s: MeasurementStream, pixel_sigma: float, gyro_noise: float, bias_walk: float,
-                    accel_noise: float, disturbance_walk: float) -> tuple[Array, dict[int, tuple[Array, Array]]]:
-    """The thrust-driven landmark MEKF over every frame with >= 2 landmarks, told the thrust commanded over
-    each gyro interval (the sample before it), estimating the external acceleration where
-    ``disturbance_walk`` > 0: (R_hat (N, 3, 3) at the gyro samples, {frame index: (p_hat, R_hat) after that
-    frame})."""
-    from vision_hover.estimation.mekf import MEKFNoise
-    from vision_hover.estimation.position_aware import ThrustLandmarkMEKF
+def run_position_aware(s: MeasurementStream, settings: PositionFilterSettings) -> tuple[Array, tuple[Array, Array]]:
+    """The position-aware measurement over the stream, the code the onboard estimator runs
+    (:class:`~vision_hover.estimation.position_aware.PositionAwareMeasurement`: the thrust-driven landmark filter
+    over every frame, told each gyro sample and the thrust then commanded, started at the first full-set frame
+    from its R_m): (the filter's R_hat (N, 3, 3) at the gyro samples, ``s.R0`` before it starts; the measurement
+    of the full-set frames, (frame indices, R (F, 3, 3)) as :func:`image_attitudes`)."""
+    from vision_hover.estimation.position_measurement import PositionAwareMeasurement
 
     if s.specific_thrust is None:
         raise ValueError("the stream has no commanded thrust (cmd.thrust): the thrust-driven filter needs it")
     thrust = s.specific_thrust
-    f = ThrustLandmarkMEKF(s.K, s.X_W, s.o_B, MEKFNoise(gyro_noise, bias_walk, accel_noise, pixel_sigma), s.R0,
-                           gravity=s.gravity, disturbance_walk=disturbance_walk)
-    at_frames: dict[int, tuple[Array, Array]] = {}
+    m = PositionAwareMeasurement(s.K, s.X_W, s.o_B, settings, s.gravity)
+    idx_m, R_m = image_attitudes(s)
+    R_m_of = dict(zip(idx_m.tolist(), R_m, strict=True))
+    fed: list[tuple[int, Array]] = []
+    out = np.empty((len(s.t), 3, 3))
+    for kind, i in _events(s, np.arange(len(s.frame_t))):
+        if kind == "frame":
+            R = m.on_frame(float(s.frame_t[i]), s.uv[i], s.valid[i], s.R_BC[i], R_m_of.get(i))
+            if R is not None:
+                fed.append((i, R))
+        else:
+            m.on_gyro(float(s.t[i]), s.omega_r[i], float(thrust[i]))
+            out[i] = s.R0 if m.filter is None else m.filter.R_hat
+    idx = np.array([i for i, _ in fed], dtype=int)
+    return out, (idx, np.array([R for _, R in fed]).reshape(-1, 3, 3))
 
-    def on_frame(j: int) -> None:
-        f.update_landmarks(s.frame_t[j], s.uv[j], s.valid[j], s.R_BC[j])
-        at_frames[j] = (f.p_hat.copy(), f.R_hat.copy())
 
-    def on_gyro(k: int) -> Any:
-        f.set_specific_thrust(thrust[max(k - 1, 0)])
-        return f.update_gyro(s.t[k], s.omega_r[k])
+def position_filter_settings(p: Mapping[str, float]) -> PositionFilterSettings:
+    """The filter settings of a grid point of ``mekf_thrust`` / ``observer_position_aware`` (restart gate as
+    shipped)."""
+    from vision_hover.estimation.position_measurement import PositionFilterSettings
 
-    return _fused(s, np.arange(len(s.frame_t)), on_frame, on_gyro), at_frames
+    return PositionFilterSettings(float(p["pixel_sigma"]), float(p["gyro_noise"]), float(p["bias_walk"]),
+                                  float(p["accel_noise"]), float(p["disturbance_walk"]))
 
 
-def position_aware_attitudes(s: MeasurementStream, at_frames: Mapping[int, tuple[Array, Array]]) -> tuple[Array, Array]:
-    """The position-aware measurement of the full-set frames: the attitude of each frame's bearings against the
-    filter's position after that frame (:func:`~vision_hover.estimation.position_aware.attitude_from_position`,
-    the filter's attitude for the camera offset only): (frame indices, R (F, 3, 3)), as :func:`image_attitudes`."""
-    from vision_hover.estimation.position_aware import attitude_from_position
-
-    idx = np.array([k for k in s.full_frames() if k in at_frames], dtype=int)
-    R = np.array([attitude_from_position(s.uv[k], s.K, s.R_BC[k], s.X_W, *at_frames[k], s.o_B) for k in idx])
-    return idx, R.reshape(-1, 3, 3)
+def observer_measurements(s: MeasurementStream) -> tuple[Array, Array]:
+    """What the run's observer read per full-set frame: Lemma 24's R_m, or the position-aware measurement with
+    the run's filter settings (``observer.measurement``)."""
+    if s.position_filter is None:
+        return image_attitudes(s)
+    return run_position_aware(s, s.position_filter)[1]
 
 
 # --- scoring -----------------------------------------------------------------------------------------
@@ -351,7 +367,8 @@ def compare(s: MeasurementStream, grids: Mapping[str, Mapping[str, Sequence[floa
     gyro = gyro_only_track(s.t, s.omega_r, s.R0)
     out["gyro_only"] = {"rms_deg": steady_rms_deg(gyro.t, gyro.R_WB, s.R_true, t0)}
     k_omega, k_b = s.observer_gains
-    R_obs = run_observer(s, k_omega, k_b, R_m, s.observer_schedule)
+    R_obs = run_observer(s, k_omega, k_b, R_m if s.position_filter is None else observer_measurements(s),
+                         s.observer_schedule)
     out["observer_default"] = {"k_omega": k_omega, "k_b": k_b, "rms_deg": steady_rms_deg(s.t, R_obs, s.R_true, t0)}
     if s.observer_schedule is not None:
         out["observer_default"].update(zip(("t_switch", "k_omega_after", "k_b_after"), s.observer_schedule,
@@ -360,12 +377,12 @@ def compare(s: MeasurementStream, grids: Mapping[str, Mapping[str, Sequence[floa
         out["online"] = {"rms_deg": steady_rms_deg(s.t, s.R_online, s.R_true, t0),
                          "replay_max_abs_diff": float(np.abs(R_obs - s.R_online).max())}
     directions = landmark_directions(s) if "mahony_vectors" in g else None
-    thrust_runs: dict[tuple[float, ...], tuple[Array, dict[int, tuple[Array, Array]]]] = {}
+    thrust_runs: dict[tuple[float, ...], tuple[Array, tuple[Array, Array]]] = {}
 
-    def thrust_filter(p: Mapping[str, float]) -> tuple[Array, dict[int, tuple[Array, Array]]]:
+    def thrust_filter(p: Mapping[str, float]) -> tuple[Array, tuple[Array, Array]]:
         key = tuple(p[k] for k in GAINS["mekf_thrust"])
         if key not in thrust_runs:  # one filter run serves both methods at equal gains
-            thrust_runs[key] = run_mekf_thrust(s, *key)
+            thrust_runs[key] = run_position_aware(s, position_filter_settings(p))
         return thrust_runs[key]
 
     runners = {
@@ -376,7 +393,7 @@ def compare(s: MeasurementStream, grids: Mapping[str, Mapping[str, Sequence[floa
         "observer_switched": lambda p: run_observer(s, k_omega, k_b, R_m, (p["t_switch"], p["k_omega"], p["k_b"])),
         "mekf_thrust": lambda p: thrust_filter(p)[0],
         "observer_position_aware": lambda p: run_observer(
-            s, k_omega, k_b, position_aware_attitudes(s, thrust_filter(p)[1]), s.observer_schedule),
+            s, k_omega, k_b, thrust_filter(p)[1], s.observer_schedule),
     }
     for method, grid in g.items():
         rows = []

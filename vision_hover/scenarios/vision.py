@@ -19,6 +19,7 @@ from vision_hover.scenarios.sections import GyroNoiseConfig, InitialStateConfig,
 
 if TYPE_CHECKING:
     from vision_hover.estimation.attitude_observer import GainSchedule
+    from vision_hover.estimation.position_measurement import PositionFilterSettings
 
 Array = np.ndarray
 
@@ -150,6 +151,39 @@ class SensorsConfig(ConfigModel):
     altimeter: AltimeterConfig = AltimeterConfig()
 
 
+POSITION_AWARE_PROFILES = ("ci",)
+"""The built-in camera profiles whose observer reads the position-aware measurement under ``observer.measurement =
+auto`` (except with the ``opencv`` renderer): where the estimators study found R_m's tilt-translation ambiguity to be
+the floor. At pelican the floor is the renderer's aliasing and R_m is the better measurement; with the anti-aliased
+``opencv`` disks at ci, R_m's error (about 0.045 deg per frame) is below the filter's own floor and R_m is better too
+(docs/estimators.md, "The position-aware measurement in the loop")."""
+
+
+class PositionFilterConfig(ConfigModel):
+    """The position filter behind ``observer.measurement = position_aware``
+    (:class:`~vision_hover.estimation.position_aware.PositionFilterSettings`: noise densities, restart gate)."""
+
+    pixel_sigma: float = Field(0.3, gt=0, description="pixel noise per coordinate, px")
+    gyro_noise: float = Field(2e-4, gt=0, description="gyro white noise, rad/s/sqrt(Hz)")
+    bias_walk: float = Field(1e-5, gt=0, description="gyro bias random walk, rad/s/sqrt(s)")
+    accel_noise: float = Field(0.01, gt=0, description="what the thrust model leaves out, m/s^2/sqrt(Hz)")
+    disturbance_walk: float = Field(
+        3e-4, ge=0, description="random walk of the external acceleration d (the b of (3.5)), m/s^2/sqrt(s); 0: "
+        "d held at 0 (an unmodelled constant force then tilts the estimate by |b|/g)")
+    bias_prior: float = Field(0.5, gt=0, description="the gyro bias's prior standard deviation per axis when the "
+                              "filter starts, rad/s")
+    fading_gate: float = Field(3.0, gt=0, description="after an update whose pixel innovation (RMS) exceeds this "
+                               "many pixel_sigma, the covariance is scaled by (innovation / pixel_sigma)^2")
+    restart_px: float = Field(20.0, gt=0, description="restart the filter after restart_frames frames in a row "
+                              "with a pixel innovation (RMS) above this, px")
+    restart_frames: int = Field(3, ge=1)
+
+    def settings(self) -> PositionFilterSettings:
+        from vision_hover.estimation.position_measurement import PositionFilterSettings
+
+        return PositionFilterSettings(**self.model_dump())
+
+
 class ObserverConfig(ConfigModel):
     k_omega: float = Field(1.0, gt=0, description="(6.7); the thesis prints 0.01, see docs/deviations.md")
     k_b: float = Field(0.3, gt=0, description="(6.8); the thesis prints 0.001, see docs/deviations.md")
@@ -160,6 +194,12 @@ class ObserverConfig(ConfigModel):
         "constant gains); estimation/attitude_observer.py GainSchedule, docs/observer.md")
     k_omega_after: float = Field(0.3, gt=0, description="(6.7) after t_switch")
     k_b_after: float = Field(0.03, gt=0, description="(6.8) after t_switch")
+    measurement: Literal["auto", "lemma24", "position_aware"] = Field(
+        "auto", description="what the observer reads per full-set frame: lemma24: R_m of Sec. 6.2.1 (Lemma 24); "
+        "position_aware: the bearings' attitude against a thrust-driven landmark filter's position "
+        "(estimation/position_measurement.py, docs/estimators.md); auto: position_aware for the camera profiles in "
+        "POSITION_AWARE_PROFILES (ci) unless camera.renderer is opencv, lemma24 otherwise")
+    position_filter: PositionFilterConfig = PositionFilterConfig()
 
     def schedule(self) -> GainSchedule | None:
         """The :class:`~vision_hover.estimation.attitude_observer.GainSchedule` (None: constant gains)."""
@@ -334,6 +374,15 @@ def faults_help() -> str:
 
 class VisionScenario(ScenarioBase):
     """Scenario of kind ``vision``: the Chapter 6 system, end to end."""
+
+    def observer_measurement(self) -> Literal["lemma24", "position_aware"]:
+        """What the observer reads: ``observer.measurement``, with ``auto`` resolved by the camera profile and
+        renderer (:data:`POSITION_AWARE_PROFILES`)."""
+        m = self.observer.measurement
+        if m == "auto":
+            aware = self.camera.profile in POSITION_AWARE_PROFILES and self.camera.renderer != "opencv"
+            return "position_aware" if aware else "lemma24"
+        return m
 
     def clock_rates(self) -> tuple[tuple[str, float], list[tuple[str, float]]]:
         """Physics rate; camera (default: the profile's), gyro and altimeter rates (event rates)."""

@@ -48,12 +48,20 @@ def build_onboard_pipeline(
     o = c.observer
     observer = AttitudeObserver(o.k_omega, o.k_b, R0_WB, np.zeros(3), o.max_measurement_age_s, o.schedule())
     rf = c.rate_filters
+    position = None
+    if c.observer_measurement() == "position_aware":
+        from vision_hover.camera.gimbal import CAMERA_OFFSET_B
+        from vision_hover.estimation.position_measurement import PositionAwareMeasurement
+
+        position = PositionAwareMeasurement(profile.K, board.points_W, CAMERA_OFFSET_B, o.position_filter.settings(),
+                                            c.vehicle.gravity_m_s2)
     estimator = OnboardEstimator(
         profile,
         board.points_W,
         observer,
         ConstantVelocityKF(8, rf.image_accel_var, rf.image_meas_sigma),
         ConstantVelocityKF(1, rf.altitude_accel_var, max(c.sensors.altimeter.noise_sigma_m, 1e-3)),
+        position_measurement=position,
     )
     return OnboardPipeline(LandmarkPerception(profile, board), estimator)
 
@@ -93,6 +101,7 @@ def warm_up(config: VisionScenario, profile: CameraProfile, board: LandmarkBoard
         pipeline.on_altimeter(AltimeterSample(t, height))
         pipeline.on_gyro(GyroSample(t, np.zeros(3)), encoders)
         outputs.append(pipeline.on_frame(CameraFrame(t, k, image), encoders))
+    warm_position_filter(config, profile, board, outputs)
     attitude = pipeline.on_gyro(GyroSample(0.03, np.zeros(3)), EncoderSample(0.03, 0.0, 0.0))
     height_estimate = pipeline.on_altimeter(AltimeterSample(0.03, height))
     controller = build_controller(config, profile)
@@ -109,6 +118,22 @@ def warm_up(config: VisionScenario, profile: CameraProfile, board: LandmarkBoard
         plant.advance(0, 1, np.zeros(3), np.zeros(3))
         plant.close()
     return outputs
+
+
+def warm_position_filter(config: VisionScenario, profile: CameraProfile, board: LandmarkBoard,
+                         outputs: list[FrameOutput]) -> None:
+    """Load the position-aware measurement's kernels (start, update, Wahba, propagate) over the warm-up's frame
+    outputs (their stamps 0.01 s apart), whatever the scenario's measurement."""
+    from vision_hover.camera.gimbal import CAMERA_OFFSET_B, R_BC
+    from vision_hover.estimation.position_measurement import PositionAwareMeasurement
+
+    g = config.vehicle.gravity_m_s2
+    aware = PositionAwareMeasurement(profile.K, board.points_W, CAMERA_OFFSET_B, gravity=g)
+    mount = R_BC(0.0, 0.0)
+    for out in outputs:
+        obs = out.observation
+        aware.on_frame(obs.t, obs.uv, obs.valid, mount, out.result.R_meas_WB)
+        aware.on_gyro(obs.t + 0.005, np.zeros(3), g)
 
 
 _warm = False

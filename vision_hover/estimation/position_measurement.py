@@ -1,0 +1,153 @@
+"""The observer's position-aware attitude measurement in the loop (``observer.measurement = position_aware``,
+docs/estimators.md "A position-aware measurement"): the thrust-driven landmark filter of
+:mod:`~vision_hover.estimation.position_aware`, compiled (:class:`~vision_hover.estimation.position_filter.
+CompiledThrustMEKF`), fed the gyro samples, the commanded thrust and every frame's landmark pixels; for each
+full-set frame, the attitude of its bearings against the filter's position (Wahba), which the observer
+(6.3)-(6.8) reads instead of Lemma 24's R_m.
+
+One code path online (the onboard estimator) and offline (the estimators study's replay,
+:func:`~vision_hover.evaluation.estimator_comparison.run_position_aware`), so both give the same numbers.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from vision_hover.estimation.mekf import MEKFNoise, MEKFPrior
+from vision_hover.estimation.position_filter import CompiledThrustMEKF, attitude_from_position_into
+from vision_hover.geometry.rotations import project_to_so3
+
+Array = np.ndarray
+
+
+@dataclass(frozen=True)
+class PositionFilterSettings:
+    """The gains of the position filter (:class:`~vision_hover.estimation.position_aware.ThrustLandmarkMEKF`'s
+    noise densities), its bias prior and its restart gate. Defaults: the point the estimators study picks at
+    the ci profile with the external acceleration estimated (docs/estimators.md: held, d = 0 is more accurate
+    in the windless simulator, but a constant wind then tilts the estimate by |b|/g).
+
+    ``bias_prior``: the gyro bias's prior standard deviation [rad/s] per axis when the filter starts (mean 0),
+    wide so that a large bias is learnt quickly (the observer-domain study spans biases up to 1.5 rad/s); the
+    other priors are :class:`~vision_hover.estimation.mekf.MEKFPrior`'s.
+
+    ``fading_gate``: after an update whose pixel innovation (RMS over coordinates) exceeds this many
+    ``pixel_sigma``, the covariance is multiplied by (innovation / pixel_sigma)^2 before the next one (a fading
+    memory, as a strong tracking filter's): the filter trusts its gyro model (``gyro_noise``, the gyro's own
+    density), so an error the model does not have -- a gyro spike, a burst of saturation -- would otherwise be
+    corrected over seconds, and the observer fed its position meanwhile.
+
+    ``restart_px``: a filter whose pixel innovation (RMS over coordinates, before its update) exceeds this on
+    ``restart_frames`` updates in a row has lost the vehicle (a misidentified pattern, a long outage): it is
+    started again from the next full-set frame's R_m."""
+
+    pixel_sigma: float = 0.3
+    gyro_noise: float = 2e-4
+    bias_walk: float = 1e-5
+    accel_noise: float = 0.01
+    disturbance_walk: float = 3e-4
+    bias_prior: float = 0.5
+    fading_gate: float = 3.0
+    restart_px: float = 20.0
+    restart_frames: int = 3
+
+    def noise(self) -> MEKFNoise:
+        return MEKFNoise(self.gyro_noise, self.bias_walk, self.accel_noise, self.pixel_sigma)
+
+
+class ThrustFilter(Protocol):
+    """What :class:`PositionAwareMeasurement` needs of its filter (the compiled one, or the filterpy reference
+    :class:`~vision_hover.estimation.position_aware.ThrustLandmarkMEKF` in tests)."""
+
+    @property
+    def R_hat(self) -> Array: ...
+    @property
+    def p_hat(self) -> Array: ...
+    @property
+    def position_known(self) -> bool: ...
+    @property
+    def last_residual_px(self) -> float: ...
+    def inflate_covariance(self, factor: float) -> None: ...
+    def set_specific_thrust(self, f: float) -> None: ...
+    def update_gyro(self, t: float, omega_r_B: Array) -> object: ...
+    def update_landmarks(self, t: float, uv: Array, valid: Array, R_BC: Array) -> bool: ...
+
+
+class PositionAwareMeasurement:
+    """The position-aware measurement (module docstring).
+
+    The filter starts at the first full-set frame, from that frame's R_m (Lemma 24: the image's own attitude,
+    not the observer's R_hat(0), so the observer's initial error does not reach the filter) and the position of
+    its bearings; before, no measurement is given (the observer coasts). Theorem 25 then holds for the observer
+    once the filter's position is right (the measurement is R only at the true position): a cascade.
+
+    Calls, in the episode's event order (estimation/onboard_pipeline.py): :meth:`on_frame` per delivered frame,
+    :meth:`on_gyro` per gyro sample once the command it precedes is issued."""
+
+    def __init__(self, K: Array, X_W: Array, o_B: Array, settings: PositionFilterSettings | None = None,
+                 gravity: float = 9.81, filter_class: Callable[..., ThrustFilter] | None = None) -> None:
+        self.K = np.ascontiguousarray(K, dtype=float)
+        self.X_W = np.ascontiguousarray(X_W, dtype=float)
+        self.o_B = np.ascontiguousarray(o_B, dtype=float)
+        self.settings = PositionFilterSettings() if settings is None else settings
+        self.gravity = float(gravity)
+        self._filter_class = filter_class
+        self.filter: ThrustFilter | None = None
+        self.specific_thrust = self.gravity
+        self.restarts = 0
+        self._bad = 0
+
+    def _start(self, R_m: Array) -> ThrustFilter:
+        s = self.settings
+        make = CompiledThrustMEKF if self._filter_class is None else self._filter_class
+        f: ThrustFilter = make(self.K, self.X_W, self.o_B, s.noise(), project_to_so3(R_m),
+                               prior=MEKFPrior(bias_rad_s=s.bias_prior), gravity=self.gravity,
+                               disturbance_walk=s.disturbance_walk)
+        f.set_specific_thrust(self.specific_thrust)
+        self._bad = 0
+        return f
+
+    def on_gyro(self, t: float, omega_r_B: Array, specific_thrust: float) -> None:
+        """Propagate to ``t`` with the gyro sample of the interval ending at t and the thrust held over it, then
+        hold ``specific_thrust`` = T / m [m/s^2] (the command just issued) for what follows."""
+        f = self.filter
+        if f is not None:
+            if isinstance(f, CompiledThrustMEKF):
+                f.propagate(t, omega_r_B, self.specific_thrust)
+            else:
+                f.update_gyro(t, omega_r_B)
+            f.set_specific_thrust(float(specific_thrust))
+        self.specific_thrust = float(specific_thrust)
+
+    def on_frame(self, t: float, uv: Array, valid: Array, R_BC: Array, R_m: Array | None) -> Array | None:
+        """A frame taken at ``t``: undistorted pixels uv (N, 2), ``valid`` (N,), the mounting R_BC from the
+        encoders, and the frame's R_m where it has the full set (None: not). Returns the measurement R_WB for a
+        full-set frame (None for the others, before the filter has started, and when it restarts)."""
+        f = self.filter
+        if f is None:
+            if R_m is None:
+                return None
+            f = self.filter = self._start(R_m)
+        if f.update_landmarks(t, uv, valid, R_BC):
+            ratio = f.last_residual_px / self.settings.pixel_sigma
+            if ratio > self.settings.fading_gate:
+                f.inflate_covariance(ratio * ratio)
+            if f.last_residual_px > self.settings.restart_px:
+                self._bad += 1
+                if self._bad >= self.settings.restart_frames:
+                    self.filter, self.restarts = None, self.restarts + 1
+                    return None
+            else:
+                self._bad = 0
+        if R_m is None or not f.position_known:
+            return None
+        R = np.empty((3, 3))
+        attitude_from_position_into(np.ascontiguousarray(uv, dtype=float), self.K,
+                                    np.ascontiguousarray(R_BC, dtype=float), self.X_W,
+                                    np.ascontiguousarray(f.p_hat, dtype=float), self.o_B,
+                                    np.ascontiguousarray(f.R_hat, dtype=float), R)
+        return R
