@@ -253,7 +253,8 @@ def _static_offset(F: float, config: VisionScenario) -> float:
 def test_a_constant_wind_holds_the_hover_off_by_the_static_gain_of_the_saturations(seed, dx):
     """The shipped loop has no integral action on position: under hover-wind's constant 0.3 N (no gust) the mean x
     over 25-40 s exceeds the windless run's (same seed, same noise) by the offset the saturations' static gain
-    gives, 0.834 m, within 1 % (measured: 0.11-0.25 % over seeds 0-4); the loop does not converge."""
+    gives, 0.834 m, within 1 % (measured over seeds 0-4: 0.17-0.55 % with the shipped position-aware measurement,
+    0.11-0.25 % with lemma24); the loop does not converge."""
     sets = [*QUICK, "wind.gust=null", f"initial.p_W=[{8.0 + dx!r}, 6.0, 8.0]"]
     means = []
     for force in ("[0.3, 0, 0]", "[0, 0, 0]"):
