@@ -4,7 +4,8 @@
 height is not printed). The product's ``hover`` hovers at 5 m and flies k2 = 3.75 instead of the printed 6,
 so that (6.22) linearised at z* has the roots the printed gains have at 8 m. Closed-loop figures over five
 seeds and a 1e-9 perturbation of the initial state (docs/testing.md); ``hover`` on the analytic camera and
-the numpy plant (the height loop does not depend on the image source, and these runs take seconds),
+the numpy plant (the height loop does not depend on the image source, and these runs take seconds), at its
+pelican profile and at ci, whose observer reads the position-aware measurement (``observer.measurement = auto``);
 ``hover-thesis`` as shipped."""
 
 from __future__ import annotations
@@ -19,9 +20,10 @@ from vision_hover.scenarios.vision import VisionScenario
 
 RUNS = [(seed, 0.0) for seed in range(5)] + [(0, 1e-9)]
 FAST = ["camera.renderer=analytic", "plant.engine=numpy"]
-SETTINGS = {  # scenario: its overrides and the initial height (10.4 m from the hover point either way)
-    "hover": (FAST, 8.0),
-    "hover-thesis": ([], 11.0),
+SETTINGS = {  # name: the scenario, its overrides, the initial height (10.4 m from the hover point either way)
+    "hover": ("hover", FAST, 8.0),
+    "hover-ci": ("hover", [*FAST, "camera.profile=ci"], 8.0),  # the observer on the position-aware measurement
+    "hover-thesis": ("hover-thesis", [], 11.0),
 }
 
 
@@ -61,10 +63,11 @@ def test_hover_gains_give_the_printed_gains_linearised_height_loop_of_8_m_at_5_m
 def test_error_is_within_the_convergence_radius_after_20_s(name, seed, dx):
     """From the 10.4 m initial error, within the scenario's convergence radius (0.2 m, 2 % of it) at every
     instant of [20, 21] s (Fig. 6.3: "negligible after about 20 s"); z > 0 throughout (Lemma 29)."""
-    overrides, z0 = SETTINGS[name]
-    scenario = api.load_scenario(name, ["duration=21", f"initial.p_W=[{8.0 + dx!r}, 6.0, {z0!r}]", *overrides],
-                                 seed=seed)
+    scenario_name, overrides, z0 = SETTINGS[name]
+    scenario = api.load_scenario(scenario_name, ["duration=21", f"initial.p_W=[{8.0 + dx!r}, 6.0, {z0!r}]",
+                                                 *overrides], seed=seed)
     config = cast(VisionScenario, scenario.config)
+    assert config.observer_measurement() == ("position_aware" if name == "hover-ci" else "lemma24")
     t, p = api.simulate(scenario).log.get("truth.p_W")
     error = np.linalg.norm(p - np.array([0.0, 0.0, config.hover.height]), axis=1)
     assert error[0] > 10.0
