@@ -23,8 +23,8 @@ from vision_hover.estimation.position_filter import (
     attitude_from_position_into,
     wahba_rotation_into,
 )
-from vision_hover.estimation.position_measurement import PositionAwareMeasurement, PositionFilterSettings
-from vision_hover.evaluation.estimator_comparison import _events, image_attitudes, run_position_aware, stream_from_log
+from vision_hover.estimation.position_measurement import PositionFilterSettings
+from vision_hover.evaluation.estimator_comparison import _events, run_position_aware, stream_from_log
 from vision_hover.geometry.rotations import exp_so3
 from vision_hover.runner import prepare_scenario
 from vision_hover.scenarios.vision import VisionScenario
@@ -186,21 +186,9 @@ def test_the_measurement_on_the_compiled_filter_is_the_measurement_on_the_refere
     assert s.specific_thrust is not None
     settings = PositionFilterSettings(disturbance_walk=walk)
     R_filter, (idx, R_fed) = run_position_aware(s, settings)
-    ref = PositionAwareMeasurement(s.K, s.X_W, s.o_B, settings, s.gravity, filter_class=ThrustLandmarkMEKF)
-    _, R_m = image_attitudes(s)
-    R_m_of = dict(zip(image_attitudes(s)[0].tolist(), R_m, strict=True))
-    fed_ref: list[tuple[int, np.ndarray]] = []
-    R_filter_ref = np.empty_like(R_filter)
-    for kind, i in _events(s, np.arange(len(s.frame_t))):
-        if kind == "frame":
-            R = ref.on_frame(float(s.frame_t[i]), s.uv[i], s.valid[i], s.R_BC[i], R_m_of.get(i))
-            if R is not None:
-                fed_ref.append((i, R))
-        else:
-            ref.on_gyro(float(s.t[i]), s.omega_r[i], float(s.specific_thrust[i]))
-            R_filter_ref[i] = s.R0 if ref.filter is None else ref.filter.R_hat
-    assert [i for i, _ in fed_ref] == idx.tolist() and len(idx) > 0.9 * len(s.frame_t)
-    assert np.max(np.abs(np.array([R for _, R in fed_ref]) - R_fed)) < 1e-9
+    R_filter_ref, (idx_ref, R_fed_ref) = run_position_aware(s, settings, filter_class=ThrustLandmarkMEKF)
+    assert idx_ref.tolist() == idx.tolist() and len(idx) > 0.9 * len(s.frame_t)
+    assert np.max(np.abs(R_fed_ref - R_fed)) < 1e-9
     assert np.max(np.abs(R_filter_ref - R_filter)) < 1e-9
 
 

@@ -283,18 +283,20 @@ def run_mekf(s: MeasurementStream, pixel_sigma: float, gyro_noise: float, bias_w
                   lambda k: f.update_gyro(s.t[k], s.omega_r[k]))
 
 
-def run_position_aware(s: MeasurementStream, settings: PositionFilterSettings) -> tuple[Array, tuple[Array, Array]]:
+def run_position_aware(s: MeasurementStream, settings: PositionFilterSettings,
+                       filter_class: Callable[..., Any] | None = None) -> tuple[Array, tuple[Array, Array]]:
     """The position-aware measurement over the stream, the code the onboard estimator runs
     (:class:`~vision_hover.estimation.position_aware.PositionAwareMeasurement`: the thrust-driven landmark filter
     over every frame, told each gyro sample and the thrust then commanded, started at the first full-set frame
     from its R_m): (the filter's R_hat (N, 3, 3) at the gyro samples, ``s.R0`` before it starts; the measurement
-    of the full-set frames, (frame indices, R (F, 3, 3)) as :func:`image_attitudes`)."""
+    of the full-set frames, (frame indices, R (F, 3, 3)) as :func:`image_attitudes`). ``filter_class``: another
+    filter than the compiled one (the filterpy reference, in tests)."""
     from vision_hover.estimation.position_measurement import PositionAwareMeasurement
 
     if s.specific_thrust is None:
         raise ValueError("the stream has no commanded thrust (cmd.thrust): the thrust-driven filter needs it")
     thrust = s.specific_thrust
-    m = PositionAwareMeasurement(s.K, s.X_W, s.o_B, settings, s.gravity)
+    m = PositionAwareMeasurement(s.K, s.X_W, s.o_B, settings, s.gravity, filter_class)
     idx_m, R_m = image_attitudes(s)
     R_m_of = dict(zip(idx_m.tolist(), R_m, strict=True))
     fed: list[tuple[int, Array]] = []
