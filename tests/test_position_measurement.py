@@ -1,8 +1,9 @@
 """The position-aware measurement as the loop runs it (vision_hover/estimation/position_measurement.py): the filter
 starts from the first full-set frame's R_m (not from anything the observer holds), gives nothing before; a
 misidentified pattern restarts it; its fading memory takes a gyro spike out where the filter alone, trusting its
-gyro, swings for seconds. Synthetic: a vehicle holding still over the hover scenario's board at the ci
-calibration, noise-free pixels."""
+gyro, swings for seconds; an unmodelled force, which tilts the filter while the image stays consistent, is caught
+by the check against R_m, which is then fed instead. Synthetic: a vehicle holding still over the hover scenario's
+board at the ci calibration, noise-free pixels."""
 
 from __future__ import annotations
 
@@ -58,7 +59,7 @@ def test_the_filter_starts_at_the_first_full_set_frame_from_its_R_m(filter_class
 def test_a_misidentified_pattern_restarts_the_filter_from_the_image():
     """Landmarks 0 and 1 swapped (innovation of tens of px) on ``restart_frames`` frames in a row: the filter is
     dropped and no measurement is given; the next good frame starts it again, exact."""
-    settings = PositionFilterSettings(restart_frames=3)
+    settings = PositionFilterSettings(restart_frames=3, consistency_gate_deg=1e9)  # the restart alone
     m = PositionAwareMeasurement(K_CI, X_W, CAMERA_OFFSET_B, settings, gravity=G)
     _hold(m, 0.0, 1.0)
     swapped = UV[[1, 0, 2, 3]]
@@ -80,7 +81,8 @@ def test_the_fading_memory_takes_a_gyro_spike_out():
     spike_deg = np.rad2deg(1.5 / GYRO_HZ)
     worst, late = {}, {}
     for gate in (3.0, np.inf):
-        m = PositionAwareMeasurement(K_CI, X_W, CAMERA_OFFSET_B, PositionFilterSettings(fading_gate=gate), gravity=G)
+        settings = PositionFilterSettings(fading_gate=gate, consistency_gate_deg=1e9)  # the fading memory alone
+        m = PositionAwareMeasurement(K_CI, X_W, CAMERA_OFFSET_B, settings, gravity=G)
         frames = [(t, np.rad2deg(angle_between(R, R_TRUE))) for t, R in _hold(m, 0.0, 4.0, spike_at=2.0)
                   if R is not None]
         assert max(e for t, e in frames if 1.5 <= t < 2.0) < 1e-3
@@ -88,3 +90,36 @@ def test_the_fading_memory_takes_a_gyro_spike_out():
         late[gate] = max(e for t, e in frames if 3.5 <= t < 3.6)
     assert worst[3.0] < spike_deg / 3 < 2 * spike_deg < worst[np.inf]
     assert late[3.0] < 0.05 < 1.0 < late[np.inf]
+
+
+def test_an_unmodelled_force_is_caught_by_the_image_and_R_m_fed_meanwhile():
+    """At 10 s the vehicle tilts by 1.5 deg within one gyro interval and an external force (unknown to the filter)
+    holds it still: the commanded thrust g / cos(1.5 deg) now has a lateral part the force cancels. The filter's
+    d is a slow random walk, so its tilt drifts off the truth while its position keeps the image consistent. Without
+    the check against R_m the measurement errs by more than half the tilt and is still over 0.5 deg off 19 s later;
+    with it (the shipped gate) it never errs by half the tilt, and from 5 s after the step on R_m (exact here) is fed
+    while the filter learns the force."""
+    tilt = np.deg2rad(1.5)
+    R1 = exp_so3(np.array([tilt, 0.0, 0.0])) @ R_TRUE
+    uv1 = landmark_pixels(R1, P_TRUE, MOUNT, CAMERA_OFFSET_B, K_CI, X_W)
+    R_m1 = camera_attitude(uv1, K_CI, X_W) @ MOUNT.T
+    step_rate = R_TRUE.T @ np.array([tilt, 0.0, 0.0]) * GYRO_HZ  # the body rate that turns R_TRUE into R1 in 10 ms
+    errors = {}
+    for gate in (PositionFilterSettings().consistency_gate_deg, 1e9):
+        m = PositionAwareMeasurement(K_CI, X_W, CAMERA_OFFSET_B, PositionFilterSettings(consistency_gate_deg=gate),
+                                     gravity=G)
+        out = []
+        for k in range(30 * GYRO_HZ):
+            t = k / GYRO_HZ
+            after = k >= 10 * GYRO_HZ
+            R, uv, R_m, f = (R1, uv1, R_m1, G / np.cos(tilt)) if after else (R_TRUE, UV, R_M, G)
+            if k % FRAME_EVERY == 0:
+                fed = m.on_frame(t, uv, ALL, MOUNT, R_m)
+                if fed is not None:
+                    out.append((t, np.rad2deg(angle_between(fed, R))))
+            m.on_gyro(t, step_rate if k == 10 * GYRO_HZ else np.zeros(3), f)
+        errors[gate] = out
+    shipped = errors[PositionFilterSettings().consistency_gate_deg]
+    assert max(e for _, e in shipped) < 0.75 < max(e for _, e in errors[1e9])
+    assert max(e for t, e in shipped if t >= 15.0) < 0.05
+    assert min(e for t, e in errors[1e9] if t >= 29.0) > 0.5

@@ -260,6 +260,12 @@ class LandmarkMEKF:
         """P <- factor P (a fading memory: the next updates trust the pixels more)."""
         self.ekf.P = self.ekf.P * float(factor)
 
+    def add_covariance(self, start: int, variance: float) -> None:
+        """P[start:start+3, start:start+3] += variance I (process noise on one 3-vector of the error state)."""
+        P = self.ekf.P.copy()
+        P[start:start + 3, start:start + 3] += float(variance) * np.eye(3)
+        self.ekf.P = P
+
     def inject(self, dx: Array) -> None:
         """Move the error state dx (dim_x,) into the nominal state and reset it (with P <- G P G^T); a subclass
         moves its own states after the twelve, then calls this."""

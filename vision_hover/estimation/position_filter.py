@@ -513,6 +513,11 @@ class CompiledThrustMEKF:
         """P <- factor P, as the reference's."""
         self._P *= float(factor)
 
+    def add_covariance(self, start: int, variance: float) -> None:
+        """P[start:start+3, start:start+3] += variance I, as the reference's."""
+        for i in range(start, start + 3):
+            self._P[i, i] += float(variance)
+
     def set_specific_thrust(self, f: float) -> None:
         """The specific thrust f = T / m [m/s^2] along +z_B over the next propagation."""
         self._aux[_F] = float(f)

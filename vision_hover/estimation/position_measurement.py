@@ -41,6 +41,16 @@ class PositionFilterSettings:
     density), so an error the model does not have -- a gyro spike, a burst of saturation -- would otherwise be
     corrected over seconds, and the observer fed its position meanwhile.
 
+    ``consistency_gate_deg``, ``consistency_time_s``, ``disturbance_burst``: the thrust model holds only while no
+    unmodelled force acts (a gust faster than the disturbance's random walk), and then the filter's tilt errs by about
+    |force| / (m g) while its position keeps the image consistent (the tilt-translation ambiguity), so its
+    innovation does not show it. Lemma 24's R_m does: it is the image's own attitude, unbiased by any force. The
+    rotation between the measurement and R_m is averaged with time constant ``consistency_time_s``; while the
+    average exceeds ``consistency_gate_deg`` (released below half of it), the observer is fed R_m itself and the
+    external acceleration walks at ``disturbance_burst`` [m/s^2/sqrt(s)] instead of ``disturbance_walk``, so the
+    filter learns the force from the pixels' shape, and the measurement returns once it agrees with the image
+    again (``disturbance_walk`` = 0, d held: R_m is fed, d stays held).
+
     ``restart_px``: a filter whose pixel innovation (RMS over coordinates, before its update) exceeds this on
     ``restart_frames`` updates in a row has lost the vehicle (a misidentified pattern, a long outage): it is
     started again from the next full-set frame's R_m."""
@@ -52,6 +62,9 @@ class PositionFilterSettings:
     disturbance_walk: float = 3e-4
     bias_prior: float = 0.5
     fading_gate: float = 3.0
+    consistency_gate_deg: float = 0.5
+    consistency_time_s: float = 0.5
+    disturbance_burst: float = 0.1
     restart_px: float = 20.0
     restart_frames: int = 3
 
@@ -72,6 +85,7 @@ class ThrustFilter(Protocol):
     @property
     def last_residual_px(self) -> float: ...
     def inflate_covariance(self, factor: float) -> None: ...
+    def add_covariance(self, start: int, variance: float) -> None: ...
     def set_specific_thrust(self, f: float) -> None: ...
     def update_gyro(self, t: float, omega_r_B: Array) -> object: ...
     def update_landmarks(self, t: float, uv: Array, valid: Array, R_BC: Array) -> bool: ...
@@ -100,6 +114,12 @@ class PositionAwareMeasurement:
         self.specific_thrust = self.gravity
         self.restarts = 0
         self._bad = 0
+        self.disagreement = np.zeros(3)
+        """The time-averaged rotation vector from R_m to the measurement [rad] (``consistency_*``)."""
+        self.inconsistent = False
+        self.inconsistent_frames = 0
+        """Full-set frames fed R_m because the measurement disagreed with the image."""
+        self._t_consistency: float | None = None
 
     def _start(self, R_m: Array) -> ThrustFilter:
         s = self.settings
@@ -150,4 +170,23 @@ class PositionAwareMeasurement:
                                     np.ascontiguousarray(R_BC, dtype=float), self.X_W,
                                     np.ascontiguousarray(f.p_hat, dtype=float), self.o_B,
                                     np.ascontiguousarray(f.R_hat, dtype=float), R)
-        return R
+        return R_m if self._check_consistency(t, R, R_m) else R
+
+    def _check_consistency(self, t: float, R: Array, R_m: Array) -> bool:
+        """Average the rotation from R_m to the measurement R; True while it exceeds the gate (module docstring;
+        the filter's disturbance then walks fast)."""
+        s = self.settings
+        D = R_m.T @ R
+        delta = 0.5 * np.array([D[2, 1] - D[1, 2], D[0, 2] - D[2, 0], D[1, 0] - D[0, 1]])  # small angle
+        dt = 0.0 if self._t_consistency is None else min(max(t - self._t_consistency, 0.0), s.consistency_time_s)
+        self._t_consistency = t
+        self.disagreement += (dt / s.consistency_time_s) * (delta - self.disagreement)
+        size = np.rad2deg(float(np.linalg.norm(self.disagreement)))
+        gate = s.consistency_gate_deg
+        self.inconsistent = size > (0.5 * gate if self.inconsistent else gate)
+        if self.inconsistent:
+            self.inconsistent_frames += 1
+            f = self.filter
+            if f is not None and s.disturbance_walk > 0:
+                f.add_covariance(12, s.disturbance_burst**2 * dt)
+        return self.inconsistent

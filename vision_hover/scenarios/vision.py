@@ -174,6 +174,12 @@ class PositionFilterConfig(ConfigModel):
                               "filter starts, rad/s")
     fading_gate: float = Field(3.0, gt=0, description="after an update whose pixel innovation (RMS) exceeds this "
                                "many pixel_sigma, the covariance is scaled by (innovation / pixel_sigma)^2")
+    consistency_gate_deg: float = Field(
+        0.5, gt=0, description="feed R_m instead while the measurement's time-averaged rotation from R_m exceeds this "
+        "(an unmodelled force: the thrust model's tilt errs), deg")
+    consistency_time_s: float = Field(0.5, gt=0, description="time constant of that average, s")
+    disturbance_burst: float = Field(0.1, ge=0, description="the external acceleration's random walk while the "
+                                     "gate is open, m/s^2/sqrt(s)")
     restart_px: float = Field(20.0, gt=0, description="restart the filter after restart_frames frames in a row "
                               "with a pixel innovation (RMS) above this, px")
     restart_frames: int = Field(3, ge=1)
