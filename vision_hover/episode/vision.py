@@ -368,7 +368,8 @@ def run_vision_episode(
     sample_encoders, append_row, estimator = sys_.encoders.sample, table.append, onboard.estimator
     gyro_bias, gyro_noise, on_gyro_stepped = sys_.gyro.bias_B, sys_.gyro.noise, onboard.on_gyro_stepped
     # the position-aware measurement's filter is told each gyro sample and the thrust then commanded (cmd.thrust)
-    commanded_thrust, mass = estimator.position_measurement is not None, float(c.vehicle.mass_kg)
+    # (OnboardPipeline.on_command; the fused event calls the measurement itself: no message built per sample)
+    position, mass = estimator.position_measurement, float(c.vehicle.mass_kg)
     kernel_inputs = ((controller.image_terms, controller.params)
                      if fused and isinstance(controller, VisionController) else None)
 
@@ -395,8 +396,8 @@ def run_vision_episode(
             on_gyro_stepped(att, enc)
             flat = controller.accept(status, height[0])
             if flat and applies:  # the kernel has set the command: thrust, torque, gimbal rates
-                if commanded_thrust:
-                    onboard.on_command(GyroSample(t, gyro_B.copy()), float(row[0]), mass)
+                if position is not None:
+                    position.on_gyro(t, gyro_B, float(row[0]) / mass)
                 loop.commanded = True
                 return
             out = row[c_cmd]
@@ -433,8 +434,11 @@ def run_vision_episode(
         if not fused:
             gyro_row_into(row, truth.p_W, truth.v_W, truth.R_WB, truth.omega_B, g.omega_B, att.R_WB, att.bias_B,
                           float(att.corrected), height[0], height[1], alpha, beta, b_true)
-        if commanded_thrust:
-            onboard.on_command(g if not fused else GyroSample(t, gyro_B.copy()), float(out[0]), mass)
+        if position is not None:
+            if fused:
+                position.on_gyro(t, gyro_B, float(out[0]) / mass)
+            else:
+                onboard.on_command(g, float(out[0]), mass)
         loop.commanded = True
 
     def advance(i: int, j: int) -> None:
