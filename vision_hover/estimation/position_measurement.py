@@ -129,6 +129,7 @@ class PositionAwareMeasurement:
                                disturbance_walk=s.disturbance_walk)
         f.set_specific_thrust(self.specific_thrust)
         self._bad = 0
+        self.disagreement, self.inconsistent, self._t_consistency = np.zeros(3), False, None  # a new filter's own
         return f
 
     def on_gyro(self, t: float, omega_r_B: Array, specific_thrust: float) -> None:
