@@ -1,6 +1,6 @@
 description: "Ch. 6: the observer (6.3)-(6.8) against per-frame PnP, gyro-only, a landmark MEKF and Mahony filters on the same measurements (rendered ci camera, ROI renderer)"
-claim: "Sec. 6.2 / Theorem 25: the observer fuses the biased gyro with the image attitude R_m; target (issue 14): with its shipped gains at least as accurate at steady state as every tuned baseline, and >= 2x more accurate than per-frame PnP"
-needs: "moderate: a 40 s rendered hover (ROI renderer) plus the offline comparison over its log, about 35-45 s of one core per run at ci; pelican: --set camera.profile=pelican"
+claim: "Sec. 6.2 / Theorem 25: the observer fuses the biased gyro with an image attitude (R_m; at ci the position-aware measurement); target (issue 14): with its shipped gains at least as accurate at steady state as every tuned baseline, and >= 2x more accurate than per-frame PnP"
+needs: "moderate: a 40 s rendered hover (ROI renderer) plus the offline comparison over its log, about 9 s of one core per run at ci, about a minute at pelican; pelican: --set camera.profile=pelican"
 scenario: hover
 set:
   camera.profile: ci
