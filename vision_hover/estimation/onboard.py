@@ -65,7 +65,7 @@ class OnboardEstimator:
         self._plane = plane_points(self.landmarks_W)
         self.position_measurement = position_measurement
         """With it, the observer reads the position-aware measurement (``observer.measurement =
-        position_aware``, :class:`~vision_hover.estimation.position_aware.PositionAwareMeasurement`) instead of
+        position_aware``, :class:`~vision_hover.estimation.position_measurement.PositionAwareMeasurement`) instead of
         R_m; it needs the commanded thrust (:meth:`update_command`)."""
 
     def update_gyro(self, sample: GyroSample) -> AttitudeEstimate:
