@@ -18,7 +18,7 @@ offline (so no estimator changes the trajectory), we run
   logged ``cmd.thrust``), and ``observer_position_aware``: the observer with the run's gains fed, instead of
   Lemma 24's R_m, the attitude of the bearings against that filter's position
   (:func:`~vision_hover.estimation.position_aware.attitude_from_position`); its gains are the filter's. Both are
-  :class:`~vision_hover.estimation.position_aware.PositionAwareMeasurement`, the code the onboard estimator runs
+  :class:`~vision_hover.estimation.position_measurement.PositionAwareMeasurement`, the code the onboard estimator runs
   with ``observer.measurement = position_aware`` (a run flown so is replayed with it: ``observer_default``);
 - ``pnp`` (per frame, no gyro), ``image_only`` (R_m per frame) and ``gyro_only``
   (:mod:`vision_hover.evaluation.baselines`).
@@ -286,7 +286,7 @@ def run_mekf(s: MeasurementStream, pixel_sigma: float, gyro_noise: float, bias_w
 def run_position_aware(s: MeasurementStream, settings: PositionFilterSettings,
                        filter_class: Callable[..., Any] | None = None) -> tuple[Array, tuple[Array, Array]]:
     """The position-aware measurement over the stream, the code the onboard estimator runs
-    (:class:`~vision_hover.estimation.position_aware.PositionAwareMeasurement`: the thrust-driven landmark filter
+    (:class:`~vision_hover.estimation.position_measurement.PositionAwareMeasurement`: the thrust-driven landmark filter
     over every frame, told each gyro sample and the thrust then commanded, started at the first full-set frame
     from its R_m): (the filter's R_hat (N, 3, 3) at the gyro samples, ``s.R0`` before it starts; the measurement
     of the full-set frames, (frame indices, R (F, 3, 3)) as :func:`image_attitudes`). ``filter_class``: another
