@@ -161,7 +161,8 @@ the floor. At pelican the floor is the renderer's aliasing and R_m is the better
 
 class PositionFilterConfig(ConfigModel):
     """The position filter behind ``observer.measurement = position_aware``
-    (:class:`~vision_hover.estimation.position_measurement.PositionFilterSettings`: noise densities, fading, the check against R_m, restart gate)."""
+    (:class:`~vision_hover.estimation.position_measurement.PositionFilterSettings`: noise densities, fading, the check
+    against R_m, restart gate)."""
 
     pixel_sigma: float = Field(0.3, gt=0, description="pixel noise per coordinate, px")
     gyro_noise: float = Field(2e-4, gt=0, description="gyro white noise, rad/s/sqrt(Hz)")
