@@ -44,6 +44,7 @@ import sys
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, fields
 from pathlib import Path
+from types import SimpleNamespace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -300,15 +301,17 @@ def run_position_aware(s: MeasurementStream, settings: PositionFilterSettings,
     idx_m, R_m = image_attitudes(s)
     R_m_of = dict(zip(idx_m.tolist(), R_m, strict=True))
     fed: list[tuple[int, Array]] = []
-    out = np.empty((len(s.t), 3, 3))
-    for kind, i in _events(s, np.arange(len(s.frame_t))):
-        if kind == "frame":
-            R = m.on_frame(float(s.frame_t[i]), s.uv[i], s.valid[i], s.R_BC[i], R_m_of.get(i))
-            if R is not None:
-                fed.append((i, R))
-        else:
-            m.on_gyro(float(s.t[i]), s.omega_r[i], float(thrust[i]))
-            out[i] = s.R0 if m.filter is None else m.filter.R_hat
+
+    def on_frame(j: int) -> None:
+        R = m.on_frame(float(s.frame_t[j]), s.uv[j], s.valid[j], s.R_BC[j], R_m_of.get(j))
+        if R is not None:
+            fed.append((j, R))
+
+    def on_gyro(k: int) -> Any:
+        m.on_gyro(float(s.t[k]), s.omega_r[k], float(thrust[k]))
+        return SimpleNamespace(R_WB=s.R0 if m.filter is None else m.filter.R_hat)  # copied into the track at once
+
+    out = _fused(s, np.arange(len(s.frame_t)), on_frame, on_gyro)
     idx = np.array([i for i, _ in fed], dtype=int)
     return out, (idx, np.array([R for _, R in fed]).reshape(-1, 3, 3))
 
