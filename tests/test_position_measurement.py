@@ -123,3 +123,14 @@ def test_an_unmodelled_force_is_caught_by_the_image_and_R_m_fed_meanwhile():
     assert max(e for _, e in shipped) < 0.75 < max(e for _, e in errors[1e9])
     assert max(e for t, e in shipped if t >= 15.0) < 0.05
     assert min(e for t, e in errors[1e9] if t >= 29.0) > 0.5
+
+
+def test_the_scenario_section_and_the_settings_have_the_same_defaults_and_keys():
+    """``observer.position_filter`` (scenarios/vision.py, validated) builds PositionFilterSettings key by key: the
+    two lists of defaults are one setting, so they must stay equal."""
+    from dataclasses import fields
+
+    from vision_hover.scenarios.vision import PositionFilterConfig
+
+    assert set(PositionFilterConfig.model_fields) == {f.name for f in fields(PositionFilterSettings)}
+    assert PositionFilterConfig().settings() == PositionFilterSettings()
